@@ -1,0 +1,340 @@
+//! `ked`: command-line front end of the KED engine (modes, periodic steady state,
+//! convergence study, FMU export).
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use ked_fmu::fem::integrator::IntegratorKind;
+use ked_fmu::mechanism::{Damping, Mechanism};
+use ked_fmu::model::{ModelOptions, Simulation};
+
+#[derive(Parser)]
+#[command(
+    name = "ked",
+    version,
+    about = "Kineto-elastodynamics of flexible planar linkages (isoparametric Timoshenko beams)",
+    long_about = "Kineto-elastodynamic (KED) analysis of flexible planar linkages: the links are \
+                  meshed with 3-node isoparametric Timoshenko beam elements whose elastic dofs \
+                  (u, v, psi) are measured in global coordinates; the crank is driven at a \
+                  prescribed angle. Without --mechanism, the built-in Nath & Ghosh four-bar \
+                  (600 rpm, flywheel on the rocker) is used; `ked mechanism` prints it as a \
+                  template.\n\nConventions: A at the origin, D on +X, crank angle from AD \
+                  counter-clockwise; each link's local x from its first to its second joint \
+                  (crank A->B, coupler B->C, rocker D->C), local y = e_z x local x; stress > 0 \
+                  is tension in the fibre on the -y side; torque is what the driver applies to \
+                  the crank, counter-clockwise positive. SI units."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(clap::Args, Clone)]
+struct ModelArgs {
+    /// Mechanism description (JSON); default: the built-in Nath & Ghosh four-bar.
+    #[arg(long, value_name = "FILE")]
+    mechanism: Option<PathBuf>,
+    /// Number of 3-node elements on every link (default: as in the description, 1).
+    #[arg(long, value_name = "N")]
+    elements_per_link: Option<usize>,
+    /// Add the geometric stiffness of the kineto-static axial forces.
+    #[arg(long)]
+    geometric_stiffening: bool,
+}
+
+#[derive(Copy, Clone, ValueEnum)]
+enum IntegratorArg {
+    Newmark,
+    GeneralizedAlpha,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Natural frequencies at frozen crank angles (crank held), as CSV.
+    Modes {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Crank angles [deg], comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "0,90,180,270")]
+        crank_angles: Vec<f64>,
+        /// Number of frequencies per angle.
+        #[arg(long, default_value_t = 6)]
+        count: usize,
+        /// Output file (default: standard output).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Periodic steady state at constant crank speed, sampled at 1-degree steps, as CSV.
+    Steady {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Crank speed [rpm].
+        #[arg(long, default_value_t = 600.0)]
+        speed_rpm: f64,
+        /// Rayleigh mass-proportional damping alpha [1/s] (default: as in the description).
+        #[arg(long)]
+        alpha: Option<f64>,
+        /// Rayleigh stiffness-proportional damping beta [s] (default: as in the description).
+        #[arg(long)]
+        beta: Option<f64>,
+        /// Integration steps per crank revolution (a multiple of 360).
+        #[arg(long, default_value_t = 1080)]
+        steps_per_rev: usize,
+        /// Time integrator.
+        #[arg(long, value_enum, default_value = "newmark")]
+        integrator: IntegratorArg,
+        /// Spectral radius at infinity of generalized-alpha, in [0, 1].
+        #[arg(long, default_value_t = 0.9)]
+        rho_inf: f64,
+        /// Also report the largest Floquet multipliers (parametric stability).
+        #[arg(long)]
+        floquet: bool,
+        /// Output file (default: standard output).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Mesh and time-step convergence of the peak rocker-midspan stress, as a Markdown table.
+    Convergence {
+        /// Crank speed [rpm].
+        #[arg(long, default_value_t = 600.0)]
+        speed_rpm: f64,
+        /// Element counts per link, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "1,2,4,8,16")]
+        elements: Vec<usize>,
+        /// Steps per revolution, comma-separated (multiples of 360).
+        #[arg(long, value_delimiter = ',', default_value = "360,720,1440,2880")]
+        steps: Vec<usize>,
+        /// Add the geometric stiffness.
+        #[arg(long)]
+        geometric_stiffening: bool,
+    },
+    /// Print the built-in mechanism description (a template for --mechanism).
+    Mechanism,
+}
+
+fn load(args: &ModelArgs) -> Result<Mechanism, String> {
+    let mut mechanism = match &args.mechanism {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            Mechanism::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?
+        }
+        None => Mechanism::four_bar_benchmark(),
+    };
+    if let Some(n) = args.elements_per_link {
+        mechanism.set_elements_per_link(n);
+        mechanism.validate().map_err(|e| e.to_string())?;
+    }
+    Ok(mechanism)
+}
+
+fn writer(output: &Option<PathBuf>) -> Result<Box<dyn Write>, String> {
+    Ok(match output {
+        Some(path) => Box::new(std::io::BufWriter::new(
+            std::fs::File::create(path)
+                .map_err(|e| format!("cannot create {}: {e}", path.display()))?,
+        )),
+        None => Box::new(std::io::BufWriter::new(std::io::stdout())),
+    })
+}
+
+fn column_name(probe: &str) -> String {
+    probe.replace(['.', ' ', '-'], "_")
+}
+
+fn rpm_to_rad_s(rpm: f64) -> f64 {
+    rpm * 2.0 * std::f64::consts::PI / 60.0
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        Command::Mechanism => {
+            println!("{}", Mechanism::four_bar_benchmark().to_json());
+        }
+        Command::Modes {
+            model,
+            crank_angles,
+            count,
+            output,
+        } => {
+            let mechanism = load(&model)?;
+            let mut sim = Simulation::new(
+                mechanism,
+                ModelOptions {
+                    geometric_stiffening: model.geometric_stiffening,
+                    ..Default::default()
+                },
+            )
+            .map_err(|e| e.to_string())?;
+            let mut out = writer(&output)?;
+            let count = count.min(sim.dof_count());
+            let header: Vec<String> = (1..=count).map(|i| format!("f{i}_Hz")).collect();
+            writeln!(out, "crank_angle_deg,{}", header.join(",")).map_err(|e| e.to_string())?;
+            for deg in crank_angles {
+                sim.freeze_at(deg.to_radians()).map_err(|e| e.to_string())?;
+                let modes = sim.modes().map_err(|e| e.to_string())?;
+                let f: Vec<String> = modes
+                    .iter()
+                    .take(count)
+                    .map(|m| format!("{:.6}", m.frequency))
+                    .collect();
+                writeln!(out, "{deg},{}", f.join(",")).map_err(|e| e.to_string())?;
+            }
+        }
+        Command::Steady {
+            model,
+            speed_rpm,
+            alpha,
+            beta,
+            steps_per_rev,
+            integrator,
+            rho_inf,
+            floquet,
+            output,
+        } => {
+            if steps_per_rev == 0 || steps_per_rev % 360 != 0 {
+                return Err(format!(
+                    "--steps-per-rev {steps_per_rev} must be a positive multiple of 360 (output is sampled every degree)"
+                ));
+            }
+            let mut mechanism = load(&model)?;
+            mechanism.damping = Damping {
+                alpha: alpha.unwrap_or(mechanism.damping.alpha),
+                beta: beta.unwrap_or(mechanism.damping.beta),
+            };
+            mechanism.validate().map_err(|e| e.to_string())?;
+            let options = ModelOptions {
+                geometric_stiffening: model.geometric_stiffening,
+                integrator: match integrator {
+                    IntegratorArg::Newmark => IntegratorKind::Newmark,
+                    IntegratorArg::GeneralizedAlpha => IntegratorKind::GeneralizedAlpha {
+                        spectral_radius: rho_inf,
+                    },
+                },
+                ..Default::default()
+            };
+            let probes: Vec<String> = mechanism.probes.iter().map(|p| p.name.clone()).collect();
+            let mut sim = Simulation::new(mechanism, options).map_err(|e| e.to_string())?;
+            let speed = rpm_to_rad_s(speed_rpm);
+            let started = Instant::now();
+            let report = sim
+                .start_periodic(0.0, speed, steps_per_rev)
+                .map_err(|e| e.to_string())?;
+            eprintln!(
+                "periodic steady state: {} dofs, {} marches of {} steps, residual {:.1e}, {:.3} s",
+                sim.dof_count(),
+                report.marches,
+                steps_per_rev,
+                report.residual,
+                started.elapsed().as_secs_f64()
+            );
+            if floquet {
+                let multipliers = sim
+                    .floquet_multipliers(speed, steps_per_rev, 6)
+                    .map_err(|e| e.to_string())?;
+                let text: Vec<String> = multipliers
+                    .iter()
+                    .map(|m| format!("{:.4}{:+.4}i (|mu| {:.4})", m.re, m.im, m.norm()))
+                    .collect();
+                eprintln!("largest Floquet multipliers: {}", text.join(", "));
+                let stable = multipliers.first().is_none_or(|m| m.norm() < 1.0);
+                eprintln!(
+                    "parametric stability: {}",
+                    if stable { "stable" } else { "UNSTABLE" }
+                );
+            }
+            let samples = sim
+                .revolution(speed, steps_per_rev, steps_per_rev / 360)
+                .map_err(|e| e.to_string())?;
+            let mut out = writer(&output)?;
+            let mut header = vec!["crank_angle_deg".to_string(), "crank_torque_Nm".to_string()];
+            for p in &probes {
+                let c = column_name(p);
+                header.push(format!("{c}_deflection_m"));
+                header.push(format!("{c}_stress_Pa"));
+            }
+            writeln!(out, "{}", header.join(",")).map_err(|e| e.to_string())?;
+            for (k, s) in samples.iter().enumerate() {
+                let mut row = vec![format!("{k}"), format!("{:.9e}", s.crank_torque)];
+                for p in &s.probes {
+                    row.push(format!("{:.9e}", p.deflection));
+                    row.push(format!("{:.9e}", p.stress));
+                }
+                writeln!(out, "{}", row.join(",")).map_err(|e| e.to_string())?;
+            }
+            out.flush().map_err(|e| e.to_string())?;
+        }
+        Command::Convergence {
+            speed_rpm,
+            elements,
+            steps,
+            geometric_stiffening,
+        } => {
+            let speed = rpm_to_rad_s(speed_rpm);
+            println!(
+                "Peak |rocker midspan stress| [MPa] of the periodic steady state at {speed_rpm} rpm{}",
+                if geometric_stiffening {
+                    ", with geometric stiffening"
+                } else {
+                    ""
+                }
+            );
+            println!();
+            let head: Vec<String> = steps.iter().map(|s| format!("{s} steps/rev")).collect();
+            println!("| elements per link | dofs | {} |", head.join(" | "));
+            println!("|---|---|{}", "---|".repeat(steps.len()));
+            for &n in &elements {
+                let mut mechanism = Mechanism::four_bar_benchmark();
+                mechanism.set_elements_per_link(n);
+                let mut cells = Vec::new();
+                let mut dofs = 0;
+                for &s in &steps {
+                    let started = Instant::now();
+                    let mut sim = Simulation::new(
+                        mechanism.clone(),
+                        ModelOptions {
+                            geometric_stiffening,
+                            ..Default::default()
+                        },
+                    )
+                    .map_err(|e| e.to_string())?;
+                    dofs = sim.dof_count();
+                    sim.start_periodic(0.0, speed, s)
+                        .map_err(|e| e.to_string())?;
+                    let samples = sim.revolution(speed, s, 1).map_err(|e| e.to_string())?;
+                    let index = mechanism
+                        .probes
+                        .iter()
+                        .position(|p| p.name == "rocker.midspan")
+                        .ok_or("the benchmark has no rocker.midspan probe")?;
+                    let peak = samples
+                        .iter()
+                        .map(|x| x.probes[index].stress.abs())
+                        .fold(0.0, f64::max);
+                    cells.push(format!("{:.4}", peak / 1e6));
+                    eprintln!(
+                        "  {n} elements/link, {s} steps/rev: {:.4} MPa ({:.2} s)",
+                        peak / 1e6,
+                        started.elapsed().as_secs_f64()
+                    );
+                }
+                println!("| {n} | {dofs} | {} |", cells.join(" | "));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("ked: error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,228 @@
+//! Time integration of M a + C v + K(t) x = F(t) on the free dofs.
+//!
+//! Generalized-alpha (Chung & Hulbert 1993) for a linear time-varying system:
+//!
+//! ```text
+//! M [(1-am) a1 + am a0] + (1-af) [C1 v1 + K1 x1] + af [C0 v0 + K0 x0] = (1-af) F1 + af F0
+//! x1 = x0 + h v0 + h^2 [(1/2 - b) a0 + b a1],   v1 = v0 + h [(1-g) a0 + g a1]
+//! ```
+//!
+//! with am = (2 rho - 1)/(rho + 1), af = rho/(rho + 1), g = 1/2 - am + af,
+//! b = (1 - am + af)^2 / 4 for the spectral radius at infinity `rho` in [0, 1]. Newmark's
+//! average acceleration (b = 1/4, g = 1/2) is the case am = af = 0: unconditionally stable,
+//! second order, no numerical damping. C = alpha M + beta K(t) (Rayleigh).
+//!
+//! The state carries `balance` = F - C v - K x of its own instant so that the af-weighted
+//! term needs no matrices of the previous step. A step refactors the effective matrix
+//! (K changes with the configuration) on the fixed skyline pattern: no allocation.
+
+use super::assembly::{ElasticLinkage, FemError};
+use super::skyline::SkylineMatrix;
+
+/// Which integrator.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum IntegratorKind {
+    /// Newmark average acceleration (beta = 1/4, gamma = 1/2).
+    #[default]
+    Newmark,
+    /// Generalized-alpha with the given spectral radius at infinite frequency, in [0, 1].
+    GeneralizedAlpha { spectral_radius: f64 },
+}
+
+/// Elastic state on the free dofs at one instant.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ElasticState {
+    /// Elastic displacements delta [m, rad].
+    pub displacement: Vec<f64>,
+    /// d(delta)/dt [m/s, rad/s].
+    pub velocity: Vec<f64>,
+    /// d2(delta)/dt2 [m/s^2, rad/s^2].
+    pub acceleration: Vec<f64>,
+    /// F - C v - K x at this instant [N, N m] (used by generalized-alpha).
+    pub balance: Vec<f64>,
+}
+
+impl ElasticState {
+    /// All zeros for `n` dofs.
+    pub fn zeros(n: usize) -> Self {
+        ElasticState {
+            displacement: vec![0.0; n],
+            velocity: vec![0.0; n],
+            acceleration: vec![0.0; n],
+            balance: vec![0.0; n],
+        }
+    }
+
+    /// Number of dofs.
+    pub fn len(&self) -> usize {
+        self.displacement.len()
+    }
+
+    /// Whether the state has no dofs.
+    pub fn is_empty(&self) -> bool {
+        self.displacement.is_empty()
+    }
+
+    /// The four vectors one after the other (length 4 n).
+    pub fn to_vector(&self, out: &mut [f64]) {
+        let n = self.len();
+        out[..n].copy_from_slice(&self.displacement);
+        out[n..2 * n].copy_from_slice(&self.velocity);
+        out[2 * n..3 * n].copy_from_slice(&self.acceleration);
+        out[3 * n..4 * n].copy_from_slice(&self.balance);
+    }
+
+    /// Inverse of [`ElasticState::to_vector`].
+    pub fn from_vector(&mut self, v: &[f64]) {
+        let n = self.len();
+        self.displacement.copy_from_slice(&v[..n]);
+        self.velocity.copy_from_slice(&v[n..2 * n]);
+        self.acceleration.copy_from_slice(&v[2 * n..3 * n]);
+        self.balance.copy_from_slice(&v[3 * n..4 * n]);
+    }
+}
+
+/// The integrator with its workspace.
+#[derive(Debug, Clone)]
+pub struct Integrator {
+    kind: IntegratorKind,
+    alpha_m: f64,
+    alpha_f: f64,
+    beta: f64,
+    gamma: f64,
+    matrix: SkylineMatrix,
+    rhs: Vec<f64>,
+    work: Vec<f64>,
+    work2: Vec<f64>,
+}
+
+impl Integrator {
+    /// Workspace for `model`.
+    pub fn new(model: &ElasticLinkage, kind: IntegratorKind) -> Self {
+        let (alpha_m, alpha_f) = match kind {
+            IntegratorKind::Newmark => (0.0, 0.0),
+            IntegratorKind::GeneralizedAlpha { spectral_radius } => {
+                let rho = spectral_radius.clamp(0.0, 1.0);
+                ((2.0 * rho - 1.0) / (rho + 1.0), rho / (rho + 1.0))
+            }
+        };
+        let gamma = 0.5 - alpha_m + alpha_f;
+        let beta = 0.25 * (1.0 - alpha_m + alpha_f).powi(2);
+        let n = model.free_dofs();
+        Integrator {
+            kind,
+            alpha_m,
+            alpha_f,
+            beta,
+            gamma,
+            matrix: model.mass().clone(),
+            rhs: vec![0.0; n],
+            work: vec![0.0; n],
+            work2: vec![0.0; n],
+        }
+    }
+
+    /// The integrator kind.
+    pub fn kind(&self) -> IntegratorKind {
+        self.kind
+    }
+
+    /// Whether a step reads [`ElasticState::balance`] (generalized-alpha); Newmark's state is
+    /// (x, v, a) alone.
+    pub fn uses_balance(&self) -> bool {
+        self.alpha_f != 0.0
+    }
+
+    /// Makes `state.acceleration` and `state.balance` consistent with the equation of
+    /// motion at the model's current configuration under `load` (free dofs), keeping the
+    /// displacement and velocity.
+    pub fn initialize(
+        &mut self,
+        model: &ElasticLinkage,
+        load: &[f64],
+        state: &mut ElasticState,
+    ) -> Result<(), FemError> {
+        self.balance(model, load, &state.displacement, &state.velocity);
+        state.balance.copy_from_slice(&self.rhs);
+        self.matrix
+            .values_mut()
+            .copy_from_slice(model.mass().values());
+        self.matrix.factor()?;
+        state.acceleration.copy_from_slice(&self.rhs);
+        self.matrix.solve_in_place(&mut state.acceleration);
+        Ok(())
+    }
+
+    /// rhs = F - C v - K x = F - alpha M v - K (x + beta v).
+    fn balance(&mut self, model: &ElasticLinkage, load: &[f64], x: &[f64], v: &[f64]) {
+        let d = model.damping();
+        for ((w, xi), vi) in self.work.iter_mut().zip(x).zip(v) {
+            *w = xi + d.beta * vi;
+        }
+        model.stiffness_times(&self.work, &mut self.work2);
+        model.mass().mul_vec(v, &mut self.work);
+        for i in 0..self.rhs.len() {
+            self.rhs[i] = load[i] - self.work2[i] - d.alpha * self.work[i];
+        }
+    }
+
+    /// Advances `state` by `h` [s] to the model's current configuration (already set to the
+    /// end of the step) under `load` (free dofs, at the end of the step).
+    pub fn step(
+        &mut self,
+        model: &ElasticLinkage,
+        load: &[f64],
+        h: f64,
+        state: &mut ElasticState,
+    ) -> Result<(), FemError> {
+        let (am, af, b, g) = (self.alpha_m, self.alpha_f, self.beta, self.gamma);
+        let d = model.damping();
+        // Newmark relations: a1 = c0 (x1 - x0) - c2 v0 - c3 a0, v1 = c1 (x1 - x0) - c4 v0 - c5 a0.
+        let c0 = 1.0 / (b * h * h);
+        let c1 = g / (b * h);
+        let c2 = 1.0 / (b * h);
+        let c3 = 1.0 / (2.0 * b) - 1.0;
+        let c4 = g / b - 1.0;
+        let c5 = h * (g / (2.0 * b) - 1.0);
+        // Effective matrix: (1-am) c0 M + (1-af) [c1 (alpha M + beta K) + K].
+        let mass_coefficient = (1.0 - am) * c0 + (1.0 - af) * c1 * d.alpha;
+        let stiffness_coefficient = (1.0 - af) * (1.0 + c1 * d.beta);
+        model.assemble(mass_coefficient, stiffness_coefficient, &mut self.matrix);
+        self.matrix.factor()?;
+        let (x, v, a) = (&state.displacement, &state.velocity, &state.acceleration);
+        // Mass part: M [(1-am)(c0 x + c2 v + c3 a) - am a + (1-af) alpha (c1 x + c4 v + c5 a)].
+        for i in 0..x.len() {
+            let damped = c1 * x[i] + c4 * v[i] + c5 * a[i];
+            self.work[i] = (1.0 - am) * (c0 * x[i] + c2 * v[i] + c3 * a[i]) - am * a[i]
+                + (1.0 - af) * d.alpha * damped;
+            self.work2[i] = damped;
+        }
+        model.mass().mul_vec(&self.work, &mut self.rhs);
+        // Stiffness part: (1-af) K [beta (c1 x + c4 v + c5 a)].
+        for w in self.work2.iter_mut() {
+            *w *= d.beta;
+        }
+        model.stiffness_times(&self.work2, &mut self.work);
+        for i in 0..x.len() {
+            self.rhs[i] += (1.0 - af) * (self.work[i] + load[i]) + af * state.balance[i];
+        }
+        self.matrix.solve_in_place(&mut self.rhs);
+        // Update the state: rhs holds x1.
+        let state_x = &mut state.displacement;
+        let state_v = &mut state.velocity;
+        let state_a = &mut state.acceleration;
+        for i in 0..state_x.len() {
+            let dx = self.rhs[i] - state_x[i];
+            let a1 = c0 * dx - c2 * state_v[i] - c3 * state_a[i];
+            let v1 = c1 * dx - c4 * state_v[i] - c5 * state_a[i];
+            state_x[i] = self.rhs[i];
+            state_v[i] = v1;
+            state_a[i] = a1;
+        }
+        if af != 0.0 {
+            self.balance(model, load, &state.displacement, &state.velocity);
+            state.balance.copy_from_slice(&self.rhs);
+        }
+        Ok(())
+    }
+}

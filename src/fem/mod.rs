@@ -1,0 +1,22 @@
+//! Finite elements of the KED model: element kernels, assembly of the mechanism's elastic
+//! model, the banded solver, time integration, periodic steady state and modes.
+//!
+//! The system equation (seed paper, eq. 22):
+//!
+//! ```text
+//! M d2(delta) + C d(delta) + [K(theta) + K_G(theta)] delta = P - M d2(R0)
+//! ```
+//!
+//! `delta`: elastic nodal dofs (u, v, psi) in GLOBAL coordinates; M constant; K = T K0 T^T
+//! with the links' rigid angles; C = alpha M + beta K (Rayleigh); K_G the optional geometric
+//! stiffness from the kineto-static axial forces; d2(R0) the rigid-body nodal accelerations.
+
+pub mod assembly;
+pub mod element;
+pub mod integrator;
+pub mod modes;
+pub mod skyline;
+pub mod steady;
+
+pub use assembly::{ElasticLinkage, FemError, ProbeResult};
+pub use integrator::{ElasticState, Integrator, IntegratorKind};

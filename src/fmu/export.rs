@@ -1,0 +1,183 @@
+//! Packaging of an FMU archive: `modelDescription.xml`, `binaries/linux64/<id>.so`,
+//! `resources/mechanism.json` and `documentation/index.html` (with the benchmark plot), as a
+//! deflate zip with forward-slash paths.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::fmi2::slave::{Causality, ModelDescription, Start};
+use crate::fmi2::xml::model_description_xml;
+use crate::mechanism::Mechanism;
+
+use super::{Drive, MECHANISM_FILE, variables};
+
+/// The benchmark plot shipped in every FMU's documentation.
+const BENCHMARK_PLOT: &[u8] = include_bytes!("../../docs/benchmark_stress.png");
+
+/// Errors of the export.
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    #[error("cannot read the FMU library {path}: {source}")]
+    Library {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("cannot write {path}: {message}")]
+    Write { path: PathBuf, message: String },
+    #[error("model identifier '{0}' is not a valid C identifier")]
+    Identifier(String),
+}
+
+/// The model description of a variant of `mechanism`.
+pub fn description(mechanism: &Mechanism, drive: Drive, model_identifier: &str) -> ModelDescription {
+    match drive {
+        Drive::Angle => variables::angle_driven_description(mechanism, model_identifier).0,
+    }
+}
+
+/// The shared library built beside the running executable (`target/<profile>/`).
+pub fn default_library_path() -> Option<PathBuf> {
+    let exe = std::env::current_exe().ok()?;
+    let dir = exe.parent()?;
+    [dir.join("libked_fmu.so"), dir.join("../libked_fmu.so")]
+        .into_iter()
+        .find(|p| p.is_file())
+}
+
+fn valid_identifier(id: &str) -> bool {
+    let mut chars = id.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+/// Writes the FMU of `mechanism` to `output`, with the shared library at `library`.
+pub fn export_fmu(
+    mechanism: &Mechanism,
+    drive: Drive,
+    model_identifier: &str,
+    library: &Path,
+    output: &Path,
+) -> Result<ModelDescription, ExportError> {
+    if !valid_identifier(model_identifier) {
+        return Err(ExportError::Identifier(model_identifier.to_string()));
+    }
+    let binary = std::fs::read(library).map_err(|source| ExportError::Library {
+        path: library.to_path_buf(),
+        source,
+    })?;
+    let md = description(mechanism, drive, model_identifier);
+    let write_error = |e: &dyn std::fmt::Display| ExportError::Write {
+        path: output.to_path_buf(),
+        message: e.to_string(),
+    };
+    let file = std::fs::File::create(output).map_err(|e| write_error(&e))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let options = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .unix_permissions(0o644);
+    let entries: Vec<(String, Vec<u8>)> = vec![
+        ("modelDescription.xml".into(), model_description_xml(&md).into_bytes()),
+        (
+            format!("binaries/linux64/{model_identifier}.so"),
+            binary,
+        ),
+        (
+            format!("resources/{MECHANISM_FILE}"),
+            mechanism.to_json().into_bytes(),
+        ),
+        (
+            "documentation/index.html".into(),
+            documentation(mechanism, &md).into_bytes(),
+        ),
+        ("documentation/benchmark_stress.png".into(), BENCHMARK_PLOT.to_vec()),
+    ];
+    for (name, bytes) in entries {
+        let opts = if name.ends_with(".so") {
+            options.unix_permissions(0o755)
+        } else {
+            options
+        };
+        zip.start_file(name, opts).map_err(|e| write_error(&e))?;
+        zip.write_all(&bytes).map_err(|e| write_error(&e))?;
+    }
+    zip.finish().map_err(|e| write_error(&e))?;
+    Ok(md)
+}
+
+fn escape(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn documentation(mechanism: &Mechanism, md: &ModelDescription) -> String {
+    let mut rows = String::new();
+    for v in &md.variables {
+        let causality = match v.causality {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+            Causality::Independent => "independent",
+        };
+        let start = match &v.start {
+            Some(Start::Real(x)) => format!("{x}"),
+            Some(Start::Integer(x)) => format!("{x}"),
+            Some(Start::Boolean(x)) => format!("{x}"),
+            Some(Start::String(x)) => escape(x),
+            None => String::new(),
+        };
+        rows.push_str(&format!(
+            "<tr><td><code>{}</code></td><td>{causality}</td><td>{}</td><td>{start}</td><td>{}</td></tr>\n",
+            escape(&v.name),
+            escape(v.unit.as_deref().unwrap_or("")),
+            escape(&v.description)
+        ));
+    }
+    let links: Vec<String> = mechanism
+        .links
+        .iter()
+        .map(|l| format!("{} ({} to {}, {} m)", l.name, l.joints[0], l.joints[1], l.length))
+        .collect();
+    format!(
+        r#"<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{name}</title>
+<style>body{{font-family:sans-serif;max-width:60em;margin:auto}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px;vertical-align:top}}</style>
+</head><body>
+<h1>{name}</h1>
+<p>{description}</p>
+<h2>Model</h2>
+<p>Kineto-elastodynamic (KED) model after the generalized equation of motion with isoparametric
+finite elements: every link is a chain of 3-node quadratic isoparametric Timoshenko beam
+elements whose elastic dofs (u, v, psi) are measured in global coordinates. The mass matrix is
+constant; the stiffness is K = T K0 T<sup>T</sup> with the links' rigid angles; the load is
+P &minus; M d<sup>2</sup>R<sub>0</sub> from the rigid-body kinematics;
+C = alpha M + beta K (Rayleigh). Optional geometric stiffening from the kineto-static axial forces.
+Time integration: Newmark average acceleration in sub-steps no longer than <code>solver.max_step</code>.</p>
+<p>Links: {links}.</p>
+<h2>Conventions</h2>
+<ul>
+<li>SI units. Ground pivot A at the origin, D on +X; crank angle measured from AD, counter-clockwise positive.</li>
+<li>Each link's local x runs from its first to its second joint; local y = e<sub>z</sub> &times; local x.</li>
+<li>Stress &gt; 0 is tension in the fibre on the local &minus;y side; torque is what the driver applies to the crank, counter-clockwise positive.</li>
+<li>Over a communication step the crank follows angle + speed t + acceleration t<sup>2</sup>/2 from the inputs at the step's start.</li>
+<li>Inputs left at their start values: the mechanism at rest. <code>init.steady_state</code> starts in the periodic steady state of the initial crank speed.</li>
+</ul>
+<h2>Benchmark</h2>
+<p>Outer-fibre bending stress at the rocker midpoint over one crank revolution, Nath &amp; Ghosh four-bar at 600 rpm:</p>
+<img src="benchmark_stress.png" alt="rocker midspan stress over crank angle" style="max-width:100%">
+<h2>Variables</h2>
+<table><tr><th>name</th><th>causality</th><th>unit</th><th>start</th><th>description</th></tr>
+{rows}</table>
+<p>GUID {guid}. Generated by {tool}.</p>
+</body></html>
+"#,
+        name = escape(&md.model_name),
+        description = escape(&md.description),
+        links = escape(&links.join(", ")),
+        guid = escape(&md.guid),
+        tool = escape(&md.generation_tool),
+    )
+}

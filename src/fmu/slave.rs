@@ -1,0 +1,500 @@
+//! The angle-driven KED model behind the FMI layer: parameters edit a mechanism description
+//! until initialization, which builds the [`Simulation`]; inputs give the crank motion at the
+//! start of each communication step.
+
+use crate::fmi2::slave::{ModelDescription, Slave, SlaveError};
+use crate::mechanism::{Mechanism, SectionShape};
+use crate::model::{ModelError, ModelOptions, Simulation};
+use crate::motion::CrankMotion;
+
+use super::variables::{Binding, DEFAULT_MAX_STEP, VariableTable, fnv1a};
+
+/// Values of the parameters that are not part of the mechanism description.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Settings {
+    max_step: f64,
+    geometric_stiffening: bool,
+    steady_state: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            max_step: DEFAULT_MAX_STEP,
+            geometric_stiffening: false,
+            steady_state: false,
+        }
+    }
+}
+
+/// The angle-driven slave.
+pub struct AngleDrivenSlave {
+    description: ModelDescription,
+    table: VariableTable,
+    base: Mechanism,
+    mechanism: Mechanism,
+    settings: Settings,
+    /// Crank inputs at the current communication point.
+    crank: CrankMotion,
+    /// Derivatives of the crank angle input set by fmi2SetRealInputDerivatives (order 1, 2).
+    angle_derivatives: [Option<f64>; 2],
+    simulation: Option<Simulation>,
+}
+
+fn model_error(e: ModelError) -> SlaveError {
+    SlaveError::Error(e.to_string())
+}
+
+const SNAPSHOT_MAGIC: &[u8; 8] = b"KEDSLV01";
+
+impl AngleDrivenSlave {
+    /// A slave for `mechanism` with its description and table.
+    pub fn new(mechanism: Mechanism, description: ModelDescription, table: VariableTable) -> Self {
+        let crank = CrankMotion {
+            angle: mechanism.driver.reference_angle,
+            ..Default::default()
+        };
+        AngleDrivenSlave {
+            description,
+            table,
+            base: mechanism.clone(),
+            mechanism,
+            settings: Settings::default(),
+            crank,
+            angle_derivatives: [None, None],
+            simulation: None,
+        }
+    }
+
+    fn binding(&self, vr: u32) -> Result<Binding, SlaveError> {
+        self.table
+            .binding(vr)
+            .ok_or_else(|| SlaveError::error(format!("unknown value reference {vr}")))
+    }
+
+    fn name(&self, vr: u32) -> &str {
+        self.table
+            .variables
+            .get(vr as usize)
+            .map(|v| v.name.as_str())
+            .unwrap_or("?")
+    }
+
+    fn positive(&self, vr: u32, value: f64) -> Result<f64, SlaveError> {
+        if value.is_finite() && value > 0.0 {
+            Ok(value)
+        } else {
+            Err(SlaveError::error(format!(
+                "{} = {value} is invalid: must be a finite number greater than zero",
+                self.name(vr)
+            )))
+        }
+    }
+
+    fn non_negative(&self, vr: u32, value: f64) -> Result<f64, SlaveError> {
+        if value.is_finite() && value >= 0.0 {
+            Ok(value)
+        } else {
+            Err(SlaveError::error(format!(
+                "{} = {value} is invalid: must be a finite number, zero or greater",
+                self.name(vr)
+            )))
+        }
+    }
+
+    fn simulation(&self) -> Option<&Simulation> {
+        self.simulation.as_ref()
+    }
+
+    fn rectangle(&mut self, section: usize) -> (&mut f64, &mut f64) {
+        match &mut self.mechanism.sections[section].shape {
+            SectionShape::Rectangle { width, height } => (width, height),
+            SectionShape::General { .. } => unreachable!("only rectangles are bound"),
+        }
+    }
+
+    /// Hash of everything the parameters set, to reject states of other parameter sets.
+    /// Damping is tunable during the run and so not part of the key.
+    fn parameter_key(&self) -> u64 {
+        let mut fixed = self.mechanism.clone();
+        fixed.damping = Default::default();
+        let text = format!("{}{:?}", fixed.to_json(), self.settings);
+        fnv1a(text.as_bytes(), 0)
+    }
+
+    fn build(&mut self) -> Result<Vec<String>, SlaveError> {
+        self.mechanism
+            .validate()
+            .map_err(|e| SlaveError::error(e.to_string()))?;
+        let mut sim = Simulation::new(
+            self.mechanism.clone(),
+            ModelOptions {
+                geometric_stiffening: self.settings.geometric_stiffening,
+                ..Default::default()
+            },
+        )
+        .map_err(model_error)?;
+        let mut messages = vec![format!(
+            "model built: {} links, {} elastic dofs",
+            self.mechanism.links.len(),
+            sim.dof_count()
+        )];
+        let crank = self.crank;
+        if self.settings.steady_state && crank.speed != 0.0 {
+            let period = 2.0 * std::f64::consts::PI / crank.speed.abs();
+            let steps = (period / self.settings.max_step).ceil().max(8.0) as usize;
+            let report = sim
+                .start_periodic(crank.angle, crank.speed, steps)
+                .map_err(model_error)?;
+            messages.push(format!(
+                "initial state: periodic steady state at {:.6} rad/s ({} steps per revolution, {} marches, residual {:.1e})",
+                crank.speed, steps, report.marches, report.residual
+            ));
+        } else {
+            sim.start_quasi_static(crank).map_err(model_error)?;
+            messages.push(format!(
+                "initial state: kineto-static deflection at crank angle {:.6} rad, speed {:.6} rad/s, no elastic velocity",
+                crank.angle, crank.speed
+            ));
+        }
+        self.simulation = Some(sim);
+        Ok(messages)
+    }
+}
+
+impl Slave for AngleDrivenSlave {
+    fn description(&self) -> &ModelDescription {
+        &self.description
+    }
+
+    fn get_real(&self, vr: u32) -> Result<f64, SlaveError> {
+        let m = &self.mechanism;
+        let sim = self.simulation();
+        let out = |f: &dyn Fn(&Simulation) -> f64| sim.map(f).unwrap_or(0.0);
+        Ok(match self.binding(vr)? {
+            Binding::LinkLength(i) => m.links[i].length,
+            Binding::GroundLength => m.ground_length().unwrap_or(0.0),
+            Binding::YoungsModulus(i) => m.materials[i].youngs_modulus,
+            Binding::ShearModulus(i) => m.materials[i].shear_modulus,
+            Binding::Density(i) => m.materials[i].density,
+            Binding::SectionWidth(i) | Binding::SectionHeight(i) => match m.sections[i].shape {
+                SectionShape::Rectangle { width, height } => {
+                    if matches!(self.binding(vr)?, Binding::SectionWidth(_)) {
+                        width
+                    } else {
+                        height
+                    }
+                }
+                SectionShape::General { .. } => 0.0,
+            },
+            Binding::Inertia(i) => m.inertias[i].inertia,
+            Binding::DampingAlpha => m.damping.alpha,
+            Binding::DampingBeta => m.damping.beta,
+            Binding::GravityX => m.gravity[0],
+            Binding::GravityY => m.gravity[1],
+            Binding::MaxStep => self.settings.max_step,
+            Binding::CrankAngle => self.crank.angle,
+            Binding::CrankSpeed => self.crank.speed,
+            Binding::CrankAcceleration => self.crank.acceleration,
+            Binding::CrankTorque => out(&|s| s.crank_torque()),
+            Binding::ProbeDeflection(i) => out(&|s| s.probe(i).deflection),
+            Binding::ProbeStress(i) => out(&|s| s.probe(i).stress),
+            Binding::ProbeBendingMoment(i) => out(&|s| s.probe(i).bending_moment),
+            Binding::ProbeAxialForce(i) => out(&|s| s.probe(i).axial_force),
+            Binding::JointX(j) => out(&|s| s.joint_position(j)[0]),
+            Binding::JointY(j) => out(&|s| s.joint_position(j)[1]),
+            Binding::KineticEnergy => out(&|s| s.kinetic_energy()),
+            Binding::StrainEnergy => out(&|s| s.strain_energy()),
+            Binding::DriverWork => out(&|s| s.energy().driver_work),
+            Binding::DampingWork => out(&|s| s.energy().damping_work),
+            _ => return Err(SlaveError::error(format!("{} is not a Real", self.name(vr)))),
+        })
+    }
+
+    fn set_real(&mut self, vr: u32, value: f64) -> Result<(), SlaveError> {
+        let binding = self.binding(vr)?;
+        match binding {
+            Binding::CrankAngle | Binding::CrankSpeed | Binding::CrankAcceleration => {
+                if !value.is_finite() {
+                    return Err(SlaveError::error(format!(
+                        "{} = {value} is invalid: inputs must be finite",
+                        self.name(vr)
+                    )));
+                }
+                match binding {
+                    Binding::CrankAngle => {
+                        self.crank.angle = value;
+                        self.angle_derivatives = [None, None];
+                    }
+                    Binding::CrankSpeed => self.crank.speed = value,
+                    _ => self.crank.acceleration = value,
+                }
+            }
+            Binding::LinkLength(i) => self.mechanism.links[i].length = self.positive(vr, value)?,
+            Binding::GroundLength => {
+                let v = self.positive(vr, value)?;
+                self.mechanism
+                    .set_ground_length(v)
+                    .map_err(|e| SlaveError::error(e.to_string()))?;
+            }
+            Binding::YoungsModulus(i) => {
+                self.mechanism.materials[i].youngs_modulus = self.positive(vr, value)?
+            }
+            Binding::ShearModulus(i) => {
+                self.mechanism.materials[i].shear_modulus = self.positive(vr, value)?
+            }
+            Binding::Density(i) => self.mechanism.materials[i].density = self.positive(vr, value)?,
+            Binding::SectionWidth(i) => {
+                let v = self.positive(vr, value)?;
+                *self.rectangle(i).0 = v;
+            }
+            Binding::SectionHeight(i) => {
+                let v = self.positive(vr, value)?;
+                *self.rectangle(i).1 = v;
+            }
+            Binding::Inertia(i) => {
+                self.mechanism.inertias[i].inertia = self.non_negative(vr, value)?
+            }
+            Binding::DampingAlpha | Binding::DampingBeta => {
+                let v = self.non_negative(vr, value)?;
+                if binding == Binding::DampingAlpha {
+                    self.mechanism.damping.alpha = v;
+                } else {
+                    self.mechanism.damping.beta = v;
+                }
+                if let Some(sim) = self.simulation.as_mut() {
+                    sim.set_damping(self.mechanism.damping);
+                }
+            }
+            Binding::GravityX | Binding::GravityY => {
+                if !value.is_finite() {
+                    return Err(SlaveError::error(format!(
+                        "{} = {value} is invalid: must be finite",
+                        self.name(vr)
+                    )));
+                }
+                let axis = usize::from(binding == Binding::GravityY);
+                self.mechanism.gravity[axis] = value;
+            }
+            Binding::MaxStep => self.settings.max_step = self.positive(vr, value)?,
+            _ => {
+                return Err(SlaveError::error(format!(
+                    "{} (vr {vr}) cannot be set",
+                    self.name(vr)
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    fn get_integer(&self, vr: u32) -> Result<i32, SlaveError> {
+        match self.binding(vr)? {
+            Binding::ElementsPerLink => Ok(self.mechanism.links[0].elements as i32),
+            Binding::DofCount => Ok(self.simulation().map_or(0, |s| s.dof_count() as i32)),
+            _ => Err(SlaveError::error(format!("{} is not an Integer", self.name(vr)))),
+        }
+    }
+
+    fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), SlaveError> {
+        match self.binding(vr)? {
+            Binding::ElementsPerLink => {
+                if !(1..=crate::mechanism::MAX_ELEMENTS_PER_LINK as i32).contains(&value) {
+                    return Err(SlaveError::error(format!(
+                        "mesh.elements_per_link = {value} is invalid: must be between 1 and {}",
+                        crate::mechanism::MAX_ELEMENTS_PER_LINK
+                    )));
+                }
+                self.mechanism.set_elements_per_link(value as usize);
+                Ok(())
+            }
+            _ => Err(SlaveError::error(format!(
+                "{} (vr {vr}) is not a settable Integer",
+                self.name(vr)
+            ))),
+        }
+    }
+
+    fn get_boolean(&self, vr: u32) -> Result<bool, SlaveError> {
+        match self.binding(vr)? {
+            Binding::GeometricStiffening => Ok(self.settings.geometric_stiffening),
+            Binding::SteadyStateInit => Ok(self.settings.steady_state),
+            _ => Err(SlaveError::error(format!("{} is not a Boolean", self.name(vr)))),
+        }
+    }
+
+    fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), SlaveError> {
+        match self.binding(vr)? {
+            Binding::GeometricStiffening => self.settings.geometric_stiffening = value,
+            Binding::SteadyStateInit => self.settings.steady_state = value,
+            _ => {
+                return Err(SlaveError::error(format!(
+                    "{} (vr {vr}) is not a settable Boolean",
+                    self.name(vr)
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    fn get_string(&self, vr: u32) -> Result<String, SlaveError> {
+        Err(SlaveError::error(format!("{} is not a String", self.name(vr))))
+    }
+
+    fn set_string(&mut self, vr: u32, _value: &str) -> Result<(), SlaveError> {
+        Err(SlaveError::error(format!("{} is not a String", self.name(vr))))
+    }
+
+    fn set_real_input_derivative(&mut self, vr: u32, order: i32, value: f64) -> Result<(), SlaveError> {
+        if !value.is_finite() {
+            return Err(SlaveError::error(format!(
+                "derivative of order {order} of {} = {value} is invalid: must be finite",
+                self.name(vr)
+            )));
+        }
+        match (self.binding(vr)?, order) {
+            (Binding::CrankAngle, 1 | 2) => {
+                self.angle_derivatives[order as usize - 1] = Some(value);
+                Ok(())
+            }
+            (Binding::CrankSpeed, 1) => {
+                self.crank.acceleration = value;
+                Ok(())
+            }
+            (Binding::CrankSpeed | Binding::CrankAcceleration, _) | (Binding::CrankAngle, _) => {
+                Err(SlaveError::error(format!(
+                    "derivatives of order {order} of {} are not supported (angle: 1 and 2, speed: 1)",
+                    self.name(vr)
+                )))
+            }
+            _ => Err(SlaveError::error(format!("{} is not a Real input", self.name(vr)))),
+        }
+    }
+
+    fn get_real_output_derivative(&self, vr: u32, order: i32) -> Result<f64, SlaveError> {
+        Err(SlaveError::error(format!(
+            "output derivatives are not provided (maxOutputDerivativeOrder = 0): {} order {order}",
+            self.name(vr)
+        )))
+    }
+
+    fn setup_experiment(&mut self, _start_time: f64, _stop_time: Option<f64>) -> Result<(), SlaveError> {
+        Ok(())
+    }
+
+    fn exit_initialization(&mut self) -> Result<Vec<String>, SlaveError> {
+        self.build()
+    }
+
+    fn do_step(&mut self, _current_time: f64, step: f64) -> Result<(), SlaveError> {
+        let mut start = self.crank;
+        if let Some(d1) = self.angle_derivatives[0] {
+            start.speed = d1;
+        }
+        if let Some(d2) = self.angle_derivatives[1] {
+            start.acceleration = d2;
+        }
+        let max_step = self.settings.max_step;
+        let sim = self
+            .simulation
+            .as_mut()
+            .ok_or_else(|| SlaveError::error("the model is not initialized"))?;
+        sim.advance(step, start, max_step).map_err(model_error)?;
+        // The inputs now describe the end of the step until the importer sets new ones.
+        self.crank = sim.crank();
+        self.angle_derivatives = [None, None];
+        Ok(())
+    }
+
+    fn reset(&mut self) -> Result<(), SlaveError> {
+        self.mechanism = self.base.clone();
+        self.settings = Settings::default();
+        self.crank = CrankMotion {
+            angle: self.base.driver.reference_angle,
+            ..Default::default()
+        };
+        self.angle_derivatives = [None, None];
+        self.simulation = None;
+        Ok(())
+    }
+
+    fn snapshot(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        out.extend_from_slice(SNAPSHOT_MAGIC);
+        out.extend_from_slice(&self.parameter_key().to_le_bytes());
+        for v in [self.crank.angle, self.crank.speed, self.crank.acceleration] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        for d in self.angle_derivatives {
+            out.push(u8::from(d.is_some()));
+            out.extend_from_slice(&d.unwrap_or(0.0).to_le_bytes());
+        }
+        match &self.simulation {
+            Some(sim) => {
+                out.push(1);
+                out.extend_from_slice(&sim.snapshot());
+            }
+            None => out.push(0),
+        }
+        out
+    }
+
+    fn restore(&mut self, bytes: &[u8]) -> Result<(), SlaveError> {
+        let bad = |what: &str| SlaveError::error(format!("FMU state rejected: {what}"));
+        let head = 8 + 8 + 24 + 18 + 1;
+        if bytes.len() < head || &bytes[..8] != SNAPSHOT_MAGIC {
+            return Err(bad("not a state of this model"));
+        }
+        let f = |i: usize| f64::from_le_bytes(bytes[i..i + 8].try_into().expect("8 bytes"));
+        let key = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes"));
+        if key != self.parameter_key() {
+            return Err(bad("it was saved with other parameter values"));
+        }
+        let crank = CrankMotion {
+            angle: f(16),
+            speed: f(24),
+            acceleration: f(32),
+        };
+        let mut derivatives = [None, None];
+        for (k, d) in derivatives.iter_mut().enumerate() {
+            let at = 40 + 9 * k;
+            *d = match bytes[at] {
+                0 => None,
+                1 => Some(f(at + 1)),
+                _ => return Err(bad("corrupted derivative flag")),
+            };
+        }
+        match (bytes[58], &mut self.simulation) {
+            (0, _) => {
+                if bytes.len() != head {
+                    return Err(bad("wrong length"));
+                }
+                self.simulation = None;
+            }
+            (1, Some(sim)) => {
+                let mut candidate = sim.clone();
+                candidate
+                    .restore(&bytes[head..])
+                    .map_err(|e| bad(&e.to_string()))?;
+                *sim = candidate;
+            }
+            (1, None) => {
+                self.build()?;
+                let sim = self.simulation.as_mut().expect("built");
+                if let Err(e) = sim.restore(&bytes[head..]) {
+                    self.simulation = None;
+                    return Err(bad(&e.to_string()));
+                }
+            }
+            _ => return Err(bad("corrupted model flag")),
+        }
+        if [crank.angle, crank.speed, crank.acceleration]
+            .iter()
+            .any(|v| !v.is_finite())
+        {
+            return Err(bad("non-finite inputs"));
+        }
+        self.crank = crank;
+        self.angle_derivatives = derivatives;
+        Ok(())
+    }
+}

@@ -1,0 +1,506 @@
+//! The variable table of the angle-driven KED FMU, built from a mechanism description: one
+//! row per FMI variable with what it is bound to. It is the single source of the
+//! getters/setters ([`super::slave`]) and of `modelDescription.xml`.
+//!
+//! Naming (structured convention): `<link>.length`, `<ground link>.length`, `material.E`
+//! (`material.<name>.E` when there are several materials), `section.width`,
+//! `<inertia>.inertia`, `<crank>.angle|speed|acceleration|torque`, `<probe>.deflection|stress|
+//! bending_moment|axial_force`, `joint.<name>.x|y`, `energy.*`, `mesh.*`, `damping.*`,
+//! `gravity.*`, `solver.*`, `model.*`, `init.*`.
+
+use crate::fmi2::slave::{
+    BaseUnit, Capabilities, Causality, DefaultExperiment, DisplayUnit, Initial, ModelDescription,
+    Start, UnitDefinition, Variability, Variable, VariableType,
+};
+use crate::mechanism::{Mechanism, SectionShape};
+
+/// What a variable reads or writes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Binding {
+    LinkLength(usize),
+    GroundLength,
+    YoungsModulus(usize),
+    ShearModulus(usize),
+    Density(usize),
+    SectionWidth(usize),
+    SectionHeight(usize),
+    Inertia(usize),
+    ElementsPerLink,
+    DampingAlpha,
+    DampingBeta,
+    GravityX,
+    GravityY,
+    MaxStep,
+    GeometricStiffening,
+    SteadyStateInit,
+    CrankAngle,
+    CrankSpeed,
+    CrankAcceleration,
+    CrankTorque,
+    ProbeDeflection(usize),
+    ProbeStress(usize),
+    ProbeBendingMoment(usize),
+    ProbeAxialForce(usize),
+    JointX(usize),
+    JointY(usize),
+    KineticEnergy,
+    StrainEnergy,
+    DriverWork,
+    DampingWork,
+    DofCount,
+}
+
+/// Default largest integration sub-step [s].
+pub const DEFAULT_MAX_STEP: f64 = 1e-4;
+
+/// The table: variables with their bindings, in value-reference order.
+#[derive(Debug, Clone)]
+pub struct VariableTable {
+    pub variables: Vec<Variable>,
+    pub bindings: Vec<Binding>,
+}
+
+impl VariableTable {
+    /// Binding of a value reference.
+    pub fn binding(&self, value_reference: u32) -> Option<Binding> {
+        self.bindings.get(value_reference as usize).copied()
+    }
+
+    /// Value reference of a variable by name.
+    pub fn value_reference(&self, name: &str) -> Option<u32> {
+        self.variables
+            .iter()
+            .find(|v| v.name == name)
+            .map(|v| v.value_reference)
+    }
+}
+
+struct Builder {
+    variables: Vec<Variable>,
+    bindings: Vec<Binding>,
+}
+
+impl Builder {
+    #[allow(clippy::too_many_arguments)]
+    fn add(
+        &mut self,
+        name: String,
+        variable_type: VariableType,
+        causality: Causality,
+        variability: Variability,
+        start: Option<Start>,
+        unit: Option<&str>,
+        display_unit: Option<&str>,
+        description: String,
+        binding: Binding,
+    ) {
+        let initial = match causality {
+            Causality::Parameter => Some(Initial::Exact),
+            Causality::Output => Some(Initial::Calculated),
+            _ => None,
+        };
+        self.variables.push(Variable {
+            name,
+            value_reference: self.variables.len() as u32,
+            variable_type,
+            causality,
+            variability,
+            initial,
+            start,
+            unit: unit.map(str::to_string),
+            display_unit: display_unit.map(str::to_string),
+            description,
+            // Inputs have no `initial` and carry their start value.
+        });
+        self.bindings.push(binding);
+    }
+
+    fn parameter(
+        &mut self,
+        name: String,
+        value: f64,
+        unit: &str,
+        display: Option<&str>,
+        description: String,
+        binding: Binding,
+    ) {
+        self.add(
+            name,
+            VariableType::Real,
+            Causality::Parameter,
+            Variability::Fixed,
+            Some(Start::Real(value)),
+            Some(unit),
+            display,
+            description,
+            binding,
+        );
+    }
+
+    fn output(&mut self, name: String, unit: &str, display: Option<&str>, description: String, binding: Binding) {
+        self.add(
+            name,
+            VariableType::Real,
+            Causality::Output,
+            Variability::Continuous,
+            None,
+            Some(unit),
+            display,
+            description,
+            binding,
+        );
+    }
+}
+
+/// Builds the table of the angle-driven FMU for `mechanism`.
+pub fn angle_driven_table(mechanism: &Mechanism) -> VariableTable {
+    let mut b = Builder {
+        variables: Vec::new(),
+        bindings: Vec::new(),
+    };
+    let crank = mechanism.driver.link.clone();
+    // Inputs.
+    b.add(
+        format!("{crank}.angle"),
+        VariableType::Real,
+        Causality::Input,
+        Variability::Continuous,
+        Some(Start::Real(mechanism.driver.reference_angle)),
+        Some("rad"),
+        Some("deg"),
+        "Crank angle from the ground line (A to D), counter-clockwise positive, at the start of the step".into(),
+        Binding::CrankAngle,
+    );
+    b.add(
+        format!("{crank}.speed"),
+        VariableType::Real,
+        Causality::Input,
+        Variability::Continuous,
+        Some(Start::Real(0.0)),
+        Some("rad/s"),
+        Some("rpm"),
+        "Crank angular speed at the start of the step".into(),
+        Binding::CrankSpeed,
+    );
+    b.add(
+        format!("{crank}.acceleration"),
+        VariableType::Real,
+        Causality::Input,
+        Variability::Continuous,
+        Some(Start::Real(0.0)),
+        Some("rad/s2"),
+        None,
+        "Crank angular acceleration, constant over the step".into(),
+        Binding::CrankAcceleration,
+    );
+    // Outputs.
+    b.output(
+        format!("{crank}.torque"),
+        "N.m",
+        None,
+        "Driving torque the driver applies to the crank (reaction of the prescribed crank rotation, elastic forces included), counter-clockwise positive".into(),
+        Binding::CrankTorque,
+    );
+    for (i, p) in mechanism.probes.iter().enumerate() {
+        let n = &p.name;
+        b.output(
+            format!("{n}.deflection"),
+            "m",
+            Some("mm"),
+            format!("Transverse deflection of {n} relative to the chord through the deformed ends of link {}, along its local y", p.link),
+            Binding::ProbeDeflection(i),
+        );
+        b.output(
+            format!("{n}.stress"),
+            "Pa",
+            Some("MPa"),
+            format!("Outer-fibre bending stress at {n} (E c dpsi/dx), > 0 for tension in the fibre on the local -y side"),
+            Binding::ProbeStress(i),
+        );
+        b.output(
+            format!("{n}.bending_moment"),
+            "N.m",
+            None,
+            format!("Bending moment EI dpsi/dx at {n}"),
+            Binding::ProbeBendingMoment(i),
+        );
+        b.output(
+            format!("{n}.axial_force"),
+            "N",
+            None,
+            format!("Axial force EA du/dx at {n}, tension positive"),
+            Binding::ProbeAxialForce(i),
+        );
+    }
+    for (j, joint) in mechanism.joints.iter().enumerate() {
+        let n = &joint.name;
+        b.output(
+            format!("joint.{n}.x"),
+            "m",
+            None,
+            format!("Global X of joint {n}, rigid plus elastic (for animation)"),
+            Binding::JointX(j),
+        );
+        b.output(
+            format!("joint.{n}.y"),
+            "m",
+            None,
+            format!("Global Y of joint {n}, rigid plus elastic (for animation)"),
+            Binding::JointY(j),
+        );
+    }
+    b.output(
+        "energy.kinetic".into(),
+        "J",
+        None,
+        "Kinetic energy of the whole motion, rigid plus elastic".into(),
+        Binding::KineticEnergy,
+    );
+    b.output(
+        "energy.strain".into(),
+        "J",
+        None,
+        "Elastic strain energy".into(),
+        Binding::StrainEnergy,
+    );
+    b.output(
+        "energy.driver_work".into(),
+        "J",
+        None,
+        "Work done by the driving torque since the start".into(),
+        Binding::DriverWork,
+    );
+    b.output(
+        "energy.damping_work".into(),
+        "J",
+        None,
+        "Work done against structural damping since the start".into(),
+        Binding::DampingWork,
+    );
+    // Parameters.
+    for (i, l) in mechanism.links.iter().enumerate() {
+        b.parameter(
+            format!("{}.length", l.name),
+            l.length,
+            "m",
+            Some("mm"),
+            format!("Length of link {} between its joints", l.name),
+            Binding::LinkLength(i),
+        );
+    }
+    if let (Some(g), Some(length)) = (&mechanism.ground_link, mechanism.ground_length()) {
+        b.parameter(
+            format!("{}.length", g.name),
+            length,
+            "m",
+            Some("mm"),
+            format!("Distance between the ground pivots {} and {}", g.joints[0], g.joints[1]),
+            Binding::GroundLength,
+        );
+    }
+    let single = mechanism.materials.len() == 1;
+    for (i, m) in mechanism.materials.iter().enumerate() {
+        let prefix = if single {
+            "material".to_string()
+        } else {
+            format!("material.{}", m.name)
+        };
+        b.parameter(format!("{prefix}.E"), m.youngs_modulus, "Pa", Some("MPa"), format!("Young's modulus of {}", m.name), Binding::YoungsModulus(i));
+        b.parameter(format!("{prefix}.G"), m.shear_modulus, "Pa", Some("MPa"), format!("Shear modulus of {}", m.name), Binding::ShearModulus(i));
+        b.parameter(format!("{prefix}.rho"), m.density, "kg/m3", None, format!("Density of {}", m.name), Binding::Density(i));
+    }
+    let single = mechanism.sections.len() == 1;
+    for (i, s) in mechanism.sections.iter().enumerate() {
+        if let SectionShape::Rectangle { width, height } = s.shape {
+            let prefix = if single {
+                "section".to_string()
+            } else {
+                format!("section.{}", s.name)
+            };
+            b.parameter(format!("{prefix}.width"), width, "m", Some("mm"), format!("Out-of-plane width of the rectangular section {}", s.name), Binding::SectionWidth(i));
+            b.parameter(format!("{prefix}.height"), height, "m", Some("mm"), format!("In-plane height (bending depth) of the rectangular section {}", s.name), Binding::SectionHeight(i));
+        }
+    }
+    for (i, inertia) in mechanism.inertias.iter().enumerate() {
+        b.parameter(
+            format!("{}.inertia", inertia.name),
+            inertia.inertia,
+            "kg.m2",
+            None,
+            format!("Moment of inertia of {} turning with link {} at joint {}", inertia.name, inertia.link, inertia.joint),
+            Binding::Inertia(i),
+        );
+    }
+    b.add(
+        "mesh.elements_per_link".into(),
+        VariableType::Integer,
+        Causality::Parameter,
+        Variability::Fixed,
+        Some(Start::Integer(mechanism.links[0].elements as i32)),
+        None,
+        None,
+        "Number of 3-node isoparametric Timoshenko elements on every link (1: the seed's 18-dof model for the four-bar)".into(),
+        Binding::ElementsPerLink,
+    );
+    b.add(
+        "damping.alpha".into(),
+        VariableType::Real,
+        Causality::Parameter,
+        Variability::Tunable,
+        Some(Start::Real(mechanism.damping.alpha)),
+        Some("1/s"),
+        None,
+        "Rayleigh mass-proportional damping coefficient: C = alpha M + beta K".into(),
+        Binding::DampingAlpha,
+    );
+    b.add(
+        "damping.beta".into(),
+        VariableType::Real,
+        Causality::Parameter,
+        Variability::Tunable,
+        Some(Start::Real(mechanism.damping.beta)),
+        Some("s"),
+        None,
+        "Rayleigh stiffness-proportional damping coefficient: C = alpha M + beta K".into(),
+        Binding::DampingBeta,
+    );
+    b.parameter("gravity.x".into(), mechanism.gravity[0], "m/s2", None, "Gravitational acceleration, global X component".into(), Binding::GravityX);
+    b.parameter("gravity.y".into(), mechanism.gravity[1], "m/s2", None, "Gravitational acceleration, global Y component".into(), Binding::GravityY);
+    b.parameter("solver.max_step".into(), DEFAULT_MAX_STEP, "s", None, "Largest integration sub-step; every communication step is cut into equal sub-steps no longer than this".into(), Binding::MaxStep);
+    b.add(
+        "model.geometric_stiffening".into(),
+        VariableType::Boolean,
+        Causality::Parameter,
+        Variability::Fixed,
+        Some(Start::Boolean(false)),
+        None,
+        None,
+        "Add the geometric stiffness of the kineto-static axial forces (off: the seed's model)".into(),
+        Binding::GeometricStiffening,
+    );
+    b.add(
+        "init.steady_state".into(),
+        VariableType::Boolean,
+        Causality::Parameter,
+        Variability::Fixed,
+        Some(Start::Boolean(false)),
+        None,
+        None,
+        "Start in the periodic steady state of the initial crank speed (true) or quasi-statically: kineto-static deflection, no elastic velocity (false)".into(),
+        Binding::SteadyStateInit,
+    );
+    b.add(
+        "mesh.dofs".into(),
+        VariableType::Integer,
+        Causality::Output,
+        Variability::Discrete,
+        None,
+        None,
+        None,
+        "Number of elastic degrees of freedom (generalized coordinates) of the model".into(),
+        Binding::DofCount,
+    );
+    VariableTable {
+        variables: b.variables,
+        bindings: b.bindings,
+    }
+}
+
+fn unit(name: &str, base: BaseUnit, display: &[(&str, f64)]) -> UnitDefinition {
+    UnitDefinition {
+        name: name.into(),
+        base_unit: BaseUnit {
+            factor: if base.factor == 0.0 { 1.0 } else { base.factor },
+            ..base
+        },
+        display_units: display
+            .iter()
+            .map(|&(n, factor)| DisplayUnit {
+                name: n.into(),
+                factor,
+                offset: 0.0,
+            })
+            .collect(),
+    }
+}
+
+/// The unit definitions used by the table.
+pub fn unit_definitions() -> Vec<UnitDefinition> {
+    let b = BaseUnit::default;
+    vec![
+        unit("m", BaseUnit { m: 1, ..b() }, &[("mm", 1000.0)]),
+        unit("rad", BaseUnit { rad: 1, ..b() }, &[("deg", 180.0 / std::f64::consts::PI)]),
+        unit("rad/s", BaseUnit { rad: 1, s: -1, ..b() }, &[("rpm", 30.0 / std::f64::consts::PI)]),
+        unit("rad/s2", BaseUnit { rad: 1, s: -2, ..b() }, &[]),
+        unit("N.m", BaseUnit { kg: 1, m: 2, s: -2, ..b() }, &[]),
+        unit("N", BaseUnit { kg: 1, m: 1, s: -2, ..b() }, &[]),
+        unit("Pa", BaseUnit { kg: 1, m: -1, s: -2, ..b() }, &[("MPa", 1e-6)]),
+        unit("kg/m3", BaseUnit { kg: 1, m: -3, ..b() }, &[]),
+        unit("kg.m2", BaseUnit { kg: 1, m: 2, ..b() }, &[]),
+        unit("1/s", BaseUnit { s: -1, ..b() }, &[]),
+        unit("s", BaseUnit { s: 1, ..b() }, &[]),
+        unit("m/s2", BaseUnit { m: 1, s: -2, ..b() }, &[]),
+        unit("J", BaseUnit { kg: 1, m: 2, s: -2, ..b() }, &[]),
+    ]
+}
+
+/// FNV-1a 64-bit hash.
+pub fn fnv1a(bytes: &[u8], seed: u64) -> u64 {
+    let mut hash = 0xcbf2_9ce4_8422_2325u64 ^ seed;
+    for &b in bytes {
+        hash ^= b as u64;
+        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    hash
+}
+
+/// Model identifier of the angle-driven FMU.
+pub const ANGLE_DRIVEN_IDENTIFIER: &str = "FourBarKED";
+
+/// The full model description of the angle-driven FMU of `mechanism`. The GUID is a hash of
+/// the variant, the mechanism and the variable table, so it changes whenever either does.
+pub fn angle_driven_description(mechanism: &Mechanism, model_identifier: &str) -> (ModelDescription, VariableTable) {
+    let table = angle_driven_table(mechanism);
+    // The identifier is left out: the same library serves an FMU under any name.
+    let mut key = String::from("angle-driven");
+    key.push_str(&mechanism.to_json());
+    for v in &table.variables {
+        key.push_str(&format!("{v:?}"));
+    }
+    let (a, b) = (fnv1a(key.as_bytes(), 0), fnv1a(key.as_bytes(), 0x5bd1_e995));
+    let guid = format!(
+        "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+        a >> 32,
+        (a >> 16) & 0xffff,
+        a & 0xffff,
+        b >> 48,
+        b & 0xffff_ffff_ffff
+    );
+    let description = ModelDescription {
+        model_name: mechanism.name.clone(),
+        model_identifier: model_identifier.to_string(),
+        guid,
+        description: format!(
+            "Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of {}, driven by a prescribed crank angle. {}",
+            mechanism.name, mechanism.description
+        ),
+        generation_tool: format!("ked-fmu {}", env!("CARGO_PKG_VERSION")),
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        unit_definitions: unit_definitions(),
+        variables: table.variables.clone(),
+        default_experiment: DefaultExperiment {
+            start_time: 0.0,
+            stop_time: 1.0,
+            tolerance: 1e-6,
+            step_size: 1e-3,
+        },
+        capabilities: Capabilities {
+            can_handle_variable_communication_step_size: true,
+            can_interpolate_inputs: true,
+            max_output_derivative_order: 0,
+            can_get_and_set_fmu_state: true,
+            can_serialize_fmu_state: true,
+        },
+    };
+    (description, table)
+}

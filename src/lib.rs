@@ -1,0 +1,29 @@
+//! # ked-fmu
+//!
+//! Kineto-elastodynamic (KED) analysis of flexible planar linkages with 3-node isoparametric
+//! Timoshenko beam elements, packaged as FMI 2.0 Co-Simulation FMUs.
+//!
+//! Layers, each using only the ones below it:
+//!
+//! ```text
+//! fmi2 (C ABI, the only unsafe code)  ->  fmu (variables, FMU packaging)  ->  model (simulation)
+//!                                                                               |
+//!                                              +--------------------------------+
+//!                                              v                                v
+//!                                    fem (elements, assembly,          kinematics (rigid-body
+//!                                    solvers, integrators)             motion of the linkage)
+//! ```
+//!
+//! `fem` and `kinematics` do not import each other: the rigid motion of each link passes
+//! between them as plain data ([`motion::LinkMotion`]).
+//!
+//! Units are SI everywhere inside: m, kg, s, rad, N, Pa.
+#![deny(unsafe_code)]
+
+pub mod fem;
+// pub mod fmi2;
+// pub mod fmu;
+pub mod kinematics;
+pub mod mechanism;
+pub mod model;
+pub mod motion;

@@ -1,0 +1,718 @@
+//! Mechanism description: the links, joints, sections, materials, inertias and probes of a
+//! flexible planar linkage, read from JSON (serde) and validated.
+//!
+//! Conventions: global frame OXY; every link is a straight beam between two revolute joints,
+//! its local x runs from its first joint to its second, local y = e_z x local x. The driver
+//! link (the crank) turns about its first joint, which must be a ground pivot; the crank
+//! angle is the angle of its local x from global X, counter-clockwise positive. Section
+//! `height` lies in the plane of motion (bending about e_z), `width` out of it.
+//!
+//! The built-in [`Mechanism::four_bar_benchmark`] is the Nath & Ghosh four-bar of the seed
+//! paper: A at the origin, D on +X, open assembly with the coupler above AD.
+
+use serde::{Deserialize, Serialize};
+
+use crate::kinematics::{JointSpec, LinkSpec, Linkage};
+
+/// JSON of the built-in benchmark mechanism.
+pub const FOUR_BAR_JSON: &str = include_str!("../resources/fourbar.json");
+
+/// Largest number of elements per link accepted (keeps a typo from allocating gigabytes).
+pub const MAX_ELEMENTS_PER_LINK: usize = 512;
+
+/// A description that cannot be used, with the field and the value that is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MechanismError {
+    #[error("mechanism JSON is invalid: {0}")]
+    Json(String),
+    #[error("{field} = {value} is invalid: {reason}")]
+    InvalidValue {
+        field: String,
+        value: f64,
+        reason: &'static str,
+    },
+    #[error("{field} names '{name}', which does not exist")]
+    UnknownName { field: String, name: String },
+    #[error("the name '{name}' is used twice in {field}")]
+    DuplicateName { field: String, name: String },
+    #[error("{field}: {reason}")]
+    Invalid { field: String, reason: String },
+}
+
+/// Linear elastic isotropic material.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    pub name: String,
+    /// Young's modulus E [Pa].
+    pub youngs_modulus: f64,
+    /// Shear modulus G [Pa].
+    pub shear_modulus: f64,
+    /// Density rho [kg/m^3].
+    pub density: f64,
+}
+
+/// Cross-section of a link (unknown fields are not rejected here: serde's `flatten` does not
+/// support it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Section {
+    pub name: String,
+    #[serde(flatten)]
+    pub shape: SectionShape,
+}
+
+/// Geometry of a cross-section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "shape", rename_all = "snake_case")]
+pub enum SectionShape {
+    /// Solid rectangle; shear correction factor 5/6.
+    Rectangle {
+        /// Out-of-plane width b [m].
+        width: f64,
+        /// In-plane height h [m] (the bending depth).
+        height: f64,
+    },
+    /// Any section given by its properties.
+    General {
+        /// Area A [m^2].
+        area: f64,
+        /// Second moment of area about the out-of-plane axis I [m^4].
+        second_moment: f64,
+        /// Distance from the centroid to the outer fibre c [m].
+        outer_fibre: f64,
+        /// Timoshenko shear correction factor k [-].
+        shear_correction: f64,
+    },
+}
+
+/// Section properties derived from a [`SectionShape`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SectionProperties {
+    /// Area A [m^2].
+    pub area: f64,
+    /// Second moment of area I [m^4].
+    pub second_moment: f64,
+    /// Outer-fibre distance c [m].
+    pub outer_fibre: f64,
+    /// Shear correction factor k [-].
+    pub shear_correction: f64,
+}
+
+impl SectionShape {
+    /// Area, second moment, outer-fibre distance and shear correction.
+    pub fn properties(&self) -> SectionProperties {
+        match *self {
+            SectionShape::Rectangle { width, height } => SectionProperties {
+                area: width * height,
+                second_moment: width * height.powi(3) / 12.0,
+                outer_fibre: height / 2.0,
+                shear_correction: 5.0 / 6.0,
+            },
+            SectionShape::General {
+                area,
+                second_moment,
+                outer_fibre,
+                shear_correction,
+            } => SectionProperties {
+                area,
+                second_moment,
+                outer_fibre,
+                shear_correction,
+            },
+        }
+    }
+}
+
+/// A revolute joint: a ground pivot or a moving joint between link ends.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Joint {
+    pub name: String,
+    /// Fixed position of a ground pivot [m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground: Option<[f64; 2]>,
+    /// Approximate position at the reference crank angle [m]: selects the assembly branch.
+    /// Needed for moving joints other than the crank's second joint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub guess: Option<[f64; 2]>,
+}
+
+/// The frame between two ground pivots, named so that its length can be a parameter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroundLink {
+    pub name: String,
+    /// The two ground pivots; changing the length moves the second along the line joining them.
+    pub joints: [String; 2],
+}
+
+/// A straight flexible link between two joints.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Link {
+    pub name: String,
+    /// First and second joint; local x runs from the first to the second.
+    pub joints: [String; 2],
+    /// Length between the joints [m].
+    pub length: f64,
+    pub section: String,
+    pub material: String,
+    /// Number of 3-node beam elements along the link.
+    #[serde(default = "one")]
+    pub elements: usize,
+}
+
+fn one() -> usize {
+    1
+}
+
+/// The driven link.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Driver {
+    /// Name of the crank; it turns about its first joint, a ground pivot.
+    pub link: String,
+    /// Crank angle at which the joints' `guess` positions hold [rad].
+    #[serde(default)]
+    pub reference_angle: f64,
+}
+
+/// A rigid body attached to a link at a joint (a flywheel, a gear, a motor rotor).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Inertia {
+    pub name: String,
+    pub joint: String,
+    /// The link it turns with.
+    pub link: String,
+    /// Moment of inertia about the joint axis J [kg m^2].
+    pub inertia: f64,
+    /// Mass, concentrated at the joint [kg].
+    #[serde(default)]
+    pub mass: f64,
+}
+
+/// A point on a link whose deflection and stresses are output.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Probe {
+    /// Output name prefix, e.g. `rocker.midspan`.
+    pub name: String,
+    pub link: String,
+    /// Position along the link as a fraction of its length, 0 at the first joint [-].
+    pub position: f64,
+}
+
+/// Rayleigh structural damping C = alpha M + beta K.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Damping {
+    /// Mass-proportional coefficient alpha [1/s].
+    pub alpha: f64,
+    /// Stiffness-proportional coefficient beta [s].
+    pub beta: f64,
+}
+
+/// A complete mechanism description.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Mechanism {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub materials: Vec<Material>,
+    pub sections: Vec<Section>,
+    pub joints: Vec<Joint>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_link: Option<GroundLink>,
+    pub links: Vec<Link>,
+    pub driver: Driver,
+    #[serde(default)]
+    pub inertias: Vec<Inertia>,
+    /// Gravitational acceleration [m/s^2].
+    #[serde(default)]
+    pub gravity: [f64; 2],
+    #[serde(default)]
+    pub probes: Vec<Probe>,
+    #[serde(default)]
+    pub damping: Damping,
+}
+
+fn positive(field: impl Into<String>, value: f64) -> Result<(), MechanismError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(MechanismError::InvalidValue {
+            field: field.into(),
+            value,
+            reason: "must be a finite number greater than zero",
+        })
+    }
+}
+
+fn non_negative(field: impl Into<String>, value: f64) -> Result<(), MechanismError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(MechanismError::InvalidValue {
+            field: field.into(),
+            value,
+            reason: "must be a finite number, zero or greater",
+        })
+    }
+}
+
+fn finite(field: impl Into<String>, value: f64) -> Result<(), MechanismError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(MechanismError::InvalidValue {
+            field: field.into(),
+            value,
+            reason: "must be finite",
+        })
+    }
+}
+
+fn unique<'a>(field: &str, names: impl Iterator<Item = &'a str>) -> Result<(), MechanismError> {
+    let mut seen = std::collections::HashSet::new();
+    for name in names {
+        if !seen.insert(name) {
+            return Err(MechanismError::DuplicateName {
+                field: field.to_string(),
+                name: name.to_string(),
+            });
+        }
+    }
+    Ok(())
+}
+
+impl Mechanism {
+    /// Parses and validates a JSON description.
+    pub fn from_json(text: &str) -> Result<Self, MechanismError> {
+        let mechanism: Mechanism =
+            serde_json::from_str(text).map_err(|e| MechanismError::Json(e.to_string()))?;
+        mechanism.validate()?;
+        Ok(mechanism)
+    }
+
+    /// The JSON text of this description (pretty-printed).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a mechanism always serializes")
+    }
+
+    /// The Nath & Ghosh four-bar of the seed paper (one element per link: 18 dofs).
+    pub fn four_bar_benchmark() -> Self {
+        Self::from_json(FOUR_BAR_JSON).expect("the built-in mechanism is valid")
+    }
+
+    /// Index of the named link.
+    pub fn link_index(&self, name: &str) -> Option<usize> {
+        self.links.iter().position(|l| l.name == name)
+    }
+
+    /// Index of the named joint.
+    pub fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    /// The material of link `link`.
+    pub fn link_material(&self, link: usize) -> &Material {
+        let name = &self.links[link].material;
+        self.materials
+            .iter()
+            .find(|m| &m.name == name)
+            .expect("validated")
+    }
+
+    /// The section properties of link `link`.
+    pub fn link_section(&self, link: usize) -> SectionProperties {
+        let name = &self.links[link].section;
+        self.sections
+            .iter()
+            .find(|s| &s.name == name)
+            .expect("validated")
+            .shape
+            .properties()
+    }
+
+    /// Index of the driven link.
+    pub fn driver_index(&self) -> usize {
+        self.link_index(&self.driver.link).expect("validated")
+    }
+
+    /// Joint indices of link `link` (first, second).
+    pub fn link_joints(&self, link: usize) -> [usize; 2] {
+        let j = &self.links[link].joints;
+        [
+            self.joint_index(&j[0]).expect("validated"),
+            self.joint_index(&j[1]).expect("validated"),
+        ]
+    }
+
+    /// Sets every link's number of elements.
+    pub fn set_elements_per_link(&mut self, elements: usize) {
+        for link in &mut self.links {
+            link.elements = elements;
+        }
+    }
+
+    /// Distance between the ground link's pivots [m], if a ground link is named.
+    pub fn ground_length(&self) -> Option<f64> {
+        let g = self.ground_link.as_ref()?;
+        let a = self.joints[self.joint_index(&g.joints[0])?].ground?;
+        let b = self.joints[self.joint_index(&g.joints[1])?].ground?;
+        Some(((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt())
+    }
+
+    /// Moves the ground link's second pivot along the line of the pivots so that their
+    /// distance is `length` [m]; moving-joint guesses are scaled about the first pivot by the
+    /// same ratio so the assembly branch stays the same.
+    pub fn set_ground_length(&mut self, length: f64) -> Result<(), MechanismError> {
+        positive("ground_link.length", length)?;
+        let Some(g) = self.ground_link.clone() else {
+            return Err(MechanismError::Invalid {
+                field: "ground_link".into(),
+                reason: "the mechanism names no ground link".into(),
+            });
+        };
+        let ia = self.joint_index(&g.joints[0]).expect("validated");
+        let ib = self.joint_index(&g.joints[1]).expect("validated");
+        let a = self.joints[ia].ground.expect("validated");
+        let b = self.joints[ib].ground.expect("validated");
+        let old = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        let ratio = length / old;
+        self.joints[ib].ground = Some([a[0] + (b[0] - a[0]) * ratio, a[1] + (b[1] - a[1]) * ratio]);
+        for joint in &mut self.joints {
+            if let Some(guess) = joint.guess.as_mut() {
+                guess[0] = a[0] + (guess[0] - a[0]) * ratio;
+                guess[1] = a[1] + (guess[1] - a[1]) * ratio;
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks every field; the error names the field and the value.
+    pub fn validate(&self) -> Result<(), MechanismError> {
+        unique("materials", self.materials.iter().map(|m| m.name.as_str()))?;
+        unique("sections", self.sections.iter().map(|s| s.name.as_str()))?;
+        unique("joints", self.joints.iter().map(|j| j.name.as_str()))?;
+        unique("links", self.links.iter().map(|l| l.name.as_str()))?;
+        unique("inertias", self.inertias.iter().map(|l| l.name.as_str()))?;
+        unique("probes", self.probes.iter().map(|l| l.name.as_str()))?;
+        for m in &self.materials {
+            positive(
+                format!("materials[{}].youngs_modulus", m.name),
+                m.youngs_modulus,
+            )?;
+            positive(
+                format!("materials[{}].shear_modulus", m.name),
+                m.shear_modulus,
+            )?;
+            positive(format!("materials[{}].density", m.name), m.density)?;
+        }
+        for s in &self.sections {
+            let field = |f: &str| format!("sections[{}].{f}", s.name);
+            match s.shape {
+                SectionShape::Rectangle { width, height } => {
+                    positive(field("width"), width)?;
+                    positive(field("height"), height)?;
+                }
+                SectionShape::General {
+                    area,
+                    second_moment,
+                    outer_fibre,
+                    shear_correction,
+                } => {
+                    positive(field("area"), area)?;
+                    positive(field("second_moment"), second_moment)?;
+                    non_negative(field("outer_fibre"), outer_fibre)?;
+                    positive(field("shear_correction"), shear_correction)?;
+                }
+            }
+        }
+        for j in &self.joints {
+            for (what, p) in [("ground", j.ground), ("guess", j.guess)] {
+                if let Some(p) = p {
+                    finite(format!("joints[{}].{what}[0]", j.name), p[0])?;
+                    finite(format!("joints[{}].{what}[1]", j.name), p[1])?;
+                }
+            }
+        }
+        if self.links.is_empty() {
+            return Err(MechanismError::Invalid {
+                field: "links".into(),
+                reason: "a mechanism needs at least one link".into(),
+            });
+        }
+        let joint_known = |field: String, name: &str| -> Result<(), MechanismError> {
+            if self.joint_index(name).is_some() {
+                Ok(())
+            } else {
+                Err(MechanismError::UnknownName {
+                    field,
+                    name: name.to_string(),
+                })
+            }
+        };
+        for l in &self.links {
+            positive(format!("links[{}].length", l.name), l.length)?;
+            for (k, j) in l.joints.iter().enumerate() {
+                joint_known(format!("links[{}].joints[{k}]", l.name), j)?;
+            }
+            if l.joints[0] == l.joints[1] {
+                return Err(MechanismError::Invalid {
+                    field: format!("links[{}].joints", l.name),
+                    reason: format!("both ends are joint '{}'", l.joints[0]),
+                });
+            }
+            if !self.sections.iter().any(|s| s.name == l.section) {
+                return Err(MechanismError::UnknownName {
+                    field: format!("links[{}].section", l.name),
+                    name: l.section.clone(),
+                });
+            }
+            if !self.materials.iter().any(|m| m.name == l.material) {
+                return Err(MechanismError::UnknownName {
+                    field: format!("links[{}].material", l.name),
+                    name: l.material.clone(),
+                });
+            }
+            if l.elements == 0 || l.elements > MAX_ELEMENTS_PER_LINK {
+                return Err(MechanismError::InvalidValue {
+                    field: format!("links[{}].elements", l.name),
+                    value: l.elements as f64,
+                    reason: "must be between 1 and 512",
+                });
+            }
+        }
+        for j in &self.joints {
+            if !self.links.iter().any(|l| l.joints.contains(&j.name)) {
+                return Err(MechanismError::Invalid {
+                    field: format!("joints[{}]", j.name),
+                    reason: "the joint is not connected to any link".into(),
+                });
+            }
+        }
+        let Some(driver) = self.link_index(&self.driver.link) else {
+            return Err(MechanismError::UnknownName {
+                field: "driver.link".into(),
+                name: self.driver.link.clone(),
+            });
+        };
+        finite("driver.reference_angle", self.driver.reference_angle)?;
+        let pivot = &self.links[driver].joints[0];
+        if self.joints[self.joint_index(pivot).expect("checked")]
+            .ground
+            .is_none()
+        {
+            return Err(MechanismError::Invalid {
+                field: "driver.link".into(),
+                reason: format!(
+                    "the crank '{}' must turn about a ground pivot, but its first joint '{pivot}' is not grounded",
+                    self.driver.link
+                ),
+            });
+        }
+        let driven_end = &self.links[driver].joints[1];
+        for j in &self.joints {
+            if j.ground.is_none() && j.guess.is_none() && &j.name != driven_end {
+                return Err(MechanismError::Invalid {
+                    field: format!("joints[{}]", j.name),
+                    reason: "a moving joint needs a 'guess' position to select the assembly branch"
+                        .into(),
+                });
+            }
+        }
+        if let Some(g) = &self.ground_link {
+            for (k, name) in g.joints.iter().enumerate() {
+                joint_known(format!("ground_link.joints[{k}]"), name)?;
+                let j = &self.joints[self.joint_index(name).expect("checked")];
+                if j.ground.is_none() {
+                    return Err(MechanismError::Invalid {
+                        field: format!("ground_link.joints[{k}]"),
+                        reason: format!("joint '{name}' is not a ground pivot"),
+                    });
+                }
+            }
+            let length = self.ground_length().expect("checked");
+            positive("ground_link.length", length)?;
+        }
+        for i in &self.inertias {
+            joint_known(format!("inertias[{}].joint", i.name), &i.joint)?;
+            let Some(l) = self.link_index(&i.link) else {
+                return Err(MechanismError::UnknownName {
+                    field: format!("inertias[{}].link", i.name),
+                    name: i.link.clone(),
+                });
+            };
+            if !self.links[l].joints.contains(&i.joint) {
+                return Err(MechanismError::Invalid {
+                    field: format!("inertias[{}]", i.name),
+                    reason: format!("link '{}' has no joint '{}'", i.link, i.joint),
+                });
+            }
+            non_negative(format!("inertias[{}].inertia", i.name), i.inertia)?;
+            non_negative(format!("inertias[{}].mass", i.name), i.mass)?;
+        }
+        finite("gravity[0]", self.gravity[0])?;
+        finite("gravity[1]", self.gravity[1])?;
+        for p in &self.probes {
+            if self.link_index(&p.link).is_none() {
+                return Err(MechanismError::UnknownName {
+                    field: format!("probes[{}].link", p.name),
+                    name: p.link.clone(),
+                });
+            }
+            if !(p.position.is_finite() && (0.0..=1.0).contains(&p.position)) {
+                return Err(MechanismError::InvalidValue {
+                    field: format!("probes[{}].position", p.name),
+                    value: p.position,
+                    reason: "must be a fraction of the link length between 0 and 1",
+                });
+            }
+        }
+        non_negative("damping.alpha", self.damping.alpha)?;
+        non_negative("damping.beta", self.damping.beta)?;
+        Ok(())
+    }
+
+    /// The rigid linkage for [`crate::kinematics`].
+    pub fn linkage(&self) -> Linkage {
+        let driver = self.driver_index();
+        Linkage {
+            joints: self
+                .joints
+                .iter()
+                .map(|j| JointSpec {
+                    name: j.name.clone(),
+                    ground: j.ground,
+                    guess: j.guess.or(j.ground).unwrap_or([0.0, 0.0]),
+                })
+                .collect(),
+            links: (0..self.links.len())
+                .map(|i| LinkSpec {
+                    name: self.links[i].name.clone(),
+                    joints: self.link_joints(i),
+                    length: self.links[i].length,
+                })
+                .collect(),
+            driver,
+            reference_crank_angle: self.driver.reference_angle,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn benchmark_json() -> serde_json::Value {
+        serde_json::from_str(FOUR_BAR_JSON).unwrap()
+    }
+
+    fn with(edit: impl FnOnce(&mut serde_json::Value)) -> Result<Mechanism, MechanismError> {
+        let mut v = benchmark_json();
+        edit(&mut v);
+        Mechanism::from_json(&v.to_string())
+    }
+
+    #[test]
+    fn benchmark_has_the_seed_data() {
+        let m = Mechanism::four_bar_benchmark();
+        let lengths: Vec<f64> = m.links.iter().map(|l| l.length).collect();
+        assert_eq!(lengths, vec![0.3048, 0.9144, 0.762]);
+        assert_eq!(m.ground_length(), Some(0.9144));
+        let s = m.link_section(0);
+        assert!((s.area - 0.0254 * 0.0254).abs() < 1e-15);
+        assert!((s.second_moment - 0.0254f64.powi(4) / 12.0).abs() < 1e-20);
+        assert_eq!(m.link_material(2).youngs_modulus, 7.03e10);
+        assert_eq!(m.inertias[0].inertia, 8.065e-2);
+        assert_eq!(m.driver_index(), 0);
+        assert_eq!(m.link_joints(2), [3, 2]);
+    }
+
+    #[test]
+    fn round_trips_through_json() {
+        let m = Mechanism::four_bar_benchmark();
+        assert_eq!(Mechanism::from_json(&m.to_json()).unwrap(), m);
+    }
+
+    #[test]
+    fn rejects_bad_values_naming_field_and_value() {
+        let e = with(|v| v["links"][1]["length"] = (-0.5).into()).unwrap_err();
+        assert_eq!(
+            e,
+            MechanismError::InvalidValue {
+                field: "links[coupler].length".into(),
+                value: -0.5,
+                reason: "must be a finite number greater than zero"
+            }
+        );
+        let e = with(|v| v["sections"][0]["width"] = 0.0.into()).unwrap_err();
+        assert!(e.to_string().contains("sections[square].width = 0"), "{e}");
+        let e = with(|v| v["materials"][0]["density"] = (-1.0).into()).unwrap_err();
+        assert!(e.to_string().contains("density = -1"), "{e}");
+        let e = with(|v| v["links"][0]["elements"] = 0.into()).unwrap_err();
+        assert!(e.to_string().contains("links[crank].elements = 0"), "{e}");
+        let e = with(|v| v["probes"][0]["position"] = 1.5.into()).unwrap_err();
+        assert!(e.to_string().contains("position = 1.5"), "{e}");
+        let e = with(|v| v["damping"]["beta"] = (-1e-4).into()).unwrap_err();
+        assert!(e.to_string().contains("damping.beta"), "{e}");
+    }
+
+    #[test]
+    fn rejects_broken_topology() {
+        let e = with(|v| v["links"][2]["joints"][1] = "X".into()).unwrap_err();
+        assert_eq!(
+            e,
+            MechanismError::UnknownName {
+                field: "links[rocker].joints[1]".into(),
+                name: "X".into()
+            }
+        );
+        // A joint no link uses.
+        let e = with(|v| {
+            v["joints"]
+                .as_array_mut()
+                .unwrap()
+                .push(serde_json::json!({"name": "E", "guess": [0.0, 1.0]}))
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("joints[E]"), "{e}");
+        // Crank about a moving joint.
+        let e = with(|v| v["links"][0]["joints"] = serde_json::json!(["B", "A"])).unwrap_err();
+        assert!(e.to_string().contains("ground pivot"), "{e}");
+        let e = with(|v| v["driver"]["link"] = "nope".into()).unwrap_err();
+        assert!(e.to_string().contains("driver.link"), "{e}");
+        let e = with(|v| v["inertias"][0]["link"] = "coupler".into()).unwrap_err();
+        assert!(e.to_string().contains("has no joint 'D'"), "{e}");
+        let e = with(|v| v["links"][1]["joints"] = serde_json::json!(["B", "B"])).unwrap_err();
+        assert!(e.to_string().contains("both ends"), "{e}");
+        let e = with(|v| v["links"][1]["name"] = "crank".into()).unwrap_err();
+        assert!(matches!(e, MechanismError::DuplicateName { .. }), "{e}");
+        let e = with(|v| v["links"][1]["colour"] = "red".into()).unwrap_err();
+        assert!(matches!(e, MechanismError::Json(_)), "{e}");
+    }
+
+    #[test]
+    fn ground_length_moves_the_second_pivot_and_scales_guesses() {
+        let mut m = Mechanism::four_bar_benchmark();
+        m.set_ground_length(1.2).unwrap();
+        assert_eq!(m.joints[3].ground, Some([1.2, 0.0]));
+        assert!((m.ground_length().unwrap() - 1.2).abs() < 1e-15);
+        let g = m.joints[2].guess.unwrap();
+        assert!((g[0] - 0.70 * 1.2 / 0.9144).abs() < 1e-12);
+        assert!(m.set_ground_length(0.0).is_err());
+    }
+
+    #[test]
+    fn linkage_matches_description() {
+        let m = Mechanism::four_bar_benchmark();
+        let l = m.linkage();
+        assert_eq!(l.links.len(), 3);
+        assert_eq!(l.links[2].joints, [3, 2]);
+        assert_eq!(l.joints[0].ground, Some([0.0, 0.0]));
+        assert_eq!(l.driver, 0);
+    }
+}
