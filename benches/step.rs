@@ -1,1 +1,92 @@
-fn main() {}
+//! Cost of one Newmark step of the KED model (kinematics + configuration update + effective
+//! matrix refactorization + solve), for 1..64 elements per link, and of the periodic steady
+//! state of the 8-element benchmark. Run: `cargo bench --bench step`.
+
+use std::hint::black_box;
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use ked_fmu::mechanism::Mechanism;
+use ked_fmu::model::{ModelOptions, Simulation};
+use ked_fmu::motion::CrankMotion;
+
+const SPEED: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
+const STEPS_PER_REV: usize = 1080;
+
+fn simulation(elements: usize, geometric_stiffening: bool) -> Simulation {
+    let mut mechanism = Mechanism::four_bar_benchmark();
+    mechanism.set_elements_per_link(elements);
+    let mut sim = Simulation::new(
+        mechanism,
+        ModelOptions {
+            geometric_stiffening,
+            ..Default::default()
+        },
+    )
+    .expect("benchmark model");
+    sim.start_quasi_static(CrankMotion {
+        angle: 0.0,
+        speed: SPEED,
+        acceleration: 0.0,
+    })
+    .expect("start");
+    sim
+}
+
+fn newmark_step(c: &mut Criterion) {
+    let h = 2.0 * std::f64::consts::PI / SPEED / STEPS_PER_REV as f64;
+    let mut group = c.benchmark_group("newmark_step");
+    for elements in [1usize, 2, 4, 8, 16, 32, 64] {
+        let mut sim = simulation(elements, false);
+        let dofs = sim.dof_count();
+        group.bench_with_input(BenchmarkId::new("dofs", dofs), &dofs, |b, _| {
+            b.iter(|| {
+                let crank = sim.crank();
+                let next = CrankMotion {
+                    angle: crank.angle + SPEED * h,
+                    speed: SPEED,
+                    acceleration: 0.0,
+                };
+                sim.step(black_box(h), next).expect("step");
+            })
+        });
+    }
+    group.finish();
+    let mut group = c.benchmark_group("newmark_step_geometric_stiffening");
+    for elements in [1usize, 8] {
+        let mut sim = simulation(elements, true);
+        let dofs = sim.dof_count();
+        group.bench_with_input(BenchmarkId::new("dofs", dofs), &dofs, |b, _| {
+            b.iter(|| {
+                let crank = sim.crank();
+                let next = CrankMotion {
+                    angle: crank.angle + SPEED * h,
+                    speed: SPEED,
+                    acceleration: 0.0,
+                };
+                sim.step(black_box(h), next).expect("step");
+            })
+        });
+    }
+    group.finish();
+}
+
+fn steady_state(c: &mut Criterion) {
+    let mut group = c.benchmark_group("periodic_steady_state");
+    group.sample_size(10);
+    for elements in [1usize, 8] {
+        let sim = simulation(elements, false);
+        let dofs = sim.dof_count();
+        group.bench_with_input(BenchmarkId::new("dofs", dofs), &dofs, |b, _| {
+            b.iter(|| {
+                let mut s = sim.clone();
+                s.start_periodic(0.0, SPEED, STEPS_PER_REV)
+                    .expect("steady state");
+                black_box(s.crank_torque())
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, newmark_step, steady_state);
+criterion_main!(benches);

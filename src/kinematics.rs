@@ -57,8 +57,8 @@ pub struct JointSpec {
     pub guess: [f64; 2],
 }
 
-/// A rigid binary link between two joints (indices into `joints`); local x from joints[0] to
-/// joints[1].
+/// A rigid binary link between two joints (indices into `joints`); local x from `joints[0]` to
+/// `joints[1]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinkSpec {
     pub name: String,
@@ -82,44 +82,69 @@ pub struct Linkage {
 /// Why a linkage was rejected or could not be moved.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum KinematicsError {
+    /// `Linkage::driver` is not a link index.
     #[error("the driven link index {index} is out of range: the linkage has {links} links")]
     UnknownDriver { index: usize, links: usize },
+    /// A link length [m] is zero, negative or not finite.
     #[error("link `{link}` has length {length} m; a length must be finite and positive")]
     InvalidLength { link: String, length: f64 },
+    /// A link names a joint index past the end of `joints`.
     #[error("link `{link}` refers to joint {index}, which does not exist")]
     UnknownJoint { link: String, index: usize },
+    /// Both ends of a link are the same joint.
     #[error("link `{link}` joins joint {joint} to itself")]
     RepeatedJoint { link: String, joint: usize },
+    /// Both ends of a link are ground pivots: it belongs to the frame, not the linkage.
     #[error("link `{link}` joins two ground pivots")]
     GroundedLink { link: String },
+    /// The driven link's first joint is not a ground pivot.
     #[error("the driven link `{link}` does not start at a ground pivot")]
     DriverNotGrounded { link: String },
+    /// A ground position or guess [m] is not finite.
     #[error("joint `{joint}` has a non-finite ground position or guess")]
     InvalidPosition { joint: String },
+    /// A moving joint is not an end of any link.
     #[error("moving joint `{joint}` belongs to no link")]
     UnconnectedJoint { joint: String },
+    /// Two joints share a name.
     #[error("more than one joint is named `{name}`")]
     DuplicateJoint { name: String },
+    /// Two links share a name.
     #[error("more than one link is named `{name}`")]
     DuplicateLink { name: String },
+    /// The mobility 2 (moving joints) - (links) is not 1: with one crank driven the loop
+    /// equations (2 for the crank, 1 per other link) would not match the 2 unknowns per moving
+    /// joint. 0 or less: a structure; 2 or more: under-determined.
     #[error("the linkage has mobility {mobility}; a linkage driven by one crank needs mobility 1")]
     WrongMobility { mobility: i64 },
+    /// A reference or restored crank angle [rad] is not finite.
     #[error("crank angle {angle} rad is not finite")]
     InvalidCrankAngle { angle: f64 },
+    /// A crank angle, speed or acceleration passed to `solve` is not finite.
     #[error("crank motion {motion:?} is not finite")]
     InvalidCrankMotion { motion: CrankMotion },
+    /// No configuration closes the loops at `crank_angle` [rad] (from the guesses in
+    /// [`Kinematics::new`], or by continuation in [`Kinematics::solve`]); `residual` is the
+    /// smallest largest loop-closure error relative to its link's length that was reached.
     #[error(
         "the linkage cannot be assembled at crank angle {crank_angle} rad \
          (relative loop-closure residual {residual})"
     )]
     CannotAssemble { crank_angle: f64, residual: f64 },
+    /// A dead or toggle position: the Jacobian's 1-norm condition number `condition` is too
+    /// large (infinite when exactly singular). `crank_angle` [rad] is where the linkage locks:
+    /// the dead point that continuation reached (within 1e-10 rad) when the requested angle
+    /// lies beyond it, or the requested or reference angle when the configuration there is
+    /// singular.
     #[error(
         "the linkage locks at crank angle {crank_angle} rad \
          (Jacobian condition number {condition}): a dead or toggle position"
     )]
     Locked { crank_angle: f64, condition: f64 },
+    /// The slice of link motions given to `solve` does not have one entry per link.
     #[error("motions are wanted for {found} links but the linkage has {expected}")]
     MotionCount { expected: usize, found: usize },
+    /// A configuration has neither 2 values per joint nor that plus 1 per link.
     #[error(
         "a configuration holds {expected} positions or {with_angles} positions and angles, \
          not {found} values"
@@ -129,15 +154,21 @@ pub enum KinematicsError {
         with_angles: usize,
         found: usize,
     },
+    /// A configuration value is not finite.
     #[error("configuration value {index} is not finite")]
     NonFiniteConfiguration { index: usize },
+    /// A configuration places a ground pivot elsewhere than the linkage does.
     #[error("the configuration moves ground pivot `{joint}`")]
     GroundPivotMoved { joint: String },
+    /// A configuration's positions do not close the loops at its crank angle [rad] to the
+    /// tolerance; `residual` is relative to the link lengths.
     #[error(
         "the configuration does not close the loops at crank angle {crank_angle} rad \
          (relative residual {residual})"
     )]
     ConfigurationNotClosed { crank_angle: f64, residual: f64 },
+    /// A configuration's link angle [rad] is not the direction of its joints (up to whole
+    /// turns; the crank's must equal the crank angle).
     #[error("the configuration's angle {angle} rad of link `{link}` disagrees with its joints")]
     ConfigurationAngle { link: String, angle: f64 },
 }
@@ -646,7 +677,7 @@ impl Kinematics {
                 residual,
             })?;
         let condition = work.factor_with_condition(&topo, &q);
-        if !(condition <= SINGULAR_CONDITION) {
+        if condition > SINGULAR_CONDITION {
             return Err(KinematicsError::Locked {
                 crank_angle: theta,
                 condition,
@@ -706,7 +737,11 @@ impl Kinematics {
     /// Velocities and accelerations then follow from J qdot = -g_t and
     /// J qddot = -(Jdot qdot + g_tt). Link angles are continuous across calls.
     ///
-    /// `links[i]` receives link i's motion. On error, the state is left as before the call.
+    /// `links[i]` receives link i's motion: origin at its first joint; angle the direction of
+    /// its second joint from the first, continued without 2 pi jumps; angular velocity
+    /// (d x d') / |d|^2 and acceleration (d x d'') / |d|^2 - 2 (d . d') (d x d') / |d|^4 with
+    /// d the joint difference. The crank's carries the crank motion's angle, speed and
+    /// acceleration exactly. On error, the state is left as before the call.
     /// Errors: [`KinematicsError::Locked`] at a dead point (the crank angle there) or where the
     /// target configuration is singular, [`KinematicsError::CannotAssemble`] where no
     /// configuration was found.
@@ -813,7 +848,7 @@ impl Kinematics {
             }
         }
         let residual = self.topo.residual(&q, crank_angle, &mut self.work.g);
-        if !(residual.excess <= 1.0) {
+        if residual.excess > 1.0 {
             return Err(KinematicsError::ConfigurationNotClosed {
                 crank_angle,
                 residual: residual.relative,
@@ -821,22 +856,28 @@ impl Kinematics {
         }
         let mut angles = vec![0.0; nlinks];
         for (i, angle) in angles.iter_mut().enumerate() {
-            let raw = if i == self.linkage.driver {
+            let driver = i == self.linkage.driver;
+            let raw = if driver {
                 crank_angle
             } else {
                 self.raw_angle(&q, i)
             };
             *angle = match positions.get(expected + i) {
                 Some(&saved) => {
-                    if (unwrap_angle(raw, saved) - saved).abs() > ANGLE_CONSISTENCY {
+                    let offset = if driver {
+                        saved - crank_angle
+                    } else {
+                        unwrap_angle(raw, saved) - saved
+                    };
+                    if offset.abs() > ANGLE_CONSISTENCY {
                         return Err(KinematicsError::ConfigurationAngle {
                             link: self.linkage.links[i].name.clone(),
                             angle: saved,
                         });
                     }
-                    saved
+                    if driver { crank_angle } else { saved }
                 }
-                None if i == self.linkage.driver => crank_angle,
+                None if driver => crank_angle,
                 None => unwrap_angle(raw, self.angles[i]),
             };
         }
@@ -909,8 +950,17 @@ impl Kinematics {
         Err(self.failure(target, residual))
     }
 
-    /// The error for a continuation that cannot get past crank angle `attempted`.
+    /// The error for a continuation that cannot get past crank angle `attempted`; `residual` is
+    /// Newton's last failing relative residual, or NaN when every try converged but was
+    /// rejected (then the residual of the last configuration reached, at `attempted`).
     fn failure(&mut self, attempted: f64, residual: f64) -> KinematicsError {
+        let residual = if residual.is_nan() {
+            self.topo
+                .residual(&self.q, attempted, &mut self.work.g)
+                .relative
+        } else {
+            residual
+        };
         let condition = self.work.factor_with_condition(&self.topo, &self.q);
         if condition >= DEAD_POINT_CONDITION {
             KinematicsError::Locked {
@@ -936,6 +986,11 @@ impl Kinematics {
             self.topo.crank_tangent(self.theta, &mut work.column);
             lu_solve(&work.jac, &work.pivots, &mut work.column);
             self.q.axpy(h, &work.column, 1.0);
+        } else {
+            let (s, c) = next.sin_cos();
+            let b = self.topo.crank_end;
+            self.q[b] = self.topo.pivot[0] + self.topo.crank_length * c;
+            self.q[b + 1] = self.topo.pivot[1] + self.topo.crank_length * s;
         }
         work.q_predicted.copy_from(&self.q);
         if let Err(residual) = work.newton(&self.topo, &mut self.q, next) {
@@ -967,7 +1022,7 @@ impl Kinematics {
     /// Velocities and accelerations of the moving joints at the current configuration.
     fn rates(&mut self, crank: &CrankMotion) -> Result<(), KinematicsError> {
         let condition = self.work.factor_with_condition(&self.topo, &self.q);
-        if !(condition <= SINGULAR_CONDITION) {
+        if condition > SINGULAR_CONDITION {
             return Err(KinematicsError::Locked {
                 crank_angle: crank.angle,
                 condition,
@@ -1065,12 +1120,12 @@ pub fn four_bar_closed_form(
     let b = [a2 * t2.cos(), a2 * t2.sin()];
     let bd = [a1 - b[0], -b[1]];
     let s = bd[0].hypot(bd[1]);
-    if !(s > 0.0) {
+    if s == 0.0 || !s.is_finite() {
         return None;
     }
     let along = (a3 * a3 - a4 * a4 + s * s) / (2.0 * s);
     let h2 = a3 * a3 - along * along;
-    if !(h2 > 0.0) {
+    if h2.is_nan() || h2 <= 0.0 {
         return None;
     }
     let h = if open { h2.sqrt() } else { -h2.sqrt() };
@@ -1359,7 +1414,6 @@ mod tests {
     #[test]
     fn coupler_and_rocker_match_the_closed_form_at_constant_speed() {
         let worst = compare_with_closed_form(|_| (OMEGA, 0.0));
-        eprintln!("constant speed: {worst:?}");
         assert!(worst[0] < 1e-12, "angle {:e} rad", worst[0]);
         assert!(
             worst[1] < 1e-12,
@@ -1377,7 +1431,6 @@ mod tests {
     fn coupler_and_rocker_match_the_closed_form_with_crank_acceleration() {
         // Speed and acceleration vary along the revolution; alpha up to 2000 rad/s^2.
         let worst = compare_with_closed_form(|t| (OMEGA * (1.0 + 0.3 * t.sin()), 2000.0 * t.cos()));
-        eprintln!("accelerating: {worst:?}");
         assert!(worst[0] < 1e-12, "angle {:e} rad", worst[0]);
         assert!(
             worst[1] < 1e-12,
@@ -1449,7 +1502,6 @@ mod tests {
                 worst = worst.max(finite_difference_error(&mut k, 0.2, OMEGA, alpha, t, 1e-5));
             }
         }
-        eprintln!("four-bar finite differences: {worst:e}");
         assert!(worst < 1e-8, "relative error {worst:e}");
     }
 
@@ -1656,6 +1708,10 @@ mod tests {
         let links = solve(&mut k, motion(1.75, 1.0, 0.0));
         assert_eq!(links[2].angle, 1.75);
         assert!(closure_error(k.linkage(), k.joint_positions(), 1.75) < 1e-12);
+        for i in 0..10 {
+            let e = finite_difference_error(&mut k, 1.65, 3.0, 40.0, i as f64 * 0.01, 1e-5);
+            assert!(e < 1e-8, "relative error {e:e}");
+        }
         let mut linkage = nath_ghosh_open();
         linkage.driver = 3;
         assert_eq!(
@@ -1807,7 +1863,6 @@ mod tests {
     /// between +-theta_lim, where coupler and rocker stretch into a line.
     fn triple_rocker() -> (Kinematics, f64) {
         let lengths = [0.7, 0.6, 0.65, 1.0];
-        assert!(0.6 + 1.0 > 0.7 + 0.65);
         let f = closed_form(lengths, &motion(0.0, 0.0, 0.0), true);
         let guess = [0.7 + 0.6 * f.coupler[0].cos(), 0.6 * f.coupler[0].sin()];
         let limit = ((1.0_f64 + 0.49 - 1.25 * 1.25) / (2.0 * 0.7)).acos();
@@ -1890,5 +1945,323 @@ mod tests {
             Err(KinematicsError::InvalidCrankMotion { motion }) if motion.speed.is_nan() && motion.angle == 0.4
         ));
         assert_eq!(k.configuration(), before);
+    }
+
+    #[test]
+    fn an_assembly_exactly_at_a_toggle_position_is_locked() {
+        // Coupler and rocker stretched along AD: C = (1.25, 0) closes both loops exactly.
+        let linkage = four_bar([0.5, 0.75, 0.75, 2.0], [1.25, 0.0], 0.0);
+        assert_eq!(
+            expect_error(linkage),
+            KinematicsError::Locked {
+                crank_angle: 0.0,
+                condition: f64::INFINITY
+            }
+        );
+    }
+
+    /// Drives `k` through `steps` calls of a varying crank motion starting at `from`, and
+    /// returns every call's link motions and joint arrays.
+    fn record(
+        k: &mut Kinematics,
+        from: usize,
+        steps: usize,
+    ) -> Vec<(Vec<LinkMotion>, Vec<[f64; 2]>)> {
+        (from..from + steps)
+            .map(|i| {
+                let t = i as f64 * 1.3e-3;
+                let m = motion(0.1 + OMEGA * t + 900.0 * t * t, OMEGA + 1800.0 * t, 1800.0);
+                let links = solve(k, m);
+                let mut joints = k.joint_positions().to_vec();
+                joints.extend_from_slice(k.joint_velocities());
+                joints.extend_from_slice(k.joint_accelerations());
+                (links, joints)
+            })
+            .collect()
+    }
+
+    fn bits(run: &[(Vec<LinkMotion>, Vec<[f64; 2]>)]) -> Vec<u64> {
+        let mut out = Vec::new();
+        for (links, joints) in run {
+            for l in links {
+                let values = [
+                    l.origin[0],
+                    l.origin[1],
+                    l.origin_velocity[0],
+                    l.origin_velocity[1],
+                    l.origin_acceleration[0],
+                    l.origin_acceleration[1],
+                    l.angle,
+                    l.angular_velocity,
+                    l.angular_acceleration,
+                ];
+                out.extend(values.iter().map(|v| v.to_bits()));
+            }
+            out.extend(joints.iter().flatten().map(|v| v.to_bits()));
+        }
+        out
+    }
+
+    #[test]
+    fn a_restored_configuration_continues_bit_identically() {
+        let mut k = Kinematics::new(nath_ghosh_open()).unwrap();
+        // Over 25 revolutions in, with steps growing from 5 to 90 degrees.
+        record(&mut k, 0, 300);
+        let (theta, saved) = k.configuration();
+        assert_eq!(saved.len(), 2 * 4 + 3);
+        assert!(theta > 25.0 * TAU);
+        let continued = bits(&record(&mut k.clone(), 300, 200));
+        // The same object, after it went on elsewhere.
+        record(&mut k, 300, 77);
+        k.set_configuration(theta, &saved).unwrap();
+        assert_eq!(k.configuration(), (theta, saved.clone()));
+        assert_eq!(bits(&record(&mut k, 300, 200)), continued);
+        // A fresh object.
+        let mut fresh = Kinematics::new(nath_ghosh_open()).unwrap();
+        fresh.set_configuration(theta, &saved).unwrap();
+        assert_eq!(bits(&record(&mut fresh, 300, 200)), continued);
+        // Positions alone: the oscillating coupler and rocker angles are recovered too.
+        let mut fresh = Kinematics::new(nath_ghosh_open()).unwrap();
+        fresh.set_configuration(theta, &saved[..8]).unwrap();
+        assert_eq!(fresh.configuration(), (theta, saved.clone()));
+        assert_eq!(bits(&record(&mut fresh, 300, 200)), continued);
+        // Velocities wait for the next solve.
+        assert!(k.set_configuration(theta, &saved).is_ok());
+        assert!(k.joint_velocities().iter().all(|v| *v == [0.0, 0.0]));
+    }
+
+    #[test]
+    fn invalid_configurations_are_rejected_and_leave_the_state() {
+        let mut k = Kinematics::new(nath_ghosh_open()).unwrap();
+        solve(&mut k, motion(1.0, OMEGA, 0.0));
+        let (theta, saved) = k.configuration();
+        let before = k.configuration();
+        assert_eq!(
+            k.set_configuration(theta, &saved[..7]),
+            Err(KinematicsError::ConfigurationLength {
+                expected: 8,
+                with_angles: 11,
+                found: 7
+            })
+        );
+        let mut bad = saved.clone();
+        bad[5] = f64::NAN;
+        assert_eq!(
+            k.set_configuration(theta, &bad),
+            Err(KinematicsError::NonFiniteConfiguration { index: 5 })
+        );
+        let mut bad = saved.clone();
+        bad[6] += 1e-3;
+        assert_eq!(
+            k.set_configuration(theta, &bad),
+            Err(KinematicsError::GroundPivotMoved { joint: "D".into() })
+        );
+        // Move C by 1 um along the rocker: the rocker's length is off by 1e-6 m.
+        let mut bad = saved.clone();
+        let rocker = k.joint_positions()[2];
+        let dir = [(rocker[0] - NG[3]) / NG[2], rocker[1] / NG[2]];
+        bad[4] += 1e-6 * dir[0];
+        bad[5] += 1e-6 * dir[1];
+        match k.set_configuration(theta, &bad) {
+            Err(KinematicsError::ConfigurationNotClosed {
+                crank_angle,
+                residual,
+            }) => {
+                assert_eq!(crank_angle, theta);
+                assert!((residual - 1e-6 / NG[2]).abs() < 1e-8, "{residual:e}");
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+        // The same positions at another crank angle do not close the crank's loop.
+        assert!(matches!(
+            k.set_configuration(theta + 1e-3, &saved),
+            Err(KinematicsError::ConfigurationNotClosed { .. })
+        ));
+        let mut bad = saved.clone();
+        bad[9] += 0.1;
+        assert_eq!(
+            k.set_configuration(theta, &bad),
+            Err(KinematicsError::ConfigurationAngle {
+                link: "coupler".into(),
+                angle: saved[9] + 0.1
+            })
+        );
+        let mut bad = saved.clone();
+        bad[8] += TAU;
+        assert_eq!(
+            k.set_configuration(theta, &bad),
+            Err(KinematicsError::ConfigurationAngle {
+                link: "crank".into(),
+                angle: saved[8] + TAU
+            })
+        );
+        assert!(matches!(
+            k.set_configuration(f64::NAN, &saved),
+            Err(KinematicsError::InvalidCrankAngle { angle }) if angle.is_nan()
+        ));
+        assert_eq!(k.configuration(), before);
+        // A whole extra turn of the coupler's angle is consistent and kept.
+        let mut turned = saved.clone();
+        turned[9] += TAU;
+        k.set_configuration(theta, &turned).unwrap();
+        let links = solve(&mut k, motion(theta + 0.2, OMEGA, 0.0));
+        let exact = closed_form(NG, &motion(theta + 0.2, OMEGA, 0.0), true);
+        assert!((links[1].angle - TAU - exact.coupler[0]).abs() < 1e-12);
+    }
+
+    /// A six-bar with independently computed joint positions at a crank angle.
+    struct SixBar {
+        linkage: Linkage,
+        /// Joint positions [m] at a crank angle [rad], from the closed-form four-bar and
+        /// circle intersections.
+        reference: fn(f64) -> Vec<[f64; 2]>,
+    }
+
+    /// B and C of the Nath & Ghosh four-bar (open) at crank angle `theta`.
+    fn nath_ghosh_b_c(theta: f64) -> ([f64; 2], [f64; 2]) {
+        let f = closed_form(NG, &motion(theta, 0.0, 0.0), true);
+        let b = [NG[0] * theta.cos(), NG[0] * theta.sin()];
+        let c = [NG[3] + NG[2] * f.rocker[0].cos(), NG[2] * f.rocker[0].sin()];
+        (b, c)
+    }
+
+    /// Stephenson III: the Nath & Ghosh four-bar with a ternary coupler B-C-E (triangle of
+    /// binary links) driving a dyad E-F-G to the ground pivot G. Joints and links are listed
+    /// in a scrambled order and the crank is not the first link. Guesses read off a drawing
+    /// at a crank angle of 0 (to about 1 cm).
+    fn stephenson() -> SixBar {
+        SixBar {
+            linkage: Linkage {
+                joints: vec![
+                    joint("E", None, [0.28, 0.50]),
+                    joint("A", Some([0.0, 0.0]), [0.0, 0.0]),
+                    joint("C", None, [0.82, 0.76]),
+                    joint("G", Some([1.4, 0.9]), [1.4, 0.9]),
+                    joint("B", None, [0.0, 0.0]),
+                    joint("F", None, [0.67, 1.42]),
+                    joint("D", Some([NG[3], 0.0]), [NG[3], 0.0]),
+                ],
+                links: vec![
+                    link("BE", [4, 0], 0.5),
+                    link("coupler", [4, 2], NG[1]),
+                    link("CE", [2, 0], 0.6),
+                    link("crank", [1, 4], NG[0]),
+                    link("rocker", [6, 2], NG[2]),
+                    link("EF", [0, 5], 1.0),
+                    link("GF", [3, 5], 0.9),
+                ],
+                driver: 3,
+                reference_crank_angle: 0.0,
+            },
+            reference: |theta| {
+                let (b, c) = nath_ghosh_b_c(theta);
+                let e = circle_intersection(b, c, 0.5, 0.6, true);
+                let g = [1.4, 0.9];
+                let f = circle_intersection(e, g, 1.0, 0.9, true);
+                vec![e, [0.0, 0.0], c, g, b, f, [NG[3], 0.0]]
+            },
+        }
+    }
+
+    /// Watt II: the Nath & Ghosh four-bar with a ternary rocker D-C-E driving a second
+    /// four-bar D-E-F-G. Guesses read off a drawing at a crank angle of 30 degrees.
+    fn watt() -> SixBar {
+        SixBar {
+            linkage: Linkage {
+                joints: vec![
+                    joint("A", Some([0.0, 0.0]), [0.0, 0.0]),
+                    joint("B", None, [0.0, 0.0]),
+                    joint("C", None, [0.95, 0.77]),
+                    joint("D", Some([NG[3], 0.0]), [NG[3], 0.0]),
+                    joint("E", None, [1.21, 0.41]),
+                    joint("F", None, [1.90, 0.23]),
+                    joint("G", Some([1.6, -0.3]), [1.6, -0.3]),
+                ],
+                links: vec![
+                    link("crank", [0, 1], NG[0]),
+                    link("coupler", [1, 2], NG[1]),
+                    link("rocker", [3, 2], NG[2]),
+                    link("DE", [3, 4], 0.5),
+                    link("CE", [2, 4], 0.45),
+                    link("EF", [4, 5], 0.7),
+                    link("GF", [6, 5], 0.6),
+                ],
+                driver: 0,
+                reference_crank_angle: 30.0 * DEG,
+            },
+            reference: |theta| {
+                let (b, c) = nath_ghosh_b_c(theta);
+                let d = [NG[3], 0.0];
+                let e = circle_intersection(d, c, 0.5, 0.45, false);
+                let g = [1.6, -0.3];
+                let f = circle_intersection(e, g, 0.7, 0.6, true);
+                vec![[0.0, 0.0], b, c, d, e, f, g]
+            },
+        }
+    }
+
+    fn check_six_bar(six: SixBar) {
+        let linkage = six.linkage.clone();
+        let mut k = Kinematics::new(six.linkage).unwrap();
+        let theta0 = linkage.reference_crank_angle;
+        for (p, g) in k.joint_positions().iter().zip(&linkage.joints) {
+            if g.ground.is_none() && g.name != "B" {
+                assert!(
+                    distance(*p, g.guess) < 0.03,
+                    "{} far from its guess",
+                    g.name
+                );
+            }
+        }
+        let compare = |k: &Kinematics, theta: f64| {
+            let exact = (six.reference)(theta);
+            for (j, (p, e)) in k.joint_positions().iter().zip(&exact).enumerate() {
+                assert!(distance(*p, *e) < 1e-11, "joint {j} at {theta} rad");
+            }
+            assert!(closure_error(&linkage, k.joint_positions(), theta) < 1e-12);
+        };
+        compare(&k, theta0);
+        for step in 1..=180 {
+            let theta = theta0 + step as f64 * 2.0 * DEG;
+            solve(&mut k, motion(theta, OMEGA, 0.0));
+            compare(&k, theta);
+        }
+        for step in 1..=24 {
+            let theta = theta0 + TAU + step as f64 * 30.0 * DEG;
+            solve(&mut k, motion(theta, OMEGA, 0.0));
+            compare(&k, theta);
+        }
+        let mut worst = 0.0_f64;
+        for i in 0..24 {
+            let t = i as f64 * 0.1 / 24.0;
+            worst = worst.max(finite_difference_error(
+                &mut k, theta0, OMEGA, 200.0, t, 1e-5,
+            ));
+        }
+        assert!(worst < 1e-8, "relative error {worst:e}");
+        // Each link frame carries its second joint: the frame rates are consistent.
+        let links = solve(&mut k, motion(2.0, OMEGA, 500.0));
+        let (p, v, a) = (
+            k.joint_positions(),
+            k.joint_velocities(),
+            k.joint_accelerations(),
+        );
+        let (vscale, ascale) = (max_norm(v), max_norm(a));
+        for (l, m) in linkage.links.iter().zip(&links) {
+            let j = l.joints[1];
+            assert!(distance(m.point_position(l.length), p[j]) < 1e-12);
+            assert!(distance(m.point_velocity(l.length), v[j]) < 1e-12 * vscale);
+            assert!(distance(m.point_acceleration(l.length), a[j]) < 1e-12 * ascale);
+        }
+    }
+
+    #[test]
+    fn a_stephenson_six_bar_follows_its_independent_solution_and_differences() {
+        check_six_bar(stephenson());
+    }
+
+    #[test]
+    fn a_watt_six_bar_follows_its_independent_solution_and_differences() {
+        check_six_bar(watt());
     }
 }

@@ -21,8 +21,8 @@
 #![deny(unsafe_code)]
 
 pub mod fem;
-// pub mod fmi2;
-// pub mod fmu;
+pub mod fmi2;
+pub mod fmu;
 pub mod kinematics;
 pub mod mechanism;
 pub mod model;

@@ -9,6 +9,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand, ValueEnum};
 
 use ked_fmu::fem::integrator::IntegratorKind;
+use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::{Damping, Mechanism};
 use ked_fmu::model::{ModelOptions, Simulation};
 
@@ -114,6 +115,30 @@ enum Command {
     },
     /// Print the built-in mechanism description (a template for --mechanism).
     Mechanism,
+    /// Package an FMI 2.0 Co-Simulation FMU of the mechanism.
+    Export {
+        /// Mechanism description (JSON); default: the built-in Nath & Ghosh four-bar.
+        #[arg(long, value_name = "FILE")]
+        mechanism: Option<PathBuf>,
+        /// Which FMU: driven by the crank angle (inputs angle, speed, acceleration; output
+        /// torque).
+        #[arg(long, value_enum, default_value = "angle")]
+        drive: DriveArg,
+        /// Model identifier (also the binary's name); default: FourBarKED.
+        #[arg(long)]
+        model_identifier: Option<String>,
+        /// The FMU's shared library; default: libked_fmu.so beside this executable.
+        #[arg(long, value_name = "FILE")]
+        library: Option<PathBuf>,
+        /// Output .fmu file.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+#[derive(Copy, Clone, ValueEnum)]
+enum DriveArg {
+    Angle,
 }
 
 fn load(args: &ModelArgs) -> Result<Mechanism, String> {
@@ -152,6 +177,36 @@ fn rpm_to_rad_s(rpm: f64) -> f64 {
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
+        Command::Export {
+            mechanism,
+            drive,
+            model_identifier,
+            library,
+            output,
+        } => {
+            let mechanism = load(&ModelArgs {
+                mechanism,
+                elements_per_link: None,
+                geometric_stiffening: false,
+            })?;
+            let drive = match drive {
+                DriveArg::Angle => Drive::Angle,
+            };
+            let library = library
+                .or_else(export::default_library_path)
+                .ok_or("cannot find libked_fmu.so beside ked: build with `cargo build --release` or pass --library")?;
+            let identifier =
+                model_identifier.unwrap_or_else(|| drive.model_identifier().to_string());
+            let md = export::export_fmu(&mechanism, drive, &identifier, &library, &output)
+                .map_err(|e| e.to_string())?;
+            eprintln!(
+                "wrote {} (model identifier {}, GUID {}, {} variables)",
+                output.display(),
+                md.model_identifier,
+                md.guid,
+                md.variables.len()
+            );
+        }
         Command::Mechanism => {
             println!("{}", Mechanism::four_bar_benchmark().to_json());
         }

@@ -589,6 +589,16 @@ impl ElasticLinkage {
         }
     }
 
+    /// `out = K(theta)` on the free dofs without the geometric stiffness (`out` on this
+    /// model's pattern, e.g. a clone of [`ElasticLinkage::mass`]).
+    pub fn assemble_elastic_stiffness(&self, out: &mut SkylineMatrix) {
+        let values = out.values_mut();
+        values.iter_mut().for_each(|v| *v = 0.0);
+        for el in &self.elements {
+            scatter(values, &el.slots, &self.link_stiffness[el.link], 1.0);
+        }
+    }
+
     /// `y = K(theta) x` on the free dofs.
     pub fn stiffness_times(&self, x: &[f64], y: &mut [f64]) {
         y.iter_mut().for_each(|v| *v = 0.0);

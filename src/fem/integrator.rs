@@ -153,6 +153,13 @@ impl Integrator {
         Ok(())
     }
 
+    /// Sets `state.balance` = F - C v - K x from the state's displacement and velocity at the
+    /// model's current configuration under `load` (free dofs).
+    pub fn update_balance(&mut self, model: &ElasticLinkage, load: &[f64], state: &mut ElasticState) {
+        self.balance(model, load, &state.displacement, &state.velocity);
+        state.balance.copy_from_slice(&self.rhs);
+    }
+
     /// rhs = F - C v - K x = F - alpha M v - K (x + beta v).
     fn balance(&mut self, model: &ElasticLinkage, load: &[f64], x: &[f64], v: &[f64]) {
         let d = model.damping();

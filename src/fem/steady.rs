@@ -11,8 +11,8 @@
 //! 1/diag K) so that the Krylov norms weigh them alike.
 //!
 //! The eigenvalues of Phi are the Floquet multipliers: the system is parametrically stable
-//! when all have modulus below 1. [`floquet_multipliers`] estimates the largest ones with
-//! Arnoldi's method on Phi.
+//! when all have modulus below 1. [`floquet_multipliers`] finds the largest ones with
+//! Arnoldi's method on Phi, grown until their Ritz residuals are small.
 
 use nalgebra::{Complex, DMatrix};
 
@@ -23,7 +23,8 @@ use crate::motion::LinkMotion;
 /// Options of the shooting solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PeriodicOptions {
-    /// Relative residual ||z - Phi z - g|| / ||g|| at which to stop.
+    /// Relative residual ||z - Phi z - g|| / ||g|| at which to stop (round-off limits what
+    /// can be reached to about 1e-10 on the larger meshes).
     pub tolerance: f64,
     /// Maximum number of monodromy products (marches).
     pub max_marches: usize,
@@ -32,7 +33,7 @@ pub struct PeriodicOptions {
 impl Default for PeriodicOptions {
     fn default() -> Self {
         PeriodicOptions {
-            tolerance: 1e-10,
+            tolerance: 1e-8,
             max_marches: 400,
         }
     }
@@ -317,9 +318,26 @@ fn gmres(
     }
 }
 
-/// The `count` largest-modulus Floquet multipliers of the period map (Arnoldi with
-/// `count` + 20 vectors, at most the state dimension; exact when that is reached), sorted by
-/// decreasing modulus.
+/// Relative Ritz residual ||Phi q - mu q|| / |mu_1| (q of unit norm, mu_1 the largest Ritz
+/// value) below which [`floquet_multipliers`] accepts its estimates.
+pub const FLOQUET_TOLERANCE: f64 = 1e-10;
+
+/// Most Arnoldi vectors [`floquet_multipliers`] builds (when the state has more dimensions)
+/// unless `count` asks for more.
+pub const FLOQUET_MAX_KRYLOV: usize = 400;
+
+/// The `count` largest-modulus Floquet multipliers of the period map, sorted by decreasing
+/// modulus (fewer only when the state has fewer dimensions).
+///
+/// Arnoldi's method on Phi, from a fixed pseudo-random start vector, grows the Krylov space
+/// until every wanted Ritz pair has a relative residual below [`FLOQUET_TOLERANCE`] or the
+/// space becomes invariant (then its Ritz values are eigenvalues of Phi, and the multipliers
+/// it does not hold are zero to round-off: with Newmark, the state's acceleration follows
+/// from (x, v) after one step, so Phi has at most 2n nonzero multipliers and the space closes
+/// after at most 2n + 1 vectors). The residual test matters: an undamped system has all its
+/// multipliers on or near the unit circle, where Ritz values of a short Arnoldi run lie well
+/// off the true ones. Errors with [`FemError::Eigen`] when the estimates have not converged
+/// with [`FLOQUET_MAX_KRYLOV`] vectors (or `3 count + 60`, if larger).
 pub fn floquet_multipliers(
     model: &mut ElasticLinkage,
     integrator: &mut Integrator,
@@ -327,9 +345,16 @@ pub fn floquet_multipliers(
     h: f64,
     count: usize,
 ) -> Result<Vec<Complex<f64>>, FemError> {
+    if motions.is_empty() {
+        return Err(FemError::Eigen("no motions given for the period".into()));
+    }
     let mut map = period_map(model, integrator, motions, h)?;
     let dim = map.dim();
-    let m = (count + 20).min(dim);
+    let wanted = count.min(dim);
+    if wanted == 0 {
+        return Ok(Vec::new());
+    }
+    let limit = dim.min(FLOQUET_MAX_KRYLOV.max(3 * count + 60));
     // Deterministic pseudo-random start vector.
     let mut seed = 0x9E37_79B9_7F4A_7C15u64;
     let mut v: Vec<f64> = (0..dim)
@@ -343,31 +368,101 @@ pub fn floquet_multipliers(
     let s = norm(&v);
     v.iter_mut().for_each(|x| *x /= s);
     let mut basis = vec![v];
-    let mut hess = DMatrix::<f64>::zeros(m + 1, m);
+    // Column k of the Hessenberg matrix holds rows 0..=k + 1.
+    let mut columns: Vec<Vec<f64>> = Vec::new();
     let mut w = vec![0.0; dim];
-    let mut size = m;
-    for k in 0..m {
-        map.apply(&basis[k].clone(), &mut w, false)?;
+    let mut next_check = (wanted + 20).min(limit);
+    loop {
+        let k = columns.len();
+        map.apply(&basis[k], &mut w, false)?;
+        let image_norm = norm(&w);
+        let mut column = vec![0.0; k + 2];
         for _ in 0..2 {
             for (j, b) in basis.iter().enumerate() {
                 let d: f64 = w.iter().zip(b).map(|(a, c)| a * c).sum();
-                hess[(j, k)] += d;
+                column[j] += d;
                 for (wi, bi) in w.iter_mut().zip(b) {
                     *wi -= d * bi;
                 }
             }
         }
-        let nw = norm(&w);
-        hess[(k + 1, k)] = nw;
-        if nw < 1e-14 {
-            size = k + 1;
-            break;
+        let next_norm = norm(&w);
+        column[k + 1] = next_norm;
+        columns.push(column);
+        let size = k + 1;
+        // The Krylov space is invariant (to round-off) when Phi v_k lies in it.
+        let invariant = next_norm <= 1e-13 * image_norm || size == dim;
+        if invariant || size >= next_check {
+            let mut square = DMatrix::<f64>::zeros(size, size);
+            for (j, c) in columns.iter().enumerate() {
+                for (i, &value) in c.iter().enumerate().take(size) {
+                    square[(i, j)] = value;
+                }
+            }
+            let mut values: Vec<Complex<f64>> =
+                square.complex_eigenvalues().iter().copied().collect();
+            values.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
+            if invariant {
+                values.resize(wanted.max(values.len()), Complex::new(0.0, 0.0));
+                values.truncate(wanted);
+                return Ok(values);
+            }
+            let largest = values[0].norm();
+            let converged = values.len() >= wanted
+                && values[..wanted].iter().all(|&mu| {
+                    next_norm * ritz_vector_last(&square, mu)
+                        <= FLOQUET_TOLERANCE * largest.max(f64::MIN_POSITIVE)
+                });
+            if converged {
+                values.truncate(wanted);
+                return Ok(values);
+            }
+            if size >= limit {
+                return Err(FemError::Eigen(format!(
+                    "the Floquet multipliers did not converge with {size} Arnoldi vectors"
+                )));
+            }
+            next_check = (size + (size / 5).max(5)).min(limit);
         }
-        basis.push(w.iter().map(|x| x / nw).collect());
+        basis.push(w.iter().map(|x| x / next_norm).collect());
     }
-    let square = hess.view((0, 0), (size, size)).into_owned();
-    let mut values: Vec<Complex<f64>> = square.complex_eigenvalues().iter().copied().collect();
-    values.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
-    values.truncate(count);
-    Ok(values)
+}
+
+/// |last component| of the unit eigenvector of the Hessenberg matrix `h` for its eigenvalue
+/// `mu`, by two steps of inverse iteration (the Ritz residual is this times h[k+1, k]).
+fn ritz_vector_last(h: &DMatrix<f64>, mu: Complex<f64>) -> f64 {
+    let n = h.nrows();
+    let mut shift = mu;
+    for attempt in 0..3 {
+        let a = DMatrix::<Complex<f64>>::from_fn(n, n, |i, j| {
+            let value = Complex::new(h[(i, j)], 0.0);
+            if i == j { value - shift } else { value }
+        });
+        let lu = a.lu();
+        let mut y = nalgebra::DVector::<Complex<f64>>::from_element(n, Complex::new(1.0, 0.0));
+        let mut ok = true;
+        for _ in 0..2 {
+            match lu.solve(&y) {
+                Some(next) => {
+                    let s = next.norm();
+                    if !(s.is_finite() && s > 0.0) {
+                        ok = false;
+                        break;
+                    }
+                    y = next / Complex::new(s, 0.0);
+                }
+                None => {
+                    ok = false;
+                    break;
+                }
+            }
+        }
+        if ok {
+            return y[n - 1].norm();
+        }
+        // An exactly singular shift: move it off by a few units of round-off.
+        shift =
+            mu * Complex::new(1.0 + 1e-14 * (attempt + 1) as f64, 0.0) + Complex::new(1e-300, 0.0);
+    }
+    1.0
 }

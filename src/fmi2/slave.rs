@@ -193,13 +193,19 @@ pub trait Slave: Send {
     ) -> Result<(), SlaveError>;
 
     /// `fmi2GetRealOutputDerivatives`.
-    fn get_real_output_derivative(&self, value_reference: u32, order: i32)
-    -> Result<f64, SlaveError>;
+    fn get_real_output_derivative(
+        &self,
+        value_reference: u32,
+        order: i32,
+    ) -> Result<f64, SlaveError>;
 
     /// `fmi2EnterInitializationMode` / `fmi2SetupExperiment` data: the start time [s] and the
     /// stop time if defined [s].
-    fn setup_experiment(&mut self, start_time: f64, stop_time: Option<f64>)
-    -> Result<(), SlaveError>;
+    fn setup_experiment(
+        &mut self,
+        start_time: f64,
+        stop_time: Option<f64>,
+    ) -> Result<(), SlaveError>;
 
     /// `fmi2ExitInitializationMode`: the parameters are now fixed; build the model and its
     /// initial state. Messages worth logging (e.g. what the initial state is) are returned.

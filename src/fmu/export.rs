@@ -29,7 +29,11 @@ pub enum ExportError {
 }
 
 /// The model description of a variant of `mechanism`.
-pub fn description(mechanism: &Mechanism, drive: Drive, model_identifier: &str) -> ModelDescription {
+pub fn description(
+    mechanism: &Mechanism,
+    drive: Drive,
+    model_identifier: &str,
+) -> ModelDescription {
     match drive {
         Drive::Angle => variables::angle_driven_description(mechanism, model_identifier).0,
     }
@@ -76,11 +80,11 @@ pub fn export_fmu(
         .compression_method(zip::CompressionMethod::Deflated)
         .unix_permissions(0o644);
     let entries: Vec<(String, Vec<u8>)> = vec![
-        ("modelDescription.xml".into(), model_description_xml(&md).into_bytes()),
         (
-            format!("binaries/linux64/{model_identifier}.so"),
-            binary,
+            "modelDescription.xml".into(),
+            model_description_xml(&md).into_bytes(),
         ),
+        (format!("binaries/linux64/{model_identifier}.so"), binary),
         (
             format!("resources/{MECHANISM_FILE}"),
             mechanism.to_json().into_bytes(),
@@ -89,7 +93,10 @@ pub fn export_fmu(
             "documentation/index.html".into(),
             documentation(mechanism, &md).into_bytes(),
         ),
-        ("documentation/benchmark_stress.png".into(), BENCHMARK_PLOT.to_vec()),
+        (
+            "documentation/benchmark_stress.png".into(),
+            BENCHMARK_PLOT.to_vec(),
+        ),
     ];
     for (name, bytes) in entries {
         let opts = if name.ends_with(".so") {
@@ -139,7 +146,12 @@ fn documentation(mechanism: &Mechanism, md: &ModelDescription) -> String {
     let links: Vec<String> = mechanism
         .links
         .iter()
-        .map(|l| format!("{} ({} to {}, {} m)", l.name, l.joints[0], l.joints[1], l.length))
+        .map(|l| {
+            format!(
+                "{} ({} to {}, {} m)",
+                l.name, l.joints[0], l.joints[1], l.length
+            )
+        })
         .collect();
     format!(
         r#"<!DOCTYPE html>

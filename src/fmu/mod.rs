@@ -42,8 +42,7 @@ pub fn read_resources(resources: &Path) -> Result<Mechanism, SlaveError> {
             path.display()
         ))
     })?;
-    Mechanism::from_json(&text)
-        .map_err(|e| SlaveError::error(format!("{}: {e}", path.display())))
+    Mechanism::from_json(&text).map_err(|e| SlaveError::error(format!("{}: {e}", path.display())))
 }
 
 /// The [`crate::fmi2::slave::SlaveFactory`] of this library: builds the variant whose GUID

@@ -207,7 +207,12 @@ impl Slave for AngleDrivenSlave {
             Binding::StrainEnergy => out(&|s| s.strain_energy()),
             Binding::DriverWork => out(&|s| s.energy().driver_work),
             Binding::DampingWork => out(&|s| s.energy().damping_work),
-            _ => return Err(SlaveError::error(format!("{} is not a Real", self.name(vr)))),
+            _ => {
+                return Err(SlaveError::error(format!(
+                    "{} is not a Real",
+                    self.name(vr)
+                )));
+            }
         })
     }
 
@@ -243,7 +248,9 @@ impl Slave for AngleDrivenSlave {
             Binding::ShearModulus(i) => {
                 self.mechanism.materials[i].shear_modulus = self.positive(vr, value)?
             }
-            Binding::Density(i) => self.mechanism.materials[i].density = self.positive(vr, value)?,
+            Binding::Density(i) => {
+                self.mechanism.materials[i].density = self.positive(vr, value)?
+            }
             Binding::SectionWidth(i) => {
                 let v = self.positive(vr, value)?;
                 *self.rectangle(i).0 = v;
@@ -291,7 +298,10 @@ impl Slave for AngleDrivenSlave {
         match self.binding(vr)? {
             Binding::ElementsPerLink => Ok(self.mechanism.links[0].elements as i32),
             Binding::DofCount => Ok(self.simulation().map_or(0, |s| s.dof_count() as i32)),
-            _ => Err(SlaveError::error(format!("{} is not an Integer", self.name(vr)))),
+            _ => Err(SlaveError::error(format!(
+                "{} is not an Integer",
+                self.name(vr)
+            ))),
         }
     }
 
@@ -318,7 +328,10 @@ impl Slave for AngleDrivenSlave {
         match self.binding(vr)? {
             Binding::GeometricStiffening => Ok(self.settings.geometric_stiffening),
             Binding::SteadyStateInit => Ok(self.settings.steady_state),
-            _ => Err(SlaveError::error(format!("{} is not a Boolean", self.name(vr)))),
+            _ => Err(SlaveError::error(format!(
+                "{} is not a Boolean",
+                self.name(vr)
+            ))),
         }
     }
 
@@ -337,14 +350,25 @@ impl Slave for AngleDrivenSlave {
     }
 
     fn get_string(&self, vr: u32) -> Result<String, SlaveError> {
-        Err(SlaveError::error(format!("{} is not a String", self.name(vr))))
+        Err(SlaveError::error(format!(
+            "{} is not a String",
+            self.name(vr)
+        )))
     }
 
     fn set_string(&mut self, vr: u32, _value: &str) -> Result<(), SlaveError> {
-        Err(SlaveError::error(format!("{} is not a String", self.name(vr))))
+        Err(SlaveError::error(format!(
+            "{} is not a String",
+            self.name(vr)
+        )))
     }
 
-    fn set_real_input_derivative(&mut self, vr: u32, order: i32, value: f64) -> Result<(), SlaveError> {
+    fn set_real_input_derivative(
+        &mut self,
+        vr: u32,
+        order: i32,
+        value: f64,
+    ) -> Result<(), SlaveError> {
         if !value.is_finite() {
             return Err(SlaveError::error(format!(
                 "derivative of order {order} of {} = {value} is invalid: must be finite",
@@ -366,7 +390,10 @@ impl Slave for AngleDrivenSlave {
                     self.name(vr)
                 )))
             }
-            _ => Err(SlaveError::error(format!("{} is not a Real input", self.name(vr)))),
+            _ => Err(SlaveError::error(format!(
+                "{} is not a Real input",
+                self.name(vr)
+            ))),
         }
     }
 
@@ -377,7 +404,11 @@ impl Slave for AngleDrivenSlave {
         )))
     }
 
-    fn setup_experiment(&mut self, _start_time: f64, _stop_time: Option<f64>) -> Result<(), SlaveError> {
+    fn setup_experiment(
+        &mut self,
+        _start_time: f64,
+        _stop_time: Option<f64>,
+    ) -> Result<(), SlaveError> {
         Ok(())
     }
 

@@ -137,7 +137,14 @@ impl Builder {
         );
     }
 
-    fn output(&mut self, name: String, unit: &str, display: Option<&str>, description: String, binding: Binding) {
+    fn output(
+        &mut self,
+        name: String,
+        unit: &str,
+        display: Option<&str>,
+        description: String,
+        binding: Binding,
+    ) {
         self.add(
             name,
             VariableType::Real,
@@ -294,7 +301,10 @@ pub fn angle_driven_table(mechanism: &Mechanism) -> VariableTable {
             length,
             "m",
             Some("mm"),
-            format!("Distance between the ground pivots {} and {}", g.joints[0], g.joints[1]),
+            format!(
+                "Distance between the ground pivots {} and {}",
+                g.joints[0], g.joints[1]
+            ),
             Binding::GroundLength,
         );
     }
@@ -305,9 +315,30 @@ pub fn angle_driven_table(mechanism: &Mechanism) -> VariableTable {
         } else {
             format!("material.{}", m.name)
         };
-        b.parameter(format!("{prefix}.E"), m.youngs_modulus, "Pa", Some("MPa"), format!("Young's modulus of {}", m.name), Binding::YoungsModulus(i));
-        b.parameter(format!("{prefix}.G"), m.shear_modulus, "Pa", Some("MPa"), format!("Shear modulus of {}", m.name), Binding::ShearModulus(i));
-        b.parameter(format!("{prefix}.rho"), m.density, "kg/m3", None, format!("Density of {}", m.name), Binding::Density(i));
+        b.parameter(
+            format!("{prefix}.E"),
+            m.youngs_modulus,
+            "Pa",
+            Some("MPa"),
+            format!("Young's modulus of {}", m.name),
+            Binding::YoungsModulus(i),
+        );
+        b.parameter(
+            format!("{prefix}.G"),
+            m.shear_modulus,
+            "Pa",
+            Some("MPa"),
+            format!("Shear modulus of {}", m.name),
+            Binding::ShearModulus(i),
+        );
+        b.parameter(
+            format!("{prefix}.rho"),
+            m.density,
+            "kg/m3",
+            None,
+            format!("Density of {}", m.name),
+            Binding::Density(i),
+        );
     }
     let single = mechanism.sections.len() == 1;
     for (i, s) in mechanism.sections.iter().enumerate() {
@@ -317,8 +348,25 @@ pub fn angle_driven_table(mechanism: &Mechanism) -> VariableTable {
             } else {
                 format!("section.{}", s.name)
             };
-            b.parameter(format!("{prefix}.width"), width, "m", Some("mm"), format!("Out-of-plane width of the rectangular section {}", s.name), Binding::SectionWidth(i));
-            b.parameter(format!("{prefix}.height"), height, "m", Some("mm"), format!("In-plane height (bending depth) of the rectangular section {}", s.name), Binding::SectionHeight(i));
+            b.parameter(
+                format!("{prefix}.width"),
+                width,
+                "m",
+                Some("mm"),
+                format!("Out-of-plane width of the rectangular section {}", s.name),
+                Binding::SectionWidth(i),
+            );
+            b.parameter(
+                format!("{prefix}.height"),
+                height,
+                "m",
+                Some("mm"),
+                format!(
+                    "In-plane height (bending depth) of the rectangular section {}",
+                    s.name
+                ),
+                Binding::SectionHeight(i),
+            );
         }
     }
     for (i, inertia) in mechanism.inertias.iter().enumerate() {
@@ -327,7 +375,10 @@ pub fn angle_driven_table(mechanism: &Mechanism) -> VariableTable {
             inertia.inertia,
             "kg.m2",
             None,
-            format!("Moment of inertia of {} turning with link {} at joint {}", inertia.name, inertia.link, inertia.joint),
+            format!(
+                "Moment of inertia of {} turning with link {} at joint {}",
+                inertia.name, inertia.link, inertia.joint
+            ),
             Binding::Inertia(i),
         );
     }
@@ -364,8 +415,22 @@ pub fn angle_driven_table(mechanism: &Mechanism) -> VariableTable {
         "Rayleigh stiffness-proportional damping coefficient: C = alpha M + beta K".into(),
         Binding::DampingBeta,
     );
-    b.parameter("gravity.x".into(), mechanism.gravity[0], "m/s2", None, "Gravitational acceleration, global X component".into(), Binding::GravityX);
-    b.parameter("gravity.y".into(), mechanism.gravity[1], "m/s2", None, "Gravitational acceleration, global Y component".into(), Binding::GravityY);
+    b.parameter(
+        "gravity.x".into(),
+        mechanism.gravity[0],
+        "m/s2",
+        None,
+        "Gravitational acceleration, global X component".into(),
+        Binding::GravityX,
+    );
+    b.parameter(
+        "gravity.y".into(),
+        mechanism.gravity[1],
+        "m/s2",
+        None,
+        "Gravitational acceleration, global Y component".into(),
+        Binding::GravityY,
+    );
     b.parameter("solver.max_step".into(), DEFAULT_MAX_STEP, "s", None, "Largest integration sub-step; every communication step is cut into equal sub-steps no longer than this".into(), Binding::MaxStep);
     b.add(
         "model.geometric_stiffening".into(),
@@ -375,7 +440,8 @@ pub fn angle_driven_table(mechanism: &Mechanism) -> VariableTable {
         Some(Start::Boolean(false)),
         None,
         None,
-        "Add the geometric stiffness of the kineto-static axial forces (off: the seed's model)".into(),
+        "Add the geometric stiffness of the kineto-static axial forces (off: the seed's model)"
+            .into(),
         Binding::GeometricStiffening,
     );
     b.add(
@@ -429,18 +495,82 @@ pub fn unit_definitions() -> Vec<UnitDefinition> {
     let b = BaseUnit::default;
     vec![
         unit("m", BaseUnit { m: 1, ..b() }, &[("mm", 1000.0)]),
-        unit("rad", BaseUnit { rad: 1, ..b() }, &[("deg", 180.0 / std::f64::consts::PI)]),
-        unit("rad/s", BaseUnit { rad: 1, s: -1, ..b() }, &[("rpm", 30.0 / std::f64::consts::PI)]),
-        unit("rad/s2", BaseUnit { rad: 1, s: -2, ..b() }, &[]),
-        unit("N.m", BaseUnit { kg: 1, m: 2, s: -2, ..b() }, &[]),
-        unit("N", BaseUnit { kg: 1, m: 1, s: -2, ..b() }, &[]),
-        unit("Pa", BaseUnit { kg: 1, m: -1, s: -2, ..b() }, &[("MPa", 1e-6)]),
-        unit("kg/m3", BaseUnit { kg: 1, m: -3, ..b() }, &[]),
+        unit(
+            "rad",
+            BaseUnit { rad: 1, ..b() },
+            &[("deg", 180.0 / std::f64::consts::PI)],
+        ),
+        unit(
+            "rad/s",
+            BaseUnit {
+                rad: 1,
+                s: -1,
+                ..b()
+            },
+            &[("rpm", 30.0 / std::f64::consts::PI)],
+        ),
+        unit(
+            "rad/s2",
+            BaseUnit {
+                rad: 1,
+                s: -2,
+                ..b()
+            },
+            &[],
+        ),
+        unit(
+            "N.m",
+            BaseUnit {
+                kg: 1,
+                m: 2,
+                s: -2,
+                ..b()
+            },
+            &[],
+        ),
+        unit(
+            "N",
+            BaseUnit {
+                kg: 1,
+                m: 1,
+                s: -2,
+                ..b()
+            },
+            &[],
+        ),
+        unit(
+            "Pa",
+            BaseUnit {
+                kg: 1,
+                m: -1,
+                s: -2,
+                ..b()
+            },
+            &[("MPa", 1e-6)],
+        ),
+        unit(
+            "kg/m3",
+            BaseUnit {
+                kg: 1,
+                m: -3,
+                ..b()
+            },
+            &[],
+        ),
         unit("kg.m2", BaseUnit { kg: 1, m: 2, ..b() }, &[]),
         unit("1/s", BaseUnit { s: -1, ..b() }, &[]),
         unit("s", BaseUnit { s: 1, ..b() }, &[]),
         unit("m/s2", BaseUnit { m: 1, s: -2, ..b() }, &[]),
-        unit("J", BaseUnit { kg: 1, m: 2, s: -2, ..b() }, &[]),
+        unit(
+            "J",
+            BaseUnit {
+                kg: 1,
+                m: 2,
+                s: -2,
+                ..b()
+            },
+            &[],
+        ),
     ]
 }
 
@@ -459,7 +589,10 @@ pub const ANGLE_DRIVEN_IDENTIFIER: &str = "FourBarKED";
 
 /// The full model description of the angle-driven FMU of `mechanism`. The GUID is a hash of
 /// the variant, the mechanism and the variable table, so it changes whenever either does.
-pub fn angle_driven_description(mechanism: &Mechanism, model_identifier: &str) -> (ModelDescription, VariableTable) {
+pub fn angle_driven_description(
+    mechanism: &Mechanism,
+    model_identifier: &str,
+) -> (ModelDescription, VariableTable) {
     let table = angle_driven_table(mechanism);
     // The identifier is left out: the same library serves an FMU under any name.
     let mut key = String::from("angle-driven");

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Runs every test: Rust unit and integration tests (release profile for speed), then builds
+# the FMU and runs the Python tests that drive it through fmpy. Fails on the first failure,
+# and when pytest collects no test.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+echo "== Rust tests (cargo test --release)" >&2
+cargo test --release --locked --all-targets
+echo "== building the FMU" >&2
+cargo build --release --locked
+mkdir -p out
+target/release/ked export -o out/FourBarKED.fmu
+python=$(scripts/setup-venv.sh | tail -n 1)
+echo "== Python tests (pytest tests/python)" >&2
+set +e
+KED_FMU="$root/out/FourBarKED.fmu" KED_BIN="$root/target/release/ked" \
+  "$python" -m pytest -q tests/python
+status=$?
+set -e
+if [ "$status" -eq 5 ]; then
+  echo "pytest collected no test: failing" >&2
+  exit 1
+fi
+exit "$status"

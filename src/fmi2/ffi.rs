@@ -1,0 +1,1038 @@
+//! The exported FMI 2.0 C functions: the only unsafe code of the crate.
+//!
+//! Each function turns the C arguments into safe Rust (null checks, slices, C strings), then
+//! calls one [`Instance`] method inside `catch_unwind`, so a panic becomes `fmi2Fatal` with a
+//! logged message and never unwinds into the host. The instance is a `Box<Instance>` whose
+//! pointer is the `fmi2Component`; `fmi2FreeInstance` takes the box back and drops it. There
+//! is no global state.
+//!
+//! Contract with the importer, as in the standard: a component is NULL or a pointer returned
+//! by `fmi2Instantiate` and not yet freed, used by one thread at a time; arrays have the length
+//! passed with them; strings are NUL-terminated; FMU states are NULL or pointers returned by
+//! this FMU's `fmi2GetFMUstate` / `fmi2DeSerializeFMUstate` and not yet freed. A NULL
+//! component makes a function return `fmi2Error` (or do nothing, for `fmi2FreeInstance`),
+//! since there is no instance to log through.
+#![allow(unsafe_code, non_snake_case)]
+
+use std::ffi::{CStr, CString, c_char};
+use std::mem::size_of;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::ptr::null_mut;
+
+use super::instance::{FmuState, Function, Instance, LogCategory, LogSink, panic_message};
+use super::types::{
+    TYPES_PLATFORM, VERSION, fmi2Boolean, fmi2Byte, fmi2CallbackFunctions, fmi2CallbackLogger,
+    fmi2Component, fmi2ComponentEnvironment, fmi2FMUstate, fmi2False, fmi2Integer, fmi2Real,
+    fmi2Status, fmi2StatusKind, fmi2String, fmi2Type, fmi2ValueReference,
+};
+
+use fmi2Status::{fmi2Error, fmi2Fatal};
+
+/// The importer's logger callback with its component environment and the instance name.
+#[derive(Clone)]
+struct CallbackLogger {
+    logger: Option<fmi2CallbackLogger>,
+    environment: fmi2ComponentEnvironment,
+    instance_name: CString,
+}
+
+impl LogSink for CallbackLogger {
+    fn log(&self, status: fmi2Status, category: LogCategory, message: &str) {
+        let Some(logger) = self.logger else {
+            return;
+        };
+        let message = if message.contains('\0') {
+            message.replace('\0', "\u{FFFD}")
+        } else {
+            message.to_owned()
+        };
+        let message = CString::new(message).unwrap_or_default();
+        // SAFETY: `logger` is the importer's callback with the FMI 2.0 logger signature. The
+        // message is passed as the argument of a constant "%s" format, never as the format,
+        // so a '%' in it is not interpreted; all strings are NUL-terminated and live across
+        // the call.
+        unsafe {
+            logger(
+                self.environment,
+                self.instance_name.as_ptr(),
+                status,
+                category.c_name().as_ptr(),
+                c"%s".as_ptr(),
+                message.as_ptr(),
+            );
+        }
+    }
+}
+
+/// The instance behind a component, or `None` for NULL.
+///
+/// # Safety
+/// `c` is NULL or a live component from `fmi2Instantiate`, not used concurrently.
+unsafe fn instance<'a>(c: fmi2Component) -> Option<&'a mut Instance> {
+    // SAFETY: by the contract above, a non-null `c` points to a live `Instance` that nobody
+    // else accesses during this call.
+    unsafe { c.cast::<Instance>().as_mut() }
+}
+
+/// A C string argument, or `None` for NULL.
+///
+/// # Safety
+/// `s` is NULL or a NUL-terminated string that outlives `'a`.
+unsafe fn c_str<'a>(s: fmi2String) -> Option<&'a CStr> {
+    if s.is_null() {
+        None
+    } else {
+        // SAFETY: non-null and NUL-terminated by the contract above.
+        Some(unsafe { CStr::from_ptr(s) })
+    }
+}
+
+/// Checks an array argument: NULL is fine only for length 0, and the length must describe
+/// an allocation that can exist. The error is the message to log.
+fn check_array<T>(pointer: *const T, length: usize, name: &str) -> Result<(), String> {
+    if length == 0 {
+        Ok(())
+    } else if pointer.is_null() {
+        Err(format!("Invalid argument {name} = NULL."))
+    } else if length > isize::MAX as usize / size_of::<T>().max(1) {
+        Err(format!(
+            "Invalid argument: {length} elements of {name} cannot exist."
+        ))
+    } else {
+        Ok(())
+    }
+}
+
+/// An input array (after [`check_array`]).
+///
+/// # Safety
+/// Unless `length` is 0, `pointer` points to `length` initialised elements that outlive `'a`
+/// and are not written during it.
+unsafe fn input<'a, T>(pointer: *const T, length: usize) -> &'a [T] {
+    if length == 0 {
+        &[]
+    } else {
+        // SAFETY: non-null (checked), valid for `length` elements by the contract above.
+        unsafe { std::slice::from_raw_parts(pointer, length) }
+    }
+}
+
+/// An output array (after [`check_array`]).
+///
+/// # Safety
+/// Unless `length` is 0, `pointer` points to `length` writable elements that outlive `'a`
+/// and are not accessed otherwise during it.
+unsafe fn output<'a, T>(pointer: *mut T, length: usize) -> &'a mut [T] {
+    if length == 0 {
+        &mut []
+    } else {
+        // SAFETY: non-null (checked), valid and exclusive for `length` elements by the
+        // contract above.
+        unsafe { std::slice::from_raw_parts_mut(pointer, length) }
+    }
+}
+
+/// Runs one instance method; a panic becomes `fmi2Fatal` with a logged message.
+fn guarded(
+    instance: &mut Instance,
+    function: Function,
+    body: impl FnOnce(&mut Instance) -> fmi2Status,
+) -> fmi2Status {
+    match catch_unwind(AssertUnwindSafe(|| body(&mut *instance))) {
+        Ok(status) => status,
+        Err(payload) => catch_unwind(AssertUnwindSafe(|| {
+            instance.panicked(function, payload.as_ref())
+        }))
+        .unwrap_or(fmi2Fatal),
+    }
+}
+
+/// Takes ownership of an FMU state pointer held by the importer (NULL: none).
+///
+/// # Safety
+/// `state` is NULL or a live FMU state of this FMU; the caller hands ownership back with
+/// [`release_state`].
+unsafe fn take_state(state: fmi2FMUstate) -> Option<Box<FmuState>> {
+    if state.is_null() {
+        None
+    } else {
+        // SAFETY: a non-null FMU state was made by `Box::into_raw` in `release_state`.
+        Some(unsafe { Box::from_raw(state.cast::<FmuState>()) })
+    }
+}
+
+fn release_state(state: Option<Box<FmuState>>) -> fmi2FMUstate {
+    state.map_or(null_mut(), |state| Box::into_raw(state).cast())
+}
+
+/// Runs `body` (guarded) with the FMU state stored at `*slot` owned, and stores the result
+/// back. A non-null `*slot` without this FMU's tag is refused and left alone.
+///
+/// # Safety
+/// `slot` is non-null and points to the importer's `fmi2FMUstate` variable, which holds NULL
+/// or a live FMU state of this FMU.
+unsafe fn with_state_slot(
+    instance: &mut Instance,
+    function: Function,
+    slot: *mut fmi2FMUstate,
+    body: impl FnOnce(&mut Instance, &mut Option<Box<FmuState>>) -> fmi2Status,
+) -> fmi2Status {
+    // SAFETY: `slot` is valid for reads by the contract above.
+    let current = unsafe { *slot };
+    // SAFETY: NULL or a live `FmuState` by the contract above; the tag is a best-effort check
+    // against states of other FMUs.
+    if let Some(state) = unsafe { current.cast::<FmuState>().as_ref() } {
+        if !state.has_valid_tag() {
+            return instance.invalid_argument(
+                function,
+                "*FMUstate does not point to an FMU state of this FMU.",
+            );
+        }
+    }
+    // SAFETY: `current` is NULL or a live state of this FMU, owned here until released.
+    let mut state = unsafe { take_state(current) };
+    let status = guarded(instance, function, |i| body(i, &mut state));
+    // SAFETY: `slot` is valid for writes by the contract above.
+    unsafe { *slot = release_state(state) };
+    status
+}
+
+/// A borrowed FMU state, or an error logged on the instance.
+///
+/// # Safety
+/// `state` is NULL or a live FMU state of this FMU.
+unsafe fn borrow_state<'a>(
+    instance: &mut Instance,
+    function: Function,
+    state: fmi2FMUstate,
+) -> Result<&'a FmuState, fmi2Status> {
+    // SAFETY: NULL or a live `FmuState` by the contract above.
+    match unsafe { state.cast::<FmuState>().as_ref() } {
+        Some(state) => Ok(state),
+        None => Err(instance.invalid_argument(function, "Invalid argument FMUstate = NULL.")),
+    }
+}
+
+// -------------------------------------------------------------------------------------------
+// Inquire platform and version, logging.
+
+#[unsafe(no_mangle)]
+pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+    TYPES_PLATFORM.as_ptr()
+}
+
+#[unsafe(no_mangle)]
+pub extern "C" fn fmi2GetVersion() -> *const c_char {
+    VERSION.as_ptr()
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetDebugLogging(
+    c: fmi2Component,
+    loggingOn: fmi2Boolean,
+    nCategories: usize,
+    categories: *const fmi2String,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::SetDebugLogging;
+    if let Err(message) = check_array(categories, nCategories, "categories") {
+        return instance.invalid_argument(function, &message);
+    }
+    // SAFETY: `categories` holds `nCategories` strings, each NULL or NUL-terminated.
+    let categories: Vec<Option<&CStr>> = unsafe { input(categories, nCategories) }
+        .iter()
+        // SAFETY: each element is NULL or a NUL-terminated string living across the call.
+        .map(|&category| unsafe { c_str(category) })
+        .collect();
+    guarded(instance, function, |i| {
+        i.set_debug_logging(loggingOn != fmi2False, &categories)
+    })
+}
+
+// -------------------------------------------------------------------------------------------
+// Creation and destruction.
+
+/// # Safety
+/// See the module documentation; `functions` is NULL or points to the importer's callbacks.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2Instantiate(
+    instanceName: fmi2String,
+    fmuType: fmi2Type,
+    fmuGUID: fmi2String,
+    fmuResourceLocation: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    visible: fmi2Boolean,
+    loggingOn: fmi2Boolean,
+) -> fmi2Component {
+    let _ = visible;
+    // SAFETY: `functions` is NULL or points to a valid `fmi2CallbackFunctions`.
+    let Some(functions) = (unsafe { functions.as_ref() }).copied() else {
+        return null_mut();
+    };
+    // SAFETY: the string arguments are NULL or NUL-terminated and live across the call.
+    let (name, guid, location) = unsafe {
+        (
+            c_str(instanceName),
+            c_str(fmuGUID),
+            c_str(fmuResourceLocation),
+        )
+    };
+    let logger = CallbackLogger {
+        logger: functions.logger,
+        environment: functions.componentEnvironment,
+        instance_name: name.map(CStr::to_owned).unwrap_or_default(),
+    };
+    let fallback = logger.clone();
+    let created = catch_unwind(AssertUnwindSafe(|| {
+        Instance::instantiate(
+            name,
+            fmuType,
+            guid,
+            location,
+            loggingOn != fmi2False,
+            Box::new(logger),
+            crate::fmu::create_slave,
+        )
+    }));
+    match created {
+        Ok(Some(instance)) => Box::into_raw(Box::new(instance)).cast(),
+        Ok(None) => null_mut(),
+        Err(payload) => {
+            let message = format!(
+                "fmi2Instantiate: internal error (panic): {}",
+                panic_message(payload.as_ref())
+            );
+            let _ = catch_unwind(AssertUnwindSafe(|| {
+                fallback.log(fmi2Fatal, LogCategory::StatusError, &message)
+            }));
+            null_mut()
+        }
+    }
+}
+
+/// # Safety
+/// See the module documentation; `c` is not used after this call.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+    if c.is_null() {
+        return;
+    }
+    // SAFETY: a non-null component is the pointer of a `Box<Instance>` from fmi2Instantiate,
+    // freed here exactly once.
+    let instance = unsafe { Box::from_raw(c.cast::<Instance>()) };
+    let _ = catch_unwind(AssertUnwindSafe(move || instance.free()));
+}
+
+// -------------------------------------------------------------------------------------------
+// Initialization, termination, reset.
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetupExperiment(
+    c: fmi2Component,
+    toleranceDefined: fmi2Boolean,
+    tolerance: fmi2Real,
+    startTime: fmi2Real,
+    stopTimeDefined: fmi2Boolean,
+    stopTime: fmi2Real,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let tolerance = (toleranceDefined != fmi2False).then_some(tolerance);
+    let stop_time = (stopTimeDefined != fmi2False).then_some(stopTime);
+    guarded(instance, Function::SetupExperiment, |i| {
+        i.setup_experiment(tolerance, startTime, stop_time)
+    })
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    guarded(instance, Function::EnterInitializationMode, |i| {
+        i.enter_initialization_mode()
+    })
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    guarded(instance, Function::ExitInitializationMode, |i| {
+        i.exit_initialization_mode()
+    })
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    guarded(instance, Function::Terminate, |i| i.terminate())
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    guarded(instance, Function::Reset, |i| i.reset())
+}
+
+// -------------------------------------------------------------------------------------------
+// Getting and setting variable values.
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetReal(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::GetReal;
+    if let Err(message) =
+        check_array(vr, nvr, "vr[]").and_then(|()| check_array(value, nvr, "value[]"))
+    {
+        return instance.invalid_argument(function, &message);
+    }
+    // SAFETY: both arrays have `nvr` elements (checked non-null when nvr > 0).
+    let (vr, value) = unsafe { (input(vr, nvr), output(value, nvr)) };
+    guarded(instance, function, |i| i.get_real(vr, value))
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::GetInteger;
+    if let Err(message) =
+        check_array(vr, nvr, "vr[]").and_then(|()| check_array(value, nvr, "value[]"))
+    {
+        return instance.invalid_argument(function, &message);
+    }
+    // SAFETY: both arrays have `nvr` elements (checked non-null when nvr > 0).
+    let (vr, value) = unsafe { (input(vr, nvr), output(value, nvr)) };
+    guarded(instance, function, |i| i.get_integer(vr, value))
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::GetBoolean;
+    if let Err(message) =
+        check_array(vr, nvr, "vr[]").and_then(|()| check_array(value, nvr, "value[]"))
+    {
+        return instance.invalid_argument(function, &message);
+    }
+    // SAFETY: both arrays have `nvr` elements (checked non-null when nvr > 0).
+    let (vr, value) = unsafe { (input(vr, nvr), output(value, nvr)) };
+    guarded(instance, function, |i| i.get_boolean(vr, value))
+}
+
+/// The strings written to `value` stay valid until the next `fmi2GetString` on this
+/// instance (or its reset, restore or free).
+///
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2String,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::GetString;
+    if let Err(message) =
+        check_array(vr, nvr, "vr[]").and_then(|()| check_array(value, nvr, "value[]"))
+    {
+        return instance.invalid_argument(function, &message);
+    }
+    // SAFETY: both arrays have `nvr` elements (checked non-null when nvr > 0).
+    let (vr, value) = unsafe { (input(vr, nvr), output(value, nvr)) };
+    guarded(instance, function, |i| i.get_string(vr, value))
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetReal(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Real,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::SetReal;
+    if let Err(message) =
+        check_array(vr, nvr, "vr[]").and_then(|()| check_array(value, nvr, "value[]"))
+    {
+        return instance.invalid_argument(function, &message);
+    }
+    // SAFETY: both arrays have `nvr` elements (checked non-null when nvr > 0).
+    let (vr, value) = unsafe { (input(vr, nvr), input(value, nvr)) };
+    guarded(instance, function, |i| i.set_real(vr, value))
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Integer,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::SetInteger;
+    if let Err(message) =
+        check_array(vr, nvr, "vr[]").and_then(|()| check_array(value, nvr, "value[]"))
+    {
+        return instance.invalid_argument(function, &message);
+    }
+    // SAFETY: both arrays have `nvr` elements (checked non-null when nvr > 0).
+    let (vr, value) = unsafe { (input(vr, nvr), input(value, nvr)) };
+    guarded(instance, function, |i| i.set_integer(vr, value))
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Boolean,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::SetBoolean;
+    if let Err(message) =
+        check_array(vr, nvr, "vr[]").and_then(|()| check_array(value, nvr, "value[]"))
+    {
+        return instance.invalid_argument(function, &message);
+    }
+    // SAFETY: both arrays have `nvr` elements (checked non-null when nvr > 0).
+    let (vr, value) = unsafe { (input(vr, nvr), input(value, nvr)) };
+    guarded(instance, function, |i| i.set_boolean(vr, value))
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2String,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::SetString;
+    if let Err(message) =
+        check_array(vr, nvr, "vr[]").and_then(|()| check_array(value, nvr, "value[]"))
+    {
+        return instance.invalid_argument(function, &message);
+    }
+    // SAFETY: both arrays have `nvr` elements (checked non-null when nvr > 0).
+    let (vr, value) = unsafe { (input(vr, nvr), input(value, nvr)) };
+    let values: Vec<Option<&CStr>> = value
+        .iter()
+        // SAFETY: each string is NULL or NUL-terminated and lives across the call.
+        .map(|&text| unsafe { c_str(text) })
+        .collect();
+    guarded(instance, function, |i| i.set_string(vr, &values))
+}
+
+// -------------------------------------------------------------------------------------------
+// FMU state.
+
+/// # Safety
+/// See the module documentation; `FMUstate` points to the importer's `fmi2FMUstate`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetFMUstate(
+    c: fmi2Component,
+    FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::GetFMUstate;
+    if FMUstate.is_null() {
+        return instance.invalid_argument(function, "Invalid argument FMUstate = NULL.");
+    }
+    // SAFETY: `FMUstate` is non-null and holds NULL or a state of this FMU.
+    unsafe {
+        with_state_slot(instance, function, FMUstate, |i, state| {
+            i.get_fmu_state(state)
+        })
+    }
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::SetFMUstate;
+    // SAFETY: `FMUstate` is NULL or a live state of this FMU.
+    let state = match unsafe { borrow_state(instance, function, FMUstate) } {
+        Ok(state) => state,
+        Err(status) => return status,
+    };
+    guarded(instance, function, |i| i.set_fmu_state(state))
+}
+
+/// A NULL `FMUstate`, or one pointing to NULL, is accepted and does nothing.
+///
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2FreeFMUstate(
+    c: fmi2Component,
+    FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::FreeFMUstate;
+    if FMUstate.is_null() {
+        return guarded(instance, function, |i| i.free_fmu_state(&mut None));
+    }
+    // SAFETY: `FMUstate` is non-null and holds NULL or a state of this FMU.
+    unsafe {
+        with_state_slot(instance, function, FMUstate, |i, state| {
+            i.free_fmu_state(state)
+        })
+    }
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+    c: fmi2Component,
+    FMUstate: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::SerializedFMUstateSize;
+    // SAFETY: `FMUstate` is NULL or a live state of this FMU.
+    let state = match unsafe { borrow_state(instance, function, FMUstate) } {
+        Ok(state) => state,
+        Err(status) => return status,
+    };
+    // SAFETY: `size` is NULL or points to the importer's writable size_t.
+    let Some(size) = (unsafe { size.as_mut() }) else {
+        return instance.invalid_argument(function, "Invalid argument size = NULL.");
+    };
+    guarded(instance, function, |i| {
+        i.serialized_fmu_state_size(state, size)
+    })
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SerializeFMUstate(
+    c: fmi2Component,
+    FMUstate: fmi2FMUstate,
+    serializedState: *mut fmi2Byte,
+    size: usize,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::SerializeFMUstate;
+    // SAFETY: `FMUstate` is NULL or a live state of this FMU.
+    let state = match unsafe { borrow_state(instance, function, FMUstate) } {
+        Ok(state) => state,
+        Err(status) => return status,
+    };
+    let bytes = serializedState.cast::<u8>();
+    if let Err(message) = check_array(bytes, size, "serializedState") {
+        return instance.invalid_argument(function, &message);
+    }
+    // SAFETY: `serializedState` has `size` writable bytes (checked non-null when size > 0).
+    let buffer = unsafe { output(bytes, size) };
+    guarded(instance, function, |i| i.serialize_fmu_state(state, buffer))
+}
+
+/// # Safety
+/// See the module documentation; `FMUstate` points to the importer's `fmi2FMUstate`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+    c: fmi2Component,
+    serializedState: *const fmi2Byte,
+    size: usize,
+    FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::DeSerializeFMUstate;
+    let bytes = serializedState.cast::<u8>();
+    if let Err(message) = check_array(bytes, size, "serializedState") {
+        return instance.invalid_argument(function, &message);
+    }
+    if FMUstate.is_null() {
+        return instance.invalid_argument(function, "Invalid argument FMUstate = NULL.");
+    }
+    // SAFETY: `serializedState` has `size` readable bytes (checked non-null when size > 0).
+    let bytes = unsafe { input(bytes, size) };
+    // SAFETY: `FMUstate` is non-null and holds NULL or a state of this FMU.
+    unsafe {
+        with_state_slot(instance, function, FMUstate, |i, state| {
+            i.deserialize_fmu_state(bytes, state)
+        })
+    }
+}
+
+// -------------------------------------------------------------------------------------------
+// Derivatives.
+
+/// Not provided: always `fmi2Error` with a logged reason (after the call-sequence check).
+///
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+    c: fmi2Component,
+    vUnknown_ref: *const fmi2ValueReference,
+    nUnknown: usize,
+    vKnown_ref: *const fmi2ValueReference,
+    nKnown: usize,
+    dvKnown: *const fmi2Real,
+    dvUnknown: *mut fmi2Real,
+) -> fmi2Status {
+    let _ = (
+        vUnknown_ref,
+        nUnknown,
+        vKnown_ref,
+        nKnown,
+        dvKnown,
+        dvUnknown,
+    );
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    guarded(instance, Function::GetDirectionalDerivative, |i| {
+        i.get_directional_derivative()
+    })
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    order: *const fmi2Integer,
+    value: *const fmi2Real,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::SetRealInputDerivatives;
+    if let Err(message) = check_array(vr, nvr, "vr[]")
+        .and_then(|()| check_array(order, nvr, "order[]"))
+        .and_then(|()| check_array(value, nvr, "value[]"))
+    {
+        return instance.invalid_argument(function, &message);
+    }
+    // SAFETY: the three arrays have `nvr` elements (checked non-null when nvr > 0).
+    let (vr, order, value) = unsafe { (input(vr, nvr), input(order, nvr), input(value, nvr)) };
+    guarded(instance, function, |i| {
+        i.set_real_input_derivatives(vr, order, value)
+    })
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    order: *const fmi2Integer,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::GetRealOutputDerivatives;
+    if let Err(message) = check_array(vr, nvr, "vr[]")
+        .and_then(|()| check_array(order, nvr, "order[]"))
+        .and_then(|()| check_array(value, nvr, "value[]"))
+    {
+        return instance.invalid_argument(function, &message);
+    }
+    // SAFETY: the three arrays have `nvr` elements (checked non-null when nvr > 0).
+    let (vr, order, value) = unsafe { (input(vr, nvr), input(order, nvr), output(value, nvr)) };
+    guarded(instance, function, |i| {
+        i.get_real_output_derivatives(vr, order, value)
+    })
+}
+
+// -------------------------------------------------------------------------------------------
+// Stepping and status.
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2DoStep(
+    c: fmi2Component,
+    currentCommunicationPoint: fmi2Real,
+    communicationStepSize: fmi2Real,
+    noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    guarded(instance, Function::DoStep, |i| {
+        i.do_step(
+            currentCommunicationPoint,
+            communicationStepSize,
+            noSetFMUStatePriorToCurrentPoint != fmi2False,
+        )
+    })
+}
+
+/// Always `fmi2Error`: `fmi2DoStep` is synchronous, so there is never a step to cancel.
+///
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    guarded(instance, Function::CancelStep, |i| i.cancel_step())
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Status,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::GetStatus;
+    // SAFETY: `value` is NULL or points to the importer's writable fmi2Status.
+    let Some(value) = (unsafe { value.as_mut() }) else {
+        return instance.invalid_argument(function, "Invalid argument value = NULL.");
+    };
+    guarded(instance, function, |i| i.get_status(s, value))
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetRealStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::GetRealStatus;
+    // SAFETY: `value` is NULL or points to the importer's writable fmi2Real.
+    let Some(value) = (unsafe { value.as_mut() }) else {
+        return instance.invalid_argument(function, "Invalid argument value = NULL.");
+    };
+    guarded(instance, function, |i| i.get_real_status(s, value))
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetIntegerStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::GetIntegerStatus;
+    // SAFETY: `value` is NULL or points to the importer's writable fmi2Integer.
+    let Some(value) = (unsafe { value.as_mut() }) else {
+        return instance.invalid_argument(function, "Invalid argument value = NULL.");
+    };
+    guarded(instance, function, |i| i.get_integer_status(s, value))
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetBooleanStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::GetBooleanStatus;
+    // SAFETY: `value` is NULL or points to the importer's writable fmi2Boolean.
+    let Some(value) = (unsafe { value.as_mut() }) else {
+        return instance.invalid_argument(function, "Invalid argument value = NULL.");
+    };
+    guarded(instance, function, |i| i.get_boolean_status(s, value))
+}
+
+/// # Safety
+/// See the module documentation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetStringStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2String,
+) -> fmi2Status {
+    // SAFETY: `c` is NULL or a live component.
+    let Some(instance) = (unsafe { instance(c) }) else {
+        return fmi2Error;
+    };
+    let function = Function::GetStringStatus;
+    // SAFETY: `value` is NULL or points to the importer's writable fmi2String.
+    let Some(value) = (unsafe { value.as_mut() }) else {
+        return instance.invalid_argument(function, "Invalid argument value = NULL.");
+    };
+    guarded(instance, function, |i| i.get_string_status(s, value))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn platform_and_version() {
+        // SAFETY: both return pointers to static NUL-terminated strings.
+        unsafe {
+            assert_eq!(CStr::from_ptr(fmi2GetTypesPlatform()), c"default");
+            assert_eq!(CStr::from_ptr(fmi2GetVersion()), c"2.0");
+        }
+    }
+
+    #[test]
+    fn null_component_is_an_error_and_free_is_a_no_op() {
+        // SAFETY: NULL components and arguments are part of the contract.
+        unsafe {
+            fmi2FreeInstance(null_mut());
+            assert_eq!(fmi2DoStep(null_mut(), 0.0, 0.1, 0), fmi2Error);
+            assert_eq!(
+                fmi2GetReal(null_mut(), std::ptr::null(), 0, null_mut()),
+                fmi2Error
+            );
+            assert_eq!(fmi2FreeFMUstate(null_mut(), null_mut()), fmi2Error);
+            assert!(
+                fmi2Instantiate(
+                    c"x".as_ptr(),
+                    fmi2Type::fmi2CoSimulation,
+                    c"guid".as_ptr(),
+                    std::ptr::null(),
+                    std::ptr::null(),
+                    0,
+                    0
+                )
+                .is_null()
+            );
+        }
+    }
+
+    #[test]
+    fn array_checks() {
+        assert!(check_array::<f64>(std::ptr::null(), 0, "v").is_ok());
+        assert_eq!(
+            check_array::<f64>(std::ptr::null(), 1, "value[]"),
+            Err("Invalid argument value[] = NULL.".to_owned())
+        );
+        let x = 0.0f64;
+        assert!(check_array(&x as *const f64, usize::MAX / 4, "v").is_err());
+    }
+}
