@@ -27,3 +27,4 @@ pub mod kinematics;
 pub mod mechanism;
 pub mod model;
 pub mod motion;
+pub mod torque;

@@ -1,0 +1,68 @@
+//! Terms that couple the elastic dofs to the crank angle when the crank angle is itself an
+//! unknown (torque-driven mechanism): the rigid-body mode q = dR0/dtheta of the nodal
+//! positions, and the products M q, K q over all dofs.
+//!
+//! With d2R0 = a0 + q theta'' (a0: the rigid accelerations at theta'' = 0), the projection of
+//! the full equations on q is the crank's equation of motion, since q vanishes at the ground
+//! pivots and is 1 at the crank's rotation:
+//! q^T M q theta'' + (M q)_f . delta'' + q^T C d(delta) + (K q)_f . delta = tau + q^T (P - M a0).
+
+use super::{ElasticLinkage, RigidSource};
+use crate::fem::element::ElementVector;
+use crate::motion::LinkMotion;
+
+impl ElasticLinkage {
+    /// Nodal rigid velocities of all dofs for the links' motions `motions` (only their
+    /// velocity fields are read): with the motions of a unit crank speed this is the rigid
+    /// mode q = dR0/dtheta [m/rad, rad/rad].
+    pub fn rigid_velocities(&self, motions: &[LinkMotion], out: &mut [f64]) {
+        for (o, source) in out.iter_mut().zip(&self.rigid) {
+            *o = match *source {
+                RigidSource::Translation { link, s, axis } => motions[link].point_velocity(s)[axis],
+                RigidSource::Rotation { link } => motions[link].angular_velocity,
+            };
+        }
+    }
+
+    /// `y = M x` over all dofs (free and constrained), lumped inertias included.
+    pub fn mass_times_all(&self, x: &[f64], y: &mut [f64]) {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for el in &self.elements {
+            let m = &self.links[el.link].mass;
+            let xe = ElementVector::from_fn(|i, _| x[el.dofs[i]]);
+            let ye = m * xe;
+            for (i, &d) in el.dofs.iter().enumerate() {
+                y[d] += ye[i];
+            }
+        }
+        for i in &self.inertias {
+            y[i.rotation] += i.inertia * x[i.rotation];
+            for &t in &i.translations {
+                y[t] += i.mass * x[t];
+            }
+        }
+    }
+
+    /// `y = K x` over all dofs (with the geometric stiffness if enabled).
+    pub fn stiffness_times_all(&self, x: &[f64], y: &mut [f64]) {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for (e, el) in self.elements.iter().enumerate() {
+            let k = self.stiffness_of(e);
+            let xe = ElementVector::from_fn(|i, _| x[el.dofs[i]]);
+            let ye = k * xe;
+            for (i, &d) in el.dofs.iter().enumerate() {
+                y[d] += ye[i];
+            }
+        }
+    }
+
+    /// The load P - M d2(R0) over all dofs [N, N m].
+    pub fn load_all(&self) -> &[f64] {
+        &self.load
+    }
+
+    /// All-dof id of the crank's prescribed rotation.
+    pub fn crank_rotation_dof(&self) -> usize {
+        self.crank_rotation
+    }
+}

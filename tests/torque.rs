@@ -1,0 +1,223 @@
+//! Torque-driven KED simulation: rigid limit against an independent integration of the rigid
+//! one-degree-of-freedom equation, energy balance, and consistency with the angle-driven
+//! periodic steady state.
+
+use ked_fmu::kinematics::four_bar_closed_form;
+use ked_fmu::mechanism::{Damping, Mechanism};
+use ked_fmu::model::{ModelOptions, Simulation};
+use ked_fmu::motion::CrankMotion;
+use ked_fmu::torque::TorqueDrivenSimulation;
+
+const OMEGA: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
+
+fn stiff(factor: f64) -> Mechanism {
+    let mut m = Mechanism::four_bar_benchmark();
+    for material in &mut m.materials {
+        material.youngs_modulus *= factor;
+        material.shear_modulus *= factor;
+    }
+    m
+}
+
+/// Rigid generalized inertia I(theta) = 2 E_kin(theta, omega = 1) of the benchmark from the
+/// closed-form four-bar: bars of mass rho A L with centroidal inertia m (L^2 + h^2) / 12, and
+/// the flywheel on the rocker.
+fn rigid_inertia(theta: f64) -> f64 {
+    let m = Mechanism::four_bar_benchmark();
+    let (a, b, c, d) = (0.3048, 0.9144, 0.762, 0.9144);
+    let h = 0.0254;
+    let rho_a = m.materials[0].density * h * h;
+    let unit = CrankMotion {
+        angle: theta,
+        speed: 1.0,
+        acceleration: 0.0,
+    };
+    let f = four_bar_closed_form(a, b, c, d, &unit, true).expect("assembles");
+    let (phi2, w2) = (f.coupler[0], f.coupler[1]);
+    let w3 = f.rocker[1];
+    let bar = |length: f64| {
+        let mass = rho_a * length;
+        (mass, mass * (length * length + h * h) / 12.0)
+    };
+    let (m1, i1) = bar(a);
+    let (m2, i2) = bar(b);
+    let (m3, i3) = bar(c);
+    // Crank about A; rocker about D; coupler: velocity of its centre.
+    let crank = i1 + m1 * (a / 2.0).powi(2);
+    let rocker = i3 + m3 * (c / 2.0).powi(2) + m.inertias[0].inertia * 1.0;
+    let vb = [-a * theta.sin(), a * theta.cos()];
+    let vg = [
+        vb[0] - w2 * (b / 2.0) * phi2.sin(),
+        vb[1] + w2 * (b / 2.0) * phi2.cos(),
+    ];
+    crank + m2 * (vg[0] * vg[0] + vg[1] * vg[1]) + i2 * w2 * w2 + rocker * w3 * w3
+}
+
+/// theta'' of the rigid equation I theta'' + I'/2 theta'^2 = tau.
+fn rigid_acceleration(theta: f64, omega: f64, tau: f64) -> f64 {
+    let e = 1e-5;
+    let di = (rigid_inertia(theta + e) - rigid_inertia(theta - e)) / (2.0 * e);
+    (tau - 0.5 * di * omega * omega) / rigid_inertia(theta)
+}
+
+fn rk4(theta0: f64, omega0: f64, tau: f64, duration: f64, steps: usize) -> (f64, f64) {
+    let h = duration / steps as f64;
+    let (mut th, mut w) = (theta0, omega0);
+    for _ in 0..steps {
+        let k1 = (w, rigid_acceleration(th, w, tau));
+        let k2 = (
+            w + 0.5 * h * k1.1,
+            rigid_acceleration(th + 0.5 * h * k1.0, w + 0.5 * h * k1.1, tau),
+        );
+        let k3 = (
+            w + 0.5 * h * k2.1,
+            rigid_acceleration(th + 0.5 * h * k2.0, w + 0.5 * h * k2.1, tau),
+        );
+        let k4 = (
+            w + h * k3.1,
+            rigid_acceleration(th + h * k3.0, w + h * k3.1, tau),
+        );
+        th += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+        w += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+    }
+    (th, w)
+}
+
+#[test]
+fn generalized_inertia_equals_the_rigid_bodies() {
+    let sim = TorqueDrivenSimulation::new(stiff(1.0), ModelOptions::default()).unwrap();
+    let i = sim.generalized_inertia();
+    let reference = rigid_inertia(0.0);
+    assert!(
+        (i - reference).abs() < 1e-9 * reference,
+        "I(0) = {i}, rigid bodies {reference}"
+    );
+}
+
+#[test]
+fn rigid_limit_matches_the_one_dof_equation() {
+    // Stiff links, coasting (tau = 0) and driven (tau = 20 N m) from 600 rpm; the gap to the
+    // rigid solution falls like 1/E.
+    for tau in [0.0, 20.0] {
+        let duration = 0.15;
+        let (theta_ref, omega_ref) = rk4(0.3, OMEGA, tau, duration, 6000);
+        let mut gaps = Vec::new();
+        for factor in [100.0, 1000.0] {
+            let mut sim =
+                TorqueDrivenSimulation::new(stiff(factor), ModelOptions::default()).unwrap();
+            sim.start_quasi_static(0.3, OMEGA, tau).unwrap();
+            sim.advance(duration, tau, 2.5e-5).unwrap();
+            let c = sim.crank();
+            gaps.push(((c.angle - theta_ref).abs(), (c.speed - omega_ref).abs()));
+            eprintln!(
+                "tau {tau} N m, E x{factor}: angle {} rad (rigid {theta_ref}), speed {} rad/s (rigid {omega_ref})",
+                c.angle, c.speed
+            );
+        }
+        let (angle_gap, speed_gap) = gaps[1];
+        assert!(angle_gap < 5e-4, "tau {tau}: angle gap {angle_gap:e} rad");
+        assert!(speed_gap < 2e-2, "tau {tau}: speed gap {speed_gap:e} rad/s");
+        assert!(
+            gaps[0].0 > 5.0 * angle_gap,
+            "tau {tau}: the angle gap does not fall with E: {gaps:?}"
+        );
+        // The speed change itself is far larger than the gap: the test can tell.
+        assert!((omega_ref - OMEGA).abs() > 100.0 * speed_gap);
+    }
+}
+
+#[test]
+fn energy_balance_over_several_revolutions() {
+    let mut m = Mechanism::four_bar_benchmark();
+    m.damping = Damping {
+        alpha: 2.0,
+        beta: 1.4e-4,
+    };
+    let mut sim = TorqueDrivenSimulation::new(m, ModelOptions::default()).unwrap();
+    sim.start_quasi_static(0.0, OMEGA, 0.0).unwrap();
+    let e0 = sim.kinetic_energy();
+    let u0 = sim.strain_energy();
+    let tau = 150.0;
+    sim.advance(0.3, tau, 5e-5).unwrap();
+    let e = sim.energy();
+    let lhs = e.input_work + e.external_work;
+    let rhs = (sim.kinetic_energy() - e0) + e.damping_work + e.elastic_work;
+    assert!(e.input_work > 10.0, "input work {}", e.input_work);
+    assert!(e.damping_work > 0.0);
+    assert!(
+        (lhs - rhs).abs() < 2e-3 * e.input_work.abs(),
+        "input {lhs} J, kinetic + damping + elastic {rhs} J"
+    );
+    // The elastic work is close to the change of strain energy.
+    let du = sim.strain_energy() - u0;
+    eprintln!(
+        "input {:.4} J, dE_kin {:.4} J, damping {:.4} J, elastic {:.4} J, dU {:.4} J",
+        e.input_work,
+        sim.kinetic_energy() - e0,
+        e.damping_work,
+        e.elastic_work,
+        du
+    );
+}
+
+#[test]
+fn angle_driven_torque_history_keeps_the_crank_at_speed() {
+    let steps = 1080;
+    let h = 2.0 * std::f64::consts::PI / OMEGA / steps as f64;
+    let mechanism = Mechanism::four_bar_benchmark();
+    let mut driven = Simulation::new(mechanism.clone(), ModelOptions::default()).unwrap();
+    driven.start_periodic(0.0, OMEGA, steps).unwrap();
+    let start = driven.state().clone();
+    let torque0 = driven.crank_torque();
+    let mut torques = Vec::with_capacity(steps);
+    let mut stresses = Vec::with_capacity(steps);
+    for k in 1..=steps {
+        let crank = CrankMotion {
+            angle: OMEGA * h * k as f64,
+            speed: OMEGA,
+            acceleration: 0.0,
+        };
+        driven.step(h, crank).unwrap();
+        torques.push(driven.crank_torque());
+        stresses.push(driven.probe(0).stress);
+    }
+    let mut sim = TorqueDrivenSimulation::new(mechanism, ModelOptions::default()).unwrap();
+    sim.start_from(0.0, OMEGA, torque0, &start.displacement, &start.velocity)
+        .unwrap();
+    assert!(sim.crank().acceleration.abs() < 1e-6 * OMEGA * OMEGA);
+    let peak = stresses.iter().fold(0.0f64, |m, s| m.max(s.abs()));
+    let (mut speed_gap, mut stress_gap) = (0.0f64, 0.0f64);
+    for (k, tau) in torques.iter().enumerate() {
+        sim.step(h, *tau).unwrap();
+        speed_gap = speed_gap.max((sim.crank().speed - OMEGA).abs());
+        stress_gap = stress_gap.max((sim.probe(0).stress - stresses[k]).abs());
+    }
+    let angle_gap = (sim.crank().angle - 2.0 * std::f64::consts::PI).abs();
+    eprintln!(
+        "over one revolution: speed gap {speed_gap:e} rad/s, angle gap {angle_gap:e} rad, stress gap {:e} of peak",
+        stress_gap / peak
+    );
+    assert!(speed_gap < 1e-6 * OMEGA, "speed gap {speed_gap:e} rad/s");
+    assert!(angle_gap < 1e-6, "angle gap {angle_gap:e} rad");
+    assert!(stress_gap < 1e-6 * peak, "stress gap {stress_gap:e} Pa");
+}
+
+#[test]
+fn snapshot_restore_is_bit_exact() {
+    let mut sim =
+        TorqueDrivenSimulation::new(Mechanism::four_bar_benchmark(), ModelOptions::default())
+            .unwrap();
+    sim.start_quasi_static(0.0, OMEGA, 0.0).unwrap();
+    sim.advance(0.01, 50.0, 1e-4).unwrap();
+    let saved = sim.snapshot();
+    sim.advance(0.01, 80.0, 1e-4).unwrap();
+    let first = (sim.crank(), sim.probe(0).stress);
+    sim.restore(&saved).unwrap();
+    sim.advance(0.01, 80.0, 1e-4).unwrap();
+    let second = (sim.crank(), sim.probe(0).stress);
+    assert_eq!(first.0.angle.to_bits(), second.0.angle.to_bits());
+    assert_eq!(first.0.speed.to_bits(), second.0.speed.to_bits());
+    assert_eq!(first.1.to_bits(), second.1.to_bits());
+    assert!(sim.restore(&saved[..saved.len() - 3]).is_err());
+    assert!(sim.restore(b"garbage").is_err());
+}
