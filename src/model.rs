@@ -334,13 +334,6 @@ impl Simulation {
         )?;
         self.configure(crank)?;
         self.state = solution.state;
-        if !self.integrator.uses_balance() {
-            // Newmark's acceleration is consistent already; recompute the balance for outputs.
-            let a = self.state.acceleration.clone();
-            self.integrator
-                .initialize(&self.fem, self.fem.load(), &mut self.state)?;
-            self.state.acceleration = a;
-        }
         self.reset_account();
         Ok(PeriodicReport {
             marches: solution.marches,

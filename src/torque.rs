@@ -521,9 +521,16 @@ impl TorqueDrivenSimulation {
         Ok(())
     }
 
-    /// Advances by `duration` [s] under the input torque `torque` [N m] in equal sub-steps no
-    /// longer than `max_step` [s].
-    pub fn advance(&mut self, duration: f64, torque: f64, max_step: f64) -> Result<(), ModelError> {
+    /// Advances by `duration` [s] in equal sub-steps no longer than `max_step` [s], under the
+    /// input torque `torque` [N m] changing at `torque_rate` [N m/s] over the interval (each
+    /// sub-step holds the value at its end).
+    pub fn advance(
+        &mut self,
+        duration: f64,
+        torque: f64,
+        torque_rate: f64,
+        max_step: f64,
+    ) -> Result<(), ModelError> {
         if !(duration.is_finite() && duration > 0.0) {
             return Err(ModelError::InvalidInput {
                 name: "step",
@@ -538,6 +545,13 @@ impl TorqueDrivenSimulation {
                 reason: "must be finite and greater than zero",
             });
         }
+        if !torque_rate.is_finite() {
+            return Err(ModelError::InvalidInput {
+                name: "crank.torque derivative",
+                value: torque_rate,
+                reason: "must be finite",
+            });
+        }
         let count = (duration / max_step).ceil().max(1.0);
         if count > 1e9 {
             return Err(ModelError::InvalidInput {
@@ -548,8 +562,8 @@ impl TorqueDrivenSimulation {
         }
         let count = count as usize;
         let h = duration / count as f64;
-        for _ in 0..count {
-            self.step(h, torque)?;
+        for k in 1..=count {
+            self.step(h, torque + torque_rate * h * k as f64)?;
         }
         Ok(())
     }

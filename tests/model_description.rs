@@ -15,7 +15,7 @@ fn committed_path(identifier: &str) -> std::path::PathBuf {
 #[test]
 fn committed_model_descriptions_are_up_to_date() {
     let mechanism = Mechanism::four_bar_benchmark();
-    for drive in [Drive::Angle] {
+    for drive in Drive::ALL {
         let identifier = drive.model_identifier();
         let md = export::description(&mechanism, drive, identifier);
         let xml = model_description_xml(&md);
@@ -35,9 +35,17 @@ fn committed_model_descriptions_are_up_to_date() {
 #[test]
 fn variable_tables_obey_the_standard() {
     let mechanism = Mechanism::four_bar_benchmark();
-    for drive in [Drive::Angle] {
+    for drive in Drive::ALL {
         let md = export::description(&mechanism, drive, drive.model_identifier());
         check_description(&md).expect("valid table");
+        if drive == Drive::Torque {
+            for name in ["crank.angle0", "crank.speed0", "drive.inertia"] {
+                assert!(
+                    md.variables.iter().any(|v| v.name == name),
+                    "{name} missing"
+                );
+            }
+        }
         for name in [
             "crank.angle",
             "crank.speed",

@@ -106,7 +106,7 @@ fn rigid_limit_matches_the_one_dof_equation() {
             let mut sim =
                 TorqueDrivenSimulation::new(stiff(factor), ModelOptions::default()).unwrap();
             sim.start_quasi_static(0.3, OMEGA, tau).unwrap();
-            sim.advance(duration, tau, 2.5e-5).unwrap();
+            sim.advance(duration, tau, 0.0, 2.5e-5).unwrap();
             let c = sim.crank();
             gaps.push(((c.angle - theta_ref).abs(), (c.speed - omega_ref).abs()));
             eprintln!(
@@ -138,7 +138,7 @@ fn energy_balance_over_several_revolutions() {
     let e0 = sim.kinetic_energy();
     let u0 = sim.strain_energy();
     let tau = 150.0;
-    sim.advance(0.3, tau, 5e-5).unwrap();
+    sim.advance(0.3, tau, 0.0, 5e-5).unwrap();
     let e = sim.energy();
     let lhs = e.input_work + e.external_work;
     let rhs = (sim.kinetic_energy() - e0) + e.damping_work + e.elastic_work;
@@ -208,12 +208,12 @@ fn snapshot_restore_is_bit_exact() {
         TorqueDrivenSimulation::new(Mechanism::four_bar_benchmark(), ModelOptions::default())
             .unwrap();
     sim.start_quasi_static(0.0, OMEGA, 0.0).unwrap();
-    sim.advance(0.01, 50.0, 1e-4).unwrap();
+    sim.advance(0.01, 50.0, 0.0, 1e-4).unwrap();
     let saved = sim.snapshot();
-    sim.advance(0.01, 80.0, 1e-4).unwrap();
+    sim.advance(0.01, 80.0, 0.0, 1e-4).unwrap();
     let first = (sim.crank(), sim.probe(0).stress);
     sim.restore(&saved).unwrap();
-    sim.advance(0.01, 80.0, 1e-4).unwrap();
+    sim.advance(0.01, 80.0, 0.0, 1e-4).unwrap();
     let second = (sim.crank(), sim.probe(0).stress);
     assert_eq!(first.0.angle.to_bits(), second.0.angle.to_bits());
     assert_eq!(first.0.speed.to_bits(), second.0.speed.to_bits());

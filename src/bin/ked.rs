@@ -120,11 +120,10 @@ enum Command {
         /// Mechanism description (JSON); default: the built-in Nath & Ghosh four-bar.
         #[arg(long, value_name = "FILE")]
         mechanism: Option<PathBuf>,
-        /// Which FMU: driven by the crank angle (inputs angle, speed, acceleration; output
-        /// torque).
+        /// Which FMU: driven by the crank angle or by a torque on the crank.
         #[arg(long, value_enum, default_value = "angle")]
         drive: DriveArg,
-        /// Model identifier (also the binary's name); default: FourBarKED.
+        /// Model identifier (also the binary's name); default: FourBarKED or FourBarKED_Torque.
         #[arg(long)]
         model_identifier: Option<String>,
         /// The FMU's shared library; default: libked_fmu.so beside this executable.
@@ -138,7 +137,10 @@ enum Command {
 
 #[derive(Copy, Clone, ValueEnum)]
 enum DriveArg {
+    /// Crank angle, speed and acceleration in; driving torque out (FourBarKED).
     Angle,
+    /// Crank torque in; crank angle, speed and acceleration out (FourBarKED_Torque).
+    Torque,
 }
 
 fn load(args: &ModelArgs) -> Result<Mechanism, String> {
@@ -191,6 +193,7 @@ fn run(cli: Cli) -> Result<(), String> {
             })?;
             let drive = match drive {
                 DriveArg::Angle => Drive::Angle,
+                DriveArg::Torque => Drive::Torque,
             };
             let library = library
                 .or_else(export::default_library_path)

@@ -10,6 +10,8 @@
 //! numbered first (in a reverse Cuthill-McKee order that keeps the matrices banded), the
 //! constrained ones after them.
 
+mod coupling;
+
 use nalgebra::SMatrix;
 
 use super::element::{self, BeamProperties, ElementMatrix, ElementVector, ShearIntegration};
@@ -67,7 +69,6 @@ enum RigidSource {
 #[derive(Debug, Clone)]
 struct LinkData {
     name: String,
-    length: f64,
     elements: usize,
     element_length: f64,
     first_element: usize,
@@ -246,7 +247,6 @@ impl ElasticLinkage {
             ];
             links.push(LinkData {
                 name: link.name.clone(),
-                length: link.length,
                 elements: ne,
                 element_length: le,
                 first_element,
@@ -668,28 +668,33 @@ impl ElasticLinkage {
     pub fn probe(&self, link: usize, position: f64, x: &[f64]) -> ProbeResult {
         let data = &self.links[link];
         let along = position.clamp(0.0, 1.0) * data.elements as f64;
-        // Element(s) containing the point: at an inner element boundary, average both sides.
-        let k = along.floor() as usize;
-        let on_boundary = (along - along.round()).abs() < 1e-9;
-        let candidates: Vec<(usize, f64)> = if on_boundary {
+        // Element(s) containing the point, with its natural coordinate in each: at an inner
+        // element boundary, both sides are averaged.
+        let mut candidates = [(0usize, 0.0f64); 2];
+        let count = if (along - along.round()).abs() < 1e-9 {
             let b = along.round() as usize;
-            let mut c = Vec::with_capacity(2);
+            let mut c = 0;
             if b > 0 {
-                c.push((b - 1, 1.0));
+                candidates[c] = (b - 1, 1.0);
+                c += 1;
             }
             if b < data.elements {
-                c.push((b, -1.0));
+                candidates[c] = (b, -1.0);
+                c += 1;
             }
             c
         } else {
-            vec![(k.min(data.elements - 1), 2.0 * (along - k as f64) - 1.0)]
+            let k = (along.floor() as usize).min(data.elements - 1);
+            candidates[0] = (k, 2.0 * (along - k as f64) - 1.0);
+            1
         };
+        let candidates = &candidates[..count];
         let angle = self.link_motion[link].angle;
         let normal = self.link_motion[link].normal();
         let mut result = ProbeResult::default();
         let weight = 1.0 / candidates.len() as f64;
         let mut translation = [0.0; 2];
-        for &(e, r) in &candidates {
+        for &(e, r) in candidates {
             let el = &self.elements[data.first_element + e];
             let global = gather(x, &el.dofs);
             let local = element::to_local_dofs(&global, angle);

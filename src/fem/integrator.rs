@@ -133,6 +133,12 @@ impl Integrator {
         self.alpha_f != 0.0
     }
 
+    /// Whether the acceleration after a step satisfies the equation of motion at the step's
+    /// end (Newmark: am = af = 0), so that (x, v) alone determine the state.
+    pub fn acceleration_is_consistent(&self) -> bool {
+        self.alpha_m == 0.0 && self.alpha_f == 0.0
+    }
+
     /// Makes `state.acceleration` and `state.balance` consistent with the equation of
     /// motion at the model's current configuration under `load` (free dofs), keeping the
     /// displacement and velocity.
@@ -155,7 +161,12 @@ impl Integrator {
 
     /// Sets `state.balance` = F - C v - K x from the state's displacement and velocity at the
     /// model's current configuration under `load` (free dofs).
-    pub fn update_balance(&mut self, model: &ElasticLinkage, load: &[f64], state: &mut ElasticState) {
+    pub fn update_balance(
+        &mut self,
+        model: &ElasticLinkage,
+        load: &[f64],
+        state: &mut ElasticState,
+    ) {
         self.balance(model, load, &state.displacement, &state.velocity);
         state.balance.copy_from_slice(&self.rhs);
     }

@@ -2,13 +2,16 @@
 //! directly by shooting instead of marching until the transients die out.
 //!
 //! Over one period T the time-discrete system (the integrator's own steps) maps its state
-//! z = (x, v, a[, balance]) affinely: z(T) = Phi z(0) + g, where `Phi` is the monodromy
-//! operator (the homogeneous system over one period) and `g` the response from rest. The
-//! periodic state solves (I - Phi) z = g. This is solved matrix-free with GMRES: each
-//! product Phi w is one march of the homogeneous system, so the cost is a few marches when
-//! the structure is damped (most Floquet multipliers are small) and at most dim(z) + 1.
-//! Components are scaled (velocities by 1/omega_s, accelerations by 1/omega_s^2, forces by
-//! 1/diag K) so that the Krylov norms weigh them alike.
+//! affinely: z(T) = Phi z(0) + g, where `Phi` is the monodromy operator (the homogeneous
+//! system over one period) and `g` the response from rest. The state is reduced to what the
+//! integrator carries from step to step: z = (x, v) for Newmark, whose acceleration follows
+//! from the equation of motion, and z = (x, v, a) for generalized-alpha, whose balance
+//! F - C v - K x does. The periodic state solves (I - Phi) z = g. This is solved matrix-free
+//! with GMRES: each product Phi w is one march of the homogeneous system, so the cost is a few
+//! marches when the structure is damped (most Floquet multipliers are small) and at most
+//! dim(z) + 1. Inner products are the energy one, x^T K0 x + v^T M v + h^2 a^T M a (K0 the
+//! stiffness at the start of the period), in which the map of an undamped frozen structure is
+//! orthogonal: the Krylov methods then see a well-conditioned operator.
 //!
 //! The eigenvalues of Phi are the Floquet multipliers: the system is parametrically stable
 //! when all have modulus below 1. [`floquet_multipliers`] finds the largest ones with
@@ -18,6 +21,7 @@ use nalgebra::{Complex, DMatrix};
 
 use super::assembly::{ElasticLinkage, FemError};
 use super::integrator::{ElasticState, Integrator};
+use super::skyline::SkylineMatrix;
 use crate::motion::LinkMotion;
 
 /// Options of the shooting solver.
@@ -83,35 +87,54 @@ pub fn march_period(
     Ok(())
 }
 
-/// The period map in scaled coordinates.
+/// The period map on the reduced state z = (x, v) (Newmark) or (x, v, a) (generalized-alpha),
+/// with the energy inner product <z, z'> = x^T K0 x' + v^T M v' + h^2 a^T M a' (K0 the
+/// stiffness at the start of the period without geometric stiffness).
 struct PeriodMap<'a> {
     model: &'a mut ElasticLinkage,
     integrator: &'a mut Integrator,
     motions: &'a [Vec<LinkMotion>],
     h: f64,
-    scale: Vec<f64>,
+    n: usize,
+    blocks: usize,
+    stiffness: SkylineMatrix,
     state: ElasticState,
     zero: Vec<f64>,
-    buffer: Vec<f64>,
     marches: usize,
 }
 
 impl PeriodMap<'_> {
     fn dim(&self) -> usize {
-        self.scale.len()
+        self.blocks * self.n
     }
 
-    /// out = scaled(Phi unscaled(w)) (forced = false) or the forced map.
+    /// Puts the reduced state `z` into the integrator state at the start of the period and
+    /// completes it (Newmark: the acceleration; generalized-alpha: the balance) from the
+    /// equation of motion with the load (`forced`) or without it.
+    fn load_state(&mut self, z: &[f64], forced: bool) -> Result<(), FemError> {
+        let n = self.n;
+        self.state.displacement.copy_from_slice(&z[..n]);
+        self.state.velocity.copy_from_slice(&z[n..2 * n]);
+        self.model.set_configuration(&self.motions[0])?;
+        let load = if forced {
+            self.model.load()
+        } else {
+            &self.zero[..]
+        };
+        if self.blocks == 2 {
+            self.integrator
+                .initialize(self.model, load, &mut self.state)?;
+        } else {
+            self.state.acceleration.copy_from_slice(&z[2 * n..3 * n]);
+            self.integrator
+                .update_balance(self.model, load, &mut self.state);
+        }
+        Ok(())
+    }
+
+    /// out = Phi w (forced = false) or Phi w + g (forced = true).
     fn apply(&mut self, w: &[f64], out: &mut [f64], forced: bool) -> Result<(), FemError> {
-        let n = self.state.len();
-        let dim = self.dim();
-        for i in 0..dim {
-            self.buffer[i] = w[i] / self.scale[i];
-        }
-        for i in dim..4 * n {
-            self.buffer[i] = 0.0;
-        }
-        self.state.from_vector(&self.buffer);
+        self.load_state(w, forced)?;
         march_period(
             self.model,
             self.integrator,
@@ -122,16 +145,51 @@ impl PeriodMap<'_> {
             &self.zero,
         )?;
         self.marches += 1;
-        self.state.to_vector(&mut self.buffer);
-        for i in 0..dim {
-            out[i] = self.buffer[i] * self.scale[i];
+        let n = self.n;
+        out[..n].copy_from_slice(&self.state.displacement);
+        out[n..2 * n].copy_from_slice(&self.state.velocity);
+        if self.blocks == 3 {
+            out[2 * n..3 * n].copy_from_slice(&self.state.acceleration);
         }
         Ok(())
     }
+
+    /// out = W z, the matrix of the energy inner product.
+    fn weight(&self, z: &[f64], out: &mut [f64]) {
+        let n = self.n;
+        self.stiffness.mul_vec(&z[..n], &mut out[..n]);
+        let mass = self.model.mass();
+        mass.mul_vec(&z[n..2 * n], &mut out[n..2 * n]);
+        if self.blocks == 3 {
+            mass.mul_vec(&z[2 * n..3 * n], &mut out[2 * n..3 * n]);
+            let h2 = self.h * self.h;
+            out[2 * n..3 * n].iter_mut().for_each(|v| *v *= h2);
+        }
+    }
+
+    /// The energy norm of `z`, with `scratch` of the state's length.
+    fn norm(&self, z: &[f64], scratch: &mut [f64]) -> f64 {
+        self.weight(z, scratch);
+        dot(z, scratch).max(0.0).sqrt()
+    }
 }
 
-fn norm(v: &[f64]) -> f64 {
-    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Orthogonalizes `w` against the W-orthonormal `basis` (with `weighted[j]` = W basis[j]) by
+/// modified Gram-Schmidt done twice, adding the coefficients to `column`.
+fn orthogonalize(w: &mut [f64], basis: &[Vec<f64>], weighted: &[Vec<f64>], column: &mut [f64]) {
+    for _ in 0..2 {
+        for (j, (b, wb)) in basis.iter().zip(weighted).enumerate() {
+            let d = dot(w, wb);
+            column[j] += d;
+            for (wi, bi) in w.iter_mut().zip(b) {
+                *wi -= d * bi;
+            }
+        }
+    }
 }
 
 fn period_map<'a>(
@@ -142,51 +200,32 @@ fn period_map<'a>(
 ) -> Result<PeriodMap<'a>, FemError> {
     let n = model.free_dofs();
     model.set_configuration(&motions[0])?;
-    // omega_s: the lowest natural frequency, by a few inverse iterations K y = M x.
-    let mut x = vec![1.0; n];
-    let mut y = vec![0.0; n];
-    let mut omega2 = 1.0;
-    for _ in 0..4 {
-        model.mass().mul_vec(&x, &mut y);
-        model.stiffness_solve(&mut y)?;
-        let mut ky = vec![0.0; n];
-        model.stiffness_times(&y, &mut ky);
-        let mut my = vec![0.0; n];
-        model.mass().mul_vec(&y, &mut my);
-        let num: f64 = y.iter().zip(&ky).map(|(a, b)| a * b).sum();
-        let den: f64 = y.iter().zip(&my).map(|(a, b)| a * b).sum();
-        omega2 = num / den;
-        let s = norm(&y);
-        for (xi, yi) in x.iter_mut().zip(&y) {
-            *xi = yi / s;
-        }
-    }
-    let omega = omega2.sqrt().max(1e-6);
-    let mut diag = vec![0.0; n];
-    model.stiffness_diagonal(&mut diag);
-    let blocks = if integrator.uses_balance() { 4 } else { 3 };
-    let mut scale = Vec::with_capacity(blocks * n);
-    scale.extend(std::iter::repeat_n(1.0, n));
-    scale.extend(std::iter::repeat_n(1.0 / omega, n));
-    scale.extend(std::iter::repeat_n(1.0 / (omega * omega), n));
-    if blocks == 4 {
-        scale.extend(diag.iter().map(|k| 1.0 / k.abs().max(1e-300)));
-    }
+    let mut stiffness = model.mass().clone();
+    model.assemble_elastic_stiffness(&mut stiffness);
+    let blocks = if integrator.acceleration_is_consistent() {
+        2
+    } else {
+        3
+    };
     Ok(PeriodMap {
         model,
         integrator,
         motions,
         h,
-        scale,
+        n,
+        blocks,
+        stiffness,
         state: ElasticState::zeros(n),
         zero: vec![0.0; n],
-        buffer: vec![0.0; 4 * n],
         marches: 0,
     })
 }
 
 /// The periodic steady state for one period of rigid motions `motions` (motions[k] at
 /// t = k h, k = 0..steps, periodic: the step after the last closes on motions[0]).
+///
+/// The returned state is consistent with the equation of motion at motions[0] (Newmark's
+/// acceleration, generalized-alpha's balance). The model is left at motions[0].
 pub fn periodic_steady_state(
     model: &mut ElasticLinkage,
     integrator: &mut Integrator,
@@ -203,7 +242,8 @@ pub fn periodic_steady_state(
     let zero = vec![0.0; dim];
     let mut g = vec![0.0; dim];
     map.apply(&zero, &mut g, true)?;
-    let g_norm = norm(&g);
+    let mut scratch = vec![0.0; dim];
+    let g_norm = map.norm(&g, &mut scratch);
     let mut z = vec![0.0; dim];
     let mut residual = 0.0;
     if g_norm > 0.0 {
@@ -215,24 +255,16 @@ pub fn periodic_steady_state(
             });
         }
     }
-    let n = map.state.len();
-    let mut unscaled = vec![0.0; 4 * n];
-    for i in 0..dim {
-        unscaled[i] = z[i] / map.scale[i];
-    }
-    let mut state = ElasticState::zeros(n);
-    state.from_vector(&unscaled);
-    // Make the state exactly consistent at t0 (acceleration and balance from the equation of
-    // motion; for Newmark they are already consistent up to round-off).
-    map.model.set_configuration(&motions[0])?;
+    map.load_state(&z, true)?;
     Ok(PeriodicSolution {
-        state,
+        state: map.state.clone(),
         marches: map.marches,
         residual,
     })
 }
 
-/// Restarted GMRES on (I - Phi) z = g; returns the relative residual reached.
+/// Restarted GMRES on (I - Phi) z = g in the energy norm; returns the relative residual
+/// reached.
 fn gmres(
     map: &mut PeriodMap<'_>,
     g: &[f64],
@@ -241,7 +273,8 @@ fn gmres(
 ) -> Result<f64, FemError> {
     let dim = g.len();
     let restart = dim.min(80);
-    let g_norm = norm(g);
+    let mut scratch = vec![0.0; dim];
+    let g_norm = map.norm(g, &mut scratch);
     let mut r = vec![0.0; dim];
     let mut w = vec![0.0; dim];
     loop {
@@ -254,15 +287,20 @@ fn gmres(
                 r[i] = g[i] - z[i] + w[i];
             }
         }
-        let beta = norm(&r);
+        let beta = map.norm(&r, &mut scratch);
         if beta / g_norm <= options.tolerance || map.marches >= options.max_marches {
             return Ok(beta / g_norm);
         }
-        let mut basis: Vec<Vec<f64>> = vec![r.iter().map(|v| v / beta).collect()];
+        let first: Vec<f64> = r.iter().map(|v| v / beta).collect();
+        let mut first_weighted = vec![0.0; dim];
+        map.weight(&first, &mut first_weighted);
+        let mut basis: Vec<Vec<f64>> = vec![first];
+        let mut weighted: Vec<Vec<f64>> = vec![first_weighted];
         let mut h = vec![vec![0.0; restart]; restart + 1];
         let (mut cs, mut sn) = (vec![0.0; restart], vec![0.0; restart]);
         let mut e = vec![0.0; restart + 1];
         e[0] = beta;
+        let mut column = vec![0.0; restart + 1];
         let mut k = 0;
         while k < restart && map.marches < options.max_marches {
             map.apply(&basis[k], &mut w, false)?;
@@ -270,17 +308,13 @@ fn gmres(
             for i in 0..dim {
                 w[i] = basis[k][i] - w[i];
             }
-            // Modified Gram-Schmidt, twice for safety.
-            for _ in 0..2 {
-                for (j, b) in basis.iter().enumerate() {
-                    let d: f64 = w.iter().zip(b).map(|(a, c)| a * c).sum();
-                    h[j][k] += d;
-                    for (wi, bi) in w.iter_mut().zip(b) {
-                        *wi -= d * bi;
-                    }
-                }
+            let image_norm = map.norm(&w, &mut scratch);
+            column.iter_mut().for_each(|c| *c = 0.0);
+            orthogonalize(&mut w, &basis, &weighted, &mut column);
+            let next_norm = map.norm(&w, &mut scratch);
+            for (j, c) in column.iter().enumerate().take(k + 1) {
+                h[j][k] = *c;
             }
-            let next_norm = norm(&w);
             h[k + 1][k] = next_norm;
             for j in 0..k {
                 let t = cs[j] * h[j][k] + sn[j] * h[j + 1][k];
@@ -296,10 +330,14 @@ fn gmres(
             e[k] *= cs[k];
             k += 1;
             // Stop on convergence of the estimate or on an invariant Krylov space.
-            if e[k].abs() / g_norm <= 0.1 * options.tolerance || next_norm <= 1e-300 {
+            if e[k].abs() / g_norm <= 0.1 * options.tolerance || next_norm <= 1e-14 * image_norm {
                 break;
             }
-            basis.push(w.iter().map(|v| v / next_norm).collect());
+            let next: Vec<f64> = w.iter().map(|v| v / next_norm).collect();
+            let mut next_weighted = vec![0.0; dim];
+            map.weight(&next, &mut next_weighted);
+            basis.push(next);
+            weighted.push(next_weighted);
         }
         // Solve the triangular system and update z.
         let mut yk = vec![0.0; k];
@@ -365,9 +403,12 @@ pub fn floquet_multipliers(
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         })
         .collect();
-    let s = norm(&v);
+    let mut scratch = vec![0.0; dim];
+    let s = map.norm(&v, &mut scratch);
     v.iter_mut().for_each(|x| *x /= s);
+    map.weight(&v, &mut scratch);
     let mut basis = vec![v];
+    let mut weighted = vec![scratch.clone()];
     // Column k of the Hessenberg matrix holds rows 0..=k + 1.
     let mut columns: Vec<Vec<f64>> = Vec::new();
     let mut w = vec![0.0; dim];
@@ -375,18 +416,10 @@ pub fn floquet_multipliers(
     loop {
         let k = columns.len();
         map.apply(&basis[k], &mut w, false)?;
-        let image_norm = norm(&w);
+        let image_norm = map.norm(&w, &mut scratch);
         let mut column = vec![0.0; k + 2];
-        for _ in 0..2 {
-            for (j, b) in basis.iter().enumerate() {
-                let d: f64 = w.iter().zip(b).map(|(a, c)| a * c).sum();
-                column[j] += d;
-                for (wi, bi) in w.iter_mut().zip(b) {
-                    *wi -= d * bi;
-                }
-            }
-        }
-        let next_norm = norm(&w);
+        orthogonalize(&mut w, &basis, &weighted, &mut column);
+        let next_norm = map.norm(&w, &mut scratch);
         column[k + 1] = next_norm;
         columns.push(column);
         let size = k + 1;
@@ -424,7 +457,10 @@ pub fn floquet_multipliers(
             }
             next_check = (size + (size / 5).max(5)).min(limit);
         }
-        basis.push(w.iter().map(|x| x / next_norm).collect());
+        let next: Vec<f64> = w.iter().map(|x| x / next_norm).collect();
+        map.weight(&next, &mut scratch);
+        basis.push(next);
+        weighted.push(scratch.clone());
     }
 }
 

@@ -34,9 +34,12 @@ pub fn description(
     drive: Drive,
     model_identifier: &str,
 ) -> ModelDescription {
-    match drive {
-        Drive::Angle => variables::angle_driven_description(mechanism, model_identifier).0,
-    }
+    variables::description(
+        &super::variant_mechanism(mechanism, drive),
+        drive,
+        model_identifier,
+    )
+    .0
 }
 
 /// The shared library built beside the running executable (`target/<profile>/`).

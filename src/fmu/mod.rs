@@ -22,15 +22,41 @@ pub const MECHANISM_FILE: &str = "mechanism.json";
 pub enum Drive {
     /// Crank angle, speed and acceleration are inputs; the driving torque is an output.
     Angle,
+    /// The torque on the crank is the input; crank angle, speed and acceleration are outputs.
+    Torque,
 }
 
 impl Drive {
+    /// Both variants.
+    pub const ALL: [Drive; 2] = [Drive::Angle, Drive::Torque];
+
     /// Default model identifier of the variant.
     pub fn model_identifier(self) -> &'static str {
         match self {
-            Drive::Angle => variables::ANGLE_DRIVEN_IDENTIFIER,
+            Drive::Angle => "FourBarKED",
+            Drive::Torque => "FourBarKED_Torque",
         }
     }
+}
+
+/// Name of the rigid inertia that stands for a motor rotor on the crank (torque drive).
+pub const DRIVE_INERTIA: &str = "drive";
+
+/// The mechanism the `drive` variant simulates: for the torque drive, `mechanism` with a rigid
+/// inertia named `drive` (default 0) turning with the crank at its pivot, unless it has one.
+pub fn variant_mechanism(mechanism: &Mechanism, drive: Drive) -> Mechanism {
+    let mut m = mechanism.clone();
+    if drive == Drive::Torque && !m.inertias.iter().any(|i| i.name == DRIVE_INERTIA) {
+        let crank = m.driver_index();
+        m.inertias.push(crate::mechanism::Inertia {
+            name: DRIVE_INERTIA.into(),
+            joint: m.links[crank].joints[0].clone(),
+            link: m.links[crank].name.clone(),
+            inertia: 0.0,
+            mass: 0.0,
+        });
+    }
+    m
 }
 
 /// Reads the mechanism of an unpacked FMU's `resources/` folder.
@@ -61,11 +87,14 @@ pub fn create_slave(guid: &str, resources: Option<&Path>) -> Result<Box<dyn Slav
     }
     let mechanism = read_resources(resources)?;
     let mut known = Vec::new();
-    for identifier in [Drive::Angle.model_identifier()] {
-        let (description, table) = variables::angle_driven_description(&mechanism, identifier);
+    for drive in Drive::ALL {
+        let variant = variant_mechanism(&mechanism, drive);
+        let (description, table) =
+            variables::description(&variant, drive, drive.model_identifier());
         if description.guid == guid {
-            return Ok(Box::new(slave::AngleDrivenSlave::new(
-                mechanism,
+            return Ok(Box::new(slave::KedSlave::new(
+                drive,
+                variant,
                 description,
                 table,
             )));

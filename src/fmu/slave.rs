@@ -1,13 +1,110 @@
-//! The angle-driven KED model behind the FMI layer: parameters edit a mechanism description
-//! until initialization, which builds the [`Simulation`]; inputs give the crank motion at the
-//! start of each communication step.
+//! The KED models behind the FMI layer: parameters edit a mechanism description until
+//! initialization, which builds the simulation of the FMU's drive: the angle-driven
+//! [`Simulation`] (inputs: the crank motion at the start of each communication step) or the
+//! [`TorqueDrivenSimulation`] (input: the torque on the crank).
 
+use crate::fem::assembly::ProbeResult;
 use crate::fmi2::slave::{ModelDescription, Slave, SlaveError};
-use crate::mechanism::{Mechanism, SectionShape};
+use crate::mechanism::{Damping, Mechanism, SectionShape};
 use crate::model::{ModelError, ModelOptions, Simulation};
 use crate::motion::CrankMotion;
+use crate::torque::TorqueDrivenSimulation;
 
+use super::Drive;
 use super::variables::{Binding, DEFAULT_MAX_STEP, VariableTable, fnv1a};
+
+/// The running simulation of either drive.
+#[derive(Clone)]
+enum Engine {
+    Angle(Simulation),
+    Torque(TorqueDrivenSimulation),
+}
+
+impl Engine {
+    fn crank(&self) -> CrankMotion {
+        match self {
+            Engine::Angle(s) => s.crank(),
+            Engine::Torque(s) => s.crank(),
+        }
+    }
+
+    fn torque(&self) -> f64 {
+        match self {
+            Engine::Angle(s) => s.crank_torque(),
+            Engine::Torque(s) => s.torque(),
+        }
+    }
+
+    fn probe(&self, i: usize) -> ProbeResult {
+        match self {
+            Engine::Angle(s) => s.probe(i),
+            Engine::Torque(s) => s.probe(i),
+        }
+    }
+
+    fn joint_position(&self, j: usize) -> [f64; 2] {
+        match self {
+            Engine::Angle(s) => s.joint_position(j),
+            Engine::Torque(s) => s.joint_position(j),
+        }
+    }
+
+    fn kinetic_energy(&self) -> f64 {
+        match self {
+            Engine::Angle(s) => s.kinetic_energy(),
+            Engine::Torque(s) => s.kinetic_energy(),
+        }
+    }
+
+    fn strain_energy(&self) -> f64 {
+        match self {
+            Engine::Angle(s) => s.strain_energy(),
+            Engine::Torque(s) => s.strain_energy(),
+        }
+    }
+
+    fn driver_work(&self) -> f64 {
+        match self {
+            Engine::Angle(s) => s.energy().driver_work,
+            Engine::Torque(s) => s.energy().input_work,
+        }
+    }
+
+    fn damping_work(&self) -> f64 {
+        match self {
+            Engine::Angle(s) => s.energy().damping_work,
+            Engine::Torque(s) => s.energy().damping_work,
+        }
+    }
+
+    fn dof_count(&self) -> usize {
+        match self {
+            Engine::Angle(s) => s.dof_count(),
+            Engine::Torque(s) => s.dof_count(),
+        }
+    }
+
+    fn set_damping(&mut self, damping: Damping) {
+        match self {
+            Engine::Angle(s) => s.set_damping(damping),
+            Engine::Torque(s) => s.set_damping(damping),
+        }
+    }
+
+    fn snapshot(&self) -> Vec<u8> {
+        match self {
+            Engine::Angle(s) => s.snapshot(),
+            Engine::Torque(s) => s.snapshot(),
+        }
+    }
+
+    fn restore(&mut self, bytes: &[u8]) -> Result<(), ModelError> {
+        match self {
+            Engine::Angle(s) => s.restore(bytes),
+            Engine::Torque(s) => s.restore(bytes),
+        }
+    }
+}
 
 /// Values of the parameters that are not part of the mechanism description.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -27,18 +124,23 @@ impl Default for Settings {
     }
 }
 
-/// The angle-driven slave.
-pub struct AngleDrivenSlave {
+/// The slave of either drive.
+pub struct KedSlave {
+    drive: Drive,
     description: ModelDescription,
     table: VariableTable,
     base: Mechanism,
     mechanism: Mechanism,
     settings: Settings,
-    /// Crank inputs at the current communication point.
+    /// Crank inputs at the current communication point (angle drive); the initial crank
+    /// angle and speed (torque drive).
     crank: CrankMotion,
     /// Derivatives of the crank angle input set by fmi2SetRealInputDerivatives (order 1, 2).
     angle_derivatives: [Option<f64>; 2],
-    simulation: Option<Simulation>,
+    /// Input torque (torque drive) [N m] and its time derivative [N m/s].
+    torque: f64,
+    torque_rate: f64,
+    simulation: Option<Engine>,
 }
 
 fn model_error(e: ModelError) -> SlaveError {
@@ -47,14 +149,20 @@ fn model_error(e: ModelError) -> SlaveError {
 
 const SNAPSHOT_MAGIC: &[u8; 8] = b"KEDSLV01";
 
-impl AngleDrivenSlave {
-    /// A slave for `mechanism` with its description and table.
-    pub fn new(mechanism: Mechanism, description: ModelDescription, table: VariableTable) -> Self {
+impl KedSlave {
+    /// A slave of `drive` for `mechanism` with its description and table.
+    pub fn new(
+        drive: Drive,
+        mechanism: Mechanism,
+        description: ModelDescription,
+        table: VariableTable,
+    ) -> Self {
         let crank = CrankMotion {
             angle: mechanism.driver.reference_angle,
             ..Default::default()
         };
-        AngleDrivenSlave {
+        KedSlave {
+            drive,
             description,
             table,
             base: mechanism.clone(),
@@ -62,6 +170,8 @@ impl AngleDrivenSlave {
             settings: Settings::default(),
             crank,
             angle_derivatives: [None, None],
+            torque: 0.0,
+            torque_rate: 0.0,
             simulation: None,
         }
     }
@@ -102,7 +212,7 @@ impl AngleDrivenSlave {
         }
     }
 
-    fn simulation(&self) -> Option<&Simulation> {
+    fn simulation(&self) -> Option<&Engine> {
         self.simulation.as_ref()
     }
 
@@ -126,43 +236,74 @@ impl AngleDrivenSlave {
         self.mechanism
             .validate()
             .map_err(|e| SlaveError::error(e.to_string()))?;
-        let mut sim = Simulation::new(
-            self.mechanism.clone(),
-            ModelOptions {
-                geometric_stiffening: self.settings.geometric_stiffening,
-                ..Default::default()
-            },
-        )
-        .map_err(model_error)?;
-        let mut messages = vec![format!(
-            "model built: {} links, {} elastic dofs",
-            self.mechanism.links.len(),
-            sim.dof_count()
-        )];
+        let options = ModelOptions {
+            geometric_stiffening: self.settings.geometric_stiffening,
+            ..Default::default()
+        };
         let crank = self.crank;
-        if self.settings.steady_state && crank.speed != 0.0 {
+        let steady = self.settings.steady_state && crank.speed != 0.0;
+        let steps = if steady {
             let period = 2.0 * std::f64::consts::PI / crank.speed.abs();
-            let steps = (period / self.settings.max_step).ceil().max(8.0) as usize;
-            let report = sim
-                .start_periodic(crank.angle, crank.speed, steps)
-                .map_err(model_error)?;
-            messages.push(format!(
-                "initial state: periodic steady state at {:.6} rad/s ({} steps per revolution, {} marches, residual {:.1e})",
-                crank.speed, steps, report.marches, report.residual
-            ));
+            (period / self.settings.max_step).ceil().max(8.0) as usize
         } else {
-            sim.start_quasi_static(crank).map_err(model_error)?;
-            messages.push(format!(
-                "initial state: kineto-static deflection at crank angle {:.6} rad, speed {:.6} rad/s, no elastic velocity",
-                crank.angle, crank.speed
-            ));
-        }
-        self.simulation = Some(sim);
+            0
+        };
+        let (engine, start) = match self.drive {
+            Drive::Angle => {
+                let mut sim =
+                    Simulation::new(self.mechanism.clone(), options).map_err(model_error)?;
+                let start = if steady {
+                    let report = sim
+                        .start_periodic(crank.angle, crank.speed, steps)
+                        .map_err(model_error)?;
+                    format!(
+                        "initial state: periodic steady state at {:.6} rad/s ({steps} steps per revolution, {} marches, residual {:.1e})",
+                        crank.speed, report.marches, report.residual
+                    )
+                } else {
+                    sim.start_quasi_static(crank).map_err(model_error)?;
+                    format!(
+                        "initial state: kineto-static deflection at crank angle {:.6} rad, speed {:.6} rad/s, no elastic velocity",
+                        crank.angle, crank.speed
+                    )
+                };
+                (Engine::Angle(sim), start)
+            }
+            Drive::Torque => {
+                let mut sim = TorqueDrivenSimulation::new(self.mechanism.clone(), options)
+                    .map_err(model_error)?;
+                let start = if steady {
+                    sim.start_periodic(crank.angle, crank.speed, self.torque, steps)
+                        .map_err(model_error)?;
+                    format!(
+                        "initial state: periodic steady state of the angle-driven model at {:.6} rad/s ({steps} steps per revolution), input torque {:.6} N m",
+                        crank.speed, self.torque
+                    )
+                } else {
+                    sim.start_quasi_static(crank.angle, crank.speed, self.torque)
+                        .map_err(model_error)?;
+                    format!(
+                        "initial state: crank angle {:.6} rad, speed {:.6} rad/s, input torque {:.6} N m, kineto-static deflection, no elastic velocity",
+                        crank.angle, crank.speed, self.torque
+                    )
+                };
+                (Engine::Torque(sim), start)
+            }
+        };
+        let messages = vec![
+            format!(
+                "model built: {} links, {} elastic dofs",
+                self.mechanism.links.len(),
+                engine.dof_count()
+            ),
+            start,
+        ];
+        self.simulation = Some(engine);
         Ok(messages)
     }
 }
 
-impl Slave for AngleDrivenSlave {
+impl Slave for KedSlave {
     fn description(&self) -> &ModelDescription {
         &self.description
     }
@@ -170,7 +311,8 @@ impl Slave for AngleDrivenSlave {
     fn get_real(&self, vr: u32) -> Result<f64, SlaveError> {
         let m = &self.mechanism;
         let sim = self.simulation();
-        let out = |f: &dyn Fn(&Simulation) -> f64| sim.map(f).unwrap_or(0.0);
+        let out = |f: &dyn Fn(&Engine) -> f64| sim.map(f).unwrap_or(0.0);
+        let torque_drive = self.drive == Drive::Torque;
         Ok(match self.binding(vr)? {
             Binding::LinkLength(i) => m.links[i].length,
             Binding::GroundLength => m.ground_length().unwrap_or(0.0),
@@ -193,10 +335,20 @@ impl Slave for AngleDrivenSlave {
             Binding::GravityX => m.gravity[0],
             Binding::GravityY => m.gravity[1],
             Binding::MaxStep => self.settings.max_step,
+            Binding::CrankAngle0 => self.crank.angle,
+            Binding::CrankSpeed0 => self.crank.speed,
+            Binding::CrankAngle if torque_drive => {
+                sim.map_or(self.crank.angle, |s| s.crank().angle)
+            }
+            Binding::CrankSpeed if torque_drive => {
+                sim.map_or(self.crank.speed, |s| s.crank().speed)
+            }
+            Binding::CrankAcceleration if torque_drive => out(&|s| s.crank().acceleration),
+            Binding::CrankTorque if torque_drive => self.torque,
             Binding::CrankAngle => self.crank.angle,
             Binding::CrankSpeed => self.crank.speed,
             Binding::CrankAcceleration => self.crank.acceleration,
-            Binding::CrankTorque => out(&|s| s.crank_torque()),
+            Binding::CrankTorque => out(&|s| s.torque()),
             Binding::ProbeDeflection(i) => out(&|s| s.probe(i).deflection),
             Binding::ProbeStress(i) => out(&|s| s.probe(i).stress),
             Binding::ProbeBendingMoment(i) => out(&|s| s.probe(i).bending_moment),
@@ -205,8 +357,8 @@ impl Slave for AngleDrivenSlave {
             Binding::JointY(j) => out(&|s| s.joint_position(j)[1]),
             Binding::KineticEnergy => out(&|s| s.kinetic_energy()),
             Binding::StrainEnergy => out(&|s| s.strain_energy()),
-            Binding::DriverWork => out(&|s| s.energy().driver_work),
-            Binding::DampingWork => out(&|s| s.energy().damping_work),
+            Binding::DriverWork => out(&|s| s.driver_work()),
+            Binding::DampingWork => out(&|s| s.damping_work()),
             _ => {
                 return Err(SlaveError::error(format!(
                     "{} is not a Real",
@@ -219,7 +371,32 @@ impl Slave for AngleDrivenSlave {
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), SlaveError> {
         let binding = self.binding(vr)?;
         match binding {
-            Binding::CrankAngle | Binding::CrankSpeed | Binding::CrankAcceleration => {
+            Binding::CrankTorque if self.drive == Drive::Torque => {
+                if !value.is_finite() {
+                    return Err(SlaveError::error(format!(
+                        "{} = {value} is invalid: inputs must be finite",
+                        self.name(vr)
+                    )));
+                }
+                self.torque = value;
+                self.torque_rate = 0.0;
+            }
+            Binding::CrankAngle0 | Binding::CrankSpeed0 => {
+                if !value.is_finite() {
+                    return Err(SlaveError::error(format!(
+                        "{} = {value} is invalid: must be finite",
+                        self.name(vr)
+                    )));
+                }
+                if binding == Binding::CrankAngle0 {
+                    self.crank.angle = value;
+                } else {
+                    self.crank.speed = value;
+                }
+            }
+            Binding::CrankAngle | Binding::CrankSpeed | Binding::CrankAcceleration
+                if self.drive == Drive::Angle =>
+            {
                 if !value.is_finite() {
                     return Err(SlaveError::error(format!(
                         "{} = {value} is invalid: inputs must be finite",
@@ -375,6 +552,18 @@ impl Slave for AngleDrivenSlave {
                 self.name(vr)
             )));
         }
+        if self.drive == Drive::Torque {
+            return match (self.binding(vr)?, order) {
+                (Binding::CrankTorque, 1) => {
+                    self.torque_rate = value;
+                    Ok(())
+                }
+                _ => Err(SlaveError::error(format!(
+                    "derivatives of order {order} of {} are not supported (crank.torque: order 1)",
+                    self.name(vr)
+                ))),
+            };
+        }
         match (self.binding(vr)?, order) {
             (Binding::CrankAngle, 1 | 2) => {
                 self.angle_derivatives[order as usize - 1] = Some(value);
@@ -417,22 +606,32 @@ impl Slave for AngleDrivenSlave {
     }
 
     fn do_step(&mut self, _current_time: f64, step: f64) -> Result<(), SlaveError> {
-        let mut start = self.crank;
-        if let Some(d1) = self.angle_derivatives[0] {
-            start.speed = d1;
-        }
-        if let Some(d2) = self.angle_derivatives[1] {
-            start.acceleration = d2;
-        }
         let max_step = self.settings.max_step;
-        let sim = self
+        let engine = self
             .simulation
             .as_mut()
             .ok_or_else(|| SlaveError::error("the model is not initialized"))?;
-        sim.advance(step, start, max_step).map_err(model_error)?;
-        // The inputs now describe the end of the step until the importer sets new ones.
-        self.crank = sim.crank();
-        self.angle_derivatives = [None, None];
+        match engine {
+            Engine::Angle(sim) => {
+                let mut start = self.crank;
+                if let Some(d1) = self.angle_derivatives[0] {
+                    start.speed = d1;
+                }
+                if let Some(d2) = self.angle_derivatives[1] {
+                    start.acceleration = d2;
+                }
+                sim.advance(step, start, max_step).map_err(model_error)?;
+                // The inputs now describe the end of the step until the importer sets new ones.
+                self.crank = sim.crank();
+                self.angle_derivatives = [None, None];
+            }
+            Engine::Torque(sim) => {
+                sim.advance(step, self.torque, self.torque_rate, max_step)
+                    .map_err(model_error)?;
+                self.torque += self.torque_rate * step;
+                self.torque_rate = 0.0;
+            }
+        }
         Ok(())
     }
 
@@ -444,6 +643,8 @@ impl Slave for AngleDrivenSlave {
             ..Default::default()
         };
         self.angle_derivatives = [None, None];
+        self.torque = 0.0;
+        self.torque_rate = 0.0;
         self.simulation = None;
         Ok(())
     }
@@ -452,7 +653,13 @@ impl Slave for AngleDrivenSlave {
         let mut out = Vec::new();
         out.extend_from_slice(SNAPSHOT_MAGIC);
         out.extend_from_slice(&self.parameter_key().to_le_bytes());
-        for v in [self.crank.angle, self.crank.speed, self.crank.acceleration] {
+        for v in [
+            self.crank.angle,
+            self.crank.speed,
+            self.crank.acceleration,
+            self.torque,
+            self.torque_rate,
+        ] {
             out.extend_from_slice(&v.to_le_bytes());
         }
         for d in self.angle_derivatives {
@@ -471,7 +678,7 @@ impl Slave for AngleDrivenSlave {
 
     fn restore(&mut self, bytes: &[u8]) -> Result<(), SlaveError> {
         let bad = |what: &str| SlaveError::error(format!("FMU state rejected: {what}"));
-        let head = 8 + 8 + 24 + 18 + 1;
+        let head = 8 + 8 + 40 + 18 + 1;
         if bytes.len() < head || &bytes[..8] != SNAPSHOT_MAGIC {
             return Err(bad("not a state of this model"));
         }
@@ -485,16 +692,29 @@ impl Slave for AngleDrivenSlave {
             speed: f(24),
             acceleration: f(32),
         };
+        let (torque, torque_rate) = (f(40), f(48));
         let mut derivatives = [None, None];
         for (k, d) in derivatives.iter_mut().enumerate() {
-            let at = 40 + 9 * k;
+            let at = 56 + 9 * k;
             *d = match bytes[at] {
                 0 => None,
                 1 => Some(f(at + 1)),
                 _ => return Err(bad("corrupted derivative flag")),
             };
         }
-        match (bytes[58], &mut self.simulation) {
+        if [
+            crank.angle,
+            crank.speed,
+            crank.acceleration,
+            torque,
+            torque_rate,
+        ]
+        .iter()
+        .any(|v| !v.is_finite())
+        {
+            return Err(bad("non-finite inputs"));
+        }
+        match (bytes[head - 1], &mut self.simulation) {
             (0, _) => {
                 if bytes.len() != head {
                     return Err(bad("wrong length"));
@@ -518,13 +738,9 @@ impl Slave for AngleDrivenSlave {
             }
             _ => return Err(bad("corrupted model flag")),
         }
-        if [crank.angle, crank.speed, crank.acceleration]
-            .iter()
-            .any(|v| !v.is_finite())
-        {
-            return Err(bad("non-finite inputs"));
-        }
         self.crank = crank;
+        self.torque = torque;
+        self.torque_rate = torque_rate;
         self.angle_derivatives = derivatives;
         Ok(())
     }

@@ -14,6 +14,8 @@ use crate::fmi2::slave::{
 };
 use crate::mechanism::{Mechanism, SectionShape};
 
+use super::Drive;
+
 /// What a variable reads or writes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Binding {
@@ -37,6 +39,8 @@ pub enum Binding {
     CrankSpeed,
     CrankAcceleration,
     CrankTorque,
+    CrankAngle0,
+    CrankSpeed0,
     ProbeDeflection(usize),
     ProbeStress(usize),
     ProbeBendingMoment(usize),
@@ -45,6 +49,7 @@ pub enum Binding {
     JointY(usize),
     KineticEnergy,
     StrainEnergy,
+    /// Work of the driving torque (angle drive) or of the input torque (torque drive).
     DriverWork,
     DampingWork,
     DofCount,
@@ -159,55 +164,94 @@ impl Builder {
     }
 }
 
-/// Builds the table of the angle-driven FMU for `mechanism`.
-pub fn angle_driven_table(mechanism: &Mechanism) -> VariableTable {
+/// Builds the variable table of the `drive` variant for `mechanism` (for the torque drive,
+/// `mechanism` already carries its `drive` inertia, see [`super::torque_mechanism`]).
+pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
     let mut b = Builder {
         variables: Vec::new(),
         bindings: Vec::new(),
     };
     let crank = mechanism.driver.link.clone();
-    // Inputs.
-    b.add(
-        format!("{crank}.angle"),
-        VariableType::Real,
-        Causality::Input,
-        Variability::Continuous,
-        Some(Start::Real(mechanism.driver.reference_angle)),
-        Some("rad"),
-        Some("deg"),
-        "Crank angle from the ground line (A to D), counter-clockwise positive, at the start of the step".into(),
-        Binding::CrankAngle,
-    );
-    b.add(
-        format!("{crank}.speed"),
-        VariableType::Real,
-        Causality::Input,
-        Variability::Continuous,
-        Some(Start::Real(0.0)),
-        Some("rad/s"),
-        Some("rpm"),
-        "Crank angular speed at the start of the step".into(),
-        Binding::CrankSpeed,
-    );
-    b.add(
-        format!("{crank}.acceleration"),
-        VariableType::Real,
-        Causality::Input,
-        Variability::Continuous,
-        Some(Start::Real(0.0)),
-        Some("rad/s2"),
-        None,
-        "Crank angular acceleration, constant over the step".into(),
-        Binding::CrankAcceleration,
-    );
-    // Outputs.
-    b.output(
-        format!("{crank}.torque"),
-        "N.m",
-        None,
-        "Driving torque the driver applies to the crank (reaction of the prescribed crank rotation, elastic forces included), counter-clockwise positive".into(),
-        Binding::CrankTorque,
-    );
+    let angle_description =
+        "Crank angle from the ground line (A to D), counter-clockwise positive".to_string();
+    match drive {
+        Drive::Angle => {
+            b.add(
+                format!("{crank}.angle"),
+                VariableType::Real,
+                Causality::Input,
+                Variability::Continuous,
+                Some(Start::Real(mechanism.driver.reference_angle)),
+                Some("rad"),
+                Some("deg"),
+                format!("{angle_description}, at the start of the step"),
+                Binding::CrankAngle,
+            );
+            b.add(
+                format!("{crank}.speed"),
+                VariableType::Real,
+                Causality::Input,
+                Variability::Continuous,
+                Some(Start::Real(0.0)),
+                Some("rad/s"),
+                Some("rpm"),
+                "Crank angular speed at the start of the step".into(),
+                Binding::CrankSpeed,
+            );
+            b.add(
+                format!("{crank}.acceleration"),
+                VariableType::Real,
+                Causality::Input,
+                Variability::Continuous,
+                Some(Start::Real(0.0)),
+                Some("rad/s2"),
+                None,
+                "Crank angular acceleration, constant over the step".into(),
+                Binding::CrankAcceleration,
+            );
+            b.output(
+                format!("{crank}.torque"),
+                "N.m",
+                None,
+                "Driving torque the driver applies to the crank (reaction of the prescribed crank rotation, elastic forces included), counter-clockwise positive".into(),
+                Binding::CrankTorque,
+            );
+        }
+        Drive::Torque => {
+            b.add(
+                format!("{crank}.torque"),
+                VariableType::Real,
+                Causality::Input,
+                Variability::Continuous,
+                Some(Start::Real(0.0)),
+                Some("N.m"),
+                None,
+                "Torque the drive applies to the crank, counter-clockwise positive (held over the step; with fmi2SetRealInputDerivatives it changes linearly)".into(),
+                Binding::CrankTorque,
+            );
+            b.output(
+                format!("{crank}.angle"),
+                "rad",
+                Some("deg"),
+                angle_description.clone(),
+                Binding::CrankAngle,
+            );
+            b.output(
+                format!("{crank}.speed"),
+                "rad/s",
+                Some("rpm"),
+                "Crank angular speed".into(),
+                Binding::CrankSpeed,
+            );
+            b.output(
+                format!("{crank}.acceleration"),
+                "rad/s2",
+                None,
+                "Crank angular acceleration".into(),
+                Binding::CrankAcceleration,
+            );
+        }
+    }
     for (i, p) in mechanism.probes.iter().enumerate() {
         let n = &p.name;
         b.output(
@@ -274,7 +318,10 @@ pub fn angle_driven_table(mechanism: &Mechanism) -> VariableTable {
         "energy.driver_work".into(),
         "J",
         None,
-        "Work done by the driving torque since the start".into(),
+        match drive {
+            Drive::Angle => "Work done by the driving torque since the start".into(),
+            Drive::Torque => "Work done by the input torque since the start".into(),
+        },
         Binding::DriverWork,
     );
     b.output(
@@ -285,6 +332,24 @@ pub fn angle_driven_table(mechanism: &Mechanism) -> VariableTable {
         Binding::DampingWork,
     );
     // Parameters.
+    if drive == Drive::Torque {
+        b.parameter(
+            format!("{crank}.angle0"),
+            mechanism.driver.reference_angle,
+            "rad",
+            Some("deg"),
+            "Initial crank angle".into(),
+            Binding::CrankAngle0,
+        );
+        b.parameter(
+            format!("{crank}.speed0"),
+            0.0,
+            "rad/s",
+            Some("rpm"),
+            "Initial crank speed".into(),
+            Binding::CrankSpeed0,
+        );
+    }
     for (i, l) in mechanism.links.iter().enumerate() {
         b.parameter(
             format!("{}.length", l.name),
@@ -452,7 +517,10 @@ pub fn angle_driven_table(mechanism: &Mechanism) -> VariableTable {
         Some(Start::Boolean(false)),
         None,
         None,
-        "Start in the periodic steady state of the initial crank speed (true) or quasi-statically: kineto-static deflection, no elastic velocity (false)".into(),
+        match drive {
+            Drive::Angle => "Start in the periodic steady state of the initial crank speed (true) or quasi-statically: kineto-static deflection, no elastic velocity (false)".into(),
+            Drive::Torque => "Start in the periodic steady state of the angle-driven model at crank.speed0 (true) or quasi-statically: kineto-static deflection of the rigid motion, no elastic velocity (false)".into(),
+        },
         Binding::SteadyStateInit,
     );
     b.add(
@@ -584,18 +652,20 @@ pub fn fnv1a(bytes: &[u8], seed: u64) -> u64 {
     hash
 }
 
-/// Model identifier of the angle-driven FMU.
-pub const ANGLE_DRIVEN_IDENTIFIER: &str = "FourBarKED";
-
-/// The full model description of the angle-driven FMU of `mechanism`. The GUID is a hash of
-/// the variant, the mechanism and the variable table, so it changes whenever either does.
-pub fn angle_driven_description(
+/// The full model description of the `drive` variant of `mechanism` (for the torque drive,
+/// with its `drive` inertia). The GUID is a hash of the variant, the mechanism and the
+/// variable table, so it changes whenever either does; the model identifier does not enter,
+/// so one library serves an FMU under any name.
+pub fn description(
     mechanism: &Mechanism,
+    drive: Drive,
     model_identifier: &str,
 ) -> (ModelDescription, VariableTable) {
-    let table = angle_driven_table(mechanism);
-    // The identifier is left out: the same library serves an FMU under any name.
-    let mut key = String::from("angle-driven");
+    let table = table(mechanism, drive);
+    let mut key = String::from(match drive {
+        Drive::Angle => "angle-driven",
+        Drive::Torque => "torque-driven",
+    });
     key.push_str(&mechanism.to_json());
     for v in &table.variables {
         key.push_str(&format!("{v:?}"));
@@ -609,12 +679,20 @@ pub fn angle_driven_description(
         b >> 48,
         b & 0xffff_ffff_ffff
     );
+    let how = match drive {
+        Drive::Angle => {
+            "driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque)"
+        }
+        Drive::Torque => {
+            "driven by an input torque on the crank (outputs: crank angle, speed, acceleration)"
+        }
+    };
     let description = ModelDescription {
         model_name: mechanism.name.clone(),
         model_identifier: model_identifier.to_string(),
         guid,
         description: format!(
-            "Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of {}, driven by a prescribed crank angle. {}",
+            "Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of {}, {how}. {}",
             mechanism.name, mechanism.description
         ),
         generation_tool: format!("ked-fmu {}", env!("CARGO_PKG_VERSION")),

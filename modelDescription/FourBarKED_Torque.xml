@@ -1,0 +1,296 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{64bad3da-485a-cde5-c4d8-63915d7b8718}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by an input torque on the crank (outputs: crank angle, speed, acceleration). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="FourBarKED_Torque" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+    <Unit name="m">
+      <BaseUnit m="1"/>
+      <DisplayUnit name="mm" factor="1000.0"/>
+    </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1"/>
+      <DisplayUnit name="deg" factor="57.29577951308232"/>
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+      <DisplayUnit name="rpm" factor="9.549296585513721"/>
+    </Unit>
+    <Unit name="rad/s2">
+      <BaseUnit s="-2" rad="1"/>
+    </Unit>
+    <Unit name="N.m">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="N">
+      <BaseUnit kg="1" m="1" s="-2"/>
+    </Unit>
+    <Unit name="Pa">
+      <BaseUnit kg="1" m="-1" s="-2"/>
+      <DisplayUnit name="MPa" factor="1e-6"/>
+    </Unit>
+    <Unit name="kg/m3">
+      <BaseUnit kg="1" m="-3"/>
+    </Unit>
+    <Unit name="kg.m2">
+      <BaseUnit kg="1" m="2"/>
+    </Unit>
+    <Unit name="1/s">
+      <BaseUnit s="-1"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+    </Unit>
+    <Unit name="m/s2">
+      <BaseUnit m="1" s="-2"/>
+    </Unit>
+    <Unit name="J">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logStatusError" description="Calls that return fmi2Error or fmi2Fatal, with the reason (always logged)"/>
+    <Category name="logStatusWarning" description="Calls that return fmi2Warning or fmi2Discard, with the reason (always logged)"/>
+    <Category name="logEvents" description="Messages of the model and state transitions of the instance"/>
+    <Category name="logAll" description="Every FMI function call with its arguments"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0.0" stopTime="1.0" tolerance="1e-6" stepSize="0.001"/>
+  <ModelVariables>
+    <!-- 1 -->
+    <ScalarVariable name="crank.torque" valueReference="0" description="Torque the drive applies to the crank, counter-clockwise positive (held over the step; with fmi2SetRealInputDerivatives it changes linearly)" causality="input" variability="continuous">
+      <Real unit="N.m" start="0.0"/>
+    </ScalarVariable>
+    <!-- 2 -->
+    <ScalarVariable name="crank.angle" valueReference="1" description="Crank angle from the ground line (A to D), counter-clockwise positive" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad" displayUnit="deg"/>
+    </ScalarVariable>
+    <!-- 3 -->
+    <ScalarVariable name="crank.speed" valueReference="2" description="Crank angular speed" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad/s" displayUnit="rpm"/>
+    </ScalarVariable>
+    <!-- 4 -->
+    <ScalarVariable name="crank.acceleration" valueReference="3" description="Crank angular acceleration" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad/s2"/>
+    </ScalarVariable>
+    <!-- 5 -->
+    <ScalarVariable name="rocker.midspan.deflection" valueReference="4" description="Transverse deflection of rocker.midspan relative to the chord through the deformed ends of link rocker, along its local y" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m" displayUnit="mm"/>
+    </ScalarVariable>
+    <!-- 6 -->
+    <ScalarVariable name="rocker.midspan.stress" valueReference="5" description="Outer-fibre bending stress at rocker.midspan (E c dpsi/dx), &gt; 0 for tension in the fibre on the local -y side" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa" displayUnit="MPa"/>
+    </ScalarVariable>
+    <!-- 7 -->
+    <ScalarVariable name="rocker.midspan.bending_moment" valueReference="6" description="Bending moment EI dpsi/dx at rocker.midspan" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- 8 -->
+    <ScalarVariable name="rocker.midspan.axial_force" valueReference="7" description="Axial force EA du/dx at rocker.midspan, tension positive" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 9 -->
+    <ScalarVariable name="coupler.midspan.deflection" valueReference="8" description="Transverse deflection of coupler.midspan relative to the chord through the deformed ends of link coupler, along its local y" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m" displayUnit="mm"/>
+    </ScalarVariable>
+    <!-- 10 -->
+    <ScalarVariable name="coupler.midspan.stress" valueReference="9" description="Outer-fibre bending stress at coupler.midspan (E c dpsi/dx), &gt; 0 for tension in the fibre on the local -y side" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa" displayUnit="MPa"/>
+    </ScalarVariable>
+    <!-- 11 -->
+    <ScalarVariable name="coupler.midspan.bending_moment" valueReference="10" description="Bending moment EI dpsi/dx at coupler.midspan" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- 12 -->
+    <ScalarVariable name="coupler.midspan.axial_force" valueReference="11" description="Axial force EA du/dx at coupler.midspan, tension positive" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 13 -->
+    <ScalarVariable name="joint.A.x" valueReference="12" description="Global X of joint A, rigid plus elastic (for animation)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 14 -->
+    <ScalarVariable name="joint.A.y" valueReference="13" description="Global Y of joint A, rigid plus elastic (for animation)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 15 -->
+    <ScalarVariable name="joint.B.x" valueReference="14" description="Global X of joint B, rigid plus elastic (for animation)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 16 -->
+    <ScalarVariable name="joint.B.y" valueReference="15" description="Global Y of joint B, rigid plus elastic (for animation)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 17 -->
+    <ScalarVariable name="joint.C.x" valueReference="16" description="Global X of joint C, rigid plus elastic (for animation)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 18 -->
+    <ScalarVariable name="joint.C.y" valueReference="17" description="Global Y of joint C, rigid plus elastic (for animation)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 19 -->
+    <ScalarVariable name="joint.D.x" valueReference="18" description="Global X of joint D, rigid plus elastic (for animation)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 20 -->
+    <ScalarVariable name="joint.D.y" valueReference="19" description="Global Y of joint D, rigid plus elastic (for animation)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- 21 -->
+    <ScalarVariable name="energy.kinetic" valueReference="20" description="Kinetic energy of the whole motion, rigid plus elastic" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J"/>
+    </ScalarVariable>
+    <!-- 22 -->
+    <ScalarVariable name="energy.strain" valueReference="21" description="Elastic strain energy" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J"/>
+    </ScalarVariable>
+    <!-- 23 -->
+    <ScalarVariable name="energy.driver_work" valueReference="22" description="Work done by the input torque since the start" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J"/>
+    </ScalarVariable>
+    <!-- 24 -->
+    <ScalarVariable name="energy.damping_work" valueReference="23" description="Work done against structural damping since the start" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J"/>
+    </ScalarVariable>
+    <!-- 25 -->
+    <ScalarVariable name="crank.angle0" valueReference="24" description="Initial crank angle" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" displayUnit="deg" start="0.0"/>
+    </ScalarVariable>
+    <!-- 26 -->
+    <ScalarVariable name="crank.speed0" valueReference="25" description="Initial crank speed" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad/s" displayUnit="rpm" start="0.0"/>
+    </ScalarVariable>
+    <!-- 27 -->
+    <ScalarVariable name="crank.length" valueReference="26" description="Length of link crank between its joints" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" displayUnit="mm" start="0.3048"/>
+    </ScalarVariable>
+    <!-- 28 -->
+    <ScalarVariable name="coupler.length" valueReference="27" description="Length of link coupler between its joints" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" displayUnit="mm" start="0.9144"/>
+    </ScalarVariable>
+    <!-- 29 -->
+    <ScalarVariable name="rocker.length" valueReference="28" description="Length of link rocker between its joints" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" displayUnit="mm" start="0.762"/>
+    </ScalarVariable>
+    <!-- 30 -->
+    <ScalarVariable name="ground.length" valueReference="29" description="Distance between the ground pivots A and D" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" displayUnit="mm" start="0.9144"/>
+    </ScalarVariable>
+    <!-- 31 -->
+    <ScalarVariable name="material.E" valueReference="30" description="Young&apos;s modulus of aluminium" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Pa" displayUnit="MPa" start="70300000000.0"/>
+    </ScalarVariable>
+    <!-- 32 -->
+    <ScalarVariable name="material.G" valueReference="31" description="Shear modulus of aluminium" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="Pa" displayUnit="MPa" start="27120000000.0"/>
+    </ScalarVariable>
+    <!-- 33 -->
+    <ScalarVariable name="material.rho" valueReference="32" description="Density of aluminium" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg/m3" start="2796.0"/>
+    </ScalarVariable>
+    <!-- 34 -->
+    <ScalarVariable name="section.width" valueReference="33" description="Out-of-plane width of the rectangular section square" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" displayUnit="mm" start="0.0254"/>
+    </ScalarVariable>
+    <!-- 35 -->
+    <ScalarVariable name="section.height" valueReference="34" description="In-plane height (bending depth) of the rectangular section square" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" displayUnit="mm" start="0.0254"/>
+    </ScalarVariable>
+    <!-- 36 -->
+    <ScalarVariable name="flywheel.inertia" valueReference="35" description="Moment of inertia of flywheel turning with link rocker at joint D" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m2" start="0.08065"/>
+    </ScalarVariable>
+    <!-- 37 -->
+    <ScalarVariable name="drive.inertia" valueReference="36" description="Moment of inertia of drive turning with link crank at joint A" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m2" start="0.0"/>
+    </ScalarVariable>
+    <!-- 38 -->
+    <ScalarVariable name="mesh.elements_per_link" valueReference="37" description="Number of 3-node isoparametric Timoshenko elements on every link (1: the seed&apos;s 18-dof model for the four-bar)" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="1"/>
+    </ScalarVariable>
+    <!-- 39 -->
+    <ScalarVariable name="damping.alpha" valueReference="38" description="Rayleigh mass-proportional damping coefficient: C = alpha M + beta K" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1/s" start="0.0"/>
+    </ScalarVariable>
+    <!-- 40 -->
+    <ScalarVariable name="damping.beta" valueReference="39" description="Rayleigh stiffness-proportional damping coefficient: C = alpha M + beta K" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="s" start="0.00014"/>
+    </ScalarVariable>
+    <!-- 41 -->
+    <ScalarVariable name="gravity.x" valueReference="40" description="Gravitational acceleration, global X component" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s2" start="0.0"/>
+    </ScalarVariable>
+    <!-- 42 -->
+    <ScalarVariable name="gravity.y" valueReference="41" description="Gravitational acceleration, global Y component" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m/s2" start="0.0"/>
+    </ScalarVariable>
+    <!-- 43 -->
+    <ScalarVariable name="solver.max_step" valueReference="42" description="Largest integration sub-step; every communication step is cut into equal sub-steps no longer than this" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" start="0.0001"/>
+    </ScalarVariable>
+    <!-- 44 -->
+    <ScalarVariable name="model.geometric_stiffening" valueReference="43" description="Add the geometric stiffness of the kineto-static axial forces (off: the seed&apos;s model)" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <!-- 45 -->
+    <ScalarVariable name="init.steady_state" valueReference="44" description="Start in the periodic steady state of the angle-driven model at crank.speed0 (true) or quasi-statically: kineto-static deflection of the rigid motion, no elastic velocity (false)" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <!-- 46 -->
+    <ScalarVariable name="mesh.dofs" valueReference="45" description="Number of elastic degrees of freedom (generalized coordinates) of the model" causality="output" variability="discrete" initial="calculated">
+      <Integer/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="2"/>
+      <Unknown index="3"/>
+      <Unknown index="4"/>
+      <Unknown index="5"/>
+      <Unknown index="6"/>
+      <Unknown index="7"/>
+      <Unknown index="8"/>
+      <Unknown index="9"/>
+      <Unknown index="10"/>
+      <Unknown index="11"/>
+      <Unknown index="12"/>
+      <Unknown index="13"/>
+      <Unknown index="14"/>
+      <Unknown index="15"/>
+      <Unknown index="16"/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+      <Unknown index="19"/>
+      <Unknown index="20"/>
+      <Unknown index="21"/>
+      <Unknown index="22"/>
+      <Unknown index="23"/>
+      <Unknown index="24"/>
+      <Unknown index="46"/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="2"/>
+      <Unknown index="3"/>
+      <Unknown index="4"/>
+      <Unknown index="5"/>
+      <Unknown index="6"/>
+      <Unknown index="7"/>
+      <Unknown index="8"/>
+      <Unknown index="9"/>
+      <Unknown index="10"/>
+      <Unknown index="11"/>
+      <Unknown index="12"/>
+      <Unknown index="13"/>
+      <Unknown index="14"/>
+      <Unknown index="15"/>
+      <Unknown index="16"/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+      <Unknown index="19"/>
+      <Unknown index="20"/>
+      <Unknown index="21"/>
+      <Unknown index="22"/>
+      <Unknown index="23"/>
+      <Unknown index="24"/>
+      <Unknown index="46"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

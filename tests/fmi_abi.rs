@@ -1,0 +1,1619 @@
+//! The built shared library `libked_fmu.so` driven through its C ABI, as an importer would:
+//! every FMI 2.0 Co-Simulation symbol is resolved with libloading and called with C types
+//! declared here (independently of the crate's own definitions). The crate's Rust API is used
+//! only for fixtures: the GUID, the variable table (value references are looked up by name),
+//! the `resources/mechanism.json` text and reference results of the engine.
+//!
+//! The logger callback is written in Rust. Rust cannot define a C variadic function on stable,
+//! so the test logger takes the five fixed parameters plus the single `%s` argument as a sixth
+//! `*const c_char` parameter. The FMU always calls the logger with the format `"%s"` and one
+//! string argument; with the x86-64 System V and AArch64 (AAPCS64, Linux) calling
+//! conventions a pointer passed as the first variadic argument arrives exactly where a sixth
+//! fixed pointer parameter is read. This is a test-only shortcut, not something an FMU may
+//! rely on; the test is compiled out on Apple AArch64, where variadic arguments go on the
+//! stack.
+#![cfg(not(all(target_vendor = "apple", target_arch = "aarch64")))]
+#![allow(unsafe_code)]
+
+use std::ffi::{CStr, CString, c_char, c_int, c_void};
+use std::path::{Path, PathBuf};
+use std::ptr::{null, null_mut};
+use std::sync::{Mutex, OnceLock};
+
+use ked_fmu::fmi2::slave::{ModelDescription, Start, VariableType};
+use ked_fmu::fmu::{Drive, export};
+use ked_fmu::mechanism::Mechanism;
+use ked_fmu::model::{ModelOptions, Simulation};
+use ked_fmu::motion::CrankMotion;
+use libloading::Library;
+
+/// The library built by this crate (`lib<name>.so` / `<name>.dll` / `lib<name>.dylib`).
+const LIBRARY_NAME: &str = "ked_fmu";
+/// Model identifier the GUID fixture is derived with (the GUID does not depend on it).
+const MODEL_IDENTIFIER: &str = "FourBarKED";
+
+/// 600 rpm [rad/s].
+const OMEGA: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
+/// Communication step [s].
+const H: f64 = 1e-3;
+/// Stop time given to fmi2SetupExperiment [s].
+const STOP: f64 = 1.0;
+
+type Component = *mut c_void;
+type Status = c_int;
+type Logger = unsafe extern "C" fn(
+    environment: *mut c_void,
+    instance_name: *const c_char,
+    status: Status,
+    category: *const c_char,
+    format: *const c_char,
+    message: *const c_char,
+);
+
+const OK: Status = 0;
+const DISCARD: Status = 2;
+const ERROR: Status = 3;
+const FATAL: Status = 4;
+const MODEL_EXCHANGE: c_int = 0;
+const CO_SIMULATION: c_int = 1;
+const LAST_SUCCESSFUL_TIME: c_int = 2;
+const TERMINATED: c_int = 3;
+const DO_STEP_STATUS: c_int = 0;
+const PENDING_STATUS: c_int = 1;
+
+#[repr(C)]
+struct CallbackFunctions {
+    logger: Option<Logger>,
+    allocate_memory: *const c_void,
+    free_memory: *const c_void,
+    step_finished: *const c_void,
+    component_environment: *mut c_void,
+}
+
+macro_rules! fmi_functions {
+    ($($field:ident: $name:literal => $type:ty,)*) => {
+        /// The 34 FMI 2.0 common and Co-Simulation functions of the library.
+        struct Fmi {
+            _library: Library,
+            $($field: $type,)*
+        }
+
+        const SYMBOLS: &[&str] = &[$($name),*];
+
+        impl Fmi {
+            fn load(path: &Path) -> Fmi {
+                // SAFETY: the library is this crate's cdylib; loading runs no initialisers
+                // beyond Rust's own.
+                let library = unsafe { Library::new(path) }
+                    .unwrap_or_else(|e| panic!("cannot load {}: {e}", path.display()));
+                $(
+                    // SAFETY: the symbol is an FMI 2.0 function with the C signature `$type`
+                    // (FMI 2.0 fmi2FunctionTypes.h); the library outlives the pointer (it is
+                    // kept in the same struct).
+                    let $field: $type = unsafe {
+                        *library
+                            .get::<$type>($name)
+                            .unwrap_or_else(|e| panic!("symbol {} missing: {e}", $name))
+                    };
+                )*
+                Fmi { _library: library, $($field,)* }
+            }
+        }
+    };
+}
+
+fmi_functions! {
+    get_types_platform: "fmi2GetTypesPlatform" => unsafe extern "C" fn() -> *const c_char,
+    get_version: "fmi2GetVersion" => unsafe extern "C" fn() -> *const c_char,
+    set_debug_logging: "fmi2SetDebugLogging"
+        => unsafe extern "C" fn(Component, c_int, usize, *const *const c_char) -> Status,
+    instantiate: "fmi2Instantiate" => unsafe extern "C" fn(
+        *const c_char, c_int, *const c_char, *const c_char, *const CallbackFunctions, c_int, c_int,
+    ) -> Component,
+    free_instance: "fmi2FreeInstance" => unsafe extern "C" fn(Component),
+    setup_experiment: "fmi2SetupExperiment"
+        => unsafe extern "C" fn(Component, c_int, f64, f64, c_int, f64) -> Status,
+    enter_initialization_mode: "fmi2EnterInitializationMode"
+        => unsafe extern "C" fn(Component) -> Status,
+    exit_initialization_mode: "fmi2ExitInitializationMode"
+        => unsafe extern "C" fn(Component) -> Status,
+    terminate: "fmi2Terminate" => unsafe extern "C" fn(Component) -> Status,
+    reset: "fmi2Reset" => unsafe extern "C" fn(Component) -> Status,
+    get_real: "fmi2GetReal" => unsafe extern "C" fn(Component, *const u32, usize, *mut f64) -> Status,
+    get_integer: "fmi2GetInteger"
+        => unsafe extern "C" fn(Component, *const u32, usize, *mut c_int) -> Status,
+    get_boolean: "fmi2GetBoolean"
+        => unsafe extern "C" fn(Component, *const u32, usize, *mut c_int) -> Status,
+    get_string: "fmi2GetString"
+        => unsafe extern "C" fn(Component, *const u32, usize, *mut *const c_char) -> Status,
+    set_real: "fmi2SetReal" => unsafe extern "C" fn(Component, *const u32, usize, *const f64) -> Status,
+    set_integer: "fmi2SetInteger"
+        => unsafe extern "C" fn(Component, *const u32, usize, *const c_int) -> Status,
+    set_boolean: "fmi2SetBoolean"
+        => unsafe extern "C" fn(Component, *const u32, usize, *const c_int) -> Status,
+    set_string: "fmi2SetString"
+        => unsafe extern "C" fn(Component, *const u32, usize, *const *const c_char) -> Status,
+    get_fmu_state: "fmi2GetFMUstate" => unsafe extern "C" fn(Component, *mut *mut c_void) -> Status,
+    set_fmu_state: "fmi2SetFMUstate" => unsafe extern "C" fn(Component, *mut c_void) -> Status,
+    free_fmu_state: "fmi2FreeFMUstate" => unsafe extern "C" fn(Component, *mut *mut c_void) -> Status,
+    serialized_fmu_state_size: "fmi2SerializedFMUstateSize"
+        => unsafe extern "C" fn(Component, *mut c_void, *mut usize) -> Status,
+    serialize_fmu_state: "fmi2SerializeFMUstate"
+        => unsafe extern "C" fn(Component, *mut c_void, *mut c_char, usize) -> Status,
+    deserialize_fmu_state: "fmi2DeSerializeFMUstate"
+        => unsafe extern "C" fn(Component, *const c_char, usize, *mut *mut c_void) -> Status,
+    get_directional_derivative: "fmi2GetDirectionalDerivative" => unsafe extern "C" fn(
+        Component, *const u32, usize, *const u32, usize, *const f64, *mut f64,
+    ) -> Status,
+    set_real_input_derivatives: "fmi2SetRealInputDerivatives"
+        => unsafe extern "C" fn(Component, *const u32, usize, *const c_int, *const f64) -> Status,
+    get_real_output_derivatives: "fmi2GetRealOutputDerivatives"
+        => unsafe extern "C" fn(Component, *const u32, usize, *const c_int, *mut f64) -> Status,
+    do_step: "fmi2DoStep" => unsafe extern "C" fn(Component, f64, f64, c_int) -> Status,
+    cancel_step: "fmi2CancelStep" => unsafe extern "C" fn(Component) -> Status,
+    get_status: "fmi2GetStatus" => unsafe extern "C" fn(Component, c_int, *mut c_int) -> Status,
+    get_real_status: "fmi2GetRealStatus" => unsafe extern "C" fn(Component, c_int, *mut f64) -> Status,
+    get_integer_status: "fmi2GetIntegerStatus"
+        => unsafe extern "C" fn(Component, c_int, *mut c_int) -> Status,
+    get_boolean_status: "fmi2GetBooleanStatus"
+        => unsafe extern "C" fn(Component, c_int, *mut c_int) -> Status,
+    get_string_status: "fmi2GetStringStatus"
+        => unsafe extern "C" fn(Component, c_int, *mut *const c_char) -> Status,
+}
+
+/// The cdylib built with this test executable (`<target>/<profile>/deps/fmi_abi-<hash>`):
+/// `cargo test` leaves it in `deps/` beside the executable (the copy in `<target>/<profile>/`
+/// is only refreshed by `cargo build` and may be stale, so it comes second). There is no
+/// fallback to another target directory: a stale library must not pass the tests.
+fn library_path() -> PathBuf {
+    let file = format!(
+        "{}{LIBRARY_NAME}{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
+    let exe = std::env::current_exe().expect("test executable path");
+    let deps = exe.parent().expect("the executable's folder");
+    [Some(deps), deps.parent()]
+        .into_iter()
+        .flatten()
+        .map(|dir| dir.join(&file))
+        .find(|path| path.is_file())
+        .unwrap_or_else(|| panic!("{file} not found beside {}", exe.display()))
+}
+
+fn fmi() -> &'static Fmi {
+    static FMI: OnceLock<Fmi> = OnceLock::new();
+    FMI.get_or_init(|| Fmi::load(&library_path()))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Fixtures from the crate's Rust API.
+
+/// The model description of the built-in benchmark mechanism (what the FMU's
+/// `modelDescription.xml` says).
+fn description() -> &'static ModelDescription {
+    static DESCRIPTION: OnceLock<ModelDescription> = OnceLock::new();
+    DESCRIPTION.get_or_init(|| {
+        export::description(
+            &Mechanism::four_bar_benchmark(),
+            Drive::Angle,
+            MODEL_IDENTIFIER,
+        )
+    })
+}
+
+fn guid() -> &'static str {
+    &description().guid
+}
+
+/// The value reference of the variable `name` of type `variable_type`.
+fn vr_of(name: &str, variable_type: VariableType) -> u32 {
+    let variable = description()
+        .variables
+        .iter()
+        .find(|v| v.name == name)
+        .unwrap_or_else(|| panic!("no variable {name} in the model description"));
+    assert_eq!(variable.variable_type, variable_type, "type of {name}");
+    variable.value_reference
+}
+
+fn real_start(name: &str) -> f64 {
+    let variable = description()
+        .variables
+        .iter()
+        .find(|v| v.name == name)
+        .unwrap();
+    match variable.start {
+        Some(Start::Real(x)) => x,
+        ref other => panic!("{name} has start {other:?}"),
+    }
+}
+
+/// The value references the tests use.
+struct Vrs {
+    angle: u32,
+    speed: u32,
+    acceleration: u32,
+    torque: u32,
+    stress: u32,
+    dofs: u32,
+    elements: u32,
+    beta: u32,
+    steady_state: u32,
+    youngs_modulus: u32,
+    coupler_length: u32,
+    max_step: u32,
+}
+
+fn vrs() -> &'static Vrs {
+    static VRS: OnceLock<Vrs> = OnceLock::new();
+    VRS.get_or_init(|| {
+        use VariableType::{Boolean, Integer, Real};
+        Vrs {
+            angle: vr_of("crank.angle", Real),
+            speed: vr_of("crank.speed", Real),
+            acceleration: vr_of("crank.acceleration", Real),
+            torque: vr_of("crank.torque", Real),
+            stress: vr_of("rocker.midspan.stress", Real),
+            dofs: vr_of("mesh.dofs", Integer),
+            elements: vr_of("mesh.elements_per_link", Integer),
+            beta: vr_of("damping.beta", Real),
+            steady_state: vr_of("init.steady_state", Boolean),
+            youngs_modulus: vr_of("material.E", Real),
+            coupler_length: vr_of("coupler.length", Real),
+            max_step: vr_of("solver.max_step", Real),
+        }
+    })
+}
+
+/// A folder under cargo's temporary directory for integration tests, unique to this test
+/// process (the space exercises percent-decoding of the URI).
+fn scratch_folder(name: &str) -> PathBuf {
+    let path = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("ked fmi abi {}", std::process::id()))
+        .join(name);
+    std::fs::create_dir_all(&path).unwrap();
+    path
+}
+
+/// The `file:///...` URI of a folder, percent-encoded.
+fn file_uri(path: &Path) -> CString {
+    let encoded = path
+        .to_str()
+        .unwrap()
+        .replace('%', "%25")
+        .replace(' ', "%20");
+    CString::new(format!("file://{encoded}")).unwrap()
+}
+
+/// A resources folder holding `mechanism.json` with `text`, and its URI.
+fn resources_with(name: &str, text: &str) -> (PathBuf, CString) {
+    let path = scratch_folder(name);
+    std::fs::write(path.join("mechanism.json"), text).unwrap();
+    let uri = file_uri(&path);
+    (path, uri)
+}
+
+/// The resources folder of the benchmark FMU (`mechanism.json` of the built-in mechanism).
+fn resources() -> (PathBuf, CString) {
+    static RESOURCES: OnceLock<(PathBuf, CString)> = OnceLock::new();
+    RESOURCES
+        .get_or_init(|| resources_with("resources", &Mechanism::four_bar_benchmark().to_json()))
+        .clone()
+}
+
+// ---------------------------------------------------------------------------------------------
+// The importer side: logger, sessions, runs.
+
+#[derive(Debug, Clone)]
+struct Message {
+    instance: String,
+    status: Status,
+    category: String,
+    text: String,
+}
+
+/// The component environment: collects what the FMU logs.
+#[derive(Default)]
+struct Recorder {
+    messages: Mutex<Vec<Message>>,
+}
+
+impl Recorder {
+    fn take(&self) -> Vec<Message> {
+        std::mem::take(&mut *self.messages.lock().unwrap())
+    }
+
+    fn errors(&self) -> Vec<String> {
+        self.take()
+            .into_iter()
+            .filter(|m| m.status >= ERROR)
+            .map(|m| m.text)
+            .collect()
+    }
+}
+
+/// See the module documentation for why this has six fixed parameters.
+unsafe extern "C" fn record(
+    environment: *mut c_void,
+    instance_name: *const c_char,
+    status: Status,
+    category: *const c_char,
+    format: *const c_char,
+    message: *const c_char,
+) {
+    // SAFETY: the environment is the `Recorder` given to fmi2Instantiate, alive for the whole
+    // session; all strings are NUL-terminated (FMI 2.0 logger contract).
+    unsafe {
+        let recorder = &*environment.cast::<Recorder>();
+        let format = CStr::from_ptr(format).to_str().unwrap();
+        assert_eq!(format, "%s", "the message must never be the format");
+        let text = |p: *const c_char| CStr::from_ptr(p).to_string_lossy().into_owned();
+        recorder.messages.lock().unwrap().push(Message {
+            instance: text(instance_name),
+            status,
+            category: text(category),
+            text: text(message),
+        });
+    }
+}
+
+/// One instance with its recorder; freed on drop.
+struct Session {
+    c: Component,
+    recorder: Box<Recorder>,
+    _callbacks: Box<CallbackFunctions>,
+}
+
+impl Session {
+    fn try_new(
+        name: &CStr,
+        fmu_type: c_int,
+        guid: &str,
+        location: Option<&CStr>,
+    ) -> (Option<Session>, Vec<Message>) {
+        let recorder = Box::<Recorder>::default();
+        let callbacks = Box::new(CallbackFunctions {
+            logger: Some(record),
+            allocate_memory: null(),
+            free_memory: null(),
+            step_finished: null(),
+            component_environment: (&*recorder as *const Recorder).cast_mut().cast(),
+        });
+        let guid = CString::new(guid).unwrap();
+        // SAFETY: valid strings and callbacks that outlive the instance (kept in the session).
+        let c = unsafe {
+            (fmi().instantiate)(
+                name.as_ptr(),
+                fmu_type,
+                guid.as_ptr(),
+                location.map_or(null(), CStr::as_ptr),
+                &*callbacks,
+                0,
+                1,
+            )
+        };
+        let messages = recorder.take();
+        if c.is_null() {
+            (None, messages)
+        } else {
+            (
+                Some(Session {
+                    c,
+                    recorder,
+                    _callbacks: callbacks,
+                }),
+                messages,
+            )
+        }
+    }
+
+    fn new(name: &CStr) -> Session {
+        let (_dir, uri) = resources();
+        let (session, messages) = Session::try_new(name, CO_SIMULATION, guid(), Some(&uri));
+        session.unwrap_or_else(|| panic!("instantiation failed: {messages:?}"))
+    }
+
+    /// Instantiated, `parameters` applied, set up (stop time 1 s), initialized with the crank
+    /// at angle 0 turning at 600 rpm: in StepComplete at t = 0.
+    fn initialized_with(name: &CStr, parameters: impl FnOnce(&Session)) -> Session {
+        let session = Session::new(name);
+        parameters(&session);
+        // SAFETY: a live component.
+        unsafe {
+            assert_eq!(
+                (fmi().setup_experiment)(session.c, 1, 1e-6, 0.0, 1, STOP),
+                OK
+            );
+            assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
+            session.set_crank(0.0);
+            let status = (fmi().exit_initialization_mode)(session.c);
+            assert_eq!(status, OK, "{:?}", session.recorder.take());
+        }
+        session.recorder.take();
+        session
+    }
+
+    fn initialized(name: &CStr) -> Session {
+        Session::initialized_with(name, |_| {})
+    }
+
+    fn reals(&self, vrs: &[u32]) -> Vec<f64> {
+        let mut values = vec![f64::NAN; vrs.len()];
+        // SAFETY: arrays of length vrs.len().
+        let status =
+            unsafe { (fmi().get_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
+        assert_eq!(status, OK, "{:?}", self.recorder.take());
+        values
+    }
+
+    fn set_reals(&self, vrs: &[u32], values: &[f64]) -> Status {
+        assert_eq!(vrs.len(), values.len());
+        // SAFETY: arrays of length vrs.len().
+        unsafe { (fmi().set_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr()) }
+    }
+
+    fn integer(&self, vr: u32) -> i32 {
+        let mut value = -1;
+        // SAFETY: arrays of length 1.
+        let status = unsafe { (fmi().get_integer)(self.c, &vr, 1, &mut value) };
+        assert_eq!(status, OK, "{:?}", self.recorder.take());
+        value
+    }
+
+    fn set_integer(&self, vr: u32, value: i32) -> Status {
+        // SAFETY: arrays of length 1.
+        unsafe { (fmi().set_integer)(self.c, &vr, 1, &value) }
+    }
+
+    fn boolean(&self, vr: u32) -> bool {
+        let mut value = -1;
+        // SAFETY: arrays of length 1.
+        let status = unsafe { (fmi().get_boolean)(self.c, &vr, 1, &mut value) };
+        assert_eq!(status, OK, "{:?}", self.recorder.take());
+        assert!(value == 0 || value == 1, "fmi2Boolean {value}");
+        value == 1
+    }
+
+    fn set_boolean(&self, vr: u32, value: bool) -> Status {
+        let value = c_int::from(value);
+        // SAFETY: arrays of length 1.
+        unsafe { (fmi().set_boolean)(self.c, &vr, 1, &value) }
+    }
+
+    /// The crank inputs at time `t` of a constant 600 rpm from angle 0, in one fmi2SetReal.
+    fn set_crank(&self, t: f64) {
+        let v = vrs();
+        let status = self.set_reals(
+            &[v.angle, v.speed, v.acceleration],
+            &[OMEGA * t, OMEGA, 0.0],
+        );
+        assert_eq!(status, OK, "{:?}", self.recorder.take());
+    }
+
+    fn step(&self, t: f64, h: f64) -> Status {
+        // SAFETY: a live component.
+        unsafe { (fmi().do_step)(self.c, t, h, 0) }
+    }
+
+    fn time(&self) -> f64 {
+        let mut time = f64::NAN;
+        // SAFETY: a live component and a value variable.
+        let status = unsafe { (fmi().get_real_status)(self.c, LAST_SUCCESSFUL_TIME, &mut time) };
+        assert_eq!(status, OK, "{:?}", self.recorder.take());
+        time
+    }
+
+    fn get_state(&self) -> *mut c_void {
+        let mut state = null_mut();
+        // SAFETY: a live component and a state variable.
+        assert_eq!(unsafe { (fmi().get_fmu_state)(self.c, &mut state) }, OK);
+        assert!(!state.is_null());
+        state
+    }
+
+    fn serialize(&self, state: *mut c_void) -> Vec<u8> {
+        let mut size = 0;
+        // SAFETY: a live component and a state of it.
+        unsafe {
+            assert_eq!(
+                (fmi().serialized_fmu_state_size)(self.c, state, &mut size),
+                OK
+            );
+            let mut bytes = vec![0u8; size];
+            assert_eq!(
+                (fmi().serialize_fmu_state)(self.c, state, bytes.as_mut_ptr().cast(), size),
+                OK
+            );
+            bytes
+        }
+    }
+
+    /// fmi2DeSerializeFMUstate into a new state: (status, state or NULL).
+    fn deserialize(&self, bytes: &[u8]) -> (Status, *mut c_void) {
+        let mut state = null_mut();
+        // SAFETY: a live component, `bytes.len()` readable bytes, a state variable.
+        let status = unsafe {
+            (fmi().deserialize_fmu_state)(self.c, bytes.as_ptr().cast(), bytes.len(), &mut state)
+        };
+        (status, state)
+    }
+
+    fn set_state(&self, state: *mut c_void) -> Status {
+        // SAFETY: a live component and a state made by this library.
+        unsafe { (fmi().set_fmu_state)(self.c, state) }
+    }
+
+    fn free_state(&self, mut state: *mut c_void) {
+        // SAFETY: a live component and a state of it (or NULL).
+        assert_eq!(unsafe { (fmi().free_fmu_state)(self.c, &mut state) }, OK);
+        assert!(state.is_null());
+    }
+}
+
+impl Drop for Session {
+    fn drop(&mut self) {
+        // SAFETY: the component is live and freed exactly once.
+        unsafe { (fmi().free_instance)(self.c) };
+    }
+}
+
+/// Runs communication steps `start..start + steps` of 1 ms with the crank inputs of 600 rpm
+/// set before each; returns the bits of the crank torque and the rocker midspan stress after
+/// each step.
+fn run(session: &Session, start: usize, steps: usize) -> Vec<[u64; 2]> {
+    let v = vrs();
+    (start..start + steps)
+        .map(|i| {
+            let t = i as f64 * H;
+            session.set_crank(t);
+            assert_eq!(session.step(t, H), OK, "{:?}", session.recorder.take());
+            let values = session.reals(&[v.torque, v.stress]);
+            [values[0].to_bits(), values[1].to_bits()]
+        })
+        .collect()
+}
+
+/// Asserts that `status` is fmi2Error and that an error message containing `fragment` was
+/// logged (under logStatusError, by this instance).
+fn assert_error(session: &Session, status: Status, fragment: &str) {
+    let messages = session.recorder.take();
+    let errors: Vec<&Message> = messages.iter().filter(|m| m.status >= ERROR).collect();
+    assert_eq!(status, ERROR, "{errors:?}");
+    assert!(
+        errors
+            .iter()
+            .any(|e| e.text.contains(fragment) && e.category == "logStatusError"),
+        "no error containing {fragment:?} in {errors:?}"
+    );
+}
+
+/// Asserts that instantiation failed with an fmi2Error message containing every fragment.
+fn assert_instantiation_fails(
+    (session, messages): (Option<Session>, Vec<Message>),
+    name: &str,
+    fragments: &[&str],
+) {
+    assert!(session.is_none(), "instantiation succeeded: {messages:?}");
+    let error = messages
+        .iter()
+        .find(|m| m.status == ERROR)
+        .unwrap_or_else(|| panic!("no error message in {messages:?}"));
+    assert_eq!(error.instance, name);
+    assert_eq!(error.category, "logStatusError");
+    assert!(error.text.starts_with("fmi2Instantiate: "), "{error:?}");
+    for fragment in fragments {
+        assert!(
+            error.text.contains(fragment),
+            "{fragment:?} not in {error:?}"
+        );
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Tests.
+
+#[test]
+fn all_symbols_resolve() {
+    let fmi = fmi();
+    assert_eq!(SYMBOLS.len(), 34);
+    let mut unique = SYMBOLS.to_vec();
+    unique.sort_unstable();
+    unique.dedup();
+    assert_eq!(unique.len(), 34);
+    // SAFETY: both return static strings.
+    unsafe {
+        assert_eq!(CStr::from_ptr((fmi.get_types_platform)()), c"default");
+        assert_eq!(CStr::from_ptr((fmi.get_version)()), c"2.0");
+    }
+}
+
+#[test]
+fn full_session() {
+    let fmi = fmi();
+    let v = vrs();
+    let session = Session::new(c"ked1");
+    let c = session.c;
+    let beta = 2.0 * real_start("damping.beta") + 1e-5;
+    // SAFETY: `c` is live for the whole test; every array has the length passed with it.
+    unsafe {
+        assert_eq!((fmi.set_debug_logging)(c, 1, 0, null()), OK);
+        // Parameters in Instantiated: a tunable Real, the fixed Integer and Boolean.
+        assert_eq!(session.set_reals(&[v.beta], &[beta]), OK);
+        assert_eq!(session.set_integer(v.elements, 2), OK);
+        assert_eq!(session.set_boolean(v.steady_state, false), OK);
+        assert_eq!((fmi.setup_experiment)(c, 1, 1e-6, 0.0, 1, STOP), OK);
+        assert_eq!((fmi.enter_initialization_mode)(c), OK);
+        session.set_crank(0.0);
+        // The parameters read back in InitializationMode.
+        assert_eq!(session.reals(&[v.beta]), [beta]);
+        assert_eq!(session.integer(v.elements), 2);
+        assert!(!session.boolean(v.steady_state));
+        assert_eq!(session.reals(&[v.speed]), [OMEGA]);
+        assert_eq!((fmi.exit_initialization_mode)(c), OK);
+
+        // The model was built with 2 elements per link.
+        let mut two = Mechanism::four_bar_benchmark();
+        two.set_elements_per_link(2);
+        let dofs = Simulation::new(two, ModelOptions::default())
+            .unwrap()
+            .dof_count();
+        assert_eq!(dofs, 36);
+        assert_eq!(session.integer(v.dofs), dofs as i32);
+
+        let messages = session.recorder.take();
+        assert!(messages.iter().all(|m| m.instance == "ked1"));
+        assert!(messages.iter().all(|m| m.status < ERROR), "{messages:?}");
+        assert!(messages.iter().any(|m| m.category == "logEvents"
+            && m.status == OK
+            && m.text == format!("model built: 3 links, {dofs} elastic dofs")));
+        assert!(messages.iter().any(|m| {
+            m.category == "logEvents"
+                && m.text
+                    .starts_with("initial state: kineto-static deflection")
+        }));
+        assert!(messages.iter().any(|m| {
+            m.category == "logAll"
+                && m.text
+                    == "fmi2SetupExperiment(tolerance = 1e-6, startTime = 0.0, stopTime = 1.0)"
+        }));
+
+        // 50 steps, an FMU state, 50 more: 100 steps of 1 ms at 600 rpm.
+        let first = run(&session, 0, 50);
+        assert_ne!(first[0], first[49]);
+        let state = session.get_state();
+        let reference = run(&session, 50, 50);
+        assert!((session.time() - 0.1).abs() < 1e-12);
+        let [torque, stress] = reference[49].map(f64::from_bits);
+        assert!(torque.is_finite() && torque != 0.0, "torque {torque}");
+        assert!(stress.is_finite() && stress != 0.0, "stress {stress}");
+
+        // Status queries.
+        let mut last = 0.0;
+        assert_eq!(
+            (fmi.get_real_status)(c, LAST_SUCCESSFUL_TIME, &mut last),
+            OK
+        );
+        assert_eq!(last.to_bits(), session.time().to_bits());
+        let mut terminated = 1;
+        assert_eq!((fmi.get_boolean_status)(c, TERMINATED, &mut terminated), OK);
+        assert_eq!(terminated, 0);
+        let mut integer_status = 0;
+        assert_eq!(
+            (fmi.get_integer_status)(c, DO_STEP_STATUS, &mut integer_status),
+            DISCARD
+        );
+        let mut string_status = null();
+        assert_eq!(
+            (fmi.get_string_status)(c, PENDING_STATUS, &mut string_status),
+            DISCARD
+        );
+        assert!(session.recorder.take().iter().any(|m| {
+            m.status == DISCARD
+                && m.category == "logStatusWarning"
+                && m.text
+                    .starts_with("fmi2GetStringStatus: fmi2PendingStatus has no value")
+        }));
+        let mut do_step_status = OK;
+        assert_eq!(
+            (fmi.get_status)(c, DO_STEP_STATUS, &mut do_step_status),
+            DISCARD
+        );
+
+        // FMU state: restore and run again: bit for bit the same.
+        assert_eq!(session.set_state(state), OK);
+        assert!((session.time() - 0.05).abs() < 1e-12);
+        assert_eq!(run(&session, 50, 50), reference);
+
+        // Serialized: the same through bytes, into a new state and into the existing one.
+        let bytes = session.serialize(state);
+        assert_eq!(&bytes[..6], b"KEDFMU");
+        let (status, restored) = session.deserialize(&bytes);
+        assert_eq!(status, OK);
+        assert_eq!(session.serialize(restored), bytes);
+        let mut reused = state;
+        assert_eq!(
+            (fmi.deserialize_fmu_state)(c, bytes.as_ptr().cast(), bytes.len(), &mut reused),
+            OK
+        );
+        assert_eq!(reused, state);
+        assert_eq!(session.set_state(restored), OK);
+        assert_eq!(run(&session, 50, 50), reference);
+        // A state taken after the restore is the one saved, bit for bit.
+        assert_eq!(session.set_state(restored), OK);
+        let again = session.get_state();
+        assert_eq!(session.serialize(again), bytes);
+        session.free_state(again);
+        // Overwriting an existing state keeps its pointer.
+        let mut overwritten = state;
+        assert_eq!((fmi.get_fmu_state)(c, &mut overwritten), OK);
+        assert_eq!(overwritten, state);
+        session.free_state(state);
+        session.free_state(restored);
+        session.free_state(null_mut());
+        assert_eq!((fmi.free_fmu_state)(c, null_mut()), OK);
+        assert_eq!(run(&session, 50, 50), reference);
+
+        // A tunable parameter between steps.
+        assert_eq!(session.set_reals(&[v.beta], &[2.0 * beta]), OK);
+        assert_eq!(session.reals(&[v.beta]), [2.0 * beta]);
+
+        // Step to the stop time, terminate, read the final values, reset and start again.
+        for i in 100..1000 {
+            session.set_crank(i as f64 * H);
+            assert_eq!(session.step(session.time(), H), OK);
+        }
+        assert!((session.time() - STOP).abs() < 1e-9);
+        assert_eq!((fmi.terminate)(c), OK);
+        let mut terminated = 0;
+        assert_eq!((fmi.get_boolean_status)(c, TERMINATED, &mut terminated), OK);
+        assert!(session.reals(&[v.torque])[0].is_finite());
+        assert_eq!(session.integer(v.dofs), dofs as i32);
+        assert_eq!((fmi.reset)(c), OK);
+
+        // After the reset: the start values again, and the run of a fresh instance.
+        assert_eq!((fmi.setup_experiment)(c, 1, 1e-6, 0.0, 1, STOP), OK);
+        assert_eq!((fmi.enter_initialization_mode)(c), OK);
+        assert_eq!(session.reals(&[v.beta]), [real_start("damping.beta")]);
+        assert_eq!(session.integer(v.elements), 1);
+        session.set_crank(0.0);
+        assert_eq!((fmi.exit_initialization_mode)(c), OK);
+        assert_eq!(session.integer(v.dofs), 18);
+        let after_reset = run(&session, 0, 100);
+        assert_eq!((fmi.terminate)(c), OK);
+        assert!(session.recorder.errors().is_empty());
+        let fresh = Session::initialized(c"fresh");
+        assert_eq!(run(&fresh, 0, 100), after_reset);
+    }
+}
+
+/// The FMU's outputs are the engine's, bit for bit: `Simulation::advance` over each
+/// communication step from the crank inputs, in sub-steps of `solver.max_step`.
+#[test]
+fn outputs_are_the_engines() {
+    let session = Session::initialized(c"engine");
+    let through_abi = run(&session, 0, 100);
+
+    let mechanism = Mechanism::four_bar_benchmark();
+    let mut sim = Simulation::new(mechanism, ModelOptions::default()).unwrap();
+    let crank = |t: f64| CrankMotion {
+        angle: OMEGA * t,
+        speed: OMEGA,
+        acceleration: 0.0,
+    };
+    sim.start_quasi_static(crank(0.0)).unwrap();
+    let max_step = real_start("solver.max_step");
+    let direct: Vec<[u64; 2]> = (0..100)
+        .map(|i| {
+            sim.advance(H, crank(i as f64 * H), max_step).unwrap();
+            let stress = sim.probe_by_name("rocker.midspan").unwrap().stress;
+            [sim.crank_torque().to_bits(), stress.to_bits()]
+        })
+        .collect();
+    assert_eq!(through_abi, direct);
+}
+
+/// fmi2SetRealInputDerivatives on the crank angle (orders 1 and 2) drives the step exactly as
+/// the speed and acceleration inputs do.
+#[test]
+fn input_derivatives_drive_the_crank() {
+    let v = vrs();
+    let reference = run(&Session::initialized(c"inputs"), 0, 10);
+    let session = Session::initialized(c"derivatives");
+    let derived: Vec<[u64; 2]> = (0..10)
+        .map(|i| {
+            let t = i as f64 * H;
+            assert_eq!(
+                session.set_reals(&[v.angle, v.speed, v.acceleration], &[OMEGA * t, 0.0, 0.0]),
+                OK
+            );
+            // SAFETY: arrays of length 2.
+            let status = unsafe {
+                (fmi().set_real_input_derivatives)(
+                    session.c,
+                    [v.angle, v.angle].as_ptr(),
+                    2,
+                    [1, 2].as_ptr(),
+                    [OMEGA, 0.0].as_ptr(),
+                )
+            };
+            assert_eq!(status, OK, "{:?}", session.recorder.take());
+            assert_eq!(session.step(t, H), OK, "{:?}", session.recorder.take());
+            let values = session.reals(&[v.torque, v.stress]);
+            [values[0].to_bits(), values[1].to_bits()]
+        })
+        .collect();
+    assert_eq!(derived, reference);
+}
+
+#[test]
+fn output_derivatives_are_not_provided() {
+    let v = vrs();
+    let session = Session::initialized(c"outder");
+    assert_eq!(session.step(0.0, H), OK);
+    let mut value = 0.0;
+    // SAFETY: arrays of length 1.
+    let status = unsafe {
+        (fmi().get_real_output_derivatives)(session.c, &v.torque, 1, [1].as_ptr(), &mut value)
+    };
+    assert_error(
+        &session,
+        status,
+        "fmi2GetRealOutputDerivatives: this model provides no output derivatives (maxOutputDerivativeOrder=\"0\").",
+    );
+}
+
+#[test]
+fn wrong_call_order() {
+    let session = Session::new(c"order");
+    // SAFETY: a live component.
+    unsafe {
+        let status = (fmi().do_step)(session.c, 0.0, H, 0);
+        assert_error(&session, status, "fmi2DoStep: Illegal call sequence.");
+        // Only fmi2FreeInstance, fmi2Reset, getters and FMU states are allowed now.
+        let status = (fmi().enter_initialization_mode)(session.c);
+        assert_error(
+            &session,
+            status,
+            "fmi2EnterInitializationMode: Illegal call sequence.",
+        );
+        assert_eq!((fmi().reset)(session.c), OK);
+        // Getters are not allowed in Instantiated.
+        let mut value = 0.0;
+        let status = (fmi().get_real)(session.c, &vrs().torque, 1, &mut value);
+        assert_error(&session, status, "fmi2GetReal: Illegal call sequence.");
+    }
+    let session = Session::initialized(c"order2");
+    // SAFETY: a live component.
+    unsafe {
+        let status = (fmi().exit_initialization_mode)(session.c);
+        assert_error(
+            &session,
+            status,
+            "fmi2ExitInitializationMode: Illegal call sequence.",
+        );
+    }
+    let session = Session::initialized(c"order3");
+    // SAFETY: a live component.
+    unsafe {
+        let status = (fmi().cancel_step)(session.c);
+        assert_error(&session, status, "fmi2CancelStep: Illegal call sequence.");
+    }
+    let session = Session::initialized(c"order4");
+    // SAFETY: a live component; the arrays are never read (the call is refused first).
+    unsafe {
+        let status =
+            (fmi().get_directional_derivative)(session.c, null(), 0, null(), 0, null(), null_mut());
+        assert_error(&session, status, "providesDirectionalDerivative");
+    }
+    let session = Session::initialized(c"order5");
+    // SAFETY: a live component.
+    unsafe {
+        assert_eq!((fmi().terminate)(session.c), OK);
+        let status = session.step(0.0, H);
+        assert_error(&session, status, "fmi2DoStep: Illegal call sequence.");
+    }
+}
+
+#[test]
+fn unknown_value_reference() {
+    let session = Session::initialized(c"vr");
+    let unknown = description()
+        .variables
+        .iter()
+        .map(|v| v.value_reference)
+        .max()
+        .unwrap()
+        + 1;
+    let mut value = 0.0;
+    // SAFETY: arrays of length 1.
+    let status = unsafe { (fmi().get_real)(session.c, &unknown, 1, &mut value) };
+    assert_error(
+        &session,
+        status,
+        &format!("fmi2GetReal: unknown value reference {unknown}: no Real variable has it."),
+    );
+    // An Integer's value reference is no Real's.
+    let session = Session::initialized(c"vr2");
+    let dofs = vrs().dofs;
+    // SAFETY: arrays of length 1.
+    let status = unsafe { (fmi().get_real)(session.c, &dofs, 1, &mut value) };
+    assert_error(
+        &session,
+        status,
+        &format!("unknown value reference {dofs}: no Real variable has it."),
+    );
+    // No String variables at all.
+    let session = Session::initialized(c"vr3");
+    let mut text = null();
+    // SAFETY: arrays of length 1.
+    let status = unsafe { (fmi().get_string)(session.c, [0].as_ptr(), 1, &mut text) };
+    assert_error(
+        &session,
+        status,
+        "fmi2GetString: unknown value reference 0: no String variable has it.",
+    );
+    let session = Session::new(c"vr4");
+    let label = c"label";
+    // SAFETY: arrays of length 1.
+    let status =
+        unsafe { (fmi().set_string)(session.c, [0].as_ptr(), 1, [label.as_ptr()].as_ptr()) };
+    assert_error(
+        &session,
+        status,
+        "fmi2SetString: unknown value reference 0: no String variable has it.",
+    );
+}
+
+#[test]
+fn fixed_parameter_after_initialization() {
+    let v = vrs();
+    let session = Session::initialized(c"fixed");
+    let status = session.set_reals(&[v.youngs_modulus], &[2.0 * real_start("material.E")]);
+    assert_error(
+        &session,
+        status,
+        &format!(
+            "fmi2SetReal: variable material.E (vr {}) with causality parameter and variability fixed cannot be set in state StepComplete.",
+            v.youngs_modulus
+        ),
+    );
+    let session = Session::initialized(c"fixed2");
+    let status = session.set_integer(v.elements, 8);
+    assert_error(&session, status, "variable mesh.elements_per_link");
+    // Outputs are never settable.
+    let session = Session::new(c"fixed3");
+    let status = session.set_reals(&[v.torque], &[1.0]);
+    assert_error(&session, status, "variable crank.torque");
+}
+
+#[test]
+fn non_finite_crank_inputs() {
+    let v = vrs();
+    for (vr, name, value) in [
+        (v.angle, "crank.angle", f64::NAN),
+        (v.speed, "crank.speed", f64::INFINITY),
+        (v.acceleration, "crank.acceleration", f64::NEG_INFINITY),
+        (v.angle, "crank.angle", f64::INFINITY),
+    ] {
+        let session = Session::initialized(c"nan");
+        let status = session.set_reals(&[vr], &[value]);
+        assert_error(
+            &session,
+            status,
+            &format!(
+                "fmi2SetReal: value {value:?} for variable {name} (vr {vr}) is not a finite number."
+            ),
+        );
+    }
+    // Out-of-range parameter values are refused by the model with the variable's name.
+    let session = Session::new(c"range");
+    let status = session.set_integer(v.elements, 0);
+    assert_error(&session, status, "mesh.elements_per_link = 0 is invalid");
+    let session = Session::new(c"range2");
+    let status = session.set_reals(&[v.max_step], &[-1e-4]);
+    assert_error(&session, status, "solver.max_step = -0.0001 is invalid");
+}
+
+#[test]
+fn non_positive_step() {
+    for h in [0.0, -H, f64::NAN] {
+        let session = Session::initialized(c"h");
+        let status = session.step(0.0, h);
+        assert_error(
+            &session,
+            status,
+            "communication step size must be finite and > 0",
+        );
+    }
+}
+
+#[test]
+fn wrong_communication_point() {
+    let session = Session::initialized(c"t");
+    session.set_crank(0.0);
+    assert_eq!(session.step(0.0, H), OK);
+    let status = session.step(0.0005, H);
+    assert_error(
+        &session,
+        status,
+        "currentCommunicationPoint = 0.0005 is not the time of the instance, 0.001",
+    );
+}
+
+#[test]
+fn step_beyond_stop_time() {
+    let session = Session::initialized(c"stop");
+    let status = session.step(0.0, STOP + 0.5);
+    assert_error(&session, status, "after the stop time 1.0");
+}
+
+#[test]
+fn guid_mismatch() {
+    let (dir, uri) = resources();
+    let result = Session::try_new(c"guid", CO_SIMULATION, "{not-this-model}", Some(&uri));
+    assert_instantiation_fails(result, "guid", &["{not-this-model}", guid()]);
+    // The benchmark's GUID with another mechanism in resources/: a stale FMU.
+    let mut other = Mechanism::four_bar_benchmark();
+    other.links[1].length *= 1.01;
+    let other_guid = export::description(&other, Drive::Angle, MODEL_IDENTIFIER).guid;
+    assert_ne!(other_guid, guid());
+    let (_other_dir, other_uri) = resources_with("other mechanism", &other.to_json());
+    let result = Session::try_new(c"stale", CO_SIMULATION, guid(), Some(&other_uri));
+    assert_instantiation_fails(result, "stale", &["GUID mismatch", guid(), &other_guid]);
+    // Sanity: the right GUID with each folder works.
+    let (session, messages) = Session::try_new(c"ok", CO_SIMULATION, &other_guid, Some(&other_uri));
+    assert!(session.is_some(), "{messages:?}");
+    let _ = dir;
+}
+
+#[test]
+fn resources_and_fmu_type() {
+    // No resources folder.
+    let result = Session::try_new(c"res", CO_SIMULATION, guid(), None);
+    assert_instantiation_fails(result, "res", &["no resource location was given"]);
+    let result = Session::try_new(c"res", CO_SIMULATION, guid(), Some(c""));
+    assert_instantiation_fails(result, "res", &["no resource location was given"]);
+    // A folder that does not exist.
+    let result = Session::try_new(
+        c"res2",
+        CO_SIMULATION,
+        guid(),
+        Some(c"file:///no/such/resources"),
+    );
+    assert_instantiation_fails(result, "res2", &["/no/such/resources is not a folder"]);
+    // A folder without mechanism.json.
+    let empty = scratch_folder("empty");
+    let result = Session::try_new(c"res3", CO_SIMULATION, guid(), Some(&file_uri(&empty)));
+    assert_instantiation_fails(
+        result,
+        "res3",
+        &["cannot read the mechanism description", "mechanism.json"],
+    );
+    // mechanism.json that is not JSON.
+    let (_, uri) = resources_with("bad json", "{ \"name\": \"four-bar\", links: [");
+    let result = Session::try_new(c"res4", CO_SIMULATION, guid(), Some(&uri));
+    assert_instantiation_fails(
+        result,
+        "res4",
+        &["mechanism.json", "mechanism JSON is invalid"],
+    );
+    // JSON that is not a valid mechanism: the error names the field.
+    let mut json: serde_json::Value =
+        serde_json::from_str(&Mechanism::four_bar_benchmark().to_json()).unwrap();
+    json["links"][1]["length"] = (-0.5).into();
+    let (_, uri) = resources_with("bad mechanism", &json.to_string());
+    let result = Session::try_new(c"res5", CO_SIMULATION, guid(), Some(&uri));
+    assert_instantiation_fails(result, "res5", &["links[coupler].length = -0.5 is invalid"]);
+    // Model Exchange is not implemented.
+    let (path, uri) = resources();
+    let result = Session::try_new(c"me", MODEL_EXCHANGE, guid(), Some(&uri));
+    assert_instantiation_fails(result, "me", &["fmi2ModelExchange is not supported"]);
+    // Other accepted URI forms.
+    for uri in [
+        format!("file:{}", path.display()),
+        format!("file://localhost{}", path.display()),
+        format!("{}", path.display()),
+    ] {
+        let uri = CString::new(uri).unwrap();
+        let (session, messages) = Session::try_new(c"uri", CO_SIMULATION, guid(), Some(&uri));
+        assert!(session.is_some(), "{uri:?}: {messages:?}");
+    }
+}
+
+/// Parameters of a linkage that cannot close its loop: fmi2ExitInitializationMode fails with
+/// fmi2Error and says why; the instance can be reset and used, and the host goes on.
+#[test]
+fn linkage_that_cannot_be_assembled() {
+    let v = vrs();
+    let session = Session::new(c"broken");
+    assert_eq!(session.set_reals(&[v.coupler_length], &[0.1]), OK);
+    // SAFETY: a live component.
+    unsafe {
+        assert_eq!(
+            (fmi().setup_experiment)(session.c, 1, 1e-6, 0.0, 1, STOP),
+            OK
+        );
+        assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
+        session.set_crank(0.0);
+        let status = (fmi().exit_initialization_mode)(session.c);
+        let errors = session.recorder.errors();
+        assert_eq!(status, ERROR, "{errors:?}");
+        assert_eq!(errors.len(), 1, "{errors:?}");
+        assert!(
+            errors[0].starts_with("fmi2ExitInitializationMode: ")
+                && errors[0].contains("cannot be assembled"),
+            "{errors:?}"
+        );
+        // In Error: no stepping, but getters, reset and a new start.
+        let status = session.step(0.0, H);
+        assert_error(&session, status, "fmi2DoStep: Illegal call sequence.");
+        assert_eq!(session.reals(&[v.coupler_length]), [0.1]);
+        assert_eq!((fmi().reset)(session.c), OK);
+        assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
+        session.set_crank(0.0);
+        assert_eq!((fmi().exit_initialization_mode)(session.c), OK);
+    }
+    let recovered = run(&session, 0, 20);
+    assert_eq!(run(&Session::initialized(c"healthy"), 0, 20), recovered);
+}
+
+/// Rewrites the checksum of a serialized FMU state (FNV-1a 64 of every byte before it).
+fn resign(bytes: &mut [u8]) {
+    let body = bytes.len() - 8;
+    let hash = bytes[..body]
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325u64, |hash, &byte| {
+            (hash ^ u64::from(byte)).wrapping_mul(0x0000_0100_0000_01b3)
+        });
+    bytes[body..].copy_from_slice(&hash.to_le_bytes());
+}
+
+/// The byte range of the slave's part of a serialized FMU state.
+fn slave_range(bytes: &[u8]) -> std::ops::Range<usize> {
+    let u32_at = |i: usize| u32::from_le_bytes(bytes[i..i + 4].try_into().unwrap()) as usize;
+    let mut at = 6 + 4;
+    at += 4 + u32_at(at); // GUID
+    at += 4 + u32_at(at); // model identifier
+    at += 1 + 8 + 8 + 9 + 9; // state, time, start time, stop time, tolerance
+    let length = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize;
+    at += 8;
+    assert_eq!(
+        at + length + 8,
+        bytes.len(),
+        "layout of the serialized state"
+    );
+    at..at + length
+}
+
+#[test]
+fn corrupted_and_truncated_state() {
+    let session = Session::initialized(c"state");
+    run(&session, 0, 5);
+    let state = session.get_state();
+    let mut bytes = session.serialize(state);
+    session.free_state(state);
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 0x10;
+    let (status, target) = session.deserialize(&bytes);
+    assert!(target.is_null());
+    assert_error(&session, status, "the serialized FMU state is corrupted");
+
+    let session = Session::initialized(c"truncated");
+    let state = session.get_state();
+    let bytes = session.serialize(state);
+    for length in [bytes.len() - 1, bytes.len() / 2, 7, 0] {
+        let (status, target) = session.deserialize(&bytes[..length]);
+        assert!(target.is_null());
+        assert_eq!(status, ERROR);
+    }
+    let (status, _) = session.deserialize(&bytes[..bytes.len() - 1]);
+    assert_error(&session, status, "is truncated");
+    let (status, _) = session.deserialize(b"not a state at all");
+    assert_error(&session, status, "do not start with \"KEDFMU\"");
+    session.free_state(state);
+}
+
+/// A state whose model part is damaged but whose checksum is right (as a buggy or hostile
+/// importer could hand one over) is refused by the model with fmi2Error, never a crash or
+/// fmi2Fatal, and a good state afterwards restores the instance.
+#[test]
+fn damaged_state_with_a_valid_checksum() {
+    let session = Session::initialized(c"damaged");
+    run(&session, 0, 5);
+    let state = session.get_state();
+    let good = session.serialize(state);
+    let reference = run(&session, 5, 3);
+    let range = slave_range(&good);
+
+    // Whole-structure damage: refused.
+    let mut cases: Vec<(Vec<u8>, &str)> = Vec::new();
+    let mut magic = good.clone();
+    magic[range.start] ^= 0xff;
+    cases.push((magic, "FMU state rejected: not a state of this model"));
+    let mut key = good.clone();
+    key[range.start + 8] ^= 0x01;
+    cases.push((
+        key,
+        "FMU state rejected: it was saved with other parameter values",
+    ));
+    let mut nan_input = good.clone();
+    nan_input[range.start + 16..range.start + 24].copy_from_slice(&f64::NAN.to_le_bytes());
+    cases.push((nan_input, "FMU state rejected: non-finite inputs"));
+    let mut nan_state = good.clone();
+    let last = range.end - 8;
+    nan_state[last..range.end].copy_from_slice(&f64::NAN.to_le_bytes());
+    cases.push((nan_state, "non-finite values"));
+    for (mut bytes, fragment) in cases {
+        resign(&mut bytes);
+        let (status, damaged) = session.deserialize(&bytes);
+        assert_eq!(status, OK, "{:?}", session.recorder.take());
+        let status = session.set_state(damaged);
+        assert_error(&session, status, fragment);
+        session.free_state(damaged);
+        assert_eq!(session.set_state(state), OK);
+        assert_eq!(run(&session, 5, 3), reference);
+    }
+
+    // Every single byte of the model part flipped: fmi2OK or fmi2Error, never fmi2Fatal; a
+    // good state then restores the run.
+    let mut accepted = 0;
+    for position in range.clone() {
+        for mask in [0x80u8, 0x7f] {
+            let mut bytes = good.clone();
+            bytes[position] ^= mask;
+            resign(&mut bytes);
+            let (status, damaged) = session.deserialize(&bytes);
+            assert_eq!(status, OK);
+            let status = session.set_state(damaged);
+            session.free_state(damaged);
+            assert_ne!(status, FATAL, "byte {}", position - range.start);
+            assert!(
+                status == OK || status == ERROR,
+                "byte {} ^ {mask:#x}: status {status}, {:?}",
+                position - range.start,
+                session.recorder.take()
+            );
+            if status == OK {
+                accepted += 1;
+                session.set_crank(session.time());
+                let status = session.step(session.time(), H);
+                assert!(
+                    status == OK || status == ERROR,
+                    "byte {} ^ {mask:#x}: step status {status}, {:?}",
+                    position - range.start,
+                    session.recorder.take()
+                );
+            }
+            session.recorder.take();
+            assert_eq!(session.set_state(state), OK);
+        }
+    }
+    assert!(accepted > 0);
+    assert_eq!(run(&session, 5, 3), reference);
+    session.free_state(state);
+}
+
+#[test]
+fn null_arguments_and_percent_signs() {
+    let v = vrs();
+    let session = Session::initialized(c"null");
+    // SAFETY: NULL arrays with nvr = 0 are allowed; with nvr > 0 they are rejected before
+    // they are read.
+    unsafe {
+        assert_eq!((fmi().get_real)(session.c, null(), 0, null_mut()), OK);
+        assert_eq!((fmi().set_real)(session.c, null(), 0, null()), OK);
+        let status = (fmi().get_real)(session.c, &v.torque, 1, null_mut());
+        assert_error(
+            &session,
+            status,
+            "fmi2GetReal: Invalid argument value[] = NULL.",
+        );
+    }
+    let session = Session::initialized(c"null2");
+    // SAFETY: as above.
+    unsafe {
+        let status = (fmi().set_real)(session.c, null(), 3, [0.0; 3].as_ptr());
+        assert_error(
+            &session,
+            status,
+            "fmi2SetReal: Invalid argument vr[] = NULL.",
+        );
+    }
+    let session = Session::initialized(c"null3");
+    // SAFETY: as above.
+    unsafe {
+        let status = (fmi().get_integer)(session.c, &v.dofs, 1, null_mut());
+        assert_error(
+            &session,
+            status,
+            "fmi2GetInteger: Invalid argument value[] = NULL.",
+        );
+    }
+    let session = Session::initialized(c"null4");
+    // SAFETY: as above.
+    unsafe {
+        let status =
+            (fmi().set_real_input_derivatives)(session.c, &v.angle, 1, null(), [1.0].as_ptr());
+        assert_eq!(status, ERROR);
+        assert!(!session.recorder.errors().is_empty());
+    }
+    let session = Session::initialized(c"null5");
+    // SAFETY: a NULL state pointer variable.
+    unsafe {
+        let status = (fmi().get_fmu_state)(session.c, null_mut());
+        assert_eq!(status, ERROR);
+        assert!(!session.recorder.errors().is_empty());
+    }
+    // SAFETY: a NULL component is refused by every function that takes one.
+    unsafe {
+        assert_eq!((fmi().do_step)(null_mut(), 0.0, H, 0), ERROR);
+        assert_eq!((fmi().get_real)(null_mut(), &v.torque, 1, &mut 0.0), ERROR);
+        assert_eq!((fmi().set_real)(null_mut(), &v.angle, 1, &0.0), ERROR);
+        assert_eq!((fmi().enter_initialization_mode)(null_mut()), ERROR);
+        assert_eq!((fmi().terminate)(null_mut()), ERROR);
+        assert_eq!((fmi().reset)(null_mut()), ERROR);
+        (fmi().free_instance)(null_mut());
+    }
+    let session = Session::new(c"percent %s%n%d");
+    let category = c"%s%n%s%d";
+    // SAFETY: one category string.
+    let status =
+        unsafe { (fmi().set_debug_logging)(session.c, 1, 1, [category.as_ptr()].as_ptr()) };
+    let messages = session.recorder.take();
+    assert_eq!(status, ERROR);
+    assert!(
+        messages.iter().any(|m| m.instance == "percent %s%n%d"
+            && m.text.contains("unknown log category \"%s%n%s%d\""))
+    );
+}
+
+#[test]
+fn two_instances_at_once() {
+    let v = vrs();
+    let stiff = 2.0 * real_start("material.E");
+    let a = Session::initialized(c"a");
+    let b = Session::initialized_with(c"b", |b| {
+        assert_eq!(b.set_reals(&[v.youngs_modulus], &[stiff]), OK);
+    });
+    let mut steps_a = Vec::new();
+    let mut steps_b = Vec::new();
+    for i in 0..100 {
+        steps_a.extend(run(&a, i, 1));
+        steps_b.extend(run(&b, i, 1));
+    }
+    assert_ne!(steps_a, steps_b);
+    // Each matches a run of its own.
+    let alone = Session::initialized(c"alone");
+    assert_eq!(run(&alone, 0, 100), steps_a);
+    let alone_b = Session::initialized_with(c"alone b", |b| {
+        assert_eq!(b.set_reals(&[v.youngs_modulus], &[stiff]), OK);
+    });
+    assert_eq!(run(&alone_b, 0, 100), steps_b);
+    // A state of one instance restores another instance with the same parameters ...
+    let state = a.get_state();
+    let fresh = Session::initialized(c"fresh");
+    assert_eq!(fresh.set_state(state), OK);
+    assert_eq!(run(&fresh, 100, 5), run(&a, 100, 5));
+    // ... but not one with other parameters.
+    let status = b.set_state(state);
+    assert_error(&b, status, "it was saved with other parameter values");
+    a.free_state(state);
+    assert!(a.recorder.errors().is_empty());
+}
+
+#[test]
+fn instances_on_several_threads() {
+    let reference = run(&Session::initialized(c"reference"), 0, 100);
+    let results: Vec<Vec<[u64; 2]>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..4)
+            .map(|k| {
+                scope.spawn(move || {
+                    let name = CString::new(format!("thread{k}")).unwrap();
+                    let session = Session::initialized(&name);
+                    let result = run(&session, 0, 100);
+                    let messages = session.recorder.take();
+                    assert!(messages.iter().all(|m| m.instance == format!("thread{k}")));
+                    result
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for result in results {
+        assert_eq!(result, reference);
+    }
+}
+
+#[test]
+fn probe_p1_state_in_instantiated() {
+    let v = vrs();
+    let s = Session::new(c"p1");
+    let s0 = s.get_state();
+    assert_eq!(
+        s.set_reals(&[v.youngs_modulus], &[2.0 * real_start("material.E")]),
+        OK
+    );
+    let st = s.set_state(s0);
+    println!(
+        "P1 set_state(S0 default E) after E x2: {st} {:?}",
+        s.recorder.take()
+    );
+}
+
+#[test]
+fn probe_p2_tunable_in_state() {
+    let v = vrs();
+    let beta1 = real_start("damping.beta");
+    let s = Session::initialized(c"p2");
+    run(&s, 0, 50);
+    let st = s.get_state();
+    let cont1 = run(&s, 50, 20);
+    assert_eq!(s.set_state(st), OK);
+    assert_eq!(s.set_reals(&[v.beta], &[beta1 * 10.0 + 1e-4]), OK);
+    let cont2 = run(&s, 50, 20);
+    assert_eq!(s.set_state(st), OK);
+    let beta_after = s.reals(&[v.beta])[0];
+    let cont3 = run(&s, 50, 20);
+    println!(
+        "P2 beta1 {beta1} beta after restore {beta_after}; cont3==cont1 {} cont3==cont2 {} cont1==cont2 {}",
+        cont3 == cont1,
+        cont3 == cont2,
+        cont1 == cont2
+    );
+}
+
+#[test]
+fn probe_p3_state_across_reset() {
+    let s = Session::initialized(c"p3");
+    run(&s, 0, 50);
+    let st = s.get_state();
+    let cont1 = run(&s, 50, 20);
+    unsafe { assert_eq!((fmi().reset)(s.c), OK) };
+    let r = s.set_state(st);
+    println!("P3 set after reset: {r} {:?}", s.recorder.take());
+    if r == OK {
+        let cont2 = run(&s, 50, 20);
+        println!("P3 equal {}", cont1 == cont2);
+    }
+}
+
+#[test]
+fn probe_p4_steady_state() {
+    let v = vrs();
+    let t0 = std::time::Instant::now();
+    let s = Session::initialized_with(c"p4", |s| {
+        assert_eq!(s.set_boolean(v.steady_state, true), OK);
+    });
+    println!("P4 init {:?}", t0.elapsed());
+    let r = run(&s, 0, 100);
+    let t: Vec<f64> = r.iter().map(|x| f64::from_bits(x[0])).collect();
+    println!("P4 torque {:?} .. {:?}", &t[..3], &t[97..]);
+    let q = run(&Session::initialized(c"p4b"), 0, 100);
+    let tq: Vec<f64> = q.iter().map(|x| f64::from_bits(x[0])).collect();
+    let sq: Vec<f64> = q.iter().map(|x| f64::from_bits(x[1])).collect();
+    println!("P4 quasi torque {:?} .. {:?}", &tq[..3], &tq[97..]);
+    println!("P4 quasi stress {:?} .. {:?}", &sq[..3], &sq[97..]);
+}
+
+#[test]
+fn probe_p8_extreme_inputs() {
+    let v = vrs();
+    for speed in [1e3, 1e4, 1e6, 1e12] {
+        let s = Session::initialized(c"p8");
+        assert_eq!(
+            s.set_reals(&[v.angle, v.speed, v.acceleration], &[0.0, speed, 0.0]),
+            OK
+        );
+        let st = s.step(0.0, H);
+        let mut out = [0.0; 2];
+        let g =
+            unsafe { (fmi().get_real)(s.c, [v.torque, v.stress].as_ptr(), 2, out.as_mut_ptr()) };
+        println!(
+            "P8 speed {speed}: step {st} get {g} {out:?} {:?}",
+            s.recorder.errors()
+        );
+    }
+    for jump in [0.5, 3.14159, 100.0, 1e10] {
+        let s = Session::initialized(c"p9");
+        run(&s, 0, 5);
+        assert_eq!(
+            s.set_reals(&[v.angle, v.speed, v.acceleration], &[jump, OMEGA, 0.0]),
+            OK
+        );
+        let st = s.step(s.time(), H);
+        let mut out = [0.0; 2];
+        let g =
+            unsafe { (fmi().get_real)(s.c, [v.torque, v.stress].as_ptr(), 2, out.as_mut_ptr()) };
+        println!(
+            "P9 angle jump {jump}: step {st} get {g} {out:?} {:?}",
+            s.recorder.errors()
+        );
+    }
+    for acc in [1e6, 1e9, 1e15] {
+        let s = Session::initialized(c"p10");
+        assert_eq!(
+            s.set_reals(&[v.angle, v.speed, v.acceleration], &[0.0, OMEGA, acc]),
+            OK
+        );
+        let st = s.step(0.0, H);
+        let mut out = [0.0; 2];
+        let g =
+            unsafe { (fmi().get_real)(s.c, [v.torque, v.stress].as_ptr(), 2, out.as_mut_ptr()) };
+        println!(
+            "P10 acc {acc}: step {st} get {g} {out:?} {:?}",
+            s.recorder.errors()
+        );
+    }
+    for h in [0.05, 0.5] {
+        let s = Session::initialized(c"p11");
+        let t0 = std::time::Instant::now();
+        let st = s.step(0.0, h);
+        println!(
+            "P11 h {h}: {st} {:?} {:?}",
+            t0.elapsed(),
+            s.recorder.errors()
+        );
+    }
+}
+
+#[test]
+fn probe_p13_outputs_in_init() {
+    let v = vrs();
+    let s = Session::new(c"p13");
+    unsafe {
+        assert_eq!((fmi().enter_initialization_mode)(s.c), OK);
+        s.set_crank(0.0);
+        println!(
+            "P13 in init: torque {:?} dofs {}",
+            s.reals(&[v.torque]),
+            s.integer(v.dofs)
+        );
+        assert_eq!((fmi().exit_initialization_mode)(s.c), OK);
+        println!(
+            "P13 after init: torque {:?} dofs {}",
+            s.reals(&[v.torque]),
+            s.integer(v.dofs)
+        );
+    }
+}
+
+#[test]
+fn probe_p14_rest_start() {
+    let v = vrs();
+    let s = Session::new(c"p14");
+    unsafe {
+        assert_eq!((fmi().enter_initialization_mode)(s.c), OK);
+        assert_eq!((fmi().exit_initialization_mode)(s.c), OK);
+    }
+    println!("P14 at rest: torque {:?}", s.reals(&[v.torque, v.stress]));
+    let r = run(&s, 0, 100);
+    println!("P14 after 100: {:?}", r[99].map(f64::from_bits));
+}
+
+#[test]
+fn probe_p15_steady_periodic() {
+    let v = vrs();
+    let s = Session::initialized_with(c"p15", |s| {
+        assert_eq!(s.set_boolean(v.steady_state, true), OK);
+    });
+    let init = s.reals(&[v.torque, v.stress]);
+    let r = run(&s, 0, 200);
+    println!(
+        "P15 g {:?}",
+        [real_start("gravity.x"), real_start("gravity.y")]
+    );
+    println!(
+        "P15 init {init:?} after 100 {:?} after 200 {:?}",
+        r[99].map(f64::from_bits),
+        r[199].map(f64::from_bits)
+    );
+    let q = Session::initialized(c"p15q");
+    let init = q.reals(&[v.torque, v.stress]);
+    let r = run(&q, 0, 1000);
+    println!(
+        "P15q init {init:?} after 100 {:?} after 1000 {:?}",
+        r[99].map(f64::from_bits),
+        r[999].map(f64::from_bits)
+    );
+}

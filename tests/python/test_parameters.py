@@ -1,0 +1,294 @@
+"""Parameters change the results the way physics says, and each one does what the same
+change does in the engine (`ked steady` with the same option or mechanism file)."""
+import json
+import math
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy.model_description import read_model_description
+
+from conftest import (
+    BETA0,
+    DEGREE_STEP,
+    E0,
+    G0,
+    OMEGA,
+    OUTPUTS,
+    PERIOD,
+    Slave,
+    deviation,
+    revolution_deviations,
+    run_ked,
+    scaled_material,
+    steady_start_run,
+)
+
+TOLERANCE = 0.005
+STRESS = OUTPUTS.index("rocker.midspan.stress")
+TORQUE = OUTPUTS.index("crank.torque")
+DEFLECTION = OUTPUTS.index("rocker.midspan.deflection")
+STIFF = {"material.E": E0 * 1e3, "material.G": G0 * 1e3}  # kineto-static (rigid) limit
+
+
+def set_gravity(mech):
+    mech["gravity"] = [0.0, -9.81]
+
+
+def short_crank(mech):
+    next(link for link in mech["links"] if link["name"] == "crank")["length"] = 0.25
+
+
+def no_flywheel(mech):
+    mech["inertias"][0]["inertia"] = 0.0
+
+
+# (id, FMU parameters, crank speed [rpm], `ked steady` mechanism edit and options,
+#  peak |rocker midspan stress| of `ked steady` [MPa] as measured)
+CASES = [
+    ("default", {}, 600, None, {}, 207.32),
+    ("beta x5", {"damping.beta": 5 * BETA0}, 600, None, {"beta": 5 * BETA0}, 211.41),
+    ("alpha 5", {"damping.alpha": 5.0}, 600, None, {"alpha": 5.0}, 212.98),
+    ("geometric stiffening", {"model.geometric_stiffening": True}, 600, None,
+     {"geometric_stiffening": True}, 212.65),
+    ("2 elements per link", {"mesh.elements_per_link": 2}, 600, None,
+     {"elements_per_link": 2}, 314.69),
+    ("no flywheel", {"flywheel.inertia": 0.0}, 600, no_flywheel, {}, 121.26),
+    ("E, G x10", {"material.E": 10 * E0, "material.G": 10 * G0}, 600, scaled_material(10), {},
+     88.007),
+    ("E, G x1000", STIFF, 600, scaled_material(1000), {}, 86.871),
+    ("gravity", {"gravity.y": -9.81}, 600, set_gravity, {}, 207.46),
+    ("crank 0.25 m", {"crank.length": 0.25}, 600, short_crank, {}, 119.73),
+    ("300 rpm", {}, 300, None, {"speed_rpm": 300}, 30.462),
+]
+
+
+@pytest.mark.parametrize("label, params, rpm, edit, options, peak_mpa", CASES,
+                         ids=[c[0] for c in CASES])
+def test_parameter_matches_engine(unzipdir, md, engine, label, params, rpm, edit, options,
+                                  peak_mpa):
+    """Started in the periodic steady state, the first revolution is `ked steady` of the
+    same change within 0.5 % of the peak stress (measured: at most 2.0e-4, at 300 rpm where
+    the FMU's sub-step is half the engine's; 1.5e-4 or less at 600 rpm)."""
+    ref = engine.steady(None if edit is None else engine.mechanism(edit), **options)
+    assert ref.peak() / 1e6 == pytest.approx(peak_mpa, rel=1e-3)
+    omega = rpm * 2 * math.pi / 60
+    t, values = steady_start_run(unzipdir, md, params, omega=omega)
+    angle = np.degrees(omega * t[:-1])
+    dev = deviation(values[:-1, STRESS], angle, ref)
+    assert dev < TOLERANCE
+    assert dev < (2.5e-3 if rpm == 300 else 3e-4)
+    torque_dev = np.max(np.abs(values[:-1, TORQUE] - ref.at("crank.torque", angle)))
+    assert torque_dev < TOLERANCE * ref.amplitude("crank.torque")
+    coupler = OUTPUTS.index("coupler.midspan.stress")
+    assert deviation(values[:-1, coupler], angle, ref, "coupler.midspan.stress") < TOLERANCE
+
+
+@pytest.fixture(scope="module")
+def kineto_static(engine):
+    """The kineto-static reference: `ked steady --mechanism` with E, G x1000."""
+    return engine.steady(engine.mechanism(scaled_material(1000)))
+
+
+def test_stiffer_links_deflect_less_and_approach_kineto_static(unzipdir, md, kineto_static):
+    """E and G x10: the rocker midspan deflection drops from 16.87 mm to 0.717 mm (x0.042:
+    less than the static 1/10, since the dynamic amplification drops too), and the stress
+    approaches the kineto-static one (peak 86.87 MPa): the largest gap over a revolution
+    shrinks from 147 % to 9.0 % of the kineto-static peak."""
+    def gap_and_deflection(params):
+        t, values = steady_start_run(unzipdir, md, params)
+        angle = np.degrees(OMEGA * t[:-1])
+        gap = deviation(values[:-1, STRESS], angle, kineto_static)
+        return gap, np.max(np.abs(values[:-1, DEFLECTION]))
+
+    assert kineto_static.peak() == pytest.approx(86.87e6, rel=1e-3)
+    gap1, deflection1 = gap_and_deflection({})
+    gap10, deflection10 = gap_and_deflection({"material.E": 10 * E0, "material.G": 10 * G0})
+    assert deflection1 == pytest.approx(16.87e-3, rel=5e-3)
+    assert deflection10 == pytest.approx(0.7165e-3, rel=5e-3)
+    assert deflection10 < deflection1 / 10
+    assert gap1 == pytest.approx(1.471, rel=0.01)
+    assert gap10 == pytest.approx(0.0901, rel=0.02)
+    assert gap10 < gap1 / 10
+    # the rigid limit itself: E x1000 in the FMU is the kineto-static reference
+    gap1000, deflection1000 = gap_and_deflection(STIFF)
+    assert gap1000 < 1e-5
+    assert deflection1000 == pytest.approx(7.07e-6, rel=0.01)
+
+
+def test_more_damping_decays_the_transient_faster(unzipdir, md, engine):
+    """From the quasi-static start, the deviation from each one's own steady state over the
+    3rd revolution is 7.7 % with beta = 1.4e-4 s and 0.021 % with beta x5."""
+    def third_revolution_deviation(beta):
+        ref = engine.steady(beta=beta)
+        with Slave(unzipdir, md) as s:
+            s.initialize({"damping.beta": beta}, speed=OMEGA)
+            t, values = s.run_constant_speed([DEGREE_STEP] * (3 * 360))
+        return revolution_deviations(t, values[:, STRESS], ref)
+
+    base = third_revolution_deviation(BETA0)
+    damped = third_revolution_deviation(5 * BETA0)
+    assert base[2] == pytest.approx(0.0772, rel=0.02)
+    assert damped[2] == pytest.approx(2.11e-4, rel=0.05)
+    assert damped[2] < base[2] / 100
+    # the first revolution (the start-up itself) is about as far off in both
+    assert damped[0] == pytest.approx(base[0], rel=0.1)
+    assert damped[1] < base[1] / 10
+
+
+@pytest.mark.parametrize("elements, dofs", [(1, 18), (2, 36), (4, 72)])
+def test_mesh_dofs(unzipdir, md, elements, dofs):
+    """3 links of `elements` 3-node elements: 3 (2 elements + 1) nodes x 3 dofs, less the
+    shared u, v at B and C, the fixed u, v at A and D and the driven psi at A."""
+    with Slave(unzipdir, md) as s:
+        s.initialize({"mesh.elements_per_link": elements})
+        assert s.get(["mesh.dofs"]) == [dofs]
+        assert s.get(["mesh.elements_per_link"]) == [elements]
+        assert 3 * 3 * (2 * elements + 1) - 4 - 4 - 1 == dofs
+
+
+# --------------------------------------------------------------------------------------
+# Rigid-body dynamics of the four-bar, independent of the engine, for the rigid limit
+# --------------------------------------------------------------------------------------
+
+CRANK, COUPLER, ROCKER, GROUND = 0.3048, 0.9144, 0.762, 0.9144
+MASS_PER_LENGTH = 2796.0 * 0.0254 ** 2  # kg/m
+
+
+def rigid_positions(theta):
+    """Joints B and C of the rigid linkage (C on the open branch, above AD)."""
+    b = np.array([CRANK * math.cos(theta), CRANK * math.sin(theta)])
+    d = np.array([GROUND, 0.0])
+    v = d - b
+    dist = np.linalg.norm(v)
+    along = (dist ** 2 + COUPLER ** 2 - ROCKER ** 2) / (2 * dist)
+    e = v / dist
+    c = b + along * e + math.sqrt(COUPLER ** 2 - along ** 2) * np.array([-e[1], e[0]])
+    return b, c
+
+
+def generalized_inertia(theta, flywheel):
+    """J(theta): kinetic energy = J omega^2 / 2 (slender uniform bars, flywheel on D)."""
+    eps = 1e-6
+    (b0, c0), (b1, c1) = rigid_positions(theta - eps), rigid_positions(theta + eps)
+    vb, vc = (b1 - b0) / (2 * eps), (c1 - c0) / (2 * eps)
+
+    def angle(p, q):
+        return math.atan2(q[1] - p[1], q[0] - p[0])
+
+    d = np.array([GROUND, 0.0])
+    w_coupler = (angle(b1, c1) - angle(b0, c0)) / (2 * eps)
+    w_rocker = (angle(d, c1) - angle(d, c0)) / (2 * eps)
+    m1, m2, m3 = (MASS_PER_LENGTH * L for L in (CRANK, COUPLER, ROCKER))
+    vg = (vb + vc) / 2
+    return (m1 * CRANK ** 2 / 3
+            + m2 * vg @ vg + m2 * COUPLER ** 2 / 12 * w_coupler ** 2
+            + (m3 * ROCKER ** 2 / 3 + flywheel) * w_rocker ** 2)
+
+
+def rigid_torque_and_energy(flywheel, omega=OMEGA):
+    """At constant crank speed: T = omega^2 J'(theta) / 2, E = omega^2 J / 2."""
+    theta = np.radians(np.arange(360.0))
+    j = np.array([generalized_inertia(t, flywheel) for t in theta])
+    dj = (np.roll(j, -1) - np.roll(j, 1)) / (2 * math.radians(1.0))
+    return 0.5 * omega ** 2 * dj, 0.5 * omega ** 2 * j
+
+
+def test_kineto_static_limit_is_rigid_body_dynamics(unzipdir, md):
+    """E, G x1000: torque, kinetic energy and joint positions are those of the rigid
+    four-bar computed here from its kinematics (measured: torque within 1.3 N m of a
+    1445 N m swing, kinetic energy within 0.31 J of 130..668 J, joints within 14 um)."""
+    names = OUTPUTS + ["energy.kinetic", "joint.B.x", "joint.B.y", "joint.C.x", "joint.C.y"]
+    t, values = steady_start_run(unzipdir, md, STIFF, outputs=names)
+    values = values[:-1]
+    torque, kinetic = rigid_torque_and_energy(0.08065)
+    assert torque.max() - torque.min() == pytest.approx(1445.4, rel=1e-3)
+    assert np.max(np.abs(values[:, names.index("crank.torque")] - torque)) < 3.0
+    assert np.max(np.abs(values[:, names.index("energy.kinetic")] - kinetic)) < 1.0
+    joints = np.array([np.concatenate(rigid_positions(th)) for th in np.radians(np.arange(360.0))])
+    assert np.max(np.abs(values[:, -4:] - joints)) < 5e-5
+
+
+def test_flywheel_inertia_and_the_driving_torque(unzipdir, md, engine, steady):
+    """Rigid limit: the flywheel's inertia torque adds to the linkage's, so without it the
+    torque swing is smaller (rigid-body dynamics: 1445.4 -> 1301.0 N m; FMU: 1446.7 ->
+    1302.4 N m). At the nominal stiffness the elastic response dominates instead: the FMU,
+    like `ked steady`, gives 2858 N m with the flywheel and 3371 N m without (and peak
+    stress 207.3 -> 121.3 MPa): without the flywheel the first natural frequency rises
+    from 42-49 Hz to 51-61 Hz, closer to the 5th and 6th crank harmonics."""
+    def swing(params):
+        t, values = steady_start_run(unzipdir, md, params)
+        torque = values[:-1, TORQUE]
+        return torque.max() - torque.min()
+
+    rigid_with, _ = rigid_torque_and_energy(0.08065)
+    rigid_without, _ = rigid_torque_and_energy(0.0)
+    stiff_with = swing(STIFF)
+    stiff_without = swing(dict(STIFF, **{"flywheel.inertia": 0.0}))
+    assert stiff_with == pytest.approx(rigid_with.max() - rigid_with.min(), rel=5e-3)
+    assert stiff_without == pytest.approx(rigid_without.max() - rigid_without.min(), rel=5e-3)
+    assert stiff_without < stiff_with - 100.0
+
+    nominal_with = swing({})
+    nominal_without = swing({"flywheel.inertia": 0.0})
+    ref_without = engine.steady(engine.mechanism(no_flywheel))
+    assert nominal_with == pytest.approx(steady.amplitude(), rel=TOLERANCE)
+    assert nominal_without == pytest.approx(ref_without.amplitude(), rel=TOLERANCE)
+    assert nominal_with == pytest.approx(2858.4, rel=5e-3)
+    assert nominal_without == pytest.approx(3371.4, rel=5e-3)
+    assert nominal_without > nominal_with
+
+
+def test_tunable_damping(unzipdir, md):
+    """damping.beta is tunable: set after initialization it acts as if set before (the
+    quasi-static start does not depend on it), and changed mid-run it changes the response
+    from then on only."""
+    h, n, change = 2.5e-4, 1200, 400
+    with Slave(unzipdir, md) as in_init, Slave(unzipdir, md) as after_init, \
+            Slave(unzipdir, md) as mid_run, Slave(unzipdir, md) as unchanged:
+        in_init.initialize({"damping.beta": 5 * BETA0})
+        after_init.initialize()
+        after_init.set({"damping.beta": 5 * BETA0})
+        mid_run.initialize()
+        unchanged.initialize()
+        runs = {}
+        for name, s in [("in_init", in_init), ("after_init", after_init), ("mid_run", mid_run),
+                        ("unchanged", unchanged)]:
+            rows = []
+            for i in range(n):
+                if s is mid_run and i == change:
+                    s.set({"damping.beta": 5 * BETA0})
+                s.step(h, OMEGA * s.t, OMEGA)
+                rows.append(s.fmu.getReal(list(range(24))))
+            runs[name] = np.array(rows)
+        assert mid_run.get(["damping.beta"]) == [5 * BETA0]
+    assert np.array_equal(runs["in_init"], runs["after_init"])
+    assert np.array_equal(runs["mid_run"][:change], runs["unchanged"][:change])
+    assert np.max(np.abs(runs["mid_run"][change + 40:, 5] - runs["unchanged"][change + 40:, 5])) > 1e7
+
+
+def test_exported_fmu_of_a_modified_mechanism(unzipdir, md, engine, tmp_path):
+    """`ked export --mechanism` (E, G x2) with this FMU's library: another GUID, the
+    mechanism's values as start values, and the same results as this FMU with material.E
+    and material.G x2 set as parameters (bit for bit)."""
+    mechanism = engine.write_mechanism(engine.mechanism(scaled_material(2)))
+    library = unzipdir / "binaries" / "linux64" / "FourBarKED.so"
+    exported = tmp_path / "FourBarKED-E2.fmu"
+    run_ked("export", "--mechanism", mechanism, "--library", library, "-o", exported)
+    md2 = read_model_description(str(exported))
+    assert md2.guid != md.guid
+    by_name = {v.name: v for v in md2.modelVariables}
+    assert float(by_name["material.E"].start) == 2 * E0
+    assert float(by_name["material.G"].start) == 2 * G0
+    with zipfile.ZipFile(exported) as z:
+        assert json.loads(z.read("resources/mechanism.json"))["materials"][0][
+            "youngs_modulus"] == 2 * E0
+    unzip2 = tmp_path / "e2"
+    zipfile.ZipFile(exported).extractall(unzip2)
+    steps = [2.5e-4] * 1200
+    with Slave(unzip2, md2) as other, Slave(unzipdir, md) as this:
+        other.initialize(speed=OMEGA)
+        this.initialize({"material.E": 2 * E0, "material.G": 2 * G0}, speed=OMEGA)
+        _, a = other.run_constant_speed(steps)
+        _, b = this.run_constant_speed(steps)
+    assert np.array_equal(a, b)
