@@ -11,10 +11,12 @@ echo "== building the FMU" >&2
 cargo build --release --locked
 mkdir -p out
 target/release/ked export -o out/FourBarKED.fmu
+target/release/ked export --drive torque -o out/FourBarKED_Torque.fmu
 python=$(scripts/setup-venv.sh | tail -n 1)
 echo "== Python tests (pytest tests/python)" >&2
 set +e
-KED_FMU="$root/out/FourBarKED.fmu" KED_BIN="$root/target/release/ked" \
+KED_FMU="$root/out/FourBarKED.fmu" KED_FMU_TORQUE="$root/out/FourBarKED_Torque.fmu" \
+  KED_BIN="$root/target/release/ked" \
   "$python" -m pytest -q tests/python
 status=$?
 set -e
