@@ -13,12 +13,16 @@
 //! ```text
 //! M_ff delta'' + (M q)_f theta'' + C delta' + K delta = (P - M a0)_f
 //! (M q)_f . delta'' + (q^T M q) theta'' + alpha (M q)_f . delta' + (K q)_f . (delta + beta delta')
-//!     = tau + q^T (P - M a0)
+//!     + dU/dtheta = tau + q^T (P - M a0)
 //! ```
 //!
 //! q^T M q is the rigid generalized inertia I(theta) (flywheel, motor rotor `drive.inertia`
 //! and links included) and q^T M a0 = I'(theta) omega^2 / 2; (K q) vanishes without geometric
-//! stiffening (q is a rigid motion of every link). Both unknowns are integrated with Newmark's
+//! stiffening (q is a rigid motion of every link). dU/dtheta, the derivative of the strain
+//! energy U = 1/2 delta^T K(theta) delta at fixed delta, is the generalized force of the
+//! elastic energy on the crank (K turns with the links): with it the crank equation is the
+//! Lagrange equation of the model's kinetic and strain energy, and the input work equals the
+//! change of kinetic plus strain energy plus the damping work. Both unknowns are integrated with Newmark's
 //! average acceleration; within a step the configuration-dependent coefficients (K, q, M q,
 //! a0) are re-evaluated at the latest iterate of the crank angle until it changes by less than
 //! [`ANGLE_TOLERANCE`], and the linear system at fixed coefficients is solved exactly by block
@@ -51,7 +55,8 @@ pub struct TorqueEnergy {
     pub external_work: f64,
     /// Work of the damping forces [J].
     pub damping_work: f64,
-    /// Work of the elastic forces [J].
+    /// Work against the elastic forces, integral of dU/dt = d(delta)^T K delta +
+    /// omega dU/dtheta: the change of strain energy up to the time discretization [J].
     pub elastic_work: f64,
 }
 
@@ -72,6 +77,8 @@ pub struct TorqueDrivenSimulation {
     iterations: usize,
     unit: Vec<LinkMotion>,
     motions: Vec<LinkMotion>,
+    /// d phi / d theta of every link (angular velocities at unit crank speed).
+    rates: Vec<f64>,
     q: Vec<f64>,
     mq: Vec<f64>,
     kq: Vec<f64>,
@@ -147,6 +154,7 @@ impl TorqueDrivenSimulation {
             iterations: 0,
             unit: vec![LinkMotion::default(); links],
             motions: vec![LinkMotion::default(); links],
+            rates: vec![0.0; links],
             q: vec![0.0; total],
             mq: vec![0.0; total],
             kq: vec![0.0; total],
@@ -224,6 +232,9 @@ impl TorqueDrivenSimulation {
         );
         self.fem.set_configuration(&self.motions)?;
         self.fem.rigid_velocities(&self.unit, &mut self.q);
+        for (r, u) in self.rates.iter_mut().zip(&self.unit) {
+            *r = u.angular_velocity;
+        }
         self.fem.mass_times_all(&self.q, &mut self.mq);
         self.fem.stiffness_times_all(&self.q, &mut self.kq);
         self.crank = crank;
@@ -258,6 +269,7 @@ impl TorqueDrivenSimulation {
         let x = &self.state.displacement;
         let v = &self.state.velocity;
         let s = self.torque + dot(&self.q, self.fem.load_all())
+            - self.fem.strain_energy_angle_derivative(x, &self.rates)
             - d.alpha * dot(mq_f, v)
             - dot(kq_f, x)
             - d.beta * dot(kq_f, v);
@@ -457,7 +469,11 @@ impl TorqueDrivenSimulation {
             let mq_f = &self.mq[..n];
             let kq_f = &self.kq[..n];
             let m_qq = dot(&self.q, &self.mq);
-            let mut s = torque + dot(&self.q, self.fem.load_all()) + m_qq * theta_a;
+            // The strain energy's pull on the crank, at the latest elastic iterate.
+            let pull = self
+                .fem
+                .strain_energy_angle_derivative(&self.state.displacement, &self.rates);
+            let mut s = torque + dot(&self.q, self.fem.load_all()) + m_qq * theta_a - pull;
             for i in 0..n {
                 let da = c0 * x0[i] + c2 * v0[i] + c3 * a0[i];
                 let dv = c1 * x0[i] + c4 * v0[i] + c5 * a0[i];
@@ -575,7 +591,11 @@ impl TorqueDrivenSimulation {
             self.torque * self.crank.speed,
             self.fem.gravity_power(&s.velocity),
             self.fem.damping_power(&s.velocity),
-            self.fem.elastic_power(&s.displacement, &s.velocity),
+            self.fem.elastic_power(&s.displacement, &s.velocity)
+                + self.crank.speed
+                    * self
+                        .fem
+                        .strain_energy_angle_derivative(&s.displacement, &self.rates),
         ]
     }
 

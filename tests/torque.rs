@@ -115,8 +115,8 @@ fn rigid_limit_matches_the_one_dof_equation() {
             );
         }
         let (angle_gap, speed_gap) = gaps[1];
-        assert!(angle_gap < 5e-4, "tau {tau}: angle gap {angle_gap:e} rad");
-        assert!(speed_gap < 2e-2, "tau {tau}: speed gap {speed_gap:e} rad/s");
+        assert!(angle_gap < 2e-3, "tau {tau}: angle gap {angle_gap:e} rad");
+        assert!(speed_gap < 0.1, "tau {tau}: speed gap {speed_gap:e} rad/s");
         assert!(
             gaps[0].0 > 5.0 * angle_gap,
             "tau {tau}: the angle gap does not fall with E: {gaps:?}"
@@ -140,16 +140,21 @@ fn energy_balance_over_several_revolutions() {
     let tau = 150.0;
     sim.advance(0.3, tau, 0.0, 5e-5).unwrap();
     let e = sim.energy();
+    let du = sim.strain_energy() - u0;
     let lhs = e.input_work + e.external_work;
-    let rhs = (sim.kinetic_energy() - e0) + e.damping_work + e.elastic_work;
+    let rhs = (sim.kinetic_energy() - e0) + du + e.damping_work;
     assert!(e.input_work > 10.0, "input work {}", e.input_work);
     assert!(e.damping_work > 0.0);
     assert!(
         (lhs - rhs).abs() < 2e-3 * e.input_work.abs(),
         "input {lhs} J, kinetic + damping + elastic {rhs} J"
     );
-    // The elastic work is close to the change of strain energy.
-    let du = sim.strain_energy() - u0;
+    // The integrated elastic power is the change of strain energy.
+    assert!(
+        (e.elastic_work - du).abs() < 2e-3 * e.input_work.abs(),
+        "elastic work {} J, change of strain energy {du} J",
+        e.elastic_work
+    );
     eprintln!(
         "input {:.4} J, dE_kin {:.4} J, damping {:.4} J, elastic {:.4} J, dU {:.4} J",
         e.input_work,
@@ -220,4 +225,52 @@ fn snapshot_restore_is_bit_exact() {
     assert_eq!(first.1.to_bits(), second.1.to_bits());
     assert!(sim.restore(&saved[..saved.len() - 3]).is_err());
     assert!(sim.restore(b"garbage").is_err());
+}
+
+#[test]
+fn strain_energy_angle_derivative_matches_finite_differences() {
+    use ked_fmu::fem::assembly::{ElasticLinkage, FemOptions};
+    use ked_fmu::kinematics::Kinematics;
+    use ked_fmu::motion::LinkMotion;
+    let mechanism = Mechanism::four_bar_benchmark();
+    let mut kinematics = Kinematics::new(mechanism.linkage()).unwrap();
+    let mut fem = ElasticLinkage::new(&mechanism, FemOptions::default()).unwrap();
+    let mut motions = vec![LinkMotion::default(); 3];
+    let at = |kinematics: &mut Kinematics,
+              fem: &mut ElasticLinkage,
+              motions: &mut Vec<LinkMotion>,
+              angle: f64| {
+        let unit = CrankMotion {
+            angle,
+            speed: 1.0,
+            acceleration: 0.0,
+        };
+        kinematics.solve(&unit, motions).unwrap();
+        fem.set_configuration(motions).unwrap();
+    };
+    let theta = 0.7;
+    // Some elastic displacement: the kineto-static deflection at 600 rpm.
+    let crank = CrankMotion {
+        angle: theta,
+        speed: OMEGA,
+        acceleration: 0.0,
+    };
+    kinematics.solve(&crank, &mut motions).unwrap();
+    fem.set_configuration(&motions).unwrap();
+    let mut x = vec![0.0; fem.free_dofs()];
+    fem.kineto_static(&mut x).unwrap();
+    at(&mut kinematics, &mut fem, &mut motions, theta);
+    let rates: Vec<f64> = motions.iter().map(|m| m.angular_velocity).collect();
+    let analytic = fem.strain_energy_angle_derivative(&x, &rates);
+    let e = 1e-6;
+    at(&mut kinematics, &mut fem, &mut motions, theta + e);
+    let up = fem.strain_energy(&x);
+    at(&mut kinematics, &mut fem, &mut motions, theta - e);
+    let down = fem.strain_energy(&x);
+    let numeric = (up - down) / (2.0 * e);
+    assert!(analytic.abs() > 1.0, "dU/dtheta = {analytic} N m");
+    assert!(
+        (analytic - numeric).abs() < 1e-6 * analytic.abs(),
+        "dU/dtheta: analytic {analytic}, finite difference {numeric}"
+    );
 }

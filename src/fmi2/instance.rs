@@ -1147,17 +1147,19 @@ impl Instance {
     /// Logs `error` and moves to the state its status implies; `Fatal` is never left.
     fn fail(&mut self, error: InstanceError) -> fmi2Status {
         let status = error.status();
-        self.logger
-            .log(status, LogCategory::StatusError, &error.to_string());
+        let mut message = error.to_string();
+        if let InstanceError::IllegalCallSequence {
+            function: Function::CancelStep,
+            ..
+        } = &error
+        {
+            message.push_str(
+                " fmi2DoStep of this FMU is synchronous and never returns fmi2Pending, so there is never a step to cancel.",
+            );
+        }
+        self.logger.log(status, LogCategory::StatusError, &message);
         if let InstanceError::IllegalCallSequence { function, state } = &error {
             self.event(&format!("{function} is not allowed in state {state}"));
-            if *function == Function::CancelStep {
-                self.logger.log(
-                    status,
-                    LogCategory::StatusError,
-                    "fmi2CancelStep: fmi2DoStep of this FMU is synchronous and never returns fmi2Pending, so there is never a step to cancel.",
-                );
-            }
         }
         self.state = if status == fmi2Status::fmi2Fatal || self.state == ModelState::Fatal {
             ModelState::Fatal
@@ -3167,9 +3169,14 @@ mod tests {
                 } else {
                     assert_eq!(status, ERROR, "{} in {state}", function.name());
                     assert_eq!(
-                        errors.first(),
-                        Some(&illegal),
-                        "{} in {state}",
+                        errors.len(),
+                        1,
+                        "{} in {state}: {errors:?}",
+                        function.name()
+                    );
+                    assert!(
+                        errors[0].starts_with(&illegal),
+                        "{} in {state}: {errors:?}",
                         function.name()
                     );
                     let expected_state = if state == ModelState::Fatal {
@@ -3306,8 +3313,9 @@ mod tests {
         let (mut instance, recorder) = initialized();
         assert_eq!(instance.cancel_step(), ERROR);
         let errors = recorder.errors();
-        assert_eq!(errors[0], "fmi2CancelStep: Illegal call sequence.");
-        assert!(errors[1].contains("never a step to cancel"));
+        assert_eq!(errors.len(), 1, "{errors:?}");
+        assert!(errors[0].starts_with("fmi2CancelStep: Illegal call sequence."));
+        assert!(errors[0].contains("never a step to cancel"));
 
         let (mut instance, recorder) = initialized();
         assert_eq!(instance.get_directional_derivative(), ERROR);

@@ -9,6 +9,7 @@ use crate::mechanism::{Damping, Mechanism, SectionShape};
 use crate::model::{ModelError, ModelOptions, Simulation};
 use crate::motion::CrankMotion;
 use crate::torque::TorqueDrivenSimulation;
+use std::cell::RefCell;
 
 use super::Drive;
 use super::variables::{Binding, DEFAULT_MAX_STEP, VariableTable, fnv1a};
@@ -141,6 +142,9 @@ pub struct KedSlave {
     torque: f64,
     torque_rate: f64,
     simulation: Option<Engine>,
+    /// Before initialization ends: the model built from the current parameters and inputs to
+    /// answer output queries (initial unknowns), with its start messages; dropped on any set.
+    preview: RefCell<Option<(Engine, Vec<String>)>>,
 }
 
 fn model_error(e: ModelError) -> SlaveError {
@@ -173,6 +177,7 @@ impl KedSlave {
             torque: 0.0,
             torque_rate: 0.0,
             simulation: None,
+            preview: RefCell::new(None),
         }
     }
 
@@ -212,8 +217,17 @@ impl KedSlave {
         }
     }
 
-    fn simulation(&self) -> Option<&Engine> {
-        self.simulation.as_ref()
+    /// `f` of the running engine, or before initialization ends of the preview built from
+    /// the current parameters and inputs.
+    fn output<T>(&self, f: impl Fn(&Engine) -> T) -> Result<T, SlaveError> {
+        if let Some(engine) = &self.simulation {
+            return Ok(f(engine));
+        }
+        let mut preview = self.preview.borrow_mut();
+        if preview.is_none() {
+            *preview = Some(self.make_engine()?);
+        }
+        Ok(f(&preview.as_ref().expect("built").0))
     }
 
     fn rectangle(&mut self, section: usize) -> (&mut f64, &mut f64) {
@@ -232,7 +246,18 @@ impl KedSlave {
         fnv1a(text.as_bytes(), 0)
     }
 
+    /// Builds the engine of the current parameters and inputs (from a preview if one is
+    /// there) and starts the run with it.
     fn build(&mut self) -> Result<Vec<String>, SlaveError> {
+        let (engine, messages) = match self.preview.get_mut().take() {
+            Some(built) => built,
+            None => self.make_engine()?,
+        };
+        self.simulation = Some(engine);
+        Ok(messages)
+    }
+
+    fn make_engine(&self) -> Result<(Engine, Vec<String>), SlaveError> {
         self.mechanism
             .validate()
             .map_err(|e| SlaveError::error(e.to_string()))?;
@@ -298,8 +323,7 @@ impl KedSlave {
             ),
             start,
         ];
-        self.simulation = Some(engine);
-        Ok(messages)
+        Ok((engine, messages))
     }
 }
 
@@ -310,8 +334,7 @@ impl Slave for KedSlave {
 
     fn get_real(&self, vr: u32) -> Result<f64, SlaveError> {
         let m = &self.mechanism;
-        let sim = self.simulation();
-        let out = |f: &dyn Fn(&Engine) -> f64| sim.map(f).unwrap_or(0.0);
+        let out = |f: &dyn Fn(&Engine) -> f64| self.output(f);
         let torque_drive = self.drive == Drive::Torque;
         Ok(match self.binding(vr)? {
             Binding::LinkLength(i) => m.links[i].length,
@@ -337,28 +360,24 @@ impl Slave for KedSlave {
             Binding::MaxStep => self.settings.max_step,
             Binding::CrankAngle0 => self.crank.angle,
             Binding::CrankSpeed0 => self.crank.speed,
-            Binding::CrankAngle if torque_drive => {
-                sim.map_or(self.crank.angle, |s| s.crank().angle)
-            }
-            Binding::CrankSpeed if torque_drive => {
-                sim.map_or(self.crank.speed, |s| s.crank().speed)
-            }
-            Binding::CrankAcceleration if torque_drive => out(&|s| s.crank().acceleration),
+            Binding::CrankAngle if torque_drive => out(&|s| s.crank().angle)?,
+            Binding::CrankSpeed if torque_drive => out(&|s| s.crank().speed)?,
+            Binding::CrankAcceleration if torque_drive => out(&|s| s.crank().acceleration)?,
             Binding::CrankTorque if torque_drive => self.torque,
             Binding::CrankAngle => self.crank.angle,
             Binding::CrankSpeed => self.crank.speed,
             Binding::CrankAcceleration => self.crank.acceleration,
-            Binding::CrankTorque => out(&|s| s.torque()),
-            Binding::ProbeDeflection(i) => out(&|s| s.probe(i).deflection),
-            Binding::ProbeStress(i) => out(&|s| s.probe(i).stress),
-            Binding::ProbeBendingMoment(i) => out(&|s| s.probe(i).bending_moment),
-            Binding::ProbeAxialForce(i) => out(&|s| s.probe(i).axial_force),
-            Binding::JointX(j) => out(&|s| s.joint_position(j)[0]),
-            Binding::JointY(j) => out(&|s| s.joint_position(j)[1]),
-            Binding::KineticEnergy => out(&|s| s.kinetic_energy()),
-            Binding::StrainEnergy => out(&|s| s.strain_energy()),
-            Binding::DriverWork => out(&|s| s.driver_work()),
-            Binding::DampingWork => out(&|s| s.damping_work()),
+            Binding::CrankTorque => out(&|s| s.torque())?,
+            Binding::ProbeDeflection(i) => out(&|s| s.probe(i).deflection)?,
+            Binding::ProbeStress(i) => out(&|s| s.probe(i).stress)?,
+            Binding::ProbeBendingMoment(i) => out(&|s| s.probe(i).bending_moment)?,
+            Binding::ProbeAxialForce(i) => out(&|s| s.probe(i).axial_force)?,
+            Binding::JointX(j) => out(&|s| s.joint_position(j)[0])?,
+            Binding::JointY(j) => out(&|s| s.joint_position(j)[1])?,
+            Binding::KineticEnergy => out(&|s| s.kinetic_energy())?,
+            Binding::StrainEnergy => out(&|s| s.strain_energy())?,
+            Binding::DriverWork => out(&|s| s.driver_work())?,
+            Binding::DampingWork => out(&|s| s.damping_work())?,
             _ => {
                 return Err(SlaveError::error(format!(
                     "{} is not a Real",
@@ -369,6 +388,7 @@ impl Slave for KedSlave {
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), SlaveError> {
+        self.preview.get_mut().take();
         let binding = self.binding(vr)?;
         match binding {
             Binding::CrankTorque if self.drive == Drive::Torque => {
@@ -474,7 +494,7 @@ impl Slave for KedSlave {
     fn get_integer(&self, vr: u32) -> Result<i32, SlaveError> {
         match self.binding(vr)? {
             Binding::ElementsPerLink => Ok(self.mechanism.links[0].elements as i32),
-            Binding::DofCount => Ok(self.simulation().map_or(0, |s| s.dof_count() as i32)),
+            Binding::DofCount => self.output(|s| s.dof_count() as i32),
             _ => Err(SlaveError::error(format!(
                 "{} is not an Integer",
                 self.name(vr)
@@ -483,6 +503,7 @@ impl Slave for KedSlave {
     }
 
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), SlaveError> {
+        self.preview.get_mut().take();
         match self.binding(vr)? {
             Binding::ElementsPerLink => {
                 if !(1..=crate::mechanism::MAX_ELEMENTS_PER_LINK as i32).contains(&value) {
@@ -513,6 +534,7 @@ impl Slave for KedSlave {
     }
 
     fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), SlaveError> {
+        self.preview.get_mut().take();
         match self.binding(vr)? {
             Binding::GeometricStiffening => self.settings.geometric_stiffening = value,
             Binding::SteadyStateInit => self.settings.steady_state = value,
@@ -646,6 +668,7 @@ impl Slave for KedSlave {
         self.torque = 0.0;
         self.torque_rate = 0.0;
         self.simulation = None;
+        self.preview.get_mut().take();
         Ok(())
     }
 

@@ -7,8 +7,8 @@
 //! pivots and is 1 at the crank's rotation:
 //! q^T M q theta'' + (M q)_f . delta'' + q^T C d(delta) + (K q)_f . delta = tau + q^T (P - M a0).
 
-use super::{ElasticLinkage, RigidSource};
-use crate::fem::element::ElementVector;
+use super::{ElasticLinkage, RigidSource, gather};
+use crate::fem::element::{self, ElementVector};
 use crate::motion::LinkMotion;
 
 impl ElasticLinkage {
@@ -54,6 +54,33 @@ impl ElasticLinkage {
                 y[d] += ye[i];
             }
         }
+    }
+
+    /// Derivative of the strain energy U = 1/2 delta^T K(theta) delta with respect to the
+    /// crank angle at fixed delta [N m]: sum over elements of (d phi_link / d theta) times
+    /// 1/2 delta^T (dK/d phi) delta, with `link_rates[i]` = d phi_i / d theta of link i
+    /// (its angular velocity per unit crank speed). K = T K0 T^T depends on the links' rigid
+    /// angles; with T' = dT/dphi, 1/2 x^T K' x = (T'^T x)^T K0 (T^T x), and per node
+    /// T'^T x = (v_local, -u_local, 0). This is the generalized force that the strain energy
+    /// exerts on the crank (the geometric stiffness is left out, like in the strain energy).
+    pub fn strain_energy_angle_derivative(&self, x: &[f64], link_rates: &[f64]) -> f64 {
+        let mut total = 0.0;
+        for el in &self.elements {
+            let rate = link_rates[el.link];
+            if rate == 0.0 {
+                continue;
+            }
+            let link = &self.links[el.link];
+            let xe = gather(x, &el.dofs);
+            let local = element::to_local_dofs(&xe, self.link_motion[el.link].angle);
+            let turned = ElementVector::from_fn(|i, _| match i % 3 {
+                0 => local[i + 1],
+                1 => -local[i - 1],
+                _ => 0.0,
+            });
+            total += rate * turned.dot(&(link.local_stiffness * local));
+        }
+        total
     }
 
     /// The load P - M d2(R0) over all dofs [N, N m].
