@@ -267,11 +267,25 @@ fn vrs() -> &'static Vrs {
 }
 
 /// A folder under cargo's temporary directory for integration tests, unique to this test
-/// process (the space exercises percent-decoding of the URI).
+/// process (the space exercises percent-decoding of the URI). The folders of earlier test
+/// processes that have ended are removed first (on Linux, where `/proc` tells).
 fn scratch_folder(name: &str) -> PathBuf {
-    let path = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("ked fmi abi {}", std::process::id()))
-        .join(name);
+    const PREFIX: &str = "ked fmi abi ";
+    static ROOT: OnceLock<PathBuf> = OnceLock::new();
+    let root = ROOT.get_or_init(|| {
+        let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+        if cfg!(target_os = "linux") {
+            for entry in std::fs::read_dir(tmp).into_iter().flatten().flatten() {
+                let file_name = entry.file_name();
+                let pid = file_name.to_str().and_then(|n| n.strip_prefix(PREFIX));
+                if pid.is_some_and(|pid| !Path::new("/proc").join(pid).exists()) {
+                    let _ = std::fs::remove_dir_all(entry.path());
+                }
+            }
+        }
+        tmp.join(format!("{PREFIX}{}", std::process::id()))
+    });
+    let path = root.join(name);
     std::fs::create_dir_all(&path).unwrap();
     path
 }
@@ -428,7 +442,7 @@ impl Session {
             assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
             session.set_crank(0.0);
             let status = (fmi().exit_initialization_mode)(session.c);
-            assert_eq!(status, OK, "{:?}", session.recorder.take());
+            assert_eq!(status, OK, "{:?}", session.recorder.errors());
         }
         session.recorder.take();
         session
@@ -443,7 +457,7 @@ impl Session {
         // SAFETY: arrays of length vrs.len().
         let status =
             unsafe { (fmi().get_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
-        assert_eq!(status, OK, "{:?}", self.recorder.take());
+        assert_eq!(status, OK, "{:?}", self.recorder.errors());
         values
     }
 
@@ -457,7 +471,7 @@ impl Session {
         let mut value = -1;
         // SAFETY: arrays of length 1.
         let status = unsafe { (fmi().get_integer)(self.c, &vr, 1, &mut value) };
-        assert_eq!(status, OK, "{:?}", self.recorder.take());
+        assert_eq!(status, OK, "{:?}", self.recorder.errors());
         value
     }
 
@@ -470,7 +484,7 @@ impl Session {
         let mut value = -1;
         // SAFETY: arrays of length 1.
         let status = unsafe { (fmi().get_boolean)(self.c, &vr, 1, &mut value) };
-        assert_eq!(status, OK, "{:?}", self.recorder.take());
+        assert_eq!(status, OK, "{:?}", self.recorder.errors());
         assert!(value == 0 || value == 1, "fmi2Boolean {value}");
         value == 1
     }
@@ -488,7 +502,7 @@ impl Session {
             &[v.angle, v.speed, v.acceleration],
             &[OMEGA * t, OMEGA, 0.0],
         );
-        assert_eq!(status, OK, "{:?}", self.recorder.take());
+        assert_eq!(status, OK, "{:?}", self.recorder.errors());
     }
 
     fn step(&self, t: f64, h: f64) -> Status {
@@ -500,7 +514,7 @@ impl Session {
         let mut time = f64::NAN;
         // SAFETY: a live component and a value variable.
         let status = unsafe { (fmi().get_real_status)(self.c, LAST_SUCCESSFUL_TIME, &mut time) };
-        assert_eq!(status, OK, "{:?}", self.recorder.take());
+        assert_eq!(status, OK, "{:?}", self.recorder.errors());
         time
     }
 
@@ -567,7 +581,7 @@ fn run(session: &Session, start: usize, steps: usize) -> Vec<[u64; 2]> {
         .map(|i| {
             let t = i as f64 * H;
             session.set_crank(t);
-            assert_eq!(session.step(t, H), OK, "{:?}", session.recorder.take());
+            assert_eq!(session.step(t, H), OK, "{:?}", session.recorder.errors());
             let values = session.reals(&[v.torque, v.stress]);
             [values[0].to_bits(), values[1].to_bits()]
         })
@@ -837,8 +851,8 @@ fn input_derivatives_drive_the_crank() {
                     [OMEGA, 0.0].as_ptr(),
                 )
             };
-            assert_eq!(status, OK, "{:?}", session.recorder.take());
-            assert_eq!(session.step(t, H), OK, "{:?}", session.recorder.take());
+            assert_eq!(status, OK, "{:?}", session.recorder.errors());
+            assert_eq!(session.step(t, H), OK, "{:?}", session.recorder.errors());
             let values = session.reals(&[v.torque, v.stress]);
             [values[0].to_bits(), values[1].to_bits()]
         })
@@ -1226,19 +1240,28 @@ fn damaged_state_with_a_valid_checksum() {
     let reference = run(&session, 5, 3);
     let range = slave_range(&good);
 
-    // Whole-structure damage: refused.
+    // Whole-structure damage: refused. The model part (`Slave::snapshot` of
+    // src/fmu/slave.rs) starts with the magic "KEDSLV02", the length (u64) and text of the
+    // parameters' mechanism JSON, the max step (f64), two flags and the crank inputs (f64);
+    // the engine's vectors end it.
+    let json_length = u64::from_le_bytes(
+        good[range.start + 8..range.start + 16]
+            .try_into()
+            .expect("8 bytes"),
+    ) as usize;
+    let inputs = range.start + 16 + json_length + 8 + 2;
     let mut cases: Vec<(Vec<u8>, &str)> = Vec::new();
     let mut magic = good.clone();
     magic[range.start] ^= 0xff;
     cases.push((magic, "FMU state rejected: not a state of this model"));
-    let mut key = good.clone();
-    key[range.start + 8] ^= 0x01;
-    cases.push((
-        key,
-        "FMU state rejected: it was saved with other parameter values",
-    ));
+    let mut length = good.clone();
+    length[range.start + 15] ^= 0x40;
+    cases.push((length, "FMU state rejected: truncated"));
+    let mut json = good.clone();
+    json[range.start + 16] = b'[';
+    cases.push((json, "FMU state rejected: its parameters"));
     let mut nan_input = good.clone();
-    nan_input[range.start + 16..range.start + 24].copy_from_slice(&f64::NAN.to_le_bytes());
+    nan_input[inputs..inputs + 8].copy_from_slice(&f64::NAN.to_le_bytes());
     cases.push((nan_input, "FMU state rejected: non-finite inputs"));
     let mut nan_state = good.clone();
     let last = range.end - 8;
@@ -1247,7 +1270,7 @@ fn damaged_state_with_a_valid_checksum() {
     for (mut bytes, fragment) in cases {
         resign(&mut bytes);
         let (status, damaged) = session.deserialize(&bytes);
-        assert_eq!(status, OK, "{:?}", session.recorder.take());
+        assert_eq!(status, OK, "{:?}", session.recorder.errors());
         let status = session.set_state(damaged);
         assert_error(&session, status, fragment);
         session.free_state(damaged);
@@ -1272,7 +1295,7 @@ fn damaged_state_with_a_valid_checksum() {
                 status == OK || status == ERROR,
                 "byte {} ^ {mask:#x}: status {status}, {:?}",
                 position - range.start,
-                session.recorder.take()
+                session.recorder.errors()
             );
             if status == OK {
                 accepted += 1;
@@ -1282,7 +1305,7 @@ fn damaged_state_with_a_valid_checksum() {
                     status == OK || status == ERROR,
                     "byte {} ^ {mask:#x}: step status {status}, {:?}",
                     position - range.start,
-                    session.recorder.take()
+                    session.recorder.errors()
                 );
             }
             session.recorder.take();
@@ -1394,12 +1417,14 @@ fn two_instances_at_once() {
     let state = a.get_state();
     let fresh = Session::initialized(c"fresh");
     assert_eq!(fresh.set_state(state), OK);
-    assert_eq!(run(&fresh, 100, 5), run(&a, 100, 5));
-    // ... but not one with other parameters.
-    let status = b.set_state(state);
-    assert_error(&b, status, "it was saved with other parameter values");
+    let continued = run(&fresh, 100, 5);
+    // ... and one with other parameters too: the state carries them.
+    assert_eq!(b.set_state(state), OK);
+    assert_eq!(run(&b, 100, 5), continued);
+    assert_eq!(run(&a, 100, 5), continued);
     a.free_state(state);
     assert!(a.recorder.errors().is_empty());
+    assert!(b.recorder.errors().is_empty());
 }
 
 #[test]
@@ -1425,195 +1450,190 @@ fn instances_on_several_threads() {
     }
 }
 
+/// Physics, lightly: from the mechanism at rest (inputs left at their start values, no
+/// gravity in the benchmark: no torque) and from the kineto-static state at 600 rpm, 100 steps
+/// at 600 rpm give a finite, nonzero driving torque and midspan stress.
 #[test]
-fn probe_p1_state_in_instantiated() {
+fn torque_after_100_steps_from_rest() {
     let v = vrs();
-    let s = Session::new(c"p1");
-    let s0 = s.get_state();
+    assert_eq!(real_start("gravity.x"), 0.0);
+    assert_eq!(real_start("gravity.y"), 0.0);
+    let session = Session::new(c"rest");
+    // SAFETY: a live component.
+    unsafe {
+        assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
+        assert_eq!((fmi().exit_initialization_mode)(session.c), OK);
+    }
+    let [torque, stress] = session.reals(&[v.torque, v.stress]).try_into().unwrap();
+    assert!(
+        torque.abs() < 1e-9 && stress.abs() < 1e-3,
+        "at rest: {torque} N m, {stress} Pa"
+    );
+    let from_rest = run(&session, 0, 100);
+    let from_kineto_static = run(&Session::initialized(c"kineto-static"), 0, 100);
+    for result in [from_rest, from_kineto_static] {
+        let [torque, stress] = result[99].map(f64::from_bits);
+        assert!(torque.is_finite() && torque != 0.0, "torque {torque} N m");
+        assert!(stress.is_finite() && stress != 0.0, "stress {stress} Pa");
+        // Sane magnitudes for this steel four-bar at 600 rpm: kN m and 100 MPa, not more.
+        assert!(
+            torque.abs() < 1e4 && stress.abs() < 1e9,
+            "{torque} N m, {stress} Pa"
+        );
+    }
+}
+
+/// `init.steady_state = true` starts in the periodic steady state: after one crank revolution
+/// (100 steps of 1 ms at 600 rpm) torque and stress are back at their initial values.
+#[test]
+fn steady_state_start_is_periodic() {
+    let v = vrs();
+    let session = Session::initialized_with(c"steady", |s| {
+        assert_eq!(s.set_boolean(v.steady_state, true), OK);
+    });
+    assert!(session.boolean(v.steady_state));
+    let start = session.reals(&[v.torque, v.stress]);
+    let revolution = run(&session, 0, 100);
+    let end = revolution[99].map(f64::from_bits);
+    for (a, b) in start.iter().zip(end) {
+        assert!(
+            (a - b).abs() <= 1e-8 * a.abs(),
+            "start {start:?}, after a revolution {end:?}"
+        );
+    }
+    // Not the quasi-static start.
+    let quasi_static = Session::initialized(c"quasi");
+    assert_ne!(quasi_static.reals(&[v.torque])[0], start[0]);
+}
+
+/// The initial crank torque of a start at angle 0, 600 rpm and `acceleration`, read after
+/// fmi2ExitInitializationMode.
+fn initial_torque(acceleration: f64) -> f64 {
+    let v = vrs();
+    let session = Session::new(c"reference");
+    // SAFETY: a live component.
+    unsafe {
+        assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
+        let inputs = [v.angle, v.speed, v.acceleration];
+        assert_eq!(session.set_reals(&inputs, &[0.0, OMEGA, acceleration]), OK);
+        assert_eq!((fmi().exit_initialization_mode)(session.c), OK);
+    }
+    session.reals(&[v.torque])[0]
+}
+
+/// In Initialization Mode the outputs are those of the current parameters and inputs (FMI 2.0
+/// allows fmi2GetReal there; master algorithms read initial outputs to start the exchange),
+/// and they follow fmi2SetReal of inputs and parameters.
+#[test]
+fn outputs_in_initialization_mode() {
+    let v = vrs();
+    let fmi = fmi();
+    let steady = initial_torque(0.0);
+    let accelerating = initial_torque(500.0);
+    assert_ne!(steady, accelerating);
+    let session = Session::new(c"init outputs");
+    // SAFETY: a live component; arrays of the lengths passed.
+    unsafe {
+        assert_eq!((fmi.enter_initialization_mode)(session.c), OK);
+        session.set_crank(0.0);
+        assert_eq!(session.reals(&[v.torque]), [steady]);
+        assert_eq!(session.integer(v.dofs), 18);
+        assert_eq!(session.set_reals(&[v.acceleration], &[500.0]), OK);
+        assert_eq!(session.reals(&[v.torque]), [accelerating]);
+        assert_eq!(session.set_integer(v.elements, 2), OK);
+        assert_eq!(session.integer(v.dofs), 36);
+        assert_eq!(session.set_integer(v.elements, 1), OK);
+        assert_eq!(session.set_reals(&[v.acceleration], &[0.0]), OK);
+        let during = (session.reals(&[v.torque])[0], session.integer(v.dofs));
+        assert_eq!((fmi.exit_initialization_mode)(session.c), OK);
+        let after = (session.reals(&[v.torque])[0], session.integer(v.dofs));
+        assert_eq!(during, (steady, 18));
+        assert_eq!(after, during);
+    }
+    assert!(session.recorder.errors().is_empty());
+}
+
+// ---------------------------------------------------------------------------------------------
+// What FMI 2.0 leads an importer to expect and the FMU does not do (yet): ignored, run with
+// `cargo test --test fmi_abi -- --ignored`.
+
+/// An FMU state is the whole state, parameters included: a state taken in Instantiated
+/// restores the start values after parameters were changed.
+#[test]
+fn state_restores_parameters() {
+    let v = vrs();
+    let session = Session::new(c"params");
+    let start = session.get_state();
     assert_eq!(
-        s.set_reals(&[v.youngs_modulus], &[2.0 * real_start("material.E")]),
+        session.set_reals(&[v.youngs_modulus], &[2.0 * real_start("material.E")]),
         OK
     );
-    let st = s.set_state(s0);
-    println!(
-        "P1 set_state(S0 default E) after E x2: {st} {:?}",
-        s.recorder.take()
-    );
+    let status = session.set_state(start);
+    assert_eq!(status, OK, "{:?}", session.recorder.errors());
 }
 
+/// A tunable parameter changed after a state was taken is back at its saved value after the
+/// state is restored, and the run repeats bit for bit.
 #[test]
-fn probe_p2_tunable_in_state() {
+fn state_restores_tunable_damping() {
     let v = vrs();
-    let beta1 = real_start("damping.beta");
-    let s = Session::initialized(c"p2");
-    run(&s, 0, 50);
-    let st = s.get_state();
-    let cont1 = run(&s, 50, 20);
-    assert_eq!(s.set_state(st), OK);
-    assert_eq!(s.set_reals(&[v.beta], &[beta1 * 10.0 + 1e-4]), OK);
-    let cont2 = run(&s, 50, 20);
-    assert_eq!(s.set_state(st), OK);
-    let beta_after = s.reals(&[v.beta])[0];
-    let cont3 = run(&s, 50, 20);
-    println!(
-        "P2 beta1 {beta1} beta after restore {beta_after}; cont3==cont1 {} cont3==cont2 {} cont1==cont2 {}",
-        cont3 == cont1,
-        cont3 == cont2,
-        cont1 == cont2
-    );
+    let beta = real_start("damping.beta");
+    let session = Session::initialized(c"tunable");
+    run(&session, 0, 50);
+    let state = session.get_state();
+    let reference = run(&session, 50, 20);
+    assert_eq!(session.set_state(state), OK);
+    assert_eq!(session.set_reals(&[v.beta], &[10.0 * beta]), OK);
+    run(&session, 50, 20);
+    assert_eq!(session.set_state(state), OK);
+    assert_eq!(session.reals(&[v.beta]), [beta]);
+    assert_eq!(run(&session, 50, 20), reference);
 }
 
+/// fmi2SetRealInputDerivatives of the crank speed in Initialization Mode sets the crank
+/// acceleration the initial state is computed with, also after outputs were read.
 #[test]
-fn probe_p3_state_across_reset() {
-    let s = Session::initialized(c"p3");
-    run(&s, 0, 50);
-    let st = s.get_state();
-    let cont1 = run(&s, 50, 20);
-    unsafe { assert_eq!((fmi().reset)(s.c), OK) };
-    let r = s.set_state(st);
-    println!("P3 set after reset: {r} {:?}", s.recorder.take());
-    if r == OK {
-        let cont2 = run(&s, 50, 20);
-        println!("P3 equal {}", cont1 == cont2);
-    }
-}
-
-#[test]
-fn probe_p4_steady_state() {
+fn initialization_outputs_after_an_input_derivative() {
     let v = vrs();
-    let t0 = std::time::Instant::now();
-    let s = Session::initialized_with(c"p4", |s| {
-        assert_eq!(s.set_boolean(v.steady_state, true), OK);
-    });
-    println!("P4 init {:?}", t0.elapsed());
-    let r = run(&s, 0, 100);
-    let t: Vec<f64> = r.iter().map(|x| f64::from_bits(x[0])).collect();
-    println!("P4 torque {:?} .. {:?}", &t[..3], &t[97..]);
-    let q = run(&Session::initialized(c"p4b"), 0, 100);
-    let tq: Vec<f64> = q.iter().map(|x| f64::from_bits(x[0])).collect();
-    let sq: Vec<f64> = q.iter().map(|x| f64::from_bits(x[1])).collect();
-    println!("P4 quasi torque {:?} .. {:?}", &tq[..3], &tq[97..]);
-    println!("P4 quasi stress {:?} .. {:?}", &sq[..3], &sq[97..]);
-}
-
-#[test]
-fn probe_p8_extreme_inputs() {
-    let v = vrs();
-    for speed in [1e3, 1e4, 1e6, 1e12] {
-        let s = Session::initialized(c"p8");
-        assert_eq!(
-            s.set_reals(&[v.angle, v.speed, v.acceleration], &[0.0, speed, 0.0]),
-            OK
-        );
-        let st = s.step(0.0, H);
-        let mut out = [0.0; 2];
-        let g =
-            unsafe { (fmi().get_real)(s.c, [v.torque, v.stress].as_ptr(), 2, out.as_mut_ptr()) };
-        println!(
-            "P8 speed {speed}: step {st} get {g} {out:?} {:?}",
-            s.recorder.errors()
-        );
-    }
-    for jump in [0.5, 3.14159, 100.0, 1e10] {
-        let s = Session::initialized(c"p9");
-        run(&s, 0, 5);
-        assert_eq!(
-            s.set_reals(&[v.angle, v.speed, v.acceleration], &[jump, OMEGA, 0.0]),
-            OK
-        );
-        let st = s.step(s.time(), H);
-        let mut out = [0.0; 2];
-        let g =
-            unsafe { (fmi().get_real)(s.c, [v.torque, v.stress].as_ptr(), 2, out.as_mut_ptr()) };
-        println!(
-            "P9 angle jump {jump}: step {st} get {g} {out:?} {:?}",
-            s.recorder.errors()
-        );
-    }
-    for acc in [1e6, 1e9, 1e15] {
-        let s = Session::initialized(c"p10");
-        assert_eq!(
-            s.set_reals(&[v.angle, v.speed, v.acceleration], &[0.0, OMEGA, acc]),
-            OK
-        );
-        let st = s.step(0.0, H);
-        let mut out = [0.0; 2];
-        let g =
-            unsafe { (fmi().get_real)(s.c, [v.torque, v.stress].as_ptr(), 2, out.as_mut_ptr()) };
-        println!(
-            "P10 acc {acc}: step {st} get {g} {out:?} {:?}",
-            s.recorder.errors()
-        );
-    }
-    for h in [0.05, 0.5] {
-        let s = Session::initialized(c"p11");
-        let t0 = std::time::Instant::now();
-        let st = s.step(0.0, h);
-        println!(
-            "P11 h {h}: {st} {:?} {:?}",
-            t0.elapsed(),
-            s.recorder.errors()
-        );
-    }
-}
-
-#[test]
-fn probe_p13_outputs_in_init() {
-    let v = vrs();
-    let s = Session::new(c"p13");
+    let fmi = fmi();
+    let accelerating = initial_torque(500.0);
+    let session = Session::new(c"init derivative");
+    // SAFETY: a live component; arrays of the lengths passed.
     unsafe {
-        assert_eq!((fmi().enter_initialization_mode)(s.c), OK);
-        s.set_crank(0.0);
-        println!(
-            "P13 in init: torque {:?} dofs {}",
-            s.reals(&[v.torque]),
-            s.integer(v.dofs)
-        );
-        assert_eq!((fmi().exit_initialization_mode)(s.c), OK);
-        println!(
-            "P13 after init: torque {:?} dofs {}",
-            s.reals(&[v.torque]),
-            s.integer(v.dofs)
-        );
+        assert_eq!((fmi.enter_initialization_mode)(session.c), OK);
+        session.set_crank(0.0);
+        session.reals(&[v.torque]);
+        let status = (fmi.set_real_input_derivatives)(session.c, &v.speed, 1, [1].as_ptr(), &500.0);
+        assert_eq!(status, OK);
+        assert_eq!(session.reals(&[v.acceleration]), [500.0]);
+        let during = session.reals(&[v.torque])[0];
+        assert_eq!((fmi.exit_initialization_mode)(session.c), OK);
+        let after = session.reals(&[v.torque])[0];
+        assert_eq!([during, after], [accelerating; 2]);
     }
 }
 
+/// An FMU state taken in Initialization Mode and restored there brings back its inputs, and
+/// the initial state is computed from them, also after outputs were read.
 #[test]
-fn probe_p14_rest_start() {
+fn initialization_outputs_after_an_fmu_state() {
     let v = vrs();
-    let s = Session::new(c"p14");
+    let fmi = fmi();
+    let steady = initial_torque(0.0);
+    let session = Session::new(c"init state");
+    // SAFETY: a live component; arrays of the lengths passed.
     unsafe {
-        assert_eq!((fmi().enter_initialization_mode)(s.c), OK);
-        assert_eq!((fmi().exit_initialization_mode)(s.c), OK);
+        assert_eq!((fmi.enter_initialization_mode)(session.c), OK);
+        session.set_crank(0.0);
+        let state = session.get_state();
+        assert_eq!(session.set_reals(&[v.acceleration], &[500.0]), OK);
+        session.reals(&[v.torque]);
+        assert_eq!(session.set_state(state), OK);
+        session.free_state(state);
+        assert_eq!(session.reals(&[v.acceleration]), [0.0]);
+        let during = session.reals(&[v.torque])[0];
+        assert_eq!((fmi.exit_initialization_mode)(session.c), OK);
+        let after = session.reals(&[v.torque])[0];
+        assert_eq!([during, after], [steady; 2]);
     }
-    println!("P14 at rest: torque {:?}", s.reals(&[v.torque, v.stress]));
-    let r = run(&s, 0, 100);
-    println!("P14 after 100: {:?}", r[99].map(f64::from_bits));
-}
-
-#[test]
-fn probe_p15_steady_periodic() {
-    let v = vrs();
-    let s = Session::initialized_with(c"p15", |s| {
-        assert_eq!(s.set_boolean(v.steady_state, true), OK);
-    });
-    let init = s.reals(&[v.torque, v.stress]);
-    let r = run(&s, 0, 200);
-    println!(
-        "P15 g {:?}",
-        [real_start("gravity.x"), real_start("gravity.y")]
-    );
-    println!(
-        "P15 init {init:?} after 100 {:?} after 200 {:?}",
-        r[99].map(f64::from_bits),
-        r[199].map(f64::from_bits)
-    );
-    let q = Session::initialized(c"p15q");
-    let init = q.reals(&[v.torque, v.stress]);
-    let r = run(&q, 0, 1000);
-    println!(
-        "P15q init {init:?} after 100 {:?} after 1000 {:?}",
-        r[99].map(f64::from_bits),
-        r[999].map(f64::from_bits)
-    );
 }

@@ -12,7 +12,7 @@ use crate::torque::TorqueDrivenSimulation;
 use std::cell::RefCell;
 
 use super::Drive;
-use super::variables::{Binding, DEFAULT_MAX_STEP, VariableTable, fnv1a};
+use super::variables::{Binding, DEFAULT_MAX_STEP, VariableTable};
 
 /// The running simulation of either drive.
 #[derive(Clone)]
@@ -151,7 +151,7 @@ fn model_error(e: ModelError) -> SlaveError {
     SlaveError::Error(e.to_string())
 }
 
-const SNAPSHOT_MAGIC: &[u8; 8] = b"KEDSLV01";
+const SNAPSHOT_MAGIC: &[u8; 8] = b"KEDSLV02";
 
 impl KedSlave {
     /// A slave of `drive` for `mechanism` with its description and table.
@@ -235,15 +235,6 @@ impl KedSlave {
             SectionShape::Rectangle { width, height } => (width, height),
             SectionShape::General { .. } => unreachable!("only rectangles are bound"),
         }
-    }
-
-    /// Hash of everything the parameters set, to reject states of other parameter sets.
-    /// Damping is tunable during the run and so not part of the key.
-    fn parameter_key(&self) -> u64 {
-        let mut fixed = self.mechanism.clone();
-        fixed.damping = Default::default();
-        let text = format!("{}{:?}", fixed.to_json(), self.settings);
-        fnv1a(text.as_bytes(), 0)
     }
 
     /// Builds the engine of the current parameters and inputs (from a preview if one is
@@ -568,6 +559,7 @@ impl Slave for KedSlave {
         order: i32,
         value: f64,
     ) -> Result<(), SlaveError> {
+        self.preview.get_mut().take();
         if !value.is_finite() {
             return Err(SlaveError::error(format!(
                 "derivative of order {order} of {} = {value} is invalid: must be finite",
@@ -672,10 +664,18 @@ impl Slave for KedSlave {
         Ok(())
     }
 
+    /// Layout: magic, the parameters (mechanism JSON with its length, max step, the two
+    /// Boolean settings), the inputs (crank angle, speed, acceleration, torque, torque rate,
+    /// two optional angle derivatives), then a flag and the engine's own state.
     fn snapshot(&self) -> Vec<u8> {
         let mut out = Vec::new();
         out.extend_from_slice(SNAPSHOT_MAGIC);
-        out.extend_from_slice(&self.parameter_key().to_le_bytes());
+        let json = self.mechanism.to_json();
+        out.extend_from_slice(&(json.len() as u64).to_le_bytes());
+        out.extend_from_slice(json.as_bytes());
+        out.extend_from_slice(&self.settings.max_step.to_le_bytes());
+        out.push(u8::from(self.settings.geometric_stiffening));
+        out.push(u8::from(self.settings.steady_state));
         for v in [
             self.crank.angle,
             self.crank.speed,
@@ -701,70 +701,137 @@ impl Slave for KedSlave {
 
     fn restore(&mut self, bytes: &[u8]) -> Result<(), SlaveError> {
         let bad = |what: &str| SlaveError::error(format!("FMU state rejected: {what}"));
-        let head = 8 + 8 + 40 + 18 + 1;
-        if bytes.len() < head || &bytes[..8] != SNAPSHOT_MAGIC {
+        let mut reader = Reader { bytes };
+        if reader.take(8) != Some(&SNAPSHOT_MAGIC[..]) {
             return Err(bad("not a state of this model"));
         }
-        let f = |i: usize| f64::from_le_bytes(bytes[i..i + 8].try_into().expect("8 bytes"));
-        let key = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes"));
-        if key != self.parameter_key() {
-            return Err(bad("it was saved with other parameter values"));
+        let length = reader.u64().ok_or_else(|| bad("truncated"))?;
+        if length > bytes.len() as u64 {
+            return Err(bad("truncated"));
         }
-        let crank = CrankMotion {
-            angle: f(16),
-            speed: f(24),
-            acceleration: f(32),
-        };
-        let (torque, torque_rate) = (f(40), f(48));
-        let mut derivatives = [None, None];
-        for (k, d) in derivatives.iter_mut().enumerate() {
-            let at = 56 + 9 * k;
-            *d = match bytes[at] {
-                0 => None,
-                1 => Some(f(at + 1)),
-                _ => return Err(bad("corrupted derivative flag")),
-            };
-        }
-        if [
-            crank.angle,
-            crank.speed,
-            crank.acceleration,
-            torque,
-            torque_rate,
-        ]
-        .iter()
-        .any(|v| !v.is_finite())
+        let json = reader
+            .take(length as usize)
+            .and_then(|b| std::str::from_utf8(b).ok())
+            .ok_or_else(|| bad("truncated or corrupted parameters"))?;
+        let mechanism =
+            Mechanism::from_json(json).map_err(|e| bad(&format!("its parameters: {e}")))?;
+        if mechanism.links.len() != self.base.links.len()
+            || mechanism.joints.len() != self.base.joints.len()
+            || mechanism.probes.len() != self.base.probes.len()
+            || mechanism.inertias.len() != self.base.inertias.len()
         {
+            return Err(bad("it belongs to another mechanism"));
+        }
+        let flag = |b: Option<u8>| match b {
+            Some(0) => Ok(false),
+            Some(1) => Ok(true),
+            _ => Err(bad("corrupted flag")),
+        };
+        let settings = Settings {
+            max_step: reader.f64().ok_or_else(|| bad("truncated"))?,
+            geometric_stiffening: flag(reader.u8())?,
+            steady_state: flag(reader.u8())?,
+        };
+        if !(settings.max_step.is_finite() && settings.max_step > 0.0) {
+            return Err(bad("corrupted solver.max_step"));
+        }
+        let mut inputs = [0.0; 5];
+        for v in &mut inputs {
+            *v = reader.f64().ok_or_else(|| bad("truncated"))?;
+        }
+        if inputs.iter().any(|v| !v.is_finite()) {
             return Err(bad("non-finite inputs"));
         }
-        match (bytes[head - 1], &mut self.simulation) {
-            (0, _) => {
-                if bytes.len() != head {
-                    return Err(bad("wrong length"));
-                }
-                self.simulation = None;
+        let mut derivatives = [None, None];
+        for d in &mut derivatives {
+            let present = flag(reader.u8())?;
+            let value = reader.f64().ok_or_else(|| bad("truncated"))?;
+            if !value.is_finite() {
+                return Err(bad("non-finite input derivative"));
             }
-            (1, Some(sim)) => {
-                let mut candidate = sim.clone();
-                candidate
-                    .restore(&bytes[head..])
-                    .map_err(|e| bad(&e.to_string()))?;
-                *sim = candidate;
-            }
-            (1, None) => {
-                self.build()?;
-                let sim = self.simulation.as_mut().expect("built");
-                if let Err(e) = sim.restore(&bytes[head..]) {
-                    self.simulation = None;
-                    return Err(bad(&e.to_string()));
-                }
-            }
-            _ => return Err(bad("corrupted model flag")),
+            *d = present.then_some(value);
         }
-        self.crank = crank;
-        self.torque = torque;
-        self.torque_rate = torque_rate;
+        let running = flag(reader.u8())?;
+        let same_parameters = mechanism == self.mechanism && settings == self.settings;
+        let mut candidate = if same_parameters {
+            self.simulation.clone()
+        } else {
+            None
+        };
+        // Only the tunable damping differs: keep the engine, switch its damping.
+        let mut without_damping = mechanism.clone();
+        without_damping.damping = self.mechanism.damping;
+        if !same_parameters && without_damping == self.mechanism && settings == self.settings {
+            candidate = self.simulation.clone();
+            if let Some(engine) = candidate.as_mut() {
+                engine.set_damping(mechanism.damping);
+            }
+        }
+        let previous = (self.mechanism.clone(), self.settings, self.crank);
+        self.mechanism = mechanism;
+        self.settings = settings;
+        self.crank = CrankMotion {
+            angle: inputs[0],
+            speed: inputs[1],
+            acceleration: inputs[2],
+        };
+        let engine = if running {
+            let mut engine = match candidate {
+                Some(engine) => engine,
+                None => match self.make_engine() {
+                    Ok((engine, _)) => engine,
+                    Err(e) => {
+                        (self.mechanism, self.settings, self.crank) = previous;
+                        return Err(bad(&e.to_string()));
+                    }
+                },
+            };
+            if let Err(e) = engine.restore(reader.bytes) {
+                (self.mechanism, self.settings, self.crank) = previous;
+                return Err(bad(&e.to_string()));
+            }
+            Some(engine)
+        } else {
+            if !reader.bytes.is_empty() {
+                (self.mechanism, self.settings, self.crank) = previous;
+                return Err(bad("wrong length"));
+            }
+            None
+        };
+        self.simulation = engine;
+        self.preview.get_mut().take();
+        self.torque = inputs[3];
+        self.torque_rate = inputs[4];
         self.angle_derivatives = derivatives;
         Ok(())
+    }
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        if self.bytes.len() < n {
+            return None;
+        }
+        let (head, tail) = self.bytes.split_at(n);
+        self.bytes = tail;
+        Some(head)
+    }
+
+    fn u8(&mut self) -> Option<u8> {
+        self.take(1).map(|b| b[0])
+    }
+
+    fn u64(&mut self) -> Option<u64> {
+        self.take(8)
+            .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
+    }
+
+    fn f64(&mut self) -> Option<f64> {
+        self.take(8)
+            .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
     }
 }
