@@ -7,8 +7,20 @@
 //!
 //! Energy bookkeeping (all dofs, w = d(R0) + d(delta) the total nodal velocity): the power
 //! identity of the equation of motion is
-//! `tau omega + P.w = dE_kin/dt + w^T C d(delta) + d(delta)^T K delta`, integrated with the
-//! trapezoidal rule into driver work, external work, damping work and elastic work.
+//! `tau omega + P.w = dE_kin/dt + w^T C d(delta) + w^T K delta`, integrated with the
+//! trapezoidal rule into driver work, external work, damping work and elastic work
+//! (w^T K delta = d(delta)^T K delta without geometric stiffness, since K d(R0) = 0).
+//!
+//! The elastic work is not the change of the strain energy U = 1/2 delta^T K delta: with
+//! K(theta) = T K0 T^T changing along the motion, d(delta)^T K delta = dU/dt -
+//! 1/2 delta^T dK/dt delta. The second term is of second order in delta, as are U and the
+//! damping work, and it is not small: over a revolution of the benchmark's periodic state at
+//! 600 rpm (beta = 1.4e-4 s) it feeds 783 J into the elastic motion while the damping
+//! dissipates 778 J and the driver's work is -6 J. The linear model's driving torque (the
+//! reaction at the crank) omits the matching second-order term, so its mean over a revolution
+//! does not pay for the dissipation. Most of that damping work (all but about 75 J) is the
+//! Rayleigh term beta K(theta) acting on the part of d(delta) that only turns a deformed link
+//! with its rigid rotation (no strain rate in the link's frame).
 
 use crate::fem::assembly::{ElasticLinkage, FemError, FemOptions, ProbeResult};
 use crate::fem::element::ShearIntegration;
@@ -63,7 +75,9 @@ pub struct EnergyAccount {
     pub external_work: f64,
     /// Work of the damping forces, integral of w^T C d(delta) dt [J].
     pub damping_work: f64,
-    /// Work of the elastic forces, integral of d(delta)^T K delta dt [J].
+    /// Work against the elastic forces, integral of dU/dt = w^T K delta + omega dU/dtheta
+    /// [J]: the change of strain energy U = 1/2 delta^T K delta up to the time
+    /// discretization (see the module documentation).
     pub elastic_work: f64,
 }
 
@@ -110,6 +124,8 @@ pub struct Simulation {
     power: [f64; 4],
     initial_kinetic: f64,
     probes: Vec<(usize, f64)>,
+    /// d phi / d theta of every link at the current configuration.
+    rates: Vec<f64>,
 }
 
 const STATE_MAGIC: &[u8; 8] = b"KEDSIM01";
@@ -155,6 +171,7 @@ impl Simulation {
             power: [0.0; 4],
             initial_kinetic: 0.0,
             probes,
+            rates: Vec::new(),
         };
         let crank = sim.crank;
         sim.start_quasi_static(crank)?;
@@ -233,6 +250,33 @@ impl Simulation {
         self.kinematics.solve(&crank, &mut self.motions)?;
         self.fem.set_configuration(&self.motions)?;
         self.crank = crank;
+        self.update_rates()
+    }
+
+    /// d phi / d theta of every link: the angular velocities per unit crank speed (the
+    /// velocity problem is linear in the crank speed; at rest it is solved at unit speed).
+    fn update_rates(&mut self) -> Result<(), ModelError> {
+        let speed = self.crank.speed;
+        self.rates.resize(self.motions.len(), 0.0);
+        if speed != 0.0 {
+            for (r, m) in self.rates.iter_mut().zip(&self.motions) {
+                *r = m.angular_velocity / speed;
+            }
+        } else {
+            let mut unit = self.motions.clone();
+            let mut kinematics = self.kinematics.clone();
+            kinematics.solve(
+                &CrankMotion {
+                    speed: 1.0,
+                    acceleration: 0.0,
+                    ..self.crank
+                },
+                &mut unit,
+            )?;
+            for (r, m) in self.rates.iter_mut().zip(&unit) {
+                *r = m.angular_velocity;
+            }
+        }
         Ok(())
     }
 
@@ -243,15 +287,15 @@ impl Simulation {
         self.initial_kinetic = self.kinetic_energy();
     }
 
-    /// Starts at crank motion `crank` with the kineto-static deflection
-    /// K delta = P - M d2(R0) and no elastic velocity: at rest (speed 0) this is the exact
-    /// equilibrium. Resets time and energies.
+    /// Starts at crank motion `crank` with the quasi-static deflection
+    /// [K + K_G] delta = P - M d2(R0) (K_G with geometric stiffening only) and no elastic
+    /// velocity: at rest (speed 0) this is the exact equilibrium. Resets time and energies.
     pub fn start_quasi_static(&mut self, crank: CrankMotion) -> Result<(), ModelError> {
         Self::check_crank(&crank)?;
         self.configure(crank)?;
         let n = self.fem.free_dofs();
         self.state = ElasticState::zeros(n);
-        self.fem.kineto_static(&mut self.state.displacement)?;
+        self.fem.static_response(&mut self.state.displacement)?;
         self.integrator
             .initialize(&self.fem, self.fem.load(), &mut self.state)?;
         self.reset_account();
@@ -260,7 +304,7 @@ impl Simulation {
 
     /// Rigid motions over one revolution at constant `speed` from `angle`, `steps` samples.
     fn revolution_motions(
-        &mut self,
+        &self,
         angle: f64,
         speed: f64,
         steps: usize,
@@ -268,24 +312,17 @@ impl Simulation {
         let direction = if speed < 0.0 { -1.0 } else { 1.0 };
         let mut out = Vec::with_capacity(steps);
         let mut motions = self.motions.clone();
+        // On a copy: the simulation's own kinematic state (and so its continuation) is kept.
+        let mut kinematics = self.kinematics.clone();
         for k in 0..steps {
             let crank = CrankMotion {
                 angle: angle + direction * 2.0 * std::f64::consts::PI * k as f64 / steps as f64,
                 speed,
                 acceleration: 0.0,
             };
-            self.kinematics.solve(&crank, &mut motions)?;
+            kinematics.solve(&crank, &mut motions)?;
             out.push(motions.clone());
         }
-        // Back to the start so the branch is where it was.
-        self.kinematics.solve(
-            &CrankMotion {
-                angle,
-                speed,
-                acceleration: 0.0,
-            },
-            &mut motions,
-        )?;
         Ok(out)
     }
 
@@ -441,15 +478,22 @@ impl Simulation {
             torque * self.crank.speed,
             f.gravity_power(&s.velocity),
             f.damping_power(&s.velocity),
-            f.elastic_power(&s.displacement, &s.velocity),
+            f.elastic_power(&s.displacement, &s.velocity)
+                + self.crank.speed * f.strain_energy_angle_derivative(&s.displacement, &self.rates),
         ]
     }
 
-    /// Driving torque the driver applies to the crank, counter-clockwise positive [N m].
+    /// Driving torque the driver applies to the crank, counter-clockwise positive [N m]: the
+    /// reaction of the prescribed crank rotation plus the strain energy's pull dU/dtheta on
+    /// the crank (K turns with the links), which makes the driver's work equal the change of
+    /// kinetic plus strain energy plus the damping work.
     pub fn crank_torque(&self) -> f64 {
         let s = &self.state;
         self.fem
             .crank_torque(&s.displacement, &s.velocity, &s.acceleration)
+            + self
+                .fem
+                .strain_energy_angle_derivative(&s.displacement, &self.rates)
     }
 
     /// Outputs of probe `index` (mechanism order).
@@ -629,6 +673,7 @@ impl Simulation {
         self.kinematics.solve(&crank, &mut self.motions)?;
         self.fem.set_configuration(&self.motions)?;
         self.crank = crank;
+        self.update_rates()?;
         self.time = scalars[0];
         self.energy = EnergyAccount {
             driver_work: scalars[5],

@@ -33,6 +33,9 @@
 //! gyroscopic/centrifugal terms of the elastic motion (absent in the global-coordinate
 //! formulation). The input torque is held constant over each step.
 
+// The step kernels index several vectors of the same length in lockstep.
+#![allow(clippy::needless_range_loop)]
+
 use crate::fem::assembly::{ElasticLinkage, FemError, FemOptions, ProbeResult};
 use crate::fem::integrator::ElasticState;
 use crate::fem::skyline::SkylineMatrix;
@@ -45,6 +48,8 @@ use crate::motion::{CrankMotion, LinkMotion};
 pub const ANGLE_TOLERANCE: f64 = 1e-12;
 /// Iterations allowed per step.
 pub const MAX_ITERATIONS: usize = 30;
+/// An iterate that turns the crank further than this in one step is a failed step [rad].
+pub const MAX_ANGLE_PER_STEP: f64 = 1.0;
 
 /// Works since the start of a torque-driven run [J].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -436,8 +441,12 @@ impl TorqueDrivenSimulation {
         // Predictor: constant acceleration.
         let mut theta = start.angle + h * start.speed + 0.5 * h * h * start.acceleration;
         self.torque = torque;
+        // theta -> G(theta): the angle the linear system gives with the coefficients at theta;
+        // its fixed point is found with secant steps (plain substitution is slow or unstable
+        // when the crank's own inertia is small against the load's).
         let mut converged = false;
         let mut iterations = 0;
+        let mut previous: Option<(f64, f64)> = None;
         while iterations < MAX_ITERATIONS {
             iterations += 1;
             let crank = CrankMotion {
@@ -445,7 +454,9 @@ impl TorqueDrivenSimulation {
                 speed: c1 * theta - theta_v,
                 acceleration: 0.0,
             };
-            self.configure(crank)?;
+            if self.configure(crank).is_err() {
+                break;
+            }
             let d = self.fem.damping();
             let x0 = &start_state.displacement;
             let v0 = &start_state.velocity;
@@ -495,12 +506,23 @@ impl TorqueDrivenSimulation {
             for i in 0..n {
                 self.state.displacement[i] = self.rhs[i] - new_theta * self.border[i];
             }
-            let change = (new_theta - theta).abs();
-            theta = new_theta;
-            if change <= ANGLE_TOLERANCE * theta.abs().max(1.0) {
+            let residual = new_theta - theta;
+            if !new_theta.is_finite() || (new_theta - start.angle).abs() > MAX_ANGLE_PER_STEP {
+                break;
+            }
+            if residual.abs() <= ANGLE_TOLERANCE * new_theta.abs().max(1.0) {
+                theta = new_theta;
                 converged = true;
                 break;
             }
+            let next = match previous {
+                Some((theta_p, residual_p)) if residual != residual_p => {
+                    theta - residual * (theta - theta_p) / (residual - residual_p)
+                }
+                _ => new_theta,
+            };
+            previous = Some((theta, residual));
+            theta = next;
         }
         if !converged {
             self.state = start_state;
@@ -508,7 +530,7 @@ impl TorqueDrivenSimulation {
             return Err(ModelError::InvalidInput {
                 name: "crank.torque",
                 value: torque,
-                reason: "the crank angle iteration did not converge within the step: reduce solver.max_step",
+                reason: "the crank angle iteration of the step did not converge: the torque changed too much for the crank's own inertia (give drive.inertia, the rotor inertia of the drive, or reduce solver.max_step)",
             });
         }
         self.iterations = iterations;

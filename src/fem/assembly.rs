@@ -176,8 +176,8 @@ impl ElasticLinkage {
             } else {
                 mechanism.links[link].length
             };
-            for axis in 0..2 {
-                joint_dofs[j][axis] = rigid.len();
+            for (axis, dof) in joint_dofs[j].iter_mut().enumerate() {
+                *dof = rigid.len();
                 rigid.push(RigidSource::Translation { link, s, axis });
                 fixed.push(joint.ground.is_some());
             }
@@ -516,6 +516,24 @@ impl ElasticLinkage {
         self.stiffness_solve(out)
     }
 
+    /// Static response [K(theta) + K_G] d = P - M d2(R0) of the system the integrators march
+    /// (the kineto-static solution when geometric stiffening is off) into `out` (free dofs)
+    /// [m, rad].
+    pub fn static_response(&mut self, out: &mut [f64]) -> Result<(), FemError> {
+        if !self.options.geometric_stiffening {
+            return self.kineto_static(out);
+        }
+        out.copy_from_slice(&self.load[..self.free]);
+        let values = self.static_matrix.values_mut();
+        values.iter_mut().for_each(|v| *v = 0.0);
+        for (el, k) in self.elements.iter().zip(&self.element_stiffness) {
+            scatter(values, &el.slots, k, 1.0);
+        }
+        self.static_matrix.factor()?;
+        self.static_matrix.solve_in_place(out);
+        Ok(())
+    }
+
     /// Solves K(theta) y = b in place (free dofs; without geometric stiffness).
     pub fn stiffness_solve(&mut self, b: &mut [f64]) -> Result<(), FemError> {
         let values = self.static_matrix.values_mut();
@@ -795,10 +813,9 @@ impl ElasticLinkage {
         energy
     }
 
-    /// Potential of gravity of the rigid plus elastic positions relative to the origin [J]
-    /// (only its changes matter). `positions` of links come from the current configuration.
+    /// Power of the external loads (gravity) P on the total nodal velocity, P . w with
+    /// w = d(R0) + d(delta) on all dofs [W].
     pub fn gravity_power(&self, v: &[f64]) -> f64 {
-        // Power of the external loads P on the total velocity.
         let mut power = 0.0;
         if self.gravity == [0.0, 0.0] {
             return 0.0;

@@ -179,8 +179,14 @@ impl Integrator {
         }
         model.stiffness_times(&self.work, &mut self.work2);
         model.mass().mul_vec(v, &mut self.work);
-        for i in 0..self.rhs.len() {
-            self.rhs[i] = load[i] - self.work2[i] - d.alpha * self.work[i];
+        for (((r, f), k), m) in self
+            .rhs
+            .iter_mut()
+            .zip(load)
+            .zip(&self.work2)
+            .zip(&self.work)
+        {
+            *r = f - k - d.alpha * m;
         }
     }
 
@@ -221,8 +227,14 @@ impl Integrator {
             *w *= d.beta;
         }
         model.stiffness_times(&self.work2, &mut self.work);
-        for i in 0..x.len() {
-            self.rhs[i] += (1.0 - af) * (self.work[i] + load[i]) + af * state.balance[i];
+        for (((r, k), f), b) in self
+            .rhs
+            .iter_mut()
+            .zip(&self.work)
+            .zip(load)
+            .zip(&state.balance)
+        {
+            *r += (1.0 - af) * (k + f) + af * b;
         }
         self.matrix.solve_in_place(&mut self.rhs);
         // Update the state: rhs holds x1.

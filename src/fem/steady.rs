@@ -27,8 +27,8 @@ use crate::motion::LinkMotion;
 /// Options of the shooting solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PeriodicOptions {
-    /// Relative residual ||z - Phi z - g|| / ||g|| at which to stop (round-off limits what
-    /// can be reached to about 1e-10 on the larger meshes).
+    /// Relative residual ||z - Phi z - g|| / ||g|| (energy norm) at which to stop
+    /// (round-off limits what can be reached to about 1e-10 on the larger meshes).
     pub tolerance: f64,
     /// Maximum number of monodromy products (marches).
     pub max_marches: usize,

@@ -410,21 +410,6 @@ def steady(engine) -> Steady:
     return engine.steady()
 
 
-@pytest.fixture
-def slave(unzipdir, md):
-    """A fresh instance, freed after the test (unless the test freed it)."""
-    instances = []
-
-    def make(**kwargs):
-        s = Slave(unzipdir, md, **kwargs)
-        instances.append(s)
-        return s
-
-    yield make
-    for s in instances:
-        s.free()
-
-
 def steady_start_run(unzipdir, md, params=None, omega=OMEGA, revolutions=1, outputs=OUTPUTS):
     """One constant-speed run started in the periodic steady state, 1-degree steps."""
     params = dict(params or {})

@@ -4,8 +4,6 @@ steady state that `ked steady` computes directly, whichever way the FMU is drive
 Criterion (as in the benchmark): the rocker-midspan stress over a revolution agrees with
 `ked steady` within 0.5 % of the steady peak stress (207.3 MPa).
 """
-import math
-
 import numpy as np
 import pytest
 from fmpy import simulate_fmu

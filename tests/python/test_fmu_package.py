@@ -101,8 +101,7 @@ def test_model_description(md, fmu_path, engine):
     assert len(by_name) == 43
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
     assert inputs == ["crank.angle", "crank.speed", "crank.acceleration"]
-    assert all(by_name[n].start in ("0.0", 0.0, "0") or float(by_name[n].start) == 0.0
-               for n in inputs)
+    assert all(float(by_name[n].start) == 0.0 for n in inputs)
     assert by_name["mesh.dofs"].type == "Integer" and by_name["mesh.dofs"].causality == "output"
     assert by_name["mesh.elements_per_link"].type == "Integer"
     for name in ("model.geometric_stiffening", "init.steady_state"):

@@ -15,7 +15,6 @@ from conftest import (
     G0,
     OMEGA,
     OUTPUTS,
-    PERIOD,
     Slave,
     deviation,
     revolution_deviations,

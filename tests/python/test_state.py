@@ -40,11 +40,11 @@ def test_set_state_replays_bit_for_bit(saved):
     s.t = saved["t"]
     again = advance(s, 200)
     assert np.array_equal(again, saved["after"])
-    # the state carries the time: the next step must start where the state was taken
     assert np.abs(saved["after"][:, 5]).max() > 1e7  # the rocker is stressed: not trivial
 
 
 def test_state_restores_the_time(saved):
+    """The state carries the time: the next step must start where the state was taken."""
     s = saved["slave"]
     s.fmu.setFMUstate(saved["state"])
     s.t = saved["t"] + 200 * H  # where the instance was before restoring
@@ -57,14 +57,22 @@ def test_state_restores_the_time(saved):
     assert np.array_equal(advance(s, 10), saved["after"][:10])
 
 
-def test_serialized_state(saved):
-    """The blob starts with "KEDFMU", names the GUID, and is 976 bytes for the 18-dof model."""
+def test_serialized_state(saved, unzipdir, md):
+    """The blob starts with "KEDFMU" and names the GUID; it holds at least displacement,
+    velocity and acceleration of every elastic dof (8 bytes each: 432 bytes for the 18-dof
+    model; measured 976 to 992 bytes, depending on the FMU's version) and grows with the
+    mesh."""
     blob = saved["blob"]
     assert blob.startswith(b"KEDFMU")
     assert saved["slave"].md.guid.encode() in blob
-    assert len(blob) == 976
+    assert len(blob) >= 3 * 8 * 18
     s = saved["slave"]
     assert s.fmu.serializeFMUstate(saved["state"]) == blob  # deterministic
+    with Slave(unzipdir, md) as finer:
+        finer.initialize({"mesh.elements_per_link": 2})
+        state = finer.fmu.getFMUstate()
+        assert len(finer.fmu.serializeFMUstate(state)) >= len(blob) + 3 * 8 * 18
+        finer.fmu.freeFMUstate(state)
 
 
 def test_deserialize_in_the_same_instance(saved):

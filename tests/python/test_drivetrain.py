@@ -1,0 +1,206 @@
+"""The drivetrain co-simulation of `scripts/drivetrain.py` (DC motor, elastic shaft, gearbox
+driving the four-bar) in quick mode: both couplings of the same physical system, the angle-
+driven FMU (coupling A, explicit and iterative) and the torque-driven FMU (coupling B).
+
+FMUs from the environment: ``KED_FMU`` (angle-driven, default ``<repo>/out/FourBarKED.fmu``)
+and ``KED_FMU_TORQUE`` (torque-driven, default ``<repo>/out/FourBarKED_Torque.fmu``).
+
+The figures in the assertions were measured with the default parameters of the script
+(J_m = 0.1 kg m2, k_s = 5000 N m/rad, c_s = 2 N m s/rad, n = 5), quick mode: 0.2 s, steps
+2e-3 .. 1.25e-4 s, reference A iterative at 6.25e-5 s. Run time about 10 s.
+"""
+import importlib.util
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import LOG
+
+REPO = Path(__file__).resolve().parents[2]
+FMU_ANGLE = Path(os.environ.get("KED_FMU", REPO / "out" / "FourBarKED.fmu"))
+FMU_TORQUE = Path(os.environ.get("KED_FMU_TORQUE", REPO / "out" / "FourBarKED_Torque.fmu"))
+
+
+def load_script():
+    spec = importlib.util.spec_from_file_location("drivetrain", REPO / "scripts" / "drivetrain.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["drivetrain"] = module  # dataclasses look the module up by name
+    spec.loader.exec_module(module)
+    # fmpy's logger proxy keeps one Python logger per process: share the suite's.
+    module.use_log(LOG)
+    return module
+
+
+dt = load_script()
+RPM = dt.RAD_S_TO_RPM
+
+
+@pytest.fixture(scope="module")
+def fmus():
+    for path, var in [(FMU_ANGLE, "KED_FMU"), (FMU_TORQUE, "KED_FMU_TORQUE")]:
+        if not path.is_file():
+            pytest.fail(f"no FMU at {path} (set {var}, or run `ked export`, see scripts/test-all.sh)")
+    return str(FMU_ANGLE), str(FMU_TORQUE)
+
+
+@pytest.fixture(scope="module")
+def study(fmus):
+    """The quick convergence study (all schemes, steps 2e-3 .. 1.25e-4 s, 0.2 s)."""
+    return dt.study(*fmus, steps=dt.QUICK_STEPS, duration=dt.QUICK_DURATION)
+
+
+@pytest.fixture(scope="module")
+def periodic(fmus, study):
+    """A iterative at h = 5e-4 s over 1 s; energy account over revolutions 6 to 9 (two
+    periods of the response, which repeats every two revolutions once the start transient
+    has died out)."""
+    return dt.periodic_regime(fmus[0], study.drivetrain, study.start, h=5e-4)
+
+
+def dev(study, scheme, h, key="crank_speed"):
+    return dt.deviation(study.runs[(scheme, h)], study.reference, key)
+
+
+def test_operating_point(study):
+    """V = k n w0 + R i0 for the mean crank load at constant 600 rpm (-0.99 N m: see
+    test_mechanism_absorbs_power), shaft pre-twisted for the crank torque at angle 0
+    (-766 N m), all runs start at 600 rpm."""
+    p, s = study.drivetrain, study.start
+    assert s.tau_mean == pytest.approx(-0.9885, abs=0.01)
+    assert s.tau_initial == pytest.approx(-766.2, abs=1.0)
+    assert p.V == pytest.approx(p.k * p.n * dt.OMEGA0 + p.R * s.current, rel=1e-12)
+    assert s.motor_angle * p.k_s * p.n == pytest.approx(s.tau_initial, rel=1e-12)
+    for run in [study.reference, *study.runs.values()]:
+        assert run["crank_speed"][0] == pytest.approx(dt.OMEGA0, rel=1e-9)
+        assert run["current"][0] == pytest.approx(s.current, rel=1e-12)
+
+
+def test_couplings_agree_at_the_smallest_step(study):
+    """The torque-driven coupling B at h = 1.25e-4 s against the angle-driven coupling A
+    (iterative) at 6.25e-5 s: the crank speed within 6 rpm (measured 4.46 rpm, at the speed
+    peak after the first torque minimum, 13 ms; rms 0.95 rpm) and the rocker stress within
+    4 MPa (measured 2.47 MPa, 1 % of the 242 MPa peak). B is first order in h (held torque):
+    extrapolated to h = 0 from 2.5e-4 and 1.25e-4 s it lands within 1.5 rpm / 1.5 MPa of A
+    (measured 0.81 rpm, 0.76 MPa): both couplings converge to the same solution."""
+    h = min(study.steps)
+    b, a = study.runs[("B explicit", h)], study.runs[("A iterative", h)]
+    assert b.ok and a.ok
+    assert dev(study, "B explicit", h) * RPM < 6.0
+    assert dev(study, "B explicit", h, "stress") < 4e6
+    # the same at equal steps
+    assert np.max(np.abs(b["crank_speed"] - a["crank_speed"])) * RPM < 6.0
+    assert np.max(np.abs(b["stress"] - a["stress"])) < 4e6
+    assert dt.richardson_b(study, "crank_speed") * RPM < 1.5
+    assert dt.richardson_b(study, "stress") < 1.5e6
+    # the comparison is not trivial: the crank speed swings by 110 rpm, the stress by 360 MPa
+    m = study.reference["time"] > 0.1
+    assert np.ptp(study.reference["crank_speed"][m]) * RPM > 100.0
+    assert np.ptp(study.reference["stress"]) > 3.5e8
+
+
+def test_results_converge_as_the_step_shrinks(study):
+    """The deviation from the reference at h/2 is smaller than at h: A iterative by more
+    than 2x per halving (measured crank speed 19.8, 1.92, 0.76, 0.19, 0.036 rpm for 2e-3 ..
+    1.25e-4 s; stress 7.9, 0.92, 0.25, 0.060, 0.012 MPa), B explicit where stable by more
+    than 1.4x (first order: 16.8, 8.23, 4.46 rpm and 8.31, 4.18, 2.47 MPa for 5e-4 ..
+    1.25e-4 s)."""
+    hs = sorted(study.steps, reverse=True)
+    for scheme, factor in [("A iterative", 2.0), ("B explicit", 1.4)]:
+        stable = [h for h in hs if study.runs[(scheme, h)].ok]
+        assert len(stable) >= 3, f"{scheme}: stable only at {stable}"
+        for key in ("crank_speed", "stress"):
+            d = [dev(study, scheme, h, key) for h in stable]
+            for coarse, fine, h in zip(d, d[1:], stable[1:]):
+                assert fine * factor < coarse, f"{scheme} {key}: {d} at {stable}"
+    assert dev(study, "A iterative", 1.25e-4) * RPM < 0.1
+    assert dev(study, "A iterative", 1.25e-4, "stress") < 0.05e6
+
+
+def test_iterative_coupling_is_stable_where_the_explicit_one_is_not(study):
+    """At h = 2e-3 s the explicit A diverges (the crank acceleration closes an algebraic
+    loop through the mechanism's inertia, reflected I/n^2 = 1.4e-3 .. 1.6e-2 kg m2 against
+    J_g = 1e-3 kg m2); the iterative A (secant on the crank acceleration, fmi2SetFMUstate
+    rollback) stays within 25 rpm / 10 MPa of the reference (measured 19.8 rpm, 7.9 MPa)
+    with 3.1 FMU steps per communication step on average (at most 4). Where the explicit A
+    is stable it is still far off (>= 20 rpm at every step; measured 24.6 .. 61 rpm): the
+    torque it holds over a step lags the mechanism by one step, an error divided by the
+    small J_g. B (held torque through the shaft) is stable below about 2 c_s / k_s = 8e-4 s:
+    unstable at 1e-3 s, stable at 5e-4 s."""
+    h = 2e-3
+    explicit, iterative = study.runs[("A explicit", h)], study.runs[("A iterative", h)]
+    assert not explicit.ok and explicit.status.startswith("unstable")
+    assert iterative.ok
+    assert dev(study, "A iterative", h) * RPM < 25.0
+    assert dev(study, "A iterative", h, "stress") < 10e6
+    assert iterative.not_converged == 0
+    assert 2.0 <= iterative.mean_iterations() < 4.0 and max(iterative.iterations) <= 5
+    # smaller steps need fewer iterations (the previous step's acceleration and secant slope
+    # are better guesses): about 2 at 1.25e-4 s
+    assert study.runs[("A iterative", 1.25e-4)].mean_iterations() < 2.3
+    for hh in study.steps:
+        r = study.runs[("A explicit", hh)]
+        if r.ok:
+            assert dev(study, "A explicit", hh) * RPM > 20.0
+    assert not study.runs[("B explicit", 1e-3)].ok
+    assert study.runs[("B explicit", 5e-4)].ok
+    assert "unstable" in dt.table(study)
+
+
+def test_fmu_errors_are_recorded(fmus, study, monkeypatch):
+    """Without the master's divergence check, the explicit A at 4e-3 s runs until the FMU
+    fails; the run records the FMU's error message instead of raising."""
+    monkeypatch.setattr(dt, "_check", lambda omega, t: None)
+    run = dt.run_angle(fmus[0], study.drivetrain, study.start, 4e-3, 0.1, iterative=False)
+    assert run.status.startswith("unstable: doStep")
+    assert "fmi2DoStep" in run.status
+    assert len(run["time"]) < 25
+
+
+def test_energy_is_sane(periodic, study):
+    """Periodic regime (revolutions 6 to 9, A iterative at 5e-4 s): the crank stays near
+    600 rpm (mean 599.4 rpm, 552.8 .. 661.7 rpm), the motor supplies power on average
+    (measured +33 W: copper loss 24 W + shaft damping 156 W - 148 W returned by the
+    mechanism), the master's energy balance closes (residual ~1e-5 W), and the work the
+    master does on the crank equals the FMU's energy.driver_work (within 0.5 W in the mean;
+    the crank power itself peaks at about 100 kW)."""
+    run, e, (r0, r1) = periodic
+    assert (r0, r1) == (5, 9)
+    T = e["duration"]
+    assert T == pytest.approx(0.4, abs=0.01)
+    q = dt.summary(run, study.drivetrain, dt.revolution_times(run)[r0 - 1])
+    assert abs(q["crank_rpm_mean"] - 600.0) < 3.0
+    assert 540.0 < q["crank_rpm_min"] and q["crank_rpm_max"] < 680.0
+    assert -20.0 < q["current_min"] and q["current_max"] < 25.0
+    assert e["electric"] / T > 10.0  # the motor supplies power
+    assert e["copper"] > 0 and e["shaft_damping"] > 0
+    assert abs(e["master_residual"]) / T < 1e-3
+    assert abs(e["to_fmu"] - e["fmu_driver_work"]) / T < 2.0
+    peak = np.max(np.abs(run["crank_torque"] * run["crank_speed"]))
+    assert peak > 5e4
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "the KED model is not passive: d(kinetic + strain) + damping work - driver work is about "
+    "+7 kW at 600 rpm (from its energy outputs), and with this drivetrain the mechanism "
+    "returns about 150 W net to the drive in the periodic regime; a damped linkage must "
+    "absorb power on average"))
+def test_mechanism_absorbs_power(periodic):
+    """Over whole periods of the periodic regime the driven mechanism (damped, no external
+    load) absorbs power: the work the drive does on the crank is positive and the FMU's
+    energy account creates no energy."""
+    run, e, _ = periodic
+    T = e["duration"]
+    assert e["to_fmu"] / T > 0.0
+    assert e["fmu_created"] / T < 0.01 * e["fmu_damping_work"] / T
+
+
+def test_figures(study, tmp_path):
+    dt.plot_history(study, tmp_path / "drivetrain.png")
+    dt.plot_convergence(study, tmp_path / "drivetrain_convergence.png")
+    for name in ("drivetrain.png", "drivetrain_convergence.png"):
+        data = (tmp_path / name).read_bytes()
+        assert data.startswith(b"\x89PNG") and len(data) > 20_000

@@ -1,0 +1,135 @@
+"""Initialization: the state the FMU starts in, and the values it reports before the
+first step (in initialization mode and right after it)."""
+import math
+
+import numpy as np
+import pytest
+
+from conftest import E0, G0, OMEGA, Slave, scaled_material
+
+JOINTS = ["joint.A.x", "joint.A.y", "joint.B.x", "joint.B.y", "joint.C.x", "joint.C.y",
+          "joint.D.x", "joint.D.y"]
+# The assembled linkage at crank angle 0 (C on the open branch, above AD).
+ASSEMBLED = [0.0, 0.0, 0.3048, 0.0, 0.81915, 0.7560234371367068, 0.9144, 0.0]
+OUTPUT_REALS = [
+    "crank.torque", "rocker.midspan.deflection", "rocker.midspan.stress",
+    "rocker.midspan.bending_moment", "rocker.midspan.axial_force",
+    "coupler.midspan.deflection", "coupler.midspan.stress", "coupler.midspan.bending_moment",
+    "coupler.midspan.axial_force", *JOINTS, "energy.kinetic", "energy.strain",
+    "energy.driver_work", "energy.damping_work",
+]
+
+
+def test_at_rest_after_initialization(unzipdir, md):
+    """Inputs at their start values: the linkage rests, assembled, unloaded."""
+    with Slave(unzipdir, md) as s:
+        s.initialize()
+        values = dict(zip(OUTPUT_REALS, s.get(OUTPUT_REALS)))
+        assert s.get(["mesh.dofs"]) == [18]
+    assert np.allclose([values[j] for j in JOINTS], ASSEMBLED, rtol=0, atol=1e-12)
+    for name in OUTPUT_REALS:
+        if name not in JOINTS:
+            assert values[name] == 0.0, name
+
+
+@pytest.mark.parametrize("elements, dofs", [(1, 18), (2, 36)])
+def test_initial_unknowns_in_initialization_mode(unzipdir, md, elements, dofs):
+    """FMI 2.0: in initialization mode fmi2Get* of the InitialUnknowns (every output here)
+    returns their values for the parameters and inputs set so far; they must be the
+    values reported right after fmi2ExitInitializationMode (the start is at rest and
+    deterministic)."""
+    with Slave(unzipdir, md) as s:
+        s.fmu.setupExperiment(startTime=0.0)
+        s.fmu.enterInitializationMode()
+        s.set({"mesh.elements_per_link": elements})
+        in_init = s.get(OUTPUT_REALS + ["mesh.dofs"])
+        s.fmu.exitInitializationMode()
+        after = s.get(OUTPUT_REALS + ["mesh.dofs"])
+    assert after[-1] == dofs
+    assert dict(zip(OUTPUT_REALS + ["mesh.dofs"], in_init)) == dict(
+        zip(OUTPUT_REALS + ["mesh.dofs"], after))
+
+
+def test_quasi_static_start(unzipdir, md, engine):
+    """init.steady_state = false with crank.speed = 600 rpm: the kineto-static deflection
+    at crank angle 0, no elastic velocity. Its stress does not depend on E (E c psi' with
+    psi' ~ 1/E): 54.27 MPa for E x1, x10 and x1e5, the undamped rigid-limit steady state's
+    54.32 MPa at 0 degrees; the kinetic energy is the rigid linkage's (478.82 J from its
+    kinematics; the FMU: 478.96 J)."""
+    names = ["rocker.midspan.stress", "coupler.midspan.stress", "crank.torque",
+             "energy.kinetic", "energy.damping_work", "energy.driver_work"]
+    starts = []
+    for factor in (1.0, 10.0, 1e5):
+        with Slave(unzipdir, md) as s:
+            s.initialize({"material.E": factor * E0, "material.G": factor * G0}, speed=OMEGA)
+            starts.append(s.get(names))
+    for other in starts[1:]:
+        assert other == pytest.approx(starts[0], rel=1e-9)
+    stress, coupler, torque, kinetic, damping, driver = starts[0]
+    assert stress == pytest.approx(54.27e6, rel=1e-3)
+    rigid = engine.steady(engine.mechanism(scaled_material(1000)), beta=0.0)
+    assert stress == pytest.approx(rigid["rocker.midspan.stress"][0], rel=5e-3)
+    assert coupler == pytest.approx(rigid["coupler.midspan.stress"][0], rel=5e-3)
+    assert torque == pytest.approx(rigid["crank.torque"][0], rel=5e-3)
+    assert kinetic == pytest.approx(478.82, abs=0.5)
+    assert damping == 0.0 and driver == 0.0
+
+
+def test_start_angle(unzipdir, md):
+    """crank.angle's start value places the crank: rigid limit, crank angle 1 rad at rest,
+    B = crank.length (cos 1, sin 1)."""
+    with Slave(unzipdir, md) as s:
+        s.fmu.setupExperiment(startTime=0.0)
+        s.fmu.enterInitializationMode()
+        s.set({"material.E": 1e3 * E0, "material.G": 1e3 * G0, "crank.angle": 1.0})
+        s.fmu.exitInitializationMode()
+        bx, by = s.get(["joint.B.x", "joint.B.y"])
+    assert bx == pytest.approx(0.3048 * math.cos(1.0), abs=1e-9)
+    assert by == pytest.approx(0.3048 * math.sin(1.0), abs=1e-9)
+
+
+def test_steady_state_start_values(unzipdir, md, steady):
+    """init.steady_state = true: right after initialization the outputs are the periodic
+    steady state at crank angle 0 (ked steady: torque -766.46 N m, stress 48.42 MPa)."""
+    with Slave(unzipdir, md) as s:
+        s.initialize({"init.steady_state": True}, speed=OMEGA)
+        torque, stress = s.get(["crank.torque", "rocker.midspan.stress"])
+    assert torque == pytest.approx(steady["crank.torque"][0], abs=0.005 * steady.amplitude())
+    assert stress == pytest.approx(steady["rocker.midspan.stress"][0], abs=0.005 * steady.peak())
+    assert steady["crank.torque"][0] == pytest.approx(-766.46, abs=0.05)
+
+
+def test_start_time_does_not_matter(unzipdir, md):
+    """The same crank motion started at t = 0, 1 s or 123.456 s gives identical outputs."""
+    runs = []
+    for start in (0.0, 1.0, 123.456):
+        with Slave(unzipdir, md) as s:
+            s.initialize(speed=OMEGA, start_time=start)
+            rows = []
+            for i in range(300):
+                s.step(2.5e-4, OMEGA * 2.5e-4 * i, OMEGA)
+                rows.append(s.fmu.getReal(list(range(24))))
+            runs.append(np.array(rows))
+    assert np.array_equal(runs[0], runs[1])
+    assert np.array_equal(runs[0], runs[2])
+
+
+def test_reset_returns_to_the_start_values(unzipdir, md):
+    """fmi2Reset after a run with other parameters: reinitialized with the defaults it
+    behaves exactly like a new instance."""
+    def run(s):
+        rows = []
+        for _ in range(200):
+            s.step(2.5e-4, OMEGA * s.t, OMEGA)
+            rows.append(s.fmu.getReal(list(range(24))))
+        return np.array(rows)
+
+    with Slave(unzipdir, md) as used, Slave(unzipdir, md) as new:
+        used.initialize({"material.E": 3 * E0, "mesh.elements_per_link": 2,
+                         "damping.beta": 1e-3}, speed=OMEGA)
+        run(used)
+        used.fmu.reset()
+        used.initialize(speed=OMEGA)
+        new.initialize(speed=OMEGA)
+        assert used.get(["material.E", "damping.beta", "mesh.dofs"]) == [E0, 1.4e-4, 18]
+        assert np.array_equal(run(used), run(new))
