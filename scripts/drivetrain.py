@@ -85,9 +85,11 @@ Usage: drivetrain.py [--quick] [--fmu-angle out/FourBarKED.fmu]
 from __future__ import annotations
 
 import argparse
+import atexit
 import ctypes
 import itertools
 import math
+import shutil
 import sys
 import tempfile
 import time
@@ -217,7 +219,9 @@ class Fmu:
         path = str(Path(path).resolve())
         if path not in _UNZIPPED:
             md = read_model_description(path)
-            unzipdir = extract(path, tempfile.mkdtemp(prefix="drivetrain-fmu-"))
+            tmp = tempfile.mkdtemp(prefix="drivetrain-fmu-")
+            atexit.register(shutil.rmtree, tmp, ignore_errors=True)
+            unzipdir = extract(path, tmp)
             _UNZIPPED[path] = (md, unzipdir)
         md, unzipdir = _UNZIPPED[path]
         self.md = md
@@ -248,12 +252,10 @@ class Fmu:
         self.call("enterInitializationMode", self.fmu.enterInitializationMode)
         for name, value in values.items():
             var = self.vars[name]
-            if var.type == "Real":
-                self.fmu.setReal([var.valueReference], [float(value)])
-            elif var.type == "Boolean":
-                self.fmu.setBoolean([var.valueReference], [bool(value)])
-            elif var.type == "Integer":
-                self.fmu.setInteger([var.valueReference], [int(value)])
+            setter, cast = {"Real": (self.fmu.setReal, float),
+                            "Boolean": (self.fmu.setBoolean, bool),
+                            "Integer": (self.fmu.setInteger, int)}[var.type]
+            self.call(f"set {name} = {value}", setter, [var.valueReference], [cast(value)])
         self.call("exitInitializationMode", self.fmu.exitInitializationMode)
         self.t = 0.0
 

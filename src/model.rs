@@ -73,7 +73,8 @@ pub struct EnergyAccount {
     pub driver_work: f64,
     /// Work of the external loads (gravity), integral of P.w dt [J].
     pub external_work: f64,
-    /// Work of the damping forces, integral of w^T C d(delta) dt [J].
+    /// Work dissipated by the damping, integral of the dissipation (objective beta part:
+    /// beta on the links' rates of deformation) [J].
     pub damping_work: f64,
     /// Work against the elastic forces, integral of dU/dt = w^T K delta + omega dU/dtheta
     /// [J]: the change of strain energy U = 1/2 delta^T K delta up to the time
@@ -477,7 +478,7 @@ impl Simulation {
         [
             torque * self.crank.speed,
             f.gravity_power(&s.velocity),
-            f.damping_power(&s.velocity),
+            f.dissipation(&s.displacement, &s.velocity),
             f.elastic_power(&s.displacement, &s.velocity)
                 + self.crank.speed * f.strain_energy_angle_derivative(&s.displacement, &self.rates),
         ]
@@ -494,6 +495,9 @@ impl Simulation {
             + self
                 .fem
                 .strain_energy_angle_derivative(&s.displacement, &self.rates)
+            + self
+                .fem
+                .damping_pull(&s.displacement, &s.velocity, &self.rates)
     }
 
     /// Outputs of probe `index` (mechanism order).

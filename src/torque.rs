@@ -46,8 +46,11 @@ use crate::motion::{CrankMotion, LinkMotion};
 
 /// Largest change of the crank angle between two iterations of a step at convergence [rad].
 pub const ANGLE_TOLERANCE: f64 = 1e-12;
+/// Largest relative change of the elastic displacement between two iterations of a step at
+/// convergence.
+pub const DISPLACEMENT_TOLERANCE: f64 = 1e-9;
 /// Iterations allowed per step.
-pub const MAX_ITERATIONS: usize = 30;
+pub const MAX_ITERATIONS: usize = 60;
 /// An iterate that turns the crank further than this in one step is a failed step [rad].
 pub const MAX_ANGLE_PER_STEP: f64 = 1.0;
 
@@ -89,6 +92,10 @@ pub struct TorqueDrivenSimulation {
     kq: Vec<f64>,
     rhs: Vec<f64>,
     border: Vec<f64>,
+    /// The part of a step's elastic right-hand side that is fixed during its iterations.
+    fixed: Vec<f64>,
+    /// Gradient of the damping's pull with respect to the elastic velocity.
+    gradient: Vec<f64>,
     work: Vec<f64>,
     work2: Vec<f64>,
     probes: Vec<(usize, f64)>,
@@ -165,6 +172,8 @@ impl TorqueDrivenSimulation {
             kq: vec![0.0; total],
             rhs: vec![0.0; n],
             border: vec![0.0; n],
+            fixed: vec![0.0; n],
+            gradient: vec![0.0; n],
             work: vec![0.0; n],
             work2: vec![0.0; n],
             probes,
@@ -268,6 +277,13 @@ impl TorqueDrivenSimulation {
         for i in 0..n {
             self.rhs[i] = load[i] - self.work2[i] - d.alpha * self.work[i];
         }
+        if d.beta != 0.0 {
+            self.fem
+                .corotation_times(&self.state.displacement, &mut self.work);
+            for i in 0..n {
+                self.rhs[i] += d.beta * self.work[i];
+            }
+        }
         // Crank row right-hand side.
         let mq_f = &self.mq[..n];
         let kq_f = &self.kq[..n];
@@ -275,6 +291,7 @@ impl TorqueDrivenSimulation {
         let v = &self.state.velocity;
         let s = self.torque + dot(&self.q, self.fem.load_all())
             - self.fem.strain_energy_angle_derivative(x, &self.rates)
+            - self.fem.damping_pull(x, v, &self.rates)
             - d.alpha * dot(mq_f, v)
             - dot(kq_f, x)
             - d.beta * dot(kq_f, v);
@@ -465,48 +482,101 @@ impl TorqueDrivenSimulation {
             self.fem
                 .assemble(c0 + c1 * d.alpha, 1.0 + c1 * d.beta, &mut self.matrix);
             self.matrix.factor().map_err(FemError::from)?;
+            // The part of the elastic right-hand side that does not depend on the iterate.
             for i in 0..n {
                 let dv = c1 * x0[i] + c4 * v0[i] + c5 * a0[i];
                 self.work[i] = c0 * x0[i] + c2 * v0[i] + c3 * a0[i] + d.alpha * dv;
                 self.work2[i] = d.beta * dv;
             }
-            self.fem.mass().mul_vec(&self.work, &mut self.rhs);
+            self.fem.mass().mul_vec(&self.work, &mut self.fixed);
             self.fem.stiffness_times(&self.work2, &mut self.border);
             let load = self.fem.load();
             for i in 0..n {
-                self.rhs[i] += self.border[i] + load[i] + self.mq[i] * theta_a;
+                self.fixed[i] += self.border[i] + load[i] + self.mq[i] * theta_a;
             }
             // Crank row: g . delta + c0 m_qq theta = s.
-            let mq_f = &self.mq[..n];
-            let kq_f = &self.kq[..n];
             let m_qq = dot(&self.q, &self.mq);
-            // The strain energy's pull on the crank, at the latest elastic iterate.
-            let pull = self
-                .fem
-                .strain_energy_angle_derivative(&self.state.displacement, &self.rates);
-            let mut s = torque + dot(&self.q, self.fem.load_all()) + m_qq * theta_a - pull;
+            let mut s_fixed = torque + dot(&self.q, self.fem.load_all()) + m_qq * theta_a;
             for i in 0..n {
                 let da = c0 * x0[i] + c2 * v0[i] + c3 * a0[i];
                 let dv = c1 * x0[i] + c4 * v0[i] + c5 * a0[i];
-                s += mq_f[i] * (da + d.alpha * dv) + d.beta * kq_f[i] * dv;
+                s_fixed += self.mq[i] * (da + d.alpha * dv) + d.beta * self.kq[i] * dv;
             }
             let gain_m = c0 + c1 * d.alpha;
             let gain_k = 1.0 + c1 * d.beta;
             for i in 0..n {
-                self.border[i] = c0 * mq_f[i];
+                self.border[i] = c0 * self.mq[i];
             }
-            self.matrix.solve_in_place(&mut self.rhs);
             self.matrix.solve_in_place(&mut self.border);
-            let g_dot = |v: &[f64]| -> f64 {
+            let g_dot = |mq: &[f64], kq: &[f64], v: &[f64]| -> f64 {
                 (0..n)
-                    .map(|i| (gain_m * mq_f[i] + gain_k * kq_f[i]) * v[i])
+                    .map(|i| (gain_m * mq[i] + gain_k * kq[i]) * v[i])
                     .sum()
             };
-            let new_theta = (s - g_dot(&self.rhs)) / (c0 * m_qq - g_dot(&self.border));
-            for i in 0..n {
-                self.state.displacement[i] = self.rhs[i] - new_theta * self.border[i];
+            // At these coefficients, converge the terms that depend on the elastic iterate:
+            // the co-rotation part of the objective damping (beta G delta) and the strain
+            // energy's and damping's pulls on the crank.
+            let mut new_theta = theta;
+            let mut inner_converged = false;
+            let mut last_change = f64::INFINITY;
+            for _ in 0..MAX_ITERATIONS {
+                for i in 0..n {
+                    let dx = self.state.displacement[i] - x0[i];
+                    self.state.velocity[i] = c1 * dx - c4 * v0[i] - c5 * a0[i];
+                }
+                self.rhs.copy_from_slice(&self.fixed);
+                if d.beta != 0.0 {
+                    self.fem
+                        .corotation_times(&self.state.displacement, &mut self.work);
+                    for i in 0..n {
+                        self.rhs[i] += d.beta * self.work[i];
+                    }
+                }
+                // The damping's pull is linear in the elastic velocity v = c1 delta + ...:
+                // that part is implicit (its gradient joins the crank row), the rest lags.
+                let pull = self
+                    .fem
+                    .strain_energy_angle_derivative(&self.state.displacement, &self.rates)
+                    + self.fem.damping_pull(
+                        &self.state.displacement,
+                        &self.state.velocity,
+                        &self.rates,
+                    );
+                self.fem.damping_pull_gradient(
+                    &self.state.displacement,
+                    &self.rates,
+                    &mut self.gradient,
+                );
+                let implicit = c1 * dot(&self.gradient, &self.state.displacement);
+                self.matrix.solve_in_place(&mut self.rhs);
+                let row = |v: &[f64]| g_dot(&self.mq, &self.kq, v) + c1 * dot(&self.gradient, v);
+                new_theta =
+                    (s_fixed - pull + implicit - row(&self.rhs)) / (c0 * m_qq - row(&self.border));
+                let mut change = 0.0f64;
+                let mut size = 0.0f64;
+                for i in 0..n {
+                    let x = self.rhs[i] - new_theta * self.border[i];
+                    change = change.max((x - self.state.displacement[i]).abs());
+                    size = size.max(x.abs());
+                    self.state.displacement[i] = x;
+                }
+                if !new_theta.is_finite() {
+                    break;
+                }
+                // Converged, or stalled at round-off.
+                if change <= DISPLACEMENT_TOLERANCE * size
+                    || (change <= 1e3 * DISPLACEMENT_TOLERANCE * size && change >= last_change)
+                {
+                    inner_converged = true;
+                    break;
+                }
+                last_change = change;
+            }
+            if !inner_converged {
+                break;
             }
             let residual = new_theta - theta;
+
             if !new_theta.is_finite() || (new_theta - start.angle).abs() > MAX_ANGLE_PER_STEP {
                 break;
             }
@@ -612,7 +682,7 @@ impl TorqueDrivenSimulation {
         [
             self.torque * self.crank.speed,
             self.fem.gravity_power(&s.velocity),
-            self.fem.damping_power(&s.velocity),
+            self.fem.dissipation(&s.displacement, &s.velocity),
             self.fem.elastic_power(&s.displacement, &s.velocity)
                 + self.crank.speed
                     * self

@@ -10,12 +10,15 @@ use ked_fmu::torque::TorqueDrivenSimulation;
 
 const OMEGA: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
 
+/// The benchmark with E and G scaled by `factor`, and beta by 1/sqrt(factor) so that the
+/// modal damping ratios stay the same.
 fn stiff(factor: f64) -> Mechanism {
     let mut m = Mechanism::four_bar_benchmark();
     for material in &mut m.materials {
         material.youngs_modulus *= factor;
         material.shear_modulus *= factor;
     }
+    m.damping.beta /= factor.sqrt();
     m
 }
 

@@ -11,6 +11,7 @@
 //! constrained ones after them.
 
 mod coupling;
+mod objective;
 
 use nalgebra::SMatrix;
 
@@ -677,6 +678,10 @@ impl ElasticLinkage {
                     r += m[(row, j)] * (a[d] + alpha * v[d]) + k[(row, j)] * (x[d] + beta * v[d]);
                 }
             }
+            // Objective damping: beta K (v - Omega x).
+            if beta != 0.0 {
+                r -= beta * self.corotation_at(e, row, x);
+            }
         }
         r
     }
@@ -767,28 +772,6 @@ impl ElasticLinkage {
             energy += 0.5 * i.mass * (w(i.translations[0]).powi(2) + w(i.translations[1]).powi(2));
         }
         energy
-    }
-
-    /// Power of the damping forces on the total motion, w^T C d(delta) with
-    /// w = d(R0) + d(delta) on all dofs [W].
-    pub fn damping_power(&self, v: &[f64]) -> f64 {
-        let (alpha, beta) = (self.damping.alpha, self.damping.beta);
-        let w = |d: usize| self.rigid_velocity[d] + if d < self.free { v[d] } else { 0.0 };
-        let mut power = 0.0;
-        for (e, el) in self.elements.iter().enumerate() {
-            let we = ElementVector::from_fn(|i, _| w(el.dofs[i]));
-            let ve = gather(v, &el.dofs);
-            let c = self.links[el.link].mass * alpha + self.stiffness_of(e) * beta;
-            power += we.dot(&(c * ve));
-        }
-        let elastic = |d: usize| if d < self.free { v[d] } else { 0.0 };
-        for i in &self.inertias {
-            power += alpha * i.inertia * w(i.rotation) * elastic(i.rotation);
-            for &t in &i.translations {
-                power += alpha * i.mass * w(t) * elastic(t);
-            }
-        }
-        power
     }
 
     /// Power of the elastic forces on the total motion, w^T K delta [W] (equal to

@@ -19,6 +19,11 @@
 use super::assembly::{ElasticLinkage, FemError};
 use super::skyline::SkylineMatrix;
 
+/// Largest number of corrections of the objective-damping term per step.
+const MAX_CORRECTIONS: usize = 50;
+/// Relative change of the displacement at which the corrections stop.
+const CORRECTION_TOLERANCE: f64 = 1e-14;
+
 /// Which integrator.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum IntegratorKind {
@@ -94,6 +99,8 @@ pub struct Integrator {
     rhs: Vec<f64>,
     work: Vec<f64>,
     work2: Vec<f64>,
+    fixed_rhs: Vec<f64>,
+    previous: Vec<f64>,
 }
 
 impl Integrator {
@@ -119,6 +126,8 @@ impl Integrator {
             rhs: vec![0.0; n],
             work: vec![0.0; n],
             work2: vec![0.0; n],
+            fixed_rhs: vec![0.0; n],
+            previous: vec![0.0; n],
         }
     }
 
@@ -188,6 +197,13 @@ impl Integrator {
         {
             *r = f - k - d.alpha * m;
         }
+        if d.beta != 0.0 {
+            // Objective damping: beta K (v - Omega x) = beta K v - beta G x.
+            model.corotation_times(x, &mut self.work);
+            for (r, g) in self.rhs.iter_mut().zip(&self.work) {
+                *r += d.beta * g;
+            }
+        }
     }
 
     /// Advances `state` by `h` [s] to the model's current configuration (already set to the
@@ -236,7 +252,32 @@ impl Integrator {
         {
             *r += (1.0 - af) * (k + f) + af * b;
         }
-        self.matrix.solve_in_place(&mut self.rhs);
+        if d.beta == 0.0 {
+            self.matrix.solve_in_place(&mut self.rhs);
+        } else {
+            // The co-rotation part of the objective damping, (1-af) beta G x1, is not
+            // symmetric: it goes to the right-hand side, corrected until x1 is converged
+            // (G is small against the effective matrix: the iteration contracts fast).
+            self.fixed_rhs.copy_from_slice(&self.rhs);
+            self.previous.copy_from_slice(&state.displacement);
+            for _ in 0..MAX_CORRECTIONS {
+                model.corotation_times(&self.previous, &mut self.work);
+                for ((r, f), g) in self.rhs.iter_mut().zip(&self.fixed_rhs).zip(&self.work) {
+                    *r = f + (1.0 - af) * d.beta * g;
+                }
+                self.matrix.solve_in_place(&mut self.rhs);
+                let mut change = 0.0f64;
+                let mut size = 0.0f64;
+                for (p, r) in self.previous.iter_mut().zip(&self.rhs) {
+                    change = change.max((r - *p).abs());
+                    size = size.max(r.abs());
+                    *p = *r;
+                }
+                if change <= CORRECTION_TOLERANCE * size {
+                    break;
+                }
+            }
+        }
         // Update the state: rhs holds x1.
         let state_x = &mut state.displacement;
         let state_v = &mut state.velocity;

@@ -219,13 +219,19 @@ impl KedSlave {
 
     /// `f` of the running engine, or before initialization ends of the preview built from
     /// the current parameters and inputs.
-    fn output<T>(&self, f: impl Fn(&Engine) -> T) -> Result<T, SlaveError> {
+    fn output<T: Default>(&self, f: impl Fn(&Engine) -> T) -> Result<T, SlaveError> {
+        let f_default = T::default;
         if let Some(engine) = &self.simulation {
             return Ok(f(engine));
         }
         let mut preview = self.preview.borrow_mut();
         if preview.is_none() {
-            *preview = Some(self.make_engine()?);
+            match self.make_engine() {
+                Ok(built) => *preview = Some(built),
+                // Parameters that give no model (reported by fmi2ExitInitializationMode,
+                // which fails with the reason) leave the outputs at their default 0.
+                Err(_) => return Ok(f_default()),
+            }
         }
         Ok(f(&preview.as_ref().expect("built").0))
     }

@@ -16,6 +16,7 @@ from conftest import (
     Slave,
     deviation,
     revolution_deviations,
+    steady_start_run,
 )
 
 TOLERANCE = 0.005  # of the steady peak rocker-midspan stress
@@ -55,13 +56,28 @@ def stepped(unzipdir, md):
         return s.run_constant_speed([DEGREE_STEP] * (360 * REVOLUTIONS))
 
 
-def test_steady_reference_figures(steady):
+def test_steady_reference_figures(steady, engine, unzipdir, md):
     """`ked steady` of the benchmark (1080 steps per revolution): peak stress 207.32 MPa,
-    torque between -1837.3 and +1021.1 N m, rocker midspan deflection up to 16.87 mm."""
+    torque between -641.17 and +1259.54 N m, rocker midspan deflection up to 16.87 mm.
+
+    The driving torque includes the strain energy's pull dU/dtheta on the crank, so over a
+    revolution of the periodic steady state the driver's work is the damping work: 2 pi
+    times the mean torque is 777.48 J, and the FMU started in the steady state does
+    777.75 J of energy.damping_work over its first revolution; undamped (beta = 0) the mean
+    torque gives 0.0016 J per revolution (torque swing 2939.5 N m)."""
     assert steady.peak() == pytest.approx(207.32e6, rel=1e-3)
-    assert steady["crank.torque"].min() == pytest.approx(-1837.3, rel=1e-3)
-    assert steady["crank.torque"].max() == pytest.approx(1021.1, rel=1e-3)
+    assert steady["crank.torque"].min() == pytest.approx(-641.17, rel=1e-3)
+    assert steady["crank.torque"].max() == pytest.approx(1259.54, rel=1e-3)
     assert steady.peak("rocker.midspan.deflection") == pytest.approx(16.87e-3, rel=1e-3)
+    # driver's work per revolution (the 360 samples of a periodic curve: the mean is exact
+    # to spectral accuracy)
+    work = 2 * np.pi * float(np.mean(steady["crank.torque"]))
+    assert work == pytest.approx(777.48, rel=1e-3)
+    _, energy = steady_start_run(unzipdir, md, outputs=["energy.damping_work"])
+    assert work == pytest.approx(energy[-1, 0], rel=2e-3)
+    undamped = engine.steady(beta=0.0)
+    assert abs(2 * np.pi * float(np.mean(undamped["crank.torque"]))) < 0.1
+    assert undamped.amplitude() == pytest.approx(2939.5, rel=1e-3)
 
 
 def test_simulate_fmu_settles_on_ked_steady(benchmark, steady):

@@ -28,17 +28,28 @@ def one_revolution(unzipdir, md, params):
 
 
 def test_driver_work_is_the_integral_of_torque_times_speed(unzipdir, md):
-    """energy.driver_work = integral of crank.torque * omega dt (trapezoidal rule over
-    1-degree steps: measured within 0.44 J over 3 revolutions)."""
-    with Slave(unzipdir, md) as s:
-        s.initialize(speed=OMEGA)
-        t, v = s.run_constant_speed([2 * np.pi / OMEGA / 360] * 1080, outputs=ENERGY)
-    torque, work = v[:, 0], v[:, 3]
-    trapezoid = np.concatenate([[0.0], np.cumsum(0.5 * (torque[1:] + torque[:-1])
-                                                 * np.diff(t) * OMEGA)])
-    assert work[0] == 0.0
-    assert np.max(np.abs(work - trapezoid)) < 1.0
-    assert np.max(np.abs(work)) > 100.0
+    """energy.driver_work = integral of crank.torque * omega dt over 3 revolutions from the
+    quasi-static start. The FMU integrates the power by the trapezoidal rule over its
+    sub-steps (solver.max_step 1e-4 s): with communication steps of one sub-step (1200 per
+    revolution) the trapezoidal rule over the outputs gives it to rounding (measured
+    1.3e-10 J); over 1-degree steps (3 sub-steps each) within 1.19 J, 0.81 J of that in the
+    first degree, where the torque of the quasi-static start (-822.4 N m) relaxes within a
+    few sub-steps (-673.9, -582.1, -551.3 N m). The driver's work is also the change of
+    kinetic plus strain energy plus the damping work (measured within 0.74 J: 2246.8 J of
+    driver's work, 2060.9 J of it gone to damping)."""
+    for per_revolution, bound in [(360, 1.5), (1200, 1e-6)]:
+        with Slave(unzipdir, md) as s:
+            s.initialize(speed=OMEGA)
+            steps = [2 * np.pi / OMEGA / per_revolution] * (3 * per_revolution)
+            t, v = s.run_constant_speed(steps, outputs=ENERGY)
+        torque, kinetic, strain, work, damping = v.T
+        trapezoid = np.concatenate([[0.0], np.cumsum(0.5 * (torque[1:] + torque[:-1])
+                                                     * np.diff(t) * OMEGA)])
+        assert work[0] == 0.0
+        assert np.max(np.abs(work - trapezoid)) < bound, per_revolution
+        assert work[-1] > 2000.0  # damped: the driver keeps putting energy in
+        account = kinetic - kinetic[0] + strain - strain[0] + damping
+        assert np.max(np.abs(work - account)) < 1.0, per_revolution
 
 
 def test_damping_work_grows_and_vanishes_without_damping(unzipdir, md):
@@ -51,7 +62,7 @@ def test_damping_work_grows_and_vanishes_without_damping(unzipdir, md):
 
 def test_power_balance_in_the_rigid_limit(unzipdir, md):
     """E, G x1000: torque * omega = d/dt (E_kin + E_strain + W_damping) at every step
-    (measured within 0.21 N m of a 1447 N m torque swing)."""
+    (measured within 0.31 N m of a 1447 N m torque swing)."""
     t, v = one_revolution(unzipdir, md, STIFF)
     balance = balance_torque(t, v)
     torque = 0.5 * (v["crank.torque"][1:] + v["crank.torque"][:-1])
@@ -69,17 +80,19 @@ def test_power_balance_over_a_steady_revolution(unzipdir, md, beta):
     """Periodic steady state at the nominal stiffness: over one revolution the driver's
     work equals the damping work, and at every step the torque is what the energy outputs
     imply (within 1 % of the torque swing, the same measure the rigid limit meets to
-    1.5e-4). Measured with the FMU of 2026-12-12: the driver's work per revolution is
-    -31.9 J undamped and -6.2 J with damping, against 0 J and 777.7 J of damping work, and
-    the torque misses the balance by up to 256 N m and 1423 N m (swings 3152 N m and
-    2855 N m); both independent of the time step (solver.max_step 2.5e-5 s gives the same),
-    so the crank torque is not the power-conjugate of the crank angle."""
+    2.1e-4). Measured: the driver's work per revolution is -0.20 J undamped and 777.47 J
+    with damping, against 0 J and 777.75 J of damping work (kinetic and strain energy back
+    within 0.25 J), and the torque misses the balance by up to 6.8 N m and 8.7 N m (0.23 %
+    and 0.46 % of swings of 2937 N m and 1901 N m: the trapezoidal rule over 1-degree
+    steps; the energy account itself closes to O(dt^2): 0.26 J of the 777 J with
+    solver.max_step 1e-4 s, 0.016 J with 2.5e-5 s)."""
     t, v = one_revolution(unzipdir, md, {"damping.beta": beta})
     kinetic, strain = v["energy.kinetic"], v["energy.strain"]
     swing = np.ptp(v["crank.torque"])
     # the state is periodic: whatever the driver puts in over a revolution goes to damping
     assert abs(kinetic[-1] - kinetic[0]) < 0.5 and abs(strain[-1] - strain[0]) < 0.5
     driver, damping = v["energy.driver_work"][-1], v["energy.damping_work"][-1]
-    assert driver == pytest.approx(damping, abs=0.01 * max(damping, np.ptp(kinetic)))
+    assert damping == pytest.approx({0.0: 0.0, 1.4e-4: 777.75}[beta], abs=0.5)
+    assert driver == pytest.approx(damping, abs=1e-3 * max(damping, np.ptp(kinetic)))
     torque = 0.5 * (v["crank.torque"][1:] + v["crank.torque"][:-1])
     assert np.max(np.abs(balance_torque(t, v) - torque)) < 0.01 * swing

@@ -55,24 +55,39 @@ def test_quasi_static_start(unzipdir, md, engine):
     at crank angle 0, no elastic velocity. Its stress does not depend on E (E c psi' with
     psi' ~ 1/E): 54.27 MPa for E x1, x10 and x1e5, the undamped rigid-limit steady state's
     54.32 MPa at 0 degrees; the kinetic energy is the rigid linkage's (478.82 J from its
-    kinematics; the FMU: 478.96 J)."""
-    names = ["rocker.midspan.stress", "coupler.midspan.stress", "crank.torque",
-             "energy.kinetic", "energy.damping_work", "energy.driver_work"]
+    kinematics; the FMU: 478.96 J). The strain energy (21.97 J at E x1) and the strain
+    energy's pull dU/dtheta in the driving torque go like 1/E: the torque is -822.40 N m at
+    E x1, -869.23 N m at E x10 and -874.44 N m at E x1e5, its rigid limit (within 0.07 % of
+    the undamped rigid-limit steady state's -875.05 N m at 0 degrees) plus a pull of
+    +52.04 N m x E0 / E."""
+    names = ["rocker.midspan.stress", "coupler.midspan.stress", "energy.kinetic",
+             "energy.damping_work", "energy.driver_work", "crank.torque", "energy.strain"]
+    factors = (1.0, 10.0, 1e5)
     starts = []
-    for factor in (1.0, 10.0, 1e5):
+    for factor in factors:
         with Slave(unzipdir, md) as s:
             s.initialize({"material.E": factor * E0, "material.G": factor * G0}, speed=OMEGA)
             starts.append(s.get(names))
     for other in starts[1:]:
-        assert other == pytest.approx(starts[0], rel=1e-9)
-    stress, coupler, torque, kinetic, damping, driver = starts[0]
+        assert other[:5] == pytest.approx(starts[0][:5], rel=1e-9)
+    stress, coupler, kinetic, damping, driver, torque, strain = starts[0]
     assert stress == pytest.approx(54.27e6, rel=1e-3)
     rigid = engine.steady(engine.mechanism(scaled_material(1000)), beta=0.0)
     assert stress == pytest.approx(rigid["rocker.midspan.stress"][0], rel=5e-3)
     assert coupler == pytest.approx(rigid["coupler.midspan.stress"][0], rel=5e-3)
-    assert torque == pytest.approx(rigid["crank.torque"][0], rel=5e-3)
     assert kinetic == pytest.approx(478.82, abs=0.5)
     assert damping == 0.0 and driver == 0.0
+    # strain energy and the pull on the crank: ~ 1/E
+    torques = np.array([start[5] for start in starts])
+    strains = np.array([start[6] for start in starts])
+    assert strain == pytest.approx(21.97, rel=1e-3)
+    assert strains == pytest.approx(strain / np.array(factors), rel=1e-9)
+    limit = torques[-1]
+    assert limit == pytest.approx(rigid["crank.torque"][0], rel=5e-3)
+    pull = torque - limit
+    assert pull == pytest.approx(52.04, rel=1e-3)
+    assert torques[1] - limit == pytest.approx(pull / 10, rel=1e-3)
+    assert torque == pytest.approx(-822.40, abs=0.05)
 
 
 def test_start_angle(unzipdir, md):
@@ -90,13 +105,15 @@ def test_start_angle(unzipdir, md):
 
 def test_steady_state_start_values(unzipdir, md, steady):
     """init.steady_state = true: right after initialization the outputs are the periodic
-    steady state at crank angle 0 (ked steady: torque -766.46 N m, stress 48.42 MPa)."""
+    steady state at crank angle 0 (ked steady: torque -537.55 N m, stress 48.42 MPa; the
+    FMU: -537.58 N m and 48.41 MPa)."""
     with Slave(unzipdir, md) as s:
         s.initialize({"init.steady_state": True}, speed=OMEGA)
         torque, stress = s.get(["crank.torque", "rocker.midspan.stress"])
     assert torque == pytest.approx(steady["crank.torque"][0], abs=0.005 * steady.amplitude())
     assert stress == pytest.approx(steady["rocker.midspan.stress"][0], abs=0.005 * steady.peak())
-    assert steady["crank.torque"][0] == pytest.approx(-766.46, abs=0.05)
+    assert steady["crank.torque"][0] == pytest.approx(-537.55, abs=0.05)
+    assert steady["rocker.midspan.stress"][0] == pytest.approx(48.42e6, rel=1e-3)
 
 
 def test_start_time_does_not_matter(unzipdir, md):

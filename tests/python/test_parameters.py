@@ -210,11 +210,12 @@ def test_kineto_static_limit_is_rigid_body_dynamics(unzipdir, md):
 
 def test_flywheel_inertia_and_the_driving_torque(unzipdir, md, engine, steady):
     """Rigid limit: the flywheel's inertia torque adds to the linkage's, so without it the
-    torque swing is smaller (rigid-body dynamics: 1445.4 -> 1301.0 N m; FMU: 1446.7 ->
-    1302.4 N m). At the nominal stiffness the elastic response dominates instead: the FMU,
-    like `ked steady`, gives 2858 N m with the flywheel and 3371 N m without (and peak
-    stress 207.3 -> 121.3 MPa): without the flywheel the first natural frequency rises
-    from 42-49 Hz to 51-61 Hz, closer to the 5th and 6th crank harmonics."""
+    torque swing is smaller (rigid-body dynamics: 1445.4 -> 1301.0 N m; FMU: 1446.8 ->
+    1302.1 N m; the strain energy's pull on the crank vanishes like 1/E there). At the
+    nominal stiffness the elastic response dominates instead: the FMU, like `ked steady`,
+    gives 1900.8 N m with the flywheel and 2421.6 N m without (and peak stress 207.3 ->
+    121.3 MPa): without the flywheel the first natural frequency rises from 42-49 Hz to
+    51-61 Hz, closer to the 5th and 6th crank harmonics."""
     def swing(params):
         t, values = steady_start_run(unzipdir, md, params)
         torque = values[:-1, TORQUE]
@@ -233,8 +234,8 @@ def test_flywheel_inertia_and_the_driving_torque(unzipdir, md, engine, steady):
     ref_without = engine.steady(engine.mechanism(no_flywheel))
     assert nominal_with == pytest.approx(steady.amplitude(), rel=TOLERANCE)
     assert nominal_without == pytest.approx(ref_without.amplitude(), rel=TOLERANCE)
-    assert nominal_with == pytest.approx(2858.4, rel=5e-3)
-    assert nominal_without == pytest.approx(3371.4, rel=5e-3)
+    assert nominal_with == pytest.approx(1900.8, rel=5e-3)
+    assert nominal_without == pytest.approx(2421.6, rel=5e-3)
     assert nominal_without > nominal_with
 
 

@@ -1,10 +1,11 @@
 """fmi2GetFMUstate / SetFMUstate / Serialize / DeSerialize: restoring a state replays the
-simulation bit for bit, in the same instance or another one; damaged blobs are rejected
-with fmi2Error and leave the instance usable."""
+simulation bit for bit, in the same instance or another one, and brings back the
+parameters the state was saved with; damaged blobs are rejected with fmi2Error and leave
+the instance usable."""
 import numpy as np
 import pytest
 
-from conftest import E0, OMEGA, FMICallException, Slave
+from conftest import BETA0, E0, OMEGA, FMICallException, Slave
 
 H = 2.5e-4
 ALL_REALS = list(range(24))
@@ -100,15 +101,60 @@ def test_deserialize_in_a_second_instance(unzipdir, md, saved, initialized):
         assert np.array_equal(advance(other, 200), saved["after"])
 
 
-def test_state_of_other_parameters_is_rejected(unzipdir, md, saved):
+# Parameters of an instance other than the saving one's (the saving one has the defaults)
+OTHER_PARAMETERS = {
+    "material.E": 2 * E0,
+    "damping.beta": 0.0,
+    "mesh.elements_per_link": 2,
+    "flywheel.inertia": 0.0,
+    "solver.max_step": 5e-5,
+    "model.geometric_stiffening": True,
+}
+SAVED_PARAMETERS = {
+    "material.E": E0,
+    "damping.beta": BETA0,
+    "mesh.elements_per_link": 1,
+    "flywheel.inertia": 0.08065,
+    "solver.max_step": 1e-4,
+    "model.geometric_stiffening": False,
+}
+
+
+def test_state_restores_the_parameters_it_was_saved_with(unzipdir, md, saved):
+    """A state carries the parameters (mechanism, damping, settings): restored in an instance
+    with other parameters (another mesh, so other dofs, too), it brings the saving
+    instance's parameters back: getReal/getInteger/getBoolean return the saved values and
+    the instance goes on exactly as the saving one did, bit for bit."""
     with Slave(unzipdir, md) as other:
-        other.initialize({"material.E": 2 * E0})
+        other.initialize(OTHER_PARAMETERS, speed=OMEGA)
+        advance(other, 7)
+        assert other.get(list(OTHER_PARAMETERS)) == list(OTHER_PARAMETERS.values())
+        assert other.get(["mesh.dofs"]) == [36]
         state = other.fmu.deSerializeFMUstate(saved["blob"])
-        with pytest.raises(FMICallException) as err:
-            other.fmu.setFMUstate(state)
-        assert err.value.status == 3
-        assert any("other parameter values" in m for m in other.error_messages())
+        other.fmu.setFMUstate(state)
         other.fmu.freeFMUstate(state)
+        assert other.error_messages() == []
+        assert other.get(list(SAVED_PARAMETERS)) == list(SAVED_PARAMETERS.values())
+        assert other.get(["mesh.dofs"]) == [18]
+        other.t = saved["t"]
+        assert np.array_equal(advance(other, 200), saved["after"])
+
+
+def test_state_restores_a_parameter_changed_after_saving(saved):
+    """damping.beta (tunable) changed after the state was taken: restoring the state brings
+    the saved value back, and with it the saved run, bit for bit."""
+    s = saved["slave"]
+    s.fmu.setFMUstate(saved["state"])
+    s.t = saved["t"]
+    s.set({"damping.beta": 5 * BETA0})
+    changed = advance(s, 50)
+    assert s.get(["damping.beta"]) == [5 * BETA0]
+    # the change did change the run (measured: 4.5 MPa at the 50th step)
+    assert np.abs(changed[:, 5] - saved["after"][:50, 5]).max() > 1e6
+    s.fmu.setFMUstate(saved["state"])
+    s.t = saved["t"]
+    assert s.get(["damping.beta"]) == [BETA0]
+    assert np.array_equal(advance(s, 200), saved["after"])
 
 
 def damaged_blobs(blob):

@@ -1,5 +1,6 @@
 """The torque-driven FMU (FourBarKED_Torque) through fmpy: validation, a run, the rigid
-response to a torque step, state rollback, and bad input."""
+response to a torque step, a start in the steady state driven by the torque the
+angle-driven FMU needs, state rollback, a step that cannot converge, and bad input."""
 import math
 import os
 import pathlib
@@ -10,9 +11,13 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
+from conftest import FMICallException, Slave
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FMU = os.environ.get("KED_FMU_TORQUE", str(ROOT / "out" / "FourBarKED_Torque.fmu"))
 OMEGA = 600.0 * 2.0 * math.pi / 60.0
+H = 1e-3  # communication step [s]
+DRIVE_INERTIA = 0.025  # kg m2: a 1e-3 kg m2 motor rotor through a gearbox of ratio 5
 
 
 @pytest.fixture(scope="module")
@@ -59,36 +64,59 @@ def test_constant_torque_accelerates_and_flywheel_slows_it():
     assert light["crank.speed"][-1] > heavy["crank.speed"][-1] > 0.0
 
 
-def test_starts_in_the_steady_state_and_rolls_back_bit_exactly(unzipped):
-    s, md = slave(unzipped)
-    speed0, steady, torque, speed, stress = vrs(
-        md, "crank.speed0", "init.steady_state", "crank.torque", "crank.speed", "rocker.midspan.stress")
-    s.setReal([speed0], [OMEGA])
+def angle_driven_run(unzipdir, md, steps):
+    """crank.torque and rocker-midspan stress of the angle-driven FMU (KED_FMU) started in
+    the periodic steady state at 600 rpm, at the communication points 0, H, ..., steps H."""
+    with Slave(unzipdir, md) as driven:
+        driven.initialize({"init.steady_state": True}, speed=OMEGA)
+        _, values = driven.run_constant_speed([H] * steps,
+                                              outputs=["crank.torque", "rocker.midspan.stress"])
+    return values[:, 0], values[:, 1]
+
+
+def test_starts_in_the_steady_state_and_rolls_back_bit_exactly(unzipped, unzipdir, md):
+    """Started in the periodic steady state at 600 rpm with a drive of realistic inertia
+    (drive.inertia = 0.025 kg m2) and given, step by step, the torque the angle-driven FMU
+    needs to turn the crank at 600 rpm from the same steady state (its crank.torque at the
+    start of each 1 ms step, ramped to its value at the end with
+    fmi2SetRealInputDerivatives), the crank speed stays near 600 rpm over the first 20 ms
+    (measured 570.4 to 631.7 rpm; the crank 0.49 degrees ahead of 600 rpm at 20 ms; the
+    rocker stress within 2.9 % of the 207.3 MPa steady peak of the angle-driven FMU's).
+    Holding each step's start torque instead gives 436 to 732 rpm, holding the start torque
+    -537.6 N m for all 20 ms turns the crank backwards. A state taken at 20 ms replays the
+    next 20 ms bit for bit."""
+    needed, stress_needed = angle_driven_run(unzipdir, md, 40)
+    assert needed[0] == pytest.approx(-537.58, abs=0.05)
+    s, md_torque = slave(unzipped)
+    speed0, steady, drive, torque, angle, speed, stress = vrs(
+        md_torque, "crank.speed0", "init.steady_state", "drive.inertia", "crank.torque",
+        "crank.angle", "crank.speed", "rocker.midspan.stress")
+    s.setReal([speed0, drive], [OMEGA, DRIVE_INERTIA])
     s.setBoolean([steady], [True])
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
     s.exitInitializationMode()
     assert s.getReal([speed])[0] == pytest.approx(OMEGA)
-    t, h = 0.0, 1e-3
-    for _ in range(20):
-        s.setReal([torque], [0.0])
-        s.doStep(t, h)
-        t += h
+    t = 0.0
+
+    def step(k):
+        nonlocal t
+        s.setReal([torque], [needed[k]])
+        s.setRealInputDerivatives([torque], [1], [(needed[k + 1] - needed[k]) / H])
+        s.doStep(t, H)
+        t += H
+        return s.getReal([speed, angle, stress])
+
+    tracked = np.array([step(k) for k in range(20)])
+    rpm = tracked[:, 0] * 60.0 / (2.0 * math.pi)
+    assert np.max(np.abs(rpm - 600.0)) < 40.0
+    assert abs(tracked[-1, 1] - OMEGA * 20 * H) < math.radians(1.0)
+    assert np.max(np.abs(tracked[:, 2] - stress_needed[1:21])) < 0.05 * 207.3e6
     state = s.getFMUstate()
-    first = []
-    for _ in range(20):
-        s.setReal([torque], [30.0])
-        s.doStep(t, h)
-        t += h
-        first.append(s.getReal([speed, stress]))
+    first = [step(k) for k in range(20, 40)]
     s.setFMUstate(state)
-    t -= 20 * h
-    second = []
-    for _ in range(20):
-        s.setReal([torque], [30.0])
-        s.doStep(t, h)
-        t += h
-        second.append(s.getReal([speed, stress]))
+    t -= 20 * H
+    second = [step(k) for k in range(20, 40)]
     assert first == second
     blob = s.serializeFMUstate(state)
     s.freeFMUstate(state)
@@ -101,6 +129,40 @@ def test_starts_in_the_steady_state_and_rolls_back_bit_exactly(unzipped):
     s.setFMUstate(restored)
     s.freeFMUstate(restored)
     s.freeInstance()
+
+
+def test_a_step_whose_crank_angle_iteration_cannot_converge_fails(unzipped):
+    """drive.inertia = 0 (the default): started in the periodic steady state at 600 rpm and
+    given crank.torque = 0, the crank root section alone (tiny inertia) takes the imbalance
+    and the crank-angle iteration of the step cannot converge: fmi2DoStep returns fmi2Error
+    with the reason and the remedy, the last outputs can still be read, and the instance
+    can be freed. The same step with drive.inertia as advised converges (the crank, not
+    braked, speeds up)."""
+    directory, md_torque = unzipped
+    for inertia in (0.0, DRIVE_INERTIA):
+        s = Slave(directory, md_torque)
+        s.set({"crank.speed0": OMEGA, "init.steady_state": True, "drive.inertia": inertia})
+        s.fmu.setupExperiment(startTime=0.0)
+        s.fmu.enterInitializationMode()
+        s.fmu.exitInitializationMode()
+        s.set({"crank.torque": 0.0})
+        if inertia == 0.0:
+            with pytest.raises(FMICallException) as err:
+                s.fmu.doStep(0.0, H)
+            assert err.value.function == "fmi2DoStep"
+            assert err.value.status == 3
+            messages = s.error_messages()
+            assert len(messages) == 1
+            assert messages[0].startswith("fmi2DoStep: ")
+            assert "the crank angle iteration of the step did not converge: " in messages[0]
+            assert messages[0].endswith("(give drive.inertia, the rotor inertia of the drive, "
+                                        "or reduce solver.max_step)")
+            assert s.get(["crank.speed", "crank.angle"]) == [OMEGA, 0.0]
+        else:
+            s.fmu.doStep(0.0, H)
+            assert s.error_messages() == []
+            assert s.get(["crank.speed"])[0] > 1.1 * OMEGA
+        s.free()
 
 
 def test_rejects_a_non_finite_torque(unzipped):
