@@ -299,10 +299,16 @@ fn run(cli: Cli) -> Result<(), String> {
                     .map(|m| format!("{:.4}{:+.4}i (|mu| {:.4})", m.re, m.im, m.norm()))
                     .collect();
                 eprintln!("largest Floquet multipliers: {}", text.join(", "));
-                let stable = multipliers.first().is_none_or(|m| m.norm() < 1.0);
+                let largest = multipliers.first().map_or(0.0, |m| m.norm());
                 eprintln!(
                     "parametric stability: {}",
-                    if stable { "stable" } else { "UNSTABLE" }
+                    if largest < 1.0 - 1e-6 {
+                        "asymptotically stable (all |mu| < 1)"
+                    } else if largest <= 1.0 + 1e-6 {
+                        "marginal (|mu| = 1: an undamped, neutrally stable system)"
+                    } else {
+                        "UNSTABLE (|mu| > 1: parametric resonance)"
+                    }
                 );
             }
             let samples = sim
