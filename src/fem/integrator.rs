@@ -22,7 +22,7 @@ use super::skyline::SkylineMatrix;
 /// Largest number of corrections of the objective-damping term per step.
 const MAX_CORRECTIONS: usize = 50;
 /// Relative change of the displacement at which the corrections stop.
-const CORRECTION_TOLERANCE: f64 = 1e-14;
+const CORRECTION_TOLERANCE: f64 = 1e-10;
 
 /// Which integrator.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

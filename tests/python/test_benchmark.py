@@ -2,7 +2,7 @@
 steady state that `ked steady` computes directly, whichever way the FMU is driven.
 
 Criterion (as in the benchmark): the rocker-midspan stress over a revolution agrees with
-`ked steady` within 0.5 % of the steady peak stress (207.3 MPa).
+`ked steady` within 0.5 % of the steady peak stress (206.5 MPa).
 """
 import numpy as np
 import pytest
@@ -57,22 +57,23 @@ def stepped(unzipdir, md):
 
 
 def test_steady_reference_figures(steady, engine, unzipdir, md):
-    """`ked steady` of the benchmark (1080 steps per revolution): peak stress 207.32 MPa,
-    torque between -641.17 and +1259.54 N m, rocker midspan deflection up to 16.87 mm.
+    """`ked steady` of the benchmark (1080 steps per revolution): peak stress 206.45 MPa,
+    torque between -1481.79 and +983.36 N m, rocker midspan deflection up to 16.80 mm.
 
-    The driving torque includes the strain energy's pull dU/dtheta on the crank, so over a
-    revolution of the periodic steady state the driver's work is the damping work: 2 pi
-    times the mean torque is 777.48 J, and the FMU started in the steady state does
-    777.75 J of energy.damping_work over its first revolution; undamped (beta = 0) the mean
-    torque gives 0.0016 J per revolution (torque swing 2939.5 N m)."""
-    assert steady.peak() == pytest.approx(207.32e6, rel=1e-3)
-    assert steady["crank.torque"].min() == pytest.approx(-641.17, rel=1e-3)
-    assert steady["crank.torque"].max() == pytest.approx(1259.54, rel=1e-3)
-    assert steady.peak("rocker.midspan.deflection") == pytest.approx(16.87e-3, rel=1e-3)
+    The driving torque includes the strain energy's pull dU/dtheta and the objective
+    damping's pull on the crank, so over a revolution of the periodic steady state the
+    driver's work is the damping work: 2 pi times the mean torque is 75.32 J, and the FMU
+    started in the steady state does 75.35 J of energy.damping_work over its first
+    revolution; undamped (beta = 0) the mean torque gives -0.0016 J per revolution (torque
+    swing 2939.5 N m)."""
+    assert steady.peak() == pytest.approx(206.45e6, rel=1e-3)
+    assert steady["crank.torque"].min() == pytest.approx(-1481.79, rel=1e-3)
+    assert steady["crank.torque"].max() == pytest.approx(983.36, rel=1e-3)
+    assert steady.peak("rocker.midspan.deflection") == pytest.approx(16.80e-3, rel=1e-3)
     # driver's work per revolution (the 360 samples of a periodic curve: the mean is exact
     # to spectral accuracy)
     work = 2 * np.pi * float(np.mean(steady["crank.torque"]))
-    assert work == pytest.approx(777.48, rel=1e-3)
+    assert work == pytest.approx(75.32, rel=1e-3)
     _, energy = steady_start_run(unzipdir, md, outputs=["energy.damping_work"])
     assert work == pytest.approx(energy[-1, 0], rel=2e-3)
     undamped = engine.steady(beta=0.0)
@@ -85,8 +86,8 @@ def test_simulate_fmu_settles_on_ked_steady(benchmark, steady):
     assert len(t) == 360 * REVOLUTIONS + 1
     assert t[-1] == pytest.approx(REVOLUTIONS * PERIOD)
     devs = revolution_deviations(t, benchmark["rocker.midspan.stress"], steady)
-    # Measured: 45.4 % in the first revolution, 0.52 % in the 6th, 6e-5 in the 11th,
-    # 8e-9 in the 21st: the transient decays by a factor of about 2.4 per revolution.
+    # Measured: 45.4 % in the first revolution, 0.56 % in the 6th, 7.5e-5 in the 11th,
+    # 1.1e-8 in the 21st: the transient decays by a factor of about 2.4 per revolution.
     assert devs[0] > 0.30
     assert devs[5] < 0.01
     assert all(b < a for a, b in zip(devs[:15], devs[1:16]))
@@ -105,7 +106,7 @@ def test_simulate_fmu_settles_on_ked_steady(benchmark, steady):
 
 def test_simulate_fmu_steady_state_start(fmu_path, steady):
     """init.steady_state=True with crank.speed = omega: the first revolution is already the
-    steady state (measured deviation 1.2e-4: the FMU's own steady state uses 1000 steps
+    steady state (measured deviation 1.3e-4: the FMU's own steady state uses 1000 steps
     per revolution, `ked steady` 1080)."""
     result = simulate(fmu_path, 1, {"init.steady_state": True, "crank.speed": OMEGA})
     t = result["time"]
@@ -152,13 +153,13 @@ def test_fmu2slave_steady_state_start(unzipdir, md, steady):
     [
         # 3.7e-4 s: not a multiple of solver.max_step (1e-4), cut into 4 sub-steps of
         # 9.25e-5 s; communication points fall between the crank degrees
-        ("constant 3.7e-4 s", [3.7e-4] * 6800, 2.4e-6),
+        ("constant 3.7e-4 s", [3.7e-4] * 6800, 2.5e-6),
         # sizes drawn from [5e-5, 6e-4] s: 1 to 6 sub-steps of varying length
-        ("uniform 5e-5..6e-4 s", list(np.random.default_rng(1).uniform(5e-5, 6e-4, 7000)), 7.3e-5),
+        ("uniform 5e-5..6e-4 s", list(np.random.default_rng(1).uniform(5e-5, 6e-4, 7000)), 7.7e-5),
         # a mixture of tiny and long steps (1e-6 s up to 7.2 crank degrees)
         ("mixed 1e-6..2e-3 s",
          list(np.random.default_rng(7).choice([1e-6, 3.3e-5, 1.23e-4, 3.7e-4, 2e-3], 4500)),
-         1.1e-4),
+         1.2e-4),
     ],
 )
 def test_odd_and_varying_communication_steps(unzipdir, md, steady, label, steps, measured):

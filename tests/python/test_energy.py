@@ -7,10 +7,13 @@ only sink (gravity is off):
 
 so over a revolution of the periodic steady state (kinetic and strain energy periodic) the
 driver's work equals the damping work, and is zero without damping. For the KED equations
-M q'' + C q' + K(theta) q = P - M R0''(theta) this holds exactly for the torque conjugate to
-the crank angle, R0'^T M (R0'' + q'') + q^T K'(theta) q / 2, with E_kin = (R0' + q')^T M
-(R0' + q') / 2 and E_strain = q^T K q / 2 (the Lagrangian of the model, the crank angle a
-coordinate); the time discretization adds only O(dt^2).
+M q'' + alpha M q' + beta K(theta) (q' - Omega q) + K(theta) q = P - M R0''(theta), the
+stiffness-proportional damping objective (on each link's rate of deformation q' - Omega q,
+Omega q = omega_link J q link by link), this holds exactly for the torque conjugate to the
+crank angle, R0'^T M (R0'' + q'') + q^T K'(theta) q / 2 + dD/d omega (D the dissipation
+function of the beta part: its pull on the crank), with E_kin = (R0' + q')^T M (R0' + q') / 2
+and E_strain = q^T K q / 2 (the Lagrangian of the model, the crank angle a coordinate); the
+time discretization adds only O(dt^2).
 """
 import numpy as np
 import pytest
@@ -32,24 +35,39 @@ def test_driver_work_is_the_integral_of_torque_times_speed(unzipdir, md):
     quasi-static start. The FMU integrates the power by the trapezoidal rule over its
     sub-steps (solver.max_step 1e-4 s): with communication steps of one sub-step (1200 per
     revolution) the trapezoidal rule over the outputs gives it to rounding (measured
-    1.3e-10 J); over 1-degree steps (3 sub-steps each) within 1.19 J, 0.81 J of that in the
-    first degree, where the torque of the quasi-static start (-822.4 N m) relaxes within a
-    few sub-steps (-673.9, -582.1, -551.3 N m). The driver's work is also the change of
-    kinetic plus strain energy plus the damping work (measured within 0.74 J: 2246.8 J of
-    driver's work, 2060.9 J of it gone to damping)."""
-    for per_revolution, bound in [(360, 1.5), (1200, 1e-6)]:
+    5.6e-11 J); over 1-degree steps (3 sub-steps each) within 1.25 J, 0.85 J of that in the
+    first degree, where the torque of the quasi-static start (-546.5 N m: the quasi-static
+    deflection has no elastic velocity, so it does not turn with the links and the objective
+    damping pulls on the crank with +275.6 N m) jumps within a few sub-steps (-824.2,
+    -759.8, -890.7 N m). The driver's work (370.1 J, 127.0 J undamped) is also the change
+    of kinetic plus strain energy plus the damping work (185.9 J of it gone to damping):
+    measured within 2.88 J (1-degree steps) and 2.33 J (1200 steps per revolution), nearly
+    all of it in the stiff damping transient of the first few degrees (after the first 10
+    degrees the account drifts by 0.13 J and 0.09 J); the miss is the time discretization,
+    O(dt^2): 0.18 J with solver.max_step 2.5e-5 s."""
+    for per_revolution, bound, params in [(360, 1.5, {}), (1200, 1e-6, {}),
+                                          (360, None, {"solver.max_step": 2.5e-5})]:
         with Slave(unzipdir, md) as s:
-            s.initialize(speed=OMEGA)
+            s.initialize(params, speed=OMEGA)
             steps = [2 * np.pi / OMEGA / per_revolution] * (3 * per_revolution)
             t, v = s.run_constant_speed(steps, outputs=ENERGY)
         torque, kinetic, strain, work, damping = v.T
         trapezoid = np.concatenate([[0.0], np.cumsum(0.5 * (torque[1:] + torque[:-1])
                                                      * np.diff(t) * OMEGA)])
         assert work[0] == 0.0
-        assert np.max(np.abs(work - trapezoid)) < bound, per_revolution
-        assert work[-1] > 2000.0  # damped: the driver keeps putting energy in
-        account = kinetic - kinetic[0] + strain - strain[0] + damping
-        assert np.max(np.abs(work - account)) < 1.0, per_revolution
+        if bound is not None:
+            assert np.max(np.abs(work - trapezoid)) < bound, per_revolution
+        # damped: the driver keeps putting energy in (undamped 127.0 J after 3 revolutions)
+        assert work[-1] == pytest.approx(370.1, abs=0.2), per_revolution
+        assert damping[-1] > 180.0, per_revolution
+        miss = work - (kinetic - kinetic[0] + strain - strain[0] + damping)
+        if params:
+            # 4x smaller sub-steps: the account closes 16x better (O(dt^2))
+            assert np.max(np.abs(miss)) < 0.25
+        else:
+            assert np.max(np.abs(miss)) < 3.0, per_revolution
+            ten_degrees = per_revolution // 36
+            assert np.max(np.abs(miss[ten_degrees:] - miss[ten_degrees])) < 0.2, per_revolution
 
 
 def test_damping_work_grows_and_vanishes_without_damping(unzipdir, md):
@@ -80,19 +98,23 @@ def test_power_balance_over_a_steady_revolution(unzipdir, md, beta):
     """Periodic steady state at the nominal stiffness: over one revolution the driver's
     work equals the damping work, and at every step the torque is what the energy outputs
     imply (within 1 % of the torque swing, the same measure the rigid limit meets to
-    2.1e-4). Measured: the driver's work per revolution is -0.20 J undamped and 777.47 J
-    with damping, against 0 J and 777.75 J of damping work (kinetic and strain energy back
-    within 0.25 J), and the torque misses the balance by up to 6.8 N m and 8.7 N m (0.23 %
-    and 0.46 % of swings of 2937 N m and 1901 N m: the trapezoidal rule over 1-degree
-    steps; the energy account itself closes to O(dt^2): 0.26 J of the 777 J with
-    solver.max_step 1e-4 s, 0.016 J with 2.5e-5 s)."""
+    2.1e-4). Measured: the driver's work per revolution is -0.20 J undamped and 75.29 J
+    with damping, against 0 J and 75.35 J of damping work (kinetic and strain energy back
+    within 0.25 J), and the torque misses the balance by up to 6.8 N m and 6.4 N m (0.23 %
+    and 0.26 % of swings of 2937 N m and 2465 N m: the trapezoidal rule over 1-degree
+    steps; the energy account itself closes to O(dt^2): within 0.091 J and 0.065 J at every
+    step, 0.0017 J and 0.038 J of the 75.3 J over the revolution with solver.max_step
+    1e-4 s, 0.0023 J with 2.5e-5 s)."""
     t, v = one_revolution(unzipdir, md, {"damping.beta": beta})
     kinetic, strain = v["energy.kinetic"], v["energy.strain"]
     swing = np.ptp(v["crank.torque"])
     # the state is periodic: whatever the driver puts in over a revolution goes to damping
     assert abs(kinetic[-1] - kinetic[0]) < 0.5 and abs(strain[-1] - strain[0]) < 0.5
     driver, damping = v["energy.driver_work"][-1], v["energy.damping_work"][-1]
-    assert damping == pytest.approx({0.0: 0.0, 1.4e-4: 777.75}[beta], abs=0.5)
+    assert damping == pytest.approx({0.0: 0.0, 1.4e-4: 75.35}[beta], abs=0.05)
     assert driver == pytest.approx(damping, abs=1e-3 * max(damping, np.ptp(kinetic)))
+    # driver = change of kinetic + strain energy + damping work, at every step
+    account = kinetic - kinetic[0] + strain - strain[0] + v["energy.damping_work"]
+    assert np.max(np.abs(v["energy.driver_work"] - account)) < 0.15
     torque = 0.5 * (v["crank.torque"][1:] + v["crank.torque"][:-1])
     assert np.max(np.abs(balance_torque(t, v) - torque)) < 0.01 * swing

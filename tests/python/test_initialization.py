@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import E0, G0, OMEGA, Slave, scaled_material
+from conftest import BETA0, E0, G0, OMEGA, Slave, scaled_material
 
 JOINTS = ["joint.A.x", "joint.A.y", "joint.B.x", "joint.B.y", "joint.C.x", "joint.C.y",
           "joint.D.x", "joint.D.y"]
@@ -55,11 +55,15 @@ def test_quasi_static_start(unzipdir, md, engine):
     at crank angle 0, no elastic velocity. Its stress does not depend on E (E c psi' with
     psi' ~ 1/E): 54.27 MPa for E x1, x10 and x1e5, the undamped rigid-limit steady state's
     54.32 MPa at 0 degrees; the kinetic energy is the rigid linkage's (478.82 J from its
-    kinematics; the FMU: 478.96 J). The strain energy (21.97 J at E x1) and the strain
-    energy's pull dU/dtheta in the driving torque go like 1/E: the torque is -822.40 N m at
-    E x1, -869.23 N m at E x10 and -874.44 N m at E x1e5, its rigid limit (within 0.07 % of
-    the undamped rigid-limit steady state's -875.05 N m at 0 degrees) plus a pull of
-    +52.04 N m x E0 / E."""
+    kinematics; the FMU: 478.96 J). The strain energy (21.97 J at E x1) and the pulls on
+    the crank in the driving torque go like 1/E: the torque is -546.46 N m at E x1,
+    -841.36 N m at E x10 and -874.13 N m at E x1e5, its rigid limit (within 0.11 % of the
+    undamped rigid-limit steady state's -875.05 N m at 0 degrees) plus a pull of
+    +327.67 N m x E0 / E. Of that pull +52.04 N m is the strain energy's, dU/dtheta (the
+    whole pull undamped: -822.40 N m at E x1), and +275.63 N m the objective damping's:
+    the deflection, not turning with the links, is a rate of deformation -omega J delta, so
+    the damping resists the crank's motion (pull > 0) in proportion to beta (x5:
+    +1378.13 N m)."""
     names = ["rocker.midspan.stress", "coupler.midspan.stress", "energy.kinetic",
              "energy.damping_work", "energy.driver_work", "crank.torque", "energy.strain"]
     factors = (1.0, 10.0, 1e5)
@@ -85,9 +89,26 @@ def test_quasi_static_start(unzipdir, md, engine):
     limit = torques[-1]
     assert limit == pytest.approx(rigid["crank.torque"][0], rel=5e-3)
     pull = torque - limit
-    assert pull == pytest.approx(52.04, rel=1e-3)
+    assert pull == pytest.approx(327.67, rel=1e-3)
     assert torques[1] - limit == pytest.approx(pull / 10, rel=1e-3)
-    assert torque == pytest.approx(-822.40, abs=0.05)
+    assert torque == pytest.approx(-546.46, abs=0.05)
+
+    # the strain energy's pull (undamped) and the damping's, proportional to beta
+    def pull_at(beta):
+        torque_at = []
+        for factor in (1.0, 1e5):
+            with Slave(unzipdir, md) as s:
+                s.initialize({"material.E": factor * E0, "material.G": factor * G0,
+                              "damping.beta": beta}, speed=OMEGA)
+                torque_at.append(s.get(["crank.torque"])[0])
+        return torque_at[0], torque_at[0] - torque_at[1]
+
+    undamped_torque, strain_pull = pull_at(0.0)
+    assert undamped_torque == pytest.approx(-822.40, abs=0.05)
+    assert strain_pull == pytest.approx(52.04, rel=1e-3)
+    damping_pull = pull - strain_pull
+    assert damping_pull == pytest.approx(275.63, rel=1e-3)
+    assert pull_at(5 * BETA0)[1] - strain_pull == pytest.approx(5 * damping_pull, rel=1e-6)
 
 
 def test_start_angle(unzipdir, md):
@@ -105,15 +126,15 @@ def test_start_angle(unzipdir, md):
 
 def test_steady_state_start_values(unzipdir, md, steady):
     """init.steady_state = true: right after initialization the outputs are the periodic
-    steady state at crank angle 0 (ked steady: torque -537.55 N m, stress 48.42 MPa; the
-    FMU: -537.58 N m and 48.41 MPa)."""
+    steady state at crank angle 0 (ked steady: torque -725.25 N m, stress 49.60 MPa; the
+    FMU: -725.33 N m and 49.60 MPa)."""
     with Slave(unzipdir, md) as s:
         s.initialize({"init.steady_state": True}, speed=OMEGA)
         torque, stress = s.get(["crank.torque", "rocker.midspan.stress"])
     assert torque == pytest.approx(steady["crank.torque"][0], abs=0.005 * steady.amplitude())
     assert stress == pytest.approx(steady["rocker.midspan.stress"][0], abs=0.005 * steady.peak())
-    assert steady["crank.torque"][0] == pytest.approx(-537.55, abs=0.05)
-    assert steady["rocker.midspan.stress"][0] == pytest.approx(48.42e6, rel=1e-3)
+    assert steady["crank.torque"][0] == pytest.approx(-725.25, abs=0.05)
+    assert steady["rocker.midspan.stress"][0] == pytest.approx(49.60e6, rel=1e-3)
 
 
 def test_start_time_does_not_matter(unzipdir, md):

@@ -33,7 +33,7 @@ def references(unzipdir, md):
 
 
 def test_the_two_parameter_sets_differ(references):
-    """E x2 changes the response (measured: the rocker stress differs by up to 268 MPa),
+    """E x2 changes the response (measured: the rocker stress differs by up to 251 MPa),
     so the comparisons below can tell the instances apart."""
     diff = np.abs(references["default"][:, 5] - references["stiffer"][:, 5]).max()
     assert diff > 1e8

@@ -45,20 +45,20 @@ def no_flywheel(mech):
 # (id, FMU parameters, crank speed [rpm], `ked steady` mechanism edit and options,
 #  peak |rocker midspan stress| of `ked steady` [MPa] as measured)
 CASES = [
-    ("default", {}, 600, None, {}, 207.32),
-    ("beta x5", {"damping.beta": 5 * BETA0}, 600, None, {"beta": 5 * BETA0}, 211.41),
-    ("alpha 5", {"damping.alpha": 5.0}, 600, None, {"alpha": 5.0}, 212.98),
+    ("default", {}, 600, None, {}, 206.45),
+    ("beta x5", {"damping.beta": 5 * BETA0}, 600, None, {"beta": 5 * BETA0}, 211.01),
+    ("alpha 5", {"damping.alpha": 5.0}, 600, None, {"alpha": 5.0}, 212.23),
     ("geometric stiffening", {"model.geometric_stiffening": True}, 600, None,
-     {"geometric_stiffening": True}, 212.65),
+     {"geometric_stiffening": True}, 211.37),
     ("2 elements per link", {"mesh.elements_per_link": 2}, 600, None,
-     {"elements_per_link": 2}, 314.69),
-    ("no flywheel", {"flywheel.inertia": 0.0}, 600, no_flywheel, {}, 121.26),
+     {"elements_per_link": 2}, 314.37),
+    ("no flywheel", {"flywheel.inertia": 0.0}, 600, no_flywheel, {}, 119.18),
     ("E, G x10", {"material.E": 10 * E0, "material.G": 10 * G0}, 600, scaled_material(10), {},
-     88.007),
+     88.066),
     ("E, G x1000", STIFF, 600, scaled_material(1000), {}, 86.871),
-    ("gravity", {"gravity.y": -9.81}, 600, set_gravity, {}, 207.46),
-    ("crank 0.25 m", {"crank.length": 0.25}, 600, short_crank, {}, 119.73),
-    ("300 rpm", {}, 300, None, {"speed_rpm": 300}, 30.462),
+    ("gravity", {"gravity.y": -9.81}, 600, set_gravity, {}, 206.60),
+    ("crank 0.25 m", {"crank.length": 0.25}, 600, short_crank, {}, 119.46),
+    ("300 rpm", {}, 300, None, {"speed_rpm": 300}, 30.415),
 ]
 
 
@@ -67,8 +67,8 @@ CASES = [
 def test_parameter_matches_engine(unzipdir, md, engine, label, params, rpm, edit, options,
                                   peak_mpa):
     """Started in the periodic steady state, the first revolution is `ked steady` of the
-    same change within 0.5 % of the peak stress (measured: at most 2.0e-4, at 300 rpm where
-    the FMU's sub-step is half the engine's; 1.5e-4 or less at 600 rpm)."""
+    same change within 0.5 % of the peak stress (measured: at most 2.0e-3, at 300 rpm where
+    the FMU's sub-step is half the engine's; 2.0e-4 or less at 600 rpm)."""
     ref = engine.steady(None if edit is None else engine.mechanism(edit), **options)
     assert ref.peak() / 1e6 == pytest.approx(peak_mpa, rel=1e-3)
     omega = rpm * 2 * math.pi / 60
@@ -90,10 +90,10 @@ def kineto_static(engine):
 
 
 def test_stiffer_links_deflect_less_and_approach_kineto_static(unzipdir, md, kineto_static):
-    """E and G x10: the rocker midspan deflection drops from 16.87 mm to 0.717 mm (x0.042:
+    """E and G x10: the rocker midspan deflection drops from 16.80 mm to 0.717 mm (x0.043:
     less than the static 1/10, since the dynamic amplification drops too), and the stress
     approaches the kineto-static one (peak 86.87 MPa): the largest gap over a revolution
-    shrinks from 147 % to 9.0 % of the kineto-static peak."""
+    shrinks from 146 % to 9.0 % of the kineto-static peak."""
     def gap_and_deflection(params):
         t, values = steady_start_run(unzipdir, md, params)
         angle = np.degrees(OMEGA * t[:-1])
@@ -103,11 +103,11 @@ def test_stiffer_links_deflect_less_and_approach_kineto_static(unzipdir, md, kin
     assert kineto_static.peak() == pytest.approx(86.87e6, rel=1e-3)
     gap1, deflection1 = gap_and_deflection({})
     gap10, deflection10 = gap_and_deflection({"material.E": 10 * E0, "material.G": 10 * G0})
-    assert deflection1 == pytest.approx(16.87e-3, rel=5e-3)
-    assert deflection10 == pytest.approx(0.7165e-3, rel=5e-3)
+    assert deflection1 == pytest.approx(16.80e-3, rel=5e-3)
+    assert deflection10 == pytest.approx(0.7170e-3, rel=5e-3)
     assert deflection10 < deflection1 / 10
-    assert gap1 == pytest.approx(1.471, rel=0.01)
-    assert gap10 == pytest.approx(0.0901, rel=0.02)
+    assert gap1 == pytest.approx(1.465, rel=0.01)
+    assert gap10 == pytest.approx(0.0897, rel=0.02)
     assert gap10 < gap1 / 10
     # the rigid limit itself: E x1000 in the FMU is the kineto-static reference
     gap1000, deflection1000 = gap_and_deflection(STIFF)
@@ -117,7 +117,9 @@ def test_stiffer_links_deflect_less_and_approach_kineto_static(unzipdir, md, kin
 
 def test_more_damping_decays_the_transient_faster(unzipdir, md, engine):
     """From the quasi-static start, the deviation from each one's own steady state over the
-    3rd revolution is 7.7 % with beta = 1.4e-4 s and 0.021 % with beta x5."""
+    3rd revolution is 8.0 % with beta = 1.4e-4 s and 0.022 % with beta x5; per revolution
+    the transient decays by a factor of 2.4 with beta = 1.4e-4 s and 47 with beta x5 (from
+    the 2nd to the 3rd)."""
     def third_revolution_deviation(beta):
         ref = engine.steady(beta=beta)
         with Slave(unzipdir, md) as s:
@@ -127,9 +129,12 @@ def test_more_damping_decays_the_transient_faster(unzipdir, md, engine):
 
     base = third_revolution_deviation(BETA0)
     damped = third_revolution_deviation(5 * BETA0)
-    assert base[2] == pytest.approx(0.0772, rel=0.02)
-    assert damped[2] == pytest.approx(2.11e-4, rel=0.05)
+    assert base[2] == pytest.approx(0.0802, rel=0.02)
+    assert damped[2] == pytest.approx(2.23e-4, rel=0.05)
     assert damped[2] < base[2] / 100
+    # the decay per revolution: faster with more damping
+    assert base[1] / base[2] == pytest.approx(2.40, rel=0.05)
+    assert damped[1] / damped[2] == pytest.approx(46.9, rel=0.05)
     # the first revolution (the start-up itself) is about as far off in both
     assert damped[0] == pytest.approx(base[0], rel=0.1)
     assert damped[1] < base[1] / 10
@@ -210,11 +215,11 @@ def test_kineto_static_limit_is_rigid_body_dynamics(unzipdir, md):
 
 def test_flywheel_inertia_and_the_driving_torque(unzipdir, md, engine, steady):
     """Rigid limit: the flywheel's inertia torque adds to the linkage's, so without it the
-    torque swing is smaller (rigid-body dynamics: 1445.4 -> 1301.0 N m; FMU: 1446.8 ->
-    1302.1 N m; the strain energy's pull on the crank vanishes like 1/E there). At the
+    torque swing is smaller (rigid-body dynamics: 1445.4 -> 1301.0 N m; FMU: 1447.0 ->
+    1302.3 N m; the strain energy's pull on the crank vanishes like 1/E there). At the
     nominal stiffness the elastic response dominates instead: the FMU, like `ked steady`,
-    gives 1900.8 N m with the flywheel and 2421.6 N m without (and peak stress 207.3 ->
-    121.3 MPa): without the flywheel the first natural frequency rises from 42-49 Hz to
+    gives 2465.2 N m with the flywheel and 2857.3 N m without (and peak stress 206.5 ->
+    119.2 MPa): without the flywheel the first natural frequency rises from 42-49 Hz to
     51-61 Hz, closer to the 5th and 6th crank harmonics."""
     def swing(params):
         t, values = steady_start_run(unzipdir, md, params)
@@ -234,8 +239,8 @@ def test_flywheel_inertia_and_the_driving_torque(unzipdir, md, engine, steady):
     ref_without = engine.steady(engine.mechanism(no_flywheel))
     assert nominal_with == pytest.approx(steady.amplitude(), rel=TOLERANCE)
     assert nominal_without == pytest.approx(ref_without.amplitude(), rel=TOLERANCE)
-    assert nominal_with == pytest.approx(1900.8, rel=5e-3)
-    assert nominal_without == pytest.approx(2421.6, rel=5e-3)
+    assert nominal_with == pytest.approx(2465.2, rel=5e-3)
+    assert nominal_without == pytest.approx(2857.3, rel=5e-3)
     assert nominal_without > nominal_with
 
 

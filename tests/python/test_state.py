@@ -149,7 +149,7 @@ def test_state_restores_a_parameter_changed_after_saving(saved):
     s.set({"damping.beta": 5 * BETA0})
     changed = advance(s, 50)
     assert s.get(["damping.beta"]) == [5 * BETA0]
-    # the change did change the run (measured: 4.5 MPa at the 50th step)
+    # the change did change the run (measured: 6.6 MPa at the 50th step)
     assert np.abs(changed[:, 5] - saved["after"][:50, 5]).max() > 1e6
     s.fmu.setFMUstate(saved["state"])
     s.t = saved["t"]

@@ -80,13 +80,13 @@ def test_starts_in_the_steady_state_and_rolls_back_bit_exactly(unzipped, unzipdi
     needs to turn the crank at 600 rpm from the same steady state (its crank.torque at the
     start of each 1 ms step, ramped to its value at the end with
     fmi2SetRealInputDerivatives), the crank speed stays near 600 rpm over the first 20 ms
-    (measured 570.4 to 631.7 rpm; the crank 0.49 degrees ahead of 600 rpm at 20 ms; the
-    rocker stress within 2.9 % of the 207.3 MPa steady peak of the angle-driven FMU's).
-    Holding each step's start torque instead gives 436 to 732 rpm, holding the start torque
-    -537.6 N m for all 20 ms turns the crank backwards. A state taken at 20 ms replays the
-    next 20 ms bit for bit."""
+    (measured 581.0 to 620.5 rpm; the crank 0.16 degrees ahead of 600 rpm at 20 ms; the
+    rocker stress within 2.0 % of the 206.5 MPa steady peak of the angle-driven FMU's).
+    Holding each step's start torque instead gives 463 to 654 rpm, holding the start torque
+    -725.3 N m for all 20 ms turns the crank backwards (down to -247 rpm). A state taken at
+    20 ms replays the next 20 ms bit for bit."""
     needed, stress_needed = angle_driven_run(unzipdir, md, 40)
-    assert needed[0] == pytest.approx(-537.58, abs=0.05)
+    assert needed[0] == pytest.approx(-725.33, abs=0.05)
     s, md_torque = slave(unzipped)
     speed0, steady, drive, torque, angle, speed, stress = vrs(
         md_torque, "crank.speed0", "init.steady_state", "drive.inertia", "crank.torque",
@@ -109,9 +109,11 @@ def test_starts_in_the_steady_state_and_rolls_back_bit_exactly(unzipped, unzipdi
 
     tracked = np.array([step(k) for k in range(20)])
     rpm = tracked[:, 0] * 60.0 / (2.0 * math.pi)
-    assert np.max(np.abs(rpm - 600.0)) < 40.0
-    assert abs(tracked[-1, 1] - OMEGA * 20 * H) < math.radians(1.0)
-    assert np.max(np.abs(tracked[:, 2] - stress_needed[1:21])) < 0.05 * 207.3e6
+    assert rpm.min() == pytest.approx(581.0, abs=0.5)
+    assert rpm.max() == pytest.approx(620.5, abs=0.5)
+    assert np.max(np.abs(rpm - 600.0)) < 25.0
+    assert abs(tracked[-1, 1] - OMEGA * 20 * H) < math.radians(0.5)
+    assert np.max(np.abs(tracked[:, 2] - stress_needed[1:21])) < 0.03 * 206.5e6
     state = s.getFMUstate()
     first = [step(k) for k in range(20, 40)]
     s.setFMUstate(state)
