@@ -20,28 +20,32 @@ Parameters (class `Drivetrain`)::
     J_g = 1e-3       gearbox input (pinion side) inertia             [kg m2]
     k_s = 5000       shaft (flexible coupling) torsional stiffness   [N m/rad]
     c_s = 2          shaft torsional damping                         [N m s/rad]
-    V   = k n w0 + R i0 = 188.36   supply voltage: no-load operating point at 600 rpm of the
-                     crank (3000 rpm motor) with i0 = tau_mean / (n k) = -0.33 A   [V]
+    V   = k n w0 + R i0 = 190.09   supply voltage: no-load operating point at 600 rpm of the
+                     crank (3000 rpm motor) with i0 = tau_mean / (n k) = 4.0 A     [V]
+
+(tau_mean = 11.99 N m, the mean crank torque over a revolution at a constant 600 rpm, is
+computed from the angle-driven FMU at start-up, so V and i0 follow the FMU; the figures
+below were measured with the FMUs of ked-fmu 0.1.0 whose energy outputs balance.)
 
 Why these values: the four-bar's reflected inertia I(theta) / n^2 varies between about
 1.4e-3 and 1.6e-2 kg m2 over a revolution (flywheel on the rocker) and its torque at a
-constant 600 rpm swings between -1837 and +1021 N m at the crank. With J_m = 2e-3 kg m2 the
-crank would swing between 414 and 946 rpm and the current between -140 and +109 A; the
+constant 600 rpm swings between -1482 and +983 N m at the crank. With J_m = 2e-3 kg m2 the
+crank would swing between 417 and 917 rpm and the current between -126 and +112 A; the
 motor therefore carries a flywheel (J_m = 0.1 kg m2, 2.5 kg m2 seen from the crank), which
-keeps the crank between about 553 and 668 rpm (a rigid shaft: 577 .. 625 rpm) and the
-current within -14 .. +18 A. With k_s = 500 N m/rad the crank would swing between 173 and
-850 rpm. At k_s = 5000 N m/rad the shaft is noticeably elastic: its torque swings between
--360 and +200 N m, a twist of -4.1 .. +2.3 degrees, and its torsional mode (gearbox input and
-mechanism against the motor) lies between 94 and 234 Hz depending on the crank angle, with
-12 .. 29 % of critical damping, excited by the torque peaks once per revolution.
+keeps the crank between about 551 and 663 rpm (with a rigid shaft: 580 .. 623 rpm) and the
+current within -9 .. +21 A. With k_s = 500 N m/rad the crank would swing between 185 and
+796 rpm. At k_s = 5000 N m/rad the shaft is noticeably elastic: its torque swings between
+-292 and +195 N m, a twist of -3.3 .. +2.2 degrees, and its torsional mode (gearbox input
+and mechanism against the motor) lies between 94 and 234 Hz depending on the crank angle,
+with 12 .. 29 % of critical damping, excited by the torque peaks once per revolution.
 
-Energy (figures printed by the script): the master's own balance closes (electrical input =
-copper loss + shaft damping + stored + work on the FMU), and in coupling A the work the
-master does on the crank equals the FMU's `energy.driver_work`. The KED model, however, is
-not passive: from its energy outputs, d(kinetic + strain) + damping work - driver work is
-about +7 kW at 600 rpm (the rotating stiffness K(theta) acting on global elastic
-displacements feeds energy that its damping nearly, but not quite, dissipates), and in the
-periodic regime of this drivetrain the mechanism returns about 150 W net to the drive.
+Energy (printed by the script for the runs at the smallest step and for a 1 s run in the
+periodic regime): the master's own balance closes (electrical input = copper loss + shaft
+damping + stored energy + work on the FMU, to 1e-5 W), in coupling A the master's work on
+the crank equals the FMU's `energy.driver_work` (to 1 W of 660 W), and the FMU's energy
+outputs balance within 5 W (d(kinetic + strain) + damping work - driver work). In the
+periodic regime the motor draws 830 W: copper 29 W, shaft damping 141 W, and 664 W that the
+mechanism's structural damping dissipates.
 
 Couplings:
 
@@ -50,8 +54,9 @@ Couplings:
   step and gets tau_crank at its end.
   - "explicit": dw_g/dt from tau_crank of the previous communication point, tau_crank held
     over the master's sub-steps. The crank acceleration closes an algebraic loop through the
-    mechanism's inertia (I/n^2 >> J_g): unstable unless the step is small enough for the
-    elastic links to shield the crank from the rest of the mechanism's inertia.
+    mechanism's inertia (I/n^2 >> J_g): it diverges at h >= 2e-3 s, and where it is stable
+    it is far off (20 .. 100 rpm), since the one-step lag of the torque is divided by the
+    small J_g.
   - "iterative": at each step the FMU state is saved; the constant crank acceleration alpha
     over the step is found by secant iteration on r(alpha) = alpha - alpha_master(alpha),
     where alpha_master is the mean crank acceleration of the master over the step
@@ -62,13 +67,17 @@ Couplings:
   J_g n^2 (the gearbox input inertia moves into the FMU); the FMU input is
   tau_crank = n tau_s at the start of the step (held); the master integrates the motor
   (i, theta_m, w_m) with the crank angle extrapolated linearly from the FMU's outputs over the
-  step (theta_g = n (theta_c + w_c t)).
+  step (theta_g = n (theta_c + w_c t)). First order in h; holding the shaft torque over a
+  step acts like a delay of h/2, negative damping k_s h/2 against c_s: it diverges for h
+  above about 2 c_s / k_s = 8e-4 s (unstable at 1e-3 s, stable at 5e-4 s).
 
 The master integrates with RK4 sub-steps (10 per communication step). Both couplings start
 from the same running state: the FMUs in the periodic steady state at 600 rpm
-(`init.steady_state`), motor speed n w0, shaft pre-twisted by tau_s0 / k_s to carry the mean
-load tau_s0 = tau_mean / n (tau_mean: the mean crank torque over one revolution at constant
-600 rpm, from the angle-driven FMU) and armature current i0 = tau_s0 / k. Both FMUs use
+(`init.steady_state`) at crank angle 0, motor speed n w0, armature current i0 for the mean
+load (k i0 = tau_mean / n), shaft pre-twisted by tau_s0 / k_s to carry the crank's load at
+that instant, tau_s0 = tau_0 / n (tau_0 = -725 N m: the crank torque at angle 0 at constant
+speed, from the angle-driven FMU; the gearbox input then starts without acceleration, like
+the FMUs' constant-speed state; the torque FMU's input starts at tau_0). Both FMUs use
 solver.max_step = 6.25e-5 s, which divides every communication step of the study, so that
 the FMUs' own time grid is the same in every run and the deviations measure the coupling.
 
@@ -76,7 +85,8 @@ Outputs: `drivetrain.png` (crank speed ripple, armature current, shaft torque, r
 midspan stress over time, the couplings overlaid), `drivetrain_convergence.png` and a table
 (printed) of the largest deviation of the crank speed and of the rocker-midspan stress from
 a reference run (coupling A iterative at half the smallest step) for each step and scheme
-("unstable": the run diverged or the FMU returned an error), the iteration counts, the
+("unstable": the crank speed left 0 .. 2 w0, or the FMU returned an error, whose message is
+recorded), the iteration counts, the
 energy flows, and those of a 1 s run (A iterative) in the periodic regime.
 
 Usage: drivetrain.py [--quick] [--fmu-angle out/FourBarKED.fmu]
@@ -115,7 +125,8 @@ QUICK_DURATION = 0.2  # 2 revolutions [s]
 
 SCHEMES = ("A explicit", "A iterative", "B explicit")
 
-# The run for the energy figures of the periodic regime (A iterative): 1 s, revolutions 6-10.
+# The run for the energy figures of the periodic regime (A iterative): 1 s, from the end of
+# revolution 5 to the end of the last complete one.
 LONG_STEP = 2.5e-4
 LONG_DURATION = 1.0
 LONG_FIRST_REVOLUTION = 5
@@ -580,7 +591,8 @@ def deviation(run: Run, ref: Run, key):
     if not run.ok:
         return float("nan")
     idx = np.rint(run["time"] / ref.h).astype(int)
-    if np.any(np.abs(idx * ref.h - run["time"]) > 1e-9 * max(1.0, ref.h)) or idx[-1] >= len(ref["time"]):
+    off_grid = np.abs(idx * ref.h - run["time"]) > 1e-9
+    if np.any(off_grid) or idx[-1] >= len(ref["time"]):
         raise ValueError(f"the points of h = {run.h} are not points of the reference")
     return float(np.max(np.abs(run[key] - ref[key][idx])))
 
@@ -661,7 +673,7 @@ def table(st: Study):
 
 
 def summary(run: Run, p: Drivetrain, settle=0.1):
-    """Figures of one run after the first `settle` seconds."""
+    """Ranges and means of one run at the communication points from t = `settle` on."""
     m = run["time"] >= settle - 1e-12
     rpm = run["crank_speed"][m] * RAD_S_TO_RPM
     return {
@@ -671,29 +683,25 @@ def summary(run: Run, p: Drivetrain, settle=0.1):
         "current_mean": float(run["current"][m].mean()),
         "current_min": float(run["current"][m].min()),
         "current_max": float(run["current"][m].max()),
-        "electric_power_mean": float(p.V * run["current"][m].mean()),
-        "copper_loss_mean": float(p.R * np.mean(run["current"][m] ** 2)),
         "shaft_torque_min": float(run["shaft_torque"][m].min()),
         "shaft_torque_max": float(run["shaft_torque"][m].max()),
         "stress_min": float(run["stress"][m].min()),
         "stress_max": float(run["stress"][m].max()),
-        "crank_power_mean": float(np.mean(run["crank_torque"][m] * run["crank_speed"][m])),
     }
 
 
 def energy_account(run: Run, p: Drivetrain, t0, t1=None):
-    """Energy flows of a run between the communication points t0 and t1 (default: the end)
-    [J]. Master: electrical input, copper loss, shaft damping, change of the energy stored in
-    the inductance, the rotors and the shaft, the work delivered to the FMU, and the residual
-    of the master's balance. FMU: its driver work, change of kinetic + strain energy, damping
-    work, and the energy the model creates: dE + W_damping - W_driver (0 for a passive
-    mechanism)."""
+    """Energy flows of a run between the times t0 and t1 (default: the end) [J], every
+    quantity interpolated linearly between the communication points. Master: electrical
+    input, copper loss, shaft damping, change of the energy stored in the inductance, the
+    rotors and the shaft, the work delivered to the FMU, and the residual of the master's
+    balance. FMU: its driver work, change of kinetic + strain energy, damping work, and the
+    energy the model creates, dE + W_damping - W_driver (0 for a passive mechanism)."""
     t = run["time"]
-    i0 = int(np.argmin(np.abs(t - t0)))
-    i1 = len(t) - 1 if t1 is None else int(np.argmin(np.abs(t - t1)))
+    t1 = float(t[-1]) if t1 is None else t1
 
-    def d(key):
-        return float(run[key][i1] - run[key][i0])
+    def d(values):
+        return float(np.interp(t1, t, values) - np.interp(t0, t, values))
 
     w_g = p.n * run["crank_speed"]
     w_m = run["motor_speed"]
@@ -701,11 +709,11 @@ def energy_account(run: Run, p: Drivetrain, t0, t1=None):
     stored = 0.5 * p.L * run["current"] ** 2 + 0.5 * p.J_m * w_m ** 2 + 0.5 * p.k_s * twist ** 2
     if run.scheme.startswith("A"):
         stored = stored + 0.5 * p.J_g * w_g ** 2  # in B the gearbox input is in the FMU
-    acc = {"duration": float(t[i1] - t[i0]), "electric": d("W_el"), "copper": d("W_R"),
-           "shaft_damping": d("W_c"), "stored": float(stored[i1] - stored[i0]),
-           "to_fmu": d("W_mech"), "fmu_driver_work": d("fmu_driver_work"),
-           "fmu_dE": d("fmu_kinetic") + d("fmu_strain"),
-           "fmu_damping_work": d("fmu_damping_work")}
+    acc = {"duration": t1 - t0, "electric": d(run["W_el"]), "copper": d(run["W_R"]),
+           "shaft_damping": d(run["W_c"]), "stored": d(stored), "to_fmu": d(run["W_mech"]),
+           "fmu_driver_work": d(run["fmu_driver_work"]),
+           "fmu_dE": d(run["fmu_kinetic"] + run["fmu_strain"]),
+           "fmu_damping_work": d(run["fmu_damping_work"])}
     acc["master_residual"] = acc["electric"] - (acc["copper"] + acc["shaft_damping"]
                                                 + acc["stored"] + acc["to_fmu"])
     acc["fmu_created"] = acc["fmu_dE"] + acc["fmu_damping_work"] - acc["fmu_driver_work"]
@@ -729,25 +737,22 @@ def richardson_b(st: Study, key="crank_speed"):
 
 
 def revolution_times(run: Run):
-    """The communication points at which the crank has just completed revolution 1, 2, ...
-    (the first point with crank angle >= 2 pi k)."""
-    angle = run["crank_angle"]
-    k = np.floor(angle / (2.0 * math.pi)).astype(int)
-    return [float(run["time"][np.argmax(k >= j)]) for j in range(1, int(k.max()) + 1)]
+    """The times at which the crank completes revolution 1, 2, ... (crank angle 2 pi k,
+    interpolated linearly between the communication points)."""
+    angle, t = run["crank_angle"], run["time"]
+    count = int(np.floor(angle[-1] / (2.0 * math.pi)))
+    return [float(np.interp(2.0 * math.pi * k, angle, t)) for k in range(1, count + 1)]
 
 
 def periodic_regime(fmu_angle, p: Drivetrain, start: Start, h=LONG_STEP, duration=LONG_DURATION,
                     first=LONG_FIRST_REVOLUTION):
     """A iterative over `duration`, and its energy account from the end of revolution
-    `first` to the end of the last even number of revolutions after it (the response has a
-    period of two revolutions once the start transient has died out)."""
+    `first` (the start transient has died out) to the end of the last complete one."""
     run = run_angle(fmu_angle, p, start, h, duration, iterative=True)
     if not run.ok:
         raise RuntimeError(f"the long run failed: {run.status}")
     ends = revolution_times(run)
-    count = (len(ends) - first) // 2 * 2
-    t0, t1 = ends[first - 1], ends[first - 1 + count]
-    return run, energy_account(run, p, t0, t1), (first, first + count)
+    return run, energy_account(run, p, ends[first - 1], ends[-1]), (first, len(ends))
 
 
 def format_account(e):
@@ -755,8 +760,8 @@ def format_account(e):
     return (f"mean power [W]: electrical {e['electric'] / T:.1f} = copper {e['copper'] / T:.1f} "
             f"+ shaft damping {e['shaft_damping'] / T:.1f} + stored {e['stored'] / T:.1f} + "
             f"to the FMU {e['to_fmu'] / T:.1f} (residual {e['master_residual'] / T:.1e}); FMU: "
-            f"driver work {e['fmu_driver_work'] / T:.1f}, d(kinetic + strain) {e['fmu_dE'] / T:.1f},"
-            f" damping {e['fmu_damping_work'] / T:.1f}, created by the model "
+            f"driver work {e['fmu_driver_work'] / T:.1f}, d(kinetic + strain) "
+            f"{e['fmu_dE'] / T:.1f}, damping {e['fmu_damping_work'] / T:.1f}, created by the model "
             f"{e['fmu_created'] / T:.1f}")
 
 
@@ -844,6 +849,9 @@ def main(argv=None):
     parser.add_argument("--out", default=str(REPO / "docs"), help="folder for the PNGs")
     args = parser.parse_args(argv)
 
+    for path, flag in [(args.fmu_angle, "--fmu-angle"), (args.fmu_torque, "--fmu-torque")]:
+        if not Path(path).is_file():
+            parser.error(f"no FMU at {path} ({flag}; build it with `ked export`, see the README)")
     steps = QUICK_STEPS if args.quick else STEPS
     duration = QUICK_DURATION if args.quick else DURATION
     started = time.perf_counter()

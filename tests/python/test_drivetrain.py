@@ -7,10 +7,11 @@ and ``KED_FMU_TORQUE`` (torque-driven, default ``<repo>/out/FourBarKED_Torque.fm
 
 The figures in the assertions were measured with the default parameters of the script
 (J_m = 0.1 kg m2, k_s = 5000 N m/rad, c_s = 2 N m s/rad, n = 5), quick mode: 0.2 s, steps
-2e-3 .. 1.25e-4 s, reference A iterative at 6.25e-5 s. Run time about 10 s.
+2e-3 .. 1.25e-4 s, reference A iterative at 6.25e-5 s, with FMUs whose energy outputs
+balance (the crank torque includes the strain energy's dependence on the crank angle).
+Run time about 10 s.
 """
 import importlib.util
-import math
 import os
 import sys
 from pathlib import Path
@@ -43,7 +44,7 @@ RPM = dt.RAD_S_TO_RPM
 def fmus():
     for path, var in [(FMU_ANGLE, "KED_FMU"), (FMU_TORQUE, "KED_FMU_TORQUE")]:
         if not path.is_file():
-            pytest.fail(f"no FMU at {path} (set {var}, or run `ked export`, see scripts/test-all.sh)")
+            pytest.fail(f"no FMU at {path} (set {var}, or see scripts/test-all.sh)")
     return str(FMU_ANGLE), str(FMU_TORQUE)
 
 
@@ -66,13 +67,14 @@ def dev(study, scheme, h, key="crank_speed"):
 
 
 def test_operating_point(study):
-    """V = k n w0 + R i0 for the mean crank load at constant 600 rpm (-0.99 N m: see
-    test_mechanism_absorbs_power), shaft pre-twisted for the crank torque at angle 0
-    (-766 N m), all runs start at 600 rpm."""
+    """V = k n w0 + R i0 for the mean crank load at a constant 600 rpm (11.99 N m, i0 =
+    4.0 A), the shaft pre-twisted for the crank torque at angle 0 (-725 N m), every run
+    starts at 600 rpm with i0."""
     p, s = study.drivetrain, study.start
-    assert s.tau_mean == pytest.approx(-0.9885, abs=0.01)
-    assert s.tau_initial == pytest.approx(-766.2, abs=1.0)
+    assert s.tau_mean == pytest.approx(11.99, abs=0.1)
+    assert s.tau_initial == pytest.approx(-725.0, abs=2.0)
     assert p.V == pytest.approx(p.k * p.n * dt.OMEGA0 + p.R * s.current, rel=1e-12)
+    assert s.current == pytest.approx(s.tau_mean / (p.n * p.k), rel=1e-12)
     assert s.motor_angle * p.k_s * p.n == pytest.approx(s.tau_initial, rel=1e-12)
     for run in [study.reference, *study.runs.values()]:
         assert run["crank_speed"][0] == pytest.approx(dt.OMEGA0, rel=1e-9)
@@ -81,40 +83,39 @@ def test_operating_point(study):
 
 def test_couplings_agree_at_the_smallest_step(study):
     """The torque-driven coupling B at h = 1.25e-4 s against the angle-driven coupling A
-    (iterative) at 6.25e-5 s: the crank speed within 6 rpm (measured 4.46 rpm, at the speed
-    peak after the first torque minimum, 13 ms; rms 0.95 rpm) and the rocker stress within
-    4 MPa (measured 2.47 MPa, 1 % of the 242 MPa peak). B is first order in h (held torque):
-    extrapolated to h = 0 from 2.5e-4 and 1.25e-4 s it lands within 1.5 rpm / 1.5 MPa of A
-    (measured 0.81 rpm, 0.76 MPa): both couplings converge to the same solution."""
+    (iterative) at 6.25e-5 s: the crank speed within 8 rpm (measured 5.3 rpm, at the speed
+    peak after the first torque minimum, 13 ms) and the rocker stress within 4 MPa (measured
+    2.3 MPa, 1 % of the 240 MPa peak). B is first order in h (held torque): extrapolated to
+    h = 0 from 2.5e-4 and 1.25e-4 s it lands within 1.5 rpm / 1.5 MPa of A (measured
+    0.93 rpm, 0.67 MPa): both couplings converge to the same solution."""
     h = min(study.steps)
     b, a = study.runs[("B explicit", h)], study.runs[("A iterative", h)]
     assert b.ok and a.ok
-    assert dev(study, "B explicit", h) * RPM < 6.0
+    assert dev(study, "B explicit", h) * RPM < 8.0
     assert dev(study, "B explicit", h, "stress") < 4e6
     # the same at equal steps
-    assert np.max(np.abs(b["crank_speed"] - a["crank_speed"])) * RPM < 6.0
+    assert np.max(np.abs(b["crank_speed"] - a["crank_speed"])) * RPM < 8.0
     assert np.max(np.abs(b["stress"] - a["stress"])) < 4e6
     assert dt.richardson_b(study, "crank_speed") * RPM < 1.5
     assert dt.richardson_b(study, "stress") < 1.5e6
-    # the comparison is not trivial: the crank speed swings by 110 rpm, the stress by 360 MPa
+    # the comparison is not trivial: the crank speed swings by 100 rpm, the stress by 350 MPa
     m = study.reference["time"] > 0.1
-    assert np.ptp(study.reference["crank_speed"][m]) * RPM > 100.0
-    assert np.ptp(study.reference["stress"]) > 3.5e8
+    assert np.ptp(study.reference["crank_speed"][m]) * RPM > 90.0
+    assert np.ptp(study.reference["stress"]) > 3.0e8
 
 
 def test_results_converge_as_the_step_shrinks(study):
     """The deviation from the reference at h/2 is smaller than at h: A iterative by more
-    than 2x per halving (measured crank speed 19.8, 1.92, 0.76, 0.19, 0.036 rpm for 2e-3 ..
-    1.25e-4 s; stress 7.9, 0.92, 0.25, 0.060, 0.012 MPa), B explicit where stable by more
-    than 1.4x (first order: 16.8, 8.23, 4.46 rpm and 8.31, 4.18, 2.47 MPa for 5e-4 ..
-    1.25e-4 s)."""
+    than 2x per halving (measured crank speed 22.6, 2.45, 0.79, 0.19, 0.038 rpm for 2e-3 ..
+    1.25e-4 s; stress 7.8, 0.96, 0.24, 0.057, 0.011 MPa), B explicit where stable by more
+    than 1.4x (first order: 19.6, 9.7, 5.3 rpm and 7.7, 3.9, 2.3 MPa for 5e-4 .. 1.25e-4 s)."""
     hs = sorted(study.steps, reverse=True)
     for scheme, factor in [("A iterative", 2.0), ("B explicit", 1.4)]:
         stable = [h for h in hs if study.runs[(scheme, h)].ok]
         assert len(stable) >= 3, f"{scheme}: stable only at {stable}"
         for key in ("crank_speed", "stress"):
             d = [dev(study, scheme, h, key) for h in stable]
-            for coarse, fine, h in zip(d, d[1:], stable[1:]):
+            for coarse, fine in zip(d, d[1:]):
                 assert fine * factor < coarse, f"{scheme} {key}: {d} at {stable}"
     assert dev(study, "A iterative", 1.25e-4) * RPM < 0.1
     assert dev(study, "A iterative", 1.25e-4, "stress") < 0.05e6
@@ -124,9 +125,9 @@ def test_iterative_coupling_is_stable_where_the_explicit_one_is_not(study):
     """At h = 2e-3 s the explicit A diverges (the crank acceleration closes an algebraic
     loop through the mechanism's inertia, reflected I/n^2 = 1.4e-3 .. 1.6e-2 kg m2 against
     J_g = 1e-3 kg m2); the iterative A (secant on the crank acceleration, fmi2SetFMUstate
-    rollback) stays within 25 rpm / 10 MPa of the reference (measured 19.8 rpm, 7.9 MPa)
-    with 3.1 FMU steps per communication step on average (at most 4). Where the explicit A
-    is stable it is still far off (>= 20 rpm at every step; measured 24.6 .. 61 rpm): the
+    rollback) stays within 30 rpm / 10 MPa of the reference (measured 22.6 rpm, 7.8 MPa)
+    with 3.2 FMU steps per communication step on average (at most 4). Where the explicit A
+    is stable it is still far off (measured 20.8 .. 55 rpm over 1e-3 .. 1.25e-4 s): the
     torque it holds over a step lags the mechanism by one step, an error divided by the
     small J_g. B (held torque through the shaft) is stable below about 2 c_s / k_s = 8e-4 s:
     unstable at 1e-3 s, stable at 5e-4 s."""
@@ -134,17 +135,17 @@ def test_iterative_coupling_is_stable_where_the_explicit_one_is_not(study):
     explicit, iterative = study.runs[("A explicit", h)], study.runs[("A iterative", h)]
     assert not explicit.ok and explicit.status.startswith("unstable")
     assert iterative.ok
-    assert dev(study, "A iterative", h) * RPM < 25.0
+    assert dev(study, "A iterative", h) * RPM < 30.0
     assert dev(study, "A iterative", h, "stress") < 10e6
     assert iterative.not_converged == 0
     assert 2.0 <= iterative.mean_iterations() < 4.0 and max(iterative.iterations) <= 5
     # smaller steps need fewer iterations (the previous step's acceleration and secant slope
-    # are better guesses): about 2 at 1.25e-4 s
-    assert study.runs[("A iterative", 1.25e-4)].mean_iterations() < 2.3
+    # are better guesses): 2.2 at 1.25e-4 s
+    assert study.runs[("A iterative", 1.25e-4)].mean_iterations() < 2.5
     for hh in study.steps:
         r = study.runs[("A explicit", hh)]
         if r.ok:
-            assert dev(study, "A explicit", hh) * RPM > 20.0
+            assert dev(study, "A explicit", hh) * RPM > 10.0
     assert not study.runs[("B explicit", 1e-3)].ok
     assert study.runs[("B explicit", 5e-4)].ok
     assert "unstable" in dt.table(study)
@@ -161,41 +162,30 @@ def test_fmu_errors_are_recorded(fmus, study, monkeypatch):
 
 
 def test_energy_is_sane(periodic, study):
-    """Periodic regime (revolutions 6 to 9, A iterative at 5e-4 s): the crank stays near
-    600 rpm (mean 599.4 rpm, 552.8 .. 661.7 rpm), the motor supplies power on average
-    (measured +33 W: copper loss 24 W + shaft damping 156 W - 148 W returned by the
-    mechanism), the master's energy balance closes (residual ~1e-5 W), and the work the
-    master does on the crank equals the FMU's energy.driver_work (within 0.5 W in the mean;
-    the crank power itself peaks at about 100 kW)."""
+    """Periodic regime (from the end of revolution 5 to the end of the 1 s run, A iterative
+    at 5e-4 s): the crank stays near 600 rpm (measured mean 599.5 rpm, 551.6 .. 658.5 rpm),
+    the motor supplies power (measured 830 W = copper loss 29 W + shaft damping 141 W +
+    664 W to the mechanism), the master's energy balance closes (residual 1e-5 W), the work
+    the master does on the crank equals the FMU's energy.driver_work (within 0.9 W; the
+    crank power itself peaks at about 100 kW), and the mechanism, damped and unloaded,
+    absorbs what it gets: its damping work matches the driver work (measured 659 of 663 W;
+    its energy outputs balance within 4.7 W)."""
     run, e, (r0, r1) = periodic
-    assert (r0, r1) == (5, 9)
+    assert r0 == 5 and r1 - r0 >= 4
     T = e["duration"]
-    assert T == pytest.approx(0.4, abs=0.01)
     q = dt.summary(run, study.drivetrain, dt.revolution_times(run)[r0 - 1])
     assert abs(q["crank_rpm_mean"] - 600.0) < 3.0
     assert 540.0 < q["crank_rpm_min"] and q["crank_rpm_max"] < 680.0
-    assert -20.0 < q["current_min"] and q["current_max"] < 25.0
-    assert e["electric"] / T > 10.0  # the motor supplies power
+    assert -15.0 < q["current_min"] and q["current_max"] < 25.0
+    assert e["electric"] / T > 500.0  # the motor supplies power
     assert e["copper"] > 0 and e["shaft_damping"] > 0
     assert abs(e["master_residual"]) / T < 1e-3
     assert abs(e["to_fmu"] - e["fmu_driver_work"]) / T < 2.0
+    assert e["to_fmu"] / T > 400.0  # the mechanism absorbs power
+    assert abs(e["stored"]) / T < 20.0 and abs(e["fmu_dE"]) / T < 20.0  # periodic
+    assert abs(e["fmu_created"]) < 0.02 * e["fmu_damping_work"]
     peak = np.max(np.abs(run["crank_torque"] * run["crank_speed"]))
     assert peak > 5e4
-
-
-@pytest.mark.xfail(strict=True, reason=(
-    "the KED model is not passive: d(kinetic + strain) + damping work - driver work is about "
-    "+7 kW at 600 rpm (from its energy outputs), and with this drivetrain the mechanism "
-    "returns about 150 W net to the drive in the periodic regime; a damped linkage must "
-    "absorb power on average"))
-def test_mechanism_absorbs_power(periodic):
-    """Over whole periods of the periodic regime the driven mechanism (damped, no external
-    load) absorbs power: the work the drive does on the crank is positive and the FMU's
-    energy account creates no energy."""
-    run, e, _ = periodic
-    T = e["duration"]
-    assert e["to_fmu"] / T > 0.0
-    assert e["fmu_created"] / T < 0.01 * e["fmu_damping_work"] / T
 
 
 def test_figures(study, tmp_path):
