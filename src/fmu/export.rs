@@ -5,8 +5,8 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use crate::fmi2::slave::{Causality, ModelDescription, Start};
-use crate::fmi2::xml::model_description_xml;
+use crate::fmi2::slave::{ModelDescription, Start};
+use crate::fmi2::xml::{causality_name, escape_attribute as escape, model_description_xml};
 use crate::mechanism::Mechanism;
 
 use super::{Drive, MECHANISM_FILE, variables};
@@ -117,24 +117,10 @@ pub fn export_fmu(
     Ok(md)
 }
 
-fn escape(text: &str) -> String {
-    text.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
 fn documentation(mechanism: &Mechanism, md: &ModelDescription, benchmark: bool) -> String {
     let mut rows = String::new();
     for v in &md.variables {
-        let causality = match v.causality {
-            Causality::Parameter => "parameter",
-            Causality::CalculatedParameter => "calculatedParameter",
-            Causality::Input => "input",
-            Causality::Output => "output",
-            Causality::Local => "local",
-            Causality::Independent => "independent",
-        };
+        let causality = causality_name(v.causality);
         let start = match &v.start {
             Some(Start::Real(x)) => format!("{x}"),
             Some(Start::Integer(x)) => format!("{x}"),
