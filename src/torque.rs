@@ -92,6 +92,8 @@ pub struct TorqueDrivenSimulation {
     kq: Vec<f64>,
     rhs: Vec<f64>,
     border: Vec<f64>,
+    /// Buffer for the state at the start of a step.
+    start_buffer: ElasticState,
     /// The part of a step's elastic right-hand side that is fixed during its iterations.
     fixed: Vec<f64>,
     /// Gradient of the damping's pull with respect to the elastic velocity.
@@ -115,6 +117,18 @@ fn scaled(unit: &[LinkMotion], speed: f64, acceleration: f64, out: &mut [LinkMot
             angular_acceleration: speed * speed * u.angular_acceleration
                 + acceleration * u.angular_velocity,
         };
+    }
+}
+
+fn copy_state(from: &ElasticState, to: &mut ElasticState) {
+    for (t, f) in [
+        (&mut to.displacement, &from.displacement),
+        (&mut to.velocity, &from.velocity),
+        (&mut to.acceleration, &from.acceleration),
+        (&mut to.balance, &from.balance),
+    ] {
+        t.clear();
+        t.extend_from_slice(f);
     }
 }
 
@@ -172,6 +186,7 @@ impl TorqueDrivenSimulation {
             kq: vec![0.0; total],
             rhs: vec![0.0; n],
             border: vec![0.0; n],
+            start_buffer: ElasticState::zeros(n),
             fixed: vec![0.0; n],
             gradient: vec![0.0; n],
             work: vec![0.0; n],
@@ -452,7 +467,9 @@ impl TorqueDrivenSimulation {
         let c4 = g / b - 1.0;
         let c5 = h * (g / (2.0 * b) - 1.0);
         let start = self.crank;
-        let start_state = self.state.clone();
+        // The state at the start of the step, in a buffer kept between steps (no allocation).
+        let mut start_state = std::mem::take(&mut self.start_buffer);
+        copy_state(&self.state, &mut start_state);
         let theta_a = c0 * start.angle + c2 * start.speed + c3 * start.acceleration;
         let theta_v = c1 * start.angle + c4 * start.speed + c5 * start.acceleration;
         // Predictor: constant acceleration.
@@ -595,7 +612,8 @@ impl TorqueDrivenSimulation {
             theta = next;
         }
         if !converged {
-            self.state = start_state;
+            copy_state(&start_state, &mut self.state);
+            self.start_buffer = start_state;
             self.configure(start)?;
             return Err(ModelError::InvalidInput {
                 name: "crank.torque",
@@ -626,6 +644,7 @@ impl TorqueDrivenSimulation {
         e.damping_work += 0.5 * h * (self.power[2] + p[2]);
         e.elastic_work += 0.5 * h * (self.power[3] + p[3]);
         self.power = p;
+        self.start_buffer = start_state;
         Ok(())
     }
 

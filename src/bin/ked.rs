@@ -12,6 +12,7 @@ use ked_fmu::fem::integrator::IntegratorKind;
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::{Damping, Mechanism};
 use ked_fmu::model::{ModelOptions, Simulation};
+use ked_fmu::motion::CrankMotion;
 
 #[derive(Parser)]
 #[command(
@@ -62,6 +63,10 @@ enum Command {
         /// Crank angles [deg], comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "0,90,180,270")]
         crank_angles: Vec<f64>,
+        /// Crank speed [rpm] whose kineto-static axial forces enter the geometric stiffness
+        /// (with --geometric-stiffening; the crank is held while the modes are computed).
+        #[arg(long, default_value_t = 0.0)]
+        speed_rpm: f64,
         /// Number of frequencies per angle.
         #[arg(long, default_value_t = 6)]
         count: usize,
@@ -216,6 +221,7 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::Modes {
             model,
             crank_angles,
+            speed_rpm,
             count,
             output,
         } => {
@@ -233,7 +239,12 @@ fn run(cli: Cli) -> Result<(), String> {
             let header: Vec<String> = (1..=count).map(|i| format!("f{i}_Hz")).collect();
             writeln!(out, "crank_angle_deg,{}", header.join(",")).map_err(|e| e.to_string())?;
             for deg in crank_angles {
-                sim.freeze_at(deg.to_radians()).map_err(|e| e.to_string())?;
+                sim.start_quasi_static(CrankMotion {
+                    angle: deg.to_radians(),
+                    speed: rpm_to_rad_s(speed_rpm),
+                    acceleration: 0.0,
+                })
+                .map_err(|e| e.to_string())?;
                 let modes = sim.modes().map_err(|e| e.to_string())?;
                 let f: Vec<String> = modes
                     .iter()
