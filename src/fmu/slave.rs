@@ -17,8 +17,8 @@ use super::variables::{Binding, DEFAULT_MAX_STEP, VariableTable};
 /// The running simulation of either drive.
 #[derive(Clone)]
 enum Engine {
-    Angle(Simulation),
-    Torque(TorqueDrivenSimulation),
+    Angle(Box<Simulation>),
+    Torque(Box<TorqueDrivenSimulation>),
 }
 
 impl Engine {
@@ -289,7 +289,7 @@ impl KedSlave {
                         crank.angle, crank.speed
                     )
                 };
-                (Engine::Angle(sim), start)
+                (Engine::Angle(Box::new(sim)), start)
             }
             Drive::Torque => {
                 let mut sim = TorqueDrivenSimulation::new(self.mechanism.clone(), options)
@@ -309,7 +309,7 @@ impl KedSlave {
                         crank.angle, crank.speed, self.torque
                     )
                 };
-                (Engine::Torque(sim), start)
+                (Engine::Torque(Box::new(sim)), start)
             }
         };
         let messages = vec![
