@@ -418,8 +418,8 @@ impl Topology {
             }
         }
         let mut norm = 0.0_f64;
-        for c in 0..self.unknowns {
-            let sum: f64 = jac.column(c).iter().map(|v| v.abs()).sum();
+        for column in jac.as_slice().chunks_exact(self.unknowns) {
+            let sum: f64 = column.iter().map(|v| v.abs()).sum();
             norm = norm.max(sum);
         }
         norm
@@ -498,7 +498,7 @@ impl Work {
             self.column.fill(0.0);
             self.column[j] = 1.0;
             lu_solve(&self.jac, &self.pivots, &mut self.column);
-            let sum: f64 = self.column.iter().map(|v| v.abs()).sum();
+            let sum: f64 = self.column.as_slice().iter().map(|v| v.abs()).sum();
             inverse_norm = inverse_norm.max(sum);
         }
         let condition = norm * inverse_norm;
@@ -509,12 +509,18 @@ impl Work {
         }
     }
 
-    /// Damped Newton iteration on g(q, theta) = 0 from q. On failure returns the relative
-    /// residual reached.
-    fn newton(&mut self, topo: &Topology, q: &mut DVector<f64>, theta: f64) -> Result<(), f64> {
+    /// Damped Newton iteration on g(q, theta) = 0 from q, at least `min_iterations` of them.
+    /// On failure returns the relative residual reached.
+    fn newton(
+        &mut self,
+        topo: &Topology,
+        q: &mut DVector<f64>,
+        theta: f64,
+        min_iterations: usize,
+    ) -> Result<(), f64> {
         let mut current = topo.residual(q, theta, &mut self.g);
-        for _ in 0..MAX_NEWTON_ITERATIONS {
-            if current.excess <= 1.0 {
+        for iteration in 0..MAX_NEWTON_ITERATIONS {
+            if current.excess <= 1.0 && iteration >= min_iterations {
                 return Ok(());
             }
             if !current.merit.is_finite() {
@@ -543,7 +549,12 @@ impl Work {
                 alpha *= 0.5;
             }
             if !accepted {
-                return Err(current.relative);
+                // An extra iteration from a converged point may not decrease the merit.
+                return if current.excess <= 1.0 {
+                    Ok(())
+                } else {
+                    Err(current.relative)
+                };
             }
         }
         if current.excess <= 1.0 {
@@ -594,22 +605,27 @@ fn lu_factor(a: &mut DMatrix<f64>, pivots: &mut [usize]) -> bool {
 /// Solves A x = b in place with the factors of [`lu_factor`].
 fn lu_solve(lu: &DMatrix<f64>, pivots: &[usize], b: &mut DVector<f64>) {
     let n = lu.nrows();
+    let b = &mut b.as_mut_slice()[..n];
     for (k, &p) in pivots.iter().enumerate() {
         if p != k {
-            b.swap_rows(k, p);
+            b.swap(k, p);
         }
     }
+    // Column k of the (column-major) factors is lu[k n..(k + 1) n].
+    let columns = lu.as_slice();
     for k in 0..n {
         let bk = b[k];
-        for r in k + 1..n {
-            b[r] -= lu[(r, k)] * bk;
+        let column = &columns[k * n..(k + 1) * n];
+        for (br, l) in b[k + 1..].iter_mut().zip(&column[k + 1..]) {
+            *br -= l * bk;
         }
     }
     for k in (0..n).rev() {
-        b[k] /= lu[(k, k)];
+        let column = &columns[k * n..(k + 1) * n];
+        b[k] /= column[k];
         let bk = b[k];
-        for r in 0..k {
-            b[r] -= lu[(r, k)] * bk;
+        for (br, u) in b[..k].iter_mut().zip(&column[..k]) {
+            *br -= u * bk;
         }
     }
 }
@@ -639,6 +655,13 @@ pub struct Kinematics {
     qd: DVector<f64>,
     /// Moving joint accelerations [m/s^2].
     qdd: DVector<f64>,
+    /// dq/dtheta at q [m/rad] (valid when `path_valid`).
+    tangent: DVector<f64>,
+    /// d2q/dtheta2 at q [m/rad^2] (valid when `path_valid`).
+    curvature: DVector<f64>,
+    /// Whether `tangent` and `curvature` belong to the current q: the next sub-step is then
+    /// predicted to second order without a factorization.
+    path_valid: bool,
     /// Continuous link angles [rad].
     angles: Vec<f64>,
     /// Link angles of a sub-step being tried [rad].
@@ -671,11 +694,12 @@ impl Kinematics {
         q[topo.crank_end] = topo.pivot[0] + topo.crank_length * c;
         q[topo.crank_end + 1] = topo.pivot[1] + topo.crank_length * s;
         let mut work = Work::new(n);
-        work.newton(&topo, &mut q, theta)
-            .map_err(|residual| KinematicsError::CannotAssemble {
+        work.newton(&topo, &mut q, theta, 0).map_err(|residual| {
+            KinematicsError::CannotAssemble {
                 crank_angle: theta,
                 residual,
-            })?;
+            }
+        })?;
         let condition = work.factor_with_condition(&topo, &q);
         if condition > SINGULAR_CONDITION {
             return Err(KinematicsError::Locked {
@@ -691,6 +715,9 @@ impl Kinematics {
             q,
             qd: DVector::zeros(n),
             qdd: DVector::zeros(n),
+            tangent: DVector::zeros(n),
+            curvature: DVector::zeros(n),
+            path_valid: false,
             angles: vec![0.0; nlinks],
             angles_trial: vec![0.0; nlinks],
             angles_call: vec![0.0; nlinks],
@@ -764,6 +791,7 @@ impl Kinematics {
         self.angles_call.copy_from_slice(&self.angles);
         let result = self.march(crank.angle).and_then(|()| self.rates(crank));
         if let Err(error) = result {
+            self.path_valid = false;
             self.theta = theta_call;
             self.q.copy_from(&self.work.q_call);
             self.angles.copy_from_slice(&self.angles_call);
@@ -881,6 +909,8 @@ impl Kinematics {
                 None => unwrap_angle(raw, self.angles[i]),
             };
         }
+        // The path derivatives stay valid when the same configuration is put back.
+        self.path_valid &= crank_angle == self.theta && q == self.q;
         self.theta = crank_angle;
         self.q = q;
         self.angles = angles;
@@ -981,19 +1011,30 @@ impl Kinematics {
         let h = next - self.theta;
         let work = &mut self.work;
         work.q_step.copy_from(&self.q);
-        self.topo.jacobian(&self.q, &mut work.jac);
-        if lu_factor(&mut work.jac, &mut work.pivots) {
-            self.topo.crank_tangent(self.theta, &mut work.column);
-            lu_solve(&work.jac, &work.pivots, &mut work.column);
-            self.q.axpy(h, &work.column, 1.0);
+        let second_order = self.path_valid;
+        if second_order {
+            // Second-order predictor from the path derivatives of the last rates.
+            for i in 0..self.topo.unknowns {
+                self.q[i] += h * self.tangent[i] + 0.5 * h * h * self.curvature[i];
+            }
         } else {
-            let (s, c) = next.sin_cos();
-            let b = self.topo.crank_end;
-            self.q[b] = self.topo.pivot[0] + self.topo.crank_length * c;
-            self.q[b + 1] = self.topo.pivot[1] + self.topo.crank_length * s;
+            self.topo.jacobian(&self.q, &mut work.jac);
+            if lu_factor(&mut work.jac, &mut work.pivots) {
+                self.topo.crank_tangent(self.theta, &mut work.column);
+                lu_solve(&work.jac, &work.pivots, &mut work.column);
+                self.q.axpy(h, &work.column, 1.0);
+            } else {
+                let (s, c) = next.sin_cos();
+                let b = self.topo.crank_end;
+                self.q[b] = self.topo.pivot[0] + self.topo.crank_length * c;
+                self.q[b + 1] = self.topo.pivot[1] + self.topo.crank_length * s;
+            }
         }
         work.q_predicted.copy_from(&self.q);
-        if let Err(residual) = work.newton(&self.topo, &mut self.q, next) {
+        // After the second-order predictor, one Newton iteration takes the configuration to
+        // round-off even where the prediction already meets the tolerance.
+        let min_iterations = usize::from(second_order);
+        if let Err(residual) = work.newton(&self.topo, &mut self.q, next, min_iterations) {
             self.q.copy_from(&self.work.q_step);
             return Err(Some(residual));
         }
@@ -1010,6 +1051,7 @@ impl Kinematics {
             self.angles_trial[i] = angle;
         }
         if accepted {
+            self.path_valid = false;
             self.theta = next;
             self.angles.copy_from_slice(&self.angles_trial);
             Ok(())
@@ -1028,11 +1070,24 @@ impl Kinematics {
                 condition,
             });
         }
-        self.topo.crank_tangent(crank.angle, &mut self.qd);
-        self.qd *= crank.speed;
-        lu_solve(&self.work.jac, &self.work.pivots, &mut self.qd);
-        self.topo.acceleration_rhs(&self.qd, crank, &mut self.qdd);
-        lu_solve(&self.work.jac, &self.work.pivots, &mut self.qdd);
+        // Path derivatives dq/dtheta and d2q/dtheta2 (unit crank speed), then
+        // qdot = omega q' and qddot = omega^2 q'' + alpha q'.
+        self.topo.crank_tangent(crank.angle, &mut self.tangent);
+        lu_solve(&self.work.jac, &self.work.pivots, &mut self.tangent);
+        let unit = CrankMotion {
+            angle: crank.angle,
+            speed: 1.0,
+            acceleration: 0.0,
+        };
+        self.topo
+            .acceleration_rhs(&self.tangent, &unit, &mut self.curvature);
+        lu_solve(&self.work.jac, &self.work.pivots, &mut self.curvature);
+        let (w, a) = (crank.speed, crank.acceleration);
+        for i in 0..self.topo.unknowns {
+            self.qd[i] = w * self.tangent[i];
+            self.qdd[i] = w * w * self.curvature[i] + a * self.tangent[i];
+        }
+        self.path_valid = true;
         Ok(())
     }
 

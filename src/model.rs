@@ -473,14 +473,17 @@ impl Simulation {
     /// Power terms [driver, external, damping, elastic] at the current state [W].
     fn power_terms(&self) -> [f64; 4] {
         let s = &self.state;
-        let torque = self.crank_torque();
         let f = &self.fem;
+        // One pass over the elements for all the sums (the same as the separate methods).
+        let t = f.energy_terms(&s.displacement, &s.velocity, &self.rates);
+        let torque = f.crank_torque(&s.displacement, &s.velocity, &s.acceleration)
+            + t.strain_energy_angle_derivative
+            + t.damping_pull;
         [
             torque * self.crank.speed,
-            f.gravity_power(&s.velocity),
-            f.dissipation(&s.displacement, &s.velocity),
-            f.elastic_power(&s.displacement, &s.velocity)
-                + self.crank.speed * f.strain_energy_angle_derivative(&s.displacement, &self.rates),
+            t.gravity_power,
+            t.dissipation,
+            t.elastic_power + self.crank.speed * t.strain_energy_angle_derivative,
         ]
     }
 

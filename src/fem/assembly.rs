@@ -118,6 +118,21 @@ pub struct ProbeResult {
     pub axial_force: f64,
 }
 
+/// The element sums of the energy bookkeeping, see [`ElasticLinkage::energy_terms`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EnergyTerms {
+    /// dU/dtheta at fixed delta [N m].
+    pub strain_energy_angle_derivative: f64,
+    /// The damping's pull on the crank [N m].
+    pub damping_pull: f64,
+    /// Power of the external loads [W].
+    pub gravity_power: f64,
+    /// Dissipated power of the damping [W].
+    pub dissipation: f64,
+    /// w^T K delta [W].
+    pub elastic_power: f64,
+}
+
 /// The elastic model of a mechanism at its current configuration.
 #[derive(Debug, Clone)]
 pub struct ElasticLinkage {
@@ -138,6 +153,8 @@ pub struct ElasticLinkage {
     constrained_elements: Vec<Vec<usize>>,
     // Configuration-dependent data.
     link_motion: Vec<LinkMotion>,
+    /// (cos, sin) of each link's angle.
+    link_axis: Vec<[f64; 2]>,
     link_stiffness: Vec<ElementMatrix>,
     element_stiffness: Vec<ElementMatrix>,
     rigid_velocity: Vec<f64>,
@@ -378,6 +395,7 @@ impl ElasticLinkage {
                 Vec::new()
             },
             link_motion: vec![LinkMotion::default(); links.len()],
+            link_axis: vec![[1.0, 0.0]; links.len()],
             links,
             elements,
             inertias,
@@ -473,13 +491,22 @@ impl ElasticLinkage {
         self.link_motion.copy_from_slice(motions);
         for (i, link) in self.links.iter().enumerate() {
             self.link_stiffness[i] = element::to_global(&link.local_stiffness, motions[i].angle);
+            let (s, c) = motions[i].angle.sin_cos();
+            self.link_axis[i] = [c, s];
         }
         for (id, source) in self.rigid.iter().enumerate() {
             let (v, a) = match *source {
-                RigidSource::Translation { link, s, axis } => (
-                    motions[link].point_velocity(s)[axis],
-                    motions[link].point_acceleration(s)[axis],
-                ),
+                RigidSource::Translation { link, s, axis } => {
+                    // LinkMotion::point_velocity / point_acceleration with the cached axis.
+                    let m = &motions[link];
+                    let [c, sn] = self.link_axis[link];
+                    let (e, n) = ([c, sn], [-sn, c]);
+                    let (w, al) = (m.angular_velocity, m.angular_acceleration);
+                    (
+                        m.origin_velocity[axis] + w * s * n[axis],
+                        m.origin_acceleration[axis] + s * (al * n[axis] - w * w * e[axis]),
+                    )
+                }
                 RigidSource::Rotation { link } => (
                     motions[link].angular_velocity,
                     motions[link].angular_acceleration,
@@ -816,6 +843,80 @@ impl ElasticLinkage {
             }
         }
         power
+    }
+
+    /// The element sums of the energy bookkeeping in one pass, each equal to its own method:
+    /// [`ElasticLinkage::strain_energy_angle_derivative`], [`ElasticLinkage::damping_pull`],
+    /// [`ElasticLinkage::gravity_power`], [`ElasticLinkage::dissipation`] and
+    /// [`ElasticLinkage::elastic_power`] at displacement `x` and velocity `v` (free dofs).
+    pub fn energy_terms(&self, x: &[f64], v: &[f64], link_rates: &[f64]) -> EnergyTerms {
+        let (alpha, beta) = (self.damping.alpha, self.damping.beta);
+        let gravity = self.gravity != [0.0, 0.0];
+        let w = |d: usize| self.rigid_velocity[d] + if d < self.free { v[d] } else { 0.0 };
+        let elastic = |d: usize| if d < self.free { v[d] } else { 0.0 };
+        let (mut angle_derivative, mut pull, mut gravity_power, mut dissipation, mut power) =
+            (0.0, 0.0, 0.0, 0.0, 0.0);
+        for (e, el) in self.elements.iter().enumerate() {
+            let link = &self.links[el.link];
+            let k = self.stiffness_of(e);
+            let xe = gather(x, &el.dofs);
+            let ve = gather(v, &el.dofs);
+            let we = ElementVector::from_fn(|i, _| w(el.dofs[i]));
+            let rate = link_rates[el.link];
+            if rate != 0.0 {
+                let [c, s] = self.link_axis[el.link];
+                let mut local = xe;
+                for node in 0..3 {
+                    let a = 3 * node;
+                    let (gx, gy) = (xe[a], xe[a + 1]);
+                    local[a] = c * gx + s * gy;
+                    local[a + 1] = -s * gx + c * gy;
+                }
+                let turned = ElementVector::from_fn(|i, _| match i % 3 {
+                    0 => local[i + 1],
+                    1 => -local[i - 1],
+                    _ => 0.0,
+                });
+                angle_derivative += rate * turned.dot(&(link.local_stiffness * local));
+            }
+            if gravity {
+                for (i, &d) in el.dofs.iter().enumerate() {
+                    gravity_power += link.gravity_load[i] * w(d);
+                }
+            }
+            if alpha != 0.0 {
+                dissipation += alpha * we.dot(&(link.mass * ve));
+            }
+            if beta != 0.0 {
+                let omega = self.link_motion[el.link].angular_velocity;
+                let jx = objective::turned(&xe);
+                let strain_rate = ve - jx * omega;
+                let k_strain_rate = k * strain_rate;
+                dissipation += beta * strain_rate.dot(&k_strain_rate);
+                if rate != 0.0 {
+                    pull -= rate * jx.dot(&k_strain_rate);
+                }
+            }
+            power += we.dot(&(k * xe));
+        }
+        for i in &self.inertias {
+            if gravity {
+                for axis in 0..2 {
+                    gravity_power += i.mass * self.gravity[axis] * w(i.translations[axis]);
+                }
+            }
+            dissipation += alpha * i.inertia * w(i.rotation) * elastic(i.rotation);
+            for &t in &i.translations {
+                dissipation += alpha * i.mass * w(t) * elastic(t);
+            }
+        }
+        EnergyTerms {
+            strain_energy_angle_derivative: angle_derivative,
+            damping_pull: if beta == 0.0 { 0.0 } else { beta * pull },
+            gravity_power,
+            dissipation,
+            elastic_power: power,
+        }
     }
 
     /// Dense matrices (M, K) on the free dofs, for eigen-analysis and tests.

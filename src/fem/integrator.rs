@@ -19,10 +19,28 @@
 use super::assembly::{ElasticLinkage, FemError};
 use super::skyline::SkylineMatrix;
 
-/// Largest number of corrections of the objective-damping term per step.
-const MAX_CORRECTIONS: usize = 50;
-/// Relative change of the displacement at which the corrections stop.
-const CORRECTION_TOLERANCE: f64 = 1e-10;
+/// Bounds of the number of solves per step with the objective-damping co-rotation term on
+/// the right-hand side (the first from a Taylor predictor of x1, the others corrections).
+const MIN_CORRECTION_SOLVES: usize = 2;
+const MAX_CORRECTION_SOLVES: usize = 6;
+/// Estimated relative error of x1 at which the corrections stop.
+const CORRECTION_TOLERANCE: f64 = 1e-12;
+
+/// Number of solves of a step: each contracts the error by about
+/// rho = (1-af) beta max|omega| / stiffness coefficient (G against the stiff part of the
+/// effective matrix) from the predictor's error of about (max|omega| h)^2 relative. The
+/// count depends on the step, the damping and the configuration but not on the state, so the
+/// step map stays exactly linear (affine) in the state.
+fn correction_solves(rho: f64, omega_h: f64) -> usize {
+    let mut error = omega_h * omega_h;
+    for k in 1..=MAX_CORRECTION_SOLVES {
+        error *= rho;
+        if k >= MIN_CORRECTION_SOLVES && error <= CORRECTION_TOLERANCE {
+            return k;
+        }
+    }
+    MAX_CORRECTION_SOLVES
+}
 
 /// Which integrator.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -99,7 +117,6 @@ pub struct Integrator {
     rhs: Vec<f64>,
     work: Vec<f64>,
     work2: Vec<f64>,
-    fixed_rhs: Vec<f64>,
     previous: Vec<f64>,
 }
 
@@ -126,7 +143,6 @@ impl Integrator {
             rhs: vec![0.0; n],
             work: vec![0.0; n],
             work2: vec![0.0; n],
-            fixed_rhs: vec![0.0; n],
             previous: vec![0.0; n],
         }
     }
@@ -242,7 +258,24 @@ impl Integrator {
         for w in self.work2.iter_mut() {
             *w *= d.beta;
         }
-        model.stiffness_times(&self.work2, &mut self.work);
+        if d.beta == 0.0 {
+            model.stiffness_times(&self.work2, &mut self.work);
+        } else {
+            // The co-rotation part of the objective damping, (1-af) beta G x1, is not
+            // symmetric: it goes to the right-hand side, first at the predictor
+            // p = x0 + h v0 + h^2/2 a0 (linear in the state) in the same element pass as the
+            // stiffness part, then corrected a fixed number of times.
+            for (((p, x), v), a) in self
+                .previous
+                .iter_mut()
+                .zip(&state.displacement)
+                .zip(&state.velocity)
+                .zip(&state.acceleration)
+            {
+                *p = x + h * v + 0.5 * h * h * a;
+            }
+            model.stiffness_corotation_times(&self.work2, d.beta, &self.previous, &mut self.work);
+        }
         for (((r, k), f), b) in self
             .rhs
             .iter_mut()
@@ -252,29 +285,32 @@ impl Integrator {
         {
             *r += (1.0 - af) * (k + f) + af * b;
         }
-        if d.beta == 0.0 {
-            self.matrix.solve_in_place(&mut self.rhs);
-        } else {
-            // The co-rotation part of the objective damping, (1-af) beta G x1, is not
-            // symmetric: it goes to the right-hand side, corrected until x1 is converged
-            // (G is small against the effective matrix: the iteration contracts fast).
-            self.fixed_rhs.copy_from_slice(&self.rhs);
-            self.previous.copy_from_slice(&state.displacement);
-            for _ in 0..MAX_CORRECTIONS {
-                model.corotation_times(&self.previous, &mut self.work);
-                for ((r, f), g) in self.rhs.iter_mut().zip(&self.fixed_rhs).zip(&self.work) {
-                    *r = f + (1.0 - af) * d.beta * g;
-                }
-                self.matrix.solve_in_place(&mut self.rhs);
-                let mut change = 0.0f64;
-                let mut size = 0.0f64;
+        self.matrix.solve_in_place(&mut self.rhs);
+        if d.beta != 0.0 {
+            // Corrections x += A^-1 (1-af) beta G (x - p), p the last iterate.
+            let scale = (1.0 - af) * d.beta;
+            let omega = model
+                .link_motions()
+                .iter()
+                .fold(0.0f64, |m, l| m.max(l.angular_velocity.abs()));
+            let solves = correction_solves(scale * omega / stiffness_coefficient, omega * h);
+            for _ in 1..solves {
                 for (p, r) in self.previous.iter_mut().zip(&self.rhs) {
-                    change = change.max((r - *p).abs());
-                    size = size.max(r.abs());
-                    *p = *r;
+                    *p = r - *p;
                 }
-                if change <= CORRECTION_TOLERANCE * size {
-                    break;
+                model.corotation_times(&self.previous, &mut self.work);
+                for w in self.work.iter_mut() {
+                    *w *= scale;
+                }
+                self.matrix.solve_in_place(&mut self.work);
+                for ((p, r), w) in self
+                    .previous
+                    .iter_mut()
+                    .zip(self.rhs.iter_mut())
+                    .zip(&self.work)
+                {
+                    *p = *r;
+                    *r += w;
                 }
             }
         }

@@ -15,7 +15,7 @@ use super::{ElasticLinkage, gather};
 use crate::fem::element::ElementVector;
 
 /// J x: translations turned by +90 degrees, rotations dropped.
-fn turned(x: &ElementVector) -> ElementVector {
+pub(super) fn turned(x: &ElementVector) -> ElementVector {
     ElementVector::from_fn(|i, _| match i % 3 {
         0 => -x[i + 1],
         1 => x[i - 1],
@@ -34,6 +34,25 @@ impl ElasticLinkage {
                 continue;
             }
             let ye = self.stiffness_of(e) * turned(&gather(x, &el.dofs)) * omega;
+            for (i, &d) in el.dofs.iter().enumerate() {
+                if d < self.free {
+                    y[d] += ye[i];
+                }
+            }
+        }
+    }
+
+    /// `y = K x + c G z` on the free dofs in one pass over the elements:
+    /// sum over elements of K_e (x_e + c omega_e J z_e).
+    pub fn stiffness_corotation_times(&self, x: &[f64], c: f64, z: &[f64], y: &mut [f64]) {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for (e, el) in self.elements.iter().enumerate() {
+            let scale = c * self.link_motion[el.link].angular_velocity;
+            let mut xe = gather(x, &el.dofs);
+            if scale != 0.0 {
+                xe += turned(&gather(z, &el.dofs)) * scale;
+            }
+            let ye = self.stiffness_of(e) * xe;
             for (i, &d) in el.dofs.iter().enumerate() {
                 if d < self.free {
                     y[d] += ye[i];
