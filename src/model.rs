@@ -433,31 +433,8 @@ impl Simulation {
         start: CrankMotion,
         max_step: f64,
     ) -> Result<(), ModelError> {
-        if !(duration.is_finite() && duration > 0.0) {
-            return Err(ModelError::InvalidInput {
-                name: "step",
-                value: duration,
-                reason: "must be finite and greater than zero",
-            });
-        }
-        if !(max_step.is_finite() && max_step > 0.0) {
-            return Err(ModelError::InvalidInput {
-                name: "solver.max_step",
-                value: max_step,
-                reason: "must be finite and greater than zero",
-            });
-        }
+        let (count, h) = substeps(duration, max_step)?;
         Self::check_crank(&start)?;
-        let count = (duration / max_step).ceil().max(1.0);
-        if count > 1e9 {
-            return Err(ModelError::InvalidInput {
-                name: "step",
-                value: duration,
-                reason: "needs more than 1e9 sub-steps of solver.max_step",
-            });
-        }
-        let count = count as usize;
-        let h = duration / count as f64;
         for k in 1..=count {
             let t = h * k as f64;
             let crank = CrankMotion {
@@ -698,6 +675,35 @@ impl Simulation {
         self.kinematics.set_configuration(scalars[4], &positions)?;
         Ok(())
     }
+}
+
+/// The equal sub-steps, no longer than `max_step` [s], that cover `duration` [s]: their
+/// number and length.
+pub fn substeps(duration: f64, max_step: f64) -> Result<(usize, f64), ModelError> {
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(ModelError::InvalidInput {
+            name: "step",
+            value: duration,
+            reason: "must be finite and greater than zero",
+        });
+    }
+    if !(max_step.is_finite() && max_step > 0.0) {
+        return Err(ModelError::InvalidInput {
+            name: "solver.max_step",
+            value: max_step,
+            reason: "must be finite and greater than zero",
+        });
+    }
+    let count = (duration / max_step).ceil().max(1.0);
+    if count > 1e9 {
+        return Err(ModelError::InvalidInput {
+            name: "step",
+            value: duration,
+            reason: "needs more than 1e9 sub-steps of solver.max_step",
+        });
+    }
+    let count = count as usize;
+    Ok((count, duration / count as f64))
 }
 
 struct Reader<'a> {

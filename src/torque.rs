@@ -41,7 +41,7 @@ use crate::fem::integrator::ElasticState;
 use crate::fem::skyline::SkylineMatrix;
 use crate::kinematics::Kinematics;
 use crate::mechanism::{Damping, Mechanism};
-use crate::model::{ModelError, ModelOptions, Simulation};
+use crate::model::{ModelError, ModelOptions, Simulation, substeps};
 use crate::motion::{CrankMotion, LinkMotion};
 
 /// Largest change of the crank angle between two iterations of a step at convergence [rad].
@@ -658,20 +658,6 @@ impl TorqueDrivenSimulation {
         torque_rate: f64,
         max_step: f64,
     ) -> Result<(), ModelError> {
-        if !(duration.is_finite() && duration > 0.0) {
-            return Err(ModelError::InvalidInput {
-                name: "step",
-                value: duration,
-                reason: "must be finite and greater than zero",
-            });
-        }
-        if !(max_step.is_finite() && max_step > 0.0) {
-            return Err(ModelError::InvalidInput {
-                name: "solver.max_step",
-                value: max_step,
-                reason: "must be finite and greater than zero",
-            });
-        }
         if !torque_rate.is_finite() {
             return Err(ModelError::InvalidInput {
                 name: "crank.torque derivative",
@@ -679,16 +665,7 @@ impl TorqueDrivenSimulation {
                 reason: "must be finite",
             });
         }
-        let count = (duration / max_step).ceil().max(1.0);
-        if count > 1e9 {
-            return Err(ModelError::InvalidInput {
-                name: "step",
-                value: duration,
-                reason: "needs more than 1e9 sub-steps of solver.max_step",
-            });
-        }
-        let count = count as usize;
-        let h = duration / count as f64;
+        let (count, h) = substeps(duration, max_step)?;
         for k in 1..=count {
             self.step(h, torque + torque_rate * h * k as f64)?;
         }
