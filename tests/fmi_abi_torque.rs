@@ -1,0 +1,889 @@
+//! The TORQUE-driven variant (`FourBarKED_Torque`) of the built shared library
+//! `libked_fmu.so` driven through its C ABI, as an importer would. The harness (C types,
+//! symbol table, logger, sessions, resource folders) is that of `tests/fmi_abi.rs`, cut down
+//! to what these tests use; see there for why the logger has six fixed parameters and why the
+//! test is compiled out on Apple AArch64.
+#![cfg(not(all(target_vendor = "apple", target_arch = "aarch64")))]
+#![allow(unsafe_code)]
+
+use std::ffi::{CStr, CString, c_char, c_int, c_void};
+use std::path::{Path, PathBuf};
+use std::ptr::null;
+use std::ptr::null_mut;
+use std::sync::{Mutex, OnceLock};
+
+use ked_fmu::fmi2::slave::{Causality, ModelDescription, Start, VariableType};
+use ked_fmu::fmu::{Drive, export};
+use ked_fmu::mechanism::Mechanism;
+use libloading::Library;
+
+/// The library built by this crate (`lib<name>.so` / `<name>.dll` / `lib<name>.dylib`).
+const LIBRARY_NAME: &str = "ked_fmu";
+/// Model identifier of the torque-driven variant.
+const MODEL_IDENTIFIER: &str = "FourBarKED_Torque";
+
+/// Communication step [s].
+const H: f64 = 1e-3;
+/// Stop time given to fmi2SetupExperiment [s].
+const STOP: f64 = 1.0;
+/// Initial crank speed of the sessions [rad/s] (about 600 rpm).
+const SPEED0: f64 = 62.83;
+/// Drive (rotor) inertia of the sessions [kg m2].
+const INERTIA: f64 = 0.025;
+/// Constant input torque [N m].
+const TORQUE: f64 = 50.0;
+
+type Component = *mut c_void;
+type Status = c_int;
+type Logger = unsafe extern "C" fn(
+    environment: *mut c_void,
+    instance_name: *const c_char,
+    status: Status,
+    category: *const c_char,
+    format: *const c_char,
+    message: *const c_char,
+);
+
+const OK: Status = 0;
+const ERROR: Status = 3;
+const CO_SIMULATION: c_int = 1;
+const LAST_SUCCESSFUL_TIME: c_int = 2;
+
+#[repr(C)]
+struct CallbackFunctions {
+    logger: Option<Logger>,
+    allocate_memory: *const c_void,
+    free_memory: *const c_void,
+    step_finished: *const c_void,
+    component_environment: *mut c_void,
+}
+
+macro_rules! fmi_functions {
+    ($($field:ident: $name:literal => $type:ty,)*) => {
+        /// The FMI 2.0 functions these tests call.
+        struct Fmi {
+            _library: Library,
+            $($field: $type,)*
+        }
+
+        impl Fmi {
+            fn load(path: &Path) -> Fmi {
+                // SAFETY: the library is this crate's cdylib; loading runs no initialisers
+                // beyond Rust's own.
+                let library = unsafe { Library::new(path) }
+                    .unwrap_or_else(|e| panic!("cannot load {}: {e}", path.display()));
+                $(
+                    // SAFETY: the symbol is an FMI 2.0 function with the C signature `$type`
+                    // (FMI 2.0 fmi2FunctionTypes.h); the library outlives the pointer (it is
+                    // kept in the same struct).
+                    let $field: $type = unsafe {
+                        *library
+                            .get::<$type>($name)
+                            .unwrap_or_else(|e| panic!("symbol {} missing: {e}", $name))
+                    };
+                )*
+                Fmi { _library: library, $($field,)* }
+            }
+        }
+    };
+}
+
+fmi_functions! {
+    instantiate: "fmi2Instantiate" => unsafe extern "C" fn(
+        *const c_char, c_int, *const c_char, *const c_char, *const CallbackFunctions, c_int, c_int,
+    ) -> Component,
+    free_instance: "fmi2FreeInstance" => unsafe extern "C" fn(Component),
+    setup_experiment: "fmi2SetupExperiment"
+        => unsafe extern "C" fn(Component, c_int, f64, f64, c_int, f64) -> Status,
+    enter_initialization_mode: "fmi2EnterInitializationMode"
+        => unsafe extern "C" fn(Component) -> Status,
+    exit_initialization_mode: "fmi2ExitInitializationMode"
+        => unsafe extern "C" fn(Component) -> Status,
+    terminate: "fmi2Terminate" => unsafe extern "C" fn(Component) -> Status,
+    get_real: "fmi2GetReal" => unsafe extern "C" fn(Component, *const u32, usize, *mut f64) -> Status,
+    set_real: "fmi2SetReal" => unsafe extern "C" fn(Component, *const u32, usize, *const f64) -> Status,
+    get_fmu_state: "fmi2GetFMUstate" => unsafe extern "C" fn(Component, *mut *mut c_void) -> Status,
+    set_fmu_state: "fmi2SetFMUstate" => unsafe extern "C" fn(Component, *mut c_void) -> Status,
+    free_fmu_state: "fmi2FreeFMUstate" => unsafe extern "C" fn(Component, *mut *mut c_void) -> Status,
+    serialized_fmu_state_size: "fmi2SerializedFMUstateSize"
+        => unsafe extern "C" fn(Component, *mut c_void, *mut usize) -> Status,
+    serialize_fmu_state: "fmi2SerializeFMUstate"
+        => unsafe extern "C" fn(Component, *mut c_void, *mut c_char, usize) -> Status,
+    deserialize_fmu_state: "fmi2DeSerializeFMUstate"
+        => unsafe extern "C" fn(Component, *const c_char, usize, *mut *mut c_void) -> Status,
+    do_step: "fmi2DoStep" => unsafe extern "C" fn(Component, f64, f64, c_int) -> Status,
+    get_real_status: "fmi2GetRealStatus" => unsafe extern "C" fn(Component, c_int, *mut f64) -> Status,
+}
+
+/// The cdylib built with this test executable (see `tests/fmi_abi.rs`): `deps/` beside the
+/// executable first, then its parent; no fallback to another target directory.
+fn library_path() -> PathBuf {
+    let file = format!(
+        "{}{LIBRARY_NAME}{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
+    let exe = std::env::current_exe().expect("test executable path");
+    let deps = exe.parent().expect("the executable's folder");
+    [Some(deps), deps.parent()]
+        .into_iter()
+        .flatten()
+        .map(|dir| dir.join(&file))
+        .find(|path| path.is_file())
+        .unwrap_or_else(|| panic!("{file} not found beside {}", exe.display()))
+}
+
+fn fmi() -> &'static Fmi {
+    static FMI: OnceLock<Fmi> = OnceLock::new();
+    FMI.get_or_init(|| Fmi::load(&library_path()))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Fixtures from the crate's Rust API.
+
+/// The model description of the torque-driven benchmark.
+fn description() -> &'static ModelDescription {
+    static DESCRIPTION: OnceLock<ModelDescription> = OnceLock::new();
+    DESCRIPTION.get_or_init(|| {
+        export::description(
+            &Mechanism::four_bar_benchmark(),
+            Drive::Torque,
+            MODEL_IDENTIFIER,
+        )
+    })
+}
+
+/// The model description of the angle-driven benchmark (the other variant).
+fn angle_description() -> &'static ModelDescription {
+    static DESCRIPTION: OnceLock<ModelDescription> = OnceLock::new();
+    DESCRIPTION.get_or_init(|| {
+        export::description(
+            &Mechanism::four_bar_benchmark(),
+            Drive::Angle,
+            Drive::Angle.model_identifier(),
+        )
+    })
+}
+
+fn guid() -> &'static str {
+    &description().guid
+}
+
+/// The value reference of the Real variable `name` in `description`.
+fn real_vr_in(description: &ModelDescription, name: &str) -> u32 {
+    let variable = description
+        .variables
+        .iter()
+        .find(|v| v.name == name)
+        .unwrap_or_else(|| panic!("no variable {name} in the model description"));
+    assert_eq!(variable.variable_type, VariableType::Real, "type of {name}");
+    variable.value_reference
+}
+
+fn real_start(name: &str) -> f64 {
+    let variable = description()
+        .variables
+        .iter()
+        .find(|v| v.name == name)
+        .unwrap();
+    match variable.start {
+        Some(Start::Real(x)) => x,
+        ref other => panic!("{name} has start {other:?}"),
+    }
+}
+
+/// The value references the tests use.
+struct Vrs {
+    torque: u32,
+    angle: u32,
+    speed: u32,
+    acceleration: u32,
+    stress: u32,
+    angle0: u32,
+    speed0: u32,
+    inertia: u32,
+}
+
+fn vrs() -> &'static Vrs {
+    static VRS: OnceLock<Vrs> = OnceLock::new();
+    VRS.get_or_init(|| {
+        let d = description();
+        Vrs {
+            torque: real_vr_in(d, "crank.torque"),
+            angle: real_vr_in(d, "crank.angle"),
+            speed: real_vr_in(d, "crank.speed"),
+            acceleration: real_vr_in(d, "crank.acceleration"),
+            stress: real_vr_in(d, "rocker.midspan.stress"),
+            angle0: real_vr_in(d, "crank.angle0"),
+            speed0: real_vr_in(d, "crank.speed0"),
+            inertia: real_vr_in(d, "drive.inertia"),
+        }
+    })
+}
+
+/// A folder under cargo's temporary directory for integration tests, unique to this test
+/// process (the space exercises percent-decoding of the URI). Folders of earlier test
+/// processes that have ended are removed first (on Linux, where `/proc` tells).
+fn scratch_folder(name: &str) -> PathBuf {
+    const PREFIX: &str = "ked fmi abi torque ";
+    static ROOT: OnceLock<PathBuf> = OnceLock::new();
+    let root = ROOT.get_or_init(|| {
+        let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+        if cfg!(target_os = "linux") {
+            for entry in std::fs::read_dir(tmp).into_iter().flatten().flatten() {
+                let file_name = entry.file_name();
+                let pid = file_name.to_str().and_then(|n| n.strip_prefix(PREFIX));
+                if pid.is_some_and(|pid| !Path::new("/proc").join(pid).exists()) {
+                    let _ = std::fs::remove_dir_all(entry.path());
+                }
+            }
+        }
+        tmp.join(format!("{PREFIX}{}", std::process::id()))
+    });
+    let path = root.join(name);
+    std::fs::create_dir_all(&path).unwrap();
+    path
+}
+
+/// The `file:///...` URI of a folder, percent-encoded.
+fn file_uri(path: &Path) -> CString {
+    let encoded = path
+        .to_str()
+        .unwrap()
+        .replace('%', "%25")
+        .replace(' ', "%20");
+    CString::new(format!("file://{encoded}")).unwrap()
+}
+
+/// The resources folder of the benchmark FMU (`mechanism.json` of the built-in mechanism,
+/// the same for both variants), as a URI.
+fn resources() -> CString {
+    static RESOURCES: OnceLock<CString> = OnceLock::new();
+    RESOURCES
+        .get_or_init(|| {
+            let path = scratch_folder("resources");
+            std::fs::write(
+                path.join("mechanism.json"),
+                Mechanism::four_bar_benchmark().to_json(),
+            )
+            .unwrap();
+            file_uri(&path)
+        })
+        .clone()
+}
+
+// ---------------------------------------------------------------------------------------------
+// The importer side: logger, sessions, runs.
+
+#[derive(Debug, Clone)]
+#[allow(dead_code)] // `instance` is only read through Debug.
+struct Message {
+    instance: String,
+    status: Status,
+    category: String,
+    text: String,
+}
+
+/// The component environment: collects what the FMU logs.
+#[derive(Default)]
+struct Recorder {
+    messages: Mutex<Vec<Message>>,
+}
+
+impl Recorder {
+    fn take(&self) -> Vec<Message> {
+        std::mem::take(&mut *self.messages.lock().unwrap())
+    }
+
+    fn errors(&self) -> Vec<String> {
+        self.take()
+            .into_iter()
+            .filter(|m| m.status >= ERROR)
+            .map(|m| m.text)
+            .collect()
+    }
+}
+
+/// See `tests/fmi_abi.rs` for why this has six fixed parameters.
+unsafe extern "C" fn record(
+    environment: *mut c_void,
+    instance_name: *const c_char,
+    status: Status,
+    category: *const c_char,
+    format: *const c_char,
+    message: *const c_char,
+) {
+    // SAFETY: the environment is the `Recorder` given to fmi2Instantiate, alive for the whole
+    // session; all strings are NUL-terminated (FMI 2.0 logger contract).
+    unsafe {
+        let recorder = &*environment.cast::<Recorder>();
+        let format = CStr::from_ptr(format).to_str().unwrap();
+        assert_eq!(format, "%s", "the message must never be the format");
+        let text = |p: *const c_char| CStr::from_ptr(p).to_string_lossy().into_owned();
+        recorder.messages.lock().unwrap().push(Message {
+            instance: text(instance_name),
+            status,
+            category: text(category),
+            text: text(message),
+        });
+    }
+}
+
+/// One instance with its recorder; freed on drop.
+struct Session {
+    c: Component,
+    recorder: Box<Recorder>,
+    _callbacks: Box<CallbackFunctions>,
+}
+
+impl Session {
+    fn try_new(name: &CStr, guid: &str) -> (Option<Session>, Vec<Message>) {
+        let recorder = Box::<Recorder>::default();
+        let callbacks = Box::new(CallbackFunctions {
+            logger: Some(record),
+            allocate_memory: null(),
+            free_memory: null(),
+            step_finished: null(),
+            component_environment: (&*recorder as *const Recorder).cast_mut().cast(),
+        });
+        let guid = CString::new(guid).unwrap();
+        let location = resources();
+        // SAFETY: valid strings and callbacks that outlive the instance (kept in the session).
+        let c = unsafe {
+            (fmi().instantiate)(
+                name.as_ptr(),
+                CO_SIMULATION,
+                guid.as_ptr(),
+                location.as_ptr(),
+                &*callbacks,
+                0,
+                1,
+            )
+        };
+        let messages = recorder.take();
+        if c.is_null() {
+            (None, messages)
+        } else {
+            (
+                Some(Session {
+                    c,
+                    recorder,
+                    _callbacks: callbacks,
+                }),
+                messages,
+            )
+        }
+    }
+
+    fn new(name: &CStr) -> Session {
+        let (session, messages) = Session::try_new(name, guid());
+        session.unwrap_or_else(|| panic!("instantiation failed: {messages:?}"))
+    }
+
+    /// Instantiated, `drive.inertia` = `inertia`, `crank.speed0` = 62.83 rad/s, set up (stop
+    /// time 1 s), initialized with the input torque 50 N m: in StepComplete at t = 0.
+    fn initialized_with_inertia(name: &CStr, inertia: f64) -> Session {
+        let v = vrs();
+        let session = Session::new(name);
+        assert_eq!(
+            session.set_reals(&[v.inertia, v.speed0], &[inertia, SPEED0]),
+            OK
+        );
+        // SAFETY: a live component.
+        unsafe {
+            assert_eq!(
+                (fmi().setup_experiment)(session.c, 1, 1e-6, 0.0, 1, STOP),
+                OK
+            );
+            assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
+            assert_eq!(session.set_reals(&[v.torque], &[TORQUE]), OK);
+            let status = (fmi().exit_initialization_mode)(session.c);
+            assert_eq!(status, OK, "{:?}", session.recorder.errors());
+        }
+        session.recorder.take();
+        session
+    }
+
+    fn initialized(name: &CStr) -> Session {
+        Session::initialized_with_inertia(name, INERTIA)
+    }
+
+    fn reals(&self, vrs: &[u32]) -> Vec<f64> {
+        let mut values = vec![f64::NAN; vrs.len()];
+        // SAFETY: arrays of length vrs.len().
+        let status =
+            unsafe { (fmi().get_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
+        assert_eq!(status, OK, "{:?}", self.recorder.errors());
+        values
+    }
+
+    fn set_reals(&self, vrs: &[u32], values: &[f64]) -> Status {
+        assert_eq!(vrs.len(), values.len());
+        // SAFETY: arrays of length vrs.len().
+        unsafe { (fmi().set_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr()) }
+    }
+
+    fn step(&self, t: f64, h: f64) -> Status {
+        // SAFETY: a live component.
+        unsafe { (fmi().do_step)(self.c, t, h, 0) }
+    }
+
+    fn time(&self) -> f64 {
+        let mut time = f64::NAN;
+        // SAFETY: a live component and a value variable.
+        let status = unsafe { (fmi().get_real_status)(self.c, LAST_SUCCESSFUL_TIME, &mut time) };
+        assert_eq!(status, OK, "{:?}", self.recorder.errors());
+        time
+    }
+
+    fn get_state(&self) -> *mut c_void {
+        let mut state = null_mut();
+        // SAFETY: a live component and a state variable.
+        assert_eq!(unsafe { (fmi().get_fmu_state)(self.c, &mut state) }, OK);
+        assert!(!state.is_null());
+        state
+    }
+
+    fn serialize(&self, state: *mut c_void) -> Vec<u8> {
+        let mut size = 0;
+        // SAFETY: a live component and a state of it.
+        unsafe {
+            assert_eq!(
+                (fmi().serialized_fmu_state_size)(self.c, state, &mut size),
+                OK
+            );
+            let mut bytes = vec![0u8; size];
+            assert_eq!(
+                (fmi().serialize_fmu_state)(self.c, state, bytes.as_mut_ptr().cast(), size),
+                OK
+            );
+            bytes
+        }
+    }
+
+    /// fmi2DeSerializeFMUstate into a new state: (status, state or NULL).
+    fn deserialize(&self, bytes: &[u8]) -> (Status, *mut c_void) {
+        let mut state = null_mut();
+        // SAFETY: a live component, `bytes.len()` readable bytes, a state variable.
+        let status = unsafe {
+            (fmi().deserialize_fmu_state)(self.c, bytes.as_ptr().cast(), bytes.len(), &mut state)
+        };
+        (status, state)
+    }
+
+    fn set_state(&self, state: *mut c_void) -> Status {
+        // SAFETY: a live component and a state made by this library.
+        unsafe { (fmi().set_fmu_state)(self.c, state) }
+    }
+
+    fn free_state(&self, mut state: *mut c_void) {
+        // SAFETY: a live component and a state of it (or NULL).
+        assert_eq!(unsafe { (fmi().free_fmu_state)(self.c, &mut state) }, OK);
+        assert!(state.is_null());
+    }
+}
+
+impl Drop for Session {
+    fn drop(&mut self) {
+        // SAFETY: the component is live and freed exactly once.
+        unsafe { (fmi().free_instance)(self.c) };
+    }
+}
+
+/// Runs communication steps `start..start + steps` of 1 ms with the input torque set to
+/// 50 N m before each; returns the bits of crank angle, crank speed, crank acceleration and
+/// rocker midspan stress after each step.
+fn run(session: &Session, start: usize, steps: usize) -> Vec<[u64; 4]> {
+    let v = vrs();
+    (start..start + steps)
+        .map(|i| {
+            let t = i as f64 * H;
+            assert_eq!(session.set_reals(&[v.torque], &[TORQUE]), OK);
+            assert_eq!(session.step(t, H), OK, "{:?}", session.recorder.errors());
+            let values = session.reals(&[v.angle, v.speed, v.acceleration, v.stress]);
+            [0, 1, 2, 3].map(|k| values[k].to_bits())
+        })
+        .collect()
+}
+
+/// Asserts that `status` is fmi2Error and that an error message containing `fragment` was
+/// logged (under logStatusError).
+fn assert_error(session: &Session, status: Status, fragment: &str) {
+    let messages = session.recorder.take();
+    let errors: Vec<&Message> = messages.iter().filter(|m| m.status >= ERROR).collect();
+    assert_eq!(status, ERROR, "{errors:?}");
+    assert!(
+        errors
+            .iter()
+            .any(|e| e.text.contains(fragment) && e.category == "logStatusError"),
+        "no error containing {fragment:?} in {errors:?}"
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Tests.
+
+/// Instantiate, drive.inertia 0.025 kg m2, crank.speed0 62.83 rad/s, initialize, 100 steps of
+/// 1 ms under a constant 50 N m: the crank speeds up, its angle advances, outputs are finite.
+#[test]
+fn full_session() {
+    let v = vrs();
+    assert_eq!(real_start("drive.inertia"), 0.0);
+    assert_eq!(real_start("crank.speed0"), 0.0);
+    let angle0 = real_start("crank.angle0");
+    let session = Session::new(c"torque1");
+    assert_eq!(
+        session.set_reals(&[v.inertia, v.speed0], &[INERTIA, SPEED0]),
+        OK
+    );
+    // SAFETY: a live component.
+    unsafe {
+        assert_eq!(
+            (fmi().setup_experiment)(session.c, 1, 1e-6, 0.0, 1, STOP),
+            OK
+        );
+        assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
+        assert_eq!(session.set_reals(&[v.torque], &[TORQUE]), OK);
+        assert_eq!(
+            session.reals(&[v.inertia, v.speed0, v.angle0, v.torque]),
+            [INERTIA, SPEED0, angle0, TORQUE]
+        );
+        let status = (fmi().exit_initialization_mode)(session.c);
+        assert_eq!(status, OK, "{:?}", session.recorder.errors());
+    }
+    let [angle_init, speed_init, acc_init] = session
+        .reals(&[v.angle, v.speed, v.acceleration])
+        .try_into()
+        .unwrap();
+    assert_eq!(angle_init, angle0);
+    assert_eq!(speed_init, SPEED0);
+    assert!(acc_init.is_finite());
+
+    let energy: Vec<u32> = ["kinetic", "strain", "driver_work", "damping_work"]
+        .map(|e| real_vr_in(description(), &format!("energy.{e}")))
+        .to_vec();
+    let [kinetic0, strain0, work0, damping0] = session.reals(&energy).try_into().unwrap();
+    assert_eq!([work0, damping0], [0.0, 0.0]);
+
+    let result = run(&session, 0, 100);
+    assert!((session.time() - 0.1).abs() < 1e-12);
+    let [kinetic, strain, work, damping] = session.reals(&energy).try_into().unwrap();
+    let [angle, speed, acceleration, stress] = result[99].map(f64::from_bits);
+    println!(
+        "torque drive, 50 N m, 100 ms: angle {angle_init} -> {angle} rad, speed {speed_init} -> \
+         {speed} rad/s, acceleration {acc_init} -> {acceleration} rad/s2, midspan stress {stress} Pa"
+    );
+    for x in [angle, speed, acceleration, stress] {
+        assert!(x.is_finite());
+    }
+    for step in &result {
+        assert!(step.iter().all(|b| f64::from_bits(*b).is_finite()));
+    }
+    assert!(speed > speed_init, "speed {speed_init} -> {speed}");
+    // The angle advances about speed0 * 0.1 s = 6.3 rad (more: the crank speeds up).
+    let advance = angle - angle_init;
+    assert!(
+        advance > 0.95 * SPEED0 * 0.1 && advance < 2.0 * SPEED0 * 0.1,
+        "advance {advance} rad"
+    );
+    // Monotone advance of the angle step by step.
+    let angles: Vec<f64> = result.iter().map(|r| f64::from_bits(r[0])).collect();
+    assert!(angles.windows(2).all(|w| w[1] > w[0]));
+    assert!(stress != 0.0 && stress.abs() < 1e9, "stress {stress} Pa");
+    // Energy: the work of a constant torque is torque times the angle turned, and it goes
+    // into kinetic and strain energy and damping.
+    let balance = kinetic - kinetic0 + strain - strain0 + damping;
+    println!(
+        "energy: driver work {work} J (50 N m x {advance} rad = {} J), kinetic {kinetic0} -> \
+         {kinetic} J, strain {strain0} -> {strain} J, damping {damping} J, balance {balance} J",
+        TORQUE * advance
+    );
+    assert!(
+        (work - TORQUE * advance).abs() < 1e-6 * work,
+        "work {work} J"
+    );
+    assert!(
+        (balance - work).abs() < 1e-3 * work,
+        "balance {balance} J, work {work} J"
+    );
+    // SAFETY: a live component.
+    unsafe { assert_eq!((fmi().terminate)(session.c), OK) };
+    assert!(session.recorder.errors().is_empty());
+}
+
+/// fmi2GetFMUstate / fmi2SetFMUstate, and the same through serialized bytes: the run after
+/// the restore repeats bit for bit.
+#[test]
+fn state_rollback_is_bit_exact() {
+    let session = Session::initialized(c"rollback");
+    run(&session, 0, 50);
+    let state = session.get_state();
+    let reference = run(&session, 50, 50);
+    assert_eq!(session.set_state(state), OK);
+    assert!((session.time() - 0.05).abs() < 1e-12);
+    assert_eq!(run(&session, 50, 50), reference);
+
+    let bytes = session.serialize(state);
+    assert_eq!(&bytes[..6], b"KEDFMU");
+    let (status, restored) = session.deserialize(&bytes);
+    assert_eq!(status, OK, "{:?}", session.recorder.errors());
+    assert_eq!(session.serialize(restored), bytes);
+    assert_eq!(session.set_state(restored), OK);
+    assert_eq!(run(&session, 50, 50), reference);
+    // Into a fresh instance with another drive inertia (0.05 kg m2): the state carries
+    // them, and the run is the same.
+    let fresh = Session::initialized_with_inertia(c"fresh", 0.05);
+    let (status, other) = fresh.deserialize(&bytes);
+    assert_eq!(status, OK);
+    assert_eq!(fresh.set_state(other), OK);
+    assert_eq!(fresh.reals(&[vrs().inertia]), [INERTIA]);
+    assert_eq!(run(&fresh, 50, 50), reference);
+    println!(
+        "state of {} bytes; speed after the rollback run {} rad/s",
+        bytes.len(),
+        f64::from_bits(reference[49][1])
+    );
+    fresh.free_state(other);
+    session.free_state(restored);
+    session.free_state(state);
+    assert!(session.recorder.errors().is_empty());
+    assert!(fresh.recorder.errors().is_empty());
+}
+
+#[test]
+fn wrong_call_order() {
+    let session = Session::new(c"order");
+    let status = session.step(0.0, H);
+    assert_error(&session, status, "fmi2DoStep: Illegal call sequence.");
+    let session = Session::initialized(c"order2");
+    // SAFETY: a live component.
+    unsafe {
+        assert_eq!((fmi().terminate)(session.c), OK);
+    }
+    let status = session.step(0.0, H);
+    assert_error(&session, status, "fmi2DoStep: Illegal call sequence.");
+}
+
+#[test]
+fn unknown_value_reference() {
+    let session = Session::initialized(c"vr");
+    let unknown = description()
+        .variables
+        .iter()
+        .map(|v| v.value_reference)
+        .max()
+        .unwrap()
+        + 1;
+    let mut value = 0.0;
+    // SAFETY: arrays of length 1.
+    let status = unsafe { (fmi().get_real)(session.c, &unknown, 1, &mut value) };
+    assert_error(
+        &session,
+        status,
+        &format!("fmi2GetReal: unknown value reference {unknown}: no Real variable has it."),
+    );
+    // An error puts the instance into Error: a fresh one for fmi2SetReal.
+    let session = Session::new(c"vr2");
+    let status = session.set_reals(&[unknown], &[1.0]);
+    assert_error(
+        &session,
+        status,
+        &format!("fmi2SetReal: unknown value reference {unknown}: no Real variable has it."),
+    );
+}
+
+/// The crank speed is an output of the torque drive: fmi2SetReal refuses it, in Instantiated
+/// and after initialization, and the value is unchanged.
+#[test]
+fn output_crank_speed_is_not_settable() {
+    let v = vrs();
+    let session = Session::new(c"output");
+    let status = session.set_reals(&[v.speed], &[1.0]);
+    assert_error(
+        &session,
+        status,
+        &format!(
+            "fmi2SetReal: variable crank.speed (vr {}) with causality output and variability continuous cannot be set in state Instantiated.",
+            v.speed
+        ),
+    );
+    let session = Session::initialized(c"output2");
+    let status = session.set_reals(&[v.speed], &[1.0]);
+    assert_error(
+        &session,
+        status,
+        &format!(
+            "fmi2SetReal: variable crank.speed (vr {}) with causality output and variability continuous cannot be set in state StepComplete.",
+            v.speed
+        ),
+    );
+    assert_eq!(session.reals(&[v.speed]), [SPEED0]);
+}
+
+#[test]
+fn fixed_drive_inertia_after_initialization() {
+    let v = vrs();
+    let session = Session::initialized(c"fixed");
+    let status = session.set_reals(&[v.inertia], &[0.05]);
+    assert_error(
+        &session,
+        status,
+        &format!(
+            "fmi2SetReal: variable drive.inertia (vr {}) with causality parameter and variability fixed cannot be set in state StepComplete.",
+            v.inertia
+        ),
+    );
+    // Getters stay allowed in Error: the value is unchanged.
+    assert_eq!(session.reals(&[v.inertia]), [INERTIA]);
+    // In Instantiated and Initialization Mode it is settable.
+    let session = Session::new(c"fixed2");
+    assert_eq!(session.set_reals(&[v.inertia], &[0.05]), OK);
+    // SAFETY: a live component.
+    unsafe {
+        assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
+        assert_eq!(session.set_reals(&[v.inertia], &[INERTIA]), OK);
+        assert_eq!((fmi().exit_initialization_mode)(session.c), OK);
+    }
+    assert_eq!(session.reals(&[v.inertia]), [INERTIA]);
+    assert!(session.recorder.errors().is_empty());
+}
+
+#[test]
+fn nan_torque_is_refused() {
+    let v = vrs();
+    for value in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        let session = Session::initialized(c"nan");
+        let status = session.set_reals(&[v.torque], &[value]);
+        assert_error(
+            &session,
+            status,
+            &format!(
+                "fmi2SetReal: value {value:?} for variable crank.torque (vr {}) is not a finite number.",
+                v.torque
+            ),
+        );
+        assert_eq!(session.reals(&[v.torque]), [TORQUE]);
+    }
+}
+
+#[test]
+fn non_positive_step() {
+    for h in [0.0, -H, f64::NAN] {
+        let session = Session::initialized(c"h");
+        let status = session.step(0.0, h);
+        assert_error(
+            &session,
+            status,
+            "communication step size must be finite and > 0",
+        );
+        // Getters stay allowed in Error: the crank has not moved.
+        assert_eq!(session.reals(&[vrs().angle]), [real_start("crank.angle0")]);
+    }
+}
+
+/// The GUID selects the variant: with the angle variant's GUID the same resources give the
+/// angle-driven model, where crank.torque is an output (setting it fails) and crank.speed an
+/// input; an unknown GUID names both variants' GUIDs.
+#[test]
+fn guid_of_the_other_variant() {
+    let angle = angle_description();
+    assert_ne!(angle.guid, guid());
+    let torque_in_angle = real_vr_in(angle, "crank.torque");
+    let speed_in_angle = real_vr_in(angle, "crank.speed");
+    let causality = |d: &ModelDescription, name: &str| {
+        d.variables
+            .iter()
+            .find(|v| v.name == name)
+            .unwrap()
+            .causality
+    };
+    assert_eq!(causality(description(), "crank.torque"), Causality::Input);
+    assert_eq!(causality(angle, "crank.torque"), Causality::Output);
+
+    let (session, messages) = Session::try_new(c"angle", &angle.guid);
+    let session = session.unwrap_or_else(|| panic!("{messages:?}"));
+    let status = session.set_reals(&[torque_in_angle], &[TORQUE]);
+    assert_error(
+        &session,
+        status,
+        &format!(
+            "fmi2SetReal: variable crank.torque (vr {torque_in_angle}) with causality output and variability continuous cannot be set in state Instantiated."
+        ),
+    );
+    // The angle variant's inputs are settable (a fresh instance: the error above put the
+    // first into Error); the torque variant's parameters are absent.
+    let (session, messages) = Session::try_new(c"angle2", &angle.guid);
+    let session = session.unwrap_or_else(|| panic!("{messages:?}"));
+    assert_eq!(session.set_reals(&[speed_in_angle], &[SPEED0]), OK);
+    assert!(!angle.variables.iter().any(|v| v.name == "drive.inertia"));
+
+    // The torque GUID gives the torque variant from the same folder.
+    let torque = Session::new(c"torque");
+    assert_eq!(torque.set_reals(&[vrs().torque], &[TORQUE]), OK);
+
+    let (none, messages) = Session::try_new(c"bogus", "{not-this-model}");
+    assert!(none.is_none());
+    let error = messages
+        .iter()
+        .find(|m| m.status == ERROR)
+        .expect("an error message");
+    assert!(error.text.starts_with("fmi2Instantiate: "), "{error:?}");
+    for fragment in ["GUID mismatch", "{not-this-model}", guid(), &angle.guid] {
+        assert!(
+            error.text.contains(fragment),
+            "{fragment:?} not in {error:?}"
+        );
+    }
+}
+
+#[test]
+fn corrupted_state_is_refused() {
+    let session = Session::initialized(c"state");
+    run(&session, 0, 5);
+    let state = session.get_state();
+    let reference = run(&session, 5, 3);
+    let mut bytes = session.serialize(state);
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 0x10;
+    let (status, target) = session.deserialize(&bytes);
+    assert!(target.is_null());
+    assert_error(&session, status, "the serialized FMU state is corrupted");
+    let (status, target) = session.deserialize(&bytes[..bytes.len() - 1]);
+    assert!(target.is_null());
+    assert_error(&session, status, "is truncated");
+    let (status, target) = session.deserialize(b"not a state at all");
+    assert!(target.is_null());
+    assert_error(&session, status, "do not start with \"KEDFMU\"");
+    // The instance is unharmed: the good state still restores the run.
+    assert_eq!(session.set_state(state), OK);
+    assert_eq!(run(&session, 5, 3), reference);
+    session.free_state(state);
+}
+
+/// Two torque instances with different drive inertias, stepped in turn, give what each gives
+/// alone; the larger inertia speeds up less.
+#[test]
+fn two_instances_interleaved() {
+    let light = Session::initialized_with_inertia(c"light", INERTIA);
+    let heavy = Session::initialized_with_inertia(c"heavy", 4.0 * INERTIA);
+    let mut steps_light = Vec::new();
+    let mut steps_heavy = Vec::new();
+    for i in 0..100 {
+        steps_light.extend(run(&light, i, 1));
+        steps_heavy.extend(run(&heavy, i, 1));
+    }
+    assert_ne!(steps_light, steps_heavy);
+    let alone = Session::initialized_with_inertia(c"light alone", INERTIA);
+    assert_eq!(run(&alone, 0, 100), steps_light);
+    let alone = Session::initialized_with_inertia(c"heavy alone", 4.0 * INERTIA);
+    assert_eq!(run(&alone, 0, 100), steps_heavy);
+    let speed_light = f64::from_bits(steps_light[99][1]);
+    let speed_heavy = f64::from_bits(steps_heavy[99][1]);
+    println!(
+        "after 100 ms at 50 N m: speed {speed_light} rad/s (J = {INERTIA}), {speed_heavy} rad/s (J = {})",
+        4.0 * INERTIA
+    );
+    assert!(speed_light > speed_heavy && speed_heavy > SPEED0);
+    assert!(light.recorder.errors().is_empty());
+    assert!(heavy.recorder.errors().is_empty());
+}
