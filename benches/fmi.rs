@@ -20,23 +20,24 @@
 
 #![allow(unsafe_code)]
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
 use std::hint::black_box;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::ptr::null;
 
+use common::{CO_SIMULATION, CallbackFunctions, Component, Fmi, OK, Status, file_uri};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use ked_fmu::fmi2::slave::{ModelDescription, Start};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::Mechanism;
 use ked_fmu::model::{ModelOptions, Simulation};
 use ked_fmu::motion::CrankMotion;
-use libloading::Library;
 
 /// 600 rpm [rad/s].
 const SPEED: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
-const OK: c_int = 0;
-const CO_SIMULATION: c_int = 1;
 /// The outputs read after each step.
 const OUTPUTS: [&str; 3] = [
     "crank.torque",
@@ -44,30 +45,10 @@ const OUTPUTS: [&str; 3] = [
     "rocker.midspan.deflection",
 ];
 
-type Component = *mut c_void;
-type Status = c_int;
-/// The FMI logger. It is variadic in C; the FMU always calls it with the format "%s" and one
-/// string, which on x86-64 System V and AArch64 Linux arrives where this sixth fixed
-/// parameter is read (read only there).
-type Logger = unsafe extern "C" fn(
-    *mut c_void,
-    *const c_char,
-    Status,
-    *const c_char,
-    *const c_char,
-    *const c_char,
-);
-
-#[repr(C)]
-struct CallbackFunctions {
-    logger: Option<Logger>,
-    allocate_memory: *const c_void,
-    free_memory: *const c_void,
-    step_finished: *const c_void,
-    component_environment: *mut c_void,
-}
-
-/// Prints what the FMU reports (with loggingOn = false: warnings and errors only).
+/// Prints what the FMU reports (with loggingOn = false: warnings and errors only). The FMI
+/// logger is variadic in C; the FMU always calls it with the format "%s" and one string,
+/// which on x86-64 System V and AArch64 Linux arrives where the sixth fixed parameter of
+/// `common::Logger` is read (read only there).
 unsafe extern "C" fn log_to_stderr(
     _environment: *mut c_void,
     _instance: *const c_char,
@@ -77,7 +58,7 @@ unsafe extern "C" fn log_to_stderr(
     message: *const c_char,
 ) {
     // SAFETY: NUL-terminated strings (FMI 2.0 logger contract); the message is read only
-    // where it is passed in the sixth parameter's register (see `Logger`).
+    // where it is passed in the sixth parameter's register (see above).
     unsafe {
         let category = CStr::from_ptr(category).to_string_lossy();
         if cfg!(all(
@@ -92,87 +73,13 @@ unsafe extern "C" fn log_to_stderr(
     }
 }
 
-/// The FMI functions the bench calls.
-struct Fmi {
-    _library: Library,
-    instantiate: unsafe extern "C" fn(
-        *const c_char,
-        c_int,
-        *const c_char,
-        *const c_char,
-        *const CallbackFunctions,
-        c_int,
-        c_int,
-    ) -> Component,
-    free_instance: unsafe extern "C" fn(Component),
-    setup_experiment: unsafe extern "C" fn(Component, c_int, f64, f64, c_int, f64) -> Status,
-    enter_initialization_mode: unsafe extern "C" fn(Component) -> Status,
-    exit_initialization_mode: unsafe extern "C" fn(Component) -> Status,
-    set_real: unsafe extern "C" fn(Component, *const u32, usize, *const f64) -> Status,
-    get_real: unsafe extern "C" fn(Component, *const u32, usize, *mut f64) -> Status,
-    set_integer: unsafe extern "C" fn(Component, *const u32, usize, *const c_int) -> Status,
-    get_integer: unsafe extern "C" fn(Component, *const u32, usize, *mut c_int) -> Status,
-    do_step: unsafe extern "C" fn(Component, f64, f64, c_int) -> Status,
-}
-
-impl Fmi {
-    fn load(path: &Path) -> Fmi {
-        // SAFETY: the library is this crate's cdylib; loading runs no initialisers beyond
-        // Rust's own.
-        let library = unsafe { Library::new(path) }
-            .unwrap_or_else(|e| panic!("cannot load {}: {e}", path.display()));
-        macro_rules! symbol {
-            ($name:literal) => {
-                // SAFETY: the symbol is the FMI 2.0 function of that name, whose C signature
-                // is the field's type (fmi2FunctionTypes.h); the library outlives the pointer
-                // (both are kept in `Fmi`).
-                unsafe {
-                    *library
-                        .get($name)
-                        .unwrap_or_else(|e| panic!("symbol {} missing: {e}", $name))
-                }
-            };
-        }
-        Fmi {
-            instantiate: symbol!("fmi2Instantiate"),
-            free_instance: symbol!("fmi2FreeInstance"),
-            setup_experiment: symbol!("fmi2SetupExperiment"),
-            enter_initialization_mode: symbol!("fmi2EnterInitializationMode"),
-            exit_initialization_mode: symbol!("fmi2ExitInitializationMode"),
-            set_real: symbol!("fmi2SetReal"),
-            get_real: symbol!("fmi2GetReal"),
-            set_integer: symbol!("fmi2SetInteger"),
-            get_integer: symbol!("fmi2GetInteger"),
-            do_step: symbol!("fmi2DoStep"),
-            _library: library,
-        }
-    }
-}
-
 /// `libked_fmu.so`: `KED_FMU_LIBRARY`, else beside the bench executable
 /// (`<target>/release/deps/`, then `<target>/release/`).
 fn library_path() -> PathBuf {
     if let Some(path) = std::env::var_os("KED_FMU_LIBRARY") {
         return PathBuf::from(path);
     }
-    let file = format!(
-        "{}ked_fmu{}",
-        std::env::consts::DLL_PREFIX,
-        std::env::consts::DLL_SUFFIX
-    );
-    let exe = std::env::current_exe().expect("bench executable path");
-    let deps = exe.parent().expect("the executable's folder");
-    [Some(deps), deps.parent()]
-        .into_iter()
-        .flatten()
-        .map(|dir| dir.join(&file))
-        .find(|path| path.is_file())
-        .unwrap_or_else(|| {
-            panic!(
-                "{file} not found beside {}; set KED_FMU_LIBRARY",
-                exe.display()
-            )
-        })
+    common::find_library().unwrap_or_else(|e| panic!("{e}; set KED_FMU_LIBRARY"))
 }
 
 fn value_reference(md: &ModelDescription, name: &str) -> u32 {
@@ -353,15 +260,7 @@ fn fmi_overhead(c: &mut Criterion) {
     let resources = std::env::temp_dir().join(format!("ked-fmu-bench-{}", std::process::id()));
     std::fs::create_dir_all(&resources).unwrap();
     std::fs::write(resources.join("mechanism.json"), mechanism.to_json()).unwrap();
-    let uri = CString::new(format!(
-        "file://{}",
-        resources
-            .to_str()
-            .unwrap()
-            .replace('%', "%25")
-            .replace(' ', "%20")
-    ))
-    .unwrap();
+    let uri = file_uri(&resources);
     let fmi = Fmi::load(&library_path());
 
     let mut group = c.benchmark_group("fmi_step");

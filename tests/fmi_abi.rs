@@ -1,8 +1,9 @@
 //! The built shared library `libked_fmu.so` driven through its C ABI, as an importer would:
 //! every FMI 2.0 Co-Simulation symbol is resolved with libloading and called with C types
-//! declared here (independently of the crate's own definitions). The crate's Rust API is used
-//! only for fixtures: the GUID, the variable table (value references are looked up by name),
-//! the `resources/mechanism.json` text and reference results of the engine.
+//! declared in `tests/common/mod.rs` (independently of the crate's own definitions). The
+//! crate's Rust API is used only for fixtures: the GUID, the variable table (value references
+//! are looked up by name), the `resources/mechanism.json` text and reference results of the
+//! engine.
 //!
 //! The logger callback is written in Rust. Rust cannot define a C variadic function on stable,
 //! so the test logger takes the five fixed parameters plus the single `%s` argument as a sixth
@@ -15,176 +16,28 @@
 #![cfg(not(all(target_vendor = "apple", target_arch = "aarch64")))]
 #![allow(unsafe_code)]
 
-use std::ffi::{CStr, CString, c_char, c_int, c_void};
-use std::path::{Path, PathBuf};
-use std::ptr::{null, null_mut};
-use std::sync::{Mutex, OnceLock};
+mod common;
 
-use ked_fmu::fmi2::slave::{ModelDescription, Start, VariableType};
+use std::ffi::{CStr, CString};
+use std::ptr::{null, null_mut};
+use std::sync::OnceLock;
+
+use common::{
+    CO_SIMULATION, DISCARD, DO_STEP_STATUS, ERROR, FATAL, H, LAST_SUCCESSFUL_TIME, MODEL_EXCHANGE,
+    OK, PENDING_STATUS, STOP, SYMBOLS, Session, TERMINATED, assert_error,
+    assert_instantiation_fails, file_uri, fmi, resources, resources_with, scratch_folder,
+};
+use ked_fmu::fmi2::slave::{ModelDescription, VariableType};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::Mechanism;
 use ked_fmu::model::{ModelOptions, Simulation};
 use ked_fmu::motion::CrankMotion;
-use libloading::Library;
 
-/// The library built by this crate (`lib<name>.so` / `<name>.dll` / `lib<name>.dylib`).
-const LIBRARY_NAME: &str = "ked_fmu";
 /// Model identifier the GUID fixture is derived with (the GUID does not depend on it).
 const MODEL_IDENTIFIER: &str = "FourBarKED";
 
 /// 600 rpm [rad/s].
 const OMEGA: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
-/// Communication step [s].
-const H: f64 = 1e-3;
-/// Stop time given to fmi2SetupExperiment [s].
-const STOP: f64 = 1.0;
-
-type Component = *mut c_void;
-type Status = c_int;
-type Logger = unsafe extern "C" fn(
-    environment: *mut c_void,
-    instance_name: *const c_char,
-    status: Status,
-    category: *const c_char,
-    format: *const c_char,
-    message: *const c_char,
-);
-
-const OK: Status = 0;
-const DISCARD: Status = 2;
-const ERROR: Status = 3;
-const FATAL: Status = 4;
-const MODEL_EXCHANGE: c_int = 0;
-const CO_SIMULATION: c_int = 1;
-const LAST_SUCCESSFUL_TIME: c_int = 2;
-const TERMINATED: c_int = 3;
-const DO_STEP_STATUS: c_int = 0;
-const PENDING_STATUS: c_int = 1;
-
-#[repr(C)]
-struct CallbackFunctions {
-    logger: Option<Logger>,
-    allocate_memory: *const c_void,
-    free_memory: *const c_void,
-    step_finished: *const c_void,
-    component_environment: *mut c_void,
-}
-
-macro_rules! fmi_functions {
-    ($($field:ident: $name:literal => $type:ty,)*) => {
-        /// The 34 FMI 2.0 common and Co-Simulation functions of the library.
-        struct Fmi {
-            _library: Library,
-            $($field: $type,)*
-        }
-
-        const SYMBOLS: &[&str] = &[$($name),*];
-
-        impl Fmi {
-            fn load(path: &Path) -> Fmi {
-                // SAFETY: the library is this crate's cdylib; loading runs no initialisers
-                // beyond Rust's own.
-                let library = unsafe { Library::new(path) }
-                    .unwrap_or_else(|e| panic!("cannot load {}: {e}", path.display()));
-                $(
-                    // SAFETY: the symbol is an FMI 2.0 function with the C signature `$type`
-                    // (FMI 2.0 fmi2FunctionTypes.h); the library outlives the pointer (it is
-                    // kept in the same struct).
-                    let $field: $type = unsafe {
-                        *library
-                            .get::<$type>($name)
-                            .unwrap_or_else(|e| panic!("symbol {} missing: {e}", $name))
-                    };
-                )*
-                Fmi { _library: library, $($field,)* }
-            }
-        }
-    };
-}
-
-fmi_functions! {
-    get_types_platform: "fmi2GetTypesPlatform" => unsafe extern "C" fn() -> *const c_char,
-    get_version: "fmi2GetVersion" => unsafe extern "C" fn() -> *const c_char,
-    set_debug_logging: "fmi2SetDebugLogging"
-        => unsafe extern "C" fn(Component, c_int, usize, *const *const c_char) -> Status,
-    instantiate: "fmi2Instantiate" => unsafe extern "C" fn(
-        *const c_char, c_int, *const c_char, *const c_char, *const CallbackFunctions, c_int, c_int,
-    ) -> Component,
-    free_instance: "fmi2FreeInstance" => unsafe extern "C" fn(Component),
-    setup_experiment: "fmi2SetupExperiment"
-        => unsafe extern "C" fn(Component, c_int, f64, f64, c_int, f64) -> Status,
-    enter_initialization_mode: "fmi2EnterInitializationMode"
-        => unsafe extern "C" fn(Component) -> Status,
-    exit_initialization_mode: "fmi2ExitInitializationMode"
-        => unsafe extern "C" fn(Component) -> Status,
-    terminate: "fmi2Terminate" => unsafe extern "C" fn(Component) -> Status,
-    reset: "fmi2Reset" => unsafe extern "C" fn(Component) -> Status,
-    get_real: "fmi2GetReal" => unsafe extern "C" fn(Component, *const u32, usize, *mut f64) -> Status,
-    get_integer: "fmi2GetInteger"
-        => unsafe extern "C" fn(Component, *const u32, usize, *mut c_int) -> Status,
-    get_boolean: "fmi2GetBoolean"
-        => unsafe extern "C" fn(Component, *const u32, usize, *mut c_int) -> Status,
-    get_string: "fmi2GetString"
-        => unsafe extern "C" fn(Component, *const u32, usize, *mut *const c_char) -> Status,
-    set_real: "fmi2SetReal" => unsafe extern "C" fn(Component, *const u32, usize, *const f64) -> Status,
-    set_integer: "fmi2SetInteger"
-        => unsafe extern "C" fn(Component, *const u32, usize, *const c_int) -> Status,
-    set_boolean: "fmi2SetBoolean"
-        => unsafe extern "C" fn(Component, *const u32, usize, *const c_int) -> Status,
-    set_string: "fmi2SetString"
-        => unsafe extern "C" fn(Component, *const u32, usize, *const *const c_char) -> Status,
-    get_fmu_state: "fmi2GetFMUstate" => unsafe extern "C" fn(Component, *mut *mut c_void) -> Status,
-    set_fmu_state: "fmi2SetFMUstate" => unsafe extern "C" fn(Component, *mut c_void) -> Status,
-    free_fmu_state: "fmi2FreeFMUstate" => unsafe extern "C" fn(Component, *mut *mut c_void) -> Status,
-    serialized_fmu_state_size: "fmi2SerializedFMUstateSize"
-        => unsafe extern "C" fn(Component, *mut c_void, *mut usize) -> Status,
-    serialize_fmu_state: "fmi2SerializeFMUstate"
-        => unsafe extern "C" fn(Component, *mut c_void, *mut c_char, usize) -> Status,
-    deserialize_fmu_state: "fmi2DeSerializeFMUstate"
-        => unsafe extern "C" fn(Component, *const c_char, usize, *mut *mut c_void) -> Status,
-    get_directional_derivative: "fmi2GetDirectionalDerivative" => unsafe extern "C" fn(
-        Component, *const u32, usize, *const u32, usize, *const f64, *mut f64,
-    ) -> Status,
-    set_real_input_derivatives: "fmi2SetRealInputDerivatives"
-        => unsafe extern "C" fn(Component, *const u32, usize, *const c_int, *const f64) -> Status,
-    get_real_output_derivatives: "fmi2GetRealOutputDerivatives"
-        => unsafe extern "C" fn(Component, *const u32, usize, *const c_int, *mut f64) -> Status,
-    do_step: "fmi2DoStep" => unsafe extern "C" fn(Component, f64, f64, c_int) -> Status,
-    cancel_step: "fmi2CancelStep" => unsafe extern "C" fn(Component) -> Status,
-    get_status: "fmi2GetStatus" => unsafe extern "C" fn(Component, c_int, *mut c_int) -> Status,
-    get_real_status: "fmi2GetRealStatus" => unsafe extern "C" fn(Component, c_int, *mut f64) -> Status,
-    get_integer_status: "fmi2GetIntegerStatus"
-        => unsafe extern "C" fn(Component, c_int, *mut c_int) -> Status,
-    get_boolean_status: "fmi2GetBooleanStatus"
-        => unsafe extern "C" fn(Component, c_int, *mut c_int) -> Status,
-    get_string_status: "fmi2GetStringStatus"
-        => unsafe extern "C" fn(Component, c_int, *mut *const c_char) -> Status,
-}
-
-/// The cdylib built with this test executable (`<target>/<profile>/deps/fmi_abi-<hash>`):
-/// `cargo test` leaves it in `deps/` beside the executable (the copy in `<target>/<profile>/`
-/// is only refreshed by `cargo build` and may be stale, so it comes second). There is no
-/// fallback to another target directory: a stale library must not pass the tests.
-fn library_path() -> PathBuf {
-    let file = format!(
-        "{}{LIBRARY_NAME}{}",
-        std::env::consts::DLL_PREFIX,
-        std::env::consts::DLL_SUFFIX
-    );
-    let exe = std::env::current_exe().expect("test executable path");
-    let deps = exe.parent().expect("the executable's folder");
-    [Some(deps), deps.parent()]
-        .into_iter()
-        .flatten()
-        .map(|dir| dir.join(&file))
-        .find(|path| path.is_file())
-        .unwrap_or_else(|| panic!("{file} not found beside {}", exe.display()))
-}
-
-fn fmi() -> &'static Fmi {
-    static FMI: OnceLock<Fmi> = OnceLock::new();
-    FMI.get_or_init(|| Fmi::load(&library_path()))
-}
 
 // ---------------------------------------------------------------------------------------------
 // Fixtures from the crate's Rust API.
@@ -208,25 +61,11 @@ fn guid() -> &'static str {
 
 /// The value reference of the variable `name` of type `variable_type`.
 fn vr_of(name: &str, variable_type: VariableType) -> u32 {
-    let variable = description()
-        .variables
-        .iter()
-        .find(|v| v.name == name)
-        .unwrap_or_else(|| panic!("no variable {name} in the model description"));
-    assert_eq!(variable.variable_type, variable_type, "type of {name}");
-    variable.value_reference
+    common::vr_in(description(), name, variable_type)
 }
 
 fn real_start(name: &str) -> f64 {
-    let variable = description()
-        .variables
-        .iter()
-        .find(|v| v.name == name)
-        .unwrap();
-    match variable.start {
-        Some(Start::Real(x)) => x,
-        ref other => panic!("{name} has start {other:?}"),
-    }
+    common::real_start_in(description(), name)
 }
 
 /// The value references the tests use.
@@ -266,162 +105,10 @@ fn vrs() -> &'static Vrs {
     })
 }
 
-/// A folder under cargo's temporary directory for integration tests, unique to this test
-/// process (the space exercises percent-decoding of the URI). The folders of earlier test
-/// processes that have ended are removed first (on Linux, where `/proc` tells).
-fn scratch_folder(name: &str) -> PathBuf {
-    const PREFIX: &str = "ked fmi abi ";
-    static ROOT: OnceLock<PathBuf> = OnceLock::new();
-    let root = ROOT.get_or_init(|| {
-        let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
-        if cfg!(target_os = "linux") {
-            for entry in std::fs::read_dir(tmp).into_iter().flatten().flatten() {
-                let file_name = entry.file_name();
-                let pid = file_name.to_str().and_then(|n| n.strip_prefix(PREFIX));
-                if pid.is_some_and(|pid| !Path::new("/proc").join(pid).exists()) {
-                    let _ = std::fs::remove_dir_all(entry.path());
-                }
-            }
-        }
-        tmp.join(format!("{PREFIX}{}", std::process::id()))
-    });
-    let path = root.join(name);
-    std::fs::create_dir_all(&path).unwrap();
-    path
-}
-
-/// The `file:///...` URI of a folder, percent-encoded.
-fn file_uri(path: &Path) -> CString {
-    let encoded = path
-        .to_str()
-        .unwrap()
-        .replace('%', "%25")
-        .replace(' ', "%20");
-    CString::new(format!("file://{encoded}")).unwrap()
-}
-
-/// A resources folder holding `mechanism.json` with `text`, and its URI.
-fn resources_with(name: &str, text: &str) -> (PathBuf, CString) {
-    let path = scratch_folder(name);
-    std::fs::write(path.join("mechanism.json"), text).unwrap();
-    let uri = file_uri(&path);
-    (path, uri)
-}
-
-/// The resources folder of the benchmark FMU (`mechanism.json` of the built-in mechanism).
-fn resources() -> (PathBuf, CString) {
-    static RESOURCES: OnceLock<(PathBuf, CString)> = OnceLock::new();
-    RESOURCES
-        .get_or_init(|| resources_with("resources", &Mechanism::four_bar_benchmark().to_json()))
-        .clone()
-}
-
 // ---------------------------------------------------------------------------------------------
-// The importer side: logger, sessions, runs.
-
-#[derive(Debug, Clone)]
-struct Message {
-    instance: String,
-    status: Status,
-    category: String,
-    text: String,
-}
-
-/// The component environment: collects what the FMU logs.
-#[derive(Default)]
-struct Recorder {
-    messages: Mutex<Vec<Message>>,
-}
-
-impl Recorder {
-    fn take(&self) -> Vec<Message> {
-        std::mem::take(&mut *self.messages.lock().unwrap())
-    }
-
-    fn errors(&self) -> Vec<String> {
-        self.take()
-            .into_iter()
-            .filter(|m| m.status >= ERROR)
-            .map(|m| m.text)
-            .collect()
-    }
-}
-
-/// See the module documentation for why this has six fixed parameters.
-unsafe extern "C" fn record(
-    environment: *mut c_void,
-    instance_name: *const c_char,
-    status: Status,
-    category: *const c_char,
-    format: *const c_char,
-    message: *const c_char,
-) {
-    // SAFETY: the environment is the `Recorder` given to fmi2Instantiate, alive for the whole
-    // session; all strings are NUL-terminated (FMI 2.0 logger contract).
-    unsafe {
-        let recorder = &*environment.cast::<Recorder>();
-        let format = CStr::from_ptr(format).to_str().unwrap();
-        assert_eq!(format, "%s", "the message must never be the format");
-        let text = |p: *const c_char| CStr::from_ptr(p).to_string_lossy().into_owned();
-        recorder.messages.lock().unwrap().push(Message {
-            instance: text(instance_name),
-            status,
-            category: text(category),
-            text: text(message),
-        });
-    }
-}
-
-/// One instance with its recorder; freed on drop.
-struct Session {
-    c: Component,
-    recorder: Box<Recorder>,
-    _callbacks: Box<CallbackFunctions>,
-}
+// Sessions of the angle-driven variant, runs.
 
 impl Session {
-    fn try_new(
-        name: &CStr,
-        fmu_type: c_int,
-        guid: &str,
-        location: Option<&CStr>,
-    ) -> (Option<Session>, Vec<Message>) {
-        let recorder = Box::<Recorder>::default();
-        let callbacks = Box::new(CallbackFunctions {
-            logger: Some(record),
-            allocate_memory: null(),
-            free_memory: null(),
-            step_finished: null(),
-            component_environment: (&*recorder as *const Recorder).cast_mut().cast(),
-        });
-        let guid = CString::new(guid).unwrap();
-        // SAFETY: valid strings and callbacks that outlive the instance (kept in the session).
-        let c = unsafe {
-            (fmi().instantiate)(
-                name.as_ptr(),
-                fmu_type,
-                guid.as_ptr(),
-                location.map_or(null(), CStr::as_ptr),
-                &*callbacks,
-                0,
-                1,
-            )
-        };
-        let messages = recorder.take();
-        if c.is_null() {
-            (None, messages)
-        } else {
-            (
-                Some(Session {
-                    c,
-                    recorder,
-                    _callbacks: callbacks,
-                }),
-                messages,
-            )
-        }
-    }
-
     fn new(name: &CStr) -> Session {
         let (_dir, uri) = resources();
         let (session, messages) = Session::try_new(name, CO_SIMULATION, guid(), Some(&uri));
@@ -452,49 +139,6 @@ impl Session {
         Session::initialized_with(name, |_| {})
     }
 
-    fn reals(&self, vrs: &[u32]) -> Vec<f64> {
-        let mut values = vec![f64::NAN; vrs.len()];
-        // SAFETY: arrays of length vrs.len().
-        let status =
-            unsafe { (fmi().get_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
-        assert_eq!(status, OK, "{:?}", self.recorder.errors());
-        values
-    }
-
-    fn set_reals(&self, vrs: &[u32], values: &[f64]) -> Status {
-        assert_eq!(vrs.len(), values.len());
-        // SAFETY: arrays of length vrs.len().
-        unsafe { (fmi().set_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr()) }
-    }
-
-    fn integer(&self, vr: u32) -> i32 {
-        let mut value = -1;
-        // SAFETY: arrays of length 1.
-        let status = unsafe { (fmi().get_integer)(self.c, &vr, 1, &mut value) };
-        assert_eq!(status, OK, "{:?}", self.recorder.errors());
-        value
-    }
-
-    fn set_integer(&self, vr: u32, value: i32) -> Status {
-        // SAFETY: arrays of length 1.
-        unsafe { (fmi().set_integer)(self.c, &vr, 1, &value) }
-    }
-
-    fn boolean(&self, vr: u32) -> bool {
-        let mut value = -1;
-        // SAFETY: arrays of length 1.
-        let status = unsafe { (fmi().get_boolean)(self.c, &vr, 1, &mut value) };
-        assert_eq!(status, OK, "{:?}", self.recorder.errors());
-        assert!(value == 0 || value == 1, "fmi2Boolean {value}");
-        value == 1
-    }
-
-    fn set_boolean(&self, vr: u32, value: bool) -> Status {
-        let value = c_int::from(value);
-        // SAFETY: arrays of length 1.
-        unsafe { (fmi().set_boolean)(self.c, &vr, 1, &value) }
-    }
-
     /// The crank inputs at time `t` of a constant 600 rpm from angle 0, in one fmi2SetReal.
     fn set_crank(&self, t: f64) {
         let v = vrs();
@@ -503,72 +147,6 @@ impl Session {
             &[OMEGA * t, OMEGA, 0.0],
         );
         assert_eq!(status, OK, "{:?}", self.recorder.errors());
-    }
-
-    fn step(&self, t: f64, h: f64) -> Status {
-        // SAFETY: a live component.
-        unsafe { (fmi().do_step)(self.c, t, h, 0) }
-    }
-
-    fn time(&self) -> f64 {
-        let mut time = f64::NAN;
-        // SAFETY: a live component and a value variable.
-        let status = unsafe { (fmi().get_real_status)(self.c, LAST_SUCCESSFUL_TIME, &mut time) };
-        assert_eq!(status, OK, "{:?}", self.recorder.errors());
-        time
-    }
-
-    fn get_state(&self) -> *mut c_void {
-        let mut state = null_mut();
-        // SAFETY: a live component and a state variable.
-        assert_eq!(unsafe { (fmi().get_fmu_state)(self.c, &mut state) }, OK);
-        assert!(!state.is_null());
-        state
-    }
-
-    fn serialize(&self, state: *mut c_void) -> Vec<u8> {
-        let mut size = 0;
-        // SAFETY: a live component and a state of it.
-        unsafe {
-            assert_eq!(
-                (fmi().serialized_fmu_state_size)(self.c, state, &mut size),
-                OK
-            );
-            let mut bytes = vec![0u8; size];
-            assert_eq!(
-                (fmi().serialize_fmu_state)(self.c, state, bytes.as_mut_ptr().cast(), size),
-                OK
-            );
-            bytes
-        }
-    }
-
-    /// fmi2DeSerializeFMUstate into a new state: (status, state or NULL).
-    fn deserialize(&self, bytes: &[u8]) -> (Status, *mut c_void) {
-        let mut state = null_mut();
-        // SAFETY: a live component, `bytes.len()` readable bytes, a state variable.
-        let status = unsafe {
-            (fmi().deserialize_fmu_state)(self.c, bytes.as_ptr().cast(), bytes.len(), &mut state)
-        };
-        (status, state)
-    }
-
-    fn set_state(&self, state: *mut c_void) -> Status {
-        // SAFETY: a live component and a state made by this library.
-        unsafe { (fmi().set_fmu_state)(self.c, state) }
-    }
-
-    fn free_state(&self, mut state: *mut c_void) {
-        // SAFETY: a live component and a state of it (or NULL).
-        assert_eq!(unsafe { (fmi().free_fmu_state)(self.c, &mut state) }, OK);
-        assert!(state.is_null());
-    }
-}
-
-impl Drop for Session {
-    fn drop(&mut self) {
-        // SAFETY: the component is live and freed exactly once.
-        unsafe { (fmi().free_instance)(self.c) };
     }
 }
 
@@ -586,42 +164,6 @@ fn run(session: &Session, start: usize, steps: usize) -> Vec<[u64; 2]> {
             [values[0].to_bits(), values[1].to_bits()]
         })
         .collect()
-}
-
-/// Asserts that `status` is fmi2Error and that an error message containing `fragment` was
-/// logged (under logStatusError, by this instance).
-fn assert_error(session: &Session, status: Status, fragment: &str) {
-    let messages = session.recorder.take();
-    let errors: Vec<&Message> = messages.iter().filter(|m| m.status >= ERROR).collect();
-    assert_eq!(status, ERROR, "{errors:?}");
-    assert!(
-        errors
-            .iter()
-            .any(|e| e.text.contains(fragment) && e.category == "logStatusError"),
-        "no error containing {fragment:?} in {errors:?}"
-    );
-}
-
-/// Asserts that instantiation failed with an fmi2Error message containing every fragment.
-fn assert_instantiation_fails(
-    (session, messages): (Option<Session>, Vec<Message>),
-    name: &str,
-    fragments: &[&str],
-) {
-    assert!(session.is_none(), "instantiation succeeded: {messages:?}");
-    let error = messages
-        .iter()
-        .find(|m| m.status == ERROR)
-        .unwrap_or_else(|| panic!("no error message in {messages:?}"));
-    assert_eq!(error.instance, name);
-    assert_eq!(error.category, "logStatusError");
-    assert!(error.text.starts_with("fmi2Instantiate: "), "{error:?}");
-    for fragment in fragments {
-        assert!(
-            error.text.contains(fragment),
-            "{fragment:?} not in {error:?}"
-        );
-    }
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,142 +1,30 @@
 //! The TORQUE-driven variant (`FourBarKED_Torque`) of the built shared library
 //! `libked_fmu.so` driven through its C ABI, as an importer would. The harness (C types,
-//! symbol table, logger, sessions, resource folders) is that of `tests/fmi_abi.rs`, cut down
-//! to what these tests use; see there for why the logger has six fixed parameters and why the
-//! test is compiled out on Apple AArch64.
+//! symbol table, logger, sessions, resource folders) is the shared one of
+//! `tests/common/mod.rs`; see `tests/fmi_abi.rs` for why the logger has six fixed parameters
+//! and why the test is compiled out on Apple AArch64.
 #![cfg(not(all(target_vendor = "apple", target_arch = "aarch64")))]
 #![allow(unsafe_code)]
 
-use std::ffi::{CStr, CString, c_char, c_int, c_void};
-use std::path::{Path, PathBuf};
-use std::ptr::null;
-use std::ptr::null_mut;
-use std::sync::{Mutex, OnceLock};
+mod common;
 
-use ked_fmu::fmi2::slave::{Causality, ModelDescription, Start, VariableType};
+use std::ffi::CStr;
+use std::sync::OnceLock;
+
+use common::{CO_SIMULATION, ERROR, H, Message, OK, STOP, Session, assert_error, fmi, resources};
+use ked_fmu::fmi2::slave::{Causality, ModelDescription, VariableType};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::Mechanism;
-use libloading::Library;
 
-/// The library built by this crate (`lib<name>.so` / `<name>.dll` / `lib<name>.dylib`).
-const LIBRARY_NAME: &str = "ked_fmu";
 /// Model identifier of the torque-driven variant.
 const MODEL_IDENTIFIER: &str = "FourBarKED_Torque";
 
-/// Communication step [s].
-const H: f64 = 1e-3;
-/// Stop time given to fmi2SetupExperiment [s].
-const STOP: f64 = 1.0;
 /// Initial crank speed of the sessions [rad/s] (about 600 rpm).
 const SPEED0: f64 = 62.83;
 /// Drive (rotor) inertia of the sessions [kg m2].
 const INERTIA: f64 = 0.025;
 /// Constant input torque [N m].
 const TORQUE: f64 = 50.0;
-
-type Component = *mut c_void;
-type Status = c_int;
-type Logger = unsafe extern "C" fn(
-    environment: *mut c_void,
-    instance_name: *const c_char,
-    status: Status,
-    category: *const c_char,
-    format: *const c_char,
-    message: *const c_char,
-);
-
-const OK: Status = 0;
-const ERROR: Status = 3;
-const CO_SIMULATION: c_int = 1;
-const LAST_SUCCESSFUL_TIME: c_int = 2;
-
-#[repr(C)]
-struct CallbackFunctions {
-    logger: Option<Logger>,
-    allocate_memory: *const c_void,
-    free_memory: *const c_void,
-    step_finished: *const c_void,
-    component_environment: *mut c_void,
-}
-
-macro_rules! fmi_functions {
-    ($($field:ident: $name:literal => $type:ty,)*) => {
-        /// The FMI 2.0 functions these tests call.
-        struct Fmi {
-            _library: Library,
-            $($field: $type,)*
-        }
-
-        impl Fmi {
-            fn load(path: &Path) -> Fmi {
-                // SAFETY: the library is this crate's cdylib; loading runs no initialisers
-                // beyond Rust's own.
-                let library = unsafe { Library::new(path) }
-                    .unwrap_or_else(|e| panic!("cannot load {}: {e}", path.display()));
-                $(
-                    // SAFETY: the symbol is an FMI 2.0 function with the C signature `$type`
-                    // (FMI 2.0 fmi2FunctionTypes.h); the library outlives the pointer (it is
-                    // kept in the same struct).
-                    let $field: $type = unsafe {
-                        *library
-                            .get::<$type>($name)
-                            .unwrap_or_else(|e| panic!("symbol {} missing: {e}", $name))
-                    };
-                )*
-                Fmi { _library: library, $($field,)* }
-            }
-        }
-    };
-}
-
-fmi_functions! {
-    instantiate: "fmi2Instantiate" => unsafe extern "C" fn(
-        *const c_char, c_int, *const c_char, *const c_char, *const CallbackFunctions, c_int, c_int,
-    ) -> Component,
-    free_instance: "fmi2FreeInstance" => unsafe extern "C" fn(Component),
-    setup_experiment: "fmi2SetupExperiment"
-        => unsafe extern "C" fn(Component, c_int, f64, f64, c_int, f64) -> Status,
-    enter_initialization_mode: "fmi2EnterInitializationMode"
-        => unsafe extern "C" fn(Component) -> Status,
-    exit_initialization_mode: "fmi2ExitInitializationMode"
-        => unsafe extern "C" fn(Component) -> Status,
-    terminate: "fmi2Terminate" => unsafe extern "C" fn(Component) -> Status,
-    get_real: "fmi2GetReal" => unsafe extern "C" fn(Component, *const u32, usize, *mut f64) -> Status,
-    set_real: "fmi2SetReal" => unsafe extern "C" fn(Component, *const u32, usize, *const f64) -> Status,
-    get_fmu_state: "fmi2GetFMUstate" => unsafe extern "C" fn(Component, *mut *mut c_void) -> Status,
-    set_fmu_state: "fmi2SetFMUstate" => unsafe extern "C" fn(Component, *mut c_void) -> Status,
-    free_fmu_state: "fmi2FreeFMUstate" => unsafe extern "C" fn(Component, *mut *mut c_void) -> Status,
-    serialized_fmu_state_size: "fmi2SerializedFMUstateSize"
-        => unsafe extern "C" fn(Component, *mut c_void, *mut usize) -> Status,
-    serialize_fmu_state: "fmi2SerializeFMUstate"
-        => unsafe extern "C" fn(Component, *mut c_void, *mut c_char, usize) -> Status,
-    deserialize_fmu_state: "fmi2DeSerializeFMUstate"
-        => unsafe extern "C" fn(Component, *const c_char, usize, *mut *mut c_void) -> Status,
-    do_step: "fmi2DoStep" => unsafe extern "C" fn(Component, f64, f64, c_int) -> Status,
-    get_real_status: "fmi2GetRealStatus" => unsafe extern "C" fn(Component, c_int, *mut f64) -> Status,
-}
-
-/// The cdylib built with this test executable (see `tests/fmi_abi.rs`): `deps/` beside the
-/// executable first, then its parent; no fallback to another target directory.
-fn library_path() -> PathBuf {
-    let file = format!(
-        "{}{LIBRARY_NAME}{}",
-        std::env::consts::DLL_PREFIX,
-        std::env::consts::DLL_SUFFIX
-    );
-    let exe = std::env::current_exe().expect("test executable path");
-    let deps = exe.parent().expect("the executable's folder");
-    [Some(deps), deps.parent()]
-        .into_iter()
-        .flatten()
-        .map(|dir| dir.join(&file))
-        .find(|path| path.is_file())
-        .unwrap_or_else(|| panic!("{file} not found beside {}", exe.display()))
-}
-
-fn fmi() -> &'static Fmi {
-    static FMI: OnceLock<Fmi> = OnceLock::new();
-    FMI.get_or_init(|| Fmi::load(&library_path()))
-}
 
 // ---------------------------------------------------------------------------------------------
 // Fixtures from the crate's Rust API.
@@ -171,25 +59,11 @@ fn guid() -> &'static str {
 
 /// The value reference of the Real variable `name` in `description`.
 fn real_vr_in(description: &ModelDescription, name: &str) -> u32 {
-    let variable = description
-        .variables
-        .iter()
-        .find(|v| v.name == name)
-        .unwrap_or_else(|| panic!("no variable {name} in the model description"));
-    assert_eq!(variable.variable_type, VariableType::Real, "type of {name}");
-    variable.value_reference
+    common::vr_in(description, name, VariableType::Real)
 }
 
 fn real_start(name: &str) -> f64 {
-    let variable = description()
-        .variables
-        .iter()
-        .find(|v| v.name == name)
-        .unwrap();
-    match variable.start {
-        Some(Start::Real(x)) => x,
-        ref other => panic!("{name} has start {other:?}"),
-    }
+    common::real_start_in(description(), name)
 }
 
 /// The value references the tests use.
@@ -221,162 +95,18 @@ fn vrs() -> &'static Vrs {
     })
 }
 
-/// A folder under cargo's temporary directory for integration tests, unique to this test
-/// process (the space exercises percent-decoding of the URI). Folders of earlier test
-/// processes that have ended are removed first (on Linux, where `/proc` tells).
-fn scratch_folder(name: &str) -> PathBuf {
-    const PREFIX: &str = "ked fmi abi torque ";
-    static ROOT: OnceLock<PathBuf> = OnceLock::new();
-    let root = ROOT.get_or_init(|| {
-        let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
-        if cfg!(target_os = "linux") {
-            for entry in std::fs::read_dir(tmp).into_iter().flatten().flatten() {
-                let file_name = entry.file_name();
-                let pid = file_name.to_str().and_then(|n| n.strip_prefix(PREFIX));
-                if pid.is_some_and(|pid| !Path::new("/proc").join(pid).exists()) {
-                    let _ = std::fs::remove_dir_all(entry.path());
-                }
-            }
-        }
-        tmp.join(format!("{PREFIX}{}", std::process::id()))
-    });
-    let path = root.join(name);
-    std::fs::create_dir_all(&path).unwrap();
-    path
-}
-
-/// The `file:///...` URI of a folder, percent-encoded.
-fn file_uri(path: &Path) -> CString {
-    let encoded = path
-        .to_str()
-        .unwrap()
-        .replace('%', "%25")
-        .replace(' ', "%20");
-    CString::new(format!("file://{encoded}")).unwrap()
-}
-
-/// The resources folder of the benchmark FMU (`mechanism.json` of the built-in mechanism,
-/// the same for both variants), as a URI.
-fn resources() -> CString {
-    static RESOURCES: OnceLock<CString> = OnceLock::new();
-    RESOURCES
-        .get_or_init(|| {
-            let path = scratch_folder("resources");
-            std::fs::write(
-                path.join("mechanism.json"),
-                Mechanism::four_bar_benchmark().to_json(),
-            )
-            .unwrap();
-            file_uri(&path)
-        })
-        .clone()
-}
-
 // ---------------------------------------------------------------------------------------------
-// The importer side: logger, sessions, runs.
-
-#[derive(Debug, Clone)]
-#[allow(dead_code)] // `instance` is only read through Debug.
-struct Message {
-    instance: String,
-    status: Status,
-    category: String,
-    text: String,
-}
-
-/// The component environment: collects what the FMU logs.
-#[derive(Default)]
-struct Recorder {
-    messages: Mutex<Vec<Message>>,
-}
-
-impl Recorder {
-    fn take(&self) -> Vec<Message> {
-        std::mem::take(&mut *self.messages.lock().unwrap())
-    }
-
-    fn errors(&self) -> Vec<String> {
-        self.take()
-            .into_iter()
-            .filter(|m| m.status >= ERROR)
-            .map(|m| m.text)
-            .collect()
-    }
-}
-
-/// See `tests/fmi_abi.rs` for why this has six fixed parameters.
-unsafe extern "C" fn record(
-    environment: *mut c_void,
-    instance_name: *const c_char,
-    status: Status,
-    category: *const c_char,
-    format: *const c_char,
-    message: *const c_char,
-) {
-    // SAFETY: the environment is the `Recorder` given to fmi2Instantiate, alive for the whole
-    // session; all strings are NUL-terminated (FMI 2.0 logger contract).
-    unsafe {
-        let recorder = &*environment.cast::<Recorder>();
-        let format = CStr::from_ptr(format).to_str().unwrap();
-        assert_eq!(format, "%s", "the message must never be the format");
-        let text = |p: *const c_char| CStr::from_ptr(p).to_string_lossy().into_owned();
-        recorder.messages.lock().unwrap().push(Message {
-            instance: text(instance_name),
-            status,
-            category: text(category),
-            text: text(message),
-        });
-    }
-}
-
-/// One instance with its recorder; freed on drop.
-struct Session {
-    c: Component,
-    recorder: Box<Recorder>,
-    _callbacks: Box<CallbackFunctions>,
-}
+// Sessions of the torque-driven variant, runs.
 
 impl Session {
-    fn try_new(name: &CStr, guid: &str) -> (Option<Session>, Vec<Message>) {
-        let recorder = Box::<Recorder>::default();
-        let callbacks = Box::new(CallbackFunctions {
-            logger: Some(record),
-            allocate_memory: null(),
-            free_memory: null(),
-            step_finished: null(),
-            component_environment: (&*recorder as *const Recorder).cast_mut().cast(),
-        });
-        let guid = CString::new(guid).unwrap();
-        let location = resources();
-        // SAFETY: valid strings and callbacks that outlive the instance (kept in the session).
-        let c = unsafe {
-            (fmi().instantiate)(
-                name.as_ptr(),
-                CO_SIMULATION,
-                guid.as_ptr(),
-                location.as_ptr(),
-                &*callbacks,
-                0,
-                1,
-            )
-        };
-        let messages = recorder.take();
-        if c.is_null() {
-            (None, messages)
-        } else {
-            (
-                Some(Session {
-                    c,
-                    recorder,
-                    _callbacks: callbacks,
-                }),
-                messages,
-            )
-        }
+    /// A Co-Simulation instance of the GUID `guid` on the benchmark resources folder.
+    fn try_with_guid(name: &CStr, guid: &str) -> (Option<Session>, Vec<Message>) {
+        let (_dir, location) = resources();
+        Session::try_new(name, CO_SIMULATION, guid, Some(&location))
     }
 
     fn new(name: &CStr) -> Session {
-        let (session, messages) = Session::try_new(name, guid());
+        let (session, messages) = Session::try_with_guid(name, guid());
         session.unwrap_or_else(|| panic!("instantiation failed: {messages:?}"))
     }
 
@@ -407,87 +137,6 @@ impl Session {
     fn initialized(name: &CStr) -> Session {
         Session::initialized_with_inertia(name, INERTIA)
     }
-
-    fn reals(&self, vrs: &[u32]) -> Vec<f64> {
-        let mut values = vec![f64::NAN; vrs.len()];
-        // SAFETY: arrays of length vrs.len().
-        let status =
-            unsafe { (fmi().get_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
-        assert_eq!(status, OK, "{:?}", self.recorder.errors());
-        values
-    }
-
-    fn set_reals(&self, vrs: &[u32], values: &[f64]) -> Status {
-        assert_eq!(vrs.len(), values.len());
-        // SAFETY: arrays of length vrs.len().
-        unsafe { (fmi().set_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr()) }
-    }
-
-    fn step(&self, t: f64, h: f64) -> Status {
-        // SAFETY: a live component.
-        unsafe { (fmi().do_step)(self.c, t, h, 0) }
-    }
-
-    fn time(&self) -> f64 {
-        let mut time = f64::NAN;
-        // SAFETY: a live component and a value variable.
-        let status = unsafe { (fmi().get_real_status)(self.c, LAST_SUCCESSFUL_TIME, &mut time) };
-        assert_eq!(status, OK, "{:?}", self.recorder.errors());
-        time
-    }
-
-    fn get_state(&self) -> *mut c_void {
-        let mut state = null_mut();
-        // SAFETY: a live component and a state variable.
-        assert_eq!(unsafe { (fmi().get_fmu_state)(self.c, &mut state) }, OK);
-        assert!(!state.is_null());
-        state
-    }
-
-    fn serialize(&self, state: *mut c_void) -> Vec<u8> {
-        let mut size = 0;
-        // SAFETY: a live component and a state of it.
-        unsafe {
-            assert_eq!(
-                (fmi().serialized_fmu_state_size)(self.c, state, &mut size),
-                OK
-            );
-            let mut bytes = vec![0u8; size];
-            assert_eq!(
-                (fmi().serialize_fmu_state)(self.c, state, bytes.as_mut_ptr().cast(), size),
-                OK
-            );
-            bytes
-        }
-    }
-
-    /// fmi2DeSerializeFMUstate into a new state: (status, state or NULL).
-    fn deserialize(&self, bytes: &[u8]) -> (Status, *mut c_void) {
-        let mut state = null_mut();
-        // SAFETY: a live component, `bytes.len()` readable bytes, a state variable.
-        let status = unsafe {
-            (fmi().deserialize_fmu_state)(self.c, bytes.as_ptr().cast(), bytes.len(), &mut state)
-        };
-        (status, state)
-    }
-
-    fn set_state(&self, state: *mut c_void) -> Status {
-        // SAFETY: a live component and a state made by this library.
-        unsafe { (fmi().set_fmu_state)(self.c, state) }
-    }
-
-    fn free_state(&self, mut state: *mut c_void) {
-        // SAFETY: a live component and a state of it (or NULL).
-        assert_eq!(unsafe { (fmi().free_fmu_state)(self.c, &mut state) }, OK);
-        assert!(state.is_null());
-    }
-}
-
-impl Drop for Session {
-    fn drop(&mut self) {
-        // SAFETY: the component is live and freed exactly once.
-        unsafe { (fmi().free_instance)(self.c) };
-    }
 }
 
 /// Runs communication steps `start..start + steps` of 1 ms with the input torque set to
@@ -504,20 +153,6 @@ fn run(session: &Session, start: usize, steps: usize) -> Vec<[u64; 4]> {
             [0, 1, 2, 3].map(|k| values[k].to_bits())
         })
         .collect()
-}
-
-/// Asserts that `status` is fmi2Error and that an error message containing `fragment` was
-/// logged (under logStatusError).
-fn assert_error(session: &Session, status: Status, fragment: &str) {
-    let messages = session.recorder.take();
-    let errors: Vec<&Message> = messages.iter().filter(|m| m.status >= ERROR).collect();
-    assert_eq!(status, ERROR, "{errors:?}");
-    assert!(
-        errors
-            .iter()
-            .any(|e| e.text.contains(fragment) && e.category == "logStatusError"),
-        "no error containing {fragment:?} in {errors:?}"
-    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -800,7 +435,7 @@ fn guid_of_the_other_variant() {
     assert_eq!(causality(description(), "crank.torque"), Causality::Input);
     assert_eq!(causality(angle, "crank.torque"), Causality::Output);
 
-    let (session, messages) = Session::try_new(c"angle", &angle.guid);
+    let (session, messages) = Session::try_with_guid(c"angle", &angle.guid);
     let session = session.unwrap_or_else(|| panic!("{messages:?}"));
     let status = session.set_reals(&[torque_in_angle], &[TORQUE]);
     assert_error(
@@ -812,7 +447,7 @@ fn guid_of_the_other_variant() {
     );
     // The angle variant's inputs are settable (a fresh instance: the error above put the
     // first into Error); the torque variant's parameters are absent.
-    let (session, messages) = Session::try_new(c"angle2", &angle.guid);
+    let (session, messages) = Session::try_with_guid(c"angle2", &angle.guid);
     let session = session.unwrap_or_else(|| panic!("{messages:?}"));
     assert_eq!(session.set_reals(&[speed_in_angle], &[SPEED0]), OK);
     assert!(!angle.variables.iter().any(|v| v.name == "drive.inertia"));
@@ -821,7 +456,7 @@ fn guid_of_the_other_variant() {
     let torque = Session::new(c"torque");
     assert_eq!(torque.set_reals(&[vrs().torque], &[TORQUE]), OK);
 
-    let (none, messages) = Session::try_new(c"bogus", "{not-this-model}");
+    let (none, messages) = Session::try_with_guid(c"bogus", "{not-this-model}");
     assert!(none.is_none());
     let error = messages
         .iter()
