@@ -118,6 +118,28 @@ enum Command {
         #[arg(long)]
         geometric_stiffening: bool,
     },
+    /// Deflected shapes of the links in the periodic steady state at crank angles, as CSV
+    /// (node positions, rigid and with the elastic displacement magnified).
+    Shapes {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Crank speed [rpm].
+        #[arg(long, default_value_t = 600.0)]
+        speed_rpm: f64,
+        /// Crank angles [deg], comma-separated (whole degrees).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "0,45,90,135,180,225,270,315"
+        )]
+        crank_angles: Vec<f64>,
+        /// Magnification of the elastic displacements in the deformed positions.
+        #[arg(long, default_value_t = 20.0)]
+        scale: f64,
+        /// Output file (default: standard output).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
     /// Print the built-in mechanism description (a template for --mechanism).
     Mechanism,
     /// Package an FMI 2.0 Co-Simulation FMU of the mechanism.
@@ -214,6 +236,67 @@ fn run(cli: Cli) -> Result<(), String> {
                 md.guid,
                 md.variables.len()
             );
+        }
+        Command::Shapes {
+            model,
+            speed_rpm,
+            crank_angles,
+            scale,
+            output,
+        } => {
+            let mechanism = load(&model)?;
+            let names: Vec<String> = mechanism.links.iter().map(|l| l.name.clone()).collect();
+            let mut sim = Simulation::new(
+                mechanism,
+                ModelOptions {
+                    geometric_stiffening: model.geometric_stiffening,
+                    ..Default::default()
+                },
+            )
+            .map_err(|e| e.to_string())?;
+            let speed = rpm_to_rad_s(speed_rpm);
+            let steps = 1080;
+            sim.start_periodic(0.0, speed, steps)
+                .map_err(|e| e.to_string())?;
+            let wanted: Vec<i64> = crank_angles
+                .iter()
+                .map(|a| (a.rem_euclid(360.0) * 3.0).round() as i64)
+                .collect();
+            let h = 2.0 * std::f64::consts::PI / speed.abs() / steps as f64;
+            let mut out = writer(&output)?;
+            writeln!(
+                out,
+                "crank_angle_deg,link,node,x_m,y_m,rigid_x_m,rigid_y_m,scale"
+            )
+            .map_err(|e| e.to_string())?;
+            for k in 0..steps {
+                if wanted.contains(&(k as i64)) {
+                    let x = &sim.state().displacement;
+                    for (link, name) in names.iter().enumerate() {
+                        let rigid = sim.fem().link_shape(link, x, 0.0);
+                        let deformed = sim.fem().link_shape(link, x, scale);
+                        for (node, (r, d)) in rigid.iter().zip(&deformed).enumerate() {
+                            writeln!(
+                                out,
+                                "{},{name},{node},{:.9e},{:.9e},{:.9e},{:.9e},{scale}",
+                                k as f64 / 3.0,
+                                d[0],
+                                d[1],
+                                r[0],
+                                r[1]
+                            )
+                            .map_err(|e| e.to_string())?;
+                        }
+                    }
+                }
+                let crank = CrankMotion {
+                    angle: speed * h * (k + 1) as f64,
+                    speed,
+                    acceleration: 0.0,
+                };
+                sim.step(h, crank).map_err(|e| e.to_string())?;
+            }
+            out.flush().map_err(|e| e.to_string())?;
         }
         Command::Mechanism => {
             println!("{}", Mechanism::four_bar_benchmark().to_json());

@@ -83,6 +83,31 @@ impl ElasticLinkage {
         total
     }
 
+    /// Positions of the nodes of link `link` along its length, rigid plus `scale` times the
+    /// elastic displacement `x` (free dofs) [m]: 2 n + 1 points for n elements, from the
+    /// first joint to the second.
+    pub fn link_shape(&self, link: usize, x: &[f64], scale: f64) -> Vec<[f64; 2]> {
+        let data = &self.links[link];
+        let motion = &self.link_motion[link];
+        let half = data.element_length / 2.0;
+        let mut points = Vec::with_capacity(2 * data.elements + 1);
+        for e in 0..data.elements {
+            let el = &self.elements[data.first_element + e];
+            for n in 0..3 {
+                if e > 0 && n == 0 {
+                    continue;
+                }
+                let rigid = motion.point_position((2 * e + n) as f64 * half);
+                let elastic = |axis: usize| {
+                    let d = el.dofs[3 * n + axis];
+                    if d < self.free { x[d] } else { 0.0 }
+                };
+                points.push([rigid[0] + scale * elastic(0), rigid[1] + scale * elastic(1)]);
+            }
+        }
+        points
+    }
+
     /// The load P - M d2(R0) over all dofs [N, N m].
     pub fn load_all(&self) -> &[f64] {
         &self.load
