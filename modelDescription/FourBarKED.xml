@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{58a576dc-3488-4133-b2f6-f4dd5b375612}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{d3d4e968-af2d-f872-5b28-0325568bd5b7}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FourBarKED" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -219,7 +219,7 @@
       <Boolean start="false"/>
     </ScalarVariable>
     <!-- 42 -->
-    <ScalarVariable name="init.steady_state" valueReference="41" description="Start in the periodic steady state of the initial crank speed (true) or quasi-statically: kineto-static deflection, no elastic velocity (false)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="init.steady_state" valueReference="41" description="Start in the periodic steady state of the initial crank speed (true) or quasi-statically: the kineto-static deflection, moving along with the crank (false)" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="false"/>
     </ScalarVariable>
     <!-- 43 -->

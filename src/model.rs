@@ -289,14 +289,39 @@ impl Simulation {
     }
 
     /// Starts at crank motion `crank` with the quasi-static deflection
-    /// [K + K_G] delta = P - M d2(R0) (K_G with geometric stiffening only) and no elastic
-    /// velocity: at rest (speed 0) this is the exact equilibrium. Resets time and energies.
+    /// [K + K_G] delta = P - M d2(R0) (K_G with geometric stiffening only) and the elastic
+    /// velocity with which that deflection moves along with the crank,
+    /// omega d(delta)/d(theta) (central differences of the quasi-static deflection): the
+    /// state the links would follow if they had no inertia of their own. At rest (speed 0)
+    /// this is the exact equilibrium. Resets time and energies.
     pub fn start_quasi_static(&mut self, crank: CrankMotion) -> Result<(), ModelError> {
         Self::check_crank(&crank)?;
         self.configure(crank)?;
         let n = self.fem.free_dofs();
         self.state = ElasticState::zeros(n);
         self.fem.static_response(&mut self.state.displacement)?;
+        if crank.speed != 0.0 {
+            let step = 1e-5;
+            let mut kinematics = self.kinematics.clone();
+            let mut motions = self.motions.clone();
+            let mut ahead = vec![0.0; n];
+            let mut behind = vec![0.0; n];
+            for (sign, out) in [(1.0, &mut ahead), (-1.0, &mut behind)] {
+                kinematics.solve(
+                    &CrankMotion {
+                        angle: crank.angle + sign * step,
+                        ..crank
+                    },
+                    &mut motions,
+                )?;
+                self.fem.set_configuration(&motions)?;
+                self.fem.static_response(out)?;
+            }
+            self.fem.set_configuration(&self.motions)?;
+            for ((v, a), b) in self.state.velocity.iter_mut().zip(&ahead).zip(&behind) {
+                *v = crank.speed * (a - b) / (2.0 * step);
+            }
+        }
         self.integrator
             .initialize(&self.fem, self.fem.load(), &mut self.state)?;
         self.reset_account();

@@ -388,7 +388,7 @@ fn stiff_links_approach_the_rigid_torque_and_the_kineto_static_stress() {
         .map(|k| rigid_torque(&base, steady(OMEGA)(angle(k))))
         .collect();
     let rigid_peak = peak(rigid.iter().copied());
-    // Kineto-static stress of the same mesh (does not depend on E). With no elastic velocity
+    // Kineto-static stress of the same mesh (does not depend on E). Without elastic velocity
     // the kinetic energy is the rigid one: the consistent mass matrix reproduces the links'
     // linear velocity fields, their rotary inertia and the flywheel exactly.
     let mut sim = simulation(base.clone(), IntegratorKind::Newmark);
@@ -397,7 +397,8 @@ fn stiff_links_approach_the_rigid_torque_and_the_kineto_static_stress() {
             let crank = steady(OMEGA)(angle(k));
             sim.start_quasi_static(crank).unwrap();
             let (kinetic, _) = rigid_energies(&base, crank);
-            assert!((sim.kinetic_energy() - kinetic).abs() < 1e-12 * kinetic);
+            let still = vec![0.0; sim.dof_count()];
+            assert!((sim.fem().kinetic_energy(&still) - kinetic).abs() < 1e-12 * kinetic);
             sim.probe(rocker).stress
         })
         .collect();

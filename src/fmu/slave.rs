@@ -285,7 +285,7 @@ impl KedSlave {
                 } else {
                     sim.start_quasi_static(crank).map_err(model_error)?;
                     format!(
-                        "initial state: kineto-static deflection at crank angle {:.6} rad, speed {:.6} rad/s, no elastic velocity",
+                        "initial state: kineto-static deflection at crank angle {:.6} rad, speed {:.6} rad/s, moving along with the crank",
                         crank.angle, crank.speed
                     )
                 };

@@ -518,7 +518,7 @@ pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
         None,
         None,
         match drive {
-            Drive::Angle => "Start in the periodic steady state of the initial crank speed (true) or quasi-statically: kineto-static deflection, no elastic velocity (false)".into(),
+            Drive::Angle => "Start in the periodic steady state of the initial crank speed (true) or quasi-statically: the kineto-static deflection, moving along with the crank (false)".into(),
             Drive::Torque => "Start in the periodic steady state of the angle-driven model at crank.speed0 (true) or quasi-statically: kineto-static deflection of the rigid motion, no elastic velocity (false)".into(),
         },
         Binding::SteadyStateInit,

@@ -35,17 +35,19 @@ def test_driver_work_is_the_integral_of_torque_times_speed(unzipdir, md):
     quasi-static start. The FMU integrates the power by the trapezoidal rule over its
     sub-steps (solver.max_step 1e-4 s): with communication steps of one sub-step (1200 per
     revolution) the trapezoidal rule over the outputs gives it to rounding (measured
-    5.6e-11 J); over 1-degree steps (3 sub-steps each) within 1.25 J, 0.85 J of that in the
-    first degree, where the torque of the quasi-static start (-546.5 N m: the quasi-static
-    deflection has no elastic velocity, so it does not turn with the links and the objective
-    damping pulls on the crank with +275.6 N m) jumps within a few sub-steps (-824.2,
-    -759.8, -890.7 N m). The driver's work (370.1 J, 127.0 J undamped) is also the change
-    of kinetic plus strain energy plus the damping work (185.9 J of it gone to damping):
-    measured within 2.88 J (1-degree steps) and 2.33 J (1200 steps per revolution), nearly
-    all of it in the stiff damping transient of the first few degrees (after the first 10
-    degrees the account drifts by 0.13 J and 0.09 J); the miss is the time discretization,
-    O(dt^2): 0.18 J with solver.max_step 2.5e-5 s."""
-    for per_revolution, bound, params in [(360, 1.5, {}), (1200, 1e-6, {}),
+    5.7e-11 J); over 1-degree steps (3 sub-steps each) within 0.37 J, only 0.0052 J of that
+    in the first degree: the quasi-static start has the elastic velocity with which the
+    kineto-static deflection moves with the crank, so the torque starts smoothly (-829.36,
+    -832.40, -835.64, -839.42 N m over the first sub-steps; with no elastic velocity it
+    jumped from -546.5 N m, the objective damping's spurious pull, and the first degree
+    alone missed by 0.85 J). The driver's work (340.06 J, 88.68 J undamped) is also the
+    change of kinetic plus strain energy plus the damping work (183.24 J of it gone to
+    damping): measured within 0.093 J (1-degree steps) and 0.075 J (1200 steps per
+    revolution), no longer dominated by a stiff transient at the start (with zero elastic
+    velocity 2.88 J and 2.33 J); after the first 10 degrees the account drifts by 0.103 J and
+    0.083 J; the miss is the time discretization, O(dt^2): 0.0058 J with solver.max_step
+    2.5e-5 s (16x smaller)."""
+    for per_revolution, bound, params in [(360, 0.5, {}), (1200, 1e-6, {}),
                                           (360, None, {"solver.max_step": 2.5e-5})]:
         with Slave(unzipdir, md) as s:
             s.initialize(params, speed=OMEGA)
@@ -57,17 +59,21 @@ def test_driver_work_is_the_integral_of_torque_times_speed(unzipdir, md):
         assert work[0] == 0.0
         if bound is not None:
             assert np.max(np.abs(work - trapezoid)) < bound, per_revolution
-        # damped: the driver keeps putting energy in (undamped 127.0 J after 3 revolutions)
-        assert work[-1] == pytest.approx(370.1, abs=0.2), per_revolution
-        assert damping[-1] > 180.0, per_revolution
+        # a smooth start: the first degree adds almost nothing to the trapezoidal miss
+        assert abs(work[1] - trapezoid[1]) < 0.02, per_revolution
+        # damped: the driver keeps putting energy in (undamped 88.68 J after 3 revolutions)
+        assert work[-1] == pytest.approx(340.06, abs=0.1), per_revolution
+        assert damping[-1] == pytest.approx(183.2, abs=0.3), per_revolution
         miss = work - (kinetic - kinetic[0] + strain - strain[0] + damping)
         if params:
             # 4x smaller sub-steps: the account closes 16x better (O(dt^2))
-            assert np.max(np.abs(miss)) < 0.25
+            assert np.max(np.abs(miss)) < 0.01
         else:
-            assert np.max(np.abs(miss)) < 3.0, per_revolution
+            assert np.max(np.abs(miss)) < 0.15, per_revolution
             ten_degrees = per_revolution // 36
-            assert np.max(np.abs(miss[ten_degrees:] - miss[ten_degrees])) < 0.2, per_revolution
+            # no stiff start transient: the first 10 degrees take a tiny part of the miss
+            assert abs(miss[ten_degrees]) < 0.02, per_revolution
+            assert np.max(np.abs(miss[ten_degrees:] - miss[ten_degrees])) < 0.15, per_revolution
 
 
 def test_damping_work_grows_and_vanishes_without_damping(unzipdir, md):

@@ -52,63 +52,81 @@ def test_initial_unknowns_in_initialization_mode(unzipdir, md, elements, dofs):
 
 def test_quasi_static_start(unzipdir, md, engine):
     """init.steady_state = false with crank.speed = 600 rpm: the kineto-static deflection
-    at crank angle 0, no elastic velocity. Its stress does not depend on E (E c psi' with
-    psi' ~ 1/E): 54.27 MPa for E x1, x10 and x1e5, the undamped rigid-limit steady state's
-    54.32 MPa at 0 degrees; the kinetic energy is the rigid linkage's (478.82 J from its
-    kinematics; the FMU: 478.96 J). The strain energy (21.97 J at E x1) and the pulls on
-    the crank in the driving torque go like 1/E: the torque is -546.46 N m at E x1,
-    -841.36 N m at E x10 and -874.13 N m at E x1e5, its rigid limit (within 0.11 % of the
-    undamped rigid-limit steady state's -875.05 N m at 0 degrees) plus a pull of
-    +327.67 N m x E0 / E. Of that pull +52.04 N m is the strain energy's, dU/dtheta (the
-    whole pull undamped: -822.40 N m at E x1), and +275.63 N m the objective damping's:
-    the deflection, not turning with the links, is a rate of deformation -omega J delta, so
-    the damping resists the crank's motion (pull > 0) in proportion to beta (x5:
-    +1378.13 N m)."""
-    names = ["rocker.midspan.stress", "coupler.midspan.stress", "energy.kinetic",
-             "energy.damping_work", "energy.driver_work", "crank.torque", "energy.strain"]
-    factors = (1.0, 10.0, 1e5)
-    starts = []
-    for factor in factors:
-        with Slave(unzipdir, md) as s:
-            s.initialize({"material.E": factor * E0, "material.G": factor * G0}, speed=OMEGA)
-            starts.append(s.get(names))
+    at crank angle 0, with the elastic velocity with which it moves along with the crank
+    (omega d(delta_ks)/d(theta)). Its stress does not depend on E (E c psi' with
+    psi' ~ 1/E): 54.27 MPa for E x1, x10, x1e3 and x1e5, the undamped rigid-limit steady
+    state's 54.32 MPa at 0 degrees. The kinetic energy includes the elastic velocity: 507.59 J
+    at E x1, 481.67 J at E x10, going to the rigid linkage's (478.82 J from its kinematics;
+    the FMU: 478.96 J at E x1e5) like 1/E (the excess times E / E0: 28.63 J at E x1,
+    27.13 J at x10, 26.7 J at x1e3; the rest is the 1/E^2 of the elastic velocity's own
+    kinetic energy). The strain energy (21.97 J at E x1) and the strain energy's pull on the
+    crank, dU/dtheta (+52.04 N m at E x1; undamped torque -822.40 N m, rigid limit
+    -874.44 N m, within 0.07 % of the undamped rigid-limit steady state's -875.05 N m at
+    0 degrees), go like 1/E. The objective damping, which sees no spurious rate of
+    deformation any more, pulls on the crank with only -6.97 N m at E x1 (a start without
+    elastic velocity: +275.9 N m), in proportion to beta (x5: -34.82 N m): -8.13 N m that
+    stays in the rigid limit plus +1.16 N m x E0 / E. The driving torque is -829.36 N m at
+    E x1, -877.24 N m at E x10, -882.56 N m at E x1e5."""
+    names = ["rocker.midspan.stress", "coupler.midspan.stress", "energy.damping_work",
+             "energy.driver_work", "energy.kinetic", "crank.torque", "energy.strain"]
+    factors = (1.0, 10.0, 1e3, 1e5)
+
+    def starts_at(beta):
+        starts = []
+        for factor in factors:
+            with Slave(unzipdir, md) as s:
+                s.initialize({"material.E": factor * E0, "material.G": factor * G0,
+                              "damping.beta": beta}, speed=OMEGA)
+                starts.append(s.get(names))
+        return starts
+
+    starts = starts_at(BETA0)
     for other in starts[1:]:
-        assert other[:5] == pytest.approx(starts[0][:5], rel=1e-9)
-    stress, coupler, kinetic, damping, driver, torque, strain = starts[0]
+        assert other[:4] == pytest.approx(starts[0][:4], rel=1e-9)
+    stress, coupler, damping, driver, kinetic, torque, strain = starts[0]
     assert stress == pytest.approx(54.27e6, rel=1e-3)
     rigid = engine.steady(engine.mechanism(scaled_material(1000)), beta=0.0)
     assert stress == pytest.approx(rigid["rocker.midspan.stress"][0], rel=5e-3)
     assert coupler == pytest.approx(rigid["coupler.midspan.stress"][0], rel=5e-3)
-    assert kinetic == pytest.approx(478.82, abs=0.5)
     assert damping == 0.0 and driver == 0.0
-    # strain energy and the pull on the crank: ~ 1/E
+    # kinetic energy: the rigid linkage's plus the elastic velocity's share, ~ 1/E
+    kinetics = np.array([start[4] for start in starts])
+    assert kinetics[-1] == pytest.approx(478.82, abs=0.5)
+    assert kinetics[-1] == pytest.approx(478.96, abs=0.01)
+    assert kinetic == pytest.approx(507.59, abs=0.02)
+    assert kinetics[1] == pytest.approx(481.67, abs=0.02)
+    excess = (kinetics[:-1] - kinetics[-1]) * np.array(factors[:-1])
+    assert excess == pytest.approx([28.63, 27.13, 26.70], rel=2e-3)
+    # 1/E with a small 1/E^2 remainder: the excess times E settles to its limit
+    assert excess[0] > excess[1] > excess[2]
+    assert excess[0] - excess[1] < 0.06 * excess[0]
+    # strain energy and the pulls on the crank: ~ 1/E
     torques = np.array([start[5] for start in starts])
     strains = np.array([start[6] for start in starts])
     assert strain == pytest.approx(21.97, rel=1e-3)
     assert strains == pytest.approx(strain / np.array(factors), rel=1e-9)
-    limit = torques[-1]
-    assert limit == pytest.approx(rigid["crank.torque"][0], rel=5e-3)
-    pull = torque - limit
-    assert pull == pytest.approx(327.67, rel=1e-3)
-    assert torques[1] - limit == pytest.approx(pull / 10, rel=1e-3)
-    assert torque == pytest.approx(-546.46, abs=0.05)
+    assert torque == pytest.approx(-829.36, abs=0.05)
+    assert torques[1] == pytest.approx(-877.24, abs=0.05)
+    assert torques[-1] == pytest.approx(-882.56, abs=0.05)
+    pull = torque - torques[-1]
+    assert pull == pytest.approx(53.20, rel=1e-3)
+    assert torques[1] - torques[-1] == pytest.approx(pull / 10, rel=1e-3)
 
-    # the strain energy's pull (undamped) and the damping's, proportional to beta
-    def pull_at(beta):
-        torque_at = []
-        for factor in (1.0, 1e5):
-            with Slave(unzipdir, md) as s:
-                s.initialize({"material.E": factor * E0, "material.G": factor * G0,
-                              "damping.beta": beta}, speed=OMEGA)
-                torque_at.append(s.get(["crank.torque"])[0])
-        return torque_at[0], torque_at[0] - torque_at[1]
-
-    undamped_torque, strain_pull = pull_at(0.0)
-    assert undamped_torque == pytest.approx(-822.40, abs=0.05)
+    # undamped: the strain energy's pull alone, and the torque's rigid limit
+    undamped = np.array([start[5] for start in starts_at(0.0)])
+    assert undamped[0] == pytest.approx(-822.40, abs=0.05)
+    assert undamped[-1] == pytest.approx(rigid["crank.torque"][0], rel=1e-3)
+    strain_pull = undamped[0] - undamped[-1]
     assert strain_pull == pytest.approx(52.04, rel=1e-3)
-    damping_pull = pull - strain_pull
-    assert damping_pull == pytest.approx(275.63, rel=1e-3)
-    assert pull_at(5 * BETA0)[1] - strain_pull == pytest.approx(5 * damping_pull, rel=1e-6)
+    assert undamped[1] - undamped[-1] == pytest.approx(strain_pull / 10, rel=1e-3)
+    # the damping's pull: small (no spurious rate of deformation), proportional to beta
+    damping_pull = torques - undamped
+    assert damping_pull[0] == pytest.approx(-6.97, abs=0.02)
+    assert abs(damping_pull[0]) < 0.2 * strain_pull
+    assert damping_pull[-1] == pytest.approx(-8.13, abs=0.02)
+    assert damping_pull[0] - damping_pull[-1] == pytest.approx(1.16, abs=0.02)
+    strongly = np.array([start[5] for start in starts_at(5 * BETA0)])
+    assert strongly - undamped == pytest.approx(5 * damping_pull, rel=1e-6)
 
 
 def test_start_angle(unzipdir, md):

@@ -116,10 +116,13 @@ def test_stiffer_links_deflect_less_and_approach_kineto_static(unzipdir, md, kin
 
 
 def test_more_damping_decays_the_transient_faster(unzipdir, md, engine):
-    """From the quasi-static start, the deviation from each one's own steady state over the
-    3rd revolution is 8.0 % with beta = 1.4e-4 s and 0.022 % with beta x5; per revolution
-    the transient decays by a factor of 2.4 with beta = 1.4e-4 s and 47 with beta x5 (from
-    the 2nd to the 3rd)."""
+    """From the quasi-static start (the kineto-static deflection with the elastic velocity
+    with which it moves along with the crank), the deviation from each one's own steady
+    state over the 3rd revolution is 6.0 % with beta = 1.4e-4 s and 0.018 % with beta x5;
+    per revolution the transient decays by a factor of 2.39 with beta = 1.4e-4 s and 47 with
+    beta x5 (from the 2nd to the 3rd). The start's elastic velocity makes the start-up
+    smaller: over the 1st revolution 33.1 % and 39.7 % (45.4 % and 48.3 % when the start
+    had no elastic velocity), 14.3 % and 0.86 % over the 2nd (19.3 % and 1.05 %)."""
     def third_revolution_deviation(beta):
         ref = engine.steady(beta=beta)
         with Slave(unzipdir, md) as s:
@@ -129,14 +132,18 @@ def test_more_damping_decays_the_transient_faster(unzipdir, md, engine):
 
     base = third_revolution_deviation(BETA0)
     damped = third_revolution_deviation(5 * BETA0)
-    assert base[2] == pytest.approx(0.0802, rel=0.02)
-    assert damped[2] == pytest.approx(2.23e-4, rel=0.05)
+    assert base[2] == pytest.approx(0.0601, rel=0.02)
+    assert damped[2] == pytest.approx(1.82e-4, rel=0.05)
     assert damped[2] < base[2] / 100
     # the decay per revolution: faster with more damping
-    assert base[1] / base[2] == pytest.approx(2.40, rel=0.05)
-    assert damped[1] / damped[2] == pytest.approx(46.9, rel=0.05)
-    # the first revolution (the start-up itself) is about as far off in both
-    assert damped[0] == pytest.approx(base[0], rel=0.1)
+    assert base[1] / base[2] == pytest.approx(2.39, rel=0.05)
+    assert damped[1] / damped[2] == pytest.approx(47.1, rel=0.05)
+    # the first revolution (the start-up itself): smaller than from a start without elastic
+    # velocity (0.454 and 0.483), about as far off in both
+    assert base[0] == pytest.approx(0.331, rel=0.02)
+    assert damped[0] == pytest.approx(0.397, rel=0.02)
+    assert max(base[0], damped[0]) < 0.42
+    assert damped[0] == pytest.approx(base[0], rel=0.25)
     assert damped[1] < base[1] / 10
 
 
