@@ -32,11 +32,12 @@ fn simulation(elements: usize, geometric_stiffening: bool) -> Simulation {
     sim
 }
 
-fn newmark_step(c: &mut Criterion) {
+/// One group of step benchmarks for the given meshes.
+fn step_group(c: &mut Criterion, name: &str, meshes: &[usize], geometric_stiffening: bool) {
     let h = 2.0 * std::f64::consts::PI / SPEED / STEPS_PER_REV as f64;
-    let mut group = c.benchmark_group("newmark_step");
-    for elements in [1usize, 2, 4, 8, 16, 32, 64] {
-        let mut sim = simulation(elements, false);
+    let mut group = c.benchmark_group(name);
+    for &elements in meshes {
+        let mut sim = simulation(elements, geometric_stiffening);
         let dofs = sim.dof_count();
         group.bench_with_input(BenchmarkId::new("dofs", dofs), &dofs, |b, _| {
             b.iter(|| {
@@ -51,23 +52,11 @@ fn newmark_step(c: &mut Criterion) {
         });
     }
     group.finish();
-    let mut group = c.benchmark_group("newmark_step_geometric_stiffening");
-    for elements in [1usize, 8] {
-        let mut sim = simulation(elements, true);
-        let dofs = sim.dof_count();
-        group.bench_with_input(BenchmarkId::new("dofs", dofs), &dofs, |b, _| {
-            b.iter(|| {
-                let crank = sim.crank();
-                let next = CrankMotion {
-                    angle: crank.angle + SPEED * h,
-                    speed: SPEED,
-                    acceleration: 0.0,
-                };
-                sim.step(black_box(h), next).expect("step");
-            })
-        });
-    }
-    group.finish();
+}
+
+fn newmark_step(c: &mut Criterion) {
+    step_group(c, "newmark_step", &[1, 2, 4, 8, 16, 32, 64], false);
+    step_group(c, "newmark_step_geometric_stiffening", &[1, 8], true);
 }
 
 fn steady_state(c: &mut Criterion) {

@@ -82,13 +82,6 @@ pub struct EnergyAccount {
     pub elastic_work: f64,
 }
 
-/// Outputs of one probe.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ProbeOutput {
-    pub name: String,
-    pub result: ProbeResult,
-}
-
 /// Summary of a periodic steady-state solve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PeriodicReport {
@@ -520,11 +513,6 @@ impl Simulation {
             .position(|p| p.name == name)
             .ok_or_else(|| ModelError::UnknownProbe(name.to_string()))?;
         Ok(self.probe(index))
-    }
-
-    /// Outputs at an arbitrary point: link `link`, fraction `position` of its length.
-    pub fn point(&self, link: usize, position: f64) -> ProbeResult {
-        self.fem.probe(link, position, &self.state.displacement)
     }
 
     /// Rigid plus elastic position of joint `joint` [m].

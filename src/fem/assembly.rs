@@ -29,8 +29,6 @@ pub enum FemError {
     SingularSystem { dof: usize, pivot: f64 },
     #[error("expected motions of {expected} links, got {got}")]
     WrongLinkCount { expected: usize, got: usize },
-    #[error("probe '{name}' is on unknown link '{link}'")]
-    UnknownProbe { name: String, link: String },
     #[error("eigenvalue problem failed: {0}")]
     Eigen(String),
 }
@@ -448,11 +446,6 @@ impl ElasticLinkage {
         self.rigid.len()
     }
 
-    /// Number of links.
-    pub fn link_count(&self) -> usize {
-        self.links.len()
-    }
-
     /// Rayleigh damping coefficients.
     pub fn damping(&self) -> Damping {
         self.damping
@@ -668,25 +661,13 @@ impl ElasticLinkage {
         &self.load[..self.free]
     }
 
-    /// Generalized force at every constrained dof that holds the equation
-    /// M (d2R0 + a) + C v + K x = P + R, for the elastic state (x, v, a) on the free dofs.
-    /// The entry of the crank rotation is the driving torque [N m]; ground pivots give
-    /// bearing forces [N]. Index: all-dof id - free dofs.
-    pub fn reactions(&self, x: &[f64], v: &[f64], a: &[f64], out: &mut [f64]) {
-        for (c, o) in out
-            .iter_mut()
-            .enumerate()
-            .take(self.total_dofs() - self.free)
-        {
-            *o = self.reaction(self.free + c, x, v, a);
-        }
-    }
-
     /// Driving torque the driver applies to the crank, counter-clockwise positive [N m].
     pub fn crank_torque(&self, x: &[f64], v: &[f64], a: &[f64]) -> f64 {
         self.reaction(self.crank_rotation, x, v, a)
     }
 
+    /// Generalized force R at the constrained dof `dof` that holds the equation
+    /// M (d2R0 + a) + C v + K x = P + R for the elastic state (x, v, a) on the free dofs.
     fn reaction(&self, dof: usize, x: &[f64], v: &[f64], a: &[f64]) -> f64 {
         let (alpha, beta) = (self.damping.alpha, self.damping.beta);
         // The rigid inertia of this row (and of lumped inertias on it) is inside the load.
