@@ -97,8 +97,6 @@ pub struct SkylinePattern {
     first_row: Vec<usize>,
     /// `n + 1` offsets; column `j` is stored at `col_start[j]..col_start[j + 1]`.
     col_start: Vec<usize>,
-    /// For each row `j`, the last column `i >= j` whose profile contains row `j`.
-    last_row: Vec<usize>,
 }
 
 impl SkylinePattern {
@@ -141,7 +139,6 @@ impl SkylinePattern {
     pub fn from_first_rows(first_row: Vec<usize>) -> Self {
         let n = first_row.len();
         let mut col_start = Vec::with_capacity(n + 1);
-        let mut last_row: Vec<usize> = (0..n).collect();
         let mut offset = 0;
         col_start.push(0);
         for (j, &f) in first_row.iter().enumerate() {
@@ -151,12 +148,10 @@ impl SkylinePattern {
             );
             offset += j - f + 1;
             col_start.push(offset);
-            last_row[f..j].fill(j);
         }
         Self {
             first_row,
             col_start,
-            last_row,
         }
     }
 
@@ -452,32 +447,29 @@ impl SkylineMatrix {
         let first_row = &self.pattern.first_row;
         let col_start = &self.pattern.col_start;
         let inv_diag = &mut self.inv_diag;
-        let last_row = &self.pattern.last_row;
+        // Left-looking (active column): column j of U from the finished columns i < j,
+        // U[i, j] = (A[i, j] - U[k0..i, i] . U[k0..i, j]) / U[i, i], k0 = max(f_i, f_j).
         for j in 0..n {
             let fj = first_row[j];
-            let (left, right) = self.values.split_at_mut(col_start[j + 1]);
-            let (upper, diag) = left[col_start[j]..].split_at_mut(j - fj);
+            let (done, rest) = self.values.split_at_mut(col_start[j]);
+            let col_j = &mut rest[..=j - fj];
+            for i in fj..j {
+                let fi = first_row[i];
+                let k0 = fi.max(fj);
+                let col_i = &done[col_start[i] + (k0 - fi)..col_start[i + 1] - 1];
+                let (computed, current) = col_j.split_at_mut(i - fj);
+                let s = dot(col_i, &computed[k0 - fj..]);
+                current[0] = (current[0] - s) * inv_diag[i];
+            }
+            let (upper, diag) = col_j.split_at_mut(j - fj);
             let ajj = diag[0];
             let d = ajj - dot(upper, upper);
             if !(d > rel_tol * ajj && d > 0.0) {
                 return Err(SkylineError::NotPositiveDefinite { dof: j, value: d });
             }
             let l = d.sqrt();
-            let inv = 1.0 / l;
             diag[0] = l;
-            inv_diag[j] = inv;
-            let offset = col_start[j + 1];
-            for i in j + 1..=last_row[j] {
-                let fi = first_row[i];
-                if fi > j {
-                    continue;
-                }
-                let k0 = fi.max(fj);
-                let col_i = &mut right[col_start[i] - offset..col_start[i + 1] - offset];
-                let (head, tail) = col_i.split_at_mut(j - fi);
-                let s = dot(&head[k0 - fi..], &upper[k0 - fj..]);
-                tail[0] = (tail[0] - s) * inv;
-            }
+            inv_diag[j] = 1.0 / l;
         }
         self.factored = true;
         Ok(())
@@ -563,10 +555,20 @@ impl SkylineMatrix {
     }
 }
 
-/// Dot product of two slices of equal length.
+/// Dot product of two slices of equal length (four partial sums from eight entries on; the
+/// profiles of linkage models are mostly shorter).
 #[inline]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     debug_assert_eq!(a.len(), b.len());
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    if n < 8 {
+        let mut s = 0.0;
+        for k in 0..n {
+            s += a[k] * b[k];
+        }
+        return s;
+    }
     let ca = a.chunks_exact(4);
     let cb = b.chunks_exact(4);
     let (ra, rb) = (ca.remainder(), cb.remainder());
@@ -584,10 +586,19 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     s
 }
 
-/// `y += alpha * x` for slices of equal length.
+/// `y += alpha * x` for slices of equal length (a plain loop for the short columns of
+/// linkage models, where the vectorized loop's set-up costs more than it saves).
 #[inline]
 fn axpy(y: &mut [f64], alpha: f64, x: &[f64]) {
     debug_assert_eq!(x.len(), y.len());
+    let n = x.len().min(y.len());
+    let (y, x) = (&mut y[..n], &x[..n]);
+    if n < 8 {
+        for k in 0..n {
+            y[k] += alpha * x[k];
+        }
+        return;
+    }
     for (yi, xi) in y.iter_mut().zip(x) {
         *yi += alpha * xi;
     }
