@@ -362,8 +362,8 @@ impl Topology {
         })
     }
 
-    /// Fills `g` with the constraint residuals at (q, theta).
-    fn residual(&self, q: &DVector<f64>, theta: f64, g: &mut DVector<f64>) -> Residual {
+    /// Fills `g` with the constraint residuals at (q, theta), given theta's (sin, cos).
+    fn residual(&self, q: &DVector<f64>, (s, c): (f64, f64), g: &mut DVector<f64>) -> Residual {
         let mut out = Residual {
             relative: 0.0,
             excess: 0.0,
@@ -383,7 +383,6 @@ impl Topology {
                 out.merit = f64::INFINITY;
             }
         };
-        let (s, c) = theta.sin_cos();
         let l = self.crank_length;
         let b = self.crank_end;
         record(0, q[b] - self.pivot[0] - l * c, l, g);
@@ -425,25 +424,24 @@ impl Topology {
         norm
     }
 
-    /// Fills `rhs` (indexed by equation) with -g_theta, the right-hand side of J dq/dtheta.
-    fn crank_tangent(&self, theta: f64, rhs: &mut DVector<f64>) {
-        let (s, c) = theta.sin_cos();
+    /// Fills `rhs` (indexed by equation) with -g_theta, the right-hand side of J dq/dtheta,
+    /// given theta's (sin, cos).
+    fn crank_tangent(&self, (s, c): (f64, f64), rhs: &mut DVector<f64>) {
         rhs.fill(0.0);
         rhs[0] = -self.crank_length * s;
         rhs[1] = self.crank_length * c;
     }
 
-    /// Fills `rhs` with -(Jdot qdot + g_theta_theta omega^2 + g_theta alpha).
-    fn acceleration_rhs(&self, qd: &DVector<f64>, crank: &CrankMotion, rhs: &mut DVector<f64>) {
-        let (s, c) = crank.angle.sin_cos();
+    /// Fills `rhs` with -(Jdot q' + g_theta_theta), the right-hand side of J d2q/dtheta2,
+    /// from the path tangent `tangent` = dq/dtheta and theta's (sin, cos).
+    fn curvature_rhs(&self, tangent: &DVector<f64>, (s, c): (f64, f64), rhs: &mut DVector<f64>) {
         let l = self.crank_length;
-        let (w, a) = (crank.speed, crank.acceleration);
         rhs.fill(0.0);
-        rhs[0] = l * (-s * a - c * w * w);
-        rhs[1] = l * (c * a - s * w * w);
+        rhs[0] = -l * c;
+        rhs[1] = -l * s;
         for (k, d) in self.distances.iter().enumerate() {
-            let v0 = d.ends[0].rate(qd);
-            let v1 = d.ends[1].rate(qd);
+            let v0 = d.ends[0].rate(tangent);
+            let v1 = d.ends[1].rate(tangent);
             let (dx, dy) = (v1[0] - v0[0], v1[1] - v0[1]);
             rhs[2 + k] = -(dx * dx + dy * dy) / d.length;
         }
@@ -509,6 +507,25 @@ impl Work {
         }
     }
 
+    /// Assembles and factors J at q and checks that its 1-norm condition number is at most
+    /// [`SINGULAR_CONDITION`]: first against the O(n^2) bound of [`inverse_norm_bound`], and
+    /// only where that bound is inconclusive with [`Work::factor_with_condition`]'s exact
+    /// value. On failure returns the condition number. The factors stay in `jac`.
+    fn factor_nonsingular(&mut self, topo: &Topology, q: &DVector<f64>) -> Result<(), f64> {
+        let norm = topo.jacobian(q, &mut self.jac);
+        if lu_factor(&mut self.jac, &mut self.pivots)
+            && norm * inverse_norm_bound(&self.jac, &mut self.column) <= SINGULAR_CONDITION
+        {
+            return Ok(());
+        }
+        let condition = self.factor_with_condition(topo, q);
+        if condition > SINGULAR_CONDITION {
+            Err(condition)
+        } else {
+            Ok(())
+        }
+    }
+
     /// Damped Newton iteration on g(q, theta) = 0 from q, at least `min_iterations` of them.
     /// On failure returns the relative residual reached.
     fn newton(
@@ -518,7 +535,8 @@ impl Work {
         theta: f64,
         min_iterations: usize,
     ) -> Result<(), f64> {
-        let mut current = topo.residual(q, theta, &mut self.g);
+        let direction = theta.sin_cos();
+        let mut current = topo.residual(q, direction, &mut self.g);
         for iteration in 0..MAX_NEWTON_ITERATIONS {
             if current.excess <= 1.0 && iteration >= min_iterations {
                 return Ok(());
@@ -538,7 +556,7 @@ impl Work {
                 for i in 0..topo.unknowns {
                     self.q_trial[i] = q[i] - alpha * self.step[i];
                 }
-                let trial = topo.residual(&self.q_trial, theta, &mut self.g_trial);
+                let trial = topo.residual(&self.q_trial, direction, &mut self.g_trial);
                 if trial.merit <= (1.0 - 2e-4 * alpha) * current.merit {
                     q.copy_from(&self.q_trial);
                     std::mem::swap(&mut self.g, &mut self.g_trial);
@@ -568,13 +586,15 @@ impl Work {
 /// In-place LU factorization with partial pivoting; false when a pivot is zero or not finite.
 fn lu_factor(a: &mut DMatrix<f64>, pivots: &mut [usize]) -> bool {
     let n = a.nrows();
+    // Column k of the (column-major) matrix is a[k n..(k + 1) n].
+    let a = a.as_mut_slice();
     for k in 0..n {
+        let column = &a[k * n..(k + 1) * n];
         let mut p = k;
-        let mut best = a[(k, k)].abs();
-        for r in k + 1..n {
-            let v = a[(r, k)].abs();
-            if v > best {
-                best = v;
+        let mut best = column[k].abs();
+        for (r, v) in column.iter().enumerate().skip(k + 1) {
+            if v.abs() > best {
+                best = v.abs();
                 p = r;
             }
         }
@@ -583,18 +603,22 @@ fn lu_factor(a: &mut DMatrix<f64>, pivots: &mut [usize]) -> bool {
             return false;
         }
         if p != k {
-            a.swap_rows(k, p);
+            for c in a.chunks_exact_mut(n) {
+                c.swap(k, p);
+            }
         }
-        let pivot = a[(k, k)];
-        for r in k + 1..n {
-            a[(r, k)] /= pivot;
+        let (left, right) = a.split_at_mut((k + 1) * n);
+        let column = &mut left[k * n..];
+        let pivot = column[k];
+        let multipliers = &mut column[k + 1..];
+        for l in multipliers.iter_mut() {
+            *l /= pivot;
         }
-        for c in k + 1..n {
-            let akc = a[(k, c)];
+        for c in right.chunks_exact_mut(n) {
+            let akc = c[k];
             if akc != 0.0 {
-                for r in k + 1..n {
-                    let l = a[(r, k)];
-                    a[(r, c)] -= l * akc;
+                for (x, l) in c[k + 1..].iter_mut().zip(multipliers.iter()) {
+                    *x -= l * akc;
                 }
             }
         }
@@ -613,21 +637,53 @@ fn lu_solve(lu: &DMatrix<f64>, pivots: &[usize], b: &mut DVector<f64>) {
     }
     // Column k of the (column-major) factors is lu[k n..(k + 1) n].
     let columns = lu.as_slice();
-    for k in 0..n {
+    for (k, column) in columns.chunks_exact(n).enumerate() {
         let bk = b[k];
-        let column = &columns[k * n..(k + 1) * n];
         for (br, l) in b[k + 1..].iter_mut().zip(&column[k + 1..]) {
             *br -= l * bk;
         }
     }
-    for k in (0..n).rev() {
-        let column = &columns[k * n..(k + 1) * n];
+    for (k, column) in columns.chunks_exact(n).enumerate().rev() {
         b[k] /= column[k];
         let bk = b[k];
         for (br, u) in b[..k].iter_mut().zip(&column[..k]) {
             *br -= u * bk;
         }
     }
+}
+
+/// An upper bound of ||A^-1||_1 from the factors PA = LU of [`lu_factor`], in O(n^2) and
+/// without solves with A: |A^-1| <= |U^-1| |L^-1| P elementwise, and each triangular
+/// factor's |T^-1| is bounded by the inverse of its comparison matrix M(T) (|t_ii| on the
+/// diagonal, -|t_ij| off it), whose inverse is nonnegative. The largest column sum of
+/// M(U)^-1 M(L)^-1 is the largest entry of y = M(L)^-T M(U)^-T e. `work` has length n.
+fn inverse_norm_bound(lu: &DMatrix<f64>, work: &mut DVector<f64>) -> f64 {
+    let n = lu.nrows();
+    let columns = lu.as_slice();
+    let y = &mut work.as_mut_slice()[..n];
+    // M(U)^T z = e, forward: z_i = (1 + sum_{k<i} |u_ki| z_k) / |u_ii|.
+    for (i, column) in columns.chunks_exact(n).enumerate() {
+        let (solved, rest) = y.split_at_mut(i);
+        let s: f64 = column[..i]
+            .iter()
+            .zip(solved.iter())
+            .map(|(u, z)| u.abs() * z)
+            .sum();
+        rest[0] = (1.0 + s) / column[i].abs();
+    }
+    // M(L)^T y = z, backward (unit diagonal): y_i = z_i + sum_{k>i} |l_ki| y_k.
+    let mut largest = 0.0_f64;
+    for (i, column) in columns.chunks_exact(n).enumerate().rev() {
+        let (head, solved) = y.split_at_mut(i + 1);
+        let s: f64 = column[i + 1..]
+            .iter()
+            .zip(solved.iter())
+            .map(|(l, v)| l.abs() * v)
+            .sum();
+        head[i] += s;
+        largest = largest.max(head[i]);
+    }
+    largest
 }
 
 /// `raw` shifted by a multiple of 2 pi to lie within pi of `previous` [rad].
@@ -875,7 +931,9 @@ impl Kinematics {
                 (None, None) => unreachable!("every moving joint has a column"),
             }
         }
-        let residual = self.topo.residual(&q, crank_angle, &mut self.work.g);
+        let residual = self
+            .topo
+            .residual(&q, crank_angle.sin_cos(), &mut self.work.g);
         if residual.excess > 1.0 {
             return Err(KinematicsError::ConfigurationNotClosed {
                 crank_angle,
@@ -986,7 +1044,7 @@ impl Kinematics {
     fn failure(&mut self, attempted: f64, residual: f64) -> KinematicsError {
         let residual = if residual.is_nan() {
             self.topo
-                .residual(&self.q, attempted, &mut self.work.g)
+                .residual(&self.q, attempted.sin_cos(), &mut self.work.g)
                 .relative
         } else {
             residual
@@ -1020,7 +1078,8 @@ impl Kinematics {
         } else {
             self.topo.jacobian(&self.q, &mut work.jac);
             if lu_factor(&mut work.jac, &mut work.pivots) {
-                self.topo.crank_tangent(self.theta, &mut work.column);
+                self.topo
+                    .crank_tangent(self.theta.sin_cos(), &mut work.column);
                 lu_solve(&work.jac, &work.pivots, &mut work.column);
                 self.q.axpy(h, &work.column, 1.0);
             } else {
@@ -1063,8 +1122,7 @@ impl Kinematics {
 
     /// Velocities and accelerations of the moving joints at the current configuration.
     fn rates(&mut self, crank: &CrankMotion) -> Result<(), KinematicsError> {
-        let condition = self.work.factor_with_condition(&self.topo, &self.q);
-        if condition > SINGULAR_CONDITION {
+        if let Err(condition) = self.work.factor_nonsingular(&self.topo, &self.q) {
             return Err(KinematicsError::Locked {
                 crank_angle: crank.angle,
                 condition,
@@ -1072,15 +1130,11 @@ impl Kinematics {
         }
         // Path derivatives dq/dtheta and d2q/dtheta2 (unit crank speed), then
         // qdot = omega q' and qddot = omega^2 q'' + alpha q'.
-        self.topo.crank_tangent(crank.angle, &mut self.tangent);
+        let direction = crank.angle.sin_cos();
+        self.topo.crank_tangent(direction, &mut self.tangent);
         lu_solve(&self.work.jac, &self.work.pivots, &mut self.tangent);
-        let unit = CrankMotion {
-            angle: crank.angle,
-            speed: 1.0,
-            acceleration: 0.0,
-        };
         self.topo
-            .acceleration_rhs(&self.tangent, &unit, &mut self.curvature);
+            .curvature_rhs(&self.tangent, direction, &mut self.curvature);
         lu_solve(&self.work.jac, &self.work.pivots, &mut self.curvature);
         let (w, a) = (crank.speed, crank.acceleration);
         for i in 0..self.topo.unknowns {
@@ -1214,6 +1268,55 @@ pub fn four_bar_closed_form(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// ||A^-1||_1 from the inverse computed by nalgebra (independent of the LU here).
+    fn exact_inverse_norm(a: &DMatrix<f64>) -> f64 {
+        let inverse = a.clone().try_inverse().expect("invertible");
+        inverse
+            .column_iter()
+            .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn inverse_norm_bound_bounds_the_exact_norm_and_grows_with_near_singularity() {
+        // Pseudo-random matrices (fixed LCG), n = 1..8: the bound is never below the exact
+        // ||A^-1||_1 and, for these well-conditioned ones, within a factor 2^n of it.
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for n in 1..=8 {
+            for _ in 0..50 {
+                let mut a = DMatrix::from_fn(n, n, |_, _| uniform());
+                for i in 0..n {
+                    a[(i, i)] += 2.0 * n as f64 * uniform().signum();
+                }
+                let exact = exact_inverse_norm(&a);
+                let mut lu = a.clone();
+                let mut pivots = vec![0; n];
+                assert!(lu_factor(&mut lu, &mut pivots));
+                let bound = inverse_norm_bound(&lu, &mut DVector::zeros(n));
+                assert!(bound >= exact * (1.0 - 1e-12), "n {n}: {bound} < {exact}");
+                assert!(
+                    bound <= exact * 2f64.powi(n as i32),
+                    "n {n}: {bound} vs {exact}"
+                );
+            }
+        }
+        // A matrix 1e-9 from singular: the bound follows the exact norm's growth (~1e9).
+        let eps = 1e-9;
+        let a = DMatrix::from_row_slice(3, 3, &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0 + eps]);
+        let exact = exact_inverse_norm(&a);
+        let mut lu = a.clone();
+        let mut pivots = vec![0; 3];
+        assert!(lu_factor(&mut lu, &mut pivots));
+        let bound = inverse_norm_bound(&lu, &mut DVector::zeros(3));
+        assert!(exact > 1e9 && bound >= exact * (1.0 - 1e-6) && bound < 100.0 * exact);
+    }
 
     /// Nath & Ghosh four-bar [m]: crank AB, coupler BC, rocker DC, ground AD.
     const NG: [f64; 4] = [0.3048, 0.9144, 0.762, 0.9144];
