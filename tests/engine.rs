@@ -951,6 +951,76 @@ fn newmark_free_vibration_of_the_frozen_linkage_is_the_first_mode() {
     assert!(worst < 1e-9);
 }
 
+/// With objective damping the non-symmetric co-rotation term beta G x1 (G x = sum of
+/// omega_e K_e J x_e) is solved for on the right-hand side with a fixed number of
+/// corrections. Along a run at 600 rpm, at 1080 and at a coarse 180 steps per revolution,
+/// every step's x1 matches the dense solve of the unsplit Newmark equation (average
+/// acceleration):
+///
+/// ```text
+/// [4/h^2 M + 2/h (alpha M + beta K) + K - beta G] x1
+///     = F1 + M (4/h^2 x0 + 4/h v0 + a0) + (alpha M + beta K)(2/h x0 + v0)
+/// ```
+#[test]
+fn steps_with_objective_damping_solve_the_unsplit_newmark_equation() {
+    let damping = Damping {
+        alpha: 0.5,
+        beta: BETA,
+    };
+    let mut m = benchmark(damping, 2);
+    m.gravity = [0.0, -GRAVITY];
+    for steps_per_rev in [1080usize, 180] {
+        let mut sim = simulation(m.clone(), IntegratorKind::Newmark);
+        let start = CrankMotion {
+            angle: 0.3,
+            speed: OMEGA,
+            acceleration: 0.0,
+        };
+        sim.start_quasi_static(start).expect("start");
+        let h = TAU / OMEGA / steps_per_rev as f64;
+        let (c0, c1, c2) = (4.0 / (h * h), 2.0 / h, 4.0 / h);
+        let mut worst = 0.0f64;
+        for k in 1..=steps_per_rev / 4 {
+            let before = sim.state().clone();
+            let t = h * k as f64;
+            sim.step(
+                h,
+                CrankMotion {
+                    angle: start.angle + OMEGA * t,
+                    ..start
+                },
+            )
+            .expect("step");
+            let fem = sim.fem();
+            let n = fem.free_dofs();
+            let (mass, stiffness) = fem.dense_matrices();
+            let mut g = DMatrix::zeros(n, n);
+            let (mut unit, mut column) = (vec![0.0; n], vec![0.0; n]);
+            for j in 0..n {
+                unit.fill(0.0);
+                unit[j] = 1.0;
+                fem.corotation_times(&unit, &mut column);
+                g.set_column(j, &DVector::from_column_slice(&column));
+            }
+            let damping_matrix = &mass * damping.alpha + &stiffness * damping.beta;
+            let a = &mass * c0 + &damping_matrix * c1 + &stiffness - &g * damping.beta;
+            let x0 = DVector::from_column_slice(&before.displacement);
+            let v0 = DVector::from_column_slice(&before.velocity);
+            let a0 = DVector::from_column_slice(&before.acceleration);
+            let rhs = DVector::from_column_slice(fem.load())
+                + &mass * (&x0 * c0 + &v0 * c2 + &a0)
+                + &damping_matrix * (&x0 * c1 + &v0);
+            let exact = a.lu().solve(&rhs).expect("regular");
+            let x1 = DVector::from_column_slice(&sim.state().displacement);
+            worst = worst.max((&x1 - &exact).amax() / exact.amax());
+        }
+        eprintln!("{steps_per_rev} steps/rev: largest |x1 - x1_unsplit| / max |x1| = {worst:.2e}");
+        // Two solves at 1080 steps (4e-9), three at 180 (1.3e-8): far below the truncation
+        // error, (omega h)^2 / 12 = 3e-6 for the crank's first harmonic at 1080 steps.
+        assert!(worst < 3e-8, "{steps_per_rev} steps/rev: {worst:e}");
+    }
+}
+
 #[test]
 fn generalized_alpha_is_newmark_at_rho_one_and_second_order_close_below() {
     let m = benchmark(beta(BETA), 1);
@@ -974,8 +1044,10 @@ fn generalized_alpha_is_newmark_at_rho_one_and_second_order_close_below() {
         differences[0][0], differences[0][1], differences[1][1]
     );
     // With am = af = 1/2 the sum of the equations of motion at both ends of a step is the
-    // generalized-alpha equation: from a consistent state both produce the same steps.
-    assert!(differences[0][0] < 1e-10, "{differences:?}");
+    // generalized-alpha equation: from a consistent state both produce the same steps, up to
+    // the co-rotation corrections' tolerance (their counts differ between the two schemes;
+    // measured 4e-10).
+    assert!(differences[0][0] < 2e-9, "{differences:?}");
     // rho_inf < 1: both second order, so their difference falls by 4 per halving.
     let ratio = differences[0][1] / differences[1][1];
     assert!((ratio - 4.0).abs() < 0.3, "{differences:?}");

@@ -23,8 +23,14 @@ use super::skyline::SkylineMatrix;
 /// the right-hand side (the first from a Taylor predictor of x1, the others corrections).
 const MIN_CORRECTION_SOLVES: usize = 2;
 const MAX_CORRECTION_SOLVES: usize = 6;
-/// Estimated relative error of x1 at which the corrections stop.
-const CORRECTION_TOLERANCE: f64 = 1e-12;
+/// Estimated relative error of x1 at which the corrections stop. The estimate below is
+/// optimistic by a factor of about 25 on the benchmark; what counts is the measured error of
+/// x1 against a dense solve of the unsplit step (tests/engine.rs): 4e-9 at 1080 steps per
+/// revolution (two solves), 1.3e-8 at 180 (three), far below Newmark's own truncation
+/// error (relative (omega h)^2 / 12 with omega the response's frequency, 3e-6 for the
+/// crank's first harmonic at 1080 steps). The periodic stresses then differ from those
+/// of three solves by about 1e-9 relative, the torque by about 3e-8.
+const CORRECTION_TOLERANCE: f64 = 1e-9;
 
 /// Number of solves of a step: each contracts the error by about
 /// rho = (1-af) beta max|omega| / stiffness coefficient (G against the stiff part of the
