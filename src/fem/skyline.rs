@@ -97,6 +97,27 @@ pub struct SkylinePattern {
     first_row: Vec<usize>,
     /// `n + 1` offsets; column `j` is stored at `col_start[j]..col_start[j + 1]`.
     col_start: Vec<usize>,
+    /// The factorization's off-diagonal updates in order, column after column (see
+    /// [`Update`]); column `j`'s are `updates[update_start[j]..update_start[j + 1]]`.
+    updates: Vec<Update>,
+    update_start: Vec<usize>,
+}
+
+/// One off-diagonal entry of the Cholesky factor, precomputed from the profile:
+/// `U[i, j] = (A[i, j] - U[k0..i, i] . U[k0..i, j]) / U[i, i]` with `k0 = max(f_i, f_j)`,
+/// as storage positions, so that the factorization does no index arithmetic.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Update {
+    /// Storage position of `U[i, j]`.
+    target: u32,
+    /// The row `i`.
+    row: u32,
+    /// Storage position of `U[k0, i]`.
+    row_segment: u32,
+    /// Storage position of `U[k0, j]`.
+    column_segment: u32,
+    /// `i - k0`.
+    length: u32,
 }
 
 impl SkylinePattern {
@@ -149,9 +170,28 @@ impl SkylinePattern {
             offset += j - f + 1;
             col_start.push(offset);
         }
+        let position = |p: usize| u32::try_from(p).expect("profile larger than 2^32 entries");
+        let mut updates = Vec::with_capacity(offset - n);
+        let mut update_start = Vec::with_capacity(n + 1);
+        update_start.push(0);
+        for (j, &fj) in first_row.iter().enumerate() {
+            for i in fj..j {
+                let k0 = first_row[i].max(fj);
+                updates.push(Update {
+                    target: position(col_start[j] + (i - fj)),
+                    row: position(i),
+                    row_segment: position(col_start[i] + (k0 - first_row[i])),
+                    column_segment: position(col_start[j] + (k0 - fj)),
+                    length: position(i - k0),
+                });
+            }
+            update_start.push(updates.len());
+        }
         Self {
             first_row,
             col_start,
+            updates,
+            update_start,
         }
     }
 
@@ -443,32 +483,31 @@ impl SkylineMatrix {
     /// is accepted).
     pub fn factor_with_tolerance(&mut self, rel_tol: f64) -> Result<(), SkylineError> {
         self.factored = false;
-        let n = self.dimension();
-        let first_row = &self.pattern.first_row;
-        let col_start = &self.pattern.col_start;
+        let pattern = &self.pattern;
+        let values = &mut self.values;
         let inv_diag = &mut self.inv_diag;
-        // Left-looking (active column): column j of U from the finished columns i < j,
-        // U[i, j] = (A[i, j] - U[k0..i, i] . U[k0..i, j]) / U[i, i], k0 = max(f_i, f_j).
-        for j in 0..n {
-            let fj = first_row[j];
-            let (done, rest) = self.values.split_at_mut(col_start[j]);
-            let col_j = &mut rest[..=j - fj];
-            for i in fj..j {
-                let fi = first_row[i];
-                let k0 = fi.max(fj);
-                let col_i = &done[col_start[i] + (k0 - fi)..col_start[i + 1] - 1];
-                let (computed, current) = col_j.split_at_mut(i - fj);
-                let s = dot(col_i, &computed[k0 - fj..]);
-                current[0] = (current[0] - s) * inv_diag[i];
+        // Left-looking (active column): column j of U from the finished columns i < j along
+        // the precomputed updates, then its diagonal.
+        for (j, updates) in pattern.update_start.windows(2).enumerate() {
+            for u in &pattern.updates[updates[0]..updates[1]] {
+                let (a, b, len) = (
+                    u.row_segment as usize,
+                    u.column_segment as usize,
+                    u.length as usize,
+                );
+                let s = dot(&values[a..a + len], &values[b..b + len]);
+                let t = u.target as usize;
+                values[t] = (values[t] - s) * inv_diag[u.row as usize];
             }
-            let (upper, diag) = col_j.split_at_mut(j - fj);
-            let ajj = diag[0];
+            let diagonal = pattern.col_start[j + 1] - 1;
+            let upper = &values[pattern.col_start[j]..diagonal];
+            let ajj = values[diagonal];
             let d = ajj - dot(upper, upper);
             if !(d > rel_tol * ajj && d > 0.0) {
                 return Err(SkylineError::NotPositiveDefinite { dof: j, value: d });
             }
             let l = d.sqrt();
-            diag[0] = l;
+            values[diagonal] = l;
             inv_diag[j] = 1.0 / l;
         }
         self.factored = true;
