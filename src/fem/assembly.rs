@@ -844,21 +844,17 @@ impl ElasticLinkage {
             let ve = gather(v, &el.dofs);
             let we = ElementVector::from_fn(|i, _| w(el.dofs[i]));
             let rate = link_rates[el.link];
+            let kx = k * xe;
+            let jx = objective::turned(&xe);
             if rate != 0.0 {
-                let [c, s] = self.link_axis[el.link];
-                let mut local = xe;
-                for node in 0..3 {
-                    let a = 3 * node;
-                    let (gx, gy) = (xe[a], xe[a + 1]);
-                    local[a] = c * gx + s * gy;
-                    local[a + 1] = -s * gx + c * gy;
-                }
-                let turned = ElementVector::from_fn(|i, _| match i % 3 {
-                    0 => local[i + 1],
-                    1 => -local[i - 1],
-                    _ => 0.0,
-                });
-                angle_derivative += rate * turned.dot(&(link.local_stiffness * local));
+                // d/dphi of 1/2 w^T K0 w with w = T^T x: (dT^T/dphi x)^T K0 T^T x
+                // = -(J x)^T K_elastic x (T commutes with the quarter turn J).
+                let elastic_kx = if self.options.geometric_stiffening {
+                    self.link_stiffness[el.link] * xe
+                } else {
+                    kx
+                };
+                angle_derivative -= rate * jx.dot(&elastic_kx);
             }
             if gravity {
                 for (i, &d) in el.dofs.iter().enumerate() {
@@ -870,7 +866,6 @@ impl ElasticLinkage {
             }
             if beta != 0.0 {
                 let omega = self.link_motion[el.link].angular_velocity;
-                let jx = objective::turned(&xe);
                 let strain_rate = ve - jx * omega;
                 let k_strain_rate = k * strain_rate;
                 dissipation += beta * strain_rate.dot(&k_strain_rate);
@@ -878,7 +873,7 @@ impl ElasticLinkage {
                     pull -= rate * jx.dot(&k_strain_rate);
                 }
             }
-            power += we.dot(&(k * xe));
+            power += we.dot(&kx);
         }
         for i in &self.inertias {
             if gravity {
@@ -959,6 +954,70 @@ fn scatter(values: &mut [f64], slots: &[u32; 81], k: &SMatrix<f64, 9, 9>, scale:
             let s = slots[9 * i + j];
             if s != NO_SLOT {
                 values[s as usize] += scale * k[(i, j)];
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mechanism::{Damping, Mechanism};
+    use crate::motion::LinkMotion;
+
+    /// The one-pass bookkeeping equals the separate methods (which compute dU/dtheta in
+    /// local coordinates), with and without geometric stiffness.
+    #[test]
+    fn energy_terms_equal_the_separate_methods() {
+        let mut mechanism = Mechanism::four_bar_benchmark();
+        mechanism.set_elements_per_link(2);
+        mechanism.damping = Damping {
+            alpha: 0.3,
+            beta: 1e-4,
+        };
+        mechanism.gravity = [0.0, -9.81];
+        for geometric_stiffening in [false, true] {
+            let options = FemOptions {
+                geometric_stiffening,
+                ..Default::default()
+            };
+            let mut fem = ElasticLinkage::new(&mechanism, options).unwrap();
+            let motions: Vec<LinkMotion> =
+                [(0.3, 62.8, 0.0), (1.1, -20.0, 900.0), (2.0, 35.0, -400.0)]
+                    .iter()
+                    .map(
+                        |&(angle, angular_velocity, angular_acceleration)| LinkMotion {
+                            angle,
+                            angular_velocity,
+                            angular_acceleration,
+                            origin_velocity: [0.5 * angle, -1.0],
+                            origin_acceleration: [30.0, 10.0 * angle],
+                            ..Default::default()
+                        },
+                    )
+                    .collect();
+            fem.set_configuration(&motions).unwrap();
+            let n = fem.free_dofs();
+            let x: Vec<f64> = (0..n).map(|i| 1e-4 * (0.7 * i as f64).sin()).collect();
+            let v: Vec<f64> = (0..n).map(|i| 1e-2 * (1.3 * i as f64).cos()).collect();
+            let rates = [1.0, -0.32, 0.56];
+            let t = fem.energy_terms(&x, &v, &rates);
+            let pairs = [
+                (
+                    t.strain_energy_angle_derivative,
+                    fem.strain_energy_angle_derivative(&x, &rates),
+                ),
+                (t.damping_pull, fem.damping_pull(&x, &v, &rates)),
+                (t.gravity_power, fem.gravity_power(&v)),
+                (t.dissipation, fem.dissipation(&x, &v)),
+                (t.elastic_power, fem.elastic_power(&x, &v)),
+            ];
+            for (k, (one_pass, separate)) in pairs.iter().enumerate() {
+                assert!(separate.abs() > 1e-6, "term {k} vanishes: {separate}");
+                assert!(
+                    (one_pass - separate).abs() <= 1e-12 * separate.abs(),
+                    "term {k} (geometric stiffening {geometric_stiffening}): {one_pass} vs {separate}"
+                );
             }
         }
     }
