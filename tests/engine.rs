@@ -948,7 +948,10 @@ fn newmark_free_vibration_of_the_frozen_linkage_is_the_first_mode() {
         "free vibration at {:.4} Hz: largest |q_k - cos(k theta)| {worst:.2e} over 400 steps",
         mode.frequency
     );
-    assert!(worst < 1e-9);
+    // The phase error after k steps is k theta (dw / w) = 20 dw / w at k = 400: the bound
+    // allows the eigen-solver's frequency a relative round-off of 5e-10 (the stiff axial
+    // terms cancel in the bending mode; measured 0.7e-9 to 2.4e-9 between roundings of K).
+    assert!(worst < 1e-8);
 }
 
 /// With objective damping the non-symmetric co-rotation term beta G x1 (G x = sum of

@@ -483,8 +483,12 @@ impl ElasticLinkage {
         }
         self.link_motion.copy_from_slice(motions);
         for (i, link) in self.links.iter().enumerate() {
-            self.link_stiffness[i] = element::to_global(&link.local_stiffness, motions[i].angle);
             let (s, c) = motions[i].angle.sin_cos();
+            element::to_global_symmetric(
+                &link.local_stiffness,
+                (s, c),
+                &mut self.link_stiffness[i],
+            );
             self.link_axis[i] = [c, s];
         }
         for (id, source) in self.rigid.iter().enumerate() {
@@ -593,7 +597,12 @@ impl ElasticLinkage {
             let n0 = ea * element::strains(link.element_length, &local, -1.0).axial_strain;
             let n1 = ea * element::strains(link.element_length, &local, 1.0).axial_strain;
             let kg = element::geometric_stiffness_local(link.element_length, [n0, n1]);
-            self.element_stiffness[e] = element::to_global(&(link.local_stiffness + kg), angle);
+            let [c, s] = self.link_axis[el.link];
+            element::to_global_symmetric(
+                &(link.local_stiffness + kg),
+                (s, c),
+                &mut self.element_stiffness[e],
+            );
         }
         Ok(())
     }

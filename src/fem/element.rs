@@ -319,6 +319,33 @@ pub fn to_global(local: &ElementMatrix, angle: f64) -> ElementMatrix {
     global
 }
 
+/// [`to_global`] of a symmetric `local` into `out`, from the angle's `(sin, cos)`: rotates
+/// the upper node blocks R A_ab R^T (R the 3x3 node rotation) and mirrors them, about
+/// two thirds of the arithmetic of [`to_global`] and no copy of the matrix.
+pub fn to_global_symmetric(local: &ElementMatrix, (s, c): (f64, f64), out: &mut ElementMatrix) {
+    for a in 0..NODE_COUNT {
+        for b in a..NODE_COUNT {
+            let (r, q) = (3 * a, 3 * b);
+            // P = R A_ab: rows 0 and 1 of the block turn, row 2 stays.
+            let mut p = [[0.0; 3]; 3];
+            for j in 0..3 {
+                let (x, y) = (local[(r, q + j)], local[(r + 1, q + j)]);
+                p[0][j] = c * x - s * y;
+                p[1][j] = s * x + c * y;
+                p[2][j] = local[(r + 2, q + j)];
+            }
+            // G = P R^T: columns 0 and 1 turn, column 2 stays.
+            for (i, row) in p.iter().enumerate() {
+                let g = [c * row[0] - s * row[1], s * row[0] + c * row[1], row[2]];
+                for (j, &value) in g.iter().enumerate() {
+                    out[(r + i, q + j)] = value;
+                    out[(q + j, r + i)] = value;
+                }
+            }
+        }
+    }
+}
+
 /// Element dofs in the local frame, T_m^T d, from the dofs `global` in the global frame
 /// (m, m, rad per node) of an element at the rigid angle `angle` [rad].
 pub fn to_local_dofs(global: &ElementVector, angle: f64) -> ElementVector {
@@ -687,6 +714,10 @@ mod tests {
                 let fast = to_global(&a, angle);
                 assert!((dense - fast).amax() < 1e-13 * max_abs(&a));
             }
+            let mut symmetric = ElementMatrix::zeros();
+            to_global_symmetric(&k0, angle.sin_cos(), &mut symmetric);
+            assert!((t * k0 * t.transpose() - symmetric).amax() < 1e-13 * max_abs(&k0));
+            assert_eq!(symmetric, symmetric.transpose());
             // T is orthogonal and to_local_dofs is T^T d.
             assert!((t.transpose() * t - ElementMatrix::identity()).amax() < 1e-15);
             let d = ElementVector::from_fn(|i, _| (i as f64 * 0.7).sin());
