@@ -505,7 +505,7 @@ impl TorqueDrivenSimulation {
                 self.work[i] = c0 * x0[i] + c2 * v0[i] + c3 * a0[i] + d.alpha * dv;
                 self.work2[i] = d.beta * dv;
             }
-            self.fem.mass().mul_vec(&self.work, &mut self.fixed);
+            self.fem.mass_times(&self.work, &mut self.fixed);
             self.fem.stiffness_times(&self.work2, &mut self.border);
             let load = self.fem.load();
             for i in 0..n {

@@ -17,6 +17,7 @@ use nalgebra::SMatrix;
 
 use super::element::{self, BeamProperties, ElementMatrix, ElementVector, ShearIntegration};
 use super::skyline::{SkylineError, SkylineMatrix, SkylinePattern, reverse_cuthill_mckee};
+use super::sparse::SymmetricSparse;
 use crate::mechanism::{Damping, Mechanism};
 use crate::motion::LinkMotion;
 
@@ -87,9 +88,10 @@ struct ElementData {
     link: usize,
     /// All-dof ids in element order (u1, v1, psi1, u2, v2, psi2, u3, v3, psi3).
     dofs: [usize; 9],
-    /// Skyline value slots of the 9 x 9 entries (upper triangle and diagonal; `u32::MAX` where
-    /// a dof is constrained or the entry is below the diagonal).
-    slots: [u32; 81],
+    /// The entries the element adds to the skyline values: (value slot, index of the
+    /// element matrix entry in its column-major storage), for the free-dof pairs on or above
+    /// the diagonal.
+    slots: Vec<(u32, u32)>,
 }
 
 #[derive(Debug, Clone)]
@@ -147,6 +149,8 @@ pub struct ElasticLinkage {
     damping: Damping,
     options: FemOptions,
     mass: SkylineMatrix,
+    /// The nonzeros of `mass`, for its products.
+    mass_entries: SymmetricSparse,
     /// Elements touching each constrained dof (index = all-dof id - free).
     constrained_elements: Vec<Vec<usize>>,
     // Configuration-dependent data.
@@ -162,8 +166,6 @@ pub struct ElasticLinkage {
     static_matrix: SkylineMatrix,
     static_solution: Vec<f64>,
 }
-
-const NO_SLOT: u32 = u32::MAX;
 
 impl ElasticLinkage {
     /// Meshes a validated mechanism.
@@ -405,6 +407,7 @@ impl ElasticLinkage {
             damping: mechanism.damping,
             options,
             mass: template.clone(),
+            mass_entries: SymmetricSparse::default(),
             constrained_elements,
             rigid_velocity: vec![0.0; total],
             rigid_acceleration: vec![0.0; total],
@@ -413,6 +416,7 @@ impl ElasticLinkage {
             static_solution: vec![0.0; free],
         };
         model.assemble_mass();
+        model.mass_entries = SymmetricSparse::from_skyline(&model.mass);
         Ok(model)
     }
 
@@ -464,6 +468,11 @@ impl ElasticLinkage {
     /// The constant mass matrix on the free dofs (with the lumped inertias).
     pub fn mass(&self) -> &SkylineMatrix {
         &self.mass
+    }
+
+    /// `y = M x` on the free dofs, over the nonzeros of M only.
+    pub fn mass_times(&self, x: &[f64], y: &mut [f64]) {
+        self.mass_entries.mul_vec(x, y);
     }
 
     /// The links' rigid motions of the current configuration.
@@ -941,14 +950,15 @@ fn gather(x: &[f64], dofs: &[usize; 9]) -> ElementVector {
     ElementVector::from_fn(|i, _| if dofs[i] < n { x[dofs[i]] } else { 0.0 })
 }
 
-fn slots_of(matrix: &SkylineMatrix, dofs: &[usize; 9], free: usize) -> [u32; 81] {
-    let mut slots = [NO_SLOT; 81];
+fn slots_of(matrix: &SkylineMatrix, dofs: &[usize; 9], free: usize) -> Vec<(u32, u32)> {
+    let mut slots = Vec::with_capacity(45);
     for i in 0..9 {
         for j in 0..9 {
             let (r, c) = (dofs[i], dofs[j]);
             if r < free && c < free && r <= c {
                 if let Some(s) = matrix.pattern().slot(r, c) {
-                    slots[9 * i + j] = s as u32;
+                    let slot = u32::try_from(s).expect("profile larger than 2^32 entries");
+                    slots.push((slot, (i + 9 * j) as u32));
                 }
             }
         }
@@ -957,14 +967,10 @@ fn slots_of(matrix: &SkylineMatrix, dofs: &[usize; 9], free: usize) -> [u32; 81]
 }
 
 /// `values[slot] += scale * k` for the element's upper-triangle slots.
-fn scatter(values: &mut [f64], slots: &[u32; 81], k: &SMatrix<f64, 9, 9>, scale: f64) {
-    for i in 0..9 {
-        for j in 0..9 {
-            let s = slots[9 * i + j];
-            if s != NO_SLOT {
-                values[s as usize] += scale * k[(i, j)];
-            }
-        }
+fn scatter(values: &mut [f64], slots: &[(u32, u32)], k: &SMatrix<f64, 9, 9>, scale: f64) {
+    let k = k.as_slice();
+    for &(slot, entry) in slots {
+        values[slot as usize] += scale * k[entry as usize];
     }
 }
 

@@ -209,7 +209,7 @@ impl Integrator {
             *w = xi + d.beta * vi;
         }
         model.stiffness_times(&self.work, &mut self.work2);
-        model.mass().mul_vec(v, &mut self.work);
+        model.mass_times(v, &mut self.work);
         for (((r, f), k), m) in self
             .rhs
             .iter_mut()
@@ -259,7 +259,7 @@ impl Integrator {
                 + (1.0 - af) * d.alpha * damped;
             self.work2[i] = damped;
         }
-        model.mass().mul_vec(&self.work, &mut self.rhs);
+        model.mass_times(&self.work, &mut self.rhs);
         // Stiffness part: (1-af) K [beta (c1 x + c4 v + c5 a)].
         for w in self.work2.iter_mut() {
             *w *= d.beta;

@@ -16,6 +16,7 @@ pub mod element;
 pub mod integrator;
 pub mod modes;
 pub mod skyline;
+pub mod sparse;
 pub mod steady;
 
 pub use assembly::{ElasticLinkage, FemError, ProbeResult};
