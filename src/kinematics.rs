@@ -397,31 +397,37 @@ impl Topology {
         out
     }
 
-    /// Fills `jac` with dg/dq at q and returns its 1-norm.
-    fn jacobian(&self, q: &DVector<f64>, jac: &mut DMatrix<f64>) -> f64 {
-        jac.fill(0.0);
-        jac[(0, self.crank_end)] = 1.0;
-        jac[(1, self.crank_end + 1)] = 1.0;
+    /// Fills `jac` with dg/dq at q.
+    fn jacobian(&self, q: &DVector<f64>, jac: &mut DMatrix<f64>) {
+        let n = self.unknowns;
+        // Column-major: entry (row, column) at column n + row.
+        let a = jac.as_mut_slice();
+        a.fill(0.0);
+        a[self.crank_end * n] = 1.0;
+        a[(self.crank_end + 1) * n + 1] = 1.0;
         for (k, d) in self.distances.iter().enumerate() {
             let row = 2 + k;
             let p0 = d.ends[0].position(q);
             let p1 = d.ends[1].position(q);
             let u = [(p1[0] - p0[0]) / d.length, (p1[1] - p0[1]) / d.length];
             if let End::Moving(c) = d.ends[1] {
-                jac[(row, c)] += u[0];
-                jac[(row, c + 1)] += u[1];
+                a[c * n + row] += u[0];
+                a[(c + 1) * n + row] += u[1];
             }
             if let End::Moving(c) = d.ends[0] {
-                jac[(row, c)] -= u[0];
-                jac[(row, c + 1)] -= u[1];
+                a[c * n + row] -= u[0];
+                a[(c + 1) * n + row] -= u[1];
             }
         }
-        let mut norm = 0.0_f64;
-        for column in jac.as_slice().chunks_exact(self.unknowns) {
-            let sum: f64 = column.iter().map(|v| v.abs()).sum();
-            norm = norm.max(sum);
-        }
-        norm
+    }
+
+    /// Fills `jac` with dg/dq at q and returns its 1-norm.
+    fn jacobian_with_norm(&self, q: &DVector<f64>, jac: &mut DMatrix<f64>) -> f64 {
+        self.jacobian(q, jac);
+        jac.as_slice()
+            .chunks_exact(self.unknowns)
+            .map(|column| column.iter().map(|v| v.abs()).sum::<f64>())
+            .fold(0.0, f64::max)
     }
 
     /// Fills `rhs` (indexed by equation) with -g_theta, the right-hand side of J dq/dtheta,
@@ -487,7 +493,7 @@ impl Work {
     /// Assembles and factors J at q; returns its 1-norm condition number (infinite when a pivot
     /// vanishes). The factors stay in `jac` for [`lu_solve`].
     fn factor_with_condition(&mut self, topo: &Topology, q: &DVector<f64>) -> f64 {
-        let norm = topo.jacobian(q, &mut self.jac);
+        let norm = topo.jacobian_with_norm(q, &mut self.jac);
         if !lu_factor(&mut self.jac, &mut self.pivots) {
             return f64::INFINITY;
         }
@@ -512,7 +518,7 @@ impl Work {
     /// only where that bound is inconclusive with [`Work::factor_with_condition`]'s exact
     /// value. On failure returns the condition number. The factors stay in `jac`.
     fn factor_nonsingular(&mut self, topo: &Topology, q: &DVector<f64>) -> Result<(), f64> {
-        let norm = topo.jacobian(q, &mut self.jac);
+        let norm = topo.jacobian_with_norm(q, &mut self.jac);
         if lu_factor(&mut self.jac, &mut self.pivots)
             && norm * inverse_norm_bound(&self.jac, &mut self.column) <= SINGULAR_CONDITION
         {
