@@ -288,40 +288,19 @@ pub fn rotation(angle: f64) -> ElementMatrix {
     t
 }
 
-/// Rotates an element matrix from the local frame to the global frame, T_m A T_m^T, for an
-/// element at the rigid angle `angle` [rad] (units of `local` are kept).
-///
-/// Rotates the (u, v) row pair and then the (u, v) column pair of every node in place, which is
-/// exact and costs about a third of the two dense 9x9 products.
+/// Rotates a symmetric element matrix (stiffness, geometric stiffness, mass) from the local
+/// frame to the global frame, T_m A T_m^T, for an element at the rigid angle `angle` [rad]
+/// (units of `local` are kept). See [`to_global_symmetric`], which writes into given storage.
 pub fn to_global(local: &ElementMatrix, angle: f64) -> ElementMatrix {
-    let (s, c) = angle.sin_cos();
-    let mut global = *local;
-    for node in 0..NODE_COUNT {
-        let a = 3 * node;
-        let b = a + 1;
-        for j in 0..ELEMENT_DOFS {
-            let x = global[(a, j)];
-            let y = global[(b, j)];
-            global[(a, j)] = c * x - s * y;
-            global[(b, j)] = s * x + c * y;
-        }
-    }
-    for node in 0..NODE_COUNT {
-        let a = 3 * node;
-        let b = a + 1;
-        for i in 0..ELEMENT_DOFS {
-            let x = global[(i, a)];
-            let y = global[(i, b)];
-            global[(i, a)] = c * x - s * y;
-            global[(i, b)] = s * x + c * y;
-        }
-    }
+    let mut global = ElementMatrix::zeros();
+    to_global_symmetric(local, angle.sin_cos(), &mut global);
     global
 }
 
-/// [`to_global`] of a symmetric `local` into `out`, from the angle's `(sin, cos)`: rotates
-/// the upper node blocks R A_ab R^T (R the 3x3 node rotation) and mirrors them, about
-/// two thirds of the arithmetic of [`to_global`] and no copy of the matrix.
+/// [`to_global`] into `out`, from the angle's `(sin, cos)`: rotates the upper node blocks
+/// R A_ab R^T (R the 3x3 node rotation, turning u and v) and mirrors them; exact, with no
+/// dense 9x9 product and no copy of the matrix. Only the upper node blocks of `local` are
+/// read: it must be symmetric.
 pub fn to_global_symmetric(local: &ElementMatrix, (s, c): (f64, f64), out: &mut ElementMatrix) {
     for a in 0..NODE_COUNT {
         for b in a..NODE_COUNT {
@@ -705,8 +684,9 @@ mod tests {
     fn to_global_equals_the_dense_product() {
         let p = rectangle(0.03, 0.02);
         let k0 = local_stiffness(&p, 0.7, ShearIntegration::Reduced);
-        // A non-symmetric test matrix as well: the fast transform must not rely on symmetry.
-        let general = ElementMatrix::from_fn(|i, j| (i as f64 + 1.0) * 0.37 - (j as f64) * 1.1);
+        // A symmetric matrix with arbitrary entries as well (no zeros in any block).
+        let arbitrary = ElementMatrix::from_fn(|i, j| (i as f64 + 1.0) * 0.37 - (j as f64) * 1.1);
+        let general = arbitrary + arbitrary.transpose();
         for &angle in &[0.0, 0.25, 1.0, -1.7, 3.1] {
             let t = rotation(angle);
             for a in [k0, general] {
