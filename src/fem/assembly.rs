@@ -416,7 +416,6 @@ impl ElasticLinkage {
             static_solution: vec![0.0; free],
         };
         model.assemble_mass();
-        model.mass_entries = SymmetricSparse::from_skyline(&model.mass);
         Ok(model)
     }
 
@@ -438,6 +437,7 @@ impl ElasticLinkage {
                 }
             }
         }
+        self.mass_entries = SymmetricSparse::from_skyline(&self.mass);
     }
 
     /// Number of free (unknown) dofs.
