@@ -37,7 +37,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::fem::assembly::{ElasticLinkage, FemError, FemOptions, ProbeResult};
-use crate::fem::integrator::ElasticState;
+use crate::fem::integrator::{ElasticState, NewmarkCoefficients};
 use crate::fem::skyline::SkylineMatrix;
 use crate::kinematics::Kinematics;
 use crate::mechanism::{Damping, Mechanism};
@@ -130,6 +130,24 @@ fn copy_state(from: &ElasticState, to: &mut ElasticState) {
         t.clear();
         t.extend_from_slice(f);
     }
+}
+
+/// The start inputs must be finite.
+fn check_start(angle: f64, speed: f64, torque: f64) -> Result<(), ModelError> {
+    for (name, value) in [
+        ("crank.angle0", angle),
+        ("crank.speed0", speed),
+        ("crank.torque", torque),
+    ] {
+        if !value.is_finite() {
+            return Err(ModelError::InvalidInput {
+                name,
+                value,
+                reason: "must be finite",
+            });
+        }
+    }
+    Ok(())
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -323,19 +341,7 @@ impl TorqueDrivenSimulation {
     }
 
     fn start_with(&mut self, angle: f64, speed: f64, torque: f64) -> Result<(), ModelError> {
-        for (name, value) in [
-            ("crank.angle0", angle),
-            ("crank.speed0", speed),
-            ("crank.torque", torque),
-        ] {
-            if !value.is_finite() {
-                return Err(ModelError::InvalidInput {
-                    name,
-                    value,
-                    reason: "must be finite",
-                });
-            }
-        }
+        check_start(angle, speed, torque)?;
         self.torque = torque;
         self.configure(CrankMotion {
             angle,
@@ -365,19 +371,7 @@ impl TorqueDrivenSimulation {
     ) -> Result<(), ModelError> {
         let n = self.fem.free_dofs();
         self.state = ElasticState::zeros(n);
-        for (name, value) in [
-            ("crank.angle0", angle),
-            ("crank.speed0", speed),
-            ("crank.torque", torque),
-        ] {
-            if !value.is_finite() {
-                return Err(ModelError::InvalidInput {
-                    name,
-                    value,
-                    reason: "must be finite",
-                });
-            }
-        }
+        check_start(angle, speed, torque)?;
         // The rigid crank acceleration I theta'' = tau + q^T (P - M a0), then the kineto-static
         // deflection under the rigid motion with that acceleration.
         self.configure(CrankMotion {
@@ -459,13 +453,15 @@ impl TorqueDrivenSimulation {
             });
         }
         let n = self.fem.free_dofs();
-        let (b, g) = (0.25, 0.5);
-        let c0 = 1.0 / (b * h * h);
-        let c1 = g / (b * h);
-        let c2 = 1.0 / (b * h);
-        let c3 = 1.0 / (2.0 * b) - 1.0;
-        let c4 = g / b - 1.0;
-        let c5 = h * (g / (2.0 * b) - 1.0);
+        // Average acceleration (beta = 1/4, gamma = 1/2).
+        let NewmarkCoefficients {
+            c0,
+            c1,
+            c2,
+            c3,
+            c4,
+            c5,
+        } = NewmarkCoefficients::new(0.25, 0.5, h);
         let start = self.crank;
         // The state at the start of the step, in a buffer kept between steps (no allocation).
         let mut start_state = std::mem::take(&mut self.start_buffer);

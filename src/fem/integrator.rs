@@ -48,6 +48,31 @@ fn correction_solves(rho: f64, omega_h: f64) -> usize {
     MAX_CORRECTION_SOLVES
 }
 
+/// The Newmark relations of a step of `h` [s] with parameters beta and gamma, solved for the
+/// end values: a1 = c0 (x1 - x0) - c2 v0 - c3 a0 and v1 = c1 (x1 - x0) - c4 v0 - c5 a0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct NewmarkCoefficients {
+    pub c0: f64,
+    pub c1: f64,
+    pub c2: f64,
+    pub c3: f64,
+    pub c4: f64,
+    pub c5: f64,
+}
+
+impl NewmarkCoefficients {
+    pub fn new(beta: f64, gamma: f64, h: f64) -> Self {
+        Self {
+            c0: 1.0 / (beta * h * h),
+            c1: gamma / (beta * h),
+            c2: 1.0 / (beta * h),
+            c3: 1.0 / (2.0 * beta) - 1.0,
+            c4: gamma / beta - 1.0,
+            c5: h * (gamma / (2.0 * beta) - 1.0),
+        }
+    }
+}
+
 /// Which integrator.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum IntegratorKind {
@@ -239,13 +264,14 @@ impl Integrator {
     ) -> Result<(), FemError> {
         let (am, af, b, g) = (self.alpha_m, self.alpha_f, self.beta, self.gamma);
         let d = model.damping();
-        // Newmark relations: a1 = c0 (x1 - x0) - c2 v0 - c3 a0, v1 = c1 (x1 - x0) - c4 v0 - c5 a0.
-        let c0 = 1.0 / (b * h * h);
-        let c1 = g / (b * h);
-        let c2 = 1.0 / (b * h);
-        let c3 = 1.0 / (2.0 * b) - 1.0;
-        let c4 = g / b - 1.0;
-        let c5 = h * (g / (2.0 * b) - 1.0);
+        let NewmarkCoefficients {
+            c0,
+            c1,
+            c2,
+            c3,
+            c4,
+            c5,
+        } = NewmarkCoefficients::new(b, g, h);
         // Effective matrix: (1-am) c0 M + (1-af) [c1 (alpha M + beta K) + K].
         let mass_coefficient = (1.0 - am) * c0 + (1.0 - af) * c1 * d.alpha;
         let stiffness_coefficient = (1.0 - af) * (1.0 + c1 * d.beta);
