@@ -224,20 +224,11 @@ impl Simulation {
     }
 
     fn check_crank(crank: &CrankMotion) -> Result<(), ModelError> {
-        for (name, value) in [
+        check_finite([
             ("crank.angle", crank.angle),
             ("crank.speed", crank.speed),
             ("crank.acceleration", crank.acceleration),
-        ] {
-            if !value.is_finite() {
-                return Err(ModelError::InvalidInput {
-                    name,
-                    value,
-                    reason: "must be finite",
-                });
-            }
-        }
-        Ok(())
+        ])
     }
 
     fn configure(&mut self, crank: CrankMotion) -> Result<(), ModelError> {
@@ -688,6 +679,22 @@ impl Simulation {
         self.kinematics.set_configuration(scalars[4], &positions)?;
         Ok(())
     }
+}
+
+/// [`ModelError::InvalidInput`] for the first named input that is not finite.
+pub(crate) fn check_finite<const N: usize>(
+    inputs: [(&'static str, f64); N],
+) -> Result<(), ModelError> {
+    for (name, value) in inputs {
+        if !value.is_finite() {
+            return Err(ModelError::InvalidInput {
+                name,
+                value,
+                reason: "must be finite",
+            });
+        }
+    }
+    Ok(())
 }
 
 /// The equal sub-steps, no longer than `max_step` [s], that cover `duration` [s]: their

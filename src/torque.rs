@@ -41,7 +41,7 @@ use crate::fem::integrator::{ElasticState, NewmarkCoefficients};
 use crate::fem::skyline::SkylineMatrix;
 use crate::kinematics::Kinematics;
 use crate::mechanism::{Damping, Mechanism};
-use crate::model::{ModelError, ModelOptions, Simulation, substeps};
+use crate::model::{ModelError, ModelOptions, Simulation, check_finite, substeps};
 use crate::motion::{CrankMotion, LinkMotion};
 
 /// Largest change of the crank angle between two iterations of a step at convergence [rad].
@@ -134,20 +134,11 @@ fn copy_state(from: &ElasticState, to: &mut ElasticState) {
 
 /// The start inputs must be finite.
 fn check_start(angle: f64, speed: f64, torque: f64) -> Result<(), ModelError> {
-    for (name, value) in [
+    check_finite([
         ("crank.angle0", angle),
         ("crank.speed0", speed),
         ("crank.torque", torque),
-    ] {
-        if !value.is_finite() {
-            return Err(ModelError::InvalidInput {
-                name,
-                value,
-                reason: "must be finite",
-            });
-        }
-    }
-    Ok(())
+    ])
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
