@@ -37,7 +37,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::fem::assembly::{ElasticLinkage, FemError, FemOptions, ProbeResult};
-use crate::fem::integrator::{ElasticState, NewmarkCoefficients};
+use crate::fem::integrator::{ElasticState, newmark_coefficients};
 use crate::fem::skyline::SkylineMatrix;
 use crate::kinematics::Kinematics;
 use crate::mechanism::{Damping, Mechanism};
@@ -445,14 +445,7 @@ impl TorqueDrivenSimulation {
         }
         let n = self.fem.free_dofs();
         // Average acceleration (beta = 1/4, gamma = 1/2).
-        let NewmarkCoefficients {
-            c0,
-            c1,
-            c2,
-            c3,
-            c4,
-            c5,
-        } = NewmarkCoefficients::new(0.25, 0.5, h);
+        let [c0, c1, c2, c3, c4, c5] = newmark_coefficients(0.25, 0.5, h);
         let start = self.crank;
         // The state at the start of the step, in a buffer kept between steps (no allocation).
         let mut start_state = std::mem::take(&mut self.start_buffer);

@@ -48,29 +48,18 @@ fn correction_solves(rho: f64, omega_h: f64) -> usize {
     MAX_CORRECTION_SOLVES
 }
 
-/// The Newmark relations of a step of `h` [s] with parameters beta and gamma, solved for the
-/// end values: a1 = c0 (x1 - x0) - c2 v0 - c3 a0 and v1 = c1 (x1 - x0) - c4 v0 - c5 a0.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct NewmarkCoefficients {
-    pub c0: f64,
-    pub c1: f64,
-    pub c2: f64,
-    pub c3: f64,
-    pub c4: f64,
-    pub c5: f64,
-}
-
-impl NewmarkCoefficients {
-    pub fn new(beta: f64, gamma: f64, h: f64) -> Self {
-        Self {
-            c0: 1.0 / (beta * h * h),
-            c1: gamma / (beta * h),
-            c2: 1.0 / (beta * h),
-            c3: 1.0 / (2.0 * beta) - 1.0,
-            c4: gamma / beta - 1.0,
-            c5: h * (gamma / (2.0 * beta) - 1.0),
-        }
-    }
+/// The coefficients [c0, c1, c2, c3, c4, c5] of the Newmark relations of a step of `h` [s]
+/// with parameters beta and gamma, solved for the end values:
+/// a1 = c0 (x1 - x0) - c2 v0 - c3 a0 and v1 = c1 (x1 - x0) - c4 v0 - c5 a0.
+pub(crate) fn newmark_coefficients(beta: f64, gamma: f64, h: f64) -> [f64; 6] {
+    [
+        1.0 / (beta * h * h),
+        gamma / (beta * h),
+        1.0 / (beta * h),
+        1.0 / (2.0 * beta) - 1.0,
+        gamma / beta - 1.0,
+        h * (gamma / (2.0 * beta) - 1.0),
+    ]
 }
 
 /// Which integrator.
@@ -264,14 +253,7 @@ impl Integrator {
     ) -> Result<(), FemError> {
         let (am, af, b, g) = (self.alpha_m, self.alpha_f, self.beta, self.gamma);
         let d = model.damping();
-        let NewmarkCoefficients {
-            c0,
-            c1,
-            c2,
-            c3,
-            c4,
-            c5,
-        } = NewmarkCoefficients::new(b, g, h);
+        let [c0, c1, c2, c3, c4, c5] = newmark_coefficients(b, g, h);
         // Effective matrix: (1-am) c0 M + (1-af) [c1 (alpha M + beta K) + K].
         let mass_coefficient = (1.0 - am) * c0 + (1.0 - af) * c1 * d.alpha;
         let stiffness_coefficient = (1.0 - af) * (1.0 + c1 * d.beta);
