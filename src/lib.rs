@@ -20,6 +20,7 @@
 //! Units are SI everywhere inside: m, kg, s, rad, N, Pa.
 #![deny(unsafe_code)]
 
+pub mod codec;
 pub mod fem;
 pub mod fmi2;
 pub mod fmu;

@@ -955,11 +955,13 @@ fn slots_of(matrix: &SkylineMatrix, dofs: &[usize; 9], free: usize) -> Vec<(u32,
     for i in 0..9 {
         for j in 0..9 {
             let (r, c) = (dofs[i], dofs[j]);
-            if r < free && c < free && r <= c {
-                if let Some(s) = matrix.pattern().slot(r, c) {
-                    let slot = u32::try_from(s).expect("profile larger than 2^32 entries");
-                    slots.push((slot, (i + 9 * j) as u32));
-                }
+            if r < free
+                && c < free
+                && r <= c
+                && let Some(s) = matrix.pattern().slot(r, c)
+            {
+                let slot = u32::try_from(s).expect("profile larger than 2^32 entries");
+                slots.push((slot, (i + 9 * j) as u32));
             }
         }
     }

@@ -181,13 +181,13 @@ unsafe fn with_state_slot(
     let current = unsafe { *slot };
     // SAFETY: NULL or a live `FmuState` by the contract above; the tag is a best-effort check
     // against states of other FMUs.
-    if let Some(state) = unsafe { current.cast::<FmuState>().as_ref() } {
-        if !state.has_valid_tag() {
-            return instance.invalid_argument(
-                function,
-                "*FMUstate does not point to an FMU state of this FMU.",
-            );
-        }
+    if let Some(state) = unsafe { current.cast::<FmuState>().as_ref() }
+        && !state.has_valid_tag()
+    {
+        return instance.invalid_argument(
+            function,
+            "*FMUstate does not point to an FMU state of this FMU.",
+        );
     }
     // SAFETY: `current` is NULL or a live state of this FMU, owned here until released.
     let mut state = unsafe { take_state(current) };

@@ -1324,21 +1324,23 @@ impl Instance {
                 message,
             };
             if !start_time.is_finite() {
-                return Err(invalid(format!("startTime = {start_time:?} is not finite.")));
+                return Err(invalid(format!(
+                    "startTime = {start_time:?} is not finite."
+                )));
             }
-            if let Some(stop) = stop_time {
-                if !(stop.is_finite() && stop >= start_time) {
-                    return Err(invalid(format!(
-                        "stopTime = {stop:?} must be finite and not before startTime = {start_time:?}."
-                    )));
-                }
+            if let Some(stop) = stop_time
+                && !(stop.is_finite() && stop >= start_time)
+            {
+                return Err(invalid(format!(
+                    "stopTime = {stop:?} must be finite and not before startTime = {start_time:?}."
+                )));
             }
-            if let Some(tolerance) = tolerance {
-                if !(tolerance.is_finite() && tolerance > 0.0) {
-                    return Err(invalid(format!(
-                        "tolerance = {tolerance:?} must be finite and > 0."
-                    )));
-                }
+            if let Some(tolerance) = tolerance
+                && !(tolerance.is_finite() && tolerance > 0.0)
+            {
+                return Err(invalid(format!(
+                    "tolerance = {tolerance:?} must be finite and > 0."
+                )));
             }
             instance.start_time = start_time;
             instance.time = start_time;
@@ -1890,15 +1892,15 @@ impl Instance {
                 });
             }
             let end = current_communication_point + step;
-            if let Some(stop_time) = instance.stop_time {
-                if end > stop_time + time_tolerance(stop_time) {
-                    return Err(InstanceError::BeyondStopTime {
-                        current_communication_point,
-                        step,
-                        end,
-                        stop_time,
-                    });
-                }
+            if let Some(stop_time) = instance.stop_time
+                && end > stop_time + time_tolerance(stop_time)
+            {
+                return Err(InstanceError::BeyondStopTime {
+                    current_communication_point,
+                    step,
+                    end,
+                    stop_time,
+                });
             }
             instance
                 .slave

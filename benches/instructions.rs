@@ -1,0 +1,72 @@
+//! Fixed work for instruction counting under callgrind (not a timing benchmark): builds the
+//! benchmark four-bar (1 element per link, 18 dofs, 600 rpm) in each drive and runs `steps`
+//! time steps of 1/1080 revolution. `scripts/count-instructions.sh` runs it twice with
+//! different step counts and prints the instructions per step (the difference removes the
+//! set-up cost).
+//!
+//! Usage: `instructions DRIVE STEPS [ELEMENTS]` with DRIVE `angle` or `torque`.
+
+use std::hint::black_box;
+
+use ked_fmu::mechanism::Mechanism;
+use ked_fmu::model::{ModelOptions, Simulation};
+use ked_fmu::motion::CrankMotion;
+use ked_fmu::torque::TorqueDrivenSimulation;
+
+const SPEED: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
+const STEPS_PER_REV: usize = 1080;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    // `cargo bench` passes `--bench`: nothing to time here.
+    if args.is_empty() || args.iter().any(|a| a.starts_with("--")) {
+        return;
+    }
+    let drive = args[0].as_str();
+    let steps: usize = args.get(1).and_then(|s| s.parse().ok()).expect("STEPS");
+    let elements: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let mut mechanism = Mechanism::four_bar_benchmark();
+    mechanism.set_elements_per_link(elements);
+    let h = 2.0 * std::f64::consts::PI / SPEED / STEPS_PER_REV as f64;
+    let options = ModelOptions::default();
+    match drive {
+        "angle" => {
+            let mut sim = Simulation::new(mechanism, options).expect("benchmark model");
+            sim.start_quasi_static(CrankMotion {
+                angle: 0.0,
+                speed: SPEED,
+                acceleration: 0.0,
+            })
+            .expect("start");
+            for _ in 0..steps {
+                let crank = sim.crank();
+                let next = CrankMotion {
+                    angle: crank.angle + SPEED * h,
+                    speed: SPEED,
+                    acceleration: 0.0,
+                };
+                sim.step(black_box(h), next).expect("step");
+            }
+            println!("torque {:.9e}", sim.crank_torque());
+        }
+        "torque" => {
+            // The torque drive's motor rotor (as the torque FMU adds it), 1 kg m^2.
+            let mut mechanism =
+                ked_fmu::fmu::variant_mechanism(&mechanism, ked_fmu::fmu::Drive::Torque);
+            if let Some(rotor) = mechanism
+                .inertias
+                .iter_mut()
+                .find(|i| i.name == ked_fmu::fmu::DRIVE_INERTIA)
+            {
+                rotor.inertia = 1.0;
+            }
+            let mut sim = TorqueDrivenSimulation::new(mechanism, options).expect("benchmark model");
+            sim.start_quasi_static(0.0, SPEED, 0.0).expect("start");
+            for _ in 0..steps {
+                sim.step(black_box(h), 0.0).expect("step");
+            }
+            println!("speed {:.9e}", sim.crank().speed);
+        }
+        other => panic!("unknown drive {other}: angle or torque"),
+    }
+}
