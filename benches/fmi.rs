@@ -33,8 +33,8 @@ use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use ked_fmu::fmi2::slave::{ModelDescription, Start};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::Mechanism;
-use ked_fmu::model::{ModelOptions, Simulation};
 use ked_fmu::motion::CrankMotion;
+use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
 
 /// 600 rpm [rad/s].
 const SPEED: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
@@ -227,10 +227,11 @@ impl Drop for Instance<'_> {
 }
 
 /// The engine of the same model, started as the FMU starts it.
-fn engine(elements: usize) -> Simulation {
+fn engine(elements: usize) -> AngleDrivenSimulation {
     let mut mechanism = Mechanism::four_bar_benchmark();
     mechanism.set_elements_per_link(elements);
-    let mut sim = Simulation::new(mechanism, ModelOptions::default()).expect("benchmark model");
+    let mut sim =
+        AngleDrivenSimulation::new(mechanism, ModelOptions::default()).expect("benchmark model");
     sim.start_quasi_static(CrankMotion {
         angle: 0.0,
         speed: SPEED,
@@ -240,7 +241,7 @@ fn engine(elements: usize) -> Simulation {
     sim
 }
 
-fn engine_step(sim: &mut Simulation, h: f64) {
+fn engine_step(sim: &mut AngleDrivenSimulation, h: f64) {
     let crank = sim.crank();
     let next = CrankMotion {
         angle: crank.angle + SPEED * h,

@@ -9,9 +9,9 @@
 use std::hint::black_box;
 
 use ked_fmu::mechanism::Mechanism;
-use ked_fmu::model::{ModelOptions, Simulation};
 use ked_fmu::motion::CrankMotion;
-use ked_fmu::torque::TorqueDrivenSimulation;
+use ked_fmu::sim::TorqueDrivenSimulation;
+use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
 
 const SPEED: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
 const STEPS_PER_REV: usize = 1080;
@@ -31,7 +31,7 @@ fn main() {
     let options = ModelOptions::default();
     match drive {
         "angle" => {
-            let mut sim = Simulation::new(mechanism, options).expect("benchmark model");
+            let mut sim = AngleDrivenSimulation::new(mechanism, options).expect("benchmark model");
             sim.start_quasi_static(CrankMotion {
                 angle: 0.0,
                 speed: SPEED,

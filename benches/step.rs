@@ -6,16 +6,16 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use ked_fmu::mechanism::Mechanism;
-use ked_fmu::model::{ModelOptions, Simulation};
 use ked_fmu::motion::CrankMotion;
+use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
 
 const SPEED: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
 const STEPS_PER_REV: usize = 1080;
 
-fn simulation(elements: usize, geometric_stiffening: bool) -> Simulation {
+fn simulation(elements: usize, geometric_stiffening: bool) -> AngleDrivenSimulation {
     let mut mechanism = Mechanism::four_bar_benchmark();
     mechanism.set_elements_per_link(elements);
-    let mut sim = Simulation::new(
+    let mut sim = AngleDrivenSimulation::new(
         mechanism,
         ModelOptions {
             geometric_stiffening,

@@ -6,7 +6,8 @@
 //! Layers, each using only the ones below it:
 //!
 //! ```text
-//! fmi2 (C ABI, the only unsafe code)  ->  fmu (variables, FMU packaging)  ->  model (simulation)
+//! fmi2 (C ABI, the only unsafe code)  ->  fmu (variables, FMU packaging)  ->  sim (simulation:
+//!                                                                          core + drives)
 //!                                                                               |
 //!                                              +--------------------------------+
 //!                                              v                                v
@@ -15,7 +16,8 @@
 //! ```
 //!
 //! `fem` and `kinematics` do not import each other: the rigid motion of each link passes
-//! between them as plain data ([`motion::LinkMotion`]).
+//! between them as plain data ([`motion::LinkMotion`]). [`codec`], the record format of every
+//! saved state, depends on nothing else in the crate.
 //!
 //! Units are SI everywhere inside: m, kg, s, rad, N, Pa.
 #![deny(unsafe_code)]
@@ -26,6 +28,5 @@ pub mod fmi2;
 pub mod fmu;
 pub mod kinematics;
 pub mod mechanism;
-pub mod model;
 pub mod motion;
-pub mod torque;
+pub mod sim;

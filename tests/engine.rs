@@ -14,8 +14,8 @@ use ked_fmu::fem::modes::{Mode, natural_modes};
 use ked_fmu::fem::steady::march_period;
 use ked_fmu::kinematics::{Kinematics, four_bar_closed_form};
 use ked_fmu::mechanism::{Damping, Mechanism};
-use ked_fmu::model::{ModelOptions, RevolutionSample, Simulation};
 use ked_fmu::motion::{CrankMotion, LinkMotion};
+use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions, RevolutionSample};
 use nalgebra::{Complex, DMatrix, DVector, Matrix3};
 
 /// 600 rpm [rad/s].
@@ -53,8 +53,8 @@ fn stiffen(m: &mut Mechanism, factor: f64) {
     }
 }
 
-fn simulation(m: Mechanism, integrator: IntegratorKind) -> Simulation {
-    Simulation::new(
+fn simulation(m: Mechanism, integrator: IntegratorKind) -> AngleDrivenSimulation {
+    AngleDrivenSimulation::new(
         m,
         ModelOptions {
             integrator,
@@ -81,7 +81,7 @@ fn steady(speed: f64) -> impl Fn(f64) -> CrankMotion {
 
 /// One revolution of the periodic steady state at 600 rpm from crank angle 0, sampled at
 /// every step.
-fn periodic_revolution(sim: &mut Simulation, steps: usize) -> Vec<RevolutionSample> {
+fn periodic_revolution(sim: &mut AngleDrivenSimulation, steps: usize) -> Vec<RevolutionSample> {
     let report = sim
         .start_periodic(0.0, OMEGA, steps)
         .expect("periodic state");
@@ -471,7 +471,7 @@ impl EnergyRun {
 }
 
 fn energy_run(
-    sim: &mut Simulation,
+    sim: &mut AngleDrivenSimulation,
     h: f64,
     steps: usize,
     crank: impl Fn(f64) -> CrankMotion,
@@ -1210,7 +1210,7 @@ fn quasi_static_start_at_rest_is_an_equilibrium_with_geometric_stiffening() {
     let mut m = benchmark(beta(BETA), 2);
     m.gravity = [0.0, -GRAVITY];
     for geometric_stiffening in [false, true] {
-        let mut sim = Simulation::new(
+        let mut sim = AngleDrivenSimulation::new(
             m.clone(),
             ModelOptions {
                 geometric_stiffening,
@@ -1239,7 +1239,7 @@ fn quasi_static_start_at_rest_is_an_equilibrium_with_geometric_stiffening() {
 // 9. Snapshots
 // ---------------------------------------------------------------------------------------------
 
-fn bits(sim: &Simulation) -> Vec<u64> {
+fn bits(sim: &AngleDrivenSimulation) -> Vec<u64> {
     let s = sim.state();
     let e = sim.energy();
     let mut out: Vec<u64> = [
@@ -1289,7 +1289,7 @@ fn snapshot_and_restore_are_bit_exact() {
             sim.step(h, crank(k as f64 * h)).unwrap();
         }
         let saved = sim.snapshot();
-        let run = |sim: &mut Simulation| -> Vec<Vec<u64>> {
+        let run = |sim: &mut AngleDrivenSimulation| -> Vec<Vec<u64>> {
             (51..=120)
                 .map(|k| {
                     sim.step(h, crank(k as f64 * h)).unwrap();
@@ -1332,7 +1332,7 @@ fn floquet_analysis_leaves_the_running_simulation_untouched() {
     let mut sim = simulation(benchmark(beta(BETA), 1), IntegratorKind::Newmark);
     let h = TAU / OMEGA / 360.0;
     sim.start_quasi_static(steady(OMEGA)(0.5)).unwrap();
-    let step = |sim: &mut Simulation, k: usize| {
+    let step = |sim: &mut AngleDrivenSimulation, k: usize| {
         sim.step(h, steady(OMEGA)(0.5 + OMEGA * h * k as f64))
             .unwrap()
     };

@@ -1,5 +1,5 @@
 //! The built shared library `libked_fmu.so` driven through its C ABI, as an importer would:
-//! every FMI 2.0 Co-Simulation symbol is resolved with libloading and called with C types
+//! every FMI 2.0 Co-AngleDrivenSimulation symbol is resolved with libloading and called with C types
 //! declared in `tests/common/mod.rs` (independently of the crate's own definitions). The
 //! crate's Rust API is used only for fixtures: the GUID, the variable table (value references
 //! are looked up by name), the `resources/mechanism.json` text and reference results of the
@@ -30,8 +30,8 @@ use common::{
 use ked_fmu::fmi2::slave::{ModelDescription, VariableType};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::Mechanism;
-use ked_fmu::model::{ModelOptions, Simulation};
 use ked_fmu::motion::CrankMotion;
+use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
 
 /// Model identifier the GUID fixture is derived with (the GUID does not depend on it).
 const MODEL_IDENTIFIER: &str = "FourBarKED";
@@ -211,7 +211,7 @@ fn full_session() {
         // The model was built with 2 elements per link.
         let mut two = Mechanism::four_bar_benchmark();
         two.set_elements_per_link(2);
-        let dofs = Simulation::new(two, ModelOptions::default())
+        let dofs = AngleDrivenSimulation::new(two, ModelOptions::default())
             .unwrap()
             .dof_count();
         assert_eq!(dofs, 36);
@@ -351,7 +351,7 @@ fn outputs_are_the_engines() {
     let through_abi = run(&session, 0, 100);
 
     let mechanism = Mechanism::four_bar_benchmark();
-    let mut sim = Simulation::new(mechanism, ModelOptions::default()).unwrap();
+    let mut sim = AngleDrivenSimulation::new(mechanism, ModelOptions::default()).unwrap();
     let crank = |t: f64| CrankMotion {
         angle: OMEGA * t,
         speed: OMEGA,
@@ -783,24 +783,39 @@ fn damaged_state_with_a_valid_checksum() {
     let range = slave_range(&good);
 
     // Whole-structure damage: refused. The model part (`Slave::snapshot` of
-    // src/fmu/slave.rs) starts with the magic "KEDSLV02", the length (u64) and text of the
-    // parameters' mechanism JSON, the max step (f64), two flags and the crank inputs (f64);
-    // the engine's vectors end it.
-    let json_length = u64::from_le_bytes(
-        good[range.start + 8..range.start + 16]
-            .try_into()
-            .expect("8 bytes"),
-    ) as usize;
-    let inputs = range.start + 16 + json_length + 8 + 2;
+    // src/fmu/slave.rs) is a record of the project's format (src/codec.rs): "KEDSLV", the
+    // version (u16), then postcard fields: the parameters' mechanism JSON (varint length and
+    // text), the max step (f64), two flags (one byte each) and the crank inputs (f64); the
+    // engine's record and its vectors end it.
+    let mut at = range.start + 8;
+    let mut json_length = 0usize;
+    let mut shift = 0;
+    let length_at = at;
+    loop {
+        let byte = good[at];
+        json_length |= usize::from(byte & 0x7f) << shift;
+        shift += 7;
+        at += 1;
+        if byte & 0x80 == 0 {
+            break;
+        }
+    }
+    assert!(
+        at - length_at >= 2,
+        "a JSON of {json_length} bytes has a 2-byte length"
+    );
+    let json_start = at;
+    let inputs = json_start + json_length + 8 + 2;
     let mut cases: Vec<(Vec<u8>, &str)> = Vec::new();
     let mut magic = good.clone();
     magic[range.start] ^= 0xff;
     cases.push((magic, "FMU state rejected: not a state of this model"));
     let mut length = good.clone();
-    length[range.start + 15] ^= 0x40;
+    // The last byte of the varint: a length far beyond the record's end.
+    length[json_start - 1] = 0x7f;
     cases.push((length, "FMU state rejected: truncated"));
     let mut json = good.clone();
-    json[range.start + 16] = b'[';
+    json[json_start] = b'[';
     cases.push((json, "FMU state rejected: its parameters"));
     let mut nan_input = good.clone();
     nan_input[inputs..inputs + 8].copy_from_slice(&f64::NAN.to_le_bytes());

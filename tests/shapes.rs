@@ -1,14 +1,14 @@
 //! Deflected shapes of the links (`ElasticLinkage::link_shape`).
 
 use ked_fmu::mechanism::Mechanism;
-use ked_fmu::model::{ModelOptions, Simulation};
 use ked_fmu::motion::CrankMotion;
+use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
 
 #[test]
 fn link_shape_is_the_rigid_line_plus_the_elastic_displacement() {
     let mut mechanism = Mechanism::four_bar_benchmark();
     mechanism.set_elements_per_link(2);
-    let mut sim = Simulation::new(mechanism.clone(), ModelOptions::default()).unwrap();
+    let mut sim = AngleDrivenSimulation::new(mechanism.clone(), ModelOptions::default()).unwrap();
     sim.start_quasi_static(CrankMotion {
         angle: 0.4,
         speed: 62.83,

@@ -1,13 +1,13 @@
 //! The quasi-static start: the kineto-static deflection, moving along with the crank.
 
 use ked_fmu::mechanism::Mechanism;
-use ked_fmu::model::{ModelOptions, Simulation};
 use ked_fmu::motion::CrankMotion;
+use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
 
 const OMEGA: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
 
-fn start(mechanism: &Mechanism, angle: f64, speed: f64) -> Simulation {
-    let mut sim = Simulation::new(mechanism.clone(), ModelOptions::default()).unwrap();
+fn start(mechanism: &Mechanism, angle: f64, speed: f64) -> AngleDrivenSimulation {
+    let mut sim = AngleDrivenSimulation::new(mechanism.clone(), ModelOptions::default()).unwrap();
     sim.start_quasi_static(CrankMotion {
         angle,
         speed,

@@ -4,9 +4,9 @@
 
 use ked_fmu::kinematics::four_bar_closed_form;
 use ked_fmu::mechanism::{Damping, Mechanism};
-use ked_fmu::model::{ModelOptions, Simulation};
 use ked_fmu::motion::CrankMotion;
-use ked_fmu::torque::TorqueDrivenSimulation;
+use ked_fmu::sim::TorqueDrivenSimulation;
+use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
 
 const OMEGA: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
 
@@ -144,23 +144,23 @@ fn energy_balance_over_several_revolutions() {
     sim.advance(0.3, tau, 0.0, 5e-5).unwrap();
     let e = sim.energy();
     let du = sim.strain_energy() - u0;
-    let lhs = e.input_work + e.external_work;
+    let lhs = e.driver_work + e.external_work;
     let rhs = (sim.kinetic_energy() - e0) + du + e.damping_work;
-    assert!(e.input_work > 10.0, "input work {}", e.input_work);
+    assert!(e.driver_work > 10.0, "input work {}", e.driver_work);
     assert!(e.damping_work > 0.0);
     assert!(
-        (lhs - rhs).abs() < 2e-3 * e.input_work.abs(),
+        (lhs - rhs).abs() < 2e-3 * e.driver_work.abs(),
         "input {lhs} J, kinetic + damping + elastic {rhs} J"
     );
     // The integrated elastic power is the change of strain energy.
     assert!(
-        (e.elastic_work - du).abs() < 2e-3 * e.input_work.abs(),
+        (e.elastic_work - du).abs() < 2e-3 * e.driver_work.abs(),
         "elastic work {} J, change of strain energy {du} J",
         e.elastic_work
     );
     eprintln!(
         "input {:.4} J, dE_kin {:.4} J, damping {:.4} J, elastic {:.4} J, dU {:.4} J",
-        e.input_work,
+        e.driver_work,
         sim.kinetic_energy() - e0,
         e.damping_work,
         e.elastic_work,
@@ -173,7 +173,8 @@ fn angle_driven_torque_history_keeps_the_crank_at_speed() {
     let steps = 1080;
     let h = 2.0 * std::f64::consts::PI / OMEGA / steps as f64;
     let mechanism = Mechanism::four_bar_benchmark();
-    let mut driven = Simulation::new(mechanism.clone(), ModelOptions::default()).unwrap();
+    let mut driven =
+        AngleDrivenSimulation::new(mechanism.clone(), ModelOptions::default()).unwrap();
     driven.start_periodic(0.0, OMEGA, steps).unwrap();
     let start = driven.state().clone();
     let torque0 = driven.crank_torque();

@@ -11,8 +11,8 @@ use clap::{Parser, Subcommand, ValueEnum};
 use ked_fmu::fem::integrator::IntegratorKind;
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::{Damping, Mechanism};
-use ked_fmu::model::{ModelOptions, Simulation};
 use ked_fmu::motion::CrankMotion;
+use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
 
 #[derive(Parser)]
 #[command(
@@ -142,7 +142,7 @@ enum Command {
     },
     /// Print the built-in mechanism description (a template for --mechanism).
     Mechanism,
-    /// Package an FMI 2.0 Co-Simulation FMU of the mechanism.
+    /// Package an FMI 2.0 Co-AngleDrivenSimulation FMU of the mechanism.
     Export {
         /// Mechanism description (JSON); default: the built-in Nath & Ghosh four-bar.
         #[arg(long, value_name = "FILE")]
@@ -246,7 +246,7 @@ fn run(cli: Cli) -> Result<(), String> {
         } => {
             let mechanism = load(&model)?;
             let names: Vec<String> = mechanism.links.iter().map(|l| l.name.clone()).collect();
-            let mut sim = Simulation::new(
+            let mut sim = AngleDrivenSimulation::new(
                 mechanism,
                 ModelOptions {
                     geometric_stiffening: model.geometric_stiffening,
@@ -309,7 +309,7 @@ fn run(cli: Cli) -> Result<(), String> {
             output,
         } => {
             let mechanism = load(&model)?;
-            let mut sim = Simulation::new(
+            let mut sim = AngleDrivenSimulation::new(
                 mechanism,
                 ModelOptions {
                     geometric_stiffening: model.geometric_stiffening,
@@ -370,7 +370,8 @@ fn run(cli: Cli) -> Result<(), String> {
                 ..Default::default()
             };
             let probes: Vec<String> = mechanism.probes.iter().map(|p| p.name.clone()).collect();
-            let mut sim = Simulation::new(mechanism, options).map_err(|e| e.to_string())?;
+            let mut sim =
+                AngleDrivenSimulation::new(mechanism, options).map_err(|e| e.to_string())?;
             let speed = rpm_to_rad_s(speed_rpm);
             let started = Instant::now();
             let report = sim
@@ -452,7 +453,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 let mut dofs = 0;
                 for &s in &steps {
                     let started = Instant::now();
-                    let mut sim = Simulation::new(
+                    let mut sim = AngleDrivenSimulation::new(
                         mechanism.clone(),
                         ModelOptions {
                             geometric_stiffening,

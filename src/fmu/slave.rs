@@ -1,111 +1,27 @@
 //! The KED models behind the FMI layer: parameters edit a mechanism description until
-//! initialization, which builds the simulation of the FMU's drive: the angle-driven
-//! [`Simulation`] (inputs: the crank motion at the start of each communication step) or the
-//! [`TorqueDrivenSimulation`] (input: the torque on the crank).
+//! initialization, which builds the simulation of the FMU's drive, held as a
+//! [`DrivenSimulation`]: the [`AngleDrivenSimulation`] (inputs: the crank motion at the start
+//! of each communication step) or the [`TorqueDrivenSimulation`] (input: the torque on the
+//! crank). The slave knows the drive only to route inputs; outputs, stepping and saved states
+//! go through the one trait.
 
-use crate::fem::assembly::ProbeResult;
+use serde::{Deserialize, Serialize};
+
+use crate::codec;
 use crate::fmi2::slave::{ModelDescription, Slave, SlaveError};
-use crate::mechanism::{Damping, Mechanism, SectionShape};
-use crate::model::{ModelError, ModelOptions, Simulation};
+use crate::mechanism::{Mechanism, SectionShape};
 use crate::motion::CrankMotion;
-use crate::torque::TorqueDrivenSimulation;
+use crate::sim::{
+    AngleDrivenSimulation, DriveInputs, DrivenSimulation, ModelOptions, SimulationError, Start,
+    TorqueDrivenSimulation,
+};
 use std::cell::RefCell;
 
 use super::Drive;
 use super::variables::{Binding, DEFAULT_MAX_STEP, VariableTable};
 
-/// The running simulation of either drive.
-#[derive(Clone)]
-enum Engine {
-    Angle(Box<Simulation>),
-    Torque(Box<TorqueDrivenSimulation>),
-}
-
-impl Engine {
-    fn crank(&self) -> CrankMotion {
-        match self {
-            Engine::Angle(s) => s.crank(),
-            Engine::Torque(s) => s.crank(),
-        }
-    }
-
-    fn torque(&self) -> f64 {
-        match self {
-            Engine::Angle(s) => s.crank_torque(),
-            Engine::Torque(s) => s.torque(),
-        }
-    }
-
-    fn probe(&self, i: usize) -> ProbeResult {
-        match self {
-            Engine::Angle(s) => s.probe(i),
-            Engine::Torque(s) => s.probe(i),
-        }
-    }
-
-    fn joint_position(&self, j: usize) -> [f64; 2] {
-        match self {
-            Engine::Angle(s) => s.joint_position(j),
-            Engine::Torque(s) => s.joint_position(j),
-        }
-    }
-
-    fn kinetic_energy(&self) -> f64 {
-        match self {
-            Engine::Angle(s) => s.kinetic_energy(),
-            Engine::Torque(s) => s.kinetic_energy(),
-        }
-    }
-
-    fn strain_energy(&self) -> f64 {
-        match self {
-            Engine::Angle(s) => s.strain_energy(),
-            Engine::Torque(s) => s.strain_energy(),
-        }
-    }
-
-    fn driver_work(&self) -> f64 {
-        match self {
-            Engine::Angle(s) => s.energy().driver_work,
-            Engine::Torque(s) => s.energy().input_work,
-        }
-    }
-
-    fn damping_work(&self) -> f64 {
-        match self {
-            Engine::Angle(s) => s.energy().damping_work,
-            Engine::Torque(s) => s.energy().damping_work,
-        }
-    }
-
-    fn dof_count(&self) -> usize {
-        match self {
-            Engine::Angle(s) => s.dof_count(),
-            Engine::Torque(s) => s.dof_count(),
-        }
-    }
-
-    fn set_damping(&mut self, damping: Damping) {
-        match self {
-            Engine::Angle(s) => s.set_damping(damping),
-            Engine::Torque(s) => s.set_damping(damping),
-        }
-    }
-
-    fn snapshot(&self) -> Vec<u8> {
-        match self {
-            Engine::Angle(s) => s.snapshot(),
-            Engine::Torque(s) => s.snapshot(),
-        }
-    }
-
-    fn restore(&mut self, bytes: &[u8]) -> Result<(), ModelError> {
-        match self {
-            Engine::Angle(s) => s.restore(bytes),
-            Engine::Torque(s) => s.restore(bytes),
-        }
-    }
-}
+/// The running simulation of the slave's drive.
+type Engine = Box<dyn DrivenSimulation>;
 
 /// Values of the parameters that are not part of the mechanism description.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -147,11 +63,36 @@ pub struct KedSlave {
     preview: RefCell<Option<(Engine, Vec<String>)>>,
 }
 
-fn model_error(e: ModelError) -> SlaveError {
+fn model_error(e: SimulationError) -> SlaveError {
     SlaveError::Error(e.to_string())
 }
 
-const SNAPSHOT_MAGIC: &[u8; 8] = b"KEDSLV02";
+/// Record kind of the slave's snapshot ([`crate::codec`]).
+const SNAPSHOT_KIND: &codec::Kind = b"KEDSLV";
+/// Its format version.
+const SNAPSHOT_VERSION: u16 = 3;
+
+/// The slave's snapshot: the parameters (the mechanism as JSON and the settings), the inputs
+/// and, once initialized, the simulation's own state record.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct SlaveRecord {
+    /// The mechanism description with the parameters' values (JSON).
+    mechanism: String,
+    /// solver.max_step [s].
+    max_step: f64,
+    geometric_stiffening: bool,
+    steady_state: bool,
+    /// Crank angle [rad], speed [rad/s], acceleration [rad/s^2] inputs (angle drive); the
+    /// initial angle and speed (torque drive).
+    crank: [f64; 3],
+    /// Input torque [N m] and its rate [N m/s] (torque drive).
+    torque: f64,
+    torque_rate: f64,
+    /// Angle input derivatives of order 1 and 2 set by fmi2SetRealInputDerivatives.
+    angle_derivatives: [Option<f64>; 2],
+    /// The simulation's state record, once initialized.
+    simulation: Option<Vec<u8>>,
+}
 
 impl KedSlave {
     /// A slave of `drive` for `mechanism` with its description and table.
@@ -254,6 +195,24 @@ impl KedSlave {
         Ok(messages)
     }
 
+    /// The drive's inputs at the current communication point.
+    fn inputs(&self) -> DriveInputs {
+        let mut crank = self.crank;
+        if self.drive == Drive::Angle {
+            if let Some(d1) = self.angle_derivatives[0] {
+                crank.speed = d1;
+            }
+            if let Some(d2) = self.angle_derivatives[1] {
+                crank.acceleration = d2;
+            }
+        }
+        DriveInputs {
+            crank,
+            torque: self.torque,
+            torque_rate: self.torque_rate,
+        }
+    }
+
     fn make_engine(&self) -> Result<(Engine, Vec<String>), SlaveError> {
         self.mechanism
             .validate()
@@ -270,53 +229,28 @@ impl KedSlave {
         } else {
             0
         };
-        let (engine, start) = match self.drive {
-            Drive::Angle => {
-                let mut sim =
-                    Simulation::new(self.mechanism.clone(), options).map_err(model_error)?;
-                let start = if steady {
-                    let report = sim
-                        .start_periodic(crank.angle, crank.speed, steps)
-                        .map_err(model_error)?;
-                    format!(
-                        "initial state: periodic steady state at {:.6} rad/s ({steps} steps per revolution, {} marches, residual {:.1e})",
-                        crank.speed, report.marches, report.residual
-                    )
-                } else {
-                    sim.start_quasi_static(crank).map_err(model_error)?;
-                    format!(
-                        "initial state: kineto-static deflection at crank angle {:.6} rad, speed {:.6} rad/s, moving along with the crank",
-                        crank.angle, crank.speed
-                    )
-                };
-                (Engine::Angle(Box::new(sim)), start)
-            }
-            Drive::Torque => {
-                let mut sim = TorqueDrivenSimulation::new(self.mechanism.clone(), options)
-                    .map_err(model_error)?;
-                let start = if steady {
-                    sim.start_periodic(crank.angle, crank.speed, self.torque, steps)
-                        .map_err(model_error)?;
-                    format!(
-                        "initial state: periodic steady state of the angle-driven model at {:.6} rad/s ({steps} steps per revolution), input torque {:.6} N m",
-                        crank.speed, self.torque
-                    )
-                } else {
-                    sim.start_quasi_static(crank.angle, crank.speed, self.torque)
-                        .map_err(model_error)?;
-                    format!(
-                        "initial state: crank angle {:.6} rad, speed {:.6} rad/s, input torque {:.6} N m, kineto-static deflection, no elastic velocity",
-                        crank.angle, crank.speed, self.torque
-                    )
-                };
-                (Engine::Torque(Box::new(sim)), start)
-            }
+        let mut engine: Engine = match self.drive {
+            Drive::Angle => Box::new(
+                AngleDrivenSimulation::new(self.mechanism.clone(), options).map_err(model_error)?,
+            ),
+            Drive::Torque => Box::new(
+                TorqueDrivenSimulation::new(self.mechanism.clone(), options)
+                    .map_err(model_error)?,
+            ),
         };
+        let start = if steady {
+            Start::Periodic {
+                steps_per_revolution: steps,
+            }
+        } else {
+            Start::QuasiStatic
+        };
+        let start = engine.start(&self.inputs(), start).map_err(model_error)?;
         let messages = vec![
             format!(
                 "model built: {} links, {} elastic dofs",
                 self.mechanism.links.len(),
-                engine.dof_count()
+                engine.core().dof_count()
             ),
             start,
         ];
@@ -357,24 +291,24 @@ impl Slave for KedSlave {
             Binding::MaxStep => self.settings.max_step,
             Binding::CrankAngle0 => self.crank.angle,
             Binding::CrankSpeed0 => self.crank.speed,
-            Binding::CrankAngle if torque_drive => out(&|s| s.crank().angle)?,
-            Binding::CrankSpeed if torque_drive => out(&|s| s.crank().speed)?,
-            Binding::CrankAcceleration if torque_drive => out(&|s| s.crank().acceleration)?,
+            Binding::CrankAngle if torque_drive => out(&|s| s.core().crank().angle)?,
+            Binding::CrankSpeed if torque_drive => out(&|s| s.core().crank().speed)?,
+            Binding::CrankAcceleration if torque_drive => out(&|s| s.core().crank().acceleration)?,
             Binding::CrankTorque if torque_drive => self.torque,
             Binding::CrankAngle => self.crank.angle,
             Binding::CrankSpeed => self.crank.speed,
             Binding::CrankAcceleration => self.crank.acceleration,
-            Binding::CrankTorque => out(&|s| s.torque())?,
-            Binding::ProbeDeflection(i) => out(&|s| s.probe(i).deflection)?,
-            Binding::ProbeStress(i) => out(&|s| s.probe(i).stress)?,
-            Binding::ProbeBendingMoment(i) => out(&|s| s.probe(i).bending_moment)?,
-            Binding::ProbeAxialForce(i) => out(&|s| s.probe(i).axial_force)?,
-            Binding::JointX(j) => out(&|s| s.joint_position(j)[0])?,
-            Binding::JointY(j) => out(&|s| s.joint_position(j)[1])?,
-            Binding::KineticEnergy => out(&|s| s.kinetic_energy())?,
-            Binding::StrainEnergy => out(&|s| s.strain_energy())?,
-            Binding::DriverWork => out(&|s| s.driver_work())?,
-            Binding::DampingWork => out(&|s| s.damping_work())?,
+            Binding::CrankTorque => out(&|s| s.crank_torque())?,
+            Binding::ProbeDeflection(i) => out(&|s| s.core().probe(i).deflection)?,
+            Binding::ProbeStress(i) => out(&|s| s.core().probe(i).stress)?,
+            Binding::ProbeBendingMoment(i) => out(&|s| s.core().probe(i).bending_moment)?,
+            Binding::ProbeAxialForce(i) => out(&|s| s.core().probe(i).axial_force)?,
+            Binding::JointX(j) => out(&|s| s.core().joint_position(j)[0])?,
+            Binding::JointY(j) => out(&|s| s.core().joint_position(j)[1])?,
+            Binding::KineticEnergy => out(&|s| s.core().kinetic_energy())?,
+            Binding::StrainEnergy => out(&|s| s.core().strain_energy())?,
+            Binding::DriverWork => out(&|s| s.core().energy().driver_work)?,
+            Binding::DampingWork => out(&|s| s.core().energy().damping_work)?,
             _ => {
                 return Err(SlaveError::error(format!(
                     "{} is not a Real",
@@ -491,7 +425,7 @@ impl Slave for KedSlave {
     fn get_integer(&self, vr: u32) -> Result<i32, SlaveError> {
         match self.binding(vr)? {
             Binding::ElementsPerLink => Ok(self.mechanism.links[0].elements as i32),
-            Binding::DofCount => self.output(|s| s.dof_count() as i32),
+            Binding::DofCount => self.output(|s| s.core().dof_count() as i32),
             _ => Err(SlaveError::error(format!(
                 "{} is not an Integer",
                 self.name(vr)
@@ -627,27 +561,21 @@ impl Slave for KedSlave {
 
     fn do_step(&mut self, _current_time: f64, step: f64) -> Result<(), SlaveError> {
         let max_step = self.settings.max_step;
+        let inputs = self.inputs();
         let engine = self
             .simulation
             .as_mut()
             .ok_or_else(|| SlaveError::error("the model is not initialized"))?;
-        match engine {
-            Engine::Angle(sim) => {
-                let mut start = self.crank;
-                if let Some(d1) = self.angle_derivatives[0] {
-                    start.speed = d1;
-                }
-                if let Some(d2) = self.angle_derivatives[1] {
-                    start.acceleration = d2;
-                }
-                sim.advance(step, start, max_step).map_err(model_error)?;
-                // The inputs now describe the end of the step until the importer sets new ones.
-                self.crank = sim.crank();
+        engine
+            .advance(step, &inputs, max_step)
+            .map_err(model_error)?;
+        // The inputs now describe the end of the step until the importer sets new ones.
+        match self.drive {
+            Drive::Angle => {
+                self.crank = engine.core().crank();
                 self.angle_derivatives = [None, None];
             }
-            Engine::Torque(sim) => {
-                sim.advance(step, self.torque, self.torque_rate, max_step)
-                    .map_err(model_error)?;
+            Drive::Torque => {
                 self.torque += self.torque_rate * step;
                 self.torque_rate = 0.0;
             }
@@ -670,57 +598,32 @@ impl Slave for KedSlave {
         Ok(())
     }
 
-    /// Layout: magic, the parameters (mechanism JSON with its length, max step, the two
-    /// Boolean settings), the inputs (crank angle, speed, acceleration, torque, torque rate,
-    /// two optional angle derivatives), then a flag and the engine's own state.
+    /// A [`SlaveRecord`] in the project's record format ([`crate::codec`]).
     fn snapshot(&self) -> Vec<u8> {
-        let mut out = Vec::new();
-        out.extend_from_slice(SNAPSHOT_MAGIC);
-        let json = self.mechanism.to_json();
-        out.extend_from_slice(&(json.len() as u64).to_le_bytes());
-        out.extend_from_slice(json.as_bytes());
-        out.extend_from_slice(&self.settings.max_step.to_le_bytes());
-        out.push(u8::from(self.settings.geometric_stiffening));
-        out.push(u8::from(self.settings.steady_state));
-        for v in [
-            self.crank.angle,
-            self.crank.speed,
-            self.crank.acceleration,
-            self.torque,
-            self.torque_rate,
-        ] {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-        for d in self.angle_derivatives {
-            out.push(u8::from(d.is_some()));
-            out.extend_from_slice(&d.unwrap_or(0.0).to_le_bytes());
-        }
-        match &self.simulation {
-            Some(sim) => {
-                out.push(1);
-                out.extend_from_slice(&sim.snapshot());
-            }
-            None => out.push(0),
-        }
-        out
+        let record = SlaveRecord {
+            mechanism: self.mechanism.to_json(),
+            max_step: self.settings.max_step,
+            geometric_stiffening: self.settings.geometric_stiffening,
+            steady_state: self.settings.steady_state,
+            crank: [self.crank.angle, self.crank.speed, self.crank.acceleration],
+            torque: self.torque,
+            torque_rate: self.torque_rate,
+            angle_derivatives: self.angle_derivatives,
+            simulation: self.simulation.as_ref().map(|sim| sim.snapshot()),
+        };
+        codec::encode(SNAPSHOT_KIND, SNAPSHOT_VERSION, &record)
     }
 
     fn restore(&mut self, bytes: &[u8]) -> Result<(), SlaveError> {
         let bad = |what: &str| SlaveError::error(format!("FMU state rejected: {what}"));
-        let mut reader = Reader { bytes };
-        if reader.take(8) != Some(&SNAPSHOT_MAGIC[..]) {
-            return Err(bad("not a state of this model"));
-        }
-        let length = reader.u64().ok_or_else(|| bad("truncated"))?;
-        if length > bytes.len() as u64 {
-            return Err(bad("truncated"));
-        }
-        let json = reader
-            .take(length as usize)
-            .and_then(|b| std::str::from_utf8(b).ok())
-            .ok_or_else(|| bad("truncated or corrupted parameters"))?;
-        let mechanism =
-            Mechanism::from_json(json).map_err(|e| bad(&format!("its parameters: {e}")))?;
+        let record: SlaveRecord =
+            codec::decode(SNAPSHOT_KIND, SNAPSHOT_VERSION, bytes).map_err(|e| match e {
+                codec::CodecError::WrongKind { .. } => bad("not a state of this model"),
+                codec::CodecError::Truncated { .. } => bad("truncated"),
+                other => bad(&other.to_string()),
+            })?;
+        let mechanism = Mechanism::from_json(&record.mechanism)
+            .map_err(|e| bad(&format!("its parameters: {e}")))?;
         if mechanism.links.len() != self.base.links.len()
             || mechanism.joints.len() != self.base.joints.len()
             || mechanism.probes.len() != self.base.probes.len()
@@ -728,36 +631,32 @@ impl Slave for KedSlave {
         {
             return Err(bad("it belongs to another mechanism"));
         }
-        let flag = |b: Option<u8>| match b {
-            Some(0) => Ok(false),
-            Some(1) => Ok(true),
-            _ => Err(bad("corrupted flag")),
-        };
         let settings = Settings {
-            max_step: reader.f64().ok_or_else(|| bad("truncated"))?,
-            geometric_stiffening: flag(reader.u8())?,
-            steady_state: flag(reader.u8())?,
+            max_step: record.max_step,
+            geometric_stiffening: record.geometric_stiffening,
+            steady_state: record.steady_state,
         };
         if !(settings.max_step.is_finite() && settings.max_step > 0.0) {
             return Err(bad("corrupted solver.max_step"));
         }
-        let mut inputs = [0.0; 5];
-        for v in &mut inputs {
-            *v = reader.f64().ok_or_else(|| bad("truncated"))?;
-        }
+        let inputs = [
+            record.crank[0],
+            record.crank[1],
+            record.crank[2],
+            record.torque,
+            record.torque_rate,
+        ];
         if inputs.iter().any(|v| !v.is_finite()) {
             return Err(bad("non-finite inputs"));
         }
-        let mut derivatives = [None, None];
-        for d in &mut derivatives {
-            let present = flag(reader.u8())?;
-            let value = reader.f64().ok_or_else(|| bad("truncated"))?;
-            if !value.is_finite() {
-                return Err(bad("non-finite input derivative"));
-            }
-            *d = present.then_some(value);
+        if record
+            .angle_derivatives
+            .iter()
+            .flatten()
+            .any(|v| !v.is_finite())
+        {
+            return Err(bad("non-finite input derivative"));
         }
-        let running = flag(reader.u8())?;
         let same_parameters = mechanism == self.mechanism && settings == self.settings;
         let mut candidate = if same_parameters {
             self.simulation.clone()
@@ -781,63 +680,31 @@ impl Slave for KedSlave {
             speed: inputs[1],
             acceleration: inputs[2],
         };
-        let engine = if running {
-            let mut engine = match candidate {
-                Some(engine) => engine,
-                None => match self.make_engine() {
-                    Ok((engine, _)) => engine,
-                    Err(e) => {
-                        (self.mechanism, self.settings, self.crank) = previous;
-                        return Err(bad(&e.to_string()));
-                    }
-                },
-            };
-            if let Err(e) = engine.restore(reader.bytes) {
-                (self.mechanism, self.settings, self.crank) = previous;
-                return Err(bad(&e.to_string()));
+        let engine = match &record.simulation {
+            Some(saved) => {
+                let mut engine = match candidate {
+                    Some(engine) => engine,
+                    None => match self.make_engine() {
+                        Ok((engine, _)) => engine,
+                        Err(e) => {
+                            (self.mechanism, self.settings, self.crank) = previous;
+                            return Err(bad(&e.to_string()));
+                        }
+                    },
+                };
+                if let Err(e) = engine.restore(saved) {
+                    (self.mechanism, self.settings, self.crank) = previous;
+                    return Err(bad(&e.to_string()));
+                }
+                Some(engine)
             }
-            Some(engine)
-        } else {
-            if !reader.bytes.is_empty() {
-                (self.mechanism, self.settings, self.crank) = previous;
-                return Err(bad("wrong length"));
-            }
-            None
+            None => None,
         };
         self.simulation = engine;
         self.preview.get_mut().take();
         self.torque = inputs[3];
         self.torque_rate = inputs[4];
-        self.angle_derivatives = derivatives;
+        self.angle_derivatives = record.angle_derivatives;
         Ok(())
-    }
-}
-
-struct Reader<'a> {
-    bytes: &'a [u8],
-}
-
-impl<'a> Reader<'a> {
-    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
-        if self.bytes.len() < n {
-            return None;
-        }
-        let (head, tail) = self.bytes.split_at(n);
-        self.bytes = tail;
-        Some(head)
-    }
-
-    fn u8(&mut self) -> Option<u8> {
-        self.take(1).map(|b| b[0])
-    }
-
-    fn u64(&mut self) -> Option<u64> {
-        self.take(8)
-            .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
-    }
-
-    fn f64(&mut self) -> Option<f64> {
-        self.take(8)
-            .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
     }
 }

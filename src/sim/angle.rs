@@ -1,0 +1,394 @@
+//! The prescribed-angle drive: the crank follows a given motion, the driving torque is an
+//! output.
+//!
+//! Over a step of length `h` from a crank state (angle, speed, acceleration) the crank follows
+//! angle + speed t + acceleration t^2 / 2; the step is cut into equal sub-steps no longer than
+//! the maximum step so that any communication step is reached exactly. The elastic state is
+//! marched by the configured integrator ([`crate::fem::integrator`]); the driving torque is
+//! the reaction of the prescribed crank rotation plus the strain energy's pull dU/dtheta on
+//! the crank (K turns with the links) and the objective damping's pull, which makes the
+//! driver's work equal the change of kinetic plus strain energy plus the damping work.
+
+use nalgebra::Complex;
+
+use super::core::Core;
+use super::{
+    Drive, DriveInputs, Simulation, SimulationError, Start, check_finite, check_step, substeps,
+};
+use crate::fem::assembly::{EnergyTerms, ProbeResult};
+use crate::fem::integrator::{ElasticState, Integrator};
+use crate::fem::modes::{Mode, natural_modes};
+use crate::fem::steady::{PeriodicOptions, floquet_multipliers, periodic_steady_state};
+use crate::motion::{CrankMotion, LinkMotion};
+
+/// Summary of a periodic steady-state solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PeriodicReport {
+    /// Marches over one period used by the shooting solver.
+    pub marches: usize,
+    /// Relative periodicity residual reached.
+    pub residual: f64,
+}
+
+/// One row of a revolution table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RevolutionSample {
+    /// Crank angle [rad].
+    pub crank_angle: f64,
+    /// Driving torque [N m].
+    pub crank_torque: f64,
+    /// Probe outputs in the mechanism's probe order.
+    pub probes: Vec<ProbeResult>,
+}
+
+/// The prescribed-angle drive: the time integrator of the elastic state.
+#[derive(Debug, Clone)]
+pub struct PrescribedAngle {
+    integrator: Integrator,
+}
+
+fn check_crank(crank: &CrankMotion) -> Result<(), SimulationError> {
+    check_finite([
+        ("crank.angle", crank.angle),
+        ("crank.speed", crank.speed),
+        ("crank.acceleration", crank.acceleration),
+    ])
+}
+
+fn check_revolution(speed: f64, steps: usize) -> Result<(), SimulationError> {
+    if !(speed.is_finite() && speed != 0.0) {
+        return Err(SimulationError::InvalidInput {
+            name: "crank.speed",
+            value: speed,
+            reason: "a periodic steady state needs a finite, nonzero crank speed",
+        });
+    }
+    if steps < 8 {
+        return Err(SimulationError::InvalidInput {
+            name: "steps_per_revolution",
+            value: steps as f64,
+            reason: "must be at least 8",
+        });
+    }
+    Ok(())
+}
+
+impl Drive for PrescribedAngle {
+    const NAME: &'static str = "angle";
+
+    fn new(core: &Core) -> Result<Self, SimulationError> {
+        Ok(PrescribedAngle {
+            integrator: Integrator::new(&core.fem, core.options.integrator),
+        })
+    }
+
+    fn configure(&mut self, core: &mut Core, crank: CrankMotion) -> Result<(), SimulationError> {
+        core.kinematics.solve(&crank, &mut core.motions)?;
+        core.fem.set_configuration(&core.motions)?;
+        core.crank = crank;
+        update_rates(core)
+    }
+
+    fn driving_torque(&self, core: &Core) -> f64 {
+        let s = &core.state;
+        let f = &core.fem;
+        f.crank_torque(&s.displacement, &s.velocity, &s.acceleration)
+            + f.strain_energy_angle_derivative(&s.displacement, &core.rates)
+            + f.damping_pull(&s.displacement, &s.velocity, &core.rates)
+    }
+
+    fn driving_torque_from(&self, core: &Core, terms: &EnergyTerms) -> f64 {
+        let s = &core.state;
+        core.fem
+            .crank_torque(&s.displacement, &s.velocity, &s.acceleration)
+            + terms.strain_energy_angle_derivative
+            + terms.damping_pull
+    }
+
+    fn start(
+        sim: &mut Simulation<Self>,
+        inputs: &DriveInputs,
+        start: Start,
+    ) -> Result<String, SimulationError> {
+        let crank = inputs.crank;
+        match start {
+            Start::QuasiStatic => {
+                sim.start_quasi_static(crank)?;
+                Ok(format!(
+                    "initial state: kineto-static deflection at crank angle {:.6} rad, speed {:.6} rad/s, moving along with the crank",
+                    crank.angle, crank.speed
+                ))
+            }
+            Start::Periodic {
+                steps_per_revolution: steps,
+            } => {
+                let report = sim.start_periodic(crank.angle, crank.speed, steps)?;
+                Ok(format!(
+                    "initial state: periodic steady state at {:.6} rad/s ({steps} steps per revolution, {} marches, residual {:.1e})",
+                    crank.speed, report.marches, report.residual
+                ))
+            }
+        }
+    }
+
+    fn advance(
+        sim: &mut Simulation<Self>,
+        duration: f64,
+        inputs: &DriveInputs,
+        max_step: f64,
+    ) -> Result<(), SimulationError> {
+        sim.advance(duration, inputs.crank, max_step)
+    }
+
+    fn saved_values(&self) -> Vec<f64> {
+        Vec::new()
+    }
+
+    fn restore_values(&mut self, values: &[f64]) -> Result<(), SimulationError> {
+        if values.is_empty() {
+            Ok(())
+        } else {
+            Err(SimulationError::InvalidState(format!(
+                "the angle drive saves no values, the state has {}",
+                values.len()
+            )))
+        }
+    }
+}
+
+/// d phi / d theta of every link: the angular velocities per unit crank speed (the velocity
+/// problem is linear in the crank speed; at rest it is solved at unit speed).
+fn update_rates(core: &mut Core) -> Result<(), SimulationError> {
+    let speed = core.crank.speed;
+    core.rates.resize(core.motions.len(), 0.0);
+    if speed != 0.0 {
+        for (r, m) in core.rates.iter_mut().zip(&core.motions) {
+            *r = m.angular_velocity / speed;
+        }
+    } else {
+        let mut unit = core.motions.clone();
+        let mut kinematics = core.kinematics.clone();
+        kinematics.solve(
+            &CrankMotion {
+                speed: 1.0,
+                acceleration: 0.0,
+                ..core.crank
+            },
+            &mut unit,
+        )?;
+        for (r, m) in core.rates.iter_mut().zip(&unit) {
+            *r = m.angular_velocity;
+        }
+    }
+    Ok(())
+}
+
+impl Simulation<PrescribedAngle> {
+    /// Starts at crank motion `crank` with the quasi-static deflection
+    /// [K + K_G] delta = P - M d2(R0) (K_G with geometric stiffening only) and the elastic
+    /// velocity with which that deflection moves along with the crank,
+    /// omega d(delta)/d(theta) (central differences of the quasi-static deflection): the
+    /// state the links would follow if they had no inertia of their own. At rest (speed 0)
+    /// this is the exact equilibrium. Resets time and energies.
+    pub fn start_quasi_static(&mut self, crank: CrankMotion) -> Result<(), SimulationError> {
+        check_crank(&crank)?;
+        self.configure(crank)?;
+        let core = &mut self.core;
+        let n = core.fem.free_dofs();
+        core.state = ElasticState::zeros(n);
+        core.fem.static_response(&mut core.state.displacement)?;
+        if crank.speed != 0.0 {
+            let step = 1e-5;
+            let mut kinematics = core.kinematics.clone();
+            let mut motions = core.motions.clone();
+            let mut ahead = vec![0.0; n];
+            let mut behind = vec![0.0; n];
+            for (sign, out) in [(1.0, &mut ahead), (-1.0, &mut behind)] {
+                kinematics.solve(
+                    &CrankMotion {
+                        angle: crank.angle + sign * step,
+                        ..crank
+                    },
+                    &mut motions,
+                )?;
+                core.fem.set_configuration(&motions)?;
+                core.fem.static_response(out)?;
+            }
+            core.fem.set_configuration(&core.motions)?;
+            for ((v, a), b) in core.state.velocity.iter_mut().zip(&ahead).zip(&behind) {
+                *v = crank.speed * (a - b) / (2.0 * step);
+            }
+        }
+        self.drive
+            .integrator
+            .initialize(&core.fem, core.fem.load(), &mut core.state)?;
+        self.reset_ledger();
+        Ok(())
+    }
+
+    /// Rigid motions over one revolution at constant `speed` from `angle`, `steps` samples.
+    fn revolution_motions(
+        &self,
+        angle: f64,
+        speed: f64,
+        steps: usize,
+    ) -> Result<Vec<Vec<LinkMotion>>, SimulationError> {
+        let direction = if speed < 0.0 { -1.0 } else { 1.0 };
+        let mut out = Vec::with_capacity(steps);
+        let mut motions = self.core.motions.clone();
+        // On a copy: the simulation's own kinematic state (and so its continuation) is kept.
+        let mut kinematics = self.core.kinematics.clone();
+        for k in 0..steps {
+            let crank = CrankMotion {
+                angle: angle + direction * 2.0 * std::f64::consts::PI * k as f64 / steps as f64,
+                speed,
+                acceleration: 0.0,
+            };
+            kinematics.solve(&crank, &mut motions)?;
+            out.push(motions.clone());
+        }
+        Ok(out)
+    }
+
+    /// Starts in the periodic steady state of constant crank speed `speed` [rad/s] (nonzero),
+    /// at crank angle `angle` [rad], computed with `steps` integration steps per revolution.
+    /// Resets time and energies.
+    pub fn start_periodic(
+        &mut self,
+        angle: f64,
+        speed: f64,
+        steps: usize,
+    ) -> Result<PeriodicReport, SimulationError> {
+        let crank = CrankMotion {
+            angle,
+            speed,
+            acceleration: 0.0,
+        };
+        check_crank(&crank)?;
+        check_revolution(speed, steps)?;
+        let motions = self.revolution_motions(angle, speed, steps)?;
+        let h = 2.0 * std::f64::consts::PI / speed.abs() / steps as f64;
+        let solution = periodic_steady_state(
+            &mut self.core.fem,
+            &mut self.drive.integrator,
+            &motions,
+            h,
+            PeriodicOptions::default(),
+        )?;
+        self.configure(crank)?;
+        self.core.state = solution.state;
+        self.reset_ledger();
+        Ok(PeriodicReport {
+            marches: solution.marches,
+            residual: solution.residual,
+        })
+    }
+
+    /// The `count` largest Floquet multipliers of the period map at constant `speed`.
+    pub fn floquet_multipliers(
+        &mut self,
+        speed: f64,
+        steps: usize,
+        count: usize,
+    ) -> Result<Vec<Complex<f64>>, SimulationError> {
+        check_revolution(speed, steps)?;
+        let angle = self.core.crank.angle;
+        let motions = self.revolution_motions(angle, speed, steps)?;
+        let h = 2.0 * std::f64::consts::PI / speed.abs() / steps as f64;
+        let mut integrator = self.drive.integrator.clone();
+        let mut fem = self.core.fem.clone();
+        Ok(floquet_multipliers(
+            &mut fem,
+            &mut integrator,
+            &motions,
+            h,
+            count,
+        )?)
+    }
+
+    /// One integrator step of `h` [s] ending at crank motion `crank_end`.
+    pub fn step(&mut self, h: f64, crank_end: CrankMotion) -> Result<(), SimulationError> {
+        check_step(h)?;
+        check_crank(&crank_end)?;
+        self.configure(crank_end)?;
+        let core = &mut self.core;
+        self.drive
+            .integrator
+            .step(&core.fem, core.fem.load(), h, &mut core.state)?;
+        self.book_step(h);
+        Ok(())
+    }
+
+    /// Advances by `duration` [s] with the crank following angle + speed t + acceleration t^2/2
+    /// from `start`, in equal sub-steps no longer than `max_step` [s].
+    pub fn advance(
+        &mut self,
+        duration: f64,
+        start: CrankMotion,
+        max_step: f64,
+    ) -> Result<(), SimulationError> {
+        let (count, h) = substeps(duration, max_step)?;
+        check_crank(&start)?;
+        for k in 1..=count {
+            let t = h * k as f64;
+            let crank = CrankMotion {
+                angle: start.angle + start.speed * t + 0.5 * start.acceleration * t * t,
+                speed: start.speed + start.acceleration * t,
+                acceleration: start.acceleration,
+            };
+            self.step(h, crank)?;
+        }
+        Ok(())
+    }
+
+    /// Natural modes at the current configuration, crank held.
+    pub fn modes(&self) -> Result<Vec<Mode>, SimulationError> {
+        Ok(natural_modes(&self.core.fem)?)
+    }
+
+    /// Moves to crank angle `angle` at rest (for frozen-configuration analyses).
+    pub fn freeze_at(&mut self, angle: f64) -> Result<(), SimulationError> {
+        self.start_quasi_static(CrankMotion {
+            angle,
+            speed: 0.0,
+            acceleration: 0.0,
+        })
+    }
+
+    /// One revolution at constant `speed` from the current state, sampled every `every`
+    /// steps of `steps` per revolution (the first sample is the current state).
+    pub fn revolution(
+        &mut self,
+        speed: f64,
+        steps: usize,
+        every: usize,
+    ) -> Result<Vec<RevolutionSample>, SimulationError> {
+        check_revolution(speed, steps)?;
+        let h = 2.0 * std::f64::consts::PI / speed.abs() / steps as f64;
+        let start = self.core.crank;
+        let mut samples = Vec::with_capacity(steps / every.max(1) + 1);
+        for k in 0..steps {
+            if k % every.max(1) == 0 {
+                samples.push(self.sample());
+            }
+            let t = h * (k + 1) as f64;
+            let crank = CrankMotion {
+                angle: start.angle + speed * t,
+                speed,
+                acceleration: 0.0,
+            };
+            self.step(h, crank)?;
+        }
+        Ok(samples)
+    }
+
+    fn sample(&self) -> RevolutionSample {
+        RevolutionSample {
+            crank_angle: self.core.crank.angle,
+            crank_torque: self.crank_torque(),
+            probes: (0..self.core.probe_count())
+                .map(|i| self.core.probe(i))
+                .collect(),
+        }
+    }
+}

@@ -1,0 +1,581 @@
+//! The KED simulation of a mechanism, knowing nothing of FMI: one core and two drives.
+//!
+//! The [`Core`] holds what every run has: the rigid kinematics, the elastic finite-element
+//! model, the elastic state, the probes and the energy ledger. A [`Drive`] is the strategy that
+//! says what is prescribed and what is solved for:
+//!
+//! - [`PrescribedAngle`] ([`AngleDrivenSimulation`]): the crank follows a given motion; the
+//!   driving torque is an output (`angle`).
+//! - [`TorqueDrive`] ([`TorqueDrivenSimulation`]): the torque on the crank is given; the crank
+//!   angle is an unknown solved together with the elastic state (`torque`).
+//!
+//! [`Simulation<D>`] joins a core and a drive; its outputs, energy ledger, snapshot format and
+//! damping changes are written once for both drives, and the FMU slave holds either as a
+//! [`DrivenSimulation`] trait object.
+//!
+//! # Equation of motion
+//!
+//! `M d2(delta) + C d(delta) + [K(theta) + K_G(theta)] delta = P - M d2(R0)` (the seed's KED
+//! equation; `K_G` with geometric stiffening only), with the objective damping of
+//! [`crate::fem::assembly`] and the integrators of [`crate::fem::integrator`].
+//!
+//! # Energy ledger
+//!
+//! With w = d(R0) + d(delta) the total nodal velocity, the power identity of the equation of
+//! motion is `tau omega + P.w = dE_kin/dt + w^T C d(delta) + w^T K delta`, integrated with the
+//! trapezoidal rule into driver work, external work, damping work and elastic work
+//! (w^T K delta = d(delta)^T K delta without geometric stiffness, since K d(R0) = 0).
+//!
+//! The elastic work is not the change of the strain energy U = 1/2 delta^T K delta: with
+//! K(theta) = T K0 T^T changing along the motion, d(delta)^T K delta = dU/dt -
+//! 1/2 delta^T dK/dt delta. The driving torque therefore includes the strain energy's pull
+//! dU/dtheta on the crank (and the objective damping's pull), which makes the driver's work
+//! equal the change of kinetic plus strain energy plus the damping work; the ledger's elastic
+//! work is w^T K delta + omega dU/dtheta.
+
+mod angle;
+mod core;
+mod ledger;
+mod record;
+mod torque;
+
+pub use angle::{PeriodicReport, PrescribedAngle, RevolutionSample};
+pub use core::Core;
+pub use ledger::EnergyAccount;
+pub use torque::{
+    ANGLE_TOLERANCE, DISPLACEMENT_TOLERANCE, MAX_ANGLE_PER_STEP, MAX_ITERATIONS, TorqueDrive,
+};
+
+use crate::fem::assembly::{EnergyTerms, FemError};
+use crate::fem::element::ShearIntegration;
+use crate::fem::integrator::IntegratorKind;
+use crate::fem::steady::SteadyStateError;
+use crate::kinematics::KinematicsError;
+use crate::mechanism::{Damping, Mechanism, MechanismError};
+use crate::motion::CrankMotion;
+
+/// Errors of the simulation, each naming the value that was wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimulationError {
+    #[error(transparent)]
+    Mechanism(#[from] MechanismError),
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    #[error(transparent)]
+    Fem(#[from] FemError),
+    #[error(transparent)]
+    SteadyState(#[from] SteadyStateError),
+    #[error("{name} = {value} is invalid: {reason}")]
+    InvalidInput {
+        name: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
+    #[error("no probe named '{0}'")]
+    UnknownProbe(String),
+    #[error("state data is invalid: {0}")]
+    InvalidState(String),
+}
+
+/// Options of the simulation beyond the mechanism description.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ModelOptions {
+    pub integrator: IntegratorKind,
+    pub shear_integration: ShearIntegration,
+    /// Add the geometric stiffness of the kineto-static axial forces.
+    pub geometric_stiffening: bool,
+}
+
+/// What a drive is given over a communication interval.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DriveInputs {
+    /// Crank motion at the start of the interval (prescribed-angle drive: the crank follows
+    /// angle + speed t + acceleration t^2 / 2; torque drive at start: the initial angle and
+    /// speed) [rad, rad/s, rad/s^2].
+    pub crank: CrankMotion,
+    /// Torque on the crank at the start of the interval (torque drive) [N m].
+    pub torque: f64,
+    /// Its rate of change over the interval (torque drive) [N m/s].
+    pub torque_rate: f64,
+}
+
+/// How a run starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Start {
+    /// The kineto-static deflection of the start motion (see each drive's `start_quasi_static`).
+    QuasiStatic,
+    /// The periodic steady state of the start speed, with this many steps per revolution.
+    Periodic { steps_per_revolution: usize },
+}
+
+/// The strategy of a drive over the shared [`Core`]: what it prescribes, what it solves for.
+pub trait Drive: Clone + std::fmt::Debug + Send + Sized + 'static {
+    /// Name of the drive in saved states and messages.
+    const NAME: &'static str;
+
+    /// The drive's own data for a core of `core`'s size.
+    fn new(core: &Core) -> Result<Self, SimulationError>;
+
+    /// Moves the core (kinematics, elastic model, link rates) and the drive's own
+    /// configuration data to crank motion `crank`.
+    fn configure(&mut self, core: &mut Core, crank: CrankMotion) -> Result<(), SimulationError>;
+
+    /// Torque the driver applies to the crank at the core's state, counter-clockwise
+    /// positive [N m].
+    fn driving_torque(&self, core: &Core) -> f64;
+
+    /// [`Drive::driving_torque`] from the core's one-pass element sums `terms` at that state
+    /// (the same value; the ledger has the sums at hand).
+    fn driving_torque_from(&self, core: &Core, terms: &EnergyTerms) -> f64 {
+        let _ = terms;
+        self.driving_torque(core)
+    }
+
+    /// Starts a run from `inputs` (resets time and energies); returns a description of the
+    /// start for the log.
+    fn start(
+        sim: &mut Simulation<Self>,
+        inputs: &DriveInputs,
+        start: Start,
+    ) -> Result<String, SimulationError>;
+
+    /// Advances by `duration` [s] in equal sub-steps no longer than `max_step` [s].
+    fn advance(
+        sim: &mut Simulation<Self>,
+        duration: f64,
+        inputs: &DriveInputs,
+        max_step: f64,
+    ) -> Result<(), SimulationError>;
+
+    /// The drive's own dynamic values for a saved state (e.g. the input torque).
+    fn saved_values(&self) -> Vec<f64>;
+
+    /// Takes back [`Drive::saved_values`] (before [`Drive::configure`] runs on the restored
+    /// crank motion).
+    fn restore_values(&mut self, values: &[f64]) -> Result<(), SimulationError>;
+}
+
+/// A running simulation: the shared core and a drive.
+#[derive(Debug, Clone)]
+pub struct Simulation<D: Drive> {
+    core: Core,
+    drive: D,
+}
+
+/// The simulation with a prescribed crank motion.
+pub type AngleDrivenSimulation = Simulation<PrescribedAngle>;
+/// The simulation with the torque on the crank as input.
+pub type TorqueDrivenSimulation = Simulation<TorqueDrive>;
+
+impl<D: Drive> Simulation<D> {
+    /// Builds the model of a validated mechanism, at rest at the reference crank angle (zero
+    /// input torque for the torque drive).
+    pub fn new(mechanism: Mechanism, options: ModelOptions) -> Result<Self, SimulationError> {
+        let core = Core::new(mechanism, options)?;
+        let drive = D::new(&core)?;
+        let mut sim = Simulation { core, drive };
+        let inputs = DriveInputs {
+            crank: CrankMotion {
+                angle: sim.core.mechanism().driver.reference_angle,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        D::start(&mut sim, &inputs, Start::QuasiStatic)?;
+        Ok(sim)
+    }
+
+    /// The shared core: state, outputs and ledger.
+    pub fn core(&self) -> &Core {
+        &self.core
+    }
+
+    /// The drive.
+    pub fn drive(&self) -> &D {
+        &self.drive
+    }
+
+    /// The mechanism description.
+    pub fn mechanism(&self) -> &Mechanism {
+        self.core.mechanism()
+    }
+
+    /// The options.
+    pub fn options(&self) -> ModelOptions {
+        self.core.options()
+    }
+
+    /// The elastic model.
+    pub fn fem(&self) -> &crate::fem::ElasticLinkage {
+        self.core.fem()
+    }
+
+    /// Number of free elastic dofs (the torque drive's crank angle comes on top).
+    pub fn dof_count(&self) -> usize {
+        self.core.fem().free_dofs()
+    }
+
+    /// Simulated time since the start [s].
+    pub fn time(&self) -> f64 {
+        self.core.time()
+    }
+
+    /// Crank motion at the current time.
+    pub fn crank(&self) -> CrankMotion {
+        self.core.crank()
+    }
+
+    /// The elastic state.
+    pub fn state(&self) -> &crate::fem::ElasticState {
+        self.core.state()
+    }
+
+    /// Works since the start.
+    pub fn energy(&self) -> EnergyAccount {
+        self.core.energy()
+    }
+
+    /// Kinetic energy at the start (of the current run) [J].
+    pub fn initial_kinetic_energy(&self) -> f64 {
+        self.core.initial_kinetic_energy()
+    }
+
+    /// Torque the driver applies to the crank, counter-clockwise positive [N m]: for the
+    /// prescribed angle the reaction of the prescribed rotation plus the strain energy's and
+    /// the damping's pulls; for the torque drive the input torque.
+    pub fn crank_torque(&self) -> f64 {
+        self.drive.driving_torque(&self.core)
+    }
+
+    /// Outputs of probe `index` (mechanism order).
+    pub fn probe(&self, index: usize) -> crate::fem::ProbeResult {
+        self.core.probe(index)
+    }
+
+    /// Outputs of the named probe.
+    pub fn probe_by_name(&self, name: &str) -> Result<crate::fem::ProbeResult, SimulationError> {
+        self.core.probe_by_name(name)
+    }
+
+    /// Rigid plus elastic position of joint `joint` [m].
+    pub fn joint_position(&self, joint: usize) -> [f64; 2] {
+        self.core.joint_position(joint)
+    }
+
+    /// Kinetic energy of the whole motion [J].
+    pub fn kinetic_energy(&self) -> f64 {
+        self.core.kinetic_energy()
+    }
+
+    /// Strain energy 1/2 delta^T K delta [J].
+    pub fn strain_energy(&self) -> f64 {
+        self.core.strain_energy()
+    }
+
+    /// Changes the Rayleigh damping during the run.
+    pub fn set_damping(&mut self, damping: Damping) {
+        self.core.set_damping(damping);
+    }
+
+    /// Starts a run (resets time and energies); returns a description of the start.
+    pub fn start(&mut self, inputs: &DriveInputs, start: Start) -> Result<String, SimulationError> {
+        D::start(self, inputs, start)
+    }
+
+    /// Advances by `duration` [s] under `inputs`, in sub-steps no longer than `max_step` [s].
+    pub fn advance_with(
+        &mut self,
+        duration: f64,
+        inputs: &DriveInputs,
+        max_step: f64,
+    ) -> Result<(), SimulationError> {
+        D::advance(self, duration, inputs, max_step)
+    }
+
+    /// Moves core and drive to `crank`.
+    fn configure(&mut self, crank: CrankMotion) -> Result<(), SimulationError> {
+        self.drive.configure(&mut self.core, crank)
+    }
+
+    /// Starts the ledger at the current state (time 0, no work done).
+    fn reset_ledger(&mut self) {
+        let power = self.power_terms();
+        let kinetic = self.core.kinetic_energy();
+        self.core.reset_ledger(power, kinetic);
+    }
+
+    /// Adds a step of `h` [s] that ended at the current state to the ledger.
+    fn book_step(&mut self, h: f64) {
+        let power = self.power_terms();
+        self.core.book_step(h, power);
+    }
+
+    /// Power terms [driver, external, damping, elastic] at the current state [W].
+    fn power_terms(&self) -> [f64; 4] {
+        let terms = self.core.energy_terms();
+        let torque = self.drive.driving_torque_from(&self.core, &terms);
+        self.core.power_terms(torque, &terms)
+    }
+
+    /// The dynamic state as bytes (bit-exact), one format for both drives: see
+    /// [`record`](self::record).
+    pub fn snapshot(&self) -> Vec<u8> {
+        record::encode(D::NAME, &self.core, &self.drive.saved_values())
+    }
+
+    /// Restores a [`Simulation::snapshot`] of a simulation of the same model and drive; on an
+    /// error the simulation is unchanged.
+    pub fn restore(&mut self, bytes: &[u8]) -> Result<(), SimulationError> {
+        let saved = record::decode(D::NAME, bytes)?;
+        let mut candidate = self.clone();
+        candidate.drive.restore_values(&saved.drive_values)?;
+        let crank = candidate.core.restore_configuration(&saved)?;
+        candidate.drive.configure(&mut candidate.core, crank)?;
+        candidate.core.restore_dynamics(&saved)?;
+        *self = candidate;
+        Ok(())
+    }
+}
+
+/// A running simulation of either drive, as the FMU slave holds it.
+pub trait DrivenSimulation: Send {
+    /// The shared core: state, outputs and ledger.
+    fn core(&self) -> &Core;
+    /// Torque the driver applies to the crank [N m].
+    fn crank_torque(&self) -> f64;
+    /// Starts a run (resets time and energies); returns a description of the start.
+    fn start(&mut self, inputs: &DriveInputs, start: Start) -> Result<String, SimulationError>;
+    /// Advances by `duration` [s] under `inputs`, in sub-steps no longer than `max_step` [s].
+    fn advance(
+        &mut self,
+        duration: f64,
+        inputs: &DriveInputs,
+        max_step: f64,
+    ) -> Result<(), SimulationError>;
+    /// Changes the Rayleigh damping during the run.
+    fn set_damping(&mut self, damping: Damping);
+    /// The dynamic state as bytes.
+    fn snapshot(&self) -> Vec<u8>;
+    /// Restores a snapshot; on an error the simulation is unchanged.
+    fn restore(&mut self, bytes: &[u8]) -> Result<(), SimulationError>;
+    /// A boxed copy.
+    fn clone_box(&self) -> Box<dyn DrivenSimulation>;
+}
+
+impl<D: Drive> DrivenSimulation for Simulation<D> {
+    fn core(&self) -> &Core {
+        &self.core
+    }
+
+    fn crank_torque(&self) -> f64 {
+        Simulation::crank_torque(self)
+    }
+
+    fn start(&mut self, inputs: &DriveInputs, start: Start) -> Result<String, SimulationError> {
+        Simulation::start(self, inputs, start)
+    }
+
+    fn advance(
+        &mut self,
+        duration: f64,
+        inputs: &DriveInputs,
+        max_step: f64,
+    ) -> Result<(), SimulationError> {
+        self.advance_with(duration, inputs, max_step)
+    }
+
+    fn set_damping(&mut self, damping: Damping) {
+        Simulation::set_damping(self, damping);
+    }
+
+    fn snapshot(&self) -> Vec<u8> {
+        Simulation::snapshot(self)
+    }
+
+    fn restore(&mut self, bytes: &[u8]) -> Result<(), SimulationError> {
+        Simulation::restore(self, bytes)
+    }
+
+    fn clone_box(&self) -> Box<dyn DrivenSimulation> {
+        Box::new(self.clone())
+    }
+}
+
+impl Clone for Box<dyn DrivenSimulation> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
+}
+
+/// [`SimulationError::InvalidInput`] for the first named input that is not finite.
+pub(crate) fn check_finite<const N: usize>(
+    inputs: [(&'static str, f64); N],
+) -> Result<(), SimulationError> {
+    for (name, value) in inputs {
+        if !value.is_finite() {
+            return Err(SimulationError::InvalidInput {
+                name,
+                value,
+                reason: "must be finite",
+            });
+        }
+    }
+    Ok(())
+}
+
+/// A time step must be finite and positive.
+fn check_step(h: f64) -> Result<(), SimulationError> {
+    if h.is_finite() && h > 0.0 {
+        Ok(())
+    } else {
+        Err(SimulationError::InvalidInput {
+            name: "step",
+            value: h,
+            reason: "must be finite and greater than zero",
+        })
+    }
+}
+
+/// The equal sub-steps, no longer than `max_step` [s], that cover `duration` [s]: their
+/// number and length.
+pub fn substeps(duration: f64, max_step: f64) -> Result<(usize, f64), SimulationError> {
+    check_step(duration)?;
+    if !(max_step.is_finite() && max_step > 0.0) {
+        return Err(SimulationError::InvalidInput {
+            name: "solver.max_step",
+            value: max_step,
+            reason: "must be finite and greater than zero",
+        });
+    }
+    let count = (duration / max_step).ceil().max(1.0);
+    if count > 1e9 {
+        return Err(SimulationError::InvalidInput {
+            name: "step",
+            value: duration,
+            reason: "needs more than 1e9 sub-steps of solver.max_step",
+        });
+    }
+    let count = count as usize;
+    Ok((count, duration / count as f64))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SPEED: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
+
+    fn bits(sim: &dyn DrivenSimulation) -> Vec<u64> {
+        let core = sim.core();
+        let s = core.state();
+        let c = core.crank();
+        [
+            c.angle,
+            c.speed,
+            c.acceleration,
+            sim.crank_torque(),
+            core.time(),
+        ]
+        .iter()
+        .chain(&s.displacement)
+        .chain(&s.velocity)
+        .chain(&s.acceleration)
+        .map(|v| v.to_bits())
+        .collect()
+    }
+
+    fn started<D: Drive>(torque: f64) -> Simulation<D> {
+        let mut mechanism = crate::fmu::variant_mechanism(
+            &Mechanism::four_bar_benchmark(),
+            crate::fmu::Drive::Torque,
+        );
+        // A rotor on the crank so that the torque drive takes a torque step easily.
+        if let Some(rotor) = mechanism.inertias.iter_mut().find(|i| i.name == "drive") {
+            rotor.inertia = 1.0;
+        }
+        let mut sim = Simulation::<D>::new(mechanism, ModelOptions::default()).unwrap();
+        let inputs = DriveInputs {
+            crank: CrankMotion {
+                angle: 0.3,
+                speed: SPEED,
+                acceleration: 0.0,
+            },
+            torque,
+            torque_rate: 0.0,
+        };
+        sim.start(&inputs, Start::QuasiStatic).unwrap();
+        sim
+    }
+
+    /// Saving, running on and restoring gives the same run, bit for bit, in both drives.
+    fn replay<D: Drive>(torque: f64) {
+        let mut sim = started::<D>(torque);
+        let inputs = DriveInputs {
+            crank: sim.crank(),
+            torque,
+            torque_rate: 0.0,
+        };
+        sim.advance_with(2e-3, &inputs, 1e-4).unwrap();
+        let saved = sim.snapshot();
+        let inputs = DriveInputs {
+            crank: sim.crank(),
+            ..inputs
+        };
+        sim.advance_with(3e-3, &inputs, 1e-4).unwrap();
+        let reference = bits(&sim);
+        let energy = sim.energy();
+        sim.restore(&saved).unwrap();
+        sim.advance_with(3e-3, &inputs, 1e-4).unwrap();
+        assert_eq!(bits(&sim), reference, "{} drive", D::NAME);
+        assert_eq!(sim.energy(), energy);
+        // A fresh simulation of the same model takes the state too.
+        let mut other = started::<D>(torque);
+        other.restore(&saved).unwrap();
+        other.advance_with(3e-3, &inputs, 1e-4).unwrap();
+        assert_eq!(bits(&other), reference, "{} drive, fresh", D::NAME);
+    }
+
+    #[test]
+    fn snapshots_replay_bit_for_bit_in_both_drives() {
+        replay::<PrescribedAngle>(0.0);
+        replay::<TorqueDrive>(250.0);
+    }
+
+    #[test]
+    fn a_state_of_the_other_drive_or_another_mesh_is_refused_and_changes_nothing() {
+        let angle = started::<PrescribedAngle>(0.0);
+        let mut torque = started::<TorqueDrive>(10.0);
+        let before = bits(&torque);
+        let error = torque.restore(&angle.snapshot()).unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "state data is invalid: it was saved by the angle drive, not the torque drive"
+        );
+        assert_eq!(bits(&torque), before);
+        let mut mechanism = Mechanism::four_bar_benchmark();
+        mechanism.set_elements_per_link(2);
+        let finer = AngleDrivenSimulation::new(mechanism, ModelOptions::default()).unwrap();
+        let mut coarse = started::<PrescribedAngle>(0.0);
+        let error = coarse.restore(&finer.snapshot()).unwrap_err();
+        assert!(
+            error.to_string().contains("model of another size"),
+            "{error}"
+        );
+        let error = coarse.restore(&finer.snapshot()[..40]).unwrap_err();
+        assert!(error.to_string().contains("truncated"), "{error}");
+    }
+
+    #[test]
+    fn a_state_with_a_non_finite_number_is_refused() {
+        let mut sim = started::<TorqueDrive>(10.0);
+        let mut bytes = sim.snapshot();
+        // The last 8 bytes are the last f64 of the saved balance vector.
+        let end = bytes.len();
+        bytes[end - 8..].copy_from_slice(&f64::INFINITY.to_le_bytes());
+        let error = sim.restore(&bytes).unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "state data is invalid: non-finite values"
+        );
+    }
+}
