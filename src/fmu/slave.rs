@@ -224,8 +224,7 @@ impl KedSlave {
         let crank = self.crank;
         let steady = self.settings.steady_state && crank.speed != 0.0;
         let steps = if steady {
-            let period = 2.0 * std::f64::consts::PI / crank.speed.abs();
-            (period / self.settings.max_step).ceil().max(8.0) as usize
+            crate::sim::periodic_steps(crank.speed, self.settings.max_step)
         } else {
             0
         };
@@ -321,6 +320,15 @@ impl Slave for KedSlave {
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), SlaveError> {
         self.preview.get_mut().take();
         let binding = self.binding(vr)?;
+        if let Some((bound, unit)) = binding.magnitude_bound()
+            && value.abs() > bound
+            && value.is_finite()
+        {
+            return Err(SlaveError::error(format!(
+                "{} = {value:e} is invalid: its magnitude must be at most {bound:e} {unit}",
+                self.name(vr)
+            )));
+        }
         match binding {
             Binding::CrankTorque if self.drive == Drive::Torque => {
                 if !value.is_finite() {

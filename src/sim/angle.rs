@@ -13,7 +13,8 @@ use nalgebra::Complex;
 
 use super::core::Core;
 use super::{
-    Drive, DriveInputs, Simulation, SimulationError, Start, check_finite, check_step, substeps,
+    Drive, DriveInputs, Simulation, SimulationError, Start, check_crank_motion, check_step,
+    substeps,
 };
 use crate::fem::assembly::{EnergyTerms, ProbeResult};
 use crate::fem::integrator::{ElasticState, Integrator};
@@ -48,11 +49,7 @@ pub struct PrescribedAngle {
 }
 
 fn check_crank(crank: &CrankMotion) -> Result<(), SimulationError> {
-    check_finite([
-        ("crank.angle", crank.angle),
-        ("crank.speed", crank.speed),
-        ("crank.acceleration", crank.acceleration),
-    ])
+    check_crank_motion(["crank.angle", "crank.speed", "crank.acceleration"], crank)
 }
 
 fn check_revolution(speed: f64, steps: usize) -> Result<(), SimulationError> {
@@ -315,7 +312,7 @@ impl Simulation<PrescribedAngle> {
         self.drive
             .integrator
             .step(&core.fem, core.fem.load(), h, &mut core.state)?;
-        self.book_step(h);
+        self.book_step(h)?;
         Ok(())
     }
 

@@ -28,7 +28,24 @@ pub struct Core {
     ledger: Ledger,
     /// (link, position as a fraction of its length) of every probe.
     probes: Vec<(usize, f64)>,
+    /// Length of the longest and the shortest link [m].
+    longest_link: f64,
+    shortest_link: f64,
+    /// Whether this run has warned of a large deflection.
+    large_deflection_warned: bool,
+    /// Warnings not yet taken by the caller.
+    warnings: Vec<String>,
 }
+
+/// Elastic deflection, as a fraction of the longest link, beyond which a run warns once that
+/// the linear model is no longer meaningful.
+pub const LARGE_DEFLECTION: f64 = 0.1;
+/// Elastic deflection, as a multiple of the longest link, at which a run fails as diverged
+/// (long before the numbers overflow).
+pub const DIVERGED_DEFLECTION: f64 = 10.0;
+/// Largest magnitude of an elastic velocity [m/s, rad/s] or acceleration [m/s^2, rad/s^2]
+/// a run accepts: a guard that keeps every output (energies are squares) finite.
+pub const OVERFLOW_GUARD: f64 = 1e100;
 
 impl Core {
     /// The core of a validated mechanism (configuration and state still to be set by a drive).
@@ -47,6 +64,9 @@ impl Core {
         )?;
         let n = fem.free_dofs();
         let links = mechanism.links.len();
+        let lengths = mechanism.links.iter().map(|l| l.length);
+        let longest_link = lengths.clone().fold(0.0, f64::max);
+        let shortest_link = lengths.fold(f64::INFINITY, f64::min);
         let probes = mechanism
             .probes
             .iter()
@@ -72,6 +92,10 @@ impl Core {
             time: 0.0,
             ledger: Ledger::default(),
             probes,
+            longest_link,
+            shortest_link,
+            large_deflection_warned: false,
+            warnings: Vec::new(),
         })
     }
 
@@ -192,12 +216,115 @@ impl Core {
     pub(super) fn reset_ledger(&mut self, power: [f64; 4], kinetic: f64) {
         self.time = 0.0;
         self.ledger = Ledger::start(power, kinetic);
+        self.large_deflection_warned = false;
     }
 
-    /// Books a step of `h` [s] that ended with the power terms `power` [W].
-    pub(super) fn book_step(&mut self, h: f64, power: [f64; 4]) {
-        self.time += h;
+    /// Books the works of a step of `h` [s] that ended with the power terms `power` [W].
+    pub(super) fn book_power(&mut self, h: f64, power: [f64; 4]) {
         self.ledger.book(h, power);
+    }
+
+    /// Warnings of the run not yet taken (each once).
+    pub fn take_warnings(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.warnings)
+    }
+
+    /// Largest elastic translation of a joint and largest probe deflection [m].
+    pub fn largest_deflection(&self) -> f64 {
+        let x = &self.state.displacement;
+        let joints = (0..self.kinematics.joint_positions().len()).map(|j| {
+            let d = self.fem.joint_displacement(j, x);
+            d[0].hypot(d[1])
+        });
+        let probes = (0..self.probes.len()).map(|i| self.probe(i).deflection.abs());
+        joints.chain(probes).fold(0.0, f64::max)
+    }
+
+    /// Checks the state after a step or a restore: every number finite and below
+    /// [`OVERFLOW_GUARD`], the deflection below [`DIVERGED_DEFLECTION`] times the longest link
+    /// (else [`SimulationError::Diverged`] naming the quantity); warns once per run past
+    /// [`LARGE_DEFLECTION`] of it. Costs one pass over the state while the deflections are
+    /// small against the shortest link.
+    pub(super) fn check_state(&mut self) -> Result<(), SimulationError> {
+        let diverged = |quantity: String, value: f64, bound: f64, unit| SimulationError::Diverged {
+            time: self.time,
+            quantity,
+            value,
+            bound,
+            unit,
+        };
+        let crank = self.crank;
+        for (name, value) in [
+            ("crank.angle", crank.angle),
+            ("crank.speed", crank.speed),
+            ("crank.acceleration", crank.acceleration),
+        ] {
+            if !value.is_finite() {
+                return Err(diverged(name.into(), value, f64::MAX, ""));
+            }
+        }
+        let s = &self.state;
+        let mut largest = 0.0f64;
+        for &x in &s.displacement {
+            largest = largest.max(x.abs());
+        }
+        let mut rate = 0.0f64;
+        for (&v, &a) in s.velocity.iter().zip(&s.acceleration) {
+            rate = rate.max(v.abs()).max(a.abs());
+        }
+        // NaN compares false: a NaN anywhere fails these tests and is reported below.
+        let finite = largest.is_finite() && rate <= OVERFLOW_GUARD;
+        if finite && largest <= LARGE_DEFLECTION * self.shortest_link {
+            return Ok(());
+        }
+        for (what, vector, bound, unit) in [
+            (
+                "elastic displacement",
+                &s.displacement,
+                f64::MAX,
+                "m or rad",
+            ),
+            (
+                "elastic velocity",
+                &s.velocity,
+                OVERFLOW_GUARD,
+                "m/s or rad/s",
+            ),
+            (
+                "elastic acceleration",
+                &s.acceleration,
+                OVERFLOW_GUARD,
+                "m/s^2 or rad/s^2",
+            ),
+        ] {
+            if let Some((dof, &value)) = vector
+                .iter()
+                .enumerate()
+                .find(|(_, v)| v.is_nan() || v.abs() > bound)
+            {
+                return Err(diverged(format!("{what} of dof {dof}"), value, bound, unit));
+            }
+        }
+        let deflection = self.largest_deflection();
+        let bound = DIVERGED_DEFLECTION * self.longest_link;
+        if deflection.is_nan() || deflection > bound {
+            return Err(diverged(
+                "the largest elastic deflection".into(),
+                deflection,
+                bound,
+                "m",
+            ));
+        }
+        if deflection > LARGE_DEFLECTION * self.longest_link && !self.large_deflection_warned {
+            self.large_deflection_warned = true;
+            self.warnings.push(format!(
+                "the elastic deflection reaches {deflection:.3e} m at t = {} s, {:.0} % of the longest link ({} m): the linear KED model is no longer meaningful (the solution grows: a resonance or a parametric instability?)",
+                self.time,
+                100.0 * deflection / self.longest_link,
+                self.longest_link
+            ));
+        }
+        Ok(())
     }
 
     /// The saved part of the core (see [`super::record`]).

@@ -71,6 +71,33 @@ pub enum SimulationError {
         value: f64,
         reason: &'static str,
     },
+    #[error("{name} = {value:e} is invalid: its magnitude must be at most {bound:e} {unit}")]
+    OutOfRange {
+        name: &'static str,
+        value: f64,
+        bound: f64,
+        unit: &'static str,
+    },
+    #[error(
+        "the step at t = {time} s (crank angle {crank_angle} rad, speed {crank_speed} rad/s, torque {torque} N m) failed: {reason}"
+    )]
+    StepFailed {
+        time: f64,
+        crank_angle: f64,
+        crank_speed: f64,
+        torque: f64,
+        reason: &'static str,
+    },
+    #[error(
+        "the solution diverges at t = {time} s: {quantity} = {value:e} {unit} (bound {bound:e} {unit}); the linear KED model grows without bound here (a resonance, a parametric instability or parameters outside the model's range)"
+    )]
+    Diverged {
+        time: f64,
+        quantity: String,
+        value: f64,
+        bound: f64,
+        unit: &'static str,
+    },
     #[error("no probe named '{0}'")]
     UnknownProbe(String),
     #[error("state data is invalid: {0}")]
@@ -304,10 +331,50 @@ impl<D: Drive> Simulation<D> {
         self.core.reset_ledger(power, kinetic);
     }
 
-    /// Adds a step of `h` [s] that ended at the current state to the ledger.
-    fn book_step(&mut self, h: f64) {
+    /// Checks the state a step of `h` [s] ended at ([`Core::check_state`]) and adds the step
+    /// to the ledger.
+    fn book_step(&mut self, h: f64) -> Result<(), SimulationError> {
+        self.core.time += h;
+        self.core.check_state()?;
         let power = self.power_terms();
-        self.core.book_step(h, power);
+        self.core.book_power(h, power);
+        Ok(())
+    }
+
+    /// Every output of the current state is finite (a restored state is checked with it):
+    /// else [`SimulationError::InvalidState`] naming the output.
+    fn check_outputs(&self) -> Result<(), SimulationError> {
+        let core = &self.core;
+        let mut outputs = vec![
+            ("crank.torque".to_string(), self.crank_torque()),
+            ("energy.kinetic".to_string(), core.kinetic_energy()),
+            ("energy.strain".to_string(), core.strain_energy()),
+        ];
+        let e = core.energy();
+        outputs.push(("energy.driver_work".into(), e.driver_work));
+        outputs.push(("energy.damping_work".into(), e.damping_work));
+        for (i, probe) in core.mechanism.probes.iter().enumerate() {
+            let r = core.probe(i);
+            for (what, v) in [
+                ("deflection", r.deflection),
+                ("stress", r.stress),
+                ("bending_moment", r.bending_moment),
+                ("axial_force", r.axial_force),
+            ] {
+                outputs.push((format!("{}.{what}", probe.name), v));
+            }
+        }
+        for (j, joint) in core.mechanism.joints.iter().enumerate() {
+            let p = core.joint_position(j);
+            outputs.push((format!("{}.x", joint.name), p[0]));
+            outputs.push((format!("{}.y", joint.name), p[1]));
+        }
+        match outputs.into_iter().find(|(_, v)| !v.is_finite()) {
+            Some((name, value)) => Err(SimulationError::InvalidState(format!(
+                "it gives {name} = {value}"
+            ))),
+            None => Ok(()),
+        }
     }
 
     /// Power terms [driver, external, damping, elastic] at the current state [W].
@@ -332,6 +399,13 @@ impl<D: Drive> Simulation<D> {
         let crank = candidate.core.restore_configuration(&saved)?;
         candidate.drive.configure(&mut candidate.core, crank)?;
         candidate.core.restore_dynamics(&saved)?;
+        candidate
+            .core
+            .check_state()
+            .map_err(|e| SimulationError::InvalidState(e.to_string()))?;
+        candidate.check_outputs()?;
+        // A restored run warns anew.
+        candidate.core.take_warnings();
         *self = candidate;
         Ok(())
     }
@@ -358,6 +432,8 @@ pub trait DrivenSimulation: Send {
     fn snapshot(&self) -> Vec<u8>;
     /// Restores a snapshot; on an error the simulation is unchanged.
     fn restore(&mut self, bytes: &[u8]) -> Result<(), SimulationError>;
+    /// Warnings of the run not yet taken (each once).
+    fn take_warnings(&mut self) -> Vec<String>;
     /// A boxed copy.
     fn clone_box(&self) -> Box<dyn DrivenSimulation>;
 }
@@ -396,6 +472,10 @@ impl<D: Drive> DrivenSimulation for Simulation<D> {
         Simulation::restore(self, bytes)
     }
 
+    fn take_warnings(&mut self) -> Vec<String> {
+        self.core.take_warnings()
+    }
+
     fn clone_box(&self) -> Box<dyn DrivenSimulation> {
         Box::new(self.clone())
     }
@@ -421,6 +501,62 @@ pub(crate) fn check_finite<const N: usize>(
         }
     }
     Ok(())
+}
+
+/// Largest crank speed the simulation accepts [rad/s] (about 95,000 rpm, far above the
+/// machines it is made for; beyond it the time steps a user chooses no longer resolve a
+/// revolution).
+pub const MAX_CRANK_SPEED: f64 = 1e4;
+/// Largest crank acceleration the simulation accepts [rad/s^2].
+pub const MAX_CRANK_ACCELERATION: f64 = 1e8;
+
+/// The crank speed and acceleration named `names` (angle, speed, acceleration) must be finite
+/// and within [`MAX_CRANK_SPEED`] and [`MAX_CRANK_ACCELERATION`]; the angle finite.
+pub(crate) fn check_crank_motion(
+    names: [&'static str; 3],
+    crank: &CrankMotion,
+) -> Result<(), SimulationError> {
+    check_finite([
+        (names[0], crank.angle),
+        (names[1], crank.speed),
+        (names[2], crank.acceleration),
+    ])?;
+    for (name, value, bound, unit) in [
+        (names[1], crank.speed, MAX_CRANK_SPEED, "rad/s"),
+        (
+            names[2],
+            crank.acceleration,
+            MAX_CRANK_ACCELERATION,
+            "rad/s^2",
+        ),
+    ] {
+        if value.abs() > bound {
+            return Err(SimulationError::OutOfRange {
+                name,
+                value,
+                bound,
+                unit,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Most steps per revolution the periodic steady state is computed with.
+pub const MAX_PERIODIC_STEPS: usize = 4320;
+
+/// Steps per revolution of the periodic steady state at crank speed `speed` [rad/s] with the
+/// sub-step limit `max_step` [s]: the period's sub-steps, at least 8 and at most
+/// [`MAX_PERIODIC_STEPS`] (12 per degree). The cap bounds the work of a periodic start at any
+/// speed (at most the shooting solver's 400 marches of 4320 steps); where it applies (crank
+/// periods longer than 4320 max_step, below 14.5 rad/s at the default 1e-4 s) the crank's
+/// harmonics are still integrated with at least 4320 / k steps per period of harmonic k,
+/// second-order accurate, and the run then continues with `max_step`.
+pub fn periodic_steps(speed: f64, max_step: f64) -> usize {
+    let period = 2.0 * std::f64::consts::PI / speed.abs();
+    (period / max_step)
+        .ceil()
+        .clamp(8.0, MAX_PERIODIC_STEPS as f64) as usize
 }
 
 /// A time step must be finite and positive.
@@ -577,5 +713,32 @@ mod tests {
             error.to_string(),
             "state data is invalid: non-finite values"
         );
+    }
+
+    /// Finite but absurd numbers (an elastic velocity of 1e300 m/s, whose kinetic energy
+    /// would overflow; elastic displacements of 100 m) are refused at the restore, naming the
+    /// quantity; the simulation is unchanged.
+    #[test]
+    fn a_state_whose_numbers_overflow_the_outputs_is_refused() {
+        let mut sim = started::<PrescribedAngle>(0.0);
+        let good = sim.snapshot();
+        let before = bits(&sim);
+        let mut saved = record::decode("angle", &good).unwrap();
+        saved.velocity[3] = 1e300;
+        let bytes = crate::codec::encode(record::KIND, record::VERSION, &saved);
+        let error = sim.restore(&bytes).unwrap_err().to_string();
+        assert!(
+            error.starts_with("state data is invalid: the solution diverges")
+                && error.contains("elastic velocity of dof 3"),
+            "{error}"
+        );
+        // Displacements of 100 m on links of about a metre.
+        saved.velocity[3] = 0.0;
+        saved.displacement.iter_mut().for_each(|x| *x = 100.0);
+        let bytes = crate::codec::encode(record::KIND, record::VERSION, &saved);
+        let error = sim.restore(&bytes).unwrap_err().to_string();
+        assert!(error.contains("the largest elastic deflection"), "{error}");
+        assert_eq!(bits(&sim), before);
+        sim.restore(&good).unwrap();
     }
 }

@@ -38,7 +38,7 @@
 use super::core::Core;
 use super::{
     AngleDrivenSimulation, Drive, DriveInputs, ModelOptions, Simulation, SimulationError, Start,
-    check_finite, substeps,
+    check_crank_motion, check_finite, substeps,
 };
 use crate::fem::assembly::FemError;
 use crate::fem::integrator::{ElasticState, newmark_coefficients};
@@ -113,11 +113,15 @@ fn copy_state(from: &ElasticState, to: &mut ElasticState) {
 
 /// The start inputs must be finite.
 fn check_start(angle: f64, speed: f64, torque: f64) -> Result<(), SimulationError> {
-    check_finite([
-        ("crank.angle0", angle),
-        ("crank.speed0", speed),
-        ("crank.torque", torque),
-    ])
+    check_crank_motion(
+        ["crank.angle0", "crank.speed0", "crank.acceleration"],
+        &CrankMotion {
+            angle,
+            speed,
+            acceleration: 0.0,
+        },
+    )?;
+    check_finite([("crank.torque", torque)])
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -588,9 +592,11 @@ impl Simulation<TorqueDrive> {
             copy_state(&start_state, &mut self.core.state);
             self.drive.start_buffer = start_state;
             self.configure(start)?;
-            return Err(SimulationError::InvalidInput {
-                name: "crank.torque",
-                value: torque,
+            return Err(SimulationError::StepFailed {
+                time: self.core.time,
+                crank_angle: start.angle,
+                crank_speed: start.speed,
+                torque,
                 reason: "the crank angle iteration of the step did not converge: the torque changed too much for the crank's own inertia (give drive.inertia, the rotor inertia of the drive, or reduce solver.max_step)",
             });
         }
@@ -609,7 +615,7 @@ impl Simulation<TorqueDrive> {
             acceleration: c0 * theta - theta_a,
         };
         self.configure(crank)?;
-        self.book_step(h);
+        self.book_step(h)?;
         self.drive.start_buffer = start_state;
         Ok(())
     }

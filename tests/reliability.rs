@@ -1,0 +1,220 @@
+//! Regressions of the reliability issues through the C ABI of the built library: inputs and
+//! parameters beyond their physical range are refused with the name and the bound, a
+//! periodic start at a very slow crank takes bounded work, a solution that grows without
+//! bound fails with a message before any output stops being a number, and a torque-driven
+//! step that fails says where it was instead of blaming a valid input.
+#![cfg(not(all(target_vendor = "apple", target_arch = "aarch64")))]
+#![allow(unsafe_code)]
+
+mod common;
+
+use std::ffi::CStr;
+
+use common::{CO_SIMULATION, ERROR, OK, STOP, Session, assert_error, fmi, resources};
+use ked_fmu::fmi2::slave::{ModelDescription, VariableType};
+use ked_fmu::fmu::{Drive, export};
+use ked_fmu::mechanism::Mechanism;
+
+fn description(drive: Drive) -> ModelDescription {
+    export::description(
+        &Mechanism::four_bar_benchmark(),
+        drive,
+        drive.model_identifier(),
+    )
+}
+
+fn vr(drive: Drive, name: &str) -> u32 {
+    common::vr_in(&description(drive), name, VariableType::Real)
+}
+
+fn boolean_vr(drive: Drive, name: &str) -> u32 {
+    common::vr_in(&description(drive), name, VariableType::Boolean)
+}
+
+/// An instance of `drive` in initialization mode (set up with stop time 1 s).
+fn initializing(name: &CStr, drive: Drive) -> Session {
+    let (_dir, uri) = resources();
+    let (session, messages) =
+        Session::try_new(name, CO_SIMULATION, &description(drive).guid, Some(&uri));
+    let session = session.unwrap_or_else(|| panic!("instantiation failed: {messages:?}"));
+    // SAFETY: a live component.
+    unsafe {
+        assert_eq!(
+            (fmi().setup_experiment)(session.c, 1, 1e-6, 0.0, 1, STOP),
+            OK
+        );
+        assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
+    }
+    session
+}
+
+fn exit_initialization(session: &Session) -> i32 {
+    // SAFETY: a live component.
+    unsafe { (fmi().exit_initialization_mode)(session.c) }
+}
+
+/// Every Real output of the angle-driven FMU.
+fn outputs(session: &Session) -> Vec<f64> {
+    let md = description(Drive::Angle);
+    let vrs: Vec<u32> = md
+        .variables
+        .iter()
+        .filter(|v| {
+            v.variable_type == VariableType::Real
+                && v.causality == ked_fmu::fmi2::slave::Causality::Output
+        })
+        .map(|v| v.value_reference)
+        .collect();
+    session.reals(&vrs)
+}
+
+#[test]
+fn parameters_and_inputs_beyond_their_range_are_refused_with_the_bound() {
+    for (name, value, bound) in [
+        ("gravity.y", -1e308, "1e4 m/s2"),
+        ("gravity.y", 1e200, "1e4 m/s2"),
+        ("gravity.x", 1e300, "1e4 m/s2"),
+        ("crank.speed", 1e308, "1e4 rad/s"),
+        ("material.E", 1e20, "1e13 Pa"),
+        ("crank.length", 5e3, "1e3 m"),
+    ] {
+        let session = initializing(c"ranges", Drive::Angle);
+        let status = session.set_reals(&[vr(Drive::Angle, name)], &[value]);
+        assert_error(
+            &session,
+            status,
+            &format!("{name} = {value:e} is invalid: its magnitude must be at most {bound}"),
+        );
+    }
+    // At the bound: accepted, and every output of the run stays finite.
+    let session = initializing(c"at the bound", Drive::Angle);
+    let g = vr(Drive::Angle, "gravity.y");
+    assert_eq!(session.set_reals(&[g], &[-1e4]), OK);
+    assert_eq!(exit_initialization(&session), OK);
+    for k in 0..20 {
+        assert_eq!(session.step(k as f64 * 1e-3, 1e-3), OK);
+        assert!(outputs(&session).iter().all(|v| v.is_finite()));
+    }
+    let session = initializing(c"torque ranges", Drive::Torque);
+    let status = session.set_reals(&[vr(Drive::Torque, "crank.speed0")], &[2e4]);
+    assert_error(
+        &session,
+        status,
+        "crank.speed0 = 2e4 is invalid: its magnitude must be at most 1e4 rad/s",
+    );
+}
+
+/// At a very slow crank the periodic start's steps per revolution are capped (its work is
+/// bounded whatever the period), and its state is the quasi-static one: the crank harmonics
+/// lie far below the first natural frequency (42 Hz), so the dynamic part is of relative
+/// size (Omega / omega_1)^2 = 1.5e-9; what remains is the time discretization of the
+/// harmonics at 4320 steps per revolution, (2 pi k / 4320)^2 / 12 = 4.4e-6 at harmonic 5.
+#[test]
+fn a_periodic_start_at_a_very_slow_crank_takes_bounded_work_and_is_quasi_static() {
+    let speed = 0.0102;
+    let start = |steady: bool| {
+        let session = initializing(c"slow", Drive::Angle);
+        assert_eq!(
+            session.set_boolean(boolean_vr(Drive::Angle, "init.steady_state"), steady),
+            OK
+        );
+        assert_eq!(
+            session.set_reals(&[vr(Drive::Angle, "crank.speed")], &[speed]),
+            OK
+        );
+        assert_eq!(exit_initialization(&session), OK);
+        let messages: Vec<String> = session
+            .recorder
+            .take()
+            .into_iter()
+            .map(|m| m.text)
+            .collect();
+        let stress = session.reals(&[vr(Drive::Angle, "rocker.midspan.stress")])[0];
+        (stress, messages)
+    };
+    let (periodic, messages) = start(true);
+    assert!(
+        messages
+            .iter()
+            .any(|m| m
+                .contains("periodic steady state at 0.010200 rad/s (4320 steps per revolution")),
+        "{messages:?}"
+    );
+    let (quasi_static, _) = start(false);
+    assert!(
+        (periodic - quasi_static).abs() <= 2e-5 * quasi_static.abs(),
+        "periodic {periodic} Pa, quasi-static {quasi_static} Pa"
+    );
+}
+
+/// Far above the linkage's stable speeds (5000 rad/s) the undamped-looking growth of the
+/// linear model ends in an fmi2Error that names the deflection and its bound, while every
+/// output read before it is finite.
+#[test]
+fn a_growing_solution_fails_before_its_outputs_overflow() {
+    let session = initializing(c"growing", Drive::Angle);
+    let speed = 5000.0;
+    let [angle, speed_vr] = [
+        vr(Drive::Angle, "crank.angle"),
+        vr(Drive::Angle, "crank.speed"),
+    ];
+    assert_eq!(session.set_reals(&[speed_vr], &[speed]), OK);
+    assert_eq!(exit_initialization(&session), OK);
+    let h = 1e-4;
+    let mut failed = None;
+    for k in 0..200_000 {
+        let t = k as f64 * h;
+        assert_eq!(
+            session.set_reals(&[angle, speed_vr], &[speed * t, speed]),
+            OK
+        );
+        let status = session.step(t, h);
+        if status != OK {
+            failed = Some((k, status));
+            break;
+        }
+        assert!(
+            outputs(&session).iter().all(|v| v.is_finite()),
+            "step {k}: a non-finite output after fmi2OK"
+        );
+    }
+    let (k, status) = failed.expect("the run at 5000 rad/s diverges");
+    assert_eq!(status, ERROR, "step {k}");
+    let errors = session.recorder.errors();
+    assert!(
+        errors
+            .iter()
+            .any(|e| e.contains("the solution diverges at t = ")
+                && e.contains("the largest elastic deflection")),
+        "{errors:?}"
+    );
+}
+
+/// A torque-driven run far above the stable speeds (crank.speed0 = 5000 rad/s, torque 0)
+/// fails with a message that says where the step was, never one that blames the valid
+/// input torque.
+#[test]
+fn a_failing_torque_driven_step_names_its_state_not_a_valid_input() {
+    let session = initializing(c"fast torque", Drive::Torque);
+    assert_eq!(
+        session.set_reals(&[vr(Drive::Torque, "crank.speed0")], &[5000.0]),
+        OK
+    );
+    assert_eq!(exit_initialization(&session), OK);
+    let mut status = OK;
+    for k in 0..100_000 {
+        status = session.step(k as f64 * 1e-4, 1e-4);
+        if status != OK {
+            break;
+        }
+    }
+    assert_eq!(status, ERROR);
+    let errors = session.recorder.errors();
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    assert!(!errors[0].contains("is invalid"), "{errors:?}");
+    assert!(
+        errors[0].contains("the step at t = ")
+            || errors[0].contains("the solution diverges at t = "),
+        "{errors:?}"
+    );
+}
