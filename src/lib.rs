@@ -29,3 +29,6 @@ pub mod mechanism;
 pub mod model;
 pub mod motion;
 pub mod torque;
+
+// The FMI 2.0 functions of this library: the generic layer with the KED models' factory.
+export_fmi2!(crate::fmu::create_slave);

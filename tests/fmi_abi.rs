@@ -727,19 +727,7 @@ fn resign(bytes: &mut [u8]) {
 
 /// The byte range of the slave's part of a serialized FMU state.
 fn slave_range(bytes: &[u8]) -> std::ops::Range<usize> {
-    let u32_at = |i: usize| u32::from_le_bytes(bytes[i..i + 4].try_into().unwrap()) as usize;
-    let mut at = 6 + 4;
-    at += 4 + u32_at(at); // GUID
-    at += 4 + u32_at(at); // model identifier
-    at += 1 + 8 + 8 + 9 + 9; // state, time, start time, stop time, tolerance
-    let length = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize;
-    at += 8;
-    assert_eq!(
-        at + length + 8,
-        bytes.len(),
-        "layout of the serialized state"
-    );
-    at..at + length
+    common::state_slave_range(bytes)
 }
 
 #[test]
@@ -955,15 +943,24 @@ fn two_instances_at_once() {
         assert_eq!(b.set_reals(&[v.youngs_modulus], &[stiff]), OK);
     });
     assert_eq!(run(&alone_b, 0, 100), steps_b);
-    // A state of one instance restores another instance with the same parameters ...
+    // A state of one instance, serialized, restores another instance with the same
+    // parameters ...
     let state = a.get_state();
+    let bytes = a.serialize(state);
     let fresh = Session::initialized(c"fresh");
-    assert_eq!(fresh.set_state(state), OK);
+    let (status, copy) = fresh.deserialize(&bytes);
+    assert_eq!(status, OK);
+    assert_eq!(fresh.set_state(copy), OK);
     let continued = run(&fresh, 100, 5);
     // ... and one with other parameters too: the state carries them.
-    assert_eq!(b.set_state(state), OK);
+    let (status, copy) = b.deserialize(&bytes);
+    assert_eq!(status, OK);
+    assert_eq!(b.set_state(copy), OK);
     assert_eq!(run(&b, 100, 5), continued);
     assert_eq!(run(&a, 100, 5), continued);
+    // The pointer itself belongs to `a`: another instance refuses it.
+    let status = b.set_state(state);
+    assert_error(&b, status, "is not an FMU state of this instance");
     a.free_state(state);
     assert!(a.recorder.errors().is_empty());
     assert!(b.recorder.errors().is_empty());

@@ -1,15 +1,21 @@
-//! The exported FMI 2.0 C functions: the only unsafe code of the crate.
+//! The C side of the FMI 2.0 functions and the macro that exports them
+//! ([`export_fmi2!`](crate::export_fmi2)): the only unsafe code of the crate.
 //!
-//! Each function turns the C arguments into safe Rust (null checks, slices, C strings), then
-//! calls one [`Instance`] method inside `catch_unwind`, so a panic becomes `fmi2Fatal` with a
-//! logged message and never unwinds into the host. The instance is a `Box<Instance>` whose
-//! pointer is the `fmi2Component`; `fmi2FreeInstance` takes the box back and drops it. There
-//! is no global state.
+//! `fmi2_do_step` here is `fmi2DoStep` with the C signature, as a Rust function; the macro
+//! defines the exported `extern "C" fn fmi2DoStep` as one call of it (and passes the model's
+//! [`SlaveFactory`] to [`fmi2_instantiate`]). Each function turns the C arguments into safe
+//! Rust (null checks, slices, C strings), then calls one [`Instance`] method inside
+//! `catch_unwind`, so a panic becomes `fmi2Fatal` with a logged message and never unwinds
+//! into the host (the release profile keeps `panic = "unwind"` for this). The instance is a
+//! `Box<Instance>` whose pointer is the `fmi2Component`; `fmi2FreeInstance` takes the box back
+//! and drops it. An `fmi2FMUstate` the importer passes is never dereferenced: the instance
+//! looks it up among the states it handed out (`fmu_state.rs`). There is no global state.
 //!
 //! Contract with the importer, as in the standard: a component is NULL or a pointer returned
 //! by `fmi2Instantiate` and not yet freed, used by one thread at a time; arrays have the length
 //! passed with them; strings are NUL-terminated; FMU states are NULL or pointers returned by
-//! this FMU's `fmi2GetFMUstate` / `fmi2DeSerializeFMUstate` and not yet freed. A NULL
+//! this instance's `fmi2GetFMUstate` / `fmi2DeSerializeFMUstate` and not yet freed (anything
+//! else is refused with `fmi2Error`, see above). A NULL
 //! component makes a function return `fmi2Error` (or do nothing, for `fmi2FreeInstance`),
 //! since there is no instance to log through.
 #![allow(unsafe_code, non_snake_case)]
@@ -19,7 +25,10 @@ use std::mem::size_of;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::ptr::null_mut;
 
-use super::instance::{FmuState, Function, Instance, LogCategory, LogSink, panic_message};
+use super::instance::{Instance, panic_message};
+use super::logging::{LogCategory, LogSink};
+use super::slave::SlaveFactory;
+use super::state_machine::Function;
 use super::types::{
     TYPES_PLATFORM, VERSION, fmi2Boolean, fmi2Byte, fmi2CallbackFunctions, fmi2CallbackLogger,
     fmi2Component, fmi2ComponentEnvironment, fmi2FMUstate, fmi2False, fmi2Integer, fmi2Real,
@@ -147,89 +156,31 @@ fn guarded(
     }
 }
 
-/// Takes ownership of an FMU state pointer held by the importer (NULL: none).
+/// The importer's `fmi2FMUstate` variable behind a non-null `*mut fmi2FMUstate` argument.
 ///
 /// # Safety
-/// `state` is NULL or a live FMU state of this FMU; the caller hands ownership back with
-/// [`release_state`].
-unsafe fn take_state(state: fmi2FMUstate) -> Option<Box<FmuState>> {
-    if state.is_null() {
-        None
-    } else {
-        // SAFETY: a non-null FMU state was made by `Box::into_raw` in `release_state`.
-        Some(unsafe { Box::from_raw(state.cast::<FmuState>()) })
-    }
-}
-
-fn release_state(state: Option<Box<FmuState>>) -> fmi2FMUstate {
-    state.map_or(null_mut(), |state| Box::into_raw(state).cast())
-}
-
-/// Runs `body` (guarded) with the FMU state stored at `*slot` owned, and stores the result
-/// back. A non-null `*slot` without this FMU's tag is refused and left alone.
-///
-/// # Safety
-/// `slot` is non-null and points to the importer's `fmi2FMUstate` variable, which holds NULL
-/// or a live FMU state of this FMU.
-unsafe fn with_state_slot(
-    instance: &mut Instance,
-    function: Function,
-    slot: *mut fmi2FMUstate,
-    body: impl FnOnce(&mut Instance, &mut Option<Box<FmuState>>) -> fmi2Status,
-) -> fmi2Status {
-    // SAFETY: `slot` is valid for reads by the contract above.
-    let current = unsafe { *slot };
-    // SAFETY: NULL or a live `FmuState` by the contract above; the tag is a best-effort check
-    // against states of other FMUs.
-    if let Some(state) = unsafe { current.cast::<FmuState>().as_ref() }
-        && !state.has_valid_tag()
-    {
-        return instance.invalid_argument(
-            function,
-            "*FMUstate does not point to an FMU state of this FMU.",
-        );
-    }
-    // SAFETY: `current` is NULL or a live state of this FMU, owned here until released.
-    let mut state = unsafe { take_state(current) };
-    let status = guarded(instance, function, |i| body(i, &mut state));
-    // SAFETY: `slot` is valid for writes by the contract above.
-    unsafe { *slot = release_state(state) };
-    status
-}
-
-/// A borrowed FMU state, or an error logged on the instance.
-///
-/// # Safety
-/// `state` is NULL or a live FMU state of this FMU.
-unsafe fn borrow_state<'a>(
-    instance: &mut Instance,
-    function: Function,
-    state: fmi2FMUstate,
-) -> Result<&'a FmuState, fmi2Status> {
-    // SAFETY: NULL or a live `FmuState` by the contract above.
-    match unsafe { state.cast::<FmuState>().as_ref() } {
-        Some(state) => Ok(state),
-        None => Err(instance.invalid_argument(function, "Invalid argument FMUstate = NULL.")),
-    }
+/// `slot` is non-null and points to the importer's `fmi2FMUstate` variable, valid for reads
+/// and writes and not accessed otherwise during `'a`.
+unsafe fn state_slot<'a>(slot: *mut fmi2FMUstate) -> &'a mut fmi2FMUstate {
+    // SAFETY: non-null (checked by the caller) and valid by the contract above. The value
+    // it holds is only compared with the states the instance handed out, never dereferenced.
+    unsafe { &mut *slot }
 }
 
 // -------------------------------------------------------------------------------------------
 // Inquire platform and version, logging.
 
-#[unsafe(no_mangle)]
-pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+pub fn fmi2_get_types_platform() -> *const c_char {
     TYPES_PLATFORM.as_ptr()
 }
 
-#[unsafe(no_mangle)]
-pub extern "C" fn fmi2GetVersion() -> *const c_char {
+pub fn fmi2_get_version() -> *const c_char {
     VERSION.as_ptr()
 }
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetDebugLogging(
+pub unsafe fn fmi2_set_debug_logging(
     c: fmi2Component,
     loggingOn: fmi2Boolean,
     nCategories: usize,
@@ -259,8 +210,8 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
 
 /// # Safety
 /// See the module documentation; `functions` is NULL or points to the importer's callbacks.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2Instantiate(
+#[allow(clippy::too_many_arguments)] // The seven of the standard and the factory.
+pub unsafe fn fmi2_instantiate(
     instanceName: fmi2String,
     fmuType: fmi2Type,
     fmuGUID: fmi2String,
@@ -268,6 +219,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
     functions: *const fmi2CallbackFunctions,
     visible: fmi2Boolean,
     loggingOn: fmi2Boolean,
+    factory: SlaveFactory,
 ) -> fmi2Component {
     let _ = visible;
     // SAFETY: `functions` is NULL or points to a valid `fmi2CallbackFunctions`.
@@ -296,7 +248,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
             location,
             loggingOn != fmi2False,
             Box::new(logger),
-            crate::fmu::create_slave,
+            factory,
         )
     }));
     match created {
@@ -317,8 +269,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
 
 /// # Safety
 /// See the module documentation; `c` is not used after this call.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+pub unsafe fn fmi2_free_instance(c: fmi2Component) {
     if c.is_null() {
         return;
     }
@@ -333,8 +284,7 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetupExperiment(
+pub unsafe fn fmi2_setup_experiment(
     c: fmi2Component,
     toleranceDefined: fmi2Boolean,
     tolerance: fmi2Real,
@@ -355,8 +305,7 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+pub unsafe fn fmi2_enter_initialization_mode(c: fmi2Component) -> fmi2Status {
     // SAFETY: `c` is NULL or a live component.
     let Some(instance) = (unsafe { instance(c) }) else {
         return fmi2Error;
@@ -368,8 +317,7 @@ pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2St
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+pub unsafe fn fmi2_exit_initialization_mode(c: fmi2Component) -> fmi2Status {
     // SAFETY: `c` is NULL or a live component.
     let Some(instance) = (unsafe { instance(c) }) else {
         return fmi2Error;
@@ -381,8 +329,7 @@ pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Sta
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+pub unsafe fn fmi2_terminate(c: fmi2Component) -> fmi2Status {
     // SAFETY: `c` is NULL or a live component.
     let Some(instance) = (unsafe { instance(c) }) else {
         return fmi2Error;
@@ -392,8 +339,7 @@ pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+pub unsafe fn fmi2_reset(c: fmi2Component) -> fmi2Status {
     // SAFETY: `c` is NULL or a live component.
     let Some(instance) = (unsafe { instance(c) }) else {
         return fmi2Error;
@@ -406,8 +352,7 @@ pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetReal(
+pub unsafe fn fmi2_get_real(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -430,8 +375,7 @@ pub unsafe extern "C" fn fmi2GetReal(
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetInteger(
+pub unsafe fn fmi2_get_integer(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -454,8 +398,7 @@ pub unsafe extern "C" fn fmi2GetInteger(
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetBoolean(
+pub unsafe fn fmi2_get_boolean(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -481,8 +424,7 @@ pub unsafe extern "C" fn fmi2GetBoolean(
 ///
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetString(
+pub unsafe fn fmi2_get_string(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -505,8 +447,7 @@ pub unsafe extern "C" fn fmi2GetString(
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetReal(
+pub unsafe fn fmi2_set_real(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -529,8 +470,7 @@ pub unsafe extern "C" fn fmi2SetReal(
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetInteger(
+pub unsafe fn fmi2_set_integer(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -553,8 +493,7 @@ pub unsafe extern "C" fn fmi2SetInteger(
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetBoolean(
+pub unsafe fn fmi2_set_boolean(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -577,8 +516,7 @@ pub unsafe extern "C" fn fmi2SetBoolean(
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetString(
+pub unsafe fn fmi2_set_string(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -608,12 +546,9 @@ pub unsafe extern "C" fn fmi2SetString(
 // FMU state.
 
 /// # Safety
-/// See the module documentation; `FMUstate` points to the importer's `fmi2FMUstate`.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetFMUstate(
-    c: fmi2Component,
-    FMUstate: *mut fmi2FMUstate,
-) -> fmi2Status {
+/// See the module documentation; `FMUstate` is NULL or points to the importer's
+/// `fmi2FMUstate`.
+pub unsafe fn fmi2_get_fmu_state(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
     // SAFETY: `c` is NULL or a live component.
     let Some(instance) = (unsafe { instance(c) }) else {
         return fmi2Error;
@@ -622,60 +557,47 @@ pub unsafe extern "C" fn fmi2GetFMUstate(
     if FMUstate.is_null() {
         return instance.invalid_argument(function, "Invalid argument FMUstate = NULL.");
     }
-    // SAFETY: `FMUstate` is non-null and holds NULL or a state of this FMU.
-    unsafe {
-        with_state_slot(instance, function, FMUstate, |i, state| {
-            i.get_fmu_state(state)
-        })
-    }
+    // SAFETY: `FMUstate` is non-null and points to the importer's variable.
+    let slot = unsafe { state_slot(FMUstate) };
+    guarded(instance, function, |i| i.get_fmu_state(slot))
 }
 
+/// `FMUstate` is only compared with the states the instance handed out.
+///
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
+pub unsafe fn fmi2_set_fmu_state(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
     // SAFETY: `c` is NULL or a live component.
     let Some(instance) = (unsafe { instance(c) }) else {
         return fmi2Error;
     };
-    let function = Function::SetFMUstate;
-    // SAFETY: `FMUstate` is NULL or a live state of this FMU.
-    let state = match unsafe { borrow_state(instance, function, FMUstate) } {
-        Ok(state) => state,
-        Err(status) => return status,
-    };
-    guarded(instance, function, |i| i.set_fmu_state(state))
+    guarded(instance, Function::SetFMUstate, |i| {
+        i.set_fmu_state(FMUstate)
+    })
 }
 
 /// A NULL `FMUstate`, or one pointing to NULL, is accepted and does nothing.
 ///
 /// # Safety
-/// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2FreeFMUstate(
-    c: fmi2Component,
-    FMUstate: *mut fmi2FMUstate,
-) -> fmi2Status {
+/// See the module documentation; `FMUstate` is NULL or points to the importer's
+/// `fmi2FMUstate`.
+pub unsafe fn fmi2_free_fmu_state(c: fmi2Component, FMUstate: *mut fmi2FMUstate) -> fmi2Status {
     // SAFETY: `c` is NULL or a live component.
     let Some(instance) = (unsafe { instance(c) }) else {
         return fmi2Error;
     };
     let function = Function::FreeFMUstate;
     if FMUstate.is_null() {
-        return guarded(instance, function, |i| i.free_fmu_state(&mut None));
+        return guarded(instance, function, |i| i.free_fmu_state(&mut null_mut()));
     }
-    // SAFETY: `FMUstate` is non-null and holds NULL or a state of this FMU.
-    unsafe {
-        with_state_slot(instance, function, FMUstate, |i, state| {
-            i.free_fmu_state(state)
-        })
-    }
+    // SAFETY: `FMUstate` is non-null and points to the importer's variable.
+    let slot = unsafe { state_slot(FMUstate) };
+    guarded(instance, function, |i| i.free_fmu_state(slot))
 }
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+pub unsafe fn fmi2_serialized_fmu_state_size(
     c: fmi2Component,
     FMUstate: fmi2FMUstate,
     size: *mut usize,
@@ -685,24 +607,18 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
         return fmi2Error;
     };
     let function = Function::SerializedFMUstateSize;
-    // SAFETY: `FMUstate` is NULL or a live state of this FMU.
-    let state = match unsafe { borrow_state(instance, function, FMUstate) } {
-        Ok(state) => state,
-        Err(status) => return status,
-    };
     // SAFETY: `size` is NULL or points to the importer's writable size_t.
     let Some(size) = (unsafe { size.as_mut() }) else {
         return instance.invalid_argument(function, "Invalid argument size = NULL.");
     };
     guarded(instance, function, |i| {
-        i.serialized_fmu_state_size(state, size)
+        i.serialized_fmu_state_size(FMUstate, size)
     })
 }
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SerializeFMUstate(
+pub unsafe fn fmi2_serialize_fmu_state(
     c: fmi2Component,
     FMUstate: fmi2FMUstate,
     serializedState: *mut fmi2Byte,
@@ -713,24 +629,21 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
         return fmi2Error;
     };
     let function = Function::SerializeFMUstate;
-    // SAFETY: `FMUstate` is NULL or a live state of this FMU.
-    let state = match unsafe { borrow_state(instance, function, FMUstate) } {
-        Ok(state) => state,
-        Err(status) => return status,
-    };
     let bytes = serializedState.cast::<u8>();
     if let Err(message) = check_array(bytes, size, "serializedState") {
         return instance.invalid_argument(function, &message);
     }
     // SAFETY: `serializedState` has `size` writable bytes (checked non-null when size > 0).
     let buffer = unsafe { output(bytes, size) };
-    guarded(instance, function, |i| i.serialize_fmu_state(state, buffer))
+    guarded(instance, function, |i| {
+        i.serialize_fmu_state(FMUstate, buffer)
+    })
 }
 
 /// # Safety
-/// See the module documentation; `FMUstate` points to the importer's `fmi2FMUstate`.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+/// See the module documentation; `FMUstate` is NULL or points to the importer's
+/// `fmi2FMUstate`.
+pub unsafe fn fmi2_deserialize_fmu_state(
     c: fmi2Component,
     serializedState: *const fmi2Byte,
     size: usize,
@@ -750,12 +663,9 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     }
     // SAFETY: `serializedState` has `size` readable bytes (checked non-null when size > 0).
     let bytes = unsafe { input(bytes, size) };
-    // SAFETY: `FMUstate` is non-null and holds NULL or a state of this FMU.
-    unsafe {
-        with_state_slot(instance, function, FMUstate, |i, state| {
-            i.deserialize_fmu_state(bytes, state)
-        })
-    }
+    // SAFETY: `FMUstate` is non-null and points to the importer's variable.
+    let slot = unsafe { state_slot(FMUstate) };
+    guarded(instance, function, |i| i.deserialize_fmu_state(bytes, slot))
 }
 
 // -------------------------------------------------------------------------------------------
@@ -765,8 +675,7 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
 ///
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+pub unsafe fn fmi2_get_directional_derivative(
     c: fmi2Component,
     vUnknown_ref: *const fmi2ValueReference,
     nUnknown: usize,
@@ -794,8 +703,7 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+pub unsafe fn fmi2_set_real_input_derivatives(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -822,8 +730,7 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+pub unsafe fn fmi2_get_real_output_derivatives(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -853,8 +760,7 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2DoStep(
+pub unsafe fn fmi2_do_step(
     c: fmi2Component,
     currentCommunicationPoint: fmi2Real,
     communicationStepSize: fmi2Real,
@@ -877,8 +783,7 @@ pub unsafe extern "C" fn fmi2DoStep(
 ///
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+pub unsafe fn fmi2_cancel_step(c: fmi2Component) -> fmi2Status {
     // SAFETY: `c` is NULL or a live component.
     let Some(instance) = (unsafe { instance(c) }) else {
         return fmi2Error;
@@ -888,8 +793,7 @@ pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetStatus(
+pub unsafe fn fmi2_get_status(
     c: fmi2Component,
     s: fmi2StatusKind,
     value: *mut fmi2Status,
@@ -908,8 +812,7 @@ pub unsafe extern "C" fn fmi2GetStatus(
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetRealStatus(
+pub unsafe fn fmi2_get_real_status(
     c: fmi2Component,
     s: fmi2StatusKind,
     value: *mut fmi2Real,
@@ -928,8 +831,7 @@ pub unsafe extern "C" fn fmi2GetRealStatus(
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetIntegerStatus(
+pub unsafe fn fmi2_get_integer_status(
     c: fmi2Component,
     s: fmi2StatusKind,
     value: *mut fmi2Integer,
@@ -948,8 +850,7 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetBooleanStatus(
+pub unsafe fn fmi2_get_boolean_status(
     c: fmi2Component,
     s: fmi2StatusKind,
     value: *mut fmi2Boolean,
@@ -968,8 +869,7 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
 
 /// # Safety
 /// See the module documentation.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetStringStatus(
+pub unsafe fn fmi2_get_string_status(
     c: fmi2Component,
     s: fmi2StatusKind,
     value: *mut fmi2String,
@@ -986,6 +886,446 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
     guarded(instance, function, |i| i.get_string_status(s, value))
 }
 
+// -------------------------------------------------------------------------------------------
+// The export macro.
+
+/// Exports the 34 FMI 2.0 Co-Simulation functions from the invoking library, with `factory`
+/// (a [`SlaveFactory`](crate::fmi2::slave::SlaveFactory) expression) creating the slave of
+/// each `fmi2Instantiate`. Invoke it once per library; see the documentation of
+/// [`crate::fmi2`] for why this is a macro.
+///
+/// ```text
+/// ked_fmu::export_fmi2!(crate::fmu::create_slave);          // fmi2DoStep, ...
+/// ked_fmu::export_fmi2!(my_factory, prefix = "MyModel_");   // MyModel_fmi2DoStep, ...
+/// ```
+///
+/// Each exported function is one call of its counterpart in [`crate::fmi2::ffi`]; the
+/// generated module carries `#[allow(unsafe_code)]`, so the invoking crate may keep
+/// `#![deny(unsafe_code)]`.
+#[macro_export]
+macro_rules! export_fmi2 {
+    ($factory:expr) => {
+        $crate::export_fmi2!($factory, prefix = "");
+    };
+    ($factory:expr, prefix = $prefix:literal) => {
+        /// The factory behind the exported `fmi2Instantiate`.
+        #[doc(hidden)]
+        const __KED_FMI2_FACTORY: $crate::fmi2::slave::SlaveFactory = $factory;
+
+        /// The exported FMI 2.0 functions (generated by `export_fmi2!`).
+        #[doc(hidden)]
+        #[allow(unsafe_code, non_snake_case)]
+        pub mod __fmi2_exports {
+            use ::std::ffi::c_char;
+            use $crate::fmi2::ffi;
+            use $crate::fmi2::types::{
+                fmi2Boolean, fmi2Byte, fmi2CallbackFunctions, fmi2Component, fmi2FMUstate,
+                fmi2Integer, fmi2Real, fmi2Status, fmi2StatusKind, fmi2String, fmi2Type,
+                fmi2ValueReference,
+            };
+
+            #[unsafe(export_name = concat!($prefix, "fmi2GetTypesPlatform"))]
+            pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+                ffi::fmi2_get_types_platform()
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2GetVersion"))]
+            pub extern "C" fn fmi2GetVersion() -> *const c_char {
+                ffi::fmi2_get_version()
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2SetDebugLogging"))]
+            pub unsafe extern "C" fn fmi2SetDebugLogging(
+                c: fmi2Component,
+                loggingOn: fmi2Boolean,
+                nCategories: usize,
+                categories: *const fmi2String,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_set_debug_logging`.
+                unsafe { ffi::fmi2_set_debug_logging(c, loggingOn, nCategories, categories) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2Instantiate"))]
+            pub unsafe extern "C" fn fmi2Instantiate(
+                instanceName: fmi2String,
+                fmuType: fmi2Type,
+                fmuGUID: fmi2String,
+                fmuResourceLocation: fmi2String,
+                functions: *const fmi2CallbackFunctions,
+                visible: fmi2Boolean,
+                loggingOn: fmi2Boolean,
+            ) -> fmi2Component {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_instantiate`.
+                unsafe {
+                    ffi::fmi2_instantiate(
+                        instanceName,
+                        fmuType,
+                        fmuGUID,
+                        fmuResourceLocation,
+                        functions,
+                        visible,
+                        loggingOn,
+                        super::__KED_FMI2_FACTORY,
+                    )
+                }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2FreeInstance"))]
+            pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_free_instance`.
+                unsafe { ffi::fmi2_free_instance(c) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2SetupExperiment"))]
+            pub unsafe extern "C" fn fmi2SetupExperiment(
+                c: fmi2Component,
+                toleranceDefined: fmi2Boolean,
+                tolerance: fmi2Real,
+                startTime: fmi2Real,
+                stopTimeDefined: fmi2Boolean,
+                stopTime: fmi2Real,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_setup_experiment`.
+                unsafe {
+                    ffi::fmi2_setup_experiment(
+                        c,
+                        toleranceDefined,
+                        tolerance,
+                        startTime,
+                        stopTimeDefined,
+                        stopTime,
+                    )
+                }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2EnterInitializationMode"))]
+            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_enter_initialization_mode`.
+                unsafe { ffi::fmi2_enter_initialization_mode(c) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2ExitInitializationMode"))]
+            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_exit_initialization_mode`.
+                unsafe { ffi::fmi2_exit_initialization_mode(c) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2Terminate"))]
+            pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_terminate`.
+                unsafe { ffi::fmi2_terminate(c) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2Reset"))]
+            pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_reset`.
+                unsafe { ffi::fmi2_reset(c) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2GetReal"))]
+            pub unsafe extern "C" fn fmi2GetReal(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                nvr: usize,
+                value: *mut fmi2Real,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_get_real`.
+                unsafe { ffi::fmi2_get_real(c, vr, nvr, value) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2GetInteger"))]
+            pub unsafe extern "C" fn fmi2GetInteger(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                nvr: usize,
+                value: *mut fmi2Integer,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_get_integer`.
+                unsafe { ffi::fmi2_get_integer(c, vr, nvr, value) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2GetBoolean"))]
+            pub unsafe extern "C" fn fmi2GetBoolean(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                nvr: usize,
+                value: *mut fmi2Boolean,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_get_boolean`.
+                unsafe { ffi::fmi2_get_boolean(c, vr, nvr, value) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2GetString"))]
+            pub unsafe extern "C" fn fmi2GetString(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                nvr: usize,
+                value: *mut fmi2String,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_get_string`.
+                unsafe { ffi::fmi2_get_string(c, vr, nvr, value) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2SetReal"))]
+            pub unsafe extern "C" fn fmi2SetReal(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                nvr: usize,
+                value: *const fmi2Real,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_set_real`.
+                unsafe { ffi::fmi2_set_real(c, vr, nvr, value) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2SetInteger"))]
+            pub unsafe extern "C" fn fmi2SetInteger(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                nvr: usize,
+                value: *const fmi2Integer,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_set_integer`.
+                unsafe { ffi::fmi2_set_integer(c, vr, nvr, value) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2SetBoolean"))]
+            pub unsafe extern "C" fn fmi2SetBoolean(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                nvr: usize,
+                value: *const fmi2Boolean,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_set_boolean`.
+                unsafe { ffi::fmi2_set_boolean(c, vr, nvr, value) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2SetString"))]
+            pub unsafe extern "C" fn fmi2SetString(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                nvr: usize,
+                value: *const fmi2String,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_set_string`.
+                unsafe { ffi::fmi2_set_string(c, vr, nvr, value) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2GetFMUstate"))]
+            pub unsafe extern "C" fn fmi2GetFMUstate(
+                c: fmi2Component,
+                FMUstate: *mut fmi2FMUstate,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_get_fmu_state`.
+                unsafe { ffi::fmi2_get_fmu_state(c, FMUstate) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2SetFMUstate"))]
+            pub unsafe extern "C" fn fmi2SetFMUstate(
+                c: fmi2Component,
+                FMUstate: fmi2FMUstate,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_set_fmu_state`.
+                unsafe { ffi::fmi2_set_fmu_state(c, FMUstate) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2FreeFMUstate"))]
+            pub unsafe extern "C" fn fmi2FreeFMUstate(
+                c: fmi2Component,
+                FMUstate: *mut fmi2FMUstate,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_free_fmu_state`.
+                unsafe { ffi::fmi2_free_fmu_state(c, FMUstate) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2SerializedFMUstateSize"))]
+            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+                c: fmi2Component,
+                FMUstate: fmi2FMUstate,
+                size: *mut usize,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_serialized_fmu_state_size`.
+                unsafe { ffi::fmi2_serialized_fmu_state_size(c, FMUstate, size) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2SerializeFMUstate"))]
+            pub unsafe extern "C" fn fmi2SerializeFMUstate(
+                c: fmi2Component,
+                FMUstate: fmi2FMUstate,
+                serializedState: *mut fmi2Byte,
+                size: usize,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_serialize_fmu_state`.
+                unsafe { ffi::fmi2_serialize_fmu_state(c, FMUstate, serializedState, size) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2DeSerializeFMUstate"))]
+            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+                c: fmi2Component,
+                serializedState: *const fmi2Byte,
+                size: usize,
+                FMUstate: *mut fmi2FMUstate,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_deserialize_fmu_state`.
+                unsafe { ffi::fmi2_deserialize_fmu_state(c, serializedState, size, FMUstate) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2GetDirectionalDerivative"))]
+            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+                c: fmi2Component,
+                vUnknown_ref: *const fmi2ValueReference,
+                nUnknown: usize,
+                vKnown_ref: *const fmi2ValueReference,
+                nKnown: usize,
+                dvKnown: *const fmi2Real,
+                dvUnknown: *mut fmi2Real,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_get_directional_derivative`.
+                unsafe {
+                    ffi::fmi2_get_directional_derivative(
+                        c,
+                        vUnknown_ref,
+                        nUnknown,
+                        vKnown_ref,
+                        nKnown,
+                        dvKnown,
+                        dvUnknown,
+                    )
+                }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2SetRealInputDerivatives"))]
+            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                nvr: usize,
+                order: *const fmi2Integer,
+                value: *const fmi2Real,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_set_real_input_derivatives`.
+                unsafe { ffi::fmi2_set_real_input_derivatives(c, vr, nvr, order, value) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2GetRealOutputDerivatives"))]
+            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                nvr: usize,
+                order: *const fmi2Integer,
+                value: *mut fmi2Real,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_get_real_output_derivatives`.
+                unsafe { ffi::fmi2_get_real_output_derivatives(c, vr, nvr, order, value) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2DoStep"))]
+            pub unsafe extern "C" fn fmi2DoStep(
+                c: fmi2Component,
+                currentCommunicationPoint: fmi2Real,
+                communicationStepSize: fmi2Real,
+                noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_do_step`.
+                unsafe {
+                    ffi::fmi2_do_step(
+                        c,
+                        currentCommunicationPoint,
+                        communicationStepSize,
+                        noSetFMUStatePriorToCurrentPoint,
+                    )
+                }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2CancelStep"))]
+            pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_cancel_step`.
+                unsafe { ffi::fmi2_cancel_step(c) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2GetStatus"))]
+            pub unsafe extern "C" fn fmi2GetStatus(
+                c: fmi2Component,
+                s: fmi2StatusKind,
+                value: *mut fmi2Status,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_get_status`.
+                unsafe { ffi::fmi2_get_status(c, s, value) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2GetRealStatus"))]
+            pub unsafe extern "C" fn fmi2GetRealStatus(
+                c: fmi2Component,
+                s: fmi2StatusKind,
+                value: *mut fmi2Real,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_get_real_status`.
+                unsafe { ffi::fmi2_get_real_status(c, s, value) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2GetIntegerStatus"))]
+            pub unsafe extern "C" fn fmi2GetIntegerStatus(
+                c: fmi2Component,
+                s: fmi2StatusKind,
+                value: *mut fmi2Integer,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_get_integer_status`.
+                unsafe { ffi::fmi2_get_integer_status(c, s, value) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2GetBooleanStatus"))]
+            pub unsafe extern "C" fn fmi2GetBooleanStatus(
+                c: fmi2Component,
+                s: fmi2StatusKind,
+                value: *mut fmi2Boolean,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_get_boolean_status`.
+                unsafe { ffi::fmi2_get_boolean_status(c, s, value) }
+            }
+
+            #[unsafe(export_name = concat!($prefix, "fmi2GetStringStatus"))]
+            pub unsafe extern "C" fn fmi2GetStringStatus(
+                c: fmi2Component,
+                s: fmi2StatusKind,
+                value: *mut fmi2String,
+            ) -> fmi2Status {
+                // SAFETY: the importer's contract of the FMI 2.0 standard is the one of
+                // `ffi::fmi2_get_string_status`.
+                unsafe { ffi::fmi2_get_string_status(c, s, value) }
+            }
+        }
+    };
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -994,8 +1334,8 @@ mod tests {
     fn platform_and_version() {
         // SAFETY: both return pointers to static NUL-terminated strings.
         unsafe {
-            assert_eq!(CStr::from_ptr(fmi2GetTypesPlatform()), c"default");
-            assert_eq!(CStr::from_ptr(fmi2GetVersion()), c"2.0");
+            assert_eq!(CStr::from_ptr(fmi2_get_types_platform()), c"default");
+            assert_eq!(CStr::from_ptr(fmi2_get_version()), c"2.0");
         }
     }
 
@@ -1003,22 +1343,23 @@ mod tests {
     fn null_component_is_an_error_and_free_is_a_no_op() {
         // SAFETY: NULL components and arguments are part of the contract.
         unsafe {
-            fmi2FreeInstance(null_mut());
-            assert_eq!(fmi2DoStep(null_mut(), 0.0, 0.1, 0), fmi2Error);
+            fmi2_free_instance(null_mut());
+            assert_eq!(fmi2_do_step(null_mut(), 0.0, 0.1, 0), fmi2Error);
             assert_eq!(
-                fmi2GetReal(null_mut(), std::ptr::null(), 0, null_mut()),
+                fmi2_get_real(null_mut(), std::ptr::null(), 0, null_mut()),
                 fmi2Error
             );
-            assert_eq!(fmi2FreeFMUstate(null_mut(), null_mut()), fmi2Error);
+            assert_eq!(fmi2_free_fmu_state(null_mut(), null_mut()), fmi2Error);
             assert!(
-                fmi2Instantiate(
+                fmi2_instantiate(
                     c"x".as_ptr(),
                     fmi2Type::fmi2CoSimulation,
                     c"guid".as_ptr(),
                     std::ptr::null(),
                     std::ptr::null(),
                     0,
-                    0
+                    0,
+                    crate::fmi2::test_slave::create,
                 )
                 .is_null()
             );

@@ -1,401 +1,34 @@
-//! One FMU instance in safe Rust: the call-sequence state machine of FMI 2.0 Co-Simulation,
-//! the checks every call makes before it reaches the [`Slave`], logging, the mapping of
-//! errors to `fmi2Status`, and FMU states with their serialized form.
+//! One FMU instance in safe Rust: the checks every FMI call makes before it reaches the
+//! [`Slave`] and the mapping of errors to `fmi2Status`.
 //!
 //! Every public method of [`Instance`] is one FMI function. It first checks the
-//! [call-sequence table](Function::allowed_states), then its arguments, then calls the slave.
-//! A failure is logged through the importer's logger (with the message as the single argument
-//! of a constant `"%s"` format, see `ffi.rs`) and moves the instance to [`ModelState::Error`]
-//! (`fmi2Error`) or [`ModelState::Fatal`] (`fmi2Fatal`):
-//!
-//! ```text
-//!  StartAndEnd --Instantiate--> Instantiated --EnterInitializationMode--> InitializationMode
-//!                                   ^                                            |
-//!                                   |                               ExitInitializationMode
-//!                                 Reset                                          v
-//!                                   +------- Terminated <--Terminate-- StepComplete <--+
-//!                                                                            |  DoStep |
-//!                                                                            +---------+
-//!   any fmi2Error -> Error (then only FreeInstance, Reset, GetXXX, debug logging and FMU state)
-//!   any fmi2Fatal -> Fatal (then only FreeInstance)
-//! ```
-//!
-//! `StepInProgress`, `StepFailed` and `StepCanceled` are in the table but never entered:
-//! `fmi2DoStep` is synchronous and never returns `fmi2Pending` or `fmi2Discard`.
-//!
-//! Logging: messages of status `fmi2Warning`, `fmi2Discard`, `fmi2Error` and `fmi2Fatal`
-//! (categories `logStatusWarning` and `logStatusError`) are always passed to the logger,
-//! whatever the debug-logging settings: the standard (section 2.1.3) defines those statuses as
-//! "function logger was called in the FMU" and leaves it to the logger not to show a discard
-//! message when logging is off. The debug categories `logEvents` (what the model reports,
-//! state transitions) and `logAll` (every FMI call with its arguments) are passed only while
-//! enabled: all of them when `fmi2Instantiate` gets `loggingOn = fmi2True`, none when it gets
-//! `fmi2False`, and then as `fmi2SetDebugLogging` sets them (no categories: every category to
-//! `loggingOn`; otherwise only the named ones). `fmi2SetDebugLogging` accepts the two status
-//! categories too, but they cannot be switched off.
+//! [call-sequence table](Function::allowed_states) (`state_machine.rs`), then its arguments
+//! (value references, causality and variability, finite values, lengths, the communication
+//! point), then calls the slave. A failure is logged through the importer's logger
+//! (`logging.rs`; the message is the single argument of a constant `"%s"` format, see
+//! `ffi.rs`) and moves the instance to [`ModelState::Error`] (`fmi2Error`) or
+//! [`ModelState::Fatal`] (`fmi2Fatal`); [`InstanceError::status`] is the one place where an
+//! error becomes a status. FMU states are kept in the instance's [`FmuStates`]
+//! (`fmu_state.rs`), the resource URI is read by `uri.rs`.
 
 use std::any::Any;
 use std::collections::HashMap;
 use std::ffi::{CStr, CString, c_char};
 use std::fmt;
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::path::PathBuf;
 
+use super::fmu_state::{FmuState, FmuStates, StateDecodeError};
+use super::logging::{Log, LogCategory, LogSink, c_string_argument, c_string_list, optional_real};
 use super::slave::{
     Causality, ModelDescription, Slave, SlaveError, SlaveFactory, Variability, Variable,
     VariableType,
 };
-use super::types::{fmi2Boolean, fmi2False, fmi2Status, fmi2StatusKind, fmi2True, fmi2Type};
+use super::state_machine::{Function, ModelState, S, SETTERS, states};
+use super::types::{
+    fmi2Boolean, fmi2FMUstate, fmi2False, fmi2Status, fmi2StatusKind, fmi2True, fmi2Type,
+};
+use super::uri::resource_path_from_uri;
 use super::xml::{causality_name, check_description, type_name, variability_name};
-
-/// States of the FMI 2.0 Co-Simulation call sequence (FMI 2.0.4, section 4.2.4).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ModelState {
-    StartAndEnd = 0,
-    Instantiated = 1,
-    InitializationMode = 2,
-    StepComplete = 3,
-    /// Never entered: `fmi2DoStep` is synchronous.
-    StepInProgress = 4,
-    /// Never entered: `fmi2DoStep` never returns `fmi2Discard`.
-    StepFailed = 5,
-    /// Never entered: there is no step to cancel.
-    StepCanceled = 6,
-    Terminated = 7,
-    Error = 8,
-    Fatal = 9,
-}
-
-impl ModelState {
-    /// All states, in discriminant order.
-    pub const ALL: [ModelState; 10] = [
-        ModelState::StartAndEnd,
-        ModelState::Instantiated,
-        ModelState::InitializationMode,
-        ModelState::StepComplete,
-        ModelState::StepInProgress,
-        ModelState::StepFailed,
-        ModelState::StepCanceled,
-        ModelState::Terminated,
-        ModelState::Error,
-        ModelState::Fatal,
-    ];
-
-    /// The state's bit in a mask of [`Function::allowed_states`].
-    pub const fn bit(self) -> u16 {
-        1 << self as u16
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            ModelState::StartAndEnd => "StartAndEnd",
-            ModelState::Instantiated => "Instantiated",
-            ModelState::InitializationMode => "InitializationMode",
-            ModelState::StepComplete => "StepComplete",
-            ModelState::StepInProgress => "StepInProgress",
-            ModelState::StepFailed => "StepFailed",
-            ModelState::StepCanceled => "StepCanceled",
-            ModelState::Terminated => "Terminated",
-            ModelState::Error => "Error",
-            ModelState::Fatal => "Fatal",
-        }
-    }
-
-    /// States an FMU state may hold (those in which `fmi2GetFMUstate` is allowed).
-    fn from_saved_code(code: u8) -> Option<ModelState> {
-        ModelState::ALL
-            .get(usize::from(code))
-            .copied()
-            .filter(|state| Function::GetFMUstate.is_allowed_in(*state))
-    }
-}
-
-impl fmt::Display for ModelState {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// A mask of states, from a list.
-const fn states(list: &[ModelState]) -> u16 {
-    let mut mask = 0;
-    let mut i = 0;
-    while i < list.len() {
-        mask |= list[i].bit();
-        i += 1;
-    }
-    mask
-}
-
-use ModelState as S;
-
-/// Every state an instance can be in except `StepInProgress` and `Fatal`.
-const LIVE: u16 = states(&[
-    S::Instantiated,
-    S::InitializationMode,
-    S::StepComplete,
-    S::StepFailed,
-    S::StepCanceled,
-    S::Terminated,
-    S::Error,
-]);
-const GETTERS: u16 = states(&[
-    S::InitializationMode,
-    S::StepComplete,
-    S::StepFailed,
-    S::StepCanceled,
-    S::Terminated,
-    S::Error,
-]);
-const SETTERS: u16 = states(&[S::Instantiated, S::InitializationMode, S::StepComplete]);
-const STATUS_QUERIES: u16 = states(&[
-    S::StepComplete,
-    S::StepInProgress,
-    S::StepFailed,
-    S::Terminated,
-]);
-
-/// The 34 functions of FMI 2.0 common + Co-Simulation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Function {
-    GetTypesPlatform,
-    GetVersion,
-    SetDebugLogging,
-    Instantiate,
-    FreeInstance,
-    SetupExperiment,
-    EnterInitializationMode,
-    ExitInitializationMode,
-    Terminate,
-    Reset,
-    GetReal,
-    GetInteger,
-    GetBoolean,
-    GetString,
-    SetReal,
-    SetInteger,
-    SetBoolean,
-    SetString,
-    GetFMUstate,
-    SetFMUstate,
-    FreeFMUstate,
-    SerializedFMUstateSize,
-    SerializeFMUstate,
-    DeSerializeFMUstate,
-    GetDirectionalDerivative,
-    SetRealInputDerivatives,
-    GetRealOutputDerivatives,
-    DoStep,
-    CancelStep,
-    GetStatus,
-    GetRealStatus,
-    GetIntegerStatus,
-    GetBooleanStatus,
-    GetStringStatus,
-}
-
-impl Function {
-    pub const ALL: [Function; 34] = [
-        Function::GetTypesPlatform,
-        Function::GetVersion,
-        Function::SetDebugLogging,
-        Function::Instantiate,
-        Function::FreeInstance,
-        Function::SetupExperiment,
-        Function::EnterInitializationMode,
-        Function::ExitInitializationMode,
-        Function::Terminate,
-        Function::Reset,
-        Function::GetReal,
-        Function::GetInteger,
-        Function::GetBoolean,
-        Function::GetString,
-        Function::SetReal,
-        Function::SetInteger,
-        Function::SetBoolean,
-        Function::SetString,
-        Function::GetFMUstate,
-        Function::SetFMUstate,
-        Function::FreeFMUstate,
-        Function::SerializedFMUstateSize,
-        Function::SerializeFMUstate,
-        Function::DeSerializeFMUstate,
-        Function::GetDirectionalDerivative,
-        Function::SetRealInputDerivatives,
-        Function::GetRealOutputDerivatives,
-        Function::DoStep,
-        Function::CancelStep,
-        Function::GetStatus,
-        Function::GetRealStatus,
-        Function::GetIntegerStatus,
-        Function::GetBooleanStatus,
-        Function::GetStringStatus,
-    ];
-
-    /// The exported C name, e.g. `"fmi2DoStep"`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Function::GetTypesPlatform => "fmi2GetTypesPlatform",
-            Function::GetVersion => "fmi2GetVersion",
-            Function::SetDebugLogging => "fmi2SetDebugLogging",
-            Function::Instantiate => "fmi2Instantiate",
-            Function::FreeInstance => "fmi2FreeInstance",
-            Function::SetupExperiment => "fmi2SetupExperiment",
-            Function::EnterInitializationMode => "fmi2EnterInitializationMode",
-            Function::ExitInitializationMode => "fmi2ExitInitializationMode",
-            Function::Terminate => "fmi2Terminate",
-            Function::Reset => "fmi2Reset",
-            Function::GetReal => "fmi2GetReal",
-            Function::GetInteger => "fmi2GetInteger",
-            Function::GetBoolean => "fmi2GetBoolean",
-            Function::GetString => "fmi2GetString",
-            Function::SetReal => "fmi2SetReal",
-            Function::SetInteger => "fmi2SetInteger",
-            Function::SetBoolean => "fmi2SetBoolean",
-            Function::SetString => "fmi2SetString",
-            Function::GetFMUstate => "fmi2GetFMUstate",
-            Function::SetFMUstate => "fmi2SetFMUstate",
-            Function::FreeFMUstate => "fmi2FreeFMUstate",
-            Function::SerializedFMUstateSize => "fmi2SerializedFMUstateSize",
-            Function::SerializeFMUstate => "fmi2SerializeFMUstate",
-            Function::DeSerializeFMUstate => "fmi2DeSerializeFMUstate",
-            Function::GetDirectionalDerivative => "fmi2GetDirectionalDerivative",
-            Function::SetRealInputDerivatives => "fmi2SetRealInputDerivatives",
-            Function::GetRealOutputDerivatives => "fmi2GetRealOutputDerivatives",
-            Function::DoStep => "fmi2DoStep",
-            Function::CancelStep => "fmi2CancelStep",
-            Function::GetStatus => "fmi2GetStatus",
-            Function::GetRealStatus => "fmi2GetRealStatus",
-            Function::GetIntegerStatus => "fmi2GetIntegerStatus",
-            Function::GetBooleanStatus => "fmi2GetBooleanStatus",
-            Function::GetStringStatus => "fmi2GetStringStatus",
-        }
-    }
-
-    /// The call-sequence table: the mask of states ([`ModelState::bit`]) in which the function
-    /// may be called, after the FMI 2.0 Co-Simulation state machine and the Reference FMUs.
-    ///
-    /// Two choices where the standard's table and text differ: `fmi2FreeInstance` is allowed
-    /// in `Fatal` (so the importer can release the memory), and the FMU-state functions are
-    /// allowed in `Error` (the standard's text on `fmi2Error` says the simulation may be
-    /// restarted from a stored FMU state with `fmi2SetFMUstate`).
-    pub fn allowed_states(self) -> u16 {
-        match self {
-            Function::GetTypesPlatform | Function::GetVersion => {
-                LIVE | states(&[S::StartAndEnd, S::StepInProgress])
-            }
-            Function::SetDebugLogging => LIVE | S::StepInProgress.bit(),
-            Function::Instantiate => S::StartAndEnd.bit(),
-            Function::FreeInstance => LIVE | S::Fatal.bit(),
-            Function::SetupExperiment | Function::EnterInitializationMode => S::Instantiated.bit(),
-            Function::ExitInitializationMode => S::InitializationMode.bit(),
-            Function::Terminate => states(&[S::StepComplete, S::StepFailed]),
-            Function::Reset => LIVE,
-            Function::GetReal
-            | Function::GetInteger
-            | Function::GetBoolean
-            | Function::GetString
-            | Function::GetDirectionalDerivative => GETTERS,
-            Function::SetReal
-            | Function::SetInteger
-            | Function::SetBoolean
-            | Function::SetString
-            | Function::SetRealInputDerivatives => SETTERS,
-            Function::GetFMUstate
-            | Function::SetFMUstate
-            | Function::FreeFMUstate
-            | Function::SerializedFMUstateSize
-            | Function::SerializeFMUstate
-            | Function::DeSerializeFMUstate => LIVE,
-            Function::GetRealOutputDerivatives => states(&[
-                S::StepComplete,
-                S::StepFailed,
-                S::StepCanceled,
-                S::Terminated,
-                S::Error,
-            ]),
-            Function::DoStep => S::StepComplete.bit(),
-            Function::CancelStep => S::StepInProgress.bit(),
-            Function::GetStatus
-            | Function::GetRealStatus
-            | Function::GetIntegerStatus
-            | Function::GetBooleanStatus
-            | Function::GetStringStatus => STATUS_QUERIES,
-        }
-    }
-
-    pub fn is_allowed_in(self, state: ModelState) -> bool {
-        self.allowed_states() & state.bit() != 0
-    }
-}
-
-impl fmt::Display for Function {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// Log categories, listed in `<LogCategories>` of `modelDescription.xml`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LogCategory {
-    StatusError = 0,
-    StatusWarning = 1,
-    Events = 2,
-    All = 3,
-}
-
-impl LogCategory {
-    pub const ALL: [LogCategory; 4] = [
-        LogCategory::StatusError,
-        LogCategory::StatusWarning,
-        LogCategory::Events,
-        LogCategory::All,
-    ];
-
-    /// The category name passed to the logger and to `fmi2SetDebugLogging`.
-    pub fn name(self) -> &'static str {
-        match self {
-            LogCategory::StatusError => "logStatusError",
-            LogCategory::StatusWarning => "logStatusWarning",
-            LogCategory::Events => "logEvents",
-            LogCategory::All => "logAll",
-        }
-    }
-
-    /// The name as a C string, for the logger callback.
-    pub fn c_name(self) -> &'static CStr {
-        match self {
-            LogCategory::StatusError => c"logStatusError",
-            LogCategory::StatusWarning => c"logStatusWarning",
-            LogCategory::Events => c"logEvents",
-            LogCategory::All => c"logAll",
-        }
-    }
-
-    /// The description written to `modelDescription.xml`.
-    pub fn description(self) -> &'static str {
-        match self {
-            LogCategory::StatusError => {
-                "Calls that return fmi2Error or fmi2Fatal, with the reason (always logged)"
-            }
-            LogCategory::StatusWarning => {
-                "Calls that return fmi2Warning or fmi2Discard, with the reason (always logged)"
-            }
-            LogCategory::Events => "Messages of the model and state transitions of the instance",
-            LogCategory::All => "Every FMI function call with its arguments",
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<LogCategory> {
-        LogCategory::ALL.into_iter().find(|c| c.name() == name)
-    }
-}
-
-/// Where an instance's messages go: the importer's logger callback (`ffi.rs`), or a recorder
-/// in tests. The sink knows the instance name and the component environment.
-pub trait LogSink {
-    fn log(&self, status: fmi2Status, category: LogCategory, message: &str);
-}
 
 /// Why an FMI call failed. The message names the function and the offending value; the
 /// status is [`InstanceError::status`].
@@ -508,336 +141,6 @@ impl InstanceError {
     }
 }
 
-/// Why serialized FMU-state bytes were rejected.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum StateDecodeError {
-    #[error(
-        "the serialized FMU state is truncated: it has {length} bytes but its fields need at least {needed}."
-    )]
-    Truncated { length: usize, needed: usize },
-    #[error(
-        "the bytes are not a serialized FMU state of this FMU (they do not start with \"KEDFMU\")."
-    )]
-    NotAnFmuState,
-    #[error(
-        "the serialized FMU state has format version {found}; this FMU reads version {supported}."
-    )]
-    UnsupportedVersion { found: u32, supported: u32 },
-    #[error("the serialized FMU state is corrupted: {reason}.")]
-    Corrupted { reason: String },
-}
-
-/// Magic bytes at the start of a serialized FMU state.
-pub const STATE_MAGIC: &[u8; 6] = b"KEDFMU";
-/// Version of the serialized FMU-state format written and read by this FMU.
-pub const STATE_FORMAT_VERSION: u32 = 1;
-/// Tag in every [`FmuState`] made here, checked when the importer hands one back.
-const FMU_STATE_TAG: u64 = u64::from_le_bytes(*b"KEDstate");
-
-/// 64-bit FNV-1a hash.
-pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |hash, &byte| {
-        (hash ^ u64::from(byte)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
-}
-
-/// A saved FMU state (`fmi2FMUstate` points to one on the heap): the instance-layer state and
-/// the slave's [`Slave::snapshot`].
-///
-/// Serialized form (all integers little-endian, `f64` as its IEEE-754 bits):
-///
-/// ```text
-///  "KEDFMU"                 6 bytes   magic
-///  format version           u32       = STATE_FORMAT_VERSION
-///  GUID                     u32 length + UTF-8 bytes
-///  model identifier         u32 length + UTF-8 bytes
-///  instance state           u8        ModelState discriminant
-///  time                     f64  [s]
-///  start time               f64  [s]
-///  stop time                u8 defined (0/1) + f64 [s] (0 when undefined)
-///  tolerance                u8 defined (0/1) + f64     (0 when undefined)
-///  slave bytes              u64 length + bytes
-///  checksum                 u64       FNV-1a 64 of every byte before it
-/// ```
-#[derive(Debug, Clone, PartialEq)]
-pub struct FmuState {
-    tag: u64,
-    guid: String,
-    model_identifier: String,
-    state: ModelState,
-    time: f64,
-    start_time: f64,
-    stop_time: Option<f64>,
-    tolerance: Option<f64>,
-    slave: Vec<u8>,
-}
-
-impl FmuState {
-    /// Whether this value was made by this FMU (a best-effort check on pointers handed back
-    /// by the importer).
-    pub fn has_valid_tag(&self) -> bool {
-        self.tag == FMU_STATE_TAG
-    }
-
-    pub fn guid(&self) -> &str {
-        &self.guid
-    }
-
-    pub fn model_identifier(&self) -> &str {
-        &self.model_identifier
-    }
-
-    pub fn state(&self) -> ModelState {
-        self.state
-    }
-
-    /// \[s\]
-    pub fn time(&self) -> f64 {
-        self.time
-    }
-
-    pub fn slave_bytes(&self) -> &[u8] {
-        &self.slave
-    }
-
-    /// The serialized form (see the type's documentation).
-    pub fn encode(&self) -> Vec<u8> {
-        self.encode_with_version(STATE_FORMAT_VERSION)
-    }
-
-    fn encode_with_version(&self, version: u32) -> Vec<u8> {
-        fn string(out: &mut Vec<u8>, text: &str) {
-            // Strings longer than 4 GiB cannot occur in a model description; saturating keeps
-            // the encoder total and the decoder then rejects the blob.
-            let length = u32::try_from(text.len()).unwrap_or(u32::MAX);
-            out.extend_from_slice(&length.to_le_bytes());
-            out.extend_from_slice(text.as_bytes());
-        }
-        fn optional(out: &mut Vec<u8>, value: Option<f64>) {
-            out.push(u8::from(value.is_some()));
-            out.extend_from_slice(&value.unwrap_or(0.0).to_bits().to_le_bytes());
-        }
-        let mut out = Vec::with_capacity(
-            64 + self.guid.len() + self.model_identifier.len() + self.slave.len(),
-        );
-        out.extend_from_slice(STATE_MAGIC);
-        out.extend_from_slice(&version.to_le_bytes());
-        string(&mut out, &self.guid);
-        string(&mut out, &self.model_identifier);
-        out.push(self.state as u8);
-        out.extend_from_slice(&self.time.to_bits().to_le_bytes());
-        out.extend_from_slice(&self.start_time.to_bits().to_le_bytes());
-        optional(&mut out, self.stop_time);
-        optional(&mut out, self.tolerance);
-        out.extend_from_slice(&(self.slave.len() as u64).to_le_bytes());
-        out.extend_from_slice(&self.slave);
-        let checksum = fnv1a64(&out);
-        out.extend_from_slice(&checksum.to_le_bytes());
-        out
-    }
-
-    /// Reads the serialized form. Rejects, never panics on, and never reads past the end of,
-    /// truncated, foreign, wrong-version or corrupted bytes.
-    pub fn decode(bytes: &[u8]) -> Result<FmuState, StateDecodeError> {
-        let mut reader = Reader { bytes, position: 0 };
-        let magic_length = STATE_MAGIC.len().min(bytes.len());
-        if bytes[..magic_length] != STATE_MAGIC[..magic_length] {
-            return Err(StateDecodeError::NotAnFmuState);
-        }
-        reader.take(STATE_MAGIC.len())?;
-        let version = reader.u32()?;
-        if version != STATE_FORMAT_VERSION {
-            return Err(StateDecodeError::UnsupportedVersion {
-                found: version,
-                supported: STATE_FORMAT_VERSION,
-            });
-        }
-        let guid = reader.string("GUID")?;
-        let model_identifier = reader.string("model identifier")?;
-        let code = reader.u8()?;
-        let time = reader.f64()?;
-        let start_time = reader.f64()?;
-        let stop_time = reader.optional_f64("stop time")?;
-        let tolerance = reader.optional_f64("tolerance")?;
-        let slave_length = reader.u64()?;
-        let slave_length = usize::try_from(slave_length).unwrap_or(usize::MAX);
-        let slave = reader.take(slave_length)?.to_vec();
-        let body_length = reader.position;
-        let checksum = reader.u64()?;
-        if reader.position != bytes.len() {
-            return Err(StateDecodeError::Corrupted {
-                reason: format!(
-                    "{} bytes follow the checksum",
-                    bytes.len() - reader.position
-                ),
-            });
-        }
-        if checksum != fnv1a64(&bytes[..body_length]) {
-            return Err(StateDecodeError::Corrupted {
-                reason: "the checksum does not match".to_owned(),
-            });
-        }
-        let state =
-            ModelState::from_saved_code(code).ok_or_else(|| StateDecodeError::Corrupted {
-                reason: format!("{code} is not the code of a state an FMU state can hold"),
-            })?;
-        Ok(FmuState {
-            tag: FMU_STATE_TAG,
-            guid,
-            model_identifier,
-            state,
-            time,
-            start_time,
-            stop_time,
-            tolerance,
-            slave,
-        })
-    }
-}
-
-/// Bounds-checked little-endian reads.
-struct Reader<'a> {
-    bytes: &'a [u8],
-    position: usize,
-}
-
-impl<'a> Reader<'a> {
-    fn take(&mut self, length: usize) -> Result<&'a [u8], StateDecodeError> {
-        let end = self.position.saturating_add(length);
-        if end > self.bytes.len() {
-            return Err(StateDecodeError::Truncated {
-                length: self.bytes.len(),
-                needed: end,
-            });
-        }
-        let slice = &self.bytes[self.position..end];
-        self.position = end;
-        Ok(slice)
-    }
-
-    fn array<const N: usize>(&mut self) -> Result<[u8; N], StateDecodeError> {
-        let mut array = [0; N];
-        array.copy_from_slice(self.take(N)?);
-        Ok(array)
-    }
-
-    fn u8(&mut self) -> Result<u8, StateDecodeError> {
-        Ok(self.array::<1>()?[0])
-    }
-
-    fn u32(&mut self) -> Result<u32, StateDecodeError> {
-        Ok(u32::from_le_bytes(self.array()?))
-    }
-
-    fn u64(&mut self) -> Result<u64, StateDecodeError> {
-        Ok(u64::from_le_bytes(self.array()?))
-    }
-
-    fn f64(&mut self) -> Result<f64, StateDecodeError> {
-        Ok(f64::from_bits(self.u64()?))
-    }
-
-    fn string(&mut self, what: &str) -> Result<String, StateDecodeError> {
-        let length = usize::try_from(self.u32()?).unwrap_or(usize::MAX);
-        let bytes = self.take(length)?;
-        String::from_utf8(bytes.to_vec()).map_err(|_| StateDecodeError::Corrupted {
-            reason: format!("the {what} is not UTF-8"),
-        })
-    }
-
-    fn optional_f64(&mut self, what: &str) -> Result<Option<f64>, StateDecodeError> {
-        let defined = self.u8()?;
-        let value = self.f64()?;
-        match defined {
-            0 => Ok(None),
-            1 => Ok(Some(value)),
-            other => Err(StateDecodeError::Corrupted {
-                reason: format!("the {what} flag is {other}, not 0 or 1"),
-            }),
-        }
-    }
-}
-
-/// The file-system path of an `fmuResourceLocation` URI. Accepts `file:///abs/path`,
-/// `file:/abs/path` and `file://localhost/abs/path` (percent-decoded; on Windows also
-/// `file:///C:/path`), and a plain absolute path as some importers pass it.
-pub fn resource_path_from_uri(uri: &str) -> Result<PathBuf, String> {
-    let path = match uri.get(..5) {
-        Some(scheme) if scheme.eq_ignore_ascii_case("file:") => {
-            let rest = &uri[5..];
-            match rest.strip_prefix("//") {
-                Some(after_authority) => {
-                    let slash = after_authority.find('/').ok_or_else(|| {
-                        "a file URI needs an absolute path after the host".to_owned()
-                    })?;
-                    let host = &after_authority[..slash];
-                    if !(host.is_empty() || host.eq_ignore_ascii_case("localhost")) {
-                        return Err(format!(
-                            "host \"{host}\" is not supported (only an empty host or localhost)"
-                        ));
-                    }
-                    percent_decode(&after_authority[slash..])?
-                }
-                None if rest.starts_with('/') => percent_decode(rest)?,
-                None => return Err("a file URI needs an absolute path".to_owned()),
-            }
-        }
-        _ if uri.starts_with('/') => uri.to_owned(),
-        _ => {
-            return Err(
-                "only file URIs (file:///path, file:/path, file://localhost/path) are supported"
-                    .to_owned(),
-            );
-        }
-    };
-    let path = if cfg!(windows) {
-        let bytes = path.as_bytes();
-        if bytes.len() >= 3
-            && bytes[0] == b'/'
-            && bytes[1].is_ascii_alphabetic()
-            && bytes[2] == b':'
-        {
-            path[1..].to_owned()
-        } else {
-            path
-        }
-    } else {
-        path
-    };
-    Ok(PathBuf::from(path))
-}
-
-/// Decodes `%XX` escapes; a `%` not followed by two hex digits stays as it is.
-fn percent_decode(text: &str) -> Result<String, String> {
-    fn hex(byte: u8) -> Option<u8> {
-        char::from(byte).to_digit(16).map(|d| d as u8)
-    }
-    let bytes = text.as_bytes();
-    let mut out = Vec::with_capacity(bytes.len());
-    let mut i = 0;
-    while i < bytes.len() {
-        let escape = match bytes[i] {
-            b'%' => bytes
-                .get(i + 1)
-                .copied()
-                .and_then(hex)
-                .zip(bytes.get(i + 2).copied().and_then(hex)),
-            _ => None,
-        };
-        match escape {
-            Some((high, low)) => {
-                out.push(high << 4 | low);
-                i += 3;
-            }
-            None => {
-                out.push(bytes[i]);
-                i += 1;
-            }
-        }
-    }
-    String::from_utf8(out).map_err(|_| "the decoded path is not UTF-8".to_owned())
-}
-
 /// The message of a panic payload.
 pub fn panic_message(payload: &(dyn Any + Send)) -> String {
     if let Some(text) = payload.downcast_ref::<&str>() {
@@ -862,24 +165,6 @@ fn type_slot(variable_type: VariableType) -> usize {
 /// steps in a different order may differ by.
 fn time_tolerance(time: f64) -> f64 {
     1e-9 * time.abs().max(1.0) + 1e-12
-}
-
-/// A C string argument for the `logAll` trace: quoted, or `NULL`.
-fn c_string_argument(text: Option<&CStr>) -> String {
-    text.map_or_else(|| "NULL".to_owned(), |t| format!("{t:?}"))
-}
-
-/// C string arguments for the `logAll` trace, separated by commas.
-fn c_string_list(list: &[Option<&CStr>]) -> String {
-    list.iter()
-        .map(|text| c_string_argument(*text))
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-/// An optional Real argument for the `logAll` trace: the value, or `undefined`.
-fn optional_real(value: Option<f64>) -> String {
-    value.map_or_else(|| "undefined".to_owned(), |v| format!("{v:?}"))
 }
 
 fn boolean(value: bool) -> fmi2Boolean {
@@ -937,14 +222,35 @@ fn slave_error(function: Function) -> impl FnOnce(SlaveError) -> InstanceError {
     }
 }
 
+/// The state behind `handle` in `states`: refused when NULL or not a state the instance
+/// handed out (the pointer is only compared, never dereferenced).
+fn known_state(
+    states: &FmuStates,
+    function: Function,
+    handle: fmi2FMUstate,
+) -> Result<&FmuState, InstanceError> {
+    if handle.is_null() {
+        return Err(InstanceError::InvalidArgument {
+            function: function.name(),
+            message: "Invalid argument FMUstate = NULL.".to_owned(),
+        });
+    }
+    states
+            .get(handle)
+            .ok_or_else(|| InstanceError::InvalidArgument {
+                function: function.name(),
+                message: format!(
+                    "FMUstate = {handle:p} is not an FMU state of this instance (it was not returned by fmi2GetFMUstate or fmi2DeSerializeFMUstate of this instance, or it was freed)."
+                ),
+            })
+}
+
 /// One FMU instance: the [`Slave`] behind it, the call-sequence state and the data the FMI
 /// layer keeps itself (time, stop time, log settings, the strings handed out by
-/// `fmi2GetString`).
+/// `fmi2GetString`, the FMU states handed out).
 pub struct Instance {
     name: String,
-    logger: Box<dyn LogSink>,
-    /// Indexed by `LogCategory as usize`.
-    logging: [bool; 4],
+    log: Log,
     slave: Box<dyn Slave>,
     guid: String,
     model_identifier: String,
@@ -960,6 +266,8 @@ pub struct Instance {
     tolerance: Option<f64>,
     /// The strings of the last `fmi2GetString`, valid until the next one.
     strings: Vec<CString>,
+    /// The FMU states handed out and not yet freed.
+    fmu_states: FmuStates,
 }
 
 impl Instance {
@@ -1070,8 +378,7 @@ impl Instance {
         let model_identifier = description.model_identifier.clone();
         Some(Instance {
             name,
-            logger,
-            logging: [logging_on; 4],
+            log: Log::new(logger, logging_on),
             slave,
             guid,
             model_identifier,
@@ -1082,6 +389,7 @@ impl Instance {
             stop_time: None,
             tolerance: None,
             strings: Vec::new(),
+            fmu_states: FmuStates::default(),
         })
     }
 
@@ -1117,7 +425,12 @@ impl Instance {
     /// Whether messages of a category are currently enabled by the debug-logging settings
     /// (`logStatusError` and `logStatusWarning` messages are logged regardless).
     pub fn is_logged(&self, category: LogCategory) -> bool {
-        self.logging[category as usize]
+        self.log.debug.is_enabled(category)
+    }
+
+    /// Number of FMU states handed out and not yet freed.
+    pub fn fmu_state_count(&self) -> usize {
+        self.fmu_states.len()
     }
 
     /// The strings handed out by the last `fmi2GetString`.
@@ -1157,7 +470,7 @@ impl Instance {
                 " fmi2DoStep of this FMU is synchronous and never returns fmi2Pending, so there is never a step to cancel.",
             );
         }
-        self.logger.log(status, LogCategory::StatusError, &message);
+        self.log.status(status, LogCategory::StatusError, &message);
         if let InstanceError::IllegalCallSequence { function, state } = &error {
             self.event(&format!("{function} is not allowed in state {state}"));
         }
@@ -1171,27 +484,18 @@ impl Instance {
 
     /// Logs an FMI call with its arguments (category `logAll`).
     fn trace(&self, function: Function, arguments: fmt::Arguments<'_>) {
-        if self.is_logged(LogCategory::All) {
-            self.logger.log(
-                fmi2Status::fmi2OK,
-                LogCategory::All,
-                &format!("{}({arguments})", function.name()),
-            );
-        }
+        self.log.trace(function.name(), arguments);
     }
 
     /// Logs a message of the model or a state transition (category `logEvents`).
     fn event(&self, message: &str) {
-        if self.is_logged(LogCategory::Events) {
-            self.logger
-                .log(fmi2Status::fmi2OK, LogCategory::Events, message);
-        }
+        self.log.event(message);
     }
 
     /// Answers `fmi2Discard` with a logged explanation (category `logStatusWarning`). The
     /// state does not change.
     fn discard(&self, function: Function, message: &str) -> fmi2Status {
-        self.logger.log(
+        self.log.status(
             fmi2Status::fmi2Discard,
             LogCategory::StatusWarning,
             &format!("{}: {message}", function.name()),
@@ -1290,13 +594,7 @@ impl Instance {
                     }
                 })?);
             }
-            if selected.is_empty() {
-                instance.logging = [logging_on; 4];
-            } else {
-                for category in selected {
-                    instance.logging[category as usize] = logging_on;
-                }
-            }
+            instance.log.debug.set(logging_on, &selected);
             Ok(())
         }))
     }
@@ -1594,16 +892,19 @@ impl Instance {
         ))
     }
 
-    /// `fmi2GetFMUstate`: a new state in `target`, or the one already there overwritten.
-    pub fn get_fmu_state(&mut self, target: &mut Option<Box<FmuState>>) -> fmi2Status {
+    /// `fmi2GetFMUstate`: a new state when `*target` is NULL, else the state `*target` points
+    /// to overwritten in place; refused when `*target` is not a state this instance handed out.
+    pub fn get_fmu_state(&mut self, target: &mut fmi2FMUstate) -> fmi2Status {
         let function = Function::GetFMUstate;
         self.trace(
             function,
-            format_args!("existing state = {}", target.is_some()),
+            format_args!("existing state = {}", !target.is_null()),
         );
         ok(self.call(function, |instance| {
+            if !target.is_null() {
+                instance.own_state(function, *target)?;
+            }
             let state = FmuState {
-                tag: FMU_STATE_TAG,
                 guid: instance.guid.clone(),
                 model_identifier: instance.model_identifier.clone(),
                 state: instance.state,
@@ -1613,22 +914,31 @@ impl Instance {
                 tolerance: instance.tolerance,
                 slave: instance.slave.snapshot(),
             };
-            match target {
-                Some(existing) => **existing = state,
-                None => *target = Some(Box::new(state)),
-            }
+            instance.store_state(state, target);
             Ok(())
         }))
     }
 
-    fn check_own_state(&self, function: Function, state: &FmuState) -> Result<(), InstanceError> {
-        if !state.has_valid_tag() {
-            return Err(InstanceError::InvalidArgument {
-                function: function.name(),
-                message: "the FMUstate pointer does not point to an FMU state of this FMU."
-                    .to_owned(),
-            });
+    /// `state` into the state `*target` points to (one of ours, checked), or into a new one.
+    fn store_state(&mut self, state: FmuState, target: &mut fmi2FMUstate) {
+        match self.fmu_states.get_mut(*target) {
+            Some(existing) => *existing = state,
+            None => *target = self.fmu_states.insert(state),
         }
+    }
+
+    /// The state behind `handle`: refused when NULL or not a state this instance handed out
+    /// (the pointer is only compared, never dereferenced).
+    fn own_state(
+        &self,
+        function: Function,
+        handle: fmi2FMUstate,
+    ) -> Result<&FmuState, InstanceError> {
+        known_state(&self.fmu_states, function, handle)
+    }
+
+    /// Refuses a (decoded) state of another model.
+    fn check_same_model(&self, function: Function, state: &FmuState) -> Result<(), InstanceError> {
         if state.guid != self.guid || state.model_identifier != self.model_identifier {
             return Err(InstanceError::ForeignFmuState {
                 function: function.name(),
@@ -1643,14 +953,21 @@ impl Instance {
 
     /// `fmi2SetFMUstate`: restores the slave and the instance state (including the
     /// call-sequence state the FMU state was taken in).
-    pub fn set_fmu_state(&mut self, state: &FmuState) -> fmi2Status {
+    pub fn set_fmu_state(&mut self, handle: fmi2FMUstate) -> fmi2Status {
         let function = Function::SetFMUstate;
-        self.trace(
-            function,
-            format_args!("state taken at t = {:?} in {}", state.time, state.state),
-        );
+        match self.fmu_states.get(handle) {
+            Some(state) => {
+                let (time, saved_in) = (state.time, state.state);
+                self.trace(
+                    function,
+                    format_args!("state taken at t = {time:?} in {saved_in}"),
+                );
+            }
+            None => self.trace(function, format_args!("FMUstate = {handle:p}")),
+        }
         ok(self.call(function, |instance| {
-            instance.check_own_state(function, state)?;
+            let state = known_state(&instance.fmu_states, function, handle)?;
+            instance.check_same_model(function, state)?;
             instance
                 .slave
                 .restore(&state.slave)
@@ -1665,35 +982,47 @@ impl Instance {
         }))
     }
 
-    /// `fmi2FreeFMUstate`: drops the state in `target` (nothing there is fine).
-    pub fn free_fmu_state(&mut self, target: &mut Option<Box<FmuState>>) -> fmi2Status {
+    /// `fmi2FreeFMUstate`: forgets and drops the state `*target` points to and sets
+    /// `*target` to NULL (NULL is fine and does nothing); refused for a pointer this instance
+    /// did not hand out.
+    pub fn free_fmu_state(&mut self, target: &mut fmi2FMUstate) -> fmi2Status {
         let function = Function::FreeFMUstate;
-        self.trace(function, format_args!("state = {}", target.is_some()));
-        ok(self.call(function, |_| {
-            *target = None;
+        self.trace(function, format_args!("FMUstate = {:p}", *target));
+        ok(self.call(function, |instance| {
+            if target.is_null() {
+                return Ok(());
+            }
+            instance.own_state(function, *target)?;
+            instance.fmu_states.remove(*target);
+            *target = std::ptr::null_mut();
             Ok(())
         }))
     }
 
     /// `fmi2SerializedFMUstateSize`.
-    pub fn serialized_fmu_state_size(&mut self, state: &FmuState, size: &mut usize) -> fmi2Status {
+    pub fn serialized_fmu_state_size(
+        &mut self,
+        handle: fmi2FMUstate,
+        size: &mut usize,
+    ) -> fmi2Status {
         let function = Function::SerializedFMUstateSize;
-        self.trace(function, format_args!(""));
+        self.trace(function, format_args!("FMUstate = {handle:p}"));
         ok(self.call(function, |instance| {
-            instance.check_own_state(function, state)?;
-            *size = state.encode().len();
+            *size = instance.own_state(function, handle)?.encode().len();
             Ok(())
         }))
     }
 
     /// `fmi2SerializeFMUstate`: `buffer` must have exactly the size from
     /// `fmi2SerializedFMUstateSize`.
-    pub fn serialize_fmu_state(&mut self, state: &FmuState, buffer: &mut [u8]) -> fmi2Status {
+    pub fn serialize_fmu_state(&mut self, handle: fmi2FMUstate, buffer: &mut [u8]) -> fmi2Status {
         let function = Function::SerializeFMUstate;
-        self.trace(function, format_args!("size = {}", buffer.len()));
+        self.trace(
+            function,
+            format_args!("FMUstate = {handle:p}, size = {}", buffer.len()),
+        );
         ok(self.call(function, |instance| {
-            instance.check_own_state(function, state)?;
-            let bytes = state.encode();
+            let bytes = instance.own_state(function, handle)?.encode();
             if bytes.len() != buffer.len() {
                 return Err(InstanceError::InvalidArgument {
                     function: function.name(),
@@ -1709,26 +1038,23 @@ impl Instance {
         }))
     }
 
-    /// `fmi2DeSerializeFMUstate`: a new state in `target`, or the one already there
-    /// overwritten. Rejects truncated, foreign, wrong-version and corrupted bytes.
-    pub fn deserialize_fmu_state(
-        &mut self,
-        bytes: &[u8],
-        target: &mut Option<Box<FmuState>>,
-    ) -> fmi2Status {
+    /// `fmi2DeSerializeFMUstate`: a new state when `*target` is NULL, else the state
+    /// `*target` points to (one of ours) overwritten. Rejects truncated, foreign,
+    /// wrong-version and corrupted bytes and states of another model.
+    pub fn deserialize_fmu_state(&mut self, bytes: &[u8], target: &mut fmi2FMUstate) -> fmi2Status {
         let function = Function::DeSerializeFMUstate;
         self.trace(function, format_args!("size = {}", bytes.len()));
         ok(self.call(function, |instance| {
+            if !target.is_null() {
+                instance.own_state(function, *target)?;
+            }
             let state =
                 FmuState::decode(bytes).map_err(|error| InstanceError::InvalidFmuState {
                     function: function.name(),
                     error,
                 })?;
-            instance.check_own_state(function, &state)?;
-            match target {
-                Some(existing) => **existing = state,
-                None => *target = Some(Box::new(state)),
-            }
+            instance.check_same_model(function, &state)?;
+            instance.store_state(state, target);
             Ok(())
         }))
     }
@@ -2043,7 +1369,20 @@ impl Instance {
     /// instance.
     pub fn free(self) {
         self.trace(Function::FreeInstance, format_args!(""));
-        let Instance { slave, logger, .. } = self;
+        if !self.fmu_states.is_empty() {
+            self.event(&format!(
+                "fmi2FreeInstance: releasing {} FMU states the importer did not free",
+                self.fmu_states.len()
+            ));
+        }
+        let Instance {
+            slave,
+            log,
+            fmu_states,
+            ..
+        } = self;
+        drop(fmu_states);
+        let logger = log.into_sink();
         if let Err(payload) = catch_unwind(AssertUnwindSafe(move || drop(slave))) {
             logger.log(
                 fmi2Status::fmi2Fatal,
@@ -2056,643 +1395,15 @@ impl Instance {
         }
     }
 
+    /// Keeps a state made elsewhere, as if this instance had handed it out.
+    #[cfg(test)]
+    pub(crate) fn adopt_state(&mut self, state: FmuState) -> fmi2FMUstate {
+        self.fmu_states.insert(state)
+    }
+
     #[cfg(test)]
     pub(crate) fn force_state(&mut self, state: ModelState) {
         self.state = state;
-    }
-}
-
-/// A small model behind the unit tests of the FMI layer: a damped mass-spring oscillator,
-/// `m x'' + c x' + k x = F(t)`, with the variable shapes the layer must handle (an input,
-/// outputs, fixed, tunable and calculated parameters, the independent variable, Integer,
-/// Boolean and String variables). The label `"fail"`, `"fatal"` or `"panic"` makes
-/// `do_step` fail that way.
-#[cfg(test)]
-pub(crate) mod test_slave {
-    use super::super::slave::*;
-    use std::path::Path;
-
-    pub const GUID: &str = "{6d1c3a2e-toy-oscillator-0001}";
-
-    fn unit(name: &str, base_unit: BaseUnit, display_units: Vec<DisplayUnit>) -> UnitDefinition {
-        UnitDefinition {
-            name: name.to_owned(),
-            base_unit: BaseUnit {
-                factor: 1.0,
-                ..base_unit
-            },
-            display_units,
-        }
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn variable(
-        name: &str,
-        value_reference: u32,
-        variable_type: VariableType,
-        causality: Causality,
-        variability: Variability,
-        initial: Option<Initial>,
-        start: Option<Start>,
-        unit: Option<&str>,
-        description: &str,
-    ) -> Variable {
-        Variable {
-            name: name.to_owned(),
-            value_reference,
-            variable_type,
-            causality,
-            variability,
-            initial,
-            start,
-            unit: unit.map(str::to_owned),
-            display_unit: None,
-            description: description.to_owned(),
-        }
-    }
-
-    pub fn description() -> ModelDescription {
-        use Causality as C;
-        use Variability as V;
-        use VariableType as T;
-        let real = |name: &str,
-                    vr: u32,
-                    causality: Causality,
-                    variability: Variability,
-                    initial: Option<Initial>,
-                    start: Option<f64>,
-                    unit: &str,
-                    text: &str| {
-            variable(
-                name,
-                vr,
-                T::Real,
-                causality,
-                variability,
-                initial,
-                start.map(Start::Real),
-                Some(unit),
-                text,
-            )
-        };
-        let mut position = real(
-            "position",
-            2,
-            C::Output,
-            V::Continuous,
-            None,
-            None,
-            "m",
-            "Position of the mass [m]",
-        );
-        position.display_unit = Some("mm".to_owned());
-        ModelDescription {
-            model_name: "Toy oscillator".to_owned(),
-            model_identifier: "toy".to_owned(),
-            guid: GUID.to_owned(),
-            description: "Damped mass-spring oscillator for tests of the FMI layer".to_owned(),
-            generation_tool: "ked-fmu tests".to_owned(),
-            version: "1.0".to_owned(),
-            unit_definitions: vec![
-                unit(
-                    "N",
-                    BaseUnit {
-                        kg: 1,
-                        m: 1,
-                        s: -2,
-                        ..Default::default()
-                    },
-                    vec![],
-                ),
-                unit(
-                    "m",
-                    BaseUnit {
-                        m: 1,
-                        ..Default::default()
-                    },
-                    vec![DisplayUnit {
-                        name: "mm".to_owned(),
-                        factor: 1000.0,
-                        offset: 0.0,
-                    }],
-                ),
-                unit(
-                    "m/s",
-                    BaseUnit {
-                        m: 1,
-                        s: -1,
-                        ..Default::default()
-                    },
-                    vec![],
-                ),
-                unit(
-                    "kg",
-                    BaseUnit {
-                        kg: 1,
-                        ..Default::default()
-                    },
-                    vec![],
-                ),
-                unit(
-                    "N/m",
-                    BaseUnit {
-                        kg: 1,
-                        s: -2,
-                        ..Default::default()
-                    },
-                    vec![],
-                ),
-                unit(
-                    "N.s/m",
-                    BaseUnit {
-                        kg: 1,
-                        s: -1,
-                        ..Default::default()
-                    },
-                    vec![],
-                ),
-                unit(
-                    "rad/s",
-                    BaseUnit {
-                        s: -1,
-                        rad: 1,
-                        ..Default::default()
-                    },
-                    vec![],
-                ),
-                unit(
-                    "s",
-                    BaseUnit {
-                        s: 1,
-                        ..Default::default()
-                    },
-                    vec![],
-                ),
-            ],
-            variables: vec![
-                real(
-                    "time",
-                    0,
-                    C::Independent,
-                    V::Continuous,
-                    None,
-                    None,
-                    "s",
-                    "Simulation time [s]",
-                ),
-                real(
-                    "force",
-                    1,
-                    C::Input,
-                    V::Continuous,
-                    None,
-                    Some(0.0),
-                    "N",
-                    "External force on the mass [N]",
-                ),
-                position,
-                real(
-                    "velocity",
-                    3,
-                    C::Output,
-                    V::Continuous,
-                    None,
-                    None,
-                    "m/s",
-                    "Velocity of the mass [m/s]",
-                ),
-                real(
-                    "mass",
-                    4,
-                    C::Parameter,
-                    V::Fixed,
-                    None,
-                    Some(1.0),
-                    "kg",
-                    "Mass [kg]",
-                ),
-                real(
-                    "stiffness",
-                    5,
-                    C::Parameter,
-                    V::Fixed,
-                    None,
-                    Some(100.0),
-                    "N/m",
-                    "Spring stiffness [N/m]",
-                ),
-                real(
-                    "damping",
-                    6,
-                    C::Parameter,
-                    V::Tunable,
-                    None,
-                    Some(0.5),
-                    "N.s/m",
-                    "Viscous damping [N.s/m]",
-                ),
-                real(
-                    "initialPosition",
-                    7,
-                    C::Parameter,
-                    V::Fixed,
-                    None,
-                    Some(0.01),
-                    "m",
-                    "Position at the start time [m]",
-                ),
-                real(
-                    "naturalFrequency",
-                    8,
-                    C::CalculatedParameter,
-                    V::Fixed,
-                    None,
-                    None,
-                    "rad/s",
-                    "Undamped natural frequency sqrt(k/m) [rad/s]",
-                ),
-                variable(
-                    "substeps",
-                    0,
-                    T::Integer,
-                    C::Parameter,
-                    V::Fixed,
-                    None,
-                    Some(Start::Integer(10)),
-                    None,
-                    "Integration substeps per communication step",
-                ),
-                variable(
-                    "stepCount",
-                    1,
-                    T::Integer,
-                    C::Output,
-                    V::Discrete,
-                    Some(Initial::Exact),
-                    Some(Start::Integer(0)),
-                    None,
-                    "Number of communication steps taken",
-                ),
-                variable(
-                    "dampingEnabled",
-                    0,
-                    T::Boolean,
-                    C::Parameter,
-                    V::Tunable,
-                    None,
-                    Some(Start::Boolean(true)),
-                    None,
-                    "Whether the damper acts",
-                ),
-                variable(
-                    "label",
-                    0,
-                    T::String,
-                    C::Parameter,
-                    V::Fixed,
-                    None,
-                    Some(Start::String("oscillator".to_owned())),
-                    None,
-                    "label <with> \"markup\" & more",
-                ),
-            ],
-            default_experiment: DefaultExperiment {
-                start_time: 0.0,
-                stop_time: 2.0,
-                tolerance: 1e-6,
-                step_size: 0.01,
-            },
-            capabilities: Capabilities {
-                can_handle_variable_communication_step_size: true,
-                can_interpolate_inputs: true,
-                max_output_derivative_order: 1,
-                can_get_and_set_fmu_state: true,
-                can_serialize_fmu_state: true,
-            },
-        }
-    }
-
-    #[derive(Debug, Clone, PartialEq)]
-    struct State {
-        time: f64,
-        force: f64,
-        force_rate: f64,
-        position: f64,
-        velocity: f64,
-        mass: f64,
-        stiffness: f64,
-        damping: f64,
-        initial_position: f64,
-        substeps: i32,
-        step_count: i32,
-        damping_enabled: bool,
-        label: String,
-    }
-
-    impl State {
-        fn start() -> State {
-            State {
-                time: 0.0,
-                force: 0.0,
-                force_rate: 0.0,
-                position: 0.01,
-                velocity: 0.0,
-                mass: 1.0,
-                stiffness: 100.0,
-                damping: 0.5,
-                initial_position: 0.01,
-                substeps: 10,
-                step_count: 0,
-                damping_enabled: true,
-                label: "oscillator".to_owned(),
-            }
-        }
-
-        fn acceleration(&self, force: f64) -> f64 {
-            let damping = if self.damping_enabled {
-                self.damping
-            } else {
-                0.0
-            };
-            (force - damping * self.velocity - self.stiffness * self.position) / self.mass
-        }
-    }
-
-    pub struct Oscillator {
-        description: ModelDescription,
-        state: State,
-    }
-
-    impl Oscillator {
-        pub fn new() -> Oscillator {
-            Oscillator::with_description(description())
-        }
-
-        /// The oscillator behind another (for example a deliberately broken) table.
-        pub fn with_description(description: ModelDescription) -> Oscillator {
-            Oscillator {
-                description,
-                state: State::start(),
-            }
-        }
-    }
-
-    /// The [`SlaveFactory`] of the test model: checks the GUID and that `resources` exists.
-    pub fn create(guid: &str, resources: Option<&Path>) -> Result<Box<dyn Slave>, SlaveError> {
-        if guid != GUID {
-            return Err(SlaveError::error(format!(
-                "GUID mismatch: the FMU was built with {GUID:?} but {guid:?} was requested"
-            )));
-        }
-        match resources {
-            None => Err(SlaveError::error(
-                "the resources folder is missing (no fmuResourceLocation)",
-            )),
-            Some(path) if !path.is_dir() => Err(SlaveError::error(format!(
-                "the resources folder {} does not exist",
-                path.display()
-            ))),
-            Some(_) => Ok(Box::new(Oscillator::new())),
-        }
-    }
-
-    fn unknown(vr: u32) -> SlaveError {
-        SlaveError::error(format!("no such value reference {vr}"))
-    }
-
-    impl Slave for Oscillator {
-        fn description(&self) -> &ModelDescription {
-            &self.description
-        }
-
-        fn get_real(&self, vr: u32) -> Result<f64, SlaveError> {
-            let s = &self.state;
-            Ok(match vr {
-                0 => s.time,
-                1 => s.force,
-                2 => s.position,
-                3 => s.velocity,
-                4 => s.mass,
-                5 => s.stiffness,
-                6 => s.damping,
-                7 => s.initial_position,
-                8 => (s.stiffness / s.mass).sqrt(),
-                _ => return Err(unknown(vr)),
-            })
-        }
-
-        fn set_real(&mut self, vr: u32, value: f64) -> Result<(), SlaveError> {
-            let s = &mut self.state;
-            match vr {
-                1 => {
-                    s.force = value;
-                    s.force_rate = 0.0;
-                }
-                4 if value <= 0.0 => {
-                    return Err(SlaveError::error(format!("mass must be > 0, got {value}")));
-                }
-                4 => s.mass = value,
-                5 => s.stiffness = value,
-                6 => s.damping = value,
-                7 => {
-                    s.initial_position = value;
-                    s.position = value;
-                }
-                _ => return Err(unknown(vr)),
-            }
-            Ok(())
-        }
-
-        fn get_integer(&self, vr: u32) -> Result<i32, SlaveError> {
-            match vr {
-                0 => Ok(self.state.substeps),
-                1 => Ok(self.state.step_count),
-                _ => Err(unknown(vr)),
-            }
-        }
-
-        fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), SlaveError> {
-            match vr {
-                0 if value >= 1 => {
-                    self.state.substeps = value;
-                    Ok(())
-                }
-                0 => Err(SlaveError::error(format!(
-                    "substeps must be >= 1, got {value}"
-                ))),
-                _ => Err(unknown(vr)),
-            }
-        }
-
-        fn get_boolean(&self, vr: u32) -> Result<bool, SlaveError> {
-            match vr {
-                0 => Ok(self.state.damping_enabled),
-                _ => Err(unknown(vr)),
-            }
-        }
-
-        fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), SlaveError> {
-            match vr {
-                0 => {
-                    self.state.damping_enabled = value;
-                    Ok(())
-                }
-                _ => Err(unknown(vr)),
-            }
-        }
-
-        fn get_string(&self, vr: u32) -> Result<String, SlaveError> {
-            match vr {
-                0 => Ok(self.state.label.clone()),
-                _ => Err(unknown(vr)),
-            }
-        }
-
-        fn set_string(&mut self, vr: u32, value: &str) -> Result<(), SlaveError> {
-            match vr {
-                0 => {
-                    self.state.label = value.to_owned();
-                    Ok(())
-                }
-                _ => Err(unknown(vr)),
-            }
-        }
-
-        fn set_real_input_derivative(
-            &mut self,
-            vr: u32,
-            order: i32,
-            value: f64,
-        ) -> Result<(), SlaveError> {
-            match (vr, order) {
-                (1, 1) => {
-                    self.state.force_rate = value;
-                    Ok(())
-                }
-                _ => Err(SlaveError::error(format!(
-                    "no input derivative of order {order} for vr {vr}"
-                ))),
-            }
-        }
-
-        fn get_real_output_derivative(&self, vr: u32, order: i32) -> Result<f64, SlaveError> {
-            match (vr, order) {
-                (2, 1) => Ok(self.state.velocity),
-                (3, 1) => Ok(self.state.acceleration(self.state.force)),
-                _ => Err(SlaveError::error(format!(
-                    "no output derivative of order {order} for vr {vr}"
-                ))),
-            }
-        }
-
-        fn setup_experiment(
-            &mut self,
-            start_time: f64,
-            _stop_time: Option<f64>,
-        ) -> Result<(), SlaveError> {
-            self.state.time = start_time;
-            Ok(())
-        }
-
-        fn exit_initialization(&mut self) -> Result<Vec<String>, SlaveError> {
-            self.state.position = self.state.initial_position;
-            self.state.velocity = 0.0;
-            Ok(vec![format!(
-                "initial state: position {} m, velocity 0 m/s",
-                self.state.position
-            )])
-        }
-
-        fn do_step(&mut self, current_time: f64, step: f64) -> Result<(), SlaveError> {
-            match self.state.label.as_str() {
-                "fail" => return Err(SlaveError::error("the step failed (label \"fail\")")),
-                "fatal" => {
-                    return Err(SlaveError::Fatal(
-                        "the model is corrupted (label \"fatal\")".to_owned(),
-                    ));
-                }
-                "panic" => panic!("the model panicked (label \"panic\")"),
-                _ => {}
-            }
-            let s = &mut self.state;
-            let substep = step / f64::from(s.substeps);
-            for i in 0..s.substeps {
-                let force = s.force + s.force_rate * (f64::from(i) * substep);
-                let acceleration = s.acceleration(force);
-                s.velocity += acceleration * substep;
-                s.position += s.velocity * substep;
-            }
-            s.force += s.force_rate * step;
-            s.time = current_time + step;
-            s.step_count += 1;
-            Ok(())
-        }
-
-        fn reset(&mut self) -> Result<(), SlaveError> {
-            self.state = State::start();
-            Ok(())
-        }
-
-        fn snapshot(&self) -> Vec<u8> {
-            let s = &self.state;
-            let mut out = Vec::new();
-            for value in [
-                s.time,
-                s.force,
-                s.force_rate,
-                s.position,
-                s.velocity,
-                s.mass,
-                s.stiffness,
-                s.damping,
-                s.initial_position,
-            ] {
-                out.extend_from_slice(&value.to_bits().to_le_bytes());
-            }
-            out.extend_from_slice(&s.substeps.to_le_bytes());
-            out.extend_from_slice(&s.step_count.to_le_bytes());
-            out.push(u8::from(s.damping_enabled));
-            out.extend_from_slice(s.label.as_bytes());
-            out
-        }
-
-        fn restore(&mut self, bytes: &[u8]) -> Result<(), SlaveError> {
-            const FIXED: usize = 9 * 8 + 4 + 4 + 1;
-            if bytes.len() < FIXED {
-                return Err(SlaveError::error(format!(
-                    "a snapshot has at least {FIXED} bytes, got {}",
-                    bytes.len()
-                )));
-            }
-            let real = |i: usize| {
-                let mut word = [0; 8];
-                word.copy_from_slice(&bytes[8 * i..8 * i + 8]);
-                f64::from_bits(u64::from_le_bytes(word))
-            };
-            let integer = |at: usize| {
-                let mut word = [0; 4];
-                word.copy_from_slice(&bytes[at..at + 4]);
-                i32::from_le_bytes(word)
-            };
-            let label = String::from_utf8(bytes[FIXED..].to_vec())
-                .map_err(|_| SlaveError::error("the label in the snapshot is not UTF-8"))?;
-            self.state = State {
-                time: real(0),
-                force: real(1),
-                force_rate: real(2),
-                position: real(3),
-                velocity: real(4),
-                mass: real(5),
-                stiffness: real(6),
-                damping: real(7),
-                initial_position: real(8),
-                substeps: integer(72),
-                step_count: integer(76),
-                damping_enabled: bytes[80] != 0,
-                label,
-            };
-            Ok(())
-        }
     }
 }
 
@@ -2765,7 +1476,7 @@ mod tests {
             location,
             true,
             Box::new(recorder.clone()),
-            test_slave::create,
+            crate::fmi2::test_slave::create,
         );
         (instance, recorder)
     }
@@ -2775,7 +1486,7 @@ mod tests {
         let (instance, recorder) = instantiate_with(
             c"toy1",
             fmi2Type::fmi2CoSimulation,
-            test_slave::GUID,
+            crate::fmi2::test_slave::GUID,
             Some(&uri),
         );
         let instance = instance.expect("instantiation succeeds");
@@ -2799,10 +1510,27 @@ mod tests {
         value[0]
     }
 
-    fn encoded_state(instance: &mut Instance) -> Vec<u8> {
-        let mut slot = None;
+    /// A new FMU state of the instance (its handle).
+    fn new_state(instance: &mut Instance) -> fmi2FMUstate {
+        let mut slot = std::ptr::null_mut();
         assert_eq!(instance.get_fmu_state(&mut slot), OK);
-        slot.unwrap().encode()
+        assert!(!slot.is_null());
+        slot
+    }
+
+    /// The state behind a handle of the instance.
+    fn state_of(instance: &Instance, handle: fmi2FMUstate) -> &FmuState {
+        instance
+            .fmu_states
+            .get(handle)
+            .expect("a state of the instance")
+    }
+
+    fn encoded_state(instance: &mut Instance) -> Vec<u8> {
+        let handle = new_state(instance);
+        let bytes = state_of(instance, handle).encode();
+        assert_eq!(instance.free_fmu_state(&mut { handle }), OK);
+        bytes
     }
 
     // --- instantiation ---------------------------------------------------------------------
@@ -2824,7 +1552,7 @@ mod tests {
         let errors = recorder.errors();
         assert_eq!(errors.len(), 1, "{errors:?}");
         assert!(errors[0].starts_with("fmi2Instantiate: GUID mismatch"));
-        assert!(errors[0].contains("{wrong}") && errors[0].contains(test_slave::GUID));
+        assert!(errors[0].contains("{wrong}") && errors[0].contains(crate::fmi2::test_slave::GUID));
     }
 
     #[test]
@@ -2833,13 +1561,13 @@ mod tests {
         let (instance, recorder) = instantiate_with(
             c"x",
             fmi2Type::fmi2ModelExchange,
-            test_slave::GUID,
+            crate::fmi2::test_slave::GUID,
             Some(&uri),
         );
         assert!(instance.is_none());
         assert!(recorder.errors()[0].contains("fmi2ModelExchange is not supported"));
         let (instance, recorder) =
-            instantiate_with(c"x", fmi2Type(7), test_slave::GUID, Some(&uri));
+            instantiate_with(c"x", fmi2Type(7), crate::fmi2::test_slave::GUID, Some(&uri));
         assert!(instance.is_none());
         assert!(recorder.errors()[0].contains("fmuType = 7"));
     }
@@ -2848,7 +1576,7 @@ mod tests {
     fn instantiate_rejects_null_or_blank_name_and_null_guid() {
         let recorder = Recorder::default();
         let uri = resource_uri();
-        let guid = CString::new(test_slave::GUID).unwrap();
+        let guid = CString::new(crate::fmi2::test_slave::GUID).unwrap();
         let none = Instance::instantiate(
             None,
             fmi2Type::fmi2CoSimulation,
@@ -2856,7 +1584,7 @@ mod tests {
             Some(&uri),
             false,
             Box::new(recorder.clone()),
-            test_slave::create,
+            crate::fmi2::test_slave::create,
         );
         assert!(none.is_none());
         assert_eq!(
@@ -2866,7 +1594,7 @@ mod tests {
         let (blank, recorder) = instantiate_with(
             c"  ",
             fmi2Type::fmi2CoSimulation,
-            test_slave::GUID,
+            crate::fmi2::test_slave::GUID,
             Some(&uri),
         );
         assert!(blank.is_none());
@@ -2879,7 +1607,7 @@ mod tests {
             Some(&uri),
             false,
             Box::new(recorder.clone()),
-            test_slave::create,
+            crate::fmi2::test_slave::create,
         );
         assert!(none.is_none());
         assert_eq!(
@@ -2890,8 +1618,12 @@ mod tests {
 
     #[test]
     fn instantiate_passes_none_for_missing_or_unusable_resources() {
-        let (instance, recorder) =
-            instantiate_with(c"x", fmi2Type::fmi2CoSimulation, test_slave::GUID, None);
+        let (instance, recorder) = instantiate_with(
+            c"x",
+            fmi2Type::fmi2CoSimulation,
+            crate::fmi2::test_slave::GUID,
+            None,
+        );
         assert!(instance.is_none());
         assert_eq!(
             recorder.errors(),
@@ -2900,7 +1632,7 @@ mod tests {
         let (instance, recorder) = instantiate_with(
             c"x",
             fmi2Type::fmi2CoSimulation,
-            test_slave::GUID,
+            crate::fmi2::test_slave::GUID,
             Some(c"http://example.org/resources"),
         );
         assert!(instance.is_none());
@@ -2919,7 +1651,7 @@ mod tests {
         let (instance, recorder) = instantiate_with(
             c"x",
             fmi2Type::fmi2CoSimulation,
-            test_slave::GUID,
+            crate::fmi2::test_slave::GUID,
             Some(c"file:///no/such/folder"),
         );
         assert!(instance.is_none());
@@ -2927,45 +1659,16 @@ mod tests {
     }
 
     #[test]
-    fn resource_uris_are_decoded() {
-        for (uri, path) in [
-            ("file:///tmp/a%20b/resources", "/tmp/a b/resources"),
-            ("file:/tmp/x/resources/", "/tmp/x/resources/"),
-            ("file://localhost/tmp/x", "/tmp/x"),
-            ("FILE://LOCALHOST/tmp/x", "/tmp/x"),
-            ("file:///tmp/%C3%A9t%C3%A9", "/tmp/été"),
-            ("file:///tmp/100%", "/tmp/100%"),
-            ("/tmp/plain", "/tmp/plain"),
-        ] {
-            assert_eq!(
-                resource_path_from_uri(uri).unwrap(),
-                PathBuf::from(path),
-                "{uri}"
-            );
-        }
-        for uri in [
-            "file://server/share/x",
-            "http://x/y",
-            "file:relative/path",
-            "relative",
-            "file://",
-            "file:///%FF",
-        ] {
-            assert!(resource_path_from_uri(uri).is_err(), "{uri}");
-        }
-    }
-
-    #[test]
     fn instantiate_rejects_a_broken_variable_table() {
         fn broken(_: &str, _: Option<&std::path::Path>) -> Result<Box<dyn Slave>, SlaveError> {
-            let mut description = test_slave::description();
+            let mut description = crate::fmi2::test_slave::description();
             description.variables[1].start = None;
-            Ok(Box::new(test_slave::Oscillator::with_description(
-                description,
-            )))
+            Ok(Box::new(
+                crate::fmi2::test_slave::Oscillator::with_description(description),
+            ))
         }
         let recorder = Recorder::default();
-        let guid = CString::new(test_slave::GUID).unwrap();
+        let guid = CString::new(crate::fmi2::test_slave::GUID).unwrap();
         let instance = Instance::instantiate(
             Some(c"x"),
             fmi2Type::fmi2CoSimulation,
@@ -3006,29 +1709,26 @@ mod tests {
             Function::SetInteger => instance.set_integer(&[], &[]),
             Function::SetBoolean => instance.set_boolean(&[DAMPING_ENABLED], &[fmi2True]),
             Function::SetString => instance.set_string(&[], &[]),
-            Function::GetFMUstate => instance.get_fmu_state(&mut None),
+            Function::GetFMUstate => instance.get_fmu_state(&mut std::ptr::null_mut()),
             Function::SetFMUstate => {
-                let mut slot = None;
                 let saved = instance.state();
                 instance.force_state(ModelState::StepComplete);
-                assert_eq!(instance.get_fmu_state(&mut slot), OK);
+                let slot = new_state(instance);
                 instance.force_state(saved);
-                instance.set_fmu_state(&slot.unwrap())
+                instance.set_fmu_state(slot)
             }
-            Function::FreeFMUstate => instance.free_fmu_state(&mut None),
+            Function::FreeFMUstate => instance.free_fmu_state(&mut std::ptr::null_mut()),
             Function::SerializedFMUstateSize | Function::SerializeFMUstate => {
                 let saved = instance.state();
-                let mut slot = None;
                 instance.force_state(ModelState::StepComplete);
-                assert_eq!(instance.get_fmu_state(&mut slot), OK);
+                let slot = new_state(instance);
                 instance.force_state(saved);
-                let state = slot.unwrap();
                 let mut size = 0;
                 if function == Function::SerializedFMUstateSize {
-                    instance.serialized_fmu_state_size(&state, &mut size)
+                    instance.serialized_fmu_state_size(slot, &mut size)
                 } else {
-                    let mut buffer = vec![0; state.encode().len()];
-                    instance.serialize_fmu_state(&state, &mut buffer)
+                    let mut buffer = vec![0; state_of(instance, slot).encode().len()];
+                    instance.serialize_fmu_state(slot, &mut buffer)
                 }
             }
             Function::DeSerializeFMUstate => {
@@ -3036,7 +1736,7 @@ mod tests {
                 instance.force_state(ModelState::StepComplete);
                 let bytes = encoded_state(instance);
                 instance.force_state(saved);
-                instance.deserialize_fmu_state(&bytes, &mut None)
+                instance.deserialize_fmu_state(&bytes, &mut std::ptr::null_mut())
             }
             Function::GetDirectionalDerivative => instance.get_directional_derivative(),
             Function::SetRealInputDerivatives => {
@@ -3065,78 +1765,6 @@ mod tests {
             }
             Function::GetStringStatus => {
                 instance.get_string_status(fmi2StatusKind::fmi2PendingStatus, &mut std::ptr::null())
-            }
-        }
-    }
-
-    /// The standard's table, written out independently of [`Function::allowed_states`]:
-    /// for each function, the states (as initials) in which it may be called.
-    /// I=Instantiated N=InitializationMode C=StepComplete P=StepInProgress F=StepFailed
-    /// X=StepCanceled T=Terminated E=Error Z=Fatal S=StartAndEnd
-    const EXPECTED: [(&str, &str); 34] = [
-        ("fmi2GetTypesPlatform", "S I N C P F X T E"),
-        ("fmi2GetVersion", "S I N C P F X T E"),
-        ("fmi2SetDebugLogging", "I N C P F X T E"),
-        ("fmi2Instantiate", "S"),
-        ("fmi2FreeInstance", "I N C F X T E Z"),
-        ("fmi2SetupExperiment", "I"),
-        ("fmi2EnterInitializationMode", "I"),
-        ("fmi2ExitInitializationMode", "N"),
-        ("fmi2Terminate", "C F"),
-        ("fmi2Reset", "I N C F X T E"),
-        ("fmi2GetReal", "N C F X T E"),
-        ("fmi2GetInteger", "N C F X T E"),
-        ("fmi2GetBoolean", "N C F X T E"),
-        ("fmi2GetString", "N C F X T E"),
-        ("fmi2SetReal", "I N C"),
-        ("fmi2SetInteger", "I N C"),
-        ("fmi2SetBoolean", "I N C"),
-        ("fmi2SetString", "I N C"),
-        ("fmi2GetFMUstate", "I N C F X T E"),
-        ("fmi2SetFMUstate", "I N C F X T E"),
-        ("fmi2FreeFMUstate", "I N C F X T E"),
-        ("fmi2SerializedFMUstateSize", "I N C F X T E"),
-        ("fmi2SerializeFMUstate", "I N C F X T E"),
-        ("fmi2DeSerializeFMUstate", "I N C F X T E"),
-        ("fmi2GetDirectionalDerivative", "N C F X T E"),
-        ("fmi2SetRealInputDerivatives", "I N C"),
-        ("fmi2GetRealOutputDerivatives", "C F X T E"),
-        ("fmi2DoStep", "C"),
-        ("fmi2CancelStep", "P"),
-        ("fmi2GetStatus", "C P F T"),
-        ("fmi2GetRealStatus", "C P F T"),
-        ("fmi2GetIntegerStatus", "C P F T"),
-        ("fmi2GetBooleanStatus", "C P F T"),
-        ("fmi2GetStringStatus", "C P F T"),
-    ];
-
-    fn initial(state: ModelState) -> &'static str {
-        match state {
-            ModelState::StartAndEnd => "S",
-            ModelState::Instantiated => "I",
-            ModelState::InitializationMode => "N",
-            ModelState::StepComplete => "C",
-            ModelState::StepInProgress => "P",
-            ModelState::StepFailed => "F",
-            ModelState::StepCanceled => "X",
-            ModelState::Terminated => "T",
-            ModelState::Error => "E",
-            ModelState::Fatal => "Z",
-        }
-    }
-
-    #[test]
-    fn call_sequence_table_matches_the_standard() {
-        assert_eq!(Function::ALL.len(), EXPECTED.len());
-        for (function, (name, allowed)) in Function::ALL.into_iter().zip(EXPECTED) {
-            assert_eq!(function.name(), name);
-            let allowed: Vec<&str> = allowed.split(' ').collect();
-            for state in ModelState::ALL {
-                assert_eq!(
-                    function.is_allowed_in(state),
-                    allowed.contains(&initial(state)),
-                    "{name} in {state}"
-                );
             }
         }
     }
@@ -3633,27 +2261,28 @@ mod tests {
         for i in 0..5 {
             assert_eq!(instance.do_step(f64::from(i) * 0.1, 0.1, false), OK);
         }
-        let mut slot = None;
-        assert_eq!(instance.get_fmu_state(&mut slot), OK);
-        let state = slot.take().unwrap();
+        let state = new_state(&mut instance);
         let mut size = 0;
-        assert_eq!(instance.serialized_fmu_state_size(&state, &mut size), OK);
+        assert_eq!(instance.serialized_fmu_state_size(state, &mut size), OK);
         let mut bytes = vec![0; size];
-        assert_eq!(instance.serialize_fmu_state(&state, &mut bytes), OK);
+        assert_eq!(instance.serialize_fmu_state(state, &mut bytes), OK);
         assert_eq!(&bytes[..6], b"KEDFMU");
-        assert_eq!(bytes[6..10], STATE_FORMAT_VERSION.to_le_bytes());
+        assert_eq!(
+            bytes[6..8],
+            crate::fmi2::fmu_state::STATE_FORMAT_VERSION.to_le_bytes()
+        );
 
         let mut reference = [0.0; 2];
         let t = instance.time();
         assert_eq!(instance.do_step(t, 0.1, false), OK);
         assert_eq!(instance.get_real(&[POSITION, VELOCITY], &mut reference), OK);
 
-        let mut restored = None;
+        let mut restored = std::ptr::null_mut();
         assert_eq!(instance.deserialize_fmu_state(&bytes, &mut restored), OK);
-        let restored = restored.unwrap();
-        assert_eq!(*restored, *state);
-        assert_eq!(restored.encode(), bytes);
-        assert_eq!(instance.set_fmu_state(&restored), OK);
+        assert_ne!(restored, state);
+        assert_eq!(state_of(&instance, restored), state_of(&instance, state));
+        assert_eq!(state_of(&instance, restored).encode(), bytes);
+        assert_eq!(instance.set_fmu_state(restored), OK);
         assert_eq!(instance.time().to_bits(), t.to_bits());
         assert_eq!(encoded_state(&mut instance), bytes);
         assert_eq!(instance.do_step(t, 0.1, false), OK);
@@ -3661,32 +2290,37 @@ mod tests {
         assert_eq!(instance.get_real(&[POSITION, VELOCITY], &mut again), OK);
         assert_eq!(again.map(f64::to_bits), reference.map(f64::to_bits));
         assert!(recorder.errors().is_empty());
+        assert_eq!(instance.fmu_state_count(), 2);
     }
 
     #[test]
     fn get_fmu_state_overwrites_an_existing_state_in_place() {
         let (mut instance, _) = initialized();
-        let mut slot = None;
-        assert_eq!(instance.get_fmu_state(&mut slot), OK);
-        let address: *const FmuState = &**slot.as_ref().unwrap();
+        let mut slot = new_state(&mut instance);
+        let address = slot;
         assert_eq!(instance.do_step(0.0, 0.1, false), OK);
         assert_eq!(instance.get_fmu_state(&mut slot), OK);
-        assert_eq!(&**slot.as_ref().unwrap() as *const FmuState, address);
-        assert_eq!(slot.as_ref().unwrap().time(), 0.1);
+        assert_eq!(slot, address);
+        assert_eq!(state_of(&instance, slot).time(), 0.1);
+        assert_eq!(instance.fmu_state_count(), 1);
+        // Deserializing into it overwrites it in place too.
+        let bytes = encoded_state(&mut instance);
+        assert_eq!(instance.deserialize_fmu_state(&bytes, &mut slot), OK);
+        assert_eq!(slot, address);
         assert_eq!(instance.free_fmu_state(&mut slot), OK);
-        assert!(slot.is_none());
+        assert!(slot.is_null());
+        assert_eq!(instance.fmu_state_count(), 0);
         assert_eq!(instance.free_fmu_state(&mut slot), OK);
     }
 
     #[test]
     fn set_fmu_state_restores_the_call_sequence_state() {
         let (mut instance, _) = initialized();
-        let mut slot = None;
-        assert_eq!(instance.get_fmu_state(&mut slot), OK);
+        let slot = new_state(&mut instance);
         assert_eq!(instance.do_step(0.0, 0.1, false), OK);
         assert_eq!(instance.do_step(0.0, 0.1, false), ERROR);
         assert_eq!(instance.state(), ModelState::Error);
-        assert_eq!(instance.set_fmu_state(slot.as_ref().unwrap()), OK);
+        assert_eq!(instance.set_fmu_state(slot), OK);
         assert_eq!(instance.state(), ModelState::StepComplete);
         assert_eq!(instance.time(), 0.0);
         assert_eq!(instance.do_step(0.0, 0.1, false), OK);
@@ -3694,9 +2328,8 @@ mod tests {
 
     fn foreign_state() -> FmuState {
         let (mut instance, _) = initialized();
-        let mut slot = None;
-        assert_eq!(instance.get_fmu_state(&mut slot), OK);
-        let mut state = *slot.unwrap();
+        let slot = new_state(&mut instance);
+        let mut state = state_of(&instance, slot).clone();
         state.guid = "{another model}".to_owned();
         state.model_identifier = "other".to_owned();
         state
@@ -3704,25 +2337,57 @@ mod tests {
 
     #[test]
     fn states_of_another_model_are_rejected() {
-        let foreign = foreign_state();
         let (mut instance, recorder) = initialized();
-        assert_eq!(instance.set_fmu_state(&foreign), ERROR);
+        let foreign = instance.adopt_state(foreign_state());
+        assert_eq!(instance.set_fmu_state(foreign), ERROR);
         let errors = recorder.errors();
         assert!(errors[0].starts_with("fmi2SetFMUstate: the FMU state belongs to model \"other\""));
-        assert!(errors[0].contains(test_slave::GUID));
+        assert!(errors[0].contains(crate::fmi2::test_slave::GUID));
 
         let (mut instance, recorder) = initialized();
+        let mut target = std::ptr::null_mut();
         assert_eq!(
-            instance.deserialize_fmu_state(&foreign.encode(), &mut None),
+            instance.deserialize_fmu_state(&foreign_state().encode(), &mut target),
             ERROR
         );
+        assert!(target.is_null());
         assert!(recorder.errors()[0].contains("belongs to model \"other\""));
+    }
 
-        let mut untagged = foreign_state();
-        untagged.tag = 0;
+    /// A pointer the instance did not hand out (of another instance, freed, a stray address)
+    /// is refused by every function that takes one, and the instance's states are untouched.
+    #[test]
+    fn unknown_state_pointers_are_refused_never_dereferenced() {
+        let (mut other, _) = initialized();
+        let of_other = new_state(&mut other);
         let (mut instance, recorder) = initialized();
-        assert_eq!(instance.set_fmu_state(&untagged), ERROR);
-        assert!(recorder.errors()[0].contains("does not point to an FMU state of this FMU"));
+        let own = new_state(&mut instance);
+        let mut freed = new_state(&mut instance);
+        let stale = freed;
+        assert_eq!(instance.free_fmu_state(&mut freed), OK);
+        let stray: fmi2FMUstate = std::ptr::without_provenance_mut(0x10);
+        for pointer in [of_other, stale, stray] {
+            let message = format!("FMUstate = {pointer:p} is not an FMU state of this instance");
+            let mut size = 0;
+            let mut slot = pointer;
+            let statuses = [
+                instance.set_fmu_state(pointer),
+                instance.serialized_fmu_state_size(pointer, &mut size),
+                instance.serialize_fmu_state(pointer, &mut [0; 4]),
+                instance.get_fmu_state(&mut slot),
+                instance.deserialize_fmu_state(&encoded_state(&mut other), &mut slot),
+                instance.free_fmu_state(&mut slot),
+            ];
+            assert_eq!(statuses, [ERROR; 6]);
+            assert_eq!(slot, pointer);
+            let errors = recorder.errors();
+            assert_eq!(errors.len(), 6);
+            assert!(errors.iter().all(|e| e.contains(&message)), "{errors:?}");
+            assert_eq!(instance.set_fmu_state(own), OK);
+        }
+        assert_eq!(instance.fmu_state_count(), 1);
+        assert_eq!(instance.set_fmu_state(std::ptr::null_mut()), ERROR);
+        assert!(recorder.errors()[0].ends_with("Invalid argument FMUstate = NULL."));
     }
 
     #[test]
@@ -3732,17 +2397,14 @@ mod tests {
         let bytes = encoded_state(&mut instance);
         for length in 0..bytes.len() {
             let error = FmuState::decode(&bytes[..length]).unwrap_err();
-            assert!(
-                matches!(error, StateDecodeError::Truncated { length: l, .. } if l == length),
-                "{length}: {error}"
-            );
+            assert_eq!(error, StateDecodeError::Truncated { length });
             let (mut instance, recorder) = initialized();
-            let mut target = None;
+            let mut target = std::ptr::null_mut();
             assert_eq!(
                 instance.deserialize_fmu_state(&bytes[..length], &mut target),
                 ERROR
             );
-            assert!(target.is_none());
+            assert!(target.is_null());
             assert!(
                 recorder.errors()[0]
                     .starts_with("fmi2DeSerializeFMUstate: the serialized FMU state is truncated")
@@ -3776,28 +2438,49 @@ mod tests {
     fn foreign_and_wrong_version_blobs_are_rejected() {
         let (mut instance, recorder) = initialized();
         assert_eq!(
-            instance.deserialize_fmu_state(b"PK\x03\x04 not a state at all", &mut None),
+            instance
+                .deserialize_fmu_state(b"PK\x03\x04 not a state at all", &mut std::ptr::null_mut()),
             ERROR
         );
         assert!(recorder.errors()[0].contains("do not start with \"KEDFMU\""));
 
-        let mut slot = None;
+        // A blob of format version 1 (the hand-written layout before the codec): the version
+        // was a u32, so its low half is read as 1.
         let (mut instance, recorder) = initialized();
-        assert_eq!(instance.get_fmu_state(&mut slot), OK);
-        let newer = slot.unwrap().encode_with_version(2);
-        assert_eq!(instance.deserialize_fmu_state(&newer, &mut None), ERROR);
+        let mut old = encoded_state(&mut instance);
+        old.splice(6..8, [1, 0, 0, 0]);
+        let body = old.len() - 8;
+        let checksum = crate::codec::fnv1a64(&old[..body]);
+        old[body..].copy_from_slice(&checksum.to_le_bytes());
+        assert_eq!(
+            instance.deserialize_fmu_state(&old, &mut std::ptr::null_mut()),
+            ERROR
+        );
         assert_eq!(
             recorder.errors(),
             [
-                "fmi2DeSerializeFMUstate: the serialized FMU state has format version 2; this FMU reads version 1."
+                "fmi2DeSerializeFMUstate: the serialized FMU state has format version 1; this FMU reads version 2."
             ]
         );
         assert_eq!(
             FmuState::decode(b"KED"),
-            Err(StateDecodeError::Truncated {
-                length: 3,
-                needed: 6
-            })
+            Err(StateDecodeError::Truncated { length: 3 })
+        );
+    }
+
+    #[test]
+    fn free_instance_releases_the_states_the_importer_kept() {
+        let (mut instance, recorder) = initialized();
+        for _ in 0..3 {
+            new_state(&mut instance);
+        }
+        assert_eq!(instance.fmu_state_count(), 3);
+        instance.free();
+        assert!(
+            recorder
+                .take()
+                .iter()
+                .any(|(_, _, m)| m.contains("releasing 3 FMU states the importer did not free"))
         );
     }
 
@@ -3860,6 +2543,38 @@ mod tests {
         recorder.take();
         assert_eq!(instance.get_real(&[42], &mut [0.0]), ERROR);
         assert_eq!(recorder.errors().len(), 1);
+    }
+
+    /// Issue 11 item 8: after `loggingOn = true` at instantiation, a list of categories with
+    /// `loggingOn = true` enables exactly those, so the `logAll` trace stops.
+    #[test]
+    fn a_category_list_enables_exactly_those() {
+        let (mut instance, recorder) = initialized();
+        assert_eq!(instance.do_step(0.0, 0.1, false), OK);
+        assert!(
+            recorder
+                .take()
+                .iter()
+                .any(|(_, c, _)| *c == LogCategory::All)
+        );
+        assert_eq!(
+            instance.set_debug_logging(true, &[Some(c"logEvents"), Some(c"logStatusError")]),
+            OK
+        );
+        assert!(!instance.is_logged(LogCategory::All));
+        recorder.take();
+        assert_eq!(instance.do_step(0.1, 0.1, false), OK);
+        assert_eq!(instance.terminate(), OK);
+        let records = recorder.take();
+        assert!(
+            records.iter().all(|(_, c, _)| *c == LogCategory::Events),
+            "{records:?}"
+        );
+        assert!(
+            records
+                .iter()
+                .any(|(_, _, m)| m.starts_with("terminated at t = 0.2"))
+        );
     }
 
     #[test]

@@ -28,7 +28,7 @@
 use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
 
-use super::instance::LogCategory;
+use super::logging::LogCategory;
 use super::slave::{
     BaseUnit, Causality, Initial, ModelDescription, Start, Variability, Variable, VariableType,
 };
@@ -726,7 +726,7 @@ pub fn check_description(md: &ModelDescription) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fmi2::instance::test_slave;
+    use crate::fmi2::test_slave;
 
     fn toy() -> ModelDescription {
         test_slave::description()

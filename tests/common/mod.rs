@@ -477,6 +477,21 @@ impl Drop for Session {
     }
 }
 
+/// The byte range of the slave's part (`Slave::snapshot`) of a serialized FMU state, found
+/// from the end: the slave bytes are the last field, followed only by the 8-byte checksum
+/// (see `src/fmi2/fmu_state.rs`); their length comes from decoding the blob with the crate.
+pub fn state_slave_range(bytes: &[u8]) -> std::ops::Range<usize> {
+    let state = ked_fmu::fmi2::FmuState::decode(bytes).expect("a serialized FMU state");
+    let end = bytes.len() - ked_fmu::fmi2::fmu_state::CHECKSUM_LENGTH;
+    let range = end - state.slave_bytes().len()..end;
+    assert_eq!(
+        &bytes[range.clone()],
+        state.slave_bytes(),
+        "layout of the serialized state"
+    );
+    range
+}
+
 /// Asserts that `status` is fmi2Error and that an error message containing `fragment` was
 /// logged (under logStatusError, by this instance).
 pub fn assert_error(session: &Session, status: Status, fragment: &str) {
