@@ -5,6 +5,8 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
+echo "== building the test FMU examples/panicking_fmu.rs (tests/fmi_panic.rs loads it)" >&2
+cargo build --release --locked --example panicking_fmu
 echo "== Rust tests (cargo test --release)" >&2
 cargo test --release --locked --all-targets
 echo "== building the FMU" >&2
