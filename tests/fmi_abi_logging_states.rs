@@ -17,7 +17,6 @@
 mod common;
 
 use std::ffi::{CStr, c_void};
-use std::mem::ManuallyDrop;
 use std::ptr::null_mut;
 
 use common::{CO_SIMULATION, ERROR, OK, Session, assert_error, fmi, resources};
@@ -90,10 +89,11 @@ fn a_category_list_enables_exactly_those_categories() {
 }
 
 /// Frees the instance of `session` and returns the messages logged while doing so.
-fn free_and_collect(session: Session) -> Vec<String> {
-    let session = ManuallyDrop::new(session);
-    // SAFETY: the component is live and freed exactly once (the session is not dropped).
+fn free_and_collect(mut session: Session) -> Vec<String> {
+    // SAFETY: the component is live and freed exactly once: the session's drop then frees
+    // NULL, which does nothing.
     unsafe { (fmi().free_instance)(session.c) };
+    session.c = null_mut();
     session
         .recorder
         .take()
