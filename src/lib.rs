@@ -30,3 +30,6 @@ pub mod kinematics;
 pub mod mechanism;
 pub mod motion;
 pub mod sim;
+
+// The FMI 2.0 functions of this library: the generic layer with the KED models' factory.
+export_fmi2!(crate::fmu::create_slave);
