@@ -17,6 +17,7 @@
 #![allow(unsafe_code)]
 
 mod common;
+mod rigid;
 
 use std::ffi::{CStr, CString};
 use std::ptr::{null, null_mut};
@@ -992,9 +993,16 @@ fn instances_on_several_threads() {
     }
 }
 
-/// Physics, lightly: from the mechanism at rest (inputs left at their start values, no
-/// gravity in the benchmark: no torque) and from the kineto-static state at 600 rpm, 100 steps
-/// at 600 rpm give a finite, nonzero driving torque and midspan stress.
+/// From the mechanism at rest (inputs left at their start values, no gravity in the
+/// benchmark: no torque) and from the kineto-static state at 600 rpm, 100 steps of 1 ms at
+/// 600 rpm (one revolution) give a driving torque and a rocker midspan stress of the size the
+/// rigid-body dynamics of the aluminium four-bar sets (`tests/rigid`, from the benchmark's
+/// data in METHOD.md): the rigid torque peaks at 909 N m over the revolution, the closed-form
+/// kineto-static midspan stress at 106.5 MPa. The elastic linkage's response is a dynamic
+/// amplification of these (the steady state at 600 rpm: torque swing 2465 N m, peak stress
+/// 206 MPa, a factor 1.9 over the kineto-static one): over the revolution the largest |torque|
+/// and |stress| lie within a factor 0.5 to 2.5 of the rigid ones (measured: from rest 1104 N m
+/// and 191 MPa, from the kineto-static state 996 N m and 138 MPa).
 #[test]
 fn torque_after_100_steps_from_rest() {
     let v = vrs();
@@ -1013,14 +1021,28 @@ fn torque_after_100_steps_from_rest() {
     );
     let from_rest = run(&session, 0, 100);
     let from_kineto_static = run(&Session::initialized(c"kineto-static"), 0, 100);
-    for result in [from_rest, from_kineto_static] {
-        let [torque, stress] = result[99].map(f64::from_bits);
-        assert!(torque.is_finite() && torque != 0.0, "torque {torque} N m");
-        assert!(stress.is_finite() && stress != 0.0, "stress {stress} Pa");
-        // Sane magnitudes for this steel four-bar at 600 rpm: kN m and 100 MPa, not more.
+    let peak_torque = rigid::peak_torque(OMEGA);
+    let peak_stress = rigid::peak_rocker_midspan_stress(OMEGA);
+    for (label, result) in [("rest", from_rest), ("kineto-static", from_kineto_static)] {
+        let torques: Vec<f64> = result.iter().map(|r| f64::from_bits(r[0])).collect();
+        let stresses: Vec<f64> = result.iter().map(|r| f64::from_bits(r[1])).collect();
+        let max_torque = torques.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
+        let max_stress = stresses.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
+        println!(
+            "from {label}: max |torque| {max_torque} N m (rigid peak {peak_torque}), \
+             max |stress| {max_stress} Pa (kineto-static peak {peak_stress})"
+        );
         assert!(
-            torque.abs() < 1e4 && stress.abs() < 1e9,
-            "{torque} N m, {stress} Pa"
+            torques.iter().chain(&stresses).all(|x| x.is_finite()),
+            "from {label}"
+        );
+        assert!(
+            max_torque > 0.5 * peak_torque && max_torque < 2.5 * peak_torque,
+            "from {label}: max |torque| {max_torque} N m, rigid peak {peak_torque} N m"
+        );
+        assert!(
+            max_stress > 0.5 * peak_stress && max_stress < 2.5 * peak_stress,
+            "from {label}: max |stress| {max_stress} Pa, kineto-static peak {peak_stress} Pa"
         );
     }
 }
@@ -1096,22 +1118,44 @@ fn outputs_in_initialization_mode() {
 }
 
 // ---------------------------------------------------------------------------------------------
-// What FMI 2.0 leads an importer to expect and the FMU does not do (yet): ignored, run with
-// `cargo test --test fmi_abi -- --ignored`.
+// What FMI 2.0 leads an importer to expect beyond the call sequence: FMU states that carry
+// the parameters, outputs in Initialization Mode that follow what was set there.
 
 /// An FMU state is the whole state, parameters included: a state taken in Instantiated
-/// restores the start values after parameters were changed.
+/// restores the start value of `material.E` (the XML's) after it was doubled, and the model
+/// runs with it. (FMI 2.0 allows no fmi2GetReal in Instantiated: E is read in
+/// Initialization Mode.)
 #[test]
 fn state_restores_parameters() {
     let v = vrs();
     let session = Session::new(c"params");
+    let e0 = real_start("material.E");
     let start = session.get_state();
-    assert_eq!(
-        session.set_reals(&[v.youngs_modulus], &[2.0 * real_start("material.E")]),
-        OK
-    );
+    assert_eq!(session.set_reals(&[v.youngs_modulus], &[2.0 * e0]), OK);
     let status = session.set_state(start);
     assert_eq!(status, OK, "{:?}", session.recorder.errors());
+    session.free_state(start);
+    // The restored E is the one the model runs with: the same run after initialization as an
+    // instance that never saw the change (and not that of the doubled E).
+    let initialized = |session: &Session| {
+        // SAFETY: a live component.
+        unsafe {
+            assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
+            let e = session.reals(&[v.youngs_modulus])[0];
+            session.set_crank(0.0);
+            assert_eq!((fmi().exit_initialization_mode)(session.c), OK);
+            (e, run(session, 0, 20))
+        }
+    };
+    let fresh = Session::new(c"params fresh");
+    let stiff = Session::new(c"params stiff");
+    assert_eq!(stiff.set_reals(&[v.youngs_modulus], &[2.0 * e0]), OK);
+    let restored = initialized(&session);
+    assert_eq!(restored.0, e0);
+    assert_eq!(restored, initialized(&fresh));
+    let doubled = initialized(&stiff);
+    assert_eq!(doubled.0, 2.0 * e0);
+    assert_ne!(restored.1, doubled.1);
 }
 
 /// A tunable parameter changed after a state was taken is back at its saved value after the

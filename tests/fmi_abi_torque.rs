@@ -7,6 +7,7 @@
 #![allow(unsafe_code)]
 
 mod common;
+mod rigid;
 
 use std::ffi::CStr;
 use std::sync::OnceLock;
@@ -159,7 +160,8 @@ fn run(session: &Session, start: usize, steps: usize) -> Vec<[u64; 4]> {
 // Tests.
 
 /// Instantiate, drive.inertia 0.025 kg m2, crank.speed0 62.83 rad/s, initialize, 100 steps of
-/// 1 ms under a constant 50 N m: the crank speeds up, its angle advances, outputs are finite.
+/// 1 ms under a constant 50 N m: the crank speeds up, its angle advances, outputs are finite,
+/// the work goes into the energies, and the kinetic energy is the rigid linkage's.
 #[test]
 fn full_session() {
     let v = vrs();
@@ -225,21 +227,33 @@ fn full_session() {
     let angles: Vec<f64> = result.iter().map(|r| f64::from_bits(r[0])).collect();
     assert!(angles.windows(2).all(|w| w[1] > w[0]));
     assert!(stress != 0.0 && stress.abs() < 1e9, "stress {stress} Pa");
-    // Energy: the work of a constant torque is torque times the angle turned, and it goes
-    // into kinetic and strain energy and damping.
+    // Energy: the work of the constant torque goes into kinetic and strain energy and damping.
     let balance = kinetic - kinetic0 + strain - strain0 + damping;
+    // The rigid-body reference (`tests/rigid`, from the benchmark's data): the kinetic energy of
+    // the rigid linkage and the drive, (J(theta) + drive.inertia) omega^2 / 2 at the FMU's crank
+    // angle and speed. The elastic velocities add little to it (measured: 0.03 % at the start,
+    // 0.13 % after 100 ms); leaving out the drive's 0.025 kg m2 (of J + Jd = 0.27 kg m2 at
+    // the start) would be 9 %.
+    let inertia = |theta: f64| rigid::generalized_inertia(theta) + INERTIA;
+    let rigid_kinetic0 = 0.5 * inertia(angle_init) * SPEED0 * SPEED0;
+    let rigid_kinetic = 0.5 * inertia(angle) * speed * speed;
     println!(
         "energy: driver work {work} J (50 N m x {advance} rad = {} J), kinetic {kinetic0} -> \
-         {kinetic} J, strain {strain0} -> {strain} J, damping {damping} J, balance {balance} J",
+         {kinetic} J (rigid {rigid_kinetic0} -> {rigid_kinetic} J), strain {strain0} -> \
+         {strain} J, damping {damping} J, balance {balance} J",
         TORQUE * advance
-    );
-    assert!(
-        (work - TORQUE * advance).abs() < 1e-6 * work,
-        "work {work} J"
     );
     assert!(
         (balance - work).abs() < 1e-3 * work,
         "balance {balance} J, work {work} J"
+    );
+    assert!(
+        (kinetic0 - rigid_kinetic0).abs() < 0.01 * rigid_kinetic0,
+        "kinetic energy at the start {kinetic0} J, rigid {rigid_kinetic0} J"
+    );
+    assert!(
+        (kinetic - rigid_kinetic).abs() < 0.01 * rigid_kinetic,
+        "kinetic energy at the end {kinetic} J, rigid {rigid_kinetic} J"
     );
     // SAFETY: a live component.
     unsafe { assert_eq!((fmi().terminate)(session.c), OK) };

@@ -211,7 +211,9 @@ pub fn real_start_in(description: &ModelDescription, name: &str) -> f64 {
 /// process (the space exercises percent-decoding of the URI): `ked <crate name> <pid>/<name>`
 /// with the underscores of the crate name as spaces (`ked fmi abi 1234`, `ked fmi abi torque
 /// 1234`). The folders of earlier test processes that have ended are removed first (on Linux,
-/// where `/proc` tells).
+/// where `/proc` tells): only names that are this prefix followed by digits alone, so that the
+/// live folder of another test binary whose crate name extends this one (`ked fmi abi torque
+/// 1234` begins with `ked fmi abi `) is never taken for an ended process of this one.
 pub fn scratch_folder(name: &str) -> PathBuf {
     static ROOT: OnceLock<PathBuf> = OnceLock::new();
     let root = ROOT.get_or_init(|| {
@@ -220,7 +222,10 @@ pub fn scratch_folder(name: &str) -> PathBuf {
         if cfg!(target_os = "linux") {
             for entry in std::fs::read_dir(tmp).into_iter().flatten().flatten() {
                 let file_name = entry.file_name();
-                let pid = file_name.to_str().and_then(|n| n.strip_prefix(&prefix));
+                let pid = file_name
+                    .to_str()
+                    .and_then(|n| n.strip_prefix(&prefix))
+                    .filter(|pid| is_pid(pid));
                 if pid.is_some_and(|pid| !Path::new("/proc").join(pid).exists()) {
                     let _ = std::fs::remove_dir_all(entry.path());
                 }
@@ -231,6 +236,22 @@ pub fn scratch_folder(name: &str) -> PathBuf {
     let path = root.join(name);
     std::fs::create_dir_all(&path).unwrap();
     path
+}
+
+/// Whether `text` is a process id as `scratch_folder` writes it: decimal digits only.
+fn is_pid(text: &str) -> bool {
+    !text.is_empty() && text.bytes().all(|b| b.is_ascii_digit())
+}
+
+#[test]
+fn scratch_prefix_match_takes_process_ids_only() {
+    // The remainder after `ked fmi abi ` of the torque binary's folder `ked fmi abi torque
+    // 1234` is not a process id; before the fix it was one ("/proc/torque 1234" does not
+    // exist, so the live folder was deleted).
+    assert!(is_pid("1234"));
+    assert!(!is_pid("torque 1234"));
+    assert!(!is_pid(""));
+    assert!(!is_pid("12 34"));
 }
 
 /// The `file:///...` URI of a folder, percent-encoded.
