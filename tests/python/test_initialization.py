@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import BETA0, E0, G0, OMEGA, Slave, scaled_material
+from rigid import kinetic_energy
 
 JOINTS = ["joint.A.x", "joint.A.y", "joint.B.x", "joint.B.y", "joint.C.x", "joint.C.y",
           "joint.D.x", "joint.D.y"]
@@ -91,7 +92,9 @@ def test_quasi_static_start(unzipdir, md, engine):
     assert damping == 0.0 and driver == 0.0
     # kinetic energy: the rigid linkage's plus the elastic velocity's share, ~ 1/E
     kinetics = np.array([start[4] for start in starts])
-    assert kinetics[-1] == pytest.approx(478.82, abs=0.5)
+    rigid_kinetic = kinetic_energy(0.0)  # slender bars and the flywheel at 600 rpm, angle 0
+    assert rigid_kinetic == pytest.approx(478.82, abs=0.005)
+    assert kinetics[-1] == pytest.approx(rigid_kinetic, abs=0.5)
     assert kinetics[-1] == pytest.approx(478.96, abs=0.01)
     assert kinetic == pytest.approx(507.59, abs=0.02)
     assert kinetics[1] == pytest.approx(481.67, abs=0.02)

@@ -11,7 +11,7 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from conftest import FMICallException, Slave
+from conftest import LOG, FMICallException, Slave
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FMU = os.environ.get("KED_FMU_TORQUE", str(ROOT / "out" / "FourBarKED_Torque.fmu"))
@@ -81,10 +81,12 @@ def test_starts_in_the_steady_state_and_rolls_back_bit_exactly(unzipped, unzipdi
     start of each 1 ms step, ramped to its value at the end with
     fmi2SetRealInputDerivatives), the crank speed stays near 600 rpm over the first 20 ms
     (measured 581.0 to 620.5 rpm; the crank 0.16 degrees ahead of 600 rpm at 20 ms; the
-    rocker stress within 2.0 % of the 206.5 MPa steady peak of the angle-driven FMU's).
+    rocker stress within 2.01 % of the 206.5 MPa steady peak of the angle-driven FMU's,
+    asserted to 2.1 %).
     Holding each step's start torque instead gives 463 to 654 rpm, holding the start torque
     -725.3 N m for all 20 ms turns the crank backwards (down to -247 rpm). A state taken at
-    20 ms replays the next 20 ms bit for bit."""
+    20 ms replays the next 20 ms bit for bit, and so does its serialized copy after a
+    corrupted copy was refused with fmi2Error."""
     needed, stress_needed = angle_driven_run(unzipdir, md, 40)
     assert needed[0] == pytest.approx(-725.33, abs=0.05)
     s, md_torque = slave(unzipped)
@@ -113,7 +115,8 @@ def test_starts_in_the_steady_state_and_rolls_back_bit_exactly(unzipped, unzipdi
     assert rpm.max() == pytest.approx(620.5, abs=0.5)
     assert np.max(np.abs(rpm - 600.0)) < 25.0
     assert abs(tracked[-1, 1] - OMEGA * 20 * H) < math.radians(0.5)
-    assert np.max(np.abs(tracked[:, 2] - stress_needed[1:21])) < 0.03 * 206.5e6
+    stress_gap = np.max(np.abs(tracked[:, 2] - stress_needed[1:21]))
+    assert stress_gap < 0.021 * 206.5e6
     state = s.getFMUstate()
     first = [step(k) for k in range(20, 40)]
     s.setFMUstate(state)
@@ -124,12 +127,17 @@ def test_starts_in_the_steady_state_and_rolls_back_bit_exactly(unzipped, unzipdi
     s.freeFMUstate(state)
     bad = bytearray(blob)
     bad[len(bad) // 2] ^= 0xFF
-    with pytest.raises(Exception):
+    with pytest.raises(FMICallException) as err:
         s.deSerializeFMUstate(bytes(bad))
-    # After fmi2Error the standard allows a restart from a stored state: the intact blob.
+    assert (err.value.function, err.value.status) == ("fmi2DeSerializeFMUstate", 3)
+    # After fmi2Error the standard allows a restart from a stored state: the intact blob,
+    # which replays the same 20 ms once more, bit for bit.
     restored = s.deSerializeFMUstate(blob)
     s.setFMUstate(restored)
     s.freeFMUstate(restored)
+    t -= 20 * H
+    third = [step(k) for k in range(20, 40)]
+    assert third == first
     s.freeInstance()
 
 
@@ -167,12 +175,30 @@ def test_a_step_whose_crank_angle_iteration_cannot_converge_fails(unzipped):
         s.free()
 
 
-def test_rejects_a_non_finite_torque(unzipped):
-    s, md = slave(unzipped, "nan")
-    (torque,) = vrs(md, "crank.torque")
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.exitInitializationMode()
-    with pytest.raises(Exception):
-        s.setReal([torque], [float("nan")])
-    s.freeInstance()
+@pytest.mark.parametrize("bad, text", [(float("nan"), "NaN"), (float("inf"), "inf")])
+def test_rejects_a_non_finite_torque(unzipped, bad, text):
+    """fmi2SetReal of NaN or infinity into crank.torque: fmi2Error naming the variable and
+    the value, and the input keeps its last value (fmi2GetReal is allowed in the error
+    state); a state stored before restarts the instance (FMI 2.0 after fmi2Error), and the
+    step runs with the last valid torque."""
+    directory, md = unzipped
+    with Slave(directory, md) as s:
+        s.set({"crank.speed0": OMEGA, "drive.inertia": DRIVE_INERTIA})
+        s.fmu.setupExperiment(startTime=0.0)
+        s.fmu.enterInitializationMode()
+        s.fmu.exitInitializationMode()
+        s.set({"crank.torque": 50.0})
+        state = s.fmu.getFMUstate()
+        with pytest.raises(FMICallException) as err:
+            s.set({"crank.torque": bad})
+        assert (err.value.function, err.value.status) == ("fmi2SetReal", 3)
+        messages = s.error_messages()
+        assert len(messages) == 1, messages
+        assert messages[0].startswith("fmi2SetReal: ")
+        assert "crank.torque" in messages[0] and text in messages[0], messages[0]
+        assert s.get(["crank.torque"]) == [50.0]
+        s.fmu.setFMUstate(state)
+        s.fmu.freeFMUstate(state)
+        s.fmu.doStep(0.0, H)
+        assert s.error_messages() == messages
+        assert s.get(["crank.speed"])[0] > OMEGA
