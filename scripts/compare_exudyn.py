@@ -204,6 +204,68 @@ def run_ked(ked_bin, elements, rpm, beta, geometric_stiffening):
             np.asarray(data["crank_torque_Nm"]), wall, line.strip())
 
 
+def readme_figures(readme, geometric_stiffening, ked_elements, exudyn_elements):
+    """The figures the README's cross-check states for one configuration, each as
+    (what, value, half a unit of its last printed digit): the table row of the configuration
+    (peak rocker stress of ked and Exudyn [MPa], their difference [%], the Exudyn step count
+    where given) and, for the geometric-stiffening row, the figures of the text below the
+    table (pointwise and RMS stress difference [% of the peak], largest torque difference and
+    peak torque [N m]). Wall times are machine-dependent and not checked."""
+    def half_unit(text):
+        return 0.5 * 10.0 ** -(len(text.split(".")[1]) if "." in text else 0)
+
+    label = (f"geometric stiffening, {ked_elements} el./link" if geometric_stiffening
+             else f"linear, {ked_elements} el./link")
+    rows = [line for line in readme.splitlines() if line.startswith(f"| {label} |")]
+    if len(rows) != 1:
+        raise SystemExit(f"README: {len(rows)} rows of the cross-check table start with '| {label} |'")
+    cells = [c.strip() for c in rows[0].strip().strip("|").split("|")]
+    if int(cells[1]) != exudyn_elements:
+        raise SystemExit(f"README row '{label}': {cells[1]} Exudyn elements per link, this run "
+                         f"{exudyn_elements}")
+    match = re.fullmatch(r"([0-9.]+) / ([0-9.]+) MPa \(([+-][0-9.]+) %\)", cells[2])
+    if not match:
+        raise SystemExit(f"README row '{label}': cannot read the peak stresses {cells[2]!r}")
+    figures = [("peak rocker stress ked [MPa]", match[1]),
+               ("peak rocker stress Exudyn [MPa]", match[2]),
+               ("peak stress ked vs Exudyn [%]", match[3])]
+    steps = re.search(r"\(([0-9]+) steps", cells[4])
+    if steps:
+        figures.append(("Exudyn steps to the steady state", steps[1]))
+    if geometric_stiffening:
+        text = " ".join(readme.split())
+        curves = re.search(r"the stress curves to ([0-9.]+) % of the peak pointwise "
+                           r"\(RMS ([0-9.]+) %\)", text)
+        torque = re.search(r"differ by up to ([0-9.]+) N m \(of ([0-9.]+) N m\)", text)
+        if not curves or not torque:
+            raise SystemExit("README: the text on the stress curves and torques below the "
+                             "cross-check table is not found")
+        figures += [("max |stress difference| [% of ked's peak]", curves[1]),
+                    ("RMS stress difference [% of ked's peak]", curves[2]),
+                    ("max |torque difference| [N m]", torque[1]),
+                    ("peak |torque| Exudyn [N m]", torque[2])]
+    # Integers of the prose ("320 N m", "1350 N m") are stated to their tens.
+    def tolerance(what, text):
+        if what.endswith("[N m]") and "." not in text and text.endswith("0"):
+            return 5.0
+        return half_unit(text)
+
+    return label, [(what, float(text), tolerance(what, text)) for what, text in figures]
+
+
+def check_readme(readme_path, label, figures, measured):
+    """Prints each README figure against this run; returns the number of drifts."""
+    drifts = 0
+    print(f"check against {readme_path}, row '{label}':")
+    for what, stated, tolerance in figures:
+        value = measured[what]
+        ok = abs(value - stated) <= tolerance * (1.0 + 1e-9)
+        drifts += not ok
+        print(f"  {'ok   ' if ok else 'DRIFT'} {what}: README {stated:g}, this run {value:.4f} "
+              f"(allowed +- {tolerance:g})")
+    return drifts
+
+
 def main():
     parser = argparse.ArgumentParser(
         description="Cross-check of the four-bar benchmark with Exudyn: march to the periodic "
@@ -238,9 +300,15 @@ def main():
     parser.add_argument("--ked-geometric-stiffening", action="store_true",
                         help="run ked with --geometric-stiffening")
     parser.add_argument("--no-ked", action="store_true", help="do not run ked")
+    parser.add_argument("--check-readme", metavar="README",
+                        help="fail (exit code 1) when the figures of this configuration differ "
+                             "from those the README's cross-check states by more than half a "
+                             "unit of their last printed digit")
     parser.add_argument("-o", "--output", default="out/compare_exudyn.csv",
                         help="CSV output (default: out/compare_exudyn.csv)")
     args = parser.parse_args()
+    if args.check_readme and args.no_ked:
+        parser.error("--check-readme needs the ked run (drop --no-ked)")
 
     if args.steps_per_rev % 360 != 0:
         parser.error("--steps-per-rev must be a multiple of 360")
@@ -360,6 +428,18 @@ def main():
               f"(ratio {wall / k_wall:.0f})")
         columns += [k_stress, k_torque]
         header += ",ked_rocker_midspan_stress_Pa,ked_crank_torque_Nm"
+        measured = {
+            "peak rocker stress ked [MPa]": k_peak / 1e6,
+            "peak rocker stress Exudyn [MPa]": e_peak / 1e6,
+            "peak stress ked vs Exudyn [%]": (k_peak - e_peak) / e_peak * 100,
+            "Exudyn steps to the steady state": steps,
+            "max |stress difference| [% of ked's peak]":
+                np.max(np.abs(stress - k_stress)) / k_peak * 100,
+            "RMS stress difference [% of ked's peak]":
+                np.sqrt(np.mean((stress - k_stress) ** 2)) / k_peak * 100,
+            "max |torque difference| [N m]": np.max(np.abs(torque - k_torque)),
+            "peak |torque| Exudyn [N m]": np.max(np.abs(torque)),
+        }
 
     out_dir = os.path.dirname(args.output)
     if out_dir:
@@ -367,6 +447,15 @@ def main():
     np.savetxt(args.output, np.column_stack(columns), delimiter=",", header=header, comments="",
                fmt=["%.0f"] + ["%.9e"] * (len(columns) - 1))
     print(f"wrote {args.output}")
+    if args.check_readme:
+        with open(args.check_readme, encoding="utf-8") as f:
+            readme = f.read()
+        label, figures = readme_figures(readme, args.ked_geometric_stiffening, n_ked, n_exu)
+        if not state["converged"]:
+            sys.exit("Exudyn did not reach the steady state: nothing to check")
+        drifts = check_readme(args.check_readme, label, figures, measured)
+        if drifts:
+            sys.exit(f"{drifts} figure(s) of the README's cross-check drifted")
 
 
 if __name__ == "__main__":
