@@ -226,7 +226,20 @@ fn full_session() {
     // Monotone advance of the angle step by step.
     let angles: Vec<f64> = result.iter().map(|r| f64::from_bits(r[0])).collect();
     assert!(angles.windows(2).all(|w| w[1] > w[0]));
-    assert!(stress != 0.0 && stress.abs() < 1e9, "stress {stress} Pa");
+    // The stress is of the size the rigid-body dynamics sets: the closed-form kineto-static
+    // peak at the final speed (`tests/rigid`, about 156 MPa at 76 rad/s), amplified by the
+    // start transient: the largest |stress| of the 100 steps lies within 0.5 to 3 times it
+    // (measured: 358 MPa, 2.3 times).
+    let max_stress = result
+        .iter()
+        .map(|r| f64::from_bits(r[3]).abs())
+        .fold(0.0, f64::max);
+    let kineto_static = rigid::peak_rocker_midspan_stress(speed);
+    println!("max |stress| {max_stress} Pa, kineto-static peak {kineto_static} Pa");
+    assert!(
+        stress != 0.0 && max_stress > 0.5 * kineto_static && max_stress < 3.0 * kineto_static,
+        "max |stress| {max_stress} Pa, kineto-static peak at {speed} rad/s {kineto_static} Pa"
+    );
     // Energy: the work of the constant torque goes into kinetic and strain energy and damping.
     let balance = kinetic - kinetic0 + strain - strain0 + damping;
     // The rigid-body reference (`tests/rigid`, from the benchmark's data): the kinetic energy of
