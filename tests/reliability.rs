@@ -75,7 +75,7 @@ fn parameters_and_inputs_beyond_their_range_are_refused_with_the_bound() {
         ("gravity.y", 1e200, "1e4 m/s2"),
         ("gravity.x", 1e300, "1e4 m/s2"),
         ("crank.speed", 1e308, "1e4 rad/s"),
-        ("material.E", 1e20, "1e13 Pa"),
+        ("material.E", 1e20, "1e16 Pa"),
         ("crank.length", 5e3, "1e3 m"),
     ] {
         let session = initializing(c"ranges", Drive::Angle);

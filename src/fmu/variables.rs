@@ -60,14 +60,15 @@ pub const DEFAULT_MAX_STEP: f64 = 1e-4;
 
 impl Binding {
     /// The largest magnitude a settable Real accepts, with its unit: physically meaningful
-    /// ranges far beyond any machine (lengths to 1 km, moduli to 1e13 Pa — diamond is 1.2e12
-    /// —, densities to 1e5 kg/m3, gravity to 1e4 m/s2, crank speeds to 1e4 rad/s), inside
-    /// which every output of the model stays a finite number.
+    /// ranges far beyond any machine (lengths to 1 km; moduli to 1e16 Pa, which leaves room for
+    /// a practically rigid link of 10,000 times steel's; densities to 1e5 kg/m3, gravity to
+    /// 1e4 m/s2, crank speeds to 1e4 rad/s), inside which every output of the model stays a
+    /// finite number.
     pub fn magnitude_bound(self) -> Option<(f64, &'static str)> {
         Some(match self {
             Binding::LinkLength(_) | Binding::GroundLength => (1e3, "m"),
             Binding::SectionWidth(_) | Binding::SectionHeight(_) => (10.0, "m"),
-            Binding::YoungsModulus(_) | Binding::ShearModulus(_) => (1e13, "Pa"),
+            Binding::YoungsModulus(_) | Binding::ShearModulus(_) => (1e16, "Pa"),
             Binding::Density(_) => (1e5, "kg/m3"),
             Binding::Inertia(_) => (1e6, "kg.m2"),
             Binding::DampingAlpha => (1e6, "1/s"),
