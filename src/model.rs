@@ -25,6 +25,7 @@
 use crate::fem::assembly::{ElasticLinkage, FemError, FemOptions, ProbeResult};
 use crate::fem::element::ShearIntegration;
 use crate::fem::integrator::{ElasticState, Integrator, IntegratorKind};
+use crate::fem::mesh::DRIVEN_ROTATION;
 use crate::fem::modes::{Mode, natural_modes};
 use crate::fem::steady::{
     PeriodicOptions, SteadyStateError, floquet_multipliers, periodic_steady_state,
@@ -130,7 +131,7 @@ impl Simulation {
         mechanism.validate()?;
         let kinematics = Kinematics::new(mechanism.linkage())?;
         let fem = ElasticLinkage::new(
-            &mechanism,
+            &crate::fem::Mesh::from_mechanism(&mechanism),
             FemOptions {
                 shear_integration: options.shear_integration,
                 geometric_stiffening: options.geometric_stiffening,
@@ -462,14 +463,18 @@ impl Simulation {
         let f = &self.fem;
         // One pass over the elements for all the sums (the same as the separate methods).
         let t = f.energy_terms(&s.displacement, &s.velocity, &self.rates);
-        let torque = f.crank_torque(&s.displacement, &s.velocity, &s.acceleration)
-            + t.strain_energy_angle_derivative
-            + t.damping_pull;
+        let torque = f.reaction(
+            DRIVEN_ROTATION,
+            &s.displacement,
+            &s.velocity,
+            &s.acceleration,
+        ) + t.strain_energy_mode_derivative
+            + t.damping_mode_force;
         [
             torque * self.crank.speed,
             t.gravity_power,
             t.dissipation,
-            t.elastic_power + self.crank.speed * t.strain_energy_angle_derivative,
+            t.elastic_power + self.crank.speed * t.strain_energy_mode_derivative,
         ]
     }
 
@@ -479,14 +484,17 @@ impl Simulation {
     /// kinetic plus strain energy plus the damping work.
     pub fn crank_torque(&self) -> f64 {
         let s = &self.state;
-        self.fem
-            .crank_torque(&s.displacement, &s.velocity, &s.acceleration)
+        self.fem.reaction(
+            DRIVEN_ROTATION,
+            &s.displacement,
+            &s.velocity,
+            &s.acceleration,
+        ) + self
+            .fem
+            .strain_energy_mode_derivative(&s.displacement, &self.rates)
             + self
                 .fem
-                .strain_energy_angle_derivative(&s.displacement, &self.rates)
-            + self
-                .fem
-                .damping_pull(&s.displacement, &s.velocity, &self.rates)
+                .damping_mode_force(&s.displacement, &s.velocity, &self.rates)
     }
 
     /// Outputs of probe `index` (mechanism order).

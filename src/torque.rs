@@ -152,7 +152,7 @@ impl TorqueDrivenSimulation {
         mechanism.validate()?;
         let kinematics = Kinematics::new(mechanism.linkage())?;
         let fem = ElasticLinkage::new(
-            &mechanism,
+            &crate::fem::Mesh::from_mechanism(&mechanism),
             FemOptions {
                 shear_integration: options.shear_integration,
                 geometric_stiffening: options.geometric_stiffening,
@@ -314,8 +314,8 @@ impl TorqueDrivenSimulation {
         let x = &self.state.displacement;
         let v = &self.state.velocity;
         let s = self.torque + dot(&self.q, self.fem.load_all())
-            - self.fem.strain_energy_angle_derivative(x, &self.rates)
-            - self.fem.damping_pull(x, v, &self.rates)
+            - self.fem.strain_energy_mode_derivative(x, &self.rates)
+            - self.fem.damping_mode_force(x, v, &self.rates)
             - d.alpha * dot(mq_f, v)
             - dot(kq_f, x)
             - d.beta * dot(kq_f, v);
@@ -533,13 +533,13 @@ impl TorqueDrivenSimulation {
                 // that part is implicit (its gradient joins the crank row), the rest lags.
                 let pull = self
                     .fem
-                    .strain_energy_angle_derivative(&self.state.displacement, &self.rates)
-                    + self.fem.damping_pull(
+                    .strain_energy_mode_derivative(&self.state.displacement, &self.rates)
+                    + self.fem.damping_mode_force(
                         &self.state.displacement,
                         &self.state.velocity,
                         &self.rates,
                     );
-                self.fem.damping_pull_gradient(
+                self.fem.damping_mode_force_gradient(
                     &self.state.displacement,
                     &self.rates,
                     &mut self.gradient,
@@ -663,7 +663,7 @@ impl TorqueDrivenSimulation {
                 + self.crank.speed
                     * self
                         .fem
-                        .strain_energy_angle_derivative(&s.displacement, &self.rates),
+                        .strain_energy_mode_derivative(&s.displacement, &self.rates),
         ]
     }
 

@@ -8,6 +8,7 @@
 
 use std::f64::consts::TAU;
 
+use ked_fmu::fem::Mesh;
 use ked_fmu::fem::assembly::{ElasticLinkage, FemOptions};
 use ked_fmu::fem::integrator::{ElasticState, Integrator, IntegratorKind};
 use ked_fmu::fem::modes::{Mode, natural_modes};
@@ -317,7 +318,7 @@ fn benchmark_has_18_free_dofs_per_element_per_link() {
             simulation(m.clone(), IntegratorKind::Newmark).dof_count(),
             18 * n
         );
-        let fem = ElasticLinkage::new(&m, FemOptions::default()).unwrap();
+        let fem = ElasticLinkage::new(&Mesh::from_mechanism(&m), FemOptions::default()).unwrap();
         assert_eq!(fem.free_dofs(), 18 * n);
         // Constrained: both ground pivots' translations and the crank's driven rotation.
         assert_eq!(fem.total_dofs() - fem.free_dofs(), 5);
@@ -480,7 +481,7 @@ fn energy_run(
     let kinetic = sim.kinetic_energy();
     let strain = sim.strain_energy();
     let mut previous = (
-        sim.fem().link_motions().to_vec(),
+        sim.fem().body_motions().to_vec(),
         sim.state().displacement.clone(),
     );
     let mut stiffness_rate = 0.0;
@@ -491,11 +492,11 @@ fn energy_run(
         for ((m, a), b) in mid.iter_mut().zip(&previous.1).zip(x) {
             *m = 0.5 * (a + b);
         }
-        fem.set_configuration(sim.fem().link_motions()).unwrap();
+        fem.set_configuration(sim.fem().body_motions()).unwrap();
         stiffness_rate += fem.strain_energy(&mid);
         fem.set_configuration(&previous.0).unwrap();
         stiffness_rate -= fem.strain_energy(&mid);
-        previous = (sim.fem().link_motions().to_vec(), x.clone());
+        previous = (sim.fem().body_motions().to_vec(), x.clone());
     }
     let e = sim.energy();
     EnergyRun {
@@ -681,7 +682,7 @@ fn marching_from_the_quasi_static_start_converges_to_the_periodic_state() {
 fn dense_multipliers(m: &Mechanism, steps: usize) -> Vec<Complex<f64>> {
     let motions = revolution_motions(m, steps);
     let h = TAU / OMEGA / steps as f64;
-    let mut fem = ElasticLinkage::new(m, FemOptions::default()).unwrap();
+    let mut fem = ElasticLinkage::new(&Mesh::from_mechanism(m), FemOptions::default()).unwrap();
     fem.set_configuration(&motions[0]).unwrap();
     let modes = modes_with_omega(&fem);
     let (mass, _) = fem.dense_matrices();
@@ -859,7 +860,7 @@ fn spectral_radius(a: &Matrix3<f64>, h: f64) -> f64 {
 #[test]
 fn integrators_match_their_analytic_amplification_on_every_mode() {
     let m = benchmark(undamped(), 1);
-    let mut fem = ElasticLinkage::new(&m, FemOptions::default()).unwrap();
+    let mut fem = ElasticLinkage::new(&Mesh::from_mechanism(&m), FemOptions::default()).unwrap();
     fem.set_configuration(&motions_at(&m, CrankMotion::default()))
         .unwrap();
     let modes = modes_with_omega(&fem);
@@ -917,7 +918,7 @@ fn newmark_free_vibration_of_the_frozen_linkage_is_the_first_mode() {
         angle: 0.7,
         ..Default::default()
     };
-    let mut fem = ElasticLinkage::new(&m, FemOptions::default()).unwrap();
+    let mut fem = ElasticLinkage::new(&Mesh::from_mechanism(&m), FemOptions::default()).unwrap();
     fem.set_configuration(&motions_at(&m, crank)).unwrap();
     let modes = modes_with_omega(&fem);
     let (mode, w) = &modes[0];
@@ -1115,7 +1116,7 @@ fn periodic_response_converges_at_second_order_in_the_time_step() {
 /// midspan (local y), with the quadratic interpolation v = chord + deflection (1 - r^2).
 fn geometric_form(fem: &ElasticLinkage, m: &Mechanism, link: usize, n: [f64; 2], x: &[f64]) -> f64 {
     let l = m.links[link].length;
-    let normal = fem.link_motions()[link].normal();
+    let normal = fem.body_motions()[link].normal();
     let joints = m.link_joints(link);
     let end = |j: usize| {
         let d = fem.joint_displacement(joints[j], x);
@@ -1143,8 +1144,9 @@ fn geometric_stiffness_follows_the_axial_forces() {
     let mut shifts = Vec::new();
     for degrees in [20.0f64, 320.0] {
         let motions = motions_at(&m, steady(OMEGA)(degrees.to_radians()));
-        let mut plain = ElasticLinkage::new(&m, FemOptions::default()).unwrap();
-        let mut stiffened = ElasticLinkage::new(&m, geometric).unwrap();
+        let mut plain =
+            ElasticLinkage::new(&Mesh::from_mechanism(&m), FemOptions::default()).unwrap();
+        let mut stiffened = ElasticLinkage::new(&Mesh::from_mechanism(&m), geometric).unwrap();
         plain.set_configuration(&motions).unwrap();
         stiffened.set_configuration(&motions).unwrap();
         let mut kineto_static = vec![0.0; plain.free_dofs()];

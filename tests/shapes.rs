@@ -1,4 +1,4 @@
-//! Deflected shapes of the links (`ElasticLinkage::link_shape`).
+//! Deflected shapes of the links (`ElasticLinkage::beam_shape`).
 
 use ked_fmu::mechanism::Mechanism;
 use ked_fmu::model::{ModelOptions, Simulation};
@@ -19,7 +19,7 @@ fn link_shape_is_the_rigid_line_plus_the_elastic_displacement() {
     let rocker = mechanism.link_index("rocker").unwrap();
     let [d, c] = mechanism.link_joints(rocker);
     // Unscaled: 5 nodes evenly spaced on the rigid line from D to C.
-    let rigid = sim.fem().link_shape(rocker, x, 0.0);
+    let rigid = sim.fem().beam_shape(rocker, x, 0.0);
     assert_eq!(rigid.len(), 5);
     let dd = sim.joint_position(d);
     assert!((rigid[0][0] - dd[0]).abs() < 1e-12 && (rigid[0][1] - dd[1]).abs() < 1e-12);
@@ -30,7 +30,7 @@ fn link_shape_is_the_rigid_line_plus_the_elastic_displacement() {
     }
     // Deformed: the midspan node's offset from the chord of the deformed ends, along the
     // link's normal, is the probe's deflection.
-    let shape = sim.fem().link_shape(rocker, x, 1.0);
+    let shape = sim.fem().beam_shape(rocker, x, 1.0);
     let cc = sim.joint_position(c);
     let ends = (shape[0], shape[4]);
     assert!((ends.1[0] - cc[0]).abs() < 1e-12 && (ends.1[1] - cc[1]).abs() < 1e-12);

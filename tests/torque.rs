@@ -232,12 +232,14 @@ fn snapshot_restore_is_bit_exact() {
 
 #[test]
 fn strain_energy_angle_derivative_matches_finite_differences() {
+    use ked_fmu::fem::Mesh;
     use ked_fmu::fem::assembly::{ElasticLinkage, FemOptions};
     use ked_fmu::kinematics::Kinematics;
     use ked_fmu::motion::LinkMotion;
     let mechanism = Mechanism::four_bar_benchmark();
     let mut kinematics = Kinematics::new(mechanism.linkage()).unwrap();
-    let mut fem = ElasticLinkage::new(&mechanism, FemOptions::default()).unwrap();
+    let mut fem =
+        ElasticLinkage::new(&Mesh::from_mechanism(&mechanism), FemOptions::default()).unwrap();
     let mut motions = vec![LinkMotion::default(); 3];
     let at = |kinematics: &mut Kinematics,
               fem: &mut ElasticLinkage,
@@ -264,7 +266,7 @@ fn strain_energy_angle_derivative_matches_finite_differences() {
     fem.kineto_static(&mut x).unwrap();
     at(&mut kinematics, &mut fem, &mut motions, theta);
     let rates: Vec<f64> = motions.iter().map(|m| m.angular_velocity).collect();
-    let analytic = fem.strain_energy_angle_derivative(&x, &rates);
+    let analytic = fem.strain_energy_mode_derivative(&x, &rates);
     let e = 1e-6;
     at(&mut kinematics, &mut fem, &mut motions, theta + e);
     let up = fem.strain_energy(&x);

@@ -273,8 +273,8 @@ fn run(cli: Cli) -> Result<(), String> {
                 if wanted.contains(&(k as i64)) {
                     let x = &sim.state().displacement;
                     for (link, name) in names.iter().enumerate() {
-                        let rigid = sim.fem().link_shape(link, x, 0.0);
-                        let deformed = sim.fem().link_shape(link, x, scale);
+                        let rigid = sim.fem().beam_shape(link, x, 0.0);
+                        let deformed = sim.fem().beam_shape(link, x, scale);
                         for (node, (r, d)) in rigid.iter().zip(&deformed).enumerate() {
                             writeln!(
                                 out,

@@ -1,25 +1,32 @@
-//! Assembly of a mechanism's elastic model: the mesh, the dof numbering, the constant mass
-//! matrix, the configuration-dependent stiffness K(theta) = sum T K0 T^T (+ K_G), the load
-//! P - M d2(R0), the reactions at constrained dofs (the crank torque among them) and the
-//! derived outputs at probes.
+//! Assembly of a mesh's elastic model: the dof numbering, the constant mass matrix, the
+//! configuration-dependent stiffness K(theta) = sum T K0 T^T (+ K_G), the load
+//! P - M d2(R0), the reactions at prescribed dofs and the derived outputs at probes.
 //!
-//! Dofs: every node has translations (u, v) in global coordinates; links meeting at a
-//! revolute joint share the joint node's translations, while each link keeps its own section
-//! rotation psi there. A ground pivot fixes (u, v); the crank's rotation at its pivot is
-//! prescribed (elastic psi = 0), so the reaction there is the driving torque. Free dofs are
-//! numbered first (in a reverse Cuthill-McKee order that keeps the matrices banded), the
-//! constrained ones after them.
+//! Dofs: every node has translations (u, v) in global coordinates (in a basis turned to the
+//! guide at a ground guide) and a rotation psi; the joints' rules (see [`crate::fem::mesh`])
+//! say which nodes share them and which are constrained. Free dofs are numbered first (in a
+//! reverse Cuthill-McKee order that keeps the matrices banded), the constrained ones after
+//! them.
+//!
+//! An element's matrices in its nodes' bases: K = B^T T K0 T^T B, M = B^T M0 B, with T the
+//! rotation by the beam's rigid angle and B = diag(R(gamma_i)) the turn of each node's
+//! translation basis (the identity but at guide nodes, so ordinary elements share their
+//! beam's matrices). Node by node, B^T T = R(phi - gamma_i): a guide node only changes the
+//! angle its node block turns by.
 
 mod coupling;
+mod dof_map;
 mod objective;
 
 use nalgebra::SMatrix;
 
-use super::element::{self, BeamProperties, ElementMatrix, ElementVector, ShearIntegration};
-use super::skyline::{SkylineError, SkylineMatrix, SkylinePattern, reverse_cuthill_mckee};
+use super::element::{self, ElementMatrix, ElementVector, ShearIntegration};
+use super::mesh::{Mesh, NodeRef, PrescribedDof, RayleighDamping};
+use super::skyline::{SkylineError, SkylineMatrix, SkylinePattern};
 use super::sparse::SymmetricSparse;
-use crate::mechanism::{Damping, Mechanism};
 use crate::motion::LinkMotion;
+use dof_map::DofMap;
+pub use dof_map::NodeDofs;
 
 /// Errors of the finite-element model.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -28,8 +35,14 @@ pub enum FemError {
         "the system matrix is not positive definite (pivot {pivot:e} at dof {dof}): the mesh or parameters make the structure singular or unstable"
     )]
     SingularSystem { dof: usize, pivot: f64 },
-    #[error("expected motions of {expected} links, got {got}")]
-    WrongLinkCount { expected: usize, got: usize },
+    #[error("expected motions of {expected} bodies, got {got}")]
+    WrongBodyCount { expected: usize, got: usize },
+    #[error("mesh {field} = {value} is invalid: {reason}")]
+    InvalidMesh {
+        field: String,
+        value: f64,
+        reason: &'static str,
+    },
     #[error("eigenvalue problem failed: {0}")]
     Eigen(String),
 }
@@ -60,34 +73,67 @@ pub struct FemOptions {
 /// Where the rigid-body motion of a dof comes from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum RigidSource {
-    /// Component `axis` (0: X, 1: Y) of the point at distance `s` [m] along link `link`.
-    Translation { link: usize, s: f64, axis: usize },
-    /// Rotation of link `link`.
-    Rotation { link: usize },
+    /// Component `axis` (0: X, 1: Y) of the point at distance `s` [m] along body `body`'s x.
+    Translation { body: usize, s: f64, axis: usize },
+    /// Component along the global unit vector `direction` of the point `point` [m] of body
+    /// `body` (body frame).
+    Point {
+        body: usize,
+        point: [f64; 2],
+        direction: [f64; 2],
+    },
+    /// Rotation of body `body`.
+    Rotation { body: usize },
+}
+
+/// Velocity and acceleration of a body point along a global direction, from the body's
+/// motion `m` with (cos, sin) `axis` of its angle [m/s, m/s^2]: r = R p,
+/// v = v_O + omega e_z x r, a = a_O + alpha e_z x r - omega^2 r.
+fn point_rates(m: &LinkMotion, [c, s]: [f64; 2], point: [f64; 2], d: [f64; 2]) -> (f64, f64) {
+    let r = [c * point[0] - s * point[1], s * point[0] + c * point[1]];
+    let turned = [-r[1], r[0]];
+    let (w, al) = (m.angular_velocity, m.angular_acceleration);
+    let v = [
+        m.origin_velocity[0] + w * turned[0],
+        m.origin_velocity[1] + w * turned[1],
+    ];
+    let a = [
+        m.origin_acceleration[0] + al * turned[0] - w * w * r[0],
+        m.origin_acceleration[1] + al * turned[1] - w * w * r[1],
+    ];
+    (d[0] * v[0] + d[1] * v[1], d[0] * a[0] + d[1] * a[1])
 }
 
 #[derive(Debug, Clone)]
-struct LinkData {
+struct BeamData {
     name: String,
+    body: usize,
     elements: usize,
     element_length: f64,
     first_element: usize,
+    /// Start point in the body frame [m].
+    start: [f64; 2],
+    /// (cos, sin) of the beam's direction in the body frame; `None` along the body's x.
+    turn: Option<[f64; 2]>,
     youngs_modulus: f64,
     outer_fibre: f64,
-    properties: BeamProperties,
+    properties: element::BeamProperties,
     local_stiffness: ElementMatrix,
-    mass: ElementMatrix,
-    /// Consistent gravity load of one element [N, N m].
-    gravity_load: ElementVector,
-    /// All-dof ids of the translations of the link's two joints.
-    joint_translations: [[usize; 2]; 2],
+    /// The dofs of the beam's start and end nodes.
+    ends: [NodeDofs; 2],
 }
 
 #[derive(Debug, Clone)]
 struct ElementData {
-    link: usize,
+    beam: usize,
+    body: usize,
+    /// Index of the element's matrices (mass, gravity load, stiffness): the beam's index for
+    /// elements in the global basis, one of their own for elements touching a guide node.
+    matrix: usize,
     /// All-dof ids in element order (u1, v1, psi1, u2, v2, psi2, u3, v3, psi3).
     dofs: [usize; 9],
+    /// (cos, sin) of each node's translation basis, for elements touching a guide node.
+    bases: Option<[[f64; 2]; 3]>,
     /// The entries the element adds to the skyline values: (value slot, index of the
     /// element matrix entry in its column-major storage), for the free-dof pairs on or above
     /// the diagonal.
@@ -98,15 +144,17 @@ struct ElementData {
 struct LumpedInertia {
     rotation: usize,
     translations: [usize; 2],
+    /// Gravity in the node's translation basis [m/s^2].
+    gravity: [f64; 2],
     inertia: f64,
     mass: f64,
 }
 
-/// Outputs at a point of a link.
+/// Outputs at a point of a beam.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ProbeResult {
-    /// Elastic displacement of the point relative to the chord through the link's deformed
-    /// ends, along the link's local y [m].
+    /// Elastic displacement of the point relative to the chord through the beam's deformed
+    /// ends, along the beam's local y [m].
     pub deflection: f64,
     /// Bending curvature dpsi/dx [1/m].
     pub curvature: f64,
@@ -121,10 +169,12 @@ pub struct ProbeResult {
 /// The element sums of the energy bookkeeping, see [`ElasticLinkage::energy_terms`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EnergyTerms {
-    /// dU/dtheta at fixed delta [N m].
-    pub strain_energy_angle_derivative: f64,
-    /// The damping's pull on the crank [N m].
-    pub damping_pull: f64,
+    /// Derivative of the strain energy along the rigid-body mode at fixed delta
+    /// ([`ElasticLinkage::strain_energy_mode_derivative`]) [J per unit generalized coordinate].
+    pub strain_energy_mode_derivative: f64,
+    /// Generalized force of the damping along the rigid-body mode
+    /// ([`ElasticLinkage::damping_mode_force`]) [N m per unit generalized coordinate].
+    pub damping_mode_force: f64,
     /// Power of the external loads [W].
     pub gravity_power: f64,
     /// Dissipated power of the damping [W].
@@ -133,31 +183,43 @@ pub struct EnergyTerms {
     pub elastic_power: f64,
 }
 
-/// The elastic model of a mechanism at its current configuration.
+/// The elastic model of a mesh at its current configuration.
 #[derive(Debug, Clone)]
 pub struct ElasticLinkage {
-    links: Vec<LinkData>,
+    bodies: usize,
+    beams: Vec<BeamData>,
     elements: Vec<ElementData>,
+    /// Elements with matrices of their own (touching a guide node).
+    guided: Vec<usize>,
     inertias: Vec<LumpedInertia>,
     rigid: Vec<RigidSource>,
     free: usize,
-    /// All-dof id of the prescribed crank rotation.
-    crank_rotation: usize,
-    /// All-dof ids of the translations of each joint.
-    joint_dofs: Vec<[usize; 2]>,
+    /// All-dof ids of the prescribed rotations, in the mesh's order.
+    prescribed: Vec<usize>,
+    /// The dofs of each joint's first node.
+    joint_dofs: Vec<NodeDofs>,
+    /// The dofs of every node, by beam and node.
+    node_dofs: Vec<Vec<NodeDofs>>,
     gravity: [f64; 2],
-    damping: Damping,
+    damping: RayleighDamping,
     options: FemOptions,
+    /// Element mass matrices by `ElementData::matrix` [kg, kg m, kg m^2].
+    masses: Vec<ElementMatrix>,
+    /// Consistent gravity loads of one element by `ElementData::matrix` [N, N m].
+    gravity_loads: Vec<ElementVector>,
     mass: SkylineMatrix,
     /// The nonzeros of `mass`, for its products.
     mass_entries: SymmetricSparse,
     /// Elements touching each constrained dof (index = all-dof id - free).
     constrained_elements: Vec<Vec<usize>>,
     // Configuration-dependent data.
-    link_motion: Vec<LinkMotion>,
-    /// (cos, sin) of each link's angle.
-    link_axis: Vec<[f64; 2]>,
-    link_stiffness: Vec<ElementMatrix>,
+    body_motion: Vec<LinkMotion>,
+    /// (cos, sin) of each body's angle.
+    body_axis: Vec<[f64; 2]>,
+    /// (cos, sin) of each beam's angle.
+    beam_axis: Vec<[f64; 2]>,
+    /// Elastic stiffness T K0 T^T by `ElementData::matrix`.
+    elastic_stiffness: Vec<ElementMatrix>,
     element_stiffness: Vec<ElementMatrix>,
     rigid_velocity: Vec<f64>,
     rigid_acceleration: Vec<f64>,
@@ -167,218 +229,236 @@ pub struct ElasticLinkage {
     static_solution: Vec<f64>,
 }
 
+/// Per node (sin, cos) of the angle `axis` turned back by each node's basis `bases`.
+fn node_angles([c, s]: [f64; 2], bases: &[[f64; 2]; 3]) -> [(f64, f64); 3] {
+    bases.map(|[cg, sg]| (s * cg - c * sg, c * cg + s * sg))
+}
+
+/// B^T f: the element vector `f` (global translations) in the nodes' bases.
+fn to_node_bases(f: &ElementVector, bases: &[[f64; 2]; 3]) -> ElementVector {
+    let mut out = *f;
+    for (n, [c, s]) in bases.iter().enumerate() {
+        let (x, y) = (f[3 * n], f[3 * n + 1]);
+        out[3 * n] = c * x + s * y;
+        out[3 * n + 1] = -s * x + c * y;
+    }
+    out
+}
+
+/// B f: the element vector `f` in the nodes' bases in global translations.
+fn from_node_bases(f: &ElementVector, bases: &[[f64; 2]; 3]) -> ElementVector {
+    let mut out = *f;
+    for (n, [c, s]) in bases.iter().enumerate() {
+        let (x, y) = (f[3 * n], f[3 * n + 1]);
+        out[3 * n] = c * x - s * y;
+        out[3 * n + 1] = s * x + c * y;
+    }
+    out
+}
+
+fn positive(field: String, value: f64) -> Result<(), FemError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(FemError::InvalidMesh {
+            field,
+            value,
+            reason: "must be a finite number greater than zero",
+        })
+    }
+}
+
 impl ElasticLinkage {
-    /// Meshes a validated mechanism.
-    pub fn new(mechanism: &Mechanism, options: FemOptions) -> Result<Self, FemError> {
-        let driver = mechanism.driver_index();
-        let joint_count = mechanism.joints.len();
-        // Provisional ids: every dof gets an id; `fixed` marks the constrained ones.
-        let mut rigid = Vec::new();
-        let mut fixed = Vec::new();
-        let mut joint_dofs = vec![[usize::MAX; 2]; joint_count];
-        // Joint translations, from the first link that uses the joint.
-        for (j, joint) in mechanism.joints.iter().enumerate() {
-            let (link, end) = mechanism
-                .links
-                .iter()
-                .enumerate()
-                .find_map(|(i, l)| {
-                    l.joints
-                        .iter()
-                        .position(|n| n == &joint.name)
-                        .map(|e| (i, e))
-                })
-                .expect("validated: every joint is on a link");
-            let s = if end == 0 {
-                0.0
-            } else {
-                mechanism.links[link].length
-            };
-            for (axis, dof) in joint_dofs[j].iter_mut().enumerate() {
-                *dof = rigid.len();
-                rigid.push(RigidSource::Translation { link, s, axis });
-                fixed.push(joint.ground.is_some());
+    /// The elastic model of a mesh; checks the mesh (every beam on a body, positive lengths,
+    /// element counts and properties, node references within their beams).
+    pub fn new(mesh: &Mesh, options: FemOptions) -> Result<Self, FemError> {
+        if mesh.beams.is_empty() {
+            return Err(FemError::InvalidMesh {
+                field: "beams".into(),
+                value: 0.0,
+                reason: "a mesh needs at least one beam",
+            });
+        }
+        for b in &mesh.beams {
+            let field = |f: &str| format!("beams[{}].{f}", b.name);
+            if b.body >= mesh.bodies.len() {
+                return Err(FemError::InvalidMesh {
+                    field: field("body"),
+                    value: b.body as f64,
+                    reason: "names no body of the mesh",
+                });
+            }
+            positive(field("length"), b.length)?;
+            positive(field("elements"), b.elements as f64)?;
+            positive(
+                field("direction length"),
+                b.direction[0].hypot(b.direction[1]),
+            )?;
+            let p = &b.properties;
+            positive(field("properties.axial_stiffness"), p.axial_stiffness)?;
+            positive(field("properties.bending_stiffness"), p.bending_stiffness)?;
+            positive(field("properties.shear_stiffness"), p.shear_stiffness)?;
+            for (name, value) in [
+                ("start[0]", b.start[0]),
+                ("start[1]", b.start[1]),
+                ("properties.mass_per_length", p.mass_per_length),
+                (
+                    "properties.rotary_inertia_per_length",
+                    p.rotary_inertia_per_length,
+                ),
+                ("outer_fibre", b.outer_fibre),
+                ("youngs_modulus", b.youngs_modulus),
+            ] {
+                if !value.is_finite() {
+                    return Err(FemError::InvalidMesh {
+                        field: field(name),
+                        value,
+                        reason: "must be finite",
+                    });
+                }
             }
         }
-        let mut links = Vec::with_capacity(mechanism.links.len());
-        let mut element_dofs: Vec<[usize; 9]> = Vec::new();
-        let mut element_link = Vec::new();
-        let mut crank_rotation = usize::MAX;
-        for (i, link) in mechanism.links.iter().enumerate() {
-            let material = mechanism.link_material(i);
-            let section = mechanism.link_section(i);
-            let properties = BeamProperties {
-                axial_stiffness: material.youngs_modulus * section.area,
-                bending_stiffness: material.youngs_modulus * section.second_moment,
-                shear_stiffness: section.shear_correction * material.shear_modulus * section.area,
-                mass_per_length: material.density * section.area,
-                rotary_inertia_per_length: material.density * section.second_moment,
-            };
-            let ne = link.elements;
-            let nodes = 2 * ne + 1;
-            let h = link.length / (2 * ne) as f64;
-            let ends = mechanism.link_joints(i);
-            let mut translation = Vec::with_capacity(nodes);
-            let mut rotation = Vec::with_capacity(nodes);
-            for k in 0..nodes {
-                let s = k as f64 * h;
-                let t = if k == 0 {
-                    joint_dofs[ends[0]]
-                } else if k == nodes - 1 {
-                    joint_dofs[ends[1]]
-                } else {
-                    let ids = [rigid.len(), rigid.len() + 1];
-                    for axis in 0..2 {
-                        rigid.push(RigidSource::Translation { link: i, s, axis });
-                        fixed.push(false);
-                    }
-                    ids
-                };
-                translation.push(t);
-                let r = rigid.len();
-                rigid.push(RigidSource::Rotation { link: i });
-                let prescribed = i == driver && k == 0;
-                fixed.push(prescribed);
-                if prescribed {
-                    crank_rotation = r;
-                }
-                rotation.push(r);
-            }
-            let first_element = element_dofs.len();
-            for e in 0..ne {
-                let mut dofs = [0; 9];
-                for n in 0..3 {
-                    let k = 2 * e + n;
-                    dofs[3 * n] = translation[k][0];
-                    dofs[3 * n + 1] = translation[k][1];
-                    dofs[3 * n + 2] = rotation[k];
-                }
-                element_dofs.push(dofs);
-                element_link.push(i);
-            }
-            let le = link.length / ne as f64;
+        let map = DofMap::new(mesh)?;
+        let free = map.free;
+        let mut beams = Vec::with_capacity(mesh.beams.len());
+        let mut masses = Vec::with_capacity(mesh.beams.len());
+        let mut gravity_loads = Vec::with_capacity(mesh.beams.len());
+        // (beam, body, matrix, dofs, bases) of every element.
+        let mut element_list = Vec::new();
+        let mut guided_matrices = Vec::new();
+        for (i, beam) in mesh.beams.iter().enumerate() {
+            let properties = beam.properties;
+            let ne = beam.elements;
+            let le = beam.length / ne as f64;
             let mass = element::mass(&properties, le);
             let q = [
-                properties.mass_per_length * mechanism.gravity[0],
-                properties.mass_per_length * mechanism.gravity[1],
+                properties.mass_per_length * mesh.gravity[0],
+                properties.mass_per_length * mesh.gravity[1],
                 0.0,
             ];
-            links.push(LinkData {
-                name: link.name.clone(),
+            let gravity_load = element::consistent_load(le, q);
+            let first_element = element_list.len();
+            for e in 0..ne {
+                let nodes = &map.nodes[i][2 * e..2 * e + 3];
+                let bases = if nodes.iter().any(|n| n.basis.is_some()) {
+                    Some([0, 1, 2].map(|n| nodes[n].basis.unwrap_or([1.0, 0.0])))
+                } else {
+                    None
+                };
+                let matrix = match &bases {
+                    None => i,
+                    Some(b) => {
+                        let mut turned = ElementMatrix::zeros();
+                        // B^T M B node block by node block: R(-gamma_a) M_ab R(-gamma_b)^T.
+                        element::to_global_symmetric_per_node(
+                            &mass,
+                            b.map(|[c, s]| (-s, c)),
+                            &mut turned,
+                        );
+                        guided_matrices.push((turned, to_node_bases(&gravity_load, b)));
+                        mesh.beams.len() + guided_matrices.len() - 1
+                    }
+                };
+                element_list.push((i, beam.body, matrix, map.element_dofs(i, e), bases));
+            }
+            masses.push(mass);
+            gravity_loads.push(gravity_load);
+            let length = beam.direction[0].hypot(beam.direction[1]);
+            let turn = if beam.direction == [1.0, 0.0] {
+                None
+            } else {
+                Some([beam.direction[0] / length, beam.direction[1] / length])
+            };
+            beams.push(BeamData {
+                name: beam.name.clone(),
+                body: beam.body,
                 elements: ne,
                 element_length: le,
                 first_element,
-                youngs_modulus: material.youngs_modulus,
-                outer_fibre: section.outer_fibre,
+                start: beam.start,
+                turn,
+                youngs_modulus: beam.youngs_modulus,
+                outer_fibre: beam.outer_fibre,
                 properties,
                 local_stiffness: element::local_stiffness(
                     &properties,
                     le,
                     options.shear_integration,
                 ),
-                mass,
-                gravity_load: element::consistent_load(le, q),
-                joint_translations: [joint_dofs[ends[0]], joint_dofs[ends[1]]],
+                ends: [map.nodes[i][0], map.nodes[i][2 * ne]],
             });
         }
-        // Number the free dofs (bandwidth-reducing) first, the constrained after them.
-        let provisional_free: Vec<usize> = {
-            let mut next = 0;
-            fixed
-                .iter()
-                .map(|&f| {
-                    if f {
-                        usize::MAX
-                    } else {
-                        next += 1;
-                        next - 1
-                    }
-                })
-                .collect()
-        };
-        let free = provisional_free
+        for (m, g) in guided_matrices {
+            masses.push(m);
+            gravity_loads.push(g);
+        }
+        let free_groups: Vec<Vec<usize>> = element_list
             .iter()
-            .filter(|&&i| i != usize::MAX)
-            .count();
-        let groups: Vec<Vec<usize>> = element_dofs
-            .iter()
-            .map(|d| {
-                d.iter()
-                    .map(|&id| provisional_free[id])
-                    .filter(|&i| i != usize::MAX)
-                    .collect()
-            })
-            .collect();
-        let order = reverse_cuthill_mckee(free, groups.iter().map(|g| g.as_slice()));
-        let mut new_id = vec![0usize; rigid.len()];
-        let mut next_fixed = free;
-        for (id, &f) in fixed.iter().enumerate() {
-            new_id[id] = if f {
-                next_fixed += 1;
-                next_fixed - 1
-            } else {
-                order[provisional_free[id]]
-            };
-        }
-        let mut renumbered = vec![RigidSource::Rotation { link: 0 }; rigid.len()];
-        for (id, r) in rigid.iter().enumerate() {
-            renumbered[new_id[id]] = *r;
-        }
-        for d in &mut element_dofs {
-            for id in d.iter_mut() {
-                *id = new_id[*id];
-            }
-        }
-        for j in &mut joint_dofs {
-            for id in j.iter_mut() {
-                *id = new_id[*id];
-            }
-        }
-        for l in &mut links {
-            for j in &mut l.joint_translations {
-                for id in j.iter_mut() {
-                    *id = new_id[*id];
-                }
-            }
-        }
-        let crank_rotation = new_id[crank_rotation];
-        let free_groups: Vec<Vec<usize>> = element_dofs
-            .iter()
-            .map(|d| d.iter().copied().filter(|&i| i < free).collect())
+            .map(|(_, _, _, d, _)| d.iter().copied().filter(|&i| i < free).collect())
             .collect();
         let pattern = SkylinePattern::from_groups(free, free_groups.iter().map(|g| g.as_slice()));
         let template = SkylineMatrix::new(pattern);
-        let elements: Vec<ElementData> = element_dofs
-            .iter()
-            .zip(&element_link)
-            .map(|(dofs, &link)| ElementData {
-                link,
-                dofs: *dofs,
-                slots: slots_of(&template, dofs, free),
+        let elements: Vec<ElementData> = element_list
+            .into_iter()
+            .map(|(beam, body, matrix, dofs, bases)| ElementData {
+                beam,
+                body,
+                matrix,
+                slots: slots_of(&template, &dofs, free),
+                dofs,
+                bases,
             })
             .collect();
-        // Lumped inertias.
+        let guided = (0..elements.len())
+            .filter(|&e| elements[e].bases.is_some())
+            .collect();
+        let node = |n: NodeRef| map.nodes[n.beam][n.node];
         let mut inertias = Vec::new();
-        for inertia in &mechanism.inertias {
-            let link = mechanism.link_index(&inertia.link).expect("validated");
-            let joint = mechanism.joint_index(&inertia.joint).expect("validated");
-            let end = mechanism.links[link]
-                .joints
-                .iter()
-                .position(|n| n == &inertia.joint)
-                .expect("validated");
-            let data = &links[link];
-            let element =
-                &elements[data.first_element + if end == 0 { 0 } else { data.elements - 1 }];
-            let rotation = element.dofs[if end == 0 { 2 } else { 8 }];
+        for inertia in &mesh.inertias {
+            let field = |f: &str| format!("inertias[{}].{f}", inertia.name);
+            let n = inertia.node;
+            if n.beam >= mesh.beams.len() || n.node >= mesh.beams[n.beam].node_count() {
+                return Err(FemError::InvalidMesh {
+                    field: field("node.node"),
+                    value: n.node as f64,
+                    reason: "names no node of the mesh",
+                });
+            }
+            for (name, value) in [("inertia", inertia.inertia), ("mass", inertia.mass)] {
+                if !(value.is_finite() && value >= 0.0) {
+                    return Err(FemError::InvalidMesh {
+                        field: field(name),
+                        value,
+                        reason: "must be a finite number, zero or greater",
+                    });
+                }
+            }
+            let dofs = node(n);
+            let gravity = match dofs.basis {
+                None => mesh.gravity,
+                Some([c, s]) => [
+                    c * mesh.gravity[0] + s * mesh.gravity[1],
+                    -s * mesh.gravity[0] + c * mesh.gravity[1],
+                ],
+            };
             inertias.push(LumpedInertia {
-                rotation,
-                translations: joint_dofs[joint],
+                rotation: dofs.rotation,
+                translations: dofs.translations,
+                gravity,
                 inertia: inertia.inertia,
                 mass: inertia.mass,
             });
         }
-        let total = renumbered.len();
+        for p in &mesh.probes {
+            if p.beam >= mesh.beams.len() {
+                return Err(FemError::InvalidMesh {
+                    field: format!("probes[{}].beam", p.name),
+                    value: p.beam as f64,
+                    reason: "names no beam of the mesh",
+                });
+            }
+        }
+        let total = map.rigid.len();
         let mut constrained_elements = vec![Vec::new(); total - free];
         for (e, el) in elements.iter().enumerate() {
             for &d in &el.dofs {
@@ -387,25 +467,32 @@ impl ElasticLinkage {
                 }
             }
         }
+        let matrices = masses.len();
         let mut model = ElasticLinkage {
-            link_stiffness: links.iter().map(|l| l.local_stiffness).collect(),
+            bodies: mesh.bodies.len(),
+            elastic_stiffness: vec![ElementMatrix::zeros(); matrices],
             element_stiffness: if options.geometric_stiffening {
                 vec![ElementMatrix::zeros(); elements.len()]
             } else {
                 Vec::new()
             },
-            link_motion: vec![LinkMotion::default(); links.len()],
-            link_axis: vec![[1.0, 0.0]; links.len()],
-            links,
+            body_motion: vec![LinkMotion::default(); mesh.bodies.len()],
+            body_axis: vec![[1.0, 0.0]; mesh.bodies.len()],
+            beam_axis: vec![[1.0, 0.0]; beams.len()],
+            joint_dofs: mesh.joints.iter().map(|j| node(j.nodes[0])).collect(),
+            node_dofs: map.nodes.clone(),
+            beams,
             elements,
+            guided,
             inertias,
-            rigid: renumbered,
+            rigid: map.rigid,
             free,
-            crank_rotation,
-            joint_dofs,
-            gravity: mechanism.gravity,
-            damping: mechanism.damping,
+            prescribed: map.prescribed,
+            gravity: mesh.gravity,
+            damping: mesh.damping,
             options,
+            masses,
+            gravity_loads,
             mass: template.clone(),
             mass_entries: SymmetricSparse::default(),
             constrained_elements,
@@ -415,6 +502,9 @@ impl ElasticLinkage {
             static_matrix: template,
             static_solution: vec![0.0; free],
         };
+        for b in 0..model.beams.len() {
+            model.elastic_stiffness[b] = model.beams[b].local_stiffness;
+        }
         model.assemble_mass();
         Ok(model)
     }
@@ -423,7 +513,7 @@ impl ElasticLinkage {
         let values = self.mass.values_mut();
         values.iter_mut().for_each(|v| *v = 0.0);
         for el in &self.elements {
-            scatter(values, &el.slots, &self.links[el.link].mass, 1.0);
+            scatter(values, &el.slots, &self.masses[el.matrix], 1.0);
         }
         for i in &self.inertias {
             if i.rotation < self.free {
@@ -451,13 +541,13 @@ impl ElasticLinkage {
     }
 
     /// Rayleigh damping coefficients.
-    pub fn damping(&self) -> Damping {
+    pub fn damping(&self) -> RayleighDamping {
         self.damping
     }
 
     /// Sets the Rayleigh damping coefficients (alpha [1/s], beta [s]).
-    pub fn set_damping(&mut self, damping: Damping) {
-        self.damping = damping;
+    pub fn set_damping(&mut self, damping: impl Into<RayleighDamping>) {
+        self.damping = damping.into();
     }
 
     /// The modelling options.
@@ -475,37 +565,55 @@ impl ElasticLinkage {
         self.mass_entries.mul_vec(x, y);
     }
 
-    /// The links' rigid motions of the current configuration.
-    pub fn link_motions(&self) -> &[LinkMotion] {
-        &self.link_motion
+    /// The bodies' rigid motions of the current configuration.
+    pub fn body_motions(&self) -> &[LinkMotion] {
+        &self.body_motion
     }
 
-    /// Moves the model to a configuration: K(theta) from the links' angles, the rigid nodal
-    /// velocities and accelerations, the load P - M d2(R0), and (with geometric stiffening)
-    /// the kineto-static axial forces and their geometric stiffness.
+    /// Moves the model to a configuration given by one rigid motion per body: K(theta) from
+    /// the beams' angles, the rigid nodal velocities and accelerations, the load
+    /// P - M d2(R0), and (with geometric stiffening) the kineto-static axial forces and their
+    /// geometric stiffness.
     pub fn set_configuration(&mut self, motions: &[LinkMotion]) -> Result<(), FemError> {
-        if motions.len() != self.links.len() {
-            return Err(FemError::WrongLinkCount {
-                expected: self.links.len(),
+        if motions.len() != self.bodies {
+            return Err(FemError::WrongBodyCount {
+                expected: self.bodies,
                 got: motions.len(),
             });
         }
-        self.link_motion.copy_from_slice(motions);
-        for (i, link) in self.links.iter().enumerate() {
-            let (s, c) = motions[i].angle.sin_cos();
+        self.body_motion.copy_from_slice(motions);
+        for (axis, m) in self.body_axis.iter_mut().zip(motions) {
+            let (s, c) = m.angle.sin_cos();
+            *axis = [c, s];
+        }
+        for (i, beam) in self.beams.iter().enumerate() {
+            let [c, s] = self.body_axis[beam.body];
+            let [c, s] = match beam.turn {
+                None => [c, s],
+                Some([ct, st]) => [c * ct - s * st, s * ct + c * st],
+            };
             element::to_global_symmetric(
-                &link.local_stiffness,
+                &beam.local_stiffness,
                 (s, c),
-                &mut self.link_stiffness[i],
+                &mut self.elastic_stiffness[i],
             );
-            self.link_axis[i] = [c, s];
+            self.beam_axis[i] = [c, s];
+        }
+        for &e in &self.guided {
+            let el = &self.elements[e];
+            let bases = el.bases.as_ref().expect("guided");
+            element::to_global_symmetric_per_node(
+                &self.beams[el.beam].local_stiffness,
+                node_angles(self.beam_axis[el.beam], bases),
+                &mut self.elastic_stiffness[el.matrix],
+            );
         }
         for (id, source) in self.rigid.iter().enumerate() {
             let (v, a) = match *source {
-                RigidSource::Translation { link, s, axis } => {
+                RigidSource::Translation { body, s, axis } => {
                     // LinkMotion::point_velocity / point_acceleration with the cached axis.
-                    let m = &motions[link];
-                    let [c, sn] = self.link_axis[link];
+                    let m = &motions[body];
+                    let [c, sn] = self.body_axis[body];
                     let (e, n) = ([c, sn], [-sn, c]);
                     let (w, al) = (m.angular_velocity, m.angular_acceleration);
                     (
@@ -513,9 +621,14 @@ impl ElasticLinkage {
                         m.origin_acceleration[axis] + s * (al * n[axis] - w * w * e[axis]),
                     )
                 }
-                RigidSource::Rotation { link } => (
-                    motions[link].angular_velocity,
-                    motions[link].angular_acceleration,
+                RigidSource::Point {
+                    body,
+                    point,
+                    direction,
+                } => point_rates(&motions[body], self.body_axis[body], point, direction),
+                RigidSource::Rotation { body } => (
+                    motions[body].angular_velocity,
+                    motions[body].angular_acceleration,
                 ),
             };
             self.rigid_velocity[id] = v;
@@ -523,9 +636,8 @@ impl ElasticLinkage {
         }
         self.load.iter_mut().for_each(|f| *f = 0.0);
         for el in &self.elements {
-            let link = &self.links[el.link];
             let acc = ElementVector::from_fn(|i, _| self.rigid_acceleration[el.dofs[i]]);
-            let f = link.gravity_load - link.mass * acc;
+            let f = self.gravity_loads[el.matrix] - self.masses[el.matrix] * acc;
             for (i, &d) in el.dofs.iter().enumerate() {
                 self.load[d] += f[i];
             }
@@ -534,7 +646,7 @@ impl ElasticLinkage {
             self.load[i.rotation] -= i.inertia * self.rigid_acceleration[i.rotation];
             for axis in 0..2 {
                 let t = i.translations[axis];
-                self.load[t] += i.mass * (self.gravity[axis] - self.rigid_acceleration[t]);
+                self.load[t] += i.mass * (i.gravity[axis] - self.rigid_acceleration[t]);
             }
         }
         if self.options.geometric_stiffening {
@@ -573,7 +685,7 @@ impl ElasticLinkage {
         let values = self.static_matrix.values_mut();
         values.iter_mut().for_each(|v| *v = 0.0);
         for el in &self.elements {
-            scatter(values, &el.slots, &self.link_stiffness[el.link], 1.0);
+            scatter(values, &el.slots, &self.elastic_stiffness[el.matrix], 1.0);
         }
         self.static_matrix.factor()?;
         self.static_matrix.solve_in_place(b);
@@ -599,19 +711,29 @@ impl ElasticLinkage {
         self.static_solution = d;
         result?;
         for (e, el) in self.elements.iter().enumerate() {
-            let link = &self.links[el.link];
-            let angle = self.link_motion[el.link].angle;
-            let local = element::to_local_dofs(&gather(&self.static_solution, &el.dofs), angle);
-            let ea = link.properties.axial_stiffness;
-            let n0 = ea * element::strains(link.element_length, &local, -1.0).axial_strain;
-            let n1 = ea * element::strains(link.element_length, &local, 1.0).axial_strain;
-            let kg = element::geometric_stiffness_local(link.element_length, [n0, n1]);
-            let [c, s] = self.link_axis[el.link];
-            element::to_global_symmetric(
-                &(link.local_stiffness + kg),
-                (s, c),
-                &mut self.element_stiffness[e],
+            let beam = &self.beams[el.beam];
+            let axis = self.beam_axis[el.beam];
+            let local = element::to_local_dofs_rotated(
+                &self.global_element(&self.static_solution, el),
+                (axis[1], axis[0]),
             );
+            let ea = beam.properties.axial_stiffness;
+            let n0 = ea * element::strains(beam.element_length, &local, -1.0).axial_strain;
+            let n1 = ea * element::strains(beam.element_length, &local, 1.0).axial_strain;
+            let kg = element::geometric_stiffness_local(beam.element_length, [n0, n1]);
+            let [c, s] = axis;
+            match &el.bases {
+                None => element::to_global_symmetric(
+                    &(beam.local_stiffness + kg),
+                    (s, c),
+                    &mut self.element_stiffness[e],
+                ),
+                Some(bases) => element::to_global_symmetric_per_node(
+                    &(beam.local_stiffness + kg),
+                    node_angles(axis, bases),
+                    &mut self.element_stiffness[e],
+                ),
+            }
         }
         Ok(())
     }
@@ -620,7 +742,17 @@ impl ElasticLinkage {
         if self.options.geometric_stiffening {
             &self.element_stiffness[element]
         } else {
-            &self.link_stiffness[self.elements[element].link]
+            &self.elastic_stiffness[self.elements[element].matrix]
+        }
+    }
+
+    /// The element's displacements `x` (free dofs; constrained ones zero) with the
+    /// translations in the global basis [m, rad].
+    fn global_element(&self, x: &[f64], el: &ElementData) -> ElementVector {
+        let xe = gather(x, &el.dofs);
+        match &el.bases {
+            None => xe,
+            Some(bases) => from_node_bases(&xe, bases),
         }
     }
 
@@ -652,7 +784,7 @@ impl ElasticLinkage {
         let values = out.values_mut();
         values.iter_mut().for_each(|v| *v = 0.0);
         for el in &self.elements {
-            scatter(values, &el.slots, &self.link_stiffness[el.link], 1.0);
+            scatter(values, &el.slots, &self.elastic_stiffness[el.matrix], 1.0);
         }
     }
 
@@ -679,21 +811,29 @@ impl ElasticLinkage {
         &self.load[..self.free]
     }
 
-    /// Driving torque the driver applies to the crank, counter-clockwise positive [N m].
-    pub fn crank_torque(&self, x: &[f64], v: &[f64], a: &[f64]) -> f64 {
-        self.reaction(self.crank_rotation, x, v, a)
+    /// The generalized force the prescribed dof `dof` takes, the reaction R there of the
+    /// equation M (d2R0 + a) + C v + K x = P + R for the elastic state (x, v, a) on the free
+    /// dofs [N m for a rotation]: what the drive that holds it applies, counter-clockwise
+    /// positive.
+    pub fn reaction(&self, dof: PrescribedDof, x: &[f64], v: &[f64], a: &[f64]) -> f64 {
+        self.constrained_reaction(self.prescribed[dof.0], x, v, a)
     }
 
-    /// Generalized force R at the constrained dof `dof` that holds the equation
+    /// All-dof id of the prescribed dof `dof`.
+    pub fn prescribed_dof(&self, dof: PrescribedDof) -> usize {
+        self.prescribed[dof.0]
+    }
+
+    /// Generalized force R at the constrained dof `dof` (all-dof id) that holds the equation
     /// M (d2R0 + a) + C v + K x = P + R for the elastic state (x, v, a) on the free dofs.
-    fn reaction(&self, dof: usize, x: &[f64], v: &[f64], a: &[f64]) -> f64 {
+    pub fn constrained_reaction(&self, dof: usize, x: &[f64], v: &[f64], a: &[f64]) -> f64 {
         let (alpha, beta) = (self.damping.alpha, self.damping.beta);
         // The rigid inertia of this row (and of lumped inertias on it) is inside the load.
         let mut r = -self.load[dof];
         for &e in &self.constrained_elements[dof - self.free] {
             let el = &self.elements[e];
             let k = self.stiffness_of(e);
-            let m = &self.links[el.link].mass;
+            let m = &self.masses[el.matrix];
             let row = el
                 .dofs
                 .iter()
@@ -712,10 +852,10 @@ impl ElasticLinkage {
         r
     }
 
-    /// Outputs at the point at fraction `position` (0..1) of link `link`'s length, for the
+    /// Outputs at the point at fraction `position` (0..1) of beam `beam`'s length, for the
     /// elastic displacements `x` on the free dofs.
-    pub fn probe(&self, link: usize, position: f64, x: &[f64]) -> ProbeResult {
-        let data = &self.links[link];
+    pub fn probe(&self, beam: usize, position: f64, x: &[f64]) -> ProbeResult {
+        let data = &self.beams[beam];
         let along = position.clamp(0.0, 1.0) * data.elements as f64;
         // Element(s) containing the point, with its natural coordinate in each: at an inner
         // element boundary, both sides are averaged.
@@ -738,15 +878,15 @@ impl ElasticLinkage {
             1
         };
         let candidates = &candidates[..count];
-        let angle = self.link_motion[link].angle;
-        let normal = self.link_motion[link].normal();
+        let [c, s] = self.beam_axis[beam];
+        let normal = [-s, c];
         let mut result = ProbeResult::default();
         let weight = 1.0 / candidates.len() as f64;
         let mut translation = [0.0; 2];
         for &(e, r) in candidates {
             let el = &self.elements[data.first_element + e];
-            let global = gather(x, &el.dofs);
-            let local = element::to_local_dofs(&global, angle);
+            let global = self.global_element(x, el);
+            let local = element::to_local_dofs_rotated(&global, (s, c));
             let strains = element::strains(data.element_length, &local, r);
             result.curvature += weight * strains.curvature;
             result.axial_force += weight * data.properties.axial_stiffness * strains.axial_strain;
@@ -756,14 +896,11 @@ impl ElasticLinkage {
                     weight * (0..3).map(|i| n[i] * global[3 * i + axis]).sum::<f64>();
             }
         }
-        let end = |j: usize, axis: usize| {
-            let d = data.joint_translations[j][axis];
-            if d < self.free { x[d] } else { 0.0 }
-        };
+        let ends = data.ends.map(|n| n.global_translation(x));
         let s = position.clamp(0.0, 1.0);
         let chord = [
-            (1.0 - s) * end(0, 0) + s * end(1, 0),
-            (1.0 - s) * end(0, 1) + s * end(1, 1),
+            (1.0 - s) * ends[0][0] + s * ends[1][0],
+            (1.0 - s) * ends[0][1] + s * ends[1][1],
         ];
         result.deflection =
             normal[0] * (translation[0] - chord[0]) + normal[1] * (translation[1] - chord[1]);
@@ -772,16 +909,21 @@ impl ElasticLinkage {
         result
     }
 
-    /// Index of the named link.
-    pub fn link_index(&self, name: &str) -> Option<usize> {
-        self.links.iter().position(|l| l.name == name)
+    /// The dofs of a node (all-dof ids; ids from [`ElasticLinkage::free_dofs`] on are
+    /// constrained).
+    pub fn node_dofs(&self, node: NodeRef) -> NodeDofs {
+        self.node_dofs[node.beam][node.node]
     }
 
-    /// Elastic displacement of joint `joint` [m] (zero at ground pivots).
+    /// Index of the named beam.
+    pub fn beam_index(&self, name: &str) -> Option<usize> {
+        self.beams.iter().position(|l| l.name == name)
+    }
+
+    /// Elastic displacement of the first node of the mesh's joint `joint` in the global
+    /// frame [m] (zero at ground pivots).
     pub fn joint_displacement(&self, joint: usize, x: &[f64]) -> [f64; 2] {
-        let d = self.joint_dofs[joint];
-        let get = |id: usize| if id < self.free { x[id] } else { 0.0 };
-        [get(d[0]), get(d[1])]
+        self.joint_dofs[joint].global_translation(&x[..self.free])
     }
 
     /// Kinetic energy of the whole motion, rigid plus elastic, 1/2 w^T M w with
@@ -791,7 +933,7 @@ impl ElasticLinkage {
         let mut energy = 0.0;
         for el in &self.elements {
             let we = ElementVector::from_fn(|i, _| w(el.dofs[i]));
-            energy += 0.5 * we.dot(&(self.links[el.link].mass * we));
+            energy += 0.5 * we.dot(&(self.masses[el.matrix] * we));
         }
         for i in &self.inertias {
             energy += 0.5 * i.inertia * w(i.rotation).powi(2);
@@ -817,7 +959,7 @@ impl ElasticLinkage {
         let mut energy = 0.0;
         for el in &self.elements {
             let xe = gather(x, &el.dofs);
-            energy += 0.5 * xe.dot(&(self.link_stiffness[el.link] * xe));
+            energy += 0.5 * xe.dot(&(self.elastic_stiffness[el.matrix] * xe));
         }
         energy
     }
@@ -831,64 +973,65 @@ impl ElasticLinkage {
         }
         let w = |d: usize| self.rigid_velocity[d] + if d < self.free { v[d] } else { 0.0 };
         for el in &self.elements {
-            let link = &self.links[el.link];
+            let load = &self.gravity_loads[el.matrix];
             for (i, &d) in el.dofs.iter().enumerate() {
-                power += link.gravity_load[i] * w(d);
+                power += load[i] * w(d);
             }
         }
         for i in &self.inertias {
             for axis in 0..2 {
-                power += i.mass * self.gravity[axis] * w(i.translations[axis]);
+                power += i.mass * i.gravity[axis] * w(i.translations[axis]);
             }
         }
         power
     }
 
     /// The element sums of the energy bookkeeping in one pass, each equal to its own method:
-    /// [`ElasticLinkage::strain_energy_angle_derivative`], [`ElasticLinkage::damping_pull`],
-    /// [`ElasticLinkage::gravity_power`], [`ElasticLinkage::dissipation`] and
-    /// [`ElasticLinkage::elastic_power`] at displacement `x` and velocity `v` (free dofs).
-    pub fn energy_terms(&self, x: &[f64], v: &[f64], link_rates: &[f64]) -> EnergyTerms {
+    /// [`ElasticLinkage::strain_energy_mode_derivative`],
+    /// [`ElasticLinkage::damping_mode_force`], [`ElasticLinkage::gravity_power`],
+    /// [`ElasticLinkage::dissipation`] and [`ElasticLinkage::elastic_power`] at displacement
+    /// `x` and velocity `v` (free dofs), with the rigid-body mode given by `body_rates` (each
+    /// body's angular rate per unit generalized speed).
+    pub fn energy_terms(&self, x: &[f64], v: &[f64], body_rates: &[f64]) -> EnergyTerms {
         let (alpha, beta) = (self.damping.alpha, self.damping.beta);
         let gravity = self.gravity != [0.0, 0.0];
         let w = |d: usize| self.rigid_velocity[d] + if d < self.free { v[d] } else { 0.0 };
         let elastic = |d: usize| if d < self.free { v[d] } else { 0.0 };
-        let (mut angle_derivative, mut pull, mut gravity_power, mut dissipation, mut power) =
+        let (mut mode_derivative, mut mode_force, mut gravity_power, mut dissipation, mut power) =
             (0.0, 0.0, 0.0, 0.0, 0.0);
         for (e, el) in self.elements.iter().enumerate() {
-            let link = &self.links[el.link];
             let k = self.stiffness_of(e);
             let xe = gather(x, &el.dofs);
             let ve = gather(v, &el.dofs);
             let we = ElementVector::from_fn(|i, _| w(el.dofs[i]));
-            let rate = link_rates[el.link];
+            let rate = body_rates[el.body];
             let kx = k * xe;
             let jx = objective::turned(&xe);
             if rate != 0.0 {
                 // d/dphi of 1/2 w^T K0 w with w = T^T x: (dT^T/dphi x)^T K0 T^T x
                 // = -(J x)^T K_elastic x (T commutes with the quarter turn J).
                 let elastic_kx = if self.options.geometric_stiffening {
-                    self.link_stiffness[el.link] * xe
+                    self.elastic_stiffness[el.matrix] * xe
                 } else {
                     kx
                 };
-                angle_derivative -= rate * jx.dot(&elastic_kx);
+                mode_derivative -= rate * jx.dot(&elastic_kx);
             }
             if gravity {
                 for (i, &d) in el.dofs.iter().enumerate() {
-                    gravity_power += link.gravity_load[i] * w(d);
+                    gravity_power += self.gravity_loads[el.matrix][i] * w(d);
                 }
             }
             if alpha != 0.0 {
-                dissipation += alpha * we.dot(&(link.mass * ve));
+                dissipation += alpha * we.dot(&(self.masses[el.matrix] * ve));
             }
             if beta != 0.0 {
-                let omega = self.link_motion[el.link].angular_velocity;
+                let omega = self.body_motion[el.body].angular_velocity;
                 let strain_rate = ve - jx * omega;
                 let k_strain_rate = k * strain_rate;
                 dissipation += beta * strain_rate.dot(&k_strain_rate);
                 if rate != 0.0 {
-                    pull -= rate * jx.dot(&k_strain_rate);
+                    mode_force -= rate * jx.dot(&k_strain_rate);
                 }
             }
             power += we.dot(&kx);
@@ -896,7 +1039,7 @@ impl ElasticLinkage {
         for i in &self.inertias {
             if gravity {
                 for axis in 0..2 {
-                    gravity_power += i.mass * self.gravity[axis] * w(i.translations[axis]);
+                    gravity_power += i.mass * i.gravity[axis] * w(i.translations[axis]);
                 }
             }
             dissipation += alpha * i.inertia * w(i.rotation) * elastic(i.rotation);
@@ -905,8 +1048,8 @@ impl ElasticLinkage {
             }
         }
         EnergyTerms {
-            strain_energy_angle_derivative: angle_derivative,
-            damping_pull: if beta == 0.0 { 0.0 } else { beta * pull },
+            strain_energy_mode_derivative: mode_derivative,
+            damping_mode_force: if beta == 0.0 { 0.0 } else { beta * mode_force },
             gravity_power,
             dissipation,
             elastic_power: power,
@@ -920,7 +1063,7 @@ impl ElasticLinkage {
         let mut k = nalgebra::DMatrix::zeros(n, n);
         for (e, el) in self.elements.iter().enumerate() {
             let ke = self.stiffness_of(e);
-            let me = &self.links[el.link].mass;
+            let me = &self.masses[el.matrix];
             for i in 0..9 {
                 for j in 0..9 {
                     let (a, b) = (el.dofs[i], el.dofs[j]);
@@ -979,26 +1122,25 @@ fn scatter(values: &mut [f64], slots: &[(u32, u32)], k: &SMatrix<f64, 9, 9>, sca
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mechanism::{Damping, Mechanism};
+    use crate::fem::mesh::from_mechanism::benchmark_mesh;
     use crate::motion::LinkMotion;
 
     /// The one-pass bookkeeping equals the separate methods (which compute dU/dtheta in
     /// local coordinates), with and without geometric stiffness.
     #[test]
     fn energy_terms_equal_the_separate_methods() {
-        let mut mechanism = Mechanism::four_bar_benchmark();
-        mechanism.set_elements_per_link(2);
-        mechanism.damping = Damping {
+        let mut mesh = benchmark_mesh(2);
+        mesh.damping = RayleighDamping {
             alpha: 0.3,
             beta: 1e-4,
         };
-        mechanism.gravity = [0.0, -9.81];
+        mesh.gravity = [0.0, -9.81];
         for geometric_stiffening in [false, true] {
             let options = FemOptions {
                 geometric_stiffening,
                 ..Default::default()
             };
-            let mut fem = ElasticLinkage::new(&mechanism, options).unwrap();
+            let mut fem = ElasticLinkage::new(&mesh, options).unwrap();
             let motions: Vec<LinkMotion> =
                 [(0.3, 62.8, 0.0), (1.1, -20.0, 900.0), (2.0, 35.0, -400.0)]
                     .iter()
@@ -1021,10 +1163,10 @@ mod tests {
             let t = fem.energy_terms(&x, &v, &rates);
             let pairs = [
                 (
-                    t.strain_energy_angle_derivative,
-                    fem.strain_energy_angle_derivative(&x, &rates),
+                    t.strain_energy_mode_derivative,
+                    fem.strain_energy_mode_derivative(&x, &rates),
                 ),
-                (t.damping_pull, fem.damping_pull(&x, &v, &rates)),
+                (t.damping_mode_force, fem.damping_mode_force(&x, &v, &rates)),
                 (t.gravity_power, fem.gravity_power(&v)),
                 (t.dissipation, fem.dissipation(&x, &v)),
                 (t.elastic_power, fem.elastic_power(&x, &v)),

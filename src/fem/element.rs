@@ -325,10 +325,45 @@ pub fn to_global_symmetric(local: &ElementMatrix, (s, c): (f64, f64), out: &mut 
     }
 }
 
+/// [`to_global_symmetric`] with a rotation of its own for each node: block (a, b) of `out` is
+/// R(t_a) A_ab R(t_b)^T with `angles[a]` = (sin t_a, cos t_a). With t_a = t - gamma_a it
+/// gives B^T T A T^T B, the global matrix in node bases turned by gamma_a.
+pub fn to_global_symmetric_per_node(
+    local: &ElementMatrix,
+    angles: [(f64, f64); NODE_COUNT],
+    out: &mut ElementMatrix,
+) {
+    for a in 0..NODE_COUNT {
+        let (sa, ca) = angles[a];
+        for (b, &(sb, cb)) in angles.iter().enumerate().skip(a) {
+            let (r, q) = (3 * a, 3 * b);
+            let mut p = [[0.0; 3]; 3];
+            for j in 0..3 {
+                let (x, y) = (local[(r, q + j)], local[(r + 1, q + j)]);
+                p[0][j] = ca * x - sa * y;
+                p[1][j] = sa * x + ca * y;
+                p[2][j] = local[(r + 2, q + j)];
+            }
+            for (i, row) in p.iter().enumerate() {
+                let g = [cb * row[0] - sb * row[1], sb * row[0] + cb * row[1], row[2]];
+                for (j, &value) in g.iter().enumerate() {
+                    out[(r + i, q + j)] = value;
+                    out[(q + j, r + i)] = value;
+                }
+            }
+        }
+    }
+}
+
 /// Element dofs in the local frame, T_m^T d, from the dofs `global` in the global frame
 /// (m, m, rad per node) of an element at the rigid angle `angle` [rad].
 pub fn to_local_dofs(global: &ElementVector, angle: f64) -> ElementVector {
-    let (s, c) = angle.sin_cos();
+    to_local_dofs_rotated(global, angle.sin_cos())
+}
+
+/// [`to_local_dofs`] from the angle's `(sin, cos)`.
+#[inline]
+pub fn to_local_dofs_rotated(global: &ElementVector, (s, c): (f64, f64)) -> ElementVector {
     let mut local = *global;
     for node in 0..NODE_COUNT {
         let a = 3 * node;

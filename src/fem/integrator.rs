@@ -304,7 +304,7 @@ impl Integrator {
             // Corrections x += A^-1 (1-af) beta G (x - p), p the last iterate.
             let scale = (1.0 - af) * d.beta;
             let omega = model
-                .link_motions()
+                .body_motions()
                 .iter()
                 .fold(0.0f64, |m, l| m.max(l.angular_velocity.abs()));
             let solves = correction_solves(scale * omega / stiffness_coefficient, omega * h);

@@ -1,25 +1,35 @@
-//! Terms that couple the elastic dofs to the crank angle when the crank angle is itself an
-//! unknown (torque-driven mechanism): the rigid-body mode q = dR0/dtheta of the nodal
-//! positions, and the products M q, K q over all dofs.
+//! Terms that couple the elastic dofs to a generalized coordinate theta of the rigid motion
+//! when it is itself an unknown (a mechanism driven by a force): the rigid-body mode
+//! q = dR0/dtheta of the nodal positions, the products M q, K q over all dofs, and the
+//! derivative of the strain energy along the mode.
 //!
 //! With d2R0 = a0 + q theta'' (a0: the rigid accelerations at theta'' = 0), the projection of
-//! the full equations on q is the crank's equation of motion, since q vanishes at the ground
-//! pivots and is 1 at the crank's rotation:
+//! the full equations on q is theta's equation of motion, since q vanishes at the ground
+//! pivots and is 1 at a prescribed rotation of unit rate:
 //! q^T M q theta'' + (M q)_f . delta'' + q^T C d(delta) + (K q)_f . delta = tau + q^T (P - M a0).
 
-use super::{ElasticLinkage, RigidSource, gather};
+use super::{ElasticLinkage, RigidSource, point_rates};
 use crate::fem::element::{self, ElementVector};
 use crate::motion::LinkMotion;
 
 impl ElasticLinkage {
-    /// Nodal rigid velocities of all dofs for the links' motions `motions` (only their
-    /// velocity fields are read): with the motions of a unit crank speed this is the rigid
-    /// mode q = dR0/dtheta [m/rad, rad/rad].
+    /// Nodal rigid velocities of all dofs for the bodies' motions `motions` (only their
+    /// angles and velocity fields are read): with the motions of a unit generalized speed
+    /// this is the rigid mode q = dR0/dtheta [m/rad, rad/rad].
     pub fn rigid_velocities(&self, motions: &[LinkMotion], out: &mut [f64]) {
         for (o, source) in out.iter_mut().zip(&self.rigid) {
             *o = match *source {
-                RigidSource::Translation { link, s, axis } => motions[link].point_velocity(s)[axis],
-                RigidSource::Rotation { link } => motions[link].angular_velocity,
+                RigidSource::Translation { body, s, axis } => motions[body].point_velocity(s)[axis],
+                RigidSource::Point {
+                    body,
+                    point,
+                    direction,
+                } => {
+                    let m = &motions[body];
+                    let (s, c) = m.angle.sin_cos();
+                    point_rates(m, [c, s], point, direction).0
+                }
+                RigidSource::Rotation { body } => motions[body].angular_velocity,
             };
         }
     }
@@ -28,7 +38,7 @@ impl ElasticLinkage {
     pub fn mass_times_all(&self, x: &[f64], y: &mut [f64]) {
         y.iter_mut().for_each(|v| *v = 0.0);
         for el in &self.elements {
-            let m = &self.links[el.link].mass;
+            let m = &self.masses[el.matrix];
             let xe = ElementVector::from_fn(|i, _| x[el.dofs[i]]);
             let ye = m * xe;
             for (i, &d) in el.dofs.iter().enumerate() {
@@ -56,23 +66,24 @@ impl ElasticLinkage {
         }
     }
 
-    /// Derivative of the strain energy U = 1/2 delta^T K(theta) delta with respect to the
-    /// crank angle at fixed delta [N m]: sum over elements of (d phi_link / d theta) times
-    /// 1/2 delta^T (dK/d phi) delta, with `link_rates[i]` = d phi_i / d theta of link i
-    /// (its angular velocity per unit crank speed). K = T K0 T^T depends on the links' rigid
-    /// angles; with T' = dT/dphi, 1/2 x^T K' x = (T'^T x)^T K0 (T^T x), and per node
-    /// T'^T x = (v_local, -u_local, 0). This is the generalized force that the strain energy
-    /// exerts on the crank (the geometric stiffness is left out, like in the strain energy).
-    pub fn strain_energy_angle_derivative(&self, x: &[f64], link_rates: &[f64]) -> f64 {
+    /// Derivative of the strain energy U = 1/2 delta^T K(theta) delta along the rigid-body
+    /// mode at fixed delta [J per unit generalized coordinate]: sum over elements of
+    /// (d phi_body / d theta) times 1/2 delta^T (dK/d phi) delta, with `body_rates[i]` =
+    /// d phi_i / d theta of body i (its angular velocity per unit generalized speed).
+    /// K = T K0 T^T depends on the beams' rigid angles; with T' = dT/dphi,
+    /// 1/2 x^T K' x = (T'^T x)^T K0 (T^T x), and per node T'^T x = (v_local, -u_local, 0).
+    /// This is the generalized force that the strain energy exerts along the mode (the
+    /// geometric stiffness is left out, like in the strain energy).
+    pub fn strain_energy_mode_derivative(&self, x: &[f64], body_rates: &[f64]) -> f64 {
         let mut total = 0.0;
         for el in &self.elements {
-            let rate = link_rates[el.link];
+            let rate = body_rates[el.body];
             if rate == 0.0 {
                 continue;
             }
-            let link = &self.links[el.link];
-            let xe = gather(x, &el.dofs);
-            let local = element::to_local_dofs(&xe, self.link_motion[el.link].angle);
+            let link = &self.beams[el.beam];
+            let [c, s] = self.beam_axis[el.beam];
+            let local = element::to_local_dofs_rotated(&self.global_element(x, el), (s, c));
             let turned = ElementVector::from_fn(|i, _| match i % 3 {
                 0 => local[i + 1],
                 1 => -local[i - 1],
@@ -83,12 +94,13 @@ impl ElasticLinkage {
         total
     }
 
-    /// Positions of the nodes of link `link` along its length, rigid plus `scale` times the
-    /// elastic displacement `x` (free dofs) [m]: 2 n + 1 points for n elements, from the
-    /// first joint to the second.
-    pub fn link_shape(&self, link: usize, x: &[f64], scale: f64) -> Vec<[f64; 2]> {
-        let data = &self.links[link];
-        let motion = &self.link_motion[link];
+    /// Positions of the nodes of beam `beam` along its length, rigid plus `scale` times the
+    /// elastic displacement `x` (free dofs) [m]: 2 n + 1 points for n elements, from its
+    /// start to its end.
+    pub fn beam_shape(&self, beam: usize, x: &[f64], scale: f64) -> Vec<[f64; 2]> {
+        let data = &self.beams[beam];
+        let motion = &self.body_motion[data.body];
+        let [bc, bs] = self.body_axis[data.body];
         let half = data.element_length / 2.0;
         let mut points = Vec::with_capacity(2 * data.elements + 1);
         for e in 0..data.elements {
@@ -97,12 +109,28 @@ impl ElasticLinkage {
                 if e > 0 && n == 0 {
                     continue;
                 }
-                let rigid = motion.point_position((2 * e + n) as f64 * half);
-                let elastic = |axis: usize| {
-                    let d = el.dofs[3 * n + axis];
-                    if d < self.free { x[d] } else { 0.0 }
+                let along = (2 * e + n) as f64 * half;
+                let rigid = match data.turn {
+                    None if data.start[1] == 0.0 => motion.point_position(data.start[0] + along),
+                    turn => {
+                        let [ct, st] = turn.unwrap_or([1.0, 0.0]);
+                        let p = [data.start[0] + along * ct, data.start[1] + along * st];
+                        [
+                            motion.origin[0] + bc * p[0] - bs * p[1],
+                            motion.origin[1] + bs * p[0] + bc * p[1],
+                        ]
+                    }
                 };
-                points.push([rigid[0] + scale * elastic(0), rigid[1] + scale * elastic(1)]);
+                let get = |d: usize| if d < self.free { x[d] } else { 0.0 };
+                let (a, b) = (get(el.dofs[3 * n]), get(el.dofs[3 * n + 1]));
+                let elastic = match &el.bases {
+                    None => [a, b],
+                    Some(bases) => {
+                        let [c, s] = bases[n];
+                        [c * a - s * b, s * a + c * b]
+                    }
+                };
+                points.push([rigid[0] + scale * elastic[0], rigid[1] + scale * elastic[1]]);
             }
         }
         points
@@ -111,10 +139,5 @@ impl ElasticLinkage {
     /// The load P - M d2(R0) over all dofs [N, N m].
     pub fn load_all(&self) -> &[f64] {
         &self.load
-    }
-
-    /// All-dof id of the crank's prescribed rotation.
-    pub fn crank_rotation_dof(&self) -> usize {
-        self.crank_rotation
     }
 }

@@ -1,14 +1,16 @@
 //! Objective stiffness-proportional damping: the beta part of the Rayleigh damping acts on the
-//! rate of deformation seen by each link, not on the global elastic velocity.
+//! rate of deformation seen by each beam, not on the global elastic velocity.
 //!
 //! An element's local displacements are w = T^T delta, so dw/dt = T^T (d(delta)/dt -
-//! omega J delta) with omega the link's angular velocity and J the rotation of the nodal
-//! translations by +90 degrees (u, v, psi) -> (-v, u, 0). A deformation that only turns with
-//! the link (d(delta)/dt = omega J delta) is not dissipated. The damping force on the elastic
+//! omega J delta) with omega the angular velocity of the beam's body and J the rotation of the
+//! nodal translations by +90 degrees (u, v, psi) -> (-v, u, 0) (J commutes with the turn of a
+//! guide node's basis, so it acts the same on dofs in that basis). A deformation that only
+//! turns with the body (d(delta)/dt = omega J delta) is not dissipated. The damping force on the elastic
 //! dofs is f = alpha M d(delta)/dt + beta K (d(delta)/dt - Omega delta), where
 //! Omega delta = omega_e J delta_e element by element; with the dissipation function
-//! D = 1/2 beta (dw/dt)^T K0 dw/dt the crank also feels dD/d(omega_crank), the damping's pull,
-//! and the power balance closes with the dissipation
+//! D = 1/2 beta (dw/dt)^T K0 dw/dt a generalized coordinate theta of the rigid motion also
+//! feels dD/d(theta'), the damping's generalized force along the rigid-body mode, and the
+//! power balance closes with the dissipation
 //! alpha w^T M d(delta)/dt + beta (d(delta)/dt - Omega delta)^T K (d(delta)/dt - Omega delta).
 
 use super::{ElasticLinkage, gather};
@@ -29,7 +31,7 @@ impl ElasticLinkage {
     pub fn corotation_times(&self, x: &[f64], y: &mut [f64]) {
         y.iter_mut().for_each(|v| *v = 0.0);
         for (e, el) in self.elements.iter().enumerate() {
-            let omega = self.link_motion[el.link].angular_velocity;
+            let omega = self.body_motion[el.body].angular_velocity;
             if omega == 0.0 {
                 continue;
             }
@@ -47,7 +49,7 @@ impl ElasticLinkage {
     pub fn stiffness_corotation_times(&self, x: &[f64], c: f64, z: &[f64], y: &mut [f64]) {
         y.iter_mut().for_each(|v| *v = 0.0);
         for (e, el) in self.elements.iter().enumerate() {
-            let scale = c * self.link_motion[el.link].angular_velocity;
+            let scale = c * self.body_motion[el.body].angular_velocity;
             let mut xe = gather(x, &el.dofs);
             if scale != 0.0 {
                 xe += turned(&gather(z, &el.dofs)) * scale;
@@ -78,7 +80,7 @@ impl ElasticLinkage {
     /// Row `row` of element `element`'s part of G x.
     pub(super) fn corotation_at(&self, element: usize, row: usize, x: &[f64]) -> f64 {
         let el = &self.elements[element];
-        let omega = self.link_motion[el.link].angular_velocity;
+        let omega = self.body_motion[el.body].angular_velocity;
         if omega == 0.0 {
             return 0.0;
         }
@@ -86,21 +88,22 @@ impl ElasticLinkage {
         omega * self.stiffness_of(element).row(row).transpose().dot(&jx)
     }
 
-    /// The damping's pull on the crank [N m]: dD/d(omega_crank) =
-    /// -beta sum over elements of (d phi_e/d theta) (J x_e)^T K_e (v_e - omega_e J x_e), with
-    /// `link_rates[i]` = d phi_i / d theta.
-    pub fn damping_pull(&self, x: &[f64], v: &[f64], link_rates: &[f64]) -> f64 {
+    /// The damping's generalized force along the rigid-body mode [N m per unit generalized
+    /// coordinate]: dD/d(theta') = -beta sum over elements of (d phi_e/d theta)
+    /// (J x_e)^T K_e (v_e - omega_e J x_e), with `body_rates[i]` = d phi_i / d theta, body
+    /// i's angular rate per unit generalized speed.
+    pub fn damping_mode_force(&self, x: &[f64], v: &[f64], body_rates: &[f64]) -> f64 {
         let beta = self.damping.beta;
         if beta == 0.0 {
             return 0.0;
         }
         let mut total = 0.0;
         for (e, el) in self.elements.iter().enumerate() {
-            let rate = link_rates[el.link];
+            let rate = body_rates[el.body];
             if rate == 0.0 {
                 continue;
             }
-            let omega = self.link_motion[el.link].angular_velocity;
+            let omega = self.body_motion[el.body].angular_velocity;
             let jx = turned(&gather(x, &el.dofs));
             let strain_rate = gather(v, &el.dofs) - jx * omega;
             total -= rate * jx.dot(&(self.stiffness_of(e) * strain_rate));
@@ -108,17 +111,17 @@ impl ElasticLinkage {
         beta * total
     }
 
-    /// Gradient of [`ElasticLinkage::damping_pull`] with respect to the elastic velocity `v`
-    /// at displacement `x`, into `out` (free dofs) [N m s per m or rad]:
+    /// Gradient of [`ElasticLinkage::damping_mode_force`] with respect to the elastic
+    /// velocity `v` at displacement `x`, into `out` (free dofs) [N m s per m or rad]:
     /// -beta sum over elements of (d phi_e/d theta) K_e J x_e.
-    pub fn damping_pull_gradient(&self, x: &[f64], link_rates: &[f64], out: &mut [f64]) {
+    pub fn damping_mode_force_gradient(&self, x: &[f64], body_rates: &[f64], out: &mut [f64]) {
         out.iter_mut().for_each(|v| *v = 0.0);
         let beta = self.damping.beta;
         if beta == 0.0 {
             return;
         }
         for (e, el) in self.elements.iter().enumerate() {
-            let rate = link_rates[el.link];
+            let rate = body_rates[el.body];
             if rate == 0.0 {
                 continue;
             }
@@ -142,10 +145,10 @@ impl ElasticLinkage {
             let ve = gather(v, &el.dofs);
             if alpha != 0.0 {
                 let we = ElementVector::from_fn(|i, _| w(el.dofs[i]));
-                power += alpha * we.dot(&(self.links[el.link].mass * ve));
+                power += alpha * we.dot(&(self.masses[el.matrix] * ve));
             }
             if beta != 0.0 {
-                let omega = self.link_motion[el.link].angular_velocity;
+                let omega = self.body_motion[el.body].angular_velocity;
                 let strain_rate = ve - turned(&gather(x, &el.dofs)) * omega;
                 power += beta * strain_rate.dot(&(self.stiffness_of(e) * strain_rate));
             }
@@ -164,20 +167,20 @@ impl ElasticLinkage {
 mod tests {
     use super::*;
     use crate::fem::assembly::FemOptions;
-    use crate::mechanism::{Damping, Mechanism};
+    use crate::fem::mesh::RayleighDamping;
+    use crate::fem::mesh::from_mechanism::benchmark_mesh;
     use crate::motion::LinkMotion;
 
-    /// A deformation that turns rigidly with the links (all links turning at the same rate)
+    /// A deformation that turns rigidly with the bodies (all bodies turning at the same rate)
     /// is not dissipated, while beta v^T K v of the global elastic velocity would be.
     #[test]
     fn co_rotating_deformation_is_not_dissipated() {
-        let mut mechanism = Mechanism::four_bar_benchmark();
-        mechanism.set_elements_per_link(2);
-        mechanism.damping = Damping {
+        let mut mesh = benchmark_mesh(2);
+        mesh.damping = RayleighDamping {
             alpha: 0.0,
             beta: 1e-4,
         };
-        let mut fem = ElasticLinkage::new(&mechanism, FemOptions::default()).unwrap();
+        let mut fem = ElasticLinkage::new(&mesh, FemOptions::default()).unwrap();
         let omega = 7.0;
         let motions: Vec<LinkMotion> = [0.3, 1.1, 2.0]
             .iter()
