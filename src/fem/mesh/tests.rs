@@ -405,3 +405,97 @@ fn invalid_rules_are_refused() {
     let e = ElasticLinkage::new(&bad, FemOptions::default()).unwrap_err();
     assert!(e.to_string().contains("already prescribed"), "{e}");
 }
+
+/// A guide node's dofs are the global ones turned to the guide: under rigid motion the
+/// rigid velocities, the rigid kinetic energy and the load P - M d2(R0) of a guided mesh are
+/// those of the same mesh without the guide, projected on (along, across).
+#[test]
+fn guide_basis_turns_rigid_motion_mass_and_load() {
+    let gamma = 30f64.to_radians();
+    let (g, n) = ([gamma.cos(), gamma.sin()], [-gamma.sin(), gamma.cos()]);
+    let mut free = Mesh {
+        gravity: [0.3, -9.81],
+        ..Mesh::default()
+    };
+    let crank = free.add_body("crank");
+    let arm = free.add_body("arm");
+    let a = free.add_beam(beam(crank, [0.0, 0.0], [1.0, 0.0], 0.3, 1));
+    let b = free.add_beam(beam(arm, [0.05, 0.02], [0.8, -0.6], 0.9, 2));
+    let pin = [free.end(a), free.start(b)];
+    free.add_joint("pin", JointKind::Revolute, &pin);
+    let root = free.start(a);
+    free.add_joint("pivot", JointKind::GroundPivot, &[root]);
+    free.inertias.push(NodeInertia {
+        name: "slider".into(),
+        node: free.end(b),
+        inertia: 0.0,
+        mass: 1.5,
+    });
+    let mut guided = free.clone();
+    let slider = guided.end(b);
+    guided.add_joint("guide", JointKind::GroundGuide { direction: g }, &[slider]);
+    let motions = [
+        LinkMotion {
+            angle: 0.7,
+            angular_velocity: 60.0,
+            angular_acceleration: -300.0,
+            ..Default::default()
+        },
+        LinkMotion {
+            origin: [0.2, 0.25],
+            origin_velocity: [-14.0, 11.0],
+            origin_acceleration: [-900.0, -500.0],
+            angle: -0.2,
+            angular_velocity: -12.0,
+            angular_acceleration: 400.0,
+        },
+    ];
+    let mut f = ElasticLinkage::new(&free, FemOptions::default()).unwrap();
+    let mut h = ElasticLinkage::new(&guided, FemOptions::default()).unwrap();
+    f.set_configuration(&motions).unwrap();
+    h.set_configuration(&motions).unwrap();
+    assert_eq!(h.free_dofs(), f.free_dofs() - 1);
+    let (mut qf, mut qh) = (vec![0.0; f.total_dofs()], vec![0.0; h.total_dofs()]);
+    f.rigid_velocities(&motions, &mut qf);
+    h.rigid_velocities(&motions, &mut qh);
+    let rigid_f = f.kinetic_energy(&vec![0.0; f.free_dofs()]);
+    let rigid_h = h.kinetic_energy(&vec![0.0; h.free_dofs()]);
+    assert!(
+        (rigid_f - rigid_h).abs() < 1e-12 * rigid_f,
+        "{rigid_f} vs {rigid_h}"
+    );
+    for beam in [a, b] {
+        for node in 0..free.beams[beam].node_count() {
+            let r = NodeRef { beam, node };
+            let (df, dh) = (f.node_dofs(r), h.node_dofs(r));
+            let pairs: Vec<(f64, f64, f64, f64)> =
+                [(&qf, &qh), (&f.load_all().to_vec(), &h.load_all().to_vec())]
+                    .into_iter()
+                    .map(|(vf, vh)| {
+                        (
+                            vf[df.translations[0]],
+                            vf[df.translations[1]],
+                            vh[dh.translations[0]],
+                            vh[dh.translations[1]],
+                        )
+                    })
+                    .collect();
+            for (k, &(x, y, first, second)) in pairs.iter().enumerate() {
+                let (along, across) = match dh.basis {
+                    Some(_) => (g[0] * x + g[1] * y, n[0] * x + n[1] * y),
+                    None => (x, y),
+                };
+                let scale = x.abs().max(y.abs()).max(1.0);
+                assert!(
+                    (first - along).abs() < 1e-12 * scale,
+                    "{r:?} quantity {k}: {first} vs {along}"
+                );
+                assert!(
+                    (second - across).abs() < 1e-12 * scale,
+                    "{r:?} quantity {k}: {second} vs {across}"
+                );
+            }
+            assert_eq!(dh.basis.is_some(), r == slider);
+        }
+    }
+}
