@@ -150,6 +150,16 @@ struct LumpedInertia {
     mass: f64,
 }
 
+/// A point load's share of the element it acts on.
+#[derive(Debug, Clone)]
+struct PointLoadData {
+    element: usize,
+    /// Shape functions N_i at the point [-].
+    weights: [f64; 3],
+    /// The load's nodal forces in the element's dof order and the nodes' bases [N, N m].
+    nodal: ElementVector,
+}
+
 /// Outputs at a point of a beam.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ProbeResult {
@@ -192,6 +202,7 @@ pub struct ElasticLinkage {
     /// Elements with matrices of their own (touching a guide node).
     guided: Vec<usize>,
     inertias: Vec<LumpedInertia>,
+    point_loads: Vec<PointLoadData>,
     rigid: Vec<RigidSource>,
     free: usize,
     /// All-dof ids of the prescribed rotations, in the mesh's order.
@@ -458,6 +469,34 @@ impl ElasticLinkage {
                 });
             }
         }
+        let mut point_loads = Vec::with_capacity(mesh.loads.len());
+        for load in &mesh.loads {
+            let field = |f: &str| format!("loads[{}].{f}", load.name);
+            let Some(beam) = beams.get(load.beam) else {
+                return Err(FemError::InvalidMesh {
+                    field: field("beam"),
+                    value: load.beam as f64,
+                    reason: "names no beam of the mesh",
+                });
+            };
+            if !(load.position.is_finite() && (0.0..=1.0).contains(&load.position)) {
+                return Err(FemError::InvalidMesh {
+                    field: field("position"),
+                    value: load.position,
+                    reason: "must be a fraction of the beam length between 0 and 1",
+                });
+            }
+            let along = load.position * beam.elements as f64;
+            let e = (along.floor() as usize).min(beam.elements - 1);
+            let r = 2.0 * (along - e as f64) - 1.0;
+            let mut data = PointLoadData {
+                element: beam.first_element + e,
+                weights: element::shape_functions(r),
+                nodal: ElementVector::zeros(),
+            };
+            data.set(&elements, load.force, load.moment);
+            point_loads.push(data);
+        }
         let total = map.rigid.len();
         let mut constrained_elements = vec![Vec::new(); total - free];
         for (e, el) in elements.iter().enumerate() {
@@ -485,6 +524,7 @@ impl ElasticLinkage {
             elements,
             guided,
             inertias,
+            point_loads,
             rigid: map.rigid,
             free,
             prescribed: map.prescribed,
@@ -647,6 +687,11 @@ impl ElasticLinkage {
             for axis in 0..2 {
                 let t = i.translations[axis];
                 self.load[t] += i.mass * (i.gravity[axis] - self.rigid_acceleration[t]);
+            }
+        }
+        for p in &self.point_loads {
+            for (f, &d) in p.nodal.iter().zip(&self.elements[p.element].dofs) {
+                self.load[d] += f;
             }
         }
         if self.options.geometric_stiffening {
@@ -964,14 +1009,26 @@ impl ElasticLinkage {
         energy
     }
 
-    /// Power of the external loads (gravity) P on the total nodal velocity, P . w with
-    /// w = d(R0) + d(delta) on all dofs [W].
+    /// Changes the force (global frame) [N] and moment [N m] of point load `index` (the mesh's
+    /// order); the load P of the current configuration follows at once.
+    pub fn set_point_load(&mut self, index: usize, force: [f64; 2], moment: f64) {
+        let p = &mut self.point_loads[index];
+        let old = p.nodal;
+        p.set(&self.elements, force, moment);
+        for ((n, o), &d) in p.nodal.iter().zip(&old).zip(&self.elements[p.element].dofs) {
+            self.load[d] += n - o;
+        }
+    }
+
+    /// Power of the external loads (gravity and point loads) P on the total nodal velocity,
+    /// P . w with w = d(R0) + d(delta) on all dofs [W].
     pub fn gravity_power(&self, v: &[f64]) -> f64 {
+        let w = |d: usize| self.rigid_velocity[d] + if d < self.free { v[d] } else { 0.0 };
+        let points = self.point_load_power(&w);
         let mut power = 0.0;
         if self.gravity == [0.0, 0.0] {
-            return 0.0;
+            return points;
         }
-        let w = |d: usize| self.rigid_velocity[d] + if d < self.free { v[d] } else { 0.0 };
         for el in &self.elements {
             let load = &self.gravity_loads[el.matrix];
             for (i, &d) in el.dofs.iter().enumerate() {
@@ -981,6 +1038,17 @@ impl ElasticLinkage {
         for i in &self.inertias {
             for axis in 0..2 {
                 power += i.mass * i.gravity[axis] * w(i.translations[axis]);
+            }
+        }
+        power + points
+    }
+
+    /// Power of the point loads on the total nodal velocity `w` (by all-dof id) [W].
+    fn point_load_power(&self, w: &dyn Fn(usize) -> f64) -> f64 {
+        let mut power = 0.0;
+        for p in &self.point_loads {
+            for (f, &d) in p.nodal.iter().zip(&self.elements[p.element].dofs) {
+                power += f * w(d);
             }
         }
         power
@@ -1047,6 +1115,9 @@ impl ElasticLinkage {
                 dissipation += alpha * i.mass * w(t) * elastic(t);
             }
         }
+        if !self.point_loads.is_empty() {
+            gravity_power += self.point_load_power(&w);
+        }
         EnergyTerms {
             strain_energy_mode_derivative: mode_derivative,
             damping_mode_force: if beta == 0.0 { 0.0 } else { beta * mode_force },
@@ -1085,6 +1156,19 @@ impl ElasticLinkage {
             }
         }
         (m, k)
+    }
+}
+
+impl PointLoadData {
+    /// Sets the nodal forces of the force (global) [N] and moment [N m].
+    fn set(&mut self, elements: &[ElementData], force: [f64; 2], moment: f64) {
+        let bases = &elements[self.element].bases;
+        for (n, &weight) in self.weights.iter().enumerate() {
+            let [c, s] = bases.map_or([1.0, 0.0], |b| b[n]);
+            self.nodal[3 * n] = weight * (c * force[0] + s * force[1]);
+            self.nodal[3 * n + 1] = weight * (-s * force[0] + c * force[1]);
+            self.nodal[3 * n + 2] = weight * moment;
+        }
     }
 }
 
@@ -1135,6 +1219,13 @@ mod tests {
             beta: 1e-4,
         };
         mesh.gravity = [0.0, -9.81];
+        mesh.loads.push(crate::fem::mesh::PointLoad {
+            name: "push".into(),
+            beam: 1,
+            position: 0.3,
+            force: [20.0, -50.0],
+            moment: 3.0,
+        });
         for geometric_stiffening in [false, true] {
             let options = FemOptions {
                 geometric_stiffening,

@@ -28,6 +28,11 @@
 //! pivot; with a ground pivot it clamps the node); its reaction, the generalized force the
 //! drive applies, is [`crate::fem::ElasticLinkage::reaction`].
 //!
+//! # Loads
+//!
+//! Gravity loads every beam (consistently) and lumped mass; a [`PointLoad`] adds a force and
+//! a moment at a beam point, N_i(r) (F, M) at the three nodes of its element.
+//!
 //! The dofs are numbered from the mesh alone: translations first in the order the joints name
 //! their nodes, then beam by beam and node by node each node's translations (if new) and
 //! rotation (if new); free dofs are then renumbered by reverse Cuthill-McKee and the
@@ -134,6 +139,21 @@ pub struct NodeInertia {
     pub mass: f64,
 }
 
+/// A force and a moment applied at a point of a beam (at a joint: a beam's end node), fixed
+/// in the global frame; distributed to the nodes of the element containing the point with
+/// the element's shape functions (the consistent load N^T f).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointLoad {
+    pub name: String,
+    pub beam: usize,
+    /// Position along the beam as a fraction of its length, 0 at its start [-].
+    pub position: f64,
+    /// Force (F_x, F_y) in the global frame [N].
+    pub force: [f64; 2],
+    /// Moment about the out-of-plane axis, counter-clockwise positive [N m].
+    pub moment: f64,
+}
+
 /// A point on a beam whose outputs are wanted.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Probe {
@@ -161,6 +181,8 @@ pub struct Mesh {
     pub joints: Vec<Joint>,
     pub prescribed: Vec<PrescribedRotation>,
     pub inertias: Vec<NodeInertia>,
+    /// External point loads, part of P (their values can change: `set_point_load`).
+    pub loads: Vec<PointLoad>,
     pub probes: Vec<Probe>,
     /// Gravitational acceleration, loading every beam and lumped mass [m/s^2].
     pub gravity: [f64; 2],

@@ -499,3 +499,87 @@ fn guide_basis_turns_rigid_motion_mass_and_load() {
         }
     }
 }
+
+/// Point loads enter P consistently: at an inner node of a cantilever the tip deflects as
+/// Timoshenko beam theory says, a tip moment turns the tip by M L / EI, a load on a guide node
+/// is taken across by the guide's reaction, and `set_point_load` changes P at once.
+#[test]
+fn point_loads_match_beam_theory_and_load_the_guide() {
+    let (length, force, moment) = (0.8, -1.5e3, 120.0);
+    let mut mesh = Mesh::default();
+    let body = mesh.add_body("bar");
+    let bar = mesh.add_beam(beam(body, [0.0, 0.0], [1.0, 0.0], length, 2));
+    let root = mesh.start(bar);
+    clamp(&mut mesh, root);
+    for (position, f, m) in [(0.25, [0.0, force], 0.0), (1.0, [0.0, 0.0], moment)] {
+        mesh.loads.push(PointLoad {
+            name: format!("at {position}"),
+            beam: bar,
+            position,
+            force: f,
+            moment: m,
+        });
+    }
+    let mut fem = model(&mesh, 0.0);
+    let mut x = vec![0.0; fem.free_dofs()];
+    fem.kineto_static(&mut x).unwrap();
+    let p = steel();
+    let a = 0.25 * length;
+    let ei = p.bending_stiffness;
+    let deflection = force * a.powi(3) / (3.0 * ei)
+        + force * a * a * (length - a) / (2.0 * ei)
+        + force * a / p.shear_stiffness
+        + moment * length * length / (2.0 * ei);
+    let rotation = force * a * a / (2.0 * ei) + moment * length / ei;
+    let tip = displacement(&fem, mesh.end(bar), &x);
+    assert_close(tip[1], deflection, deflection.abs(), "tip deflection");
+    assert_close(tip[2], rotation, rotation.abs(), "tip rotation");
+    // Halving the loads halves the response.
+    fem.set_point_load(0, [0.0, 0.5 * force], 0.0);
+    fem.set_point_load(1, [0.0, 0.0], 0.5 * moment);
+    let mut half = vec![0.0; fem.free_dofs()];
+    fem.kineto_static(&mut half).unwrap();
+    let tip_half = displacement(&fem, mesh.end(bar), &half);
+    assert_close(
+        tip_half[1],
+        0.5 * deflection,
+        deflection.abs(),
+        "half the loads",
+    );
+    // Their power on the bar turning rigidly at omega about its root: F . (omega a e_y) for
+    // the force at a, M omega for the moment.
+    let omega = 10.0;
+    let turning = [LinkMotion {
+        angular_velocity: omega,
+        ..Default::default()
+    }];
+    fem.set_configuration(&turning).unwrap();
+    let power = fem.gravity_power(&vec![0.0; fem.free_dofs()]);
+    let expected = 0.5 * force * omega * a + 0.5 * moment * omega;
+    assert_close(power, expected, expected.abs(), "power of the point loads");
+    // The same bar with its tip on a guide at 30 degrees and the load at the tip: the guide's
+    // reaction R = K x - P at the across dof takes the load's component across.
+    let gamma = 30f64.to_radians();
+    let (g, n) = ([gamma.cos(), gamma.sin()], [-gamma.sin(), gamma.cos()]);
+    let tip = mesh.end(bar);
+    mesh.add_joint("slider", JointKind::GroundGuide { direction: g }, &[tip]);
+    let across_load = 4.0e3;
+    mesh.loads = vec![PointLoad {
+        name: "push".into(),
+        beam: bar,
+        position: 1.0,
+        force: [across_load * n[0], across_load * n[1]],
+        moment: 0.0,
+    }];
+    let mut guided = model(&mesh, 0.0);
+    let mut x = vec![0.0; guided.free_dofs()];
+    guided.kineto_static(&mut x).unwrap();
+    let zero = vec![0.0; guided.free_dofs()];
+    let across = guided.node_dofs(tip).translations[1];
+    let reaction = guided.constrained_reaction(across, &x, &zero, &zero);
+    assert_close(reaction, -across_load, across_load, "guide reaction");
+    assert!(
+        x.iter().all(|v| v.abs() < 1e-15),
+        "a load across the guide moves nothing"
+    );
+}
