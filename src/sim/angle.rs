@@ -18,6 +18,7 @@ use super::{
 };
 use crate::fem::assembly::{EnergyTerms, ProbeResult};
 use crate::fem::integrator::{ElasticState, Integrator};
+use crate::fem::mesh::DRIVEN_ROTATION;
 use crate::fem::modes::{Mode, natural_modes};
 use crate::fem::steady::{PeriodicOptions, floquet_multipliers, periodic_steady_state};
 use crate::motion::{CrankMotion, LinkMotion};
@@ -89,17 +90,24 @@ impl Drive for PrescribedAngle {
     fn driving_torque(&self, core: &Core) -> f64 {
         let s = &core.state;
         let f = &core.fem;
-        f.crank_torque(&s.displacement, &s.velocity, &s.acceleration)
-            + f.strain_energy_angle_derivative(&s.displacement, &core.rates)
-            + f.damping_pull(&s.displacement, &s.velocity, &core.rates)
+        f.reaction(
+            DRIVEN_ROTATION,
+            &s.displacement,
+            &s.velocity,
+            &s.acceleration,
+        ) + f.strain_energy_mode_derivative(&s.displacement, &core.rates)
+            + f.damping_mode_force(&s.displacement, &s.velocity, &core.rates)
     }
 
     fn driving_torque_from(&self, core: &Core, terms: &EnergyTerms) -> f64 {
         let s = &core.state;
-        core.fem
-            .crank_torque(&s.displacement, &s.velocity, &s.acceleration)
-            + terms.strain_energy_angle_derivative
-            + terms.damping_pull
+        core.fem.reaction(
+            DRIVEN_ROTATION,
+            &s.displacement,
+            &s.velocity,
+            &s.acceleration,
+        ) + terms.strain_energy_mode_derivative
+            + terms.damping_mode_force
     }
 
     fn start(

@@ -56,7 +56,7 @@ impl Core {
         mechanism.validate()?;
         let kinematics = Kinematics::new(mechanism.linkage())?;
         let fem = ElasticLinkage::new(
-            &mechanism,
+            &crate::fem::Mesh::from_mechanism(&mechanism),
             FemOptions {
                 shear_integration: options.shear_integration,
                 geometric_stiffening: options.geometric_stiffening,
@@ -208,7 +208,7 @@ impl Core {
             torque * self.crank.speed,
             terms.gravity_power,
             terms.dissipation,
-            terms.elastic_power + self.crank.speed * terms.strain_energy_angle_derivative,
+            terms.elastic_power + self.crank.speed * terms.strain_energy_mode_derivative,
         ]
     }
 

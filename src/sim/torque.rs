@@ -299,8 +299,8 @@ impl Simulation<TorqueDrive> {
             - self
                 .core
                 .fem
-                .strain_energy_angle_derivative(x, &self.core.rates)
-            - self.core.fem.damping_pull(x, v, &self.core.rates)
+                .strain_energy_mode_derivative(x, &self.core.rates)
+            - self.core.fem.damping_mode_force(x, v, &self.core.rates)
             - d.alpha * dot(mq_f, v)
             - dot(kq_f, x)
             - d.beta * dot(kq_f, v);
@@ -526,15 +526,16 @@ impl Simulation<TorqueDrive> {
                 }
                 // The damping's pull is linear in the elastic velocity v = c1 delta + ...:
                 // that part is implicit (its gradient joins the crank row), the rest lags.
-                let pull = self.core.fem.strain_energy_angle_derivative(
-                    &self.core.state.displacement,
-                    &self.core.rates,
-                ) + self.core.fem.damping_pull(
-                    &self.core.state.displacement,
-                    &self.core.state.velocity,
-                    &self.core.rates,
-                );
-                self.core.fem.damping_pull_gradient(
+                let pull = self
+                    .core
+                    .fem
+                    .strain_energy_mode_derivative(&self.core.state.displacement, &self.core.rates)
+                    + self.core.fem.damping_mode_force(
+                        &self.core.state.displacement,
+                        &self.core.state.velocity,
+                        &self.core.rates,
+                    );
+                self.core.fem.damping_mode_force_gradient(
                     &self.core.state.displacement,
                     &self.core.rates,
                     &mut self.drive.gradient,
