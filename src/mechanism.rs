@@ -597,6 +597,8 @@ impl Mechanism {
                     length: self.links[i].length,
                 })
                 .collect(),
+            bodies: Vec::new(),
+            sliders: Vec::new(),
             driver,
             reference_crank_angle: self.driver.reference_angle,
         }
