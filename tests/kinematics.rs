@@ -767,3 +767,44 @@ fn a_drag_link_gains_whole_turns_over_a_jump_of_many_revolutions() {
         assert!((near[i].angle - start[i].angle).abs() < PI);
     }
 }
+
+/// Crank torques [N m] of the benchmark simulation started quasi-statically at `start` [rad]
+/// and stepped 40 times by 1/1080 revolution at 600 rpm, the input angle jumping by `jump`
+/// [rad] before step 20.
+fn benchmark_torques(start: f64, jump: f64) -> Vec<f64> {
+    use ked_fmu::mechanism::Mechanism;
+    use ked_fmu::model::{ModelOptions, Simulation};
+    let h = TAU / OMEGA / 1080.0;
+    let mut sim = Simulation::new(Mechanism::four_bar_benchmark(), ModelOptions::default())
+        .expect("benchmark model");
+    sim.start_quasi_static(motion(start, OMEGA, 0.0))
+        .expect("starts");
+    let mut angle = start;
+    (0..40)
+        .map(|i| {
+            angle += OMEGA * h + if i == 20 { jump } else { 0.0 };
+            sim.step(h, motion(angle, OMEGA, 0.0)).expect("steps");
+            sim.crank_torque()
+        })
+        .collect()
+}
+
+#[test]
+fn the_simulation_starts_at_1e5_rad_and_takes_a_jump_to_1e5_rad_mid_run() {
+    let phase = |x: f64| x.sin().atan2(x.cos());
+    let reference = benchmark_torques(phase(1e5), 0.0);
+    let scale = reference.iter().fold(0.0_f64, |m, t| m.max(t.abs()));
+    // At 1e5 rad the angles are spaced 1.5e-11 rad: the model's quasi-static start, which
+    // differences over +-1e-5 rad, sees its step rounded by 1.5e-6 of itself, and each
+    // step's increment is rounded too; the torques agree to that, not to round-off.
+    let far = benchmark_torques(1e5, 0.0);
+    for (a, b) in far.iter().zip(&reference) {
+        assert!((a - b).abs() < 1e-5 * scale, "{a} vs {b}");
+    }
+    // A jump of the input by 1e5 rad mid-run acts as the jump by its phase.
+    let jumped = benchmark_torques(0.2, 1e5);
+    let by_phase = benchmark_torques(0.2, phase(1e5));
+    for (a, b) in jumped.iter().zip(&by_phase) {
+        assert!((a - b).abs() < 1e-9 * scale, "{a} vs {b}");
+    }
+}
