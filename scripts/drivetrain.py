@@ -271,7 +271,7 @@ class Fmu:
         self.t = 0.0
 
     def set_reals(self, vrs, values):
-        self.fmu.setReal(vrs, values)
+        self.call("setReal", self.fmu.setReal, vrs, values)
 
     def get_reals(self, vrs):
         return self.fmu.getReal(vrs)

@@ -27,6 +27,56 @@
 //! body's whole turns per crank revolution, which the body angles gain with each skipped
 //! revolution). A crank that cannot turn fully is continued the whole way, as before, and
 //! locks at its dead point. [`Kinematics::solve`] does not allocate.
+//!
+//! A slider-crank with an offset guide and a triangular plate riding on the rod's pin, as a
+//! description builder would state it:
+//!
+//! ```
+//! use ked_fmu::kinematics::{BodyJoint, BodySpec, JointSpec, Kinematics, LinkSpec, Linkage, SliderSpec};
+//! use ked_fmu::motion::{CrankMotion, LinkMotion};
+//!
+//! let joint = |name: &str, ground: Option<[f64; 2]>, guess: [f64; 2]| JointSpec {
+//!     name: name.into(),
+//!     ground,
+//!     guess,
+//! };
+//! let linkage = Linkage {
+//!     joints: vec![
+//!         joint("A", Some([0.0, 0.0]), [0.0, 0.0]), // crank pivot
+//!         joint("B", None, [0.3, 0.0]),             // crank pin
+//!         joint("C", None, [1.3, 0.1]),             // slider pin (guess: right of B)
+//!     ],
+//!     links: vec![
+//!         LinkSpec { name: "crank".into(), joints: [0, 1], length: 0.3 },
+//!     ],
+//!     // The rod as a rigid body: B and C on its local x axis, the frame at B.
+//!     bodies: vec![BodySpec {
+//!         name: "rod".into(),
+//!         joints: vec![
+//!             BodyJoint { joint: 1, local: [0.0, 0.0] },
+//!             BodyJoint { joint: 2, local: [1.0, 0.0] },
+//!         ],
+//!     }],
+//!     // C slides on the horizontal line 0.1 m above the pivot.
+//!     sliders: vec![SliderSpec {
+//!         name: "slider".into(),
+//!         joint: 2,
+//!         point: [0.0, 0.1],
+//!         direction: [1.0, 0.0],
+//!     }],
+//!     driver: 0,
+//!     reference_crank_angle: 0.0,
+//! };
+//! let mut kinematics = Kinematics::new(linkage).unwrap();
+//! let mut motions = vec![LinkMotion::default(); kinematics.body_count()];
+//! let crank = CrankMotion { angle: 1e5, speed: 62.8, acceleration: 0.0 };
+//! kinematics.solve(&crank, &mut motions).unwrap();
+//! let c = kinematics.joint_positions()[2];
+//! assert!((c[1] - 0.1).abs() < 1e-12);
+//! // The rod's frame carries C at its local (1, 0).
+//! let via_rod = motions[1].local_point_position([1.0, 0.0]);
+//! assert!((via_rod[0] - c[0]).abs() < 1e-12 && (via_rod[1] - c[1]).abs() < 1e-12);
+//! ```
 
 use std::f64::consts::{PI, TAU};
 

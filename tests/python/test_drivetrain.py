@@ -153,11 +153,13 @@ def test_iterative_coupling_is_stable_where_the_explicit_one_is_not(study):
 
 def test_fmu_errors_are_recorded(fmus, study, monkeypatch):
     """Without the master's divergence check, the explicit A at 4e-3 s runs until the FMU
-    fails; the run records the FMU's error message instead of raising."""
+    fails (the crank angles of any size that the diverging input reaches are accepted, so
+    it fails when the input turns NaN: fmi2SetReal refuses it); the run records the FMU's
+    error message instead of raising."""
     monkeypatch.setattr(dt, "_check", lambda omega, t: None)
     run = dt.run_angle(fmus[0], study.drivetrain, study.start, 4e-3, 0.1, iterative=False)
-    assert run.status.startswith("unstable: doStep")
-    assert "fmi2DoStep" in run.status
+    assert run.status.startswith(("unstable: doStep", "unstable: setReal")), run.status
+    assert "fmi2DoStep" in run.status or "fmi2SetReal" in run.status, run.status
     assert len(run["time"]) < 25
 
 
