@@ -773,10 +773,11 @@ fn a_drag_link_gains_whole_turns_over_a_jump_of_many_revolutions() {
 /// [rad] before step 20.
 fn benchmark_torques(start: f64, jump: f64) -> Vec<f64> {
     use ked_fmu::mechanism::Mechanism;
-    use ked_fmu::model::{ModelOptions, Simulation};
+    use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
     let h = TAU / OMEGA / 1080.0;
-    let mut sim = Simulation::new(Mechanism::four_bar_benchmark(), ModelOptions::default())
-        .expect("benchmark model");
+    let mut sim =
+        AngleDrivenSimulation::new(Mechanism::four_bar_benchmark(), ModelOptions::default())
+            .expect("benchmark model");
     sim.start_quasi_static(motion(start, OMEGA, 0.0))
         .expect("starts");
     let mut angle = start;
@@ -794,13 +795,16 @@ fn the_simulation_starts_at_1e5_rad_and_takes_a_jump_to_1e5_rad_mid_run() {
     let phase = |x: f64| x.sin().atan2(x.cos());
     let reference = benchmark_torques(phase(1e5), 0.0);
     let scale = reference.iter().fold(0.0_f64, |m, t| m.max(t.abs()));
-    // At 1e5 rad the angles are spaced 1.5e-11 rad: the model's quasi-static start, which
-    // differences over +-1e-5 rad, sees its step rounded by 1.5e-6 of itself, and each
-    // step's increment is rounded too; the torques agree to that, not to round-off.
+    // At 1e5 rad the angles are spaced 1.5e-11 rad: each step's increment is rounded to
+    // that spacing (the quasi-static start differences over the representable angles, so its
+    // rounding does not enter), and the torques agree to about 1e-9 of the peak.
     let far = benchmark_torques(1e5, 0.0);
-    for (a, b) in far.iter().zip(&reference) {
-        assert!((a - b).abs() < 1e-5 * scale, "{a} vs {b}");
-    }
+    let gap = far
+        .iter()
+        .zip(&reference)
+        .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+    // Measured 2.3e-9 of the peak.
+    assert!(gap < 1e-8 * scale, "gap {:.3e} of the peak", gap / scale);
     // A jump of the input by 1e5 rad mid-run acts as the jump by its phase.
     let jumped = benchmark_torques(0.2, 1e5);
     let by_phase = benchmark_torques(0.2, phase(1e5));

@@ -208,20 +208,18 @@ impl Simulation<PrescribedAngle> {
             let mut motions = core.motions.clone();
             let mut ahead = vec![0.0; n];
             let mut behind = vec![0.0; n];
-            for (sign, out) in [(1.0, &mut ahead), (-1.0, &mut behind)] {
-                kinematics.solve(
-                    &CrankMotion {
-                        angle: crank.angle + sign * step,
-                        ..crank
-                    },
-                    &mut motions,
-                )?;
+            // The angles as represented: at a large crank angle the +-step is rounded, and
+            // the difference of the two representable angles is exact.
+            let angles = [crank.angle + step, crank.angle - step];
+            for (angle, out) in [(angles[0], &mut ahead), (angles[1], &mut behind)] {
+                kinematics.solve(&CrankMotion { angle, ..crank }, &mut motions)?;
                 core.fem.set_configuration(&motions)?;
                 core.fem.static_response(out)?;
             }
             core.fem.set_configuration(&core.motions)?;
+            let span = angles[0] - angles[1];
             for ((v, a), b) in core.state.velocity.iter_mut().zip(&ahead).zip(&behind) {
-                *v = crank.speed * (a - b) / (2.0 * step);
+                *v = crank.speed * (a - b) / span;
             }
         }
         self.drive
