@@ -25,10 +25,10 @@ use std::sync::OnceLock;
 
 use common::{
     CO_SIMULATION, DISCARD, DO_STEP_STATUS, ERROR, FATAL, H, LAST_SUCCESSFUL_TIME, MODEL_EXCHANGE,
-    OK, PENDING_STATUS, STOP, SYMBOLS, Session, TERMINATED, assert_error,
+    OK, PENDING_STATUS, STOP, SYMBOLS, Session, TERMINATED, WARNING, assert_error,
     assert_instantiation_fails, file_uri, fmi, resources, resources_with, scratch_folder,
 };
-use ked_fmu::fmi2::slave::{ModelDescription, VariableType};
+use ked_fmu::fmi2::slave::{Causality, ModelDescription, VariableType};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::Mechanism;
 use ked_fmu::motion::CrankMotion;
@@ -847,12 +847,30 @@ fn damaged_state_with_a_valid_checksum() {
                 accepted += 1;
                 session.set_crank(session.time());
                 let status = session.step(session.time(), H);
+                // fmi2Warning: the restored state deflects past 10 % of a link.
                 assert!(
-                    status == OK || status == ERROR,
+                    status == OK || status == WARNING || status == ERROR,
                     "byte {} ^ {mask:#x}: step status {status}, {:?}",
                     position - range.start,
                     session.recorder.errors()
                 );
+                if status != ERROR {
+                    let outputs: Vec<u32> = description()
+                        .variables
+                        .iter()
+                        .filter(|v| {
+                            v.variable_type == VariableType::Real
+                                && v.causality == Causality::Output
+                        })
+                        .map(|v| v.value_reference)
+                        .collect();
+                    let values = session.reals(&outputs);
+                    assert!(
+                        values.iter().all(|v| v.is_finite()),
+                        "byte {} ^ {mask:#x}: a non-finite output after status {status}: {values:?}",
+                        position - range.start
+                    );
+                }
             }
             session.recorder.take();
             assert_eq!(session.set_state(state), OK);

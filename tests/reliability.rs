@@ -10,7 +10,7 @@ mod common;
 
 use std::ffi::CStr;
 
-use common::{CO_SIMULATION, ERROR, OK, STOP, Session, assert_error, fmi, resources};
+use common::{CO_SIMULATION, ERROR, OK, STOP, Session, WARNING, assert_error, fmi, resources};
 use ked_fmu::fmi2::slave::{ModelDescription, VariableType};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::Mechanism;
@@ -147,19 +147,32 @@ fn a_periodic_start_at_a_very_slow_crank_takes_bounded_work_and_is_quasi_static(
     );
 }
 
-/// Far above the linkage's stable speeds (5000 rad/s) the undamped-looking growth of the
-/// linear model ends in an fmi2Error that names the deflection and its bound, while every
-/// output read before it is finite.
+/// At 2900 rpm the benchmark's periodic state is parametrically unstable (`ked steady
+/// --floquet`: |mu| = 1.11) and its kineto-static deflection already a third of a metre: the
+/// first step warns that the linear model is no longer meaningful, and the growth ends in an
+/// fmi2Error that names the deflection and its bound, while every output read before it is
+/// finite.
 #[test]
-fn a_growing_solution_fails_before_its_outputs_overflow() {
+fn a_growing_solution_warns_and_fails_before_its_outputs_overflow() {
     let session = initializing(c"growing", Drive::Angle);
-    let speed = 5000.0;
+    let speed = 2900.0 * std::f64::consts::PI / 30.0;
     let [angle, speed_vr] = [
         vr(Drive::Angle, "crank.angle"),
         vr(Drive::Angle, "crank.speed"),
     ];
     assert_eq!(session.set_reals(&[speed_vr], &[speed]), OK);
-    assert_eq!(exit_initialization(&session), OK);
+    // The start warns: its deflection is past 10 % of the longest link.
+    assert_eq!(exit_initialization(&session), WARNING);
+    let messages = session.recorder.take();
+    assert!(
+        messages.iter().any(|m| m.status == WARNING
+            && m.category == "logStatusWarning"
+            && m.text
+                .starts_with("fmi2ExitInitializationMode: the elastic deflection reaches ")
+            && m.text
+                .contains("the linear KED model is no longer meaningful")),
+        "{messages:?}"
+    );
     let h = 1e-4;
     let mut failed = None;
     for k in 0..200_000 {
@@ -178,8 +191,11 @@ fn a_growing_solution_fails_before_its_outputs_overflow() {
             "step {k}: a non-finite output after fmi2OK"
         );
     }
-    let (k, status) = failed.expect("the run at 5000 rad/s diverges");
+    let (k, status) = failed.expect("the run at 2900 rpm diverges");
     assert_eq!(status, ERROR, "step {k}");
+    // The run warned once (at the start), not at every step.
+    assert!(k > 100, "failed at step {k}");
+
     let errors = session.recorder.errors();
     assert!(
         errors
@@ -188,33 +204,76 @@ fn a_growing_solution_fails_before_its_outputs_overflow() {
                 && e.contains("the largest elastic deflection")),
         "{errors:?}"
     );
+
+    // Far above (5000 rad/s) the start itself is beyond the model: refused at initialization.
+    let session = initializing(c"far too fast", Drive::Angle);
+    assert_eq!(session.set_reals(&[speed_vr], &[5000.0]), OK);
+    let status = exit_initialization(&session);
+    assert_error(
+        &session,
+        status,
+        "the solution diverges at t = 0 s: the largest elastic deflection = ",
+    );
 }
 
-/// A torque-driven run far above the stable speeds (crank.speed0 = 5000 rad/s, torque 0)
-/// fails with a message that says where the step was, never one that blames the valid
-/// input torque.
+/// A torque-driven start far above the stable speeds (crank.speed0 = 5000 rad/s, torque 0:
+/// a kineto-static deflection of about 90 m) fails with a message that names the state,
+/// never one that blames the valid input torque.
 #[test]
-fn a_failing_torque_driven_step_names_its_state_not_a_valid_input() {
+fn a_failing_torque_driven_start_names_its_state_not_a_valid_input() {
     let session = initializing(c"fast torque", Drive::Torque);
     assert_eq!(
         session.set_reals(&[vr(Drive::Torque, "crank.speed0")], &[5000.0]),
         OK
     );
-    assert_eq!(exit_initialization(&session), OK);
-    let mut status = OK;
-    for k in 0..100_000 {
-        status = session.step(k as f64 * 1e-4, 1e-4);
-        if status != OK {
-            break;
-        }
-    }
-    assert_eq!(status, ERROR);
+    let status = exit_initialization(&session);
     let errors = session.recorder.errors();
+    assert_eq!(status, ERROR);
     assert_eq!(errors.len(), 1, "{errors:?}");
     assert!(!errors[0].contains("is invalid"), "{errors:?}");
     assert!(
-        errors[0].contains("the step at t = ")
-            || errors[0].contains("the solution diverges at t = "),
+        errors[0].starts_with("fmi2ExitInitializationMode: the solution diverges at t = 0 s"),
         "{errors:?}"
+    );
+}
+
+/// A periodic start on a parametrically unstable periodic state (2900 rpm: `ked steady
+/// --floquet` gives |mu| = 1.1111 at 1080 steps per revolution, 1.1127 at the FMU's 207 steps of
+/// solver.max_step) warns with the multiplier; the stable one at 600 rpm starts with
+/// fmi2OK and no warning.
+#[test]
+fn a_periodic_start_warns_of_a_parametric_instability() {
+    let start = |rpm: f64| {
+        let session = initializing(c"floquet", Drive::Angle);
+        assert_eq!(
+            session.set_boolean(boolean_vr(Drive::Angle, "init.steady_state"), true),
+            OK
+        );
+        let speed = rpm * std::f64::consts::PI / 30.0;
+        assert_eq!(
+            session.set_reals(&[vr(Drive::Angle, "crank.speed")], &[speed]),
+            OK
+        );
+        let status = exit_initialization(&session);
+        let warnings: Vec<String> = session
+            .recorder
+            .take()
+            .into_iter()
+            .filter(|m| m.status == WARNING)
+            .map(|m| m.text)
+            .collect();
+        (status, warnings)
+    };
+    let (status, warnings) = start(600.0);
+    assert_eq!((status, warnings.len()), (OK, 0), "{warnings:?}");
+    let (status, warnings) = start(2900.0);
+    assert_eq!(status, WARNING);
+    assert!(
+        warnings.iter().any(|w| w
+            .starts_with("fmi2ExitInitializationMode: the periodic steady state at 303.687")
+            && w.contains(
+                "rad/s is parametrically unstable: its largest Floquet multiplier has |mu| = 1.11"
+            )),
+        "{warnings:?}"
     );
 }

@@ -668,7 +668,7 @@ impl Instance {
     pub fn exit_initialization_mode(&mut self) -> fmi2Status {
         let function = Function::ExitInitializationMode;
         self.trace(function, format_args!(""));
-        ok(self.call(function, |instance| {
+        self.call(function, |instance| {
             let messages = instance
                 .slave
                 .exit_initialization()
@@ -681,8 +681,9 @@ impl Instance {
                 "initialized at t = {:?} s; ready to step",
                 instance.time
             ));
-            Ok(())
-        }))
+            Ok(instance.warn(function))
+        })
+        .unwrap_or_else(|status| status)
     }
 
     /// `fmi2Terminate`.
@@ -1206,7 +1207,7 @@ impl Instance {
                 "currentCommunicationPoint = {current_communication_point:?}, communicationStepSize = {step:?}, noSetFMUStatePriorToCurrentPoint = {no_set_fmu_state_prior_to_current_point}"
             ),
         );
-        ok(self.call(function, |instance| {
+        self.call(function, |instance| {
             if !(step.is_finite() && step > 0.0) {
                 return Err(InstanceError::NonPositiveStep { step });
             }
@@ -1233,8 +1234,27 @@ impl Instance {
                 .do_step(current_communication_point, step)
                 .map_err(slave_error(function))?;
             instance.time = end;
-            Ok(())
-        }))
+            Ok(instance.warn(function))
+        })
+        .unwrap_or_else(|status| status)
+    }
+
+    /// Logs the slave's pending warnings under `logStatusWarning` (always logged); the status
+    /// of the call: `fmi2Warning` if there were any, else `fmi2OK`.
+    fn warn(&mut self, function: Function) -> fmi2Status {
+        let warnings = self.slave.take_warnings();
+        for warning in &warnings {
+            self.log.status(
+                fmi2Status::fmi2Warning,
+                LogCategory::StatusWarning,
+                &format!("{}: {warning}", function.name()),
+            );
+        }
+        if warnings.is_empty() {
+            fmi2Status::fmi2OK
+        } else {
+            fmi2Status::fmi2Warning
+        }
     }
 
     /// `fmi2CancelStep`: only allowed in `StepInProgress`, which this FMU never enters, so it

@@ -224,6 +224,13 @@ pub trait Slave: Send {
     /// Restore a state produced by [`Slave::snapshot`] of an instance of the same model
     /// (same description); anything else is rejected with an error, never a panic.
     fn restore(&mut self, bytes: &[u8]) -> Result<(), SlaveError>;
+
+    /// Warnings raised by the last `fmi2ExitInitializationMode` or `fmi2DoStep` (each once):
+    /// the call then returns `fmi2Warning` and logs them under `logStatusWarning`. The
+    /// default has none.
+    fn take_warnings(&mut self) -> Vec<String> {
+        Vec::new()
+    }
 }
 
 /// Creates a slave for `fmi2Instantiate`: a model kind's entry point. It checks `guid`

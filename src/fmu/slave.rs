@@ -622,6 +622,13 @@ impl Slave for KedSlave {
         codec::encode(SNAPSHOT_KIND, SNAPSHOT_VERSION, &record)
     }
 
+    fn take_warnings(&mut self) -> Vec<String> {
+        self.simulation
+            .as_mut()
+            .map(|sim| sim.take_warnings())
+            .unwrap_or_default()
+    }
+
     fn restore(&mut self, bytes: &[u8]) -> Result<(), SlaveError> {
         let bad = |what: &str| SlaveError::error(format!("FMU state rejected: {what}"));
         let record: SlaveRecord =

@@ -128,6 +128,7 @@ impl Drive for PrescribedAngle {
                 steps_per_revolution: steps,
             } => {
                 let report = sim.start_periodic(crank.angle, crank.speed, steps)?;
+                sim.warn_if_unstable(crank.speed, steps);
                 Ok(format!(
                     "initial state: periodic steady state at {:.6} rad/s ({steps} steps per revolution, {} marches, residual {:.1e})",
                     crank.speed, report.marches, report.residual
@@ -285,6 +286,30 @@ impl Simulation<PrescribedAngle> {
             marches: solution.marches,
             residual: solution.residual,
         })
+    }
+
+    /// Adds a warning to the run when the periodic state of constant crank speed `speed`
+    /// [rad/s] (`steps` per revolution) is parametrically unstable: its largest Floquet
+    /// multiplier exceeds 1 (by more than the estimate's 1e-6), so a disturbance grows from
+    /// one revolution to the next and the run will not stay on it. An estimate that cannot be
+    /// made is reported too.
+    pub fn warn_if_unstable(&mut self, speed: f64, steps: usize) {
+        let warning = match self.floquet_multipliers(speed, steps, 2) {
+            Ok(multipliers) => {
+                let largest = multipliers.iter().map(|m| m.norm()).fold(0.0, f64::max);
+                (largest > 1.0 + 1e-6).then(|| {
+                    format!(
+                        "the periodic steady state at {speed} rad/s is parametrically unstable: its largest Floquet multiplier has |mu| = {largest:.6} > 1, so a disturbance grows by that factor every revolution (a speed near a parametric resonance; more damping or another speed)"
+                    )
+                })
+            }
+            Err(e) => Some(format!(
+                "the stability of the periodic steady state at {speed} rad/s could not be estimated: {e}"
+            )),
+        };
+        if let Some(warning) = warning {
+            self.core.warnings.push(warning);
+        }
     }
 
     /// The `count` largest Floquet multipliers of the period map at constant `speed`.

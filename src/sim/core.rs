@@ -34,7 +34,7 @@ pub struct Core {
     /// Whether this run has warned of a large deflection.
     large_deflection_warned: bool,
     /// Warnings not yet taken by the caller.
-    warnings: Vec<String>,
+    pub(super) warnings: Vec<String>,
 }
 
 /// Elastic deflection, as a fraction of the longest link, beyond which a run warns once that

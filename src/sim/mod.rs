@@ -304,9 +304,13 @@ impl<D: Drive> Simulation<D> {
         self.core.set_damping(damping);
     }
 
-    /// Starts a run (resets time and energies); returns a description of the start.
+    /// Starts a run (resets time and energies) and checks its state
+    /// ([`Core::check_state`]: a start whose deflection is already beyond the model fails,
+    /// one past [`core::LARGE_DEFLECTION`] warns); returns a description of the start.
     pub fn start(&mut self, inputs: &DriveInputs, start: Start) -> Result<String, SimulationError> {
-        D::start(self, inputs, start)
+        let description = D::start(self, inputs, start)?;
+        self.core.check_state()?;
+        Ok(description)
     }
 
     /// Advances by `duration` [s] under `inputs`, in sub-steps no longer than `max_step` [s].

@@ -411,8 +411,12 @@ impl Simulation<TorqueDrive> {
             },
         )?;
         driven.start_periodic(angle, speed, steps)?;
+        driven.warn_if_unstable(speed, steps);
         let s = driven.state().clone();
-        self.start_from(angle, speed, torque, &s.displacement, &s.velocity)
+        self.start_from(angle, speed, torque, &s.displacement, &s.velocity)?;
+        let warnings = driven.core.take_warnings();
+        self.core.warnings.extend(warnings);
+        Ok(())
     }
 
     /// One step of `h` [s] under the input torque `torque` [N m] (held over the step).

@@ -38,6 +38,7 @@ pub type Logger = unsafe extern "C" fn(
 );
 
 pub const OK: Status = 0;
+pub const WARNING: Status = 1;
 pub const DISCARD: Status = 2;
 pub const ERROR: Status = 3;
 pub const FATAL: Status = 4;
