@@ -46,6 +46,8 @@ fn integer(
         unit: None,
         display_unit: None,
         description: description.to_owned(),
+        min: None,
+        max: None,
     }
 }
 

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{d3d4e968-af2d-f872-5b28-0325568bd5b7}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{afd3d662-22aa-b1bc-def6-b3a4a4d23953}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FourBarKED" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -60,11 +60,11 @@
     </ScalarVariable>
     <!-- 2 -->
     <ScalarVariable name="crank.speed" valueReference="1" description="Crank angular speed at the start of the step" causality="input" variability="continuous">
-      <Real unit="rad/s" displayUnit="rpm" start="0.0"/>
+      <Real unit="rad/s" displayUnit="rpm" min="-10000.0" max="10000.0" start="0.0"/>
     </ScalarVariable>
     <!-- 3 -->
     <ScalarVariable name="crank.acceleration" valueReference="2" description="Crank angular acceleration, constant over the step" causality="input" variability="continuous">
-      <Real unit="rad/s2" start="0.0"/>
+      <Real unit="rad/s2" min="-100000000.0" max="100000000.0" start="0.0"/>
     </ScalarVariable>
     <!-- 4 -->
     <ScalarVariable name="crank.torque" valueReference="3" description="Driving torque the driver applies to the crank (reaction of the prescribed crank rotation, elastic forces included), counter-clockwise positive" causality="output" variability="continuous" initial="calculated">
@@ -152,67 +152,67 @@
     </ScalarVariable>
     <!-- 25 -->
     <ScalarVariable name="crank.length" valueReference="24" description="Length of link crank between its joints" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" displayUnit="mm" start="0.3048"/>
+      <Real unit="m" displayUnit="mm" max="1000.0" start="0.3048"/>
     </ScalarVariable>
     <!-- 26 -->
     <ScalarVariable name="coupler.length" valueReference="25" description="Length of link coupler between its joints" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" displayUnit="mm" start="0.9144"/>
+      <Real unit="m" displayUnit="mm" max="1000.0" start="0.9144"/>
     </ScalarVariable>
     <!-- 27 -->
     <ScalarVariable name="rocker.length" valueReference="26" description="Length of link rocker between its joints" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" displayUnit="mm" start="0.762"/>
+      <Real unit="m" displayUnit="mm" max="1000.0" start="0.762"/>
     </ScalarVariable>
     <!-- 28 -->
     <ScalarVariable name="ground.length" valueReference="27" description="Distance between the ground pivots A and D" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" displayUnit="mm" start="0.9144"/>
+      <Real unit="m" displayUnit="mm" max="1000.0" start="0.9144"/>
     </ScalarVariable>
     <!-- 29 -->
     <ScalarVariable name="material.E" valueReference="28" description="Young&apos;s modulus of aluminium" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Pa" displayUnit="MPa" start="70300000000.0"/>
+      <Real unit="Pa" displayUnit="MPa" max="1e16" start="70300000000.0"/>
     </ScalarVariable>
     <!-- 30 -->
     <ScalarVariable name="material.G" valueReference="29" description="Shear modulus of aluminium" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Pa" displayUnit="MPa" start="27120000000.0"/>
+      <Real unit="Pa" displayUnit="MPa" max="1e16" start="27120000000.0"/>
     </ScalarVariable>
     <!-- 31 -->
     <ScalarVariable name="material.rho" valueReference="30" description="Density of aluminium" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg/m3" start="2796.0"/>
+      <Real unit="kg/m3" max="100000.0" start="2796.0"/>
     </ScalarVariable>
     <!-- 32 -->
     <ScalarVariable name="section.width" valueReference="31" description="Out-of-plane width of the rectangular section square" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" displayUnit="mm" start="0.0254"/>
+      <Real unit="m" displayUnit="mm" max="10.0" start="0.0254"/>
     </ScalarVariable>
     <!-- 33 -->
     <ScalarVariable name="section.height" valueReference="32" description="In-plane height (bending depth) of the rectangular section square" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" displayUnit="mm" start="0.0254"/>
+      <Real unit="m" displayUnit="mm" max="10.0" start="0.0254"/>
     </ScalarVariable>
     <!-- 34 -->
     <ScalarVariable name="flywheel.inertia" valueReference="33" description="Moment of inertia of flywheel turning with link rocker at joint D" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg.m2" start="0.08065"/>
+      <Real unit="kg.m2" min="0.0" max="1000000.0" start="0.08065"/>
     </ScalarVariable>
     <!-- 35 -->
     <ScalarVariable name="mesh.elements_per_link" valueReference="34" description="Number of 3-node isoparametric Timoshenko elements on every link (1: the seed&apos;s 18-dof model for the four-bar)" causality="parameter" variability="fixed" initial="exact">
-      <Integer start="1"/>
+      <Integer min="1" max="512" start="1"/>
     </ScalarVariable>
     <!-- 36 -->
     <ScalarVariable name="damping.alpha" valueReference="35" description="Rayleigh mass-proportional damping coefficient: C = alpha M + beta K" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="1/s" start="0.0"/>
+      <Real unit="1/s" min="0.0" max="1000000.0" start="0.0"/>
     </ScalarVariable>
     <!-- 37 -->
     <ScalarVariable name="damping.beta" valueReference="36" description="Rayleigh stiffness-proportional damping coefficient: C = alpha M + beta K" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="s" start="0.00014"/>
+      <Real unit="s" min="0.0" max="1.0" start="0.00014"/>
     </ScalarVariable>
     <!-- 38 -->
     <ScalarVariable name="gravity.x" valueReference="37" description="Gravitational acceleration, global X component" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m/s2" start="0.0"/>
+      <Real unit="m/s2" min="-10000.0" max="10000.0" start="0.0"/>
     </ScalarVariable>
     <!-- 39 -->
     <ScalarVariable name="gravity.y" valueReference="38" description="Gravitational acceleration, global Y component" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m/s2" start="0.0"/>
+      <Real unit="m/s2" min="-10000.0" max="10000.0" start="0.0"/>
     </ScalarVariable>
     <!-- 40 -->
     <ScalarVariable name="solver.max_step" valueReference="39" description="Largest integration sub-step; every communication step is cut into equal sub-steps no longer than this" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="0.0001"/>
+      <Real unit="s" max="1.0" start="0.0001"/>
     </ScalarVariable>
     <!-- 41 -->
     <ScalarVariable name="model.geometric_stiffening" valueReference="40" description="Add the geometric stiffness of the kineto-static axial forces (off: the seed&apos;s model)" causality="parameter" variability="fixed" initial="exact">

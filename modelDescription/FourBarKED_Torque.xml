@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{64bad3da-485a-cde5-c4d8-63915d7b8718}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by an input torque on the crank (outputs: crank angle, speed, acceleration). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{ea02e4f0-6003-5958-2266-7bc33db02ee7}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by an input torque on the crank (outputs: crank angle, speed, acceleration). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FourBarKED_Torque" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -56,7 +56,7 @@
   <ModelVariables>
     <!-- 1 -->
     <ScalarVariable name="crank.torque" valueReference="0" description="Torque the drive applies to the crank, counter-clockwise positive (held over the step; with fmi2SetRealInputDerivatives it changes linearly)" causality="input" variability="continuous">
-      <Real unit="N.m" start="0.0"/>
+      <Real unit="N.m" min="-1000000000.0" max="1000000000.0" start="0.0"/>
     </ScalarVariable>
     <!-- 2 -->
     <ScalarVariable name="crank.angle" valueReference="1" description="Crank angle from the ground line (A to D), counter-clockwise positive" causality="output" variability="continuous" initial="calculated">
@@ -156,75 +156,75 @@
     </ScalarVariable>
     <!-- 26 -->
     <ScalarVariable name="crank.speed0" valueReference="25" description="Initial crank speed" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad/s" displayUnit="rpm" start="0.0"/>
+      <Real unit="rad/s" displayUnit="rpm" min="-10000.0" max="10000.0" start="0.0"/>
     </ScalarVariable>
     <!-- 27 -->
     <ScalarVariable name="crank.length" valueReference="26" description="Length of link crank between its joints" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" displayUnit="mm" start="0.3048"/>
+      <Real unit="m" displayUnit="mm" max="1000.0" start="0.3048"/>
     </ScalarVariable>
     <!-- 28 -->
     <ScalarVariable name="coupler.length" valueReference="27" description="Length of link coupler between its joints" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" displayUnit="mm" start="0.9144"/>
+      <Real unit="m" displayUnit="mm" max="1000.0" start="0.9144"/>
     </ScalarVariable>
     <!-- 29 -->
     <ScalarVariable name="rocker.length" valueReference="28" description="Length of link rocker between its joints" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" displayUnit="mm" start="0.762"/>
+      <Real unit="m" displayUnit="mm" max="1000.0" start="0.762"/>
     </ScalarVariable>
     <!-- 30 -->
     <ScalarVariable name="ground.length" valueReference="29" description="Distance between the ground pivots A and D" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" displayUnit="mm" start="0.9144"/>
+      <Real unit="m" displayUnit="mm" max="1000.0" start="0.9144"/>
     </ScalarVariable>
     <!-- 31 -->
     <ScalarVariable name="material.E" valueReference="30" description="Young&apos;s modulus of aluminium" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Pa" displayUnit="MPa" start="70300000000.0"/>
+      <Real unit="Pa" displayUnit="MPa" max="1e16" start="70300000000.0"/>
     </ScalarVariable>
     <!-- 32 -->
     <ScalarVariable name="material.G" valueReference="31" description="Shear modulus of aluminium" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="Pa" displayUnit="MPa" start="27120000000.0"/>
+      <Real unit="Pa" displayUnit="MPa" max="1e16" start="27120000000.0"/>
     </ScalarVariable>
     <!-- 33 -->
     <ScalarVariable name="material.rho" valueReference="32" description="Density of aluminium" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg/m3" start="2796.0"/>
+      <Real unit="kg/m3" max="100000.0" start="2796.0"/>
     </ScalarVariable>
     <!-- 34 -->
     <ScalarVariable name="section.width" valueReference="33" description="Out-of-plane width of the rectangular section square" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" displayUnit="mm" start="0.0254"/>
+      <Real unit="m" displayUnit="mm" max="10.0" start="0.0254"/>
     </ScalarVariable>
     <!-- 35 -->
     <ScalarVariable name="section.height" valueReference="34" description="In-plane height (bending depth) of the rectangular section square" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m" displayUnit="mm" start="0.0254"/>
+      <Real unit="m" displayUnit="mm" max="10.0" start="0.0254"/>
     </ScalarVariable>
     <!-- 36 -->
     <ScalarVariable name="flywheel.inertia" valueReference="35" description="Moment of inertia of flywheel turning with link rocker at joint D" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg.m2" start="0.08065"/>
+      <Real unit="kg.m2" min="0.0" max="1000000.0" start="0.08065"/>
     </ScalarVariable>
     <!-- 37 -->
     <ScalarVariable name="drive.inertia" valueReference="36" description="Moment of inertia of drive turning with link crank at joint A" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="kg.m2" start="0.0"/>
+      <Real unit="kg.m2" min="0.0" max="1000000.0" start="0.0"/>
     </ScalarVariable>
     <!-- 38 -->
     <ScalarVariable name="mesh.elements_per_link" valueReference="37" description="Number of 3-node isoparametric Timoshenko elements on every link (1: the seed&apos;s 18-dof model for the four-bar)" causality="parameter" variability="fixed" initial="exact">
-      <Integer start="1"/>
+      <Integer min="1" max="512" start="1"/>
     </ScalarVariable>
     <!-- 39 -->
     <ScalarVariable name="damping.alpha" valueReference="38" description="Rayleigh mass-proportional damping coefficient: C = alpha M + beta K" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="1/s" start="0.0"/>
+      <Real unit="1/s" min="0.0" max="1000000.0" start="0.0"/>
     </ScalarVariable>
     <!-- 40 -->
     <ScalarVariable name="damping.beta" valueReference="39" description="Rayleigh stiffness-proportional damping coefficient: C = alpha M + beta K" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="s" start="0.00014"/>
+      <Real unit="s" min="0.0" max="1.0" start="0.00014"/>
     </ScalarVariable>
     <!-- 41 -->
     <ScalarVariable name="gravity.x" valueReference="40" description="Gravitational acceleration, global X component" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m/s2" start="0.0"/>
+      <Real unit="m/s2" min="-10000.0" max="10000.0" start="0.0"/>
     </ScalarVariable>
     <!-- 42 -->
     <ScalarVariable name="gravity.y" valueReference="41" description="Gravitational acceleration, global Y component" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="m/s2" start="0.0"/>
+      <Real unit="m/s2" min="-10000.0" max="10000.0" start="0.0"/>
     </ScalarVariable>
     <!-- 43 -->
     <ScalarVariable name="solver.max_step" valueReference="42" description="Largest integration sub-step; every communication step is cut into equal sub-steps no longer than this" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="s" start="0.0001"/>
+      <Real unit="s" max="1.0" start="0.0001"/>
     </ScalarVariable>
     <!-- 44 -->
     <ScalarVariable name="model.geometric_stiffening" valueReference="43" description="Add the geometric stiffness of the kineto-static axial forces (off: the seed&apos;s model)" causality="parameter" variability="fixed" initial="exact">

@@ -277,3 +277,38 @@ fn a_periodic_start_warns_of_a_parametric_instability() {
         "{warnings:?}"
     );
 }
+
+/// Every declared `max` (and `min`) of a Real parameter or input in the model description is
+/// the bound the FMU enforces: the bound itself is accepted, 0.1 % beyond it refused with the
+/// variable named, for both FMUs.
+#[test]
+fn declared_ranges_are_the_enforced_ones() {
+    for drive in Drive::ALL {
+        let md = description(drive);
+        let mut checked = 0;
+        for variable in md.variables.iter().filter(|v| {
+            v.variable_type == VariableType::Real && (v.min.is_some() || v.max.is_some())
+        }) {
+            for bound in [variable.min, variable.max].into_iter().flatten() {
+                if bound == 0.0 {
+                    continue;
+                }
+                for (value, accepted) in [(bound, true), (bound * 1.001, false)] {
+                    let session = initializing(c"range", drive);
+                    let status = session.set_reals(&[variable.value_reference], &[value]);
+                    if accepted {
+                        assert_eq!(status, OK, "{} = {value}", variable.name);
+                    } else {
+                        assert_error(
+                            &session,
+                            status,
+                            &format!("{} = {value:e} is invalid", variable.name),
+                        );
+                    }
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked >= 15, "{drive:?}: {checked} bounds");
+    }
+}

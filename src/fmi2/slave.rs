@@ -92,6 +92,10 @@ pub struct Variable {
     pub display_unit: Option<String>,
     /// Human-readable description, with the unit in words where it helps.
     pub description: String,
+    /// Declared range (`min`, `max` attributes; inclusive, in the variable's unit), Real and
+    /// Integer variables only; `None` where the variable has no fixed bound.
+    pub min: Option<f64>,
+    pub max: Option<f64>,
 }
 
 /// SI base-unit exponents of a unit plus its factor to SI, as in `<BaseUnit>`.

@@ -43,6 +43,8 @@ fn variable(
         unit: unit.map(str::to_owned),
         display_unit: None,
         description: description.to_owned(),
+        min: None,
+        max: None,
     }
 }
 

@@ -344,6 +344,17 @@ pub fn model_description_xml(md: &ModelDescription) -> String {
                 attribute(&mut out, "displayUnit", display_unit);
             }
         }
+        for (name, bound) in [("min", variable.min), ("max", variable.max)] {
+            match (bound, variable.variable_type) {
+                (Some(value), VariableType::Real) => {
+                    attribute(&mut out, name, &format_real(value));
+                }
+                (Some(value), VariableType::Integer) => {
+                    attribute(&mut out, name, &(value as i64).to_string());
+                }
+                _ => {}
+            }
+        }
         match &variable.start {
             Some(Start::Real(value)) => attribute(&mut out, "start", &format_real(*value)),
             Some(Start::Integer(value)) => attribute(&mut out, "start", &value.to_string()),
@@ -609,6 +620,31 @@ pub fn check_description(md: &ModelDescription) -> Result<(), String> {
         }
         if !names.insert(name) {
             problems.push(format!("{}: the name is not unique", what()));
+        }
+        if (variable.min.is_some() || variable.max.is_some())
+            && !matches!(
+                variable.variable_type,
+                VariableType::Real | VariableType::Integer
+            )
+        {
+            problems.push(format!("{}: only Real and Integer have min/max", what()));
+        }
+        let start = match variable.start {
+            Some(Start::Real(v)) => Some(v),
+            Some(Start::Integer(v)) => Some(f64::from(v)),
+            _ => None,
+        };
+        let lower = variable.min.unwrap_or(f64::NEG_INFINITY);
+        let upper = variable.max.unwrap_or(f64::INFINITY);
+        if lower.is_nan() || upper.is_nan() || lower > upper {
+            problems.push(format!("{}: min {lower} > max {upper}", what()));
+        } else if let Some(start) = start
+            && !(lower..=upper).contains(&start)
+        {
+            problems.push(format!(
+                "{}: start {start} outside [min {lower}, max {upper}]",
+                what()
+            ));
         }
         let key = (type_name(variable.variable_type), variable.value_reference);
         if let Some(other) = references.insert(key, name) {

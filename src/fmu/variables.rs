@@ -59,6 +59,33 @@ pub enum Binding {
 pub const DEFAULT_MAX_STEP: f64 = 1e-4;
 
 impl Binding {
+    /// The range declared in `modelDescription.xml` (`min`, `max`, inclusive): the
+    /// [`Binding::magnitude_bound`] as `max` (and `-max` as `min` for signed quantities), 0 as
+    /// `min` for those that may be zero; quantities that must be greater than zero declare no
+    /// `min` (the attribute is inclusive) and are refused at 0 with a message.
+    pub fn declared_range(self) -> (Option<f64>, Option<f64>) {
+        if self == Binding::ElementsPerLink {
+            return (
+                Some(1.0),
+                Some(crate::mechanism::MAX_ELEMENTS_PER_LINK as f64),
+            );
+        }
+        let Some((bound, _)) = self.magnitude_bound() else {
+            return (None, None);
+        };
+        let min = match self {
+            Binding::GravityX
+            | Binding::GravityY
+            | Binding::CrankSpeed
+            | Binding::CrankSpeed0
+            | Binding::CrankAcceleration
+            | Binding::CrankTorque => Some(-bound),
+            Binding::Inertia(_) | Binding::DampingAlpha | Binding::DampingBeta => Some(0.0),
+            _ => None,
+        };
+        (min, Some(bound))
+    }
+
     /// The largest magnitude a settable Real accepts, with its unit: physically meaningful
     /// ranges far beyond any machine (lengths to 1 km; moduli to 1e16 Pa, which leaves room for
     /// a practically rigid link of 10,000 times steel's; densities to 1e5 kg/m3, gravity to
@@ -140,6 +167,9 @@ impl Builder {
             unit: unit.map(str::to_string),
             display_unit: display_unit.map(str::to_string),
             description,
+            // Declared from the binding's range once the table is complete.
+            min: None,
+            max: None,
             // Inputs have no `initial` and carry their start value.
         });
         self.bindings.push(binding);
@@ -559,10 +589,16 @@ pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
         "Number of elastic degrees of freedom (generalized coordinates) of the model".into(),
         Binding::DofCount,
     );
-    VariableTable {
+    let mut table = VariableTable {
         variables: b.variables,
         bindings: b.bindings,
+    };
+    for (variable, binding) in table.variables.iter_mut().zip(&table.bindings) {
+        if matches!(variable.causality, Causality::Parameter | Causality::Input) {
+            (variable.min, variable.max) = binding.declared_range();
+        }
     }
+    table
 }
 
 fn unit(name: &str, base: BaseUnit, display: &[(&str, f64)]) -> UnitDefinition {
