@@ -6,6 +6,7 @@ use super::record::Saved;
 use super::{ModelOptions, SimulationError};
 use crate::fem::assembly::{ElasticLinkage, EnergyTerms, FemOptions, ProbeResult};
 use crate::fem::integrator::ElasticState;
+use crate::fem::mesh::NodeRef;
 use crate::kinematics::Kinematics;
 use crate::mechanism::{Damping, Mechanism};
 use crate::motion::{CrankMotion, LinkMotion};
@@ -28,13 +29,14 @@ pub struct Core {
     ledger: Ledger,
     /// (link, position as a fraction of its length) of every probe.
     probes: Vec<(usize, f64)>,
-    /// Length of the longest and the shortest link [m].
+    /// Length of the longest link [m].
     longest_link: f64,
-    shortest_link: f64,
     /// Whether this run has warned of a large deflection.
     large_deflection_warned: bool,
     /// Warnings not yet taken by the caller.
     pub(super) warnings: Vec<String>,
+    /// The free dofs that are nodal translations (the rest are section rotations).
+    translations: Vec<usize>,
 }
 
 /// Elastic deflection, as a fraction of the longest link, beyond which a run warns once that
@@ -55,18 +57,27 @@ impl Core {
     ) -> Result<Self, SimulationError> {
         mechanism.validate()?;
         let kinematics = Kinematics::new(mechanism.linkage())?;
+        let mesh = crate::fem::Mesh::from_mechanism(&mechanism);
         let fem = ElasticLinkage::new(
-            &crate::fem::Mesh::from_mechanism(&mechanism),
+            &mesh,
             FemOptions {
                 shear_integration: options.shear_integration,
                 geometric_stiffening: options.geometric_stiffening,
             },
         )?;
         let n = fem.free_dofs();
+        let mut translations: Vec<usize> = mesh
+            .beams
+            .iter()
+            .enumerate()
+            .flat_map(|(beam, b)| (0..b.node_count()).map(move |node| NodeRef { beam, node }))
+            .flat_map(|node| fem.node_dofs(node).translations)
+            .filter(|&id| id < n)
+            .collect();
+        translations.sort_unstable();
+        translations.dedup();
         let links = mechanism.links.len();
-        let lengths = mechanism.links.iter().map(|l| l.length);
-        let longest_link = lengths.clone().fold(0.0, f64::max);
-        let shortest_link = lengths.fold(f64::INFINITY, f64::min);
+        let longest_link = mechanism.links.iter().map(|l| l.length).fold(0.0, f64::max);
         let probes = mechanism
             .probes
             .iter()
@@ -93,9 +104,9 @@ impl Core {
             ledger: Ledger::default(),
             probes,
             longest_link,
-            shortest_link,
             large_deflection_warned: false,
             warnings: Vec::new(),
+            translations,
         })
     }
 
@@ -243,8 +254,8 @@ impl Core {
     /// Checks the state after a step or a restore: every number finite and below
     /// [`OVERFLOW_GUARD`], the deflection below [`DIVERGED_DEFLECTION`] times the longest link
     /// (else [`SimulationError::Diverged`] naming the quantity); warns once per run past
-    /// [`LARGE_DEFLECTION`] of it. Costs one pass over the state while the deflections are
-    /// small against the shortest link.
+    /// [`LARGE_DEFLECTION`] of it. Costs one pass over the state while the nodal
+    /// translations are small against the longest link.
     pub(super) fn check_state(&mut self) -> Result<(), SimulationError> {
         let diverged = |quantity: String, value: f64, bound: f64, unit| SimulationError::Diverged {
             time: self.time,
@@ -264,17 +275,23 @@ impl Core {
             }
         }
         let s = &self.state;
+        // Every number must be finite, and a deflection (a joint's translation, a probe's
+        // deflection from the chord, which quadratic shape functions bound by 1.25 times the
+        // nodes' plus the chord's: at most 3 times the largest nodal translation) is only
+        // evaluated once the largest nodal translation could make it large.
         let mut largest = 0.0f64;
-        for &x in &s.displacement {
-            largest = largest.max(x.abs());
+        for &i in &self.translations {
+            largest = largest.max(s.displacement[i].abs());
         }
+        // Sums carry a NaN or an infinity along (max would drop a NaN).
+        let mut total = 0.0f64;
         let mut rate = 0.0f64;
-        for (&v, &a) in s.velocity.iter().zip(&s.acceleration) {
+        for ((&x, &v), &a) in s.displacement.iter().zip(&s.velocity).zip(&s.acceleration) {
+            total += x.abs() + v.abs() + a.abs();
             rate = rate.max(v.abs()).max(a.abs());
         }
-        // NaN compares false: a NaN anywhere fails these tests and is reported below.
-        let finite = largest.is_finite() && rate <= OVERFLOW_GUARD;
-        if finite && largest <= LARGE_DEFLECTION * self.shortest_link {
+        let finite = total.is_finite() && rate <= OVERFLOW_GUARD;
+        if finite && 3.0 * largest <= LARGE_DEFLECTION * self.longest_link {
             return Ok(());
         }
         for (what, vector, bound, unit) in [

@@ -745,4 +745,23 @@ mod tests {
         assert_eq!(bits(&sim), before);
         sim.restore(&good).unwrap();
     }
+
+    /// A NaN or an infinity anywhere in the state fails the check, naming the quantity and
+    /// the dof (also where every nodal translation is small).
+    #[test]
+    fn the_state_check_finds_a_nan_or_an_infinity_anywhere() {
+        let sim = started::<PrescribedAngle>(0.0);
+        assert!(sim.core.clone().check_state().is_ok());
+        for (vector, value, what) in [
+            (0, f64::NAN, "elastic displacement of dof 4"),
+            (1, f64::NAN, "elastic velocity of dof 4"),
+            (2, f64::INFINITY, "elastic acceleration of dof 4"),
+        ] {
+            let mut core = sim.core.clone();
+            let s = &mut core.state;
+            [&mut s.displacement, &mut s.velocity, &mut s.acceleration][vector][4] = value;
+            let error = core.check_state().unwrap_err().to_string();
+            assert!(error.contains(what), "{error}");
+        }
+    }
 }
