@@ -17,6 +17,7 @@
 mod coupling;
 mod dof_map;
 mod objective;
+mod reactions;
 
 use nalgebra::SMatrix;
 
@@ -174,6 +175,22 @@ pub struct ProbeResult {
     pub stress: f64,
     /// Axial force EA du/dx, tension positive [N].
     pub axial_force: f64,
+    /// Transverse shear force kGA gamma, gamma = dv/dx - psi in the beam's local frame [N]:
+    /// the local-y component of the force that the part of the beam beyond the point (towards
+    /// its end) exerts on the part before it; with this sign dM/dx = -V (a cantilever along
+    /// +x loaded by +P along local y at its tip has V = P, M = P (L - x)). With reduced shear
+    /// integration (the default) gamma is the element's linear field through its values at the
+    /// two Gauss points, the one the shear energy sees (the Barlow points, where the quadratic
+    /// element's shear strain is accurate); with full integration gamma at the point itself.
+    pub shear_force: f64,
+    /// Normal stress in the outer fibre on the local -y side, N/A + M c/I = E (du/dx + c dpsi/dx),
+    /// tension positive [Pa]; with N = 0 it equals `stress`.
+    pub stress_minus_y: f64,
+    /// Normal stress in the outer fibre on the local +y side, N/A - M c/I = E (du/dx - c dpsi/dx),
+    /// tension positive [Pa].
+    pub stress_plus_y: f64,
+    /// The larger magnitude of the two fibre stresses, |N/A| + |M| c/I [Pa].
+    pub stress_max_abs: f64,
 }
 
 /// The element sums of the energy bookkeeping, see [`ElasticLinkage::energy_terms`].
@@ -209,6 +226,8 @@ pub struct ElasticLinkage {
     prescribed: Vec<usize>,
     /// The dofs of each joint's first node.
     joint_dofs: Vec<NodeDofs>,
+    /// What each joint's reaction sums.
+    joint_forces: Vec<reactions::JointForces>,
     /// The dofs of every node, by beam and node.
     node_dofs: Vec<Vec<NodeDofs>>,
     gravity: [f64; 2],
@@ -519,6 +538,15 @@ impl ElasticLinkage {
             body_axis: vec![[1.0, 0.0]; mesh.bodies.len()],
             beam_axis: vec![[1.0, 0.0]; beams.len()],
             joint_dofs: mesh.joints.iter().map(|j| node(j.nodes[0])).collect(),
+            joint_forces: mesh
+                .joints
+                .iter()
+                .map(|j| {
+                    let first = j.nodes[0];
+                    let body = mesh.beams[first.beam].body;
+                    reactions::JointForces::new(j, node(first), body, &elements, free)
+                })
+                .collect(),
             node_dofs: map.nodes.clone(),
             beams,
             elements,
@@ -928,6 +956,7 @@ impl ElasticLinkage {
         let mut result = ProbeResult::default();
         let weight = 1.0 / candidates.len() as f64;
         let mut translation = [0.0; 2];
+        let mut axial_strain = 0.0;
         for &(e, r) in candidates {
             let el = &self.elements[data.first_element + e];
             let global = self.global_element(x, el);
@@ -935,6 +964,18 @@ impl ElasticLinkage {
             let strains = element::strains(data.element_length, &local, r);
             result.curvature += weight * strains.curvature;
             result.axial_force += weight * data.properties.axial_stiffness * strains.axial_strain;
+            axial_strain += weight * strains.axial_strain;
+            let gamma = match self.options.shear_integration {
+                ShearIntegration::Full => strains.shear_strain,
+                ShearIntegration::Reduced => {
+                    // Linear through the values at the Gauss points r = -+1/sqrt(3).
+                    let g = element::REDUCED_SHEAR_POINT;
+                    let lower = element::strains(data.element_length, &local, -g).shear_strain;
+                    let upper = element::strains(data.element_length, &local, g).shear_strain;
+                    0.5 * (lower + upper) + 0.5 * (upper - lower) * r / g
+                }
+            };
+            result.shear_force += weight * data.properties.shear_stiffness * gamma;
             let n = element::shape_functions(r);
             for axis in 0..2 {
                 translation[axis] +=
@@ -951,6 +992,10 @@ impl ElasticLinkage {
             normal[0] * (translation[0] - chord[0]) + normal[1] * (translation[1] - chord[1]);
         result.bending_moment = data.properties.bending_stiffness * result.curvature;
         result.stress = data.youngs_modulus * data.outer_fibre * result.curvature;
+        let axial_stress = data.youngs_modulus * axial_strain;
+        result.stress_minus_y = axial_stress + result.stress;
+        result.stress_plus_y = axial_stress - result.stress;
+        result.stress_max_abs = result.stress_minus_y.abs().max(result.stress_plus_y.abs());
         result
     }
 
@@ -1207,7 +1252,126 @@ fn scatter(values: &mut [f64], slots: &[(u32, u32)], k: &SMatrix<f64, 9, 9>, sca
 mod tests {
     use super::*;
     use crate::fem::mesh::from_mechanism::benchmark_mesh;
+    use crate::fem::mesh::{Beam, JointKind, PointLoad};
     use crate::motion::LinkMotion;
+
+    /// A steel cantilever of 1 m, 20 mm x 50 mm (stocky enough for shear to matter), along its
+    /// body's x at angle `angle`, clamped at its start, with `elements` elements and a point
+    /// load `force` (global) at its tip; returns the model at rest and its static deflection.
+    fn cantilever(angle: f64, elements: usize, force: [f64; 2]) -> (ElasticLinkage, Vec<f64>) {
+        let (b, h, e, g) = (0.02, 0.05, 2.1e11, 8.1e10);
+        let (area, second_moment) = (b * h, b * h * h * h / 12.0);
+        let mut mesh = Mesh::default();
+        let body = mesh.add_body("bar");
+        let beam = mesh.add_beam(Beam {
+            name: "bar".into(),
+            body,
+            start: [0.0, 0.0],
+            direction: [1.0, 0.0],
+            length: 1.0,
+            elements,
+            properties: element::BeamProperties {
+                axial_stiffness: e * area,
+                bending_stiffness: e * second_moment,
+                shear_stiffness: 5.0 / 6.0 * g * area,
+                mass_per_length: 7850.0 * area,
+                rotary_inertia_per_length: 7850.0 * second_moment,
+            },
+            outer_fibre: h / 2.0,
+            youngs_modulus: e,
+        });
+        let root = mesh.start(beam);
+        mesh.add_joint("clamp", JointKind::GroundPivot, &[root]);
+        mesh.prescribe_rotation("clamp", root);
+        mesh.loads.push(PointLoad {
+            name: "tip".into(),
+            beam,
+            position: 1.0,
+            force,
+            moment: 0.0,
+        });
+        let mut fem = ElasticLinkage::new(&mesh, FemOptions::default()).unwrap();
+        fem.set_configuration(&[LinkMotion {
+            angle,
+            ..Default::default()
+        }])
+        .unwrap();
+        let mut x = vec![0.0; fem.free_dofs()];
+        fem.kineto_static(&mut x).unwrap();
+        (fem, x)
+    }
+
+    /// Beam theory of a cantilever with tip loads: N = P_axial, V = P_transverse,
+    /// M = P_transverse (L - x) (local frame, V the force of the outer part on the inner one);
+    /// fibre stresses N/A -+ M c / I on the -y / +y sides. The elements with reduced shear
+    /// integration are exact for these linear moment and constant force fields, at element
+    /// midpoints, Gauss points and element boundaries alike, in any orientation.
+    #[test]
+    fn probes_of_a_cantilever_under_tip_loads_follow_beam_theory() {
+        let (b, h) = (0.02, 0.05);
+        let (area, second_moment, c) = (b * h, b * h * h * h / 12.0, h / 2.0);
+        for (angle, elements) in [(0.0, 1), (0.7, 2), (-2.4, 3)] {
+            let (axial, transverse) = (3.0e4, -1.2e3);
+            let (s, co) = f64::sin_cos(angle);
+            let force = [axial * co - transverse * s, axial * s + transverse * co];
+            let (fem, x) = cantilever(angle, elements, force);
+            for position in [0.0, 0.2, 0.5, 2.0 / 3.0, 0.9, 1.0] {
+                let p = fem.probe(0, position, &x);
+                let moment = transverse * (1.0 - position);
+                let sigma_m = moment * c / second_moment;
+                let expected = [
+                    ("axial force", p.axial_force, axial),
+                    ("shear force", p.shear_force, transverse),
+                    ("bending moment", p.bending_moment, moment),
+                    ("stress -y", p.stress_minus_y, axial / area + sigma_m),
+                    ("stress +y", p.stress_plus_y, axial / area - sigma_m),
+                    (
+                        "largest |stress|",
+                        p.stress_max_abs,
+                        (axial / area).abs() + sigma_m.abs(),
+                    ),
+                ];
+                for (what, value, reference) in expected {
+                    let scale = match what {
+                        "axial force" | "shear force" | "bending moment" => axial.abs(),
+                        _ => axial.abs() / area,
+                    };
+                    assert!(
+                        (value - reference).abs() <= 1e-8 * scale,
+                        "{what} at {position} (angle {angle}, {elements} elements): {value} vs {reference}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// Without axial force the fibre stresses are today's bending stress and its negative,
+    /// bit for bit.
+    #[test]
+    fn fibre_stresses_without_axial_force_are_the_bending_stress() {
+        let (fem, x) = cantilever(0.0, 2, [0.0, -800.0]);
+        for position in [0.1, 0.5, 0.75] {
+            let p = fem.probe(0, position, &x);
+            assert_eq!(p.axial_force, 0.0);
+            assert!(p.stress.abs() > 1e6, "{p:?}");
+            assert_eq!(p.stress_minus_y.to_bits(), p.stress.to_bits());
+            assert_eq!(p.stress_plus_y.to_bits(), (-p.stress).to_bits());
+            assert_eq!(p.stress_max_abs, p.stress.abs());
+        }
+    }
+
+    /// The clamp's bearing force is the negative of the tip load (statics), in global x/y.
+    #[test]
+    fn the_bearing_force_of_a_statically_loaded_cantilever_is_the_tip_load() {
+        let force = [1.5e3, -2.5e3];
+        let (fem, x) = cantilever(0.9, 3, force);
+        let zero = vec![0.0; x.len()];
+        let r = fem.joint_reaction(0, &x, &zero, &zero);
+        // The bearing force on the ground equals the load on the beam.
+        for axis in 0..2 {
+            assert!((r[axis] - force[axis]).abs() < 1e-8 * 2.5e3, "{r:?}");
+        }
+    }
 
     /// The one-pass bookkeeping equals the separate methods (which compute dU/dtheta in
     /// local coordinates), with and without geometric stiffness.

@@ -87,6 +87,10 @@ pub const ELEMENT_DOFS: usize = NODE_COUNT * DOFS_PER_NODE;
 /// Natural coordinates of the nodes 1, 2, 3 [-].
 pub const NODE_NATURAL_COORDINATES: [f64; NODE_COUNT] = [-1.0, 0.0, 1.0];
 
+/// Abscissa 1/sqrt(3) of the 2-point Gauss rule, where the reduced shear integration samples
+/// the shear strain [-].
+pub const REDUCED_SHEAR_POINT: f64 = GAUSS_2[1].0;
+
 /// 2-point Gauss-Legendre rule on [-1, 1]: (abscissa [-], weight [-]); exact for cubics.
 const GAUSS_2: [(f64, f64); 2] = [
     (-0.577_350_269_189_625_8, 1.0),

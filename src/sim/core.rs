@@ -377,4 +377,15 @@ impl Core {
             .set_configuration(saved.branch_angle, &saved.positions)?;
         Ok(())
     }
+
+    /// The force joint `joint` (mechanism order) transmits, in the global frame [N]: at a
+    /// ground pivot the bearing force the mechanism exerts on the ground; at a joint between
+    /// links the force the joint's pin exerts on the first link (in the description's order)
+    /// that ends at it, see [`crate::fem::assembly`]'s `reactions`. Computed on demand from the
+    /// current state.
+    pub fn joint_reaction(&self, joint: usize) -> [f64; 2] {
+        let s = &self.state;
+        self.fem
+            .joint_reaction(joint, &s.displacement, &s.velocity, &s.acceleration)
+    }
 }
