@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{d3d4e968-af2d-f872-5b28-0325568bd5b7}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{1deb989c-d752-4331-f86a-78fe7bf2676c}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FourBarKED" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -226,6 +226,70 @@
     <ScalarVariable name="mesh.dofs" valueReference="42" description="Number of elastic degrees of freedom (generalized coordinates) of the model" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
+    <!-- 44 -->
+    <ScalarVariable name="rocker.midspan.shear_force" valueReference="43" description="Transverse shear force kGA (dv/dx - psi) at rocker.midspan: the local-y force of the part of link rocker beyond the point on the part before it (dM/dx = -V)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 45 -->
+    <ScalarVariable name="rocker.midspan.stress_minus_y" valueReference="44" description="Normal stress N/A + M c/I in the outer fibre on the local -y side at rocker.midspan, tension positive (with N = 0 it equals rocker.midspan.stress)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa" displayUnit="MPa"/>
+    </ScalarVariable>
+    <!-- 46 -->
+    <ScalarVariable name="rocker.midspan.stress_plus_y" valueReference="45" description="Normal stress N/A - M c/I in the outer fibre on the local +y side at rocker.midspan, tension positive" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa" displayUnit="MPa"/>
+    </ScalarVariable>
+    <!-- 47 -->
+    <ScalarVariable name="rocker.midspan.stress_max_abs" valueReference="46" description="Largest magnitude of the two outer-fibre stresses at rocker.midspan, |N/A| + |M| c/I" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa" displayUnit="MPa"/>
+    </ScalarVariable>
+    <!-- 48 -->
+    <ScalarVariable name="coupler.midspan.shear_force" valueReference="47" description="Transverse shear force kGA (dv/dx - psi) at coupler.midspan: the local-y force of the part of link coupler beyond the point on the part before it (dM/dx = -V)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 49 -->
+    <ScalarVariable name="coupler.midspan.stress_minus_y" valueReference="48" description="Normal stress N/A + M c/I in the outer fibre on the local -y side at coupler.midspan, tension positive (with N = 0 it equals coupler.midspan.stress)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa" displayUnit="MPa"/>
+    </ScalarVariable>
+    <!-- 50 -->
+    <ScalarVariable name="coupler.midspan.stress_plus_y" valueReference="49" description="Normal stress N/A - M c/I in the outer fibre on the local +y side at coupler.midspan, tension positive" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa" displayUnit="MPa"/>
+    </ScalarVariable>
+    <!-- 51 -->
+    <ScalarVariable name="coupler.midspan.stress_max_abs" valueReference="50" description="Largest magnitude of the two outer-fibre stresses at coupler.midspan, |N/A| + |M| c/I" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa" displayUnit="MPa"/>
+    </ScalarVariable>
+    <!-- 52 -->
+    <ScalarVariable name="joint.A.reaction.x" valueReference="51" description="Global X component of the bearing force the mechanism exerts on the ground at pivot A" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 53 -->
+    <ScalarVariable name="joint.A.reaction.y" valueReference="52" description="Global Y component of the bearing force the mechanism exerts on the ground at pivot A" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 54 -->
+    <ScalarVariable name="joint.B.reaction.x" valueReference="53" description="Global X component of the force the pin of joint B exerts on link crank (the other link takes the negative)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 55 -->
+    <ScalarVariable name="joint.B.reaction.y" valueReference="54" description="Global Y component of the force the pin of joint B exerts on link crank (the other link takes the negative)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 56 -->
+    <ScalarVariable name="joint.C.reaction.x" valueReference="55" description="Global X component of the force the pin of joint C exerts on link coupler (the other link takes the negative)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 57 -->
+    <ScalarVariable name="joint.C.reaction.y" valueReference="56" description="Global Y component of the force the pin of joint C exerts on link coupler (the other link takes the negative)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 58 -->
+    <ScalarVariable name="joint.D.reaction.x" valueReference="57" description="Global X component of the bearing force the mechanism exerts on the ground at pivot D" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 59 -->
+    <ScalarVariable name="joint.D.reaction.y" valueReference="58" description="Global Y component of the bearing force the mechanism exerts on the ground at pivot D" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -251,6 +315,22 @@
       <Unknown index="23"/>
       <Unknown index="24"/>
       <Unknown index="43"/>
+      <Unknown index="44"/>
+      <Unknown index="45"/>
+      <Unknown index="46"/>
+      <Unknown index="47"/>
+      <Unknown index="48"/>
+      <Unknown index="49"/>
+      <Unknown index="50"/>
+      <Unknown index="51"/>
+      <Unknown index="52"/>
+      <Unknown index="53"/>
+      <Unknown index="54"/>
+      <Unknown index="55"/>
+      <Unknown index="56"/>
+      <Unknown index="57"/>
+      <Unknown index="58"/>
+      <Unknown index="59"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="4"/>
@@ -275,6 +355,22 @@
       <Unknown index="23"/>
       <Unknown index="24"/>
       <Unknown index="43"/>
+      <Unknown index="44"/>
+      <Unknown index="45"/>
+      <Unknown index="46"/>
+      <Unknown index="47"/>
+      <Unknown index="48"/>
+      <Unknown index="49"/>
+      <Unknown index="50"/>
+      <Unknown index="51"/>
+      <Unknown index="52"/>
+      <Unknown index="53"/>
+      <Unknown index="54"/>
+      <Unknown index="55"/>
+      <Unknown index="56"/>
+      <Unknown index="57"/>
+      <Unknown index="58"/>
+      <Unknown index="59"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{64bad3da-485a-cde5-c4d8-63915d7b8718}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by an input torque on the crank (outputs: crank angle, speed, acceleration). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{ed592e10-18a6-8233-7aee-bb201450598a}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by an input torque on the crank (outputs: crank angle, speed, acceleration). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FourBarKED_Torque" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -238,6 +238,70 @@
     <ScalarVariable name="mesh.dofs" valueReference="45" description="Number of elastic degrees of freedom (generalized coordinates) of the model" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
+    <!-- 47 -->
+    <ScalarVariable name="rocker.midspan.shear_force" valueReference="46" description="Transverse shear force kGA (dv/dx - psi) at rocker.midspan: the local-y force of the part of link rocker beyond the point on the part before it (dM/dx = -V)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 48 -->
+    <ScalarVariable name="rocker.midspan.stress_minus_y" valueReference="47" description="Normal stress N/A + M c/I in the outer fibre on the local -y side at rocker.midspan, tension positive (with N = 0 it equals rocker.midspan.stress)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa" displayUnit="MPa"/>
+    </ScalarVariable>
+    <!-- 49 -->
+    <ScalarVariable name="rocker.midspan.stress_plus_y" valueReference="48" description="Normal stress N/A - M c/I in the outer fibre on the local +y side at rocker.midspan, tension positive" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa" displayUnit="MPa"/>
+    </ScalarVariable>
+    <!-- 50 -->
+    <ScalarVariable name="rocker.midspan.stress_max_abs" valueReference="49" description="Largest magnitude of the two outer-fibre stresses at rocker.midspan, |N/A| + |M| c/I" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa" displayUnit="MPa"/>
+    </ScalarVariable>
+    <!-- 51 -->
+    <ScalarVariable name="coupler.midspan.shear_force" valueReference="50" description="Transverse shear force kGA (dv/dx - psi) at coupler.midspan: the local-y force of the part of link coupler beyond the point on the part before it (dM/dx = -V)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 52 -->
+    <ScalarVariable name="coupler.midspan.stress_minus_y" valueReference="51" description="Normal stress N/A + M c/I in the outer fibre on the local -y side at coupler.midspan, tension positive (with N = 0 it equals coupler.midspan.stress)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa" displayUnit="MPa"/>
+    </ScalarVariable>
+    <!-- 53 -->
+    <ScalarVariable name="coupler.midspan.stress_plus_y" valueReference="52" description="Normal stress N/A - M c/I in the outer fibre on the local +y side at coupler.midspan, tension positive" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa" displayUnit="MPa"/>
+    </ScalarVariable>
+    <!-- 54 -->
+    <ScalarVariable name="coupler.midspan.stress_max_abs" valueReference="53" description="Largest magnitude of the two outer-fibre stresses at coupler.midspan, |N/A| + |M| c/I" causality="output" variability="continuous" initial="calculated">
+      <Real unit="Pa" displayUnit="MPa"/>
+    </ScalarVariable>
+    <!-- 55 -->
+    <ScalarVariable name="joint.A.reaction.x" valueReference="54" description="Global X component of the bearing force the mechanism exerts on the ground at pivot A" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 56 -->
+    <ScalarVariable name="joint.A.reaction.y" valueReference="55" description="Global Y component of the bearing force the mechanism exerts on the ground at pivot A" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 57 -->
+    <ScalarVariable name="joint.B.reaction.x" valueReference="56" description="Global X component of the force the pin of joint B exerts on link crank (the other link takes the negative)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 58 -->
+    <ScalarVariable name="joint.B.reaction.y" valueReference="57" description="Global Y component of the force the pin of joint B exerts on link crank (the other link takes the negative)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 59 -->
+    <ScalarVariable name="joint.C.reaction.x" valueReference="58" description="Global X component of the force the pin of joint C exerts on link coupler (the other link takes the negative)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 60 -->
+    <ScalarVariable name="joint.C.reaction.y" valueReference="59" description="Global Y component of the force the pin of joint C exerts on link coupler (the other link takes the negative)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 61 -->
+    <ScalarVariable name="joint.D.reaction.x" valueReference="60" description="Global X component of the bearing force the mechanism exerts on the ground at pivot D" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- 62 -->
+    <ScalarVariable name="joint.D.reaction.y" valueReference="61" description="Global Y component of the bearing force the mechanism exerts on the ground at pivot D" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -265,6 +329,22 @@
       <Unknown index="23"/>
       <Unknown index="24"/>
       <Unknown index="46"/>
+      <Unknown index="47"/>
+      <Unknown index="48"/>
+      <Unknown index="49"/>
+      <Unknown index="50"/>
+      <Unknown index="51"/>
+      <Unknown index="52"/>
+      <Unknown index="53"/>
+      <Unknown index="54"/>
+      <Unknown index="55"/>
+      <Unknown index="56"/>
+      <Unknown index="57"/>
+      <Unknown index="58"/>
+      <Unknown index="59"/>
+      <Unknown index="60"/>
+      <Unknown index="61"/>
+      <Unknown index="62"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="2"/>
@@ -291,6 +371,22 @@
       <Unknown index="23"/>
       <Unknown index="24"/>
       <Unknown index="46"/>
+      <Unknown index="47"/>
+      <Unknown index="48"/>
+      <Unknown index="49"/>
+      <Unknown index="50"/>
+      <Unknown index="51"/>
+      <Unknown index="52"/>
+      <Unknown index="53"/>
+      <Unknown index="54"/>
+      <Unknown index="55"/>
+      <Unknown index="56"/>
+      <Unknown index="57"/>
+      <Unknown index="58"/>
+      <Unknown index="59"/>
+      <Unknown index="60"/>
+      <Unknown index="61"/>
+      <Unknown index="62"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -220,6 +220,10 @@ pub struct Mechanism {
     pub name: String,
     #[serde(default)]
     pub description: String,
+    /// FMU model identifier (the angle-driven FMU's; the torque-driven one appends `_Torque`);
+    /// default: the `name` sanitized, see [`crate::fmu::model_identifier`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_identifier: Option<String>,
     pub materials: Vec<Material>,
     pub sections: Vec<Section>,
     pub joints: Vec<Joint>,

@@ -142,7 +142,7 @@ enum Command {
     },
     /// Print the built-in mechanism description (a template for --mechanism).
     Mechanism,
-    /// Package an FMI 2.0 Co-AngleDrivenSimulation FMU of the mechanism.
+    /// Package an FMI 2.0 Co-Simulation FMU of the mechanism (any description, either drive).
     Export {
         /// Mechanism description (JSON); default: the built-in Nath & Ghosh four-bar.
         #[arg(long, value_name = "FILE")]
@@ -150,7 +150,9 @@ enum Command {
         /// Which FMU: driven by the crank angle or by a torque on the crank.
         #[arg(long, value_enum, default_value = "angle")]
         drive: DriveArg,
-        /// Model identifier (also the binary's name); default: FourBarKED or FourBarKED_Torque.
+        /// Model identifier (also the binary's name); default: the description's
+        /// `model_identifier`, else its `name` made a C identifier, with `_Torque` appended
+        /// for the torque drive (the built-in four-bar: FourBarKED, FourBarKED_Torque).
         #[arg(long)]
         model_identifier: Option<String>,
         /// The FMU's shared library; default: libked_fmu.so beside this executable.
@@ -225,8 +227,8 @@ fn run(cli: Cli) -> Result<(), String> {
             let library = library
                 .or_else(export::default_library_path)
                 .ok_or("cannot find libked_fmu.so beside ked: build with `cargo build --release` or pass --library")?;
-            let identifier =
-                model_identifier.unwrap_or_else(|| drive.model_identifier().to_string());
+            let identifier = model_identifier
+                .unwrap_or_else(|| ked_fmu::fmu::model_identifier(&mechanism, drive));
             let md = export::export_fmu(&mechanism, drive, &identifier, &library, &output)
                 .map_err(|e| e.to_string())?;
             eprintln!(

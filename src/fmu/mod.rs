@@ -30,13 +30,54 @@ impl Drive {
     /// Both variants.
     pub const ALL: [Drive; 2] = [Drive::Angle, Drive::Torque];
 
-    /// Default model identifier of the variant.
+    /// Model identifier of the variant of the built-in benchmark,
+    /// `model_identifier(&Mechanism::four_bar_benchmark(), self)`.
     pub fn model_identifier(self) -> &'static str {
         match self {
             Drive::Angle => "FourBarKED",
             Drive::Torque => "FourBarKED_Torque",
         }
     }
+
+    /// What the variant appends to a description's model identifier.
+    pub fn identifier_suffix(self) -> &'static str {
+        match self {
+            Drive::Angle => "",
+            Drive::Torque => "_Torque",
+        }
+    }
+}
+
+/// The `name` of a description as a C identifier: every run of characters other than ASCII
+/// letters, digits and `_` becomes one `_`, leading and trailing ones dropped; `KED_` goes
+/// before a leading digit; an empty result is `KED`. "Nath & Ghosh four-bar" gives
+/// `Nath_Ghosh_four_bar`.
+pub fn sanitized_identifier(name: &str) -> String {
+    let mut out = String::with_capacity(name.len());
+    for c in name.chars() {
+        if c.is_ascii_alphanumeric() {
+            out.push(c);
+        } else if !out.ends_with('_') {
+            out.push('_');
+        }
+    }
+    let trimmed = out.trim_matches('_');
+    match trimmed.chars().next() {
+        None => "KED".into(),
+        Some(c) if c.is_ascii_digit() => format!("KED_{trimmed}"),
+        Some(_) => trimmed.into(),
+    }
+}
+
+/// The model identifier of the `drive` variant of `mechanism`: its `model_identifier` field,
+/// else its sanitized `name` ([`sanitized_identifier`]), with `_Torque` appended for the
+/// torque drive (the benchmark's: `FourBarKED`, `FourBarKED_Torque`).
+pub fn model_identifier(mechanism: &Mechanism, drive: Drive) -> String {
+    let base = match &mechanism.model_identifier {
+        Some(id) => id.clone(),
+        None => sanitized_identifier(&mechanism.name),
+    };
+    format!("{base}{}", drive.identifier_suffix())
 }
 
 /// Name of the rigid inertia that stands for a motor rotor on the crank (torque drive).
@@ -90,7 +131,7 @@ pub fn create_slave(guid: &str, resources: Option<&Path>) -> Result<Box<dyn Slav
     for drive in Drive::ALL {
         let variant = variant_mechanism(&mechanism, drive);
         let (description, table) =
-            variables::description(&variant, drive, drive.model_identifier());
+            variables::description(&variant, drive, &model_identifier(&mechanism, drive));
         if description.guid == guid {
             return Ok(Box::new(slave::KedSlave::new(
                 drive,
@@ -106,4 +147,42 @@ pub fn create_slave(guid: &str, resources: Option<&Path>) -> Result<Box<dyn Slav
         resources.display(),
         known.join(" or ")
     )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn identifiers_come_from_the_description() {
+        let benchmark = Mechanism::four_bar_benchmark();
+        for drive in Drive::ALL {
+            assert_eq!(
+                model_identifier(&benchmark, drive),
+                drive.model_identifier()
+            );
+        }
+        let mut m = benchmark.clone();
+        m.model_identifier = None;
+        m.name = "Watt six-bar (2nd try)".into();
+        assert_eq!(model_identifier(&m, Drive::Angle), "Watt_six_bar_2nd_try");
+        assert_eq!(
+            model_identifier(&m, Drive::Torque),
+            "Watt_six_bar_2nd_try_Torque"
+        );
+        for (name, identifier) in [
+            ("6-bar", "KED_6_bar"),
+            ("  ", "KED"),
+            ("__x__", "x"),
+            ("Presse Ä1", "Presse_1"),
+        ] {
+            assert_eq!(sanitized_identifier(name), identifier, "{name}");
+        }
+        // The GUID does not depend on the identifier, given or derived.
+        let (a, _) = variables::description(&benchmark, Drive::Angle, "A");
+        let mut renamed = benchmark.clone();
+        renamed.model_identifier = Some("Other".into());
+        let (b, _) = variables::description(&renamed, Drive::Angle, "B");
+        assert_eq!(a.guid, b.guid);
+    }
 }

@@ -6,7 +6,15 @@
 //! (`material.<name>.E` when there are several materials), `section.width`,
 //! `<inertia>.inertia`, `<crank>.angle|speed|acceleration|torque`, `<probe>.deflection|stress|
 //! bending_moment|axial_force`, `joint.<name>.x|y`, `energy.*`, `mesh.*`, `damping.*`,
-//! `gravity.*`, `solver.*`, `model.*`, `init.*`.
+//! `gravity.*`, `solver.*`, `model.*`, `init.*`; then, so that the value references above stay,
+//! the outputs for sizing parts: `<probe>.shear_force|stress_minus_y|stress_plus_y|
+//! stress_max_abs` (the outer fibres on the link's local -y and +y sides, axial part included)
+//! and `joint.<name>.reaction.x|y` (at a ground pivot the bearing force on the ground, at a
+//! joint between links the force its pin exerts on the first link, in the description's
+//! order, that ends at it; global frame).
+//!
+//! Every variable comes from the description: any described mechanism gets its probes',
+//! joints', links' and inertias' variables.
 
 use crate::fmi2::slave::{
     BaseUnit, Capabilities, Causality, DefaultExperiment, DisplayUnit, Initial, ModelDescription,
@@ -47,6 +55,12 @@ pub enum Binding {
     ProbeAxialForce(usize),
     JointX(usize),
     JointY(usize),
+    ProbeShearForce(usize),
+    ProbeStressMinusY(usize),
+    ProbeStressPlusY(usize),
+    ProbeStressMaxAbs(usize),
+    JointReactionX(usize),
+    JointReactionY(usize),
     KineticEnergy,
     StrainEnergy,
     /// Work of the driving torque (angle drive) or of the input torque (torque drive).
@@ -559,6 +573,66 @@ pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
         "Number of elastic degrees of freedom (generalized coordinates) of the model".into(),
         Binding::DofCount,
     );
+    // Outputs for sizing parts, after the older variables so that their value references
+    // stay.
+    for (i, p) in mechanism.probes.iter().enumerate() {
+        let n = &p.name;
+        b.output(
+            format!("{n}.shear_force"),
+            "N",
+            None,
+            format!("Transverse shear force kGA (dv/dx - psi) at {n}: the local-y force of the part of link {} beyond the point on the part before it (dM/dx = -V)", p.link),
+            Binding::ProbeShearForce(i),
+        );
+        b.output(
+            format!("{n}.stress_minus_y"),
+            "Pa",
+            Some("MPa"),
+            format!("Normal stress N/A + M c/I in the outer fibre on the local -y side at {n}, tension positive (with N = 0 it equals {n}.stress)"),
+            Binding::ProbeStressMinusY(i),
+        );
+        b.output(
+            format!("{n}.stress_plus_y"),
+            "Pa",
+            Some("MPa"),
+            format!("Normal stress N/A - M c/I in the outer fibre on the local +y side at {n}, tension positive"),
+            Binding::ProbeStressPlusY(i),
+        );
+        b.output(
+            format!("{n}.stress_max_abs"),
+            "Pa",
+            Some("MPa"),
+            format!("Largest magnitude of the two outer-fibre stresses at {n}, |N/A| + |M| c/I"),
+            Binding::ProbeStressMaxAbs(i),
+        );
+    }
+    for (j, joint) in mechanism.joints.iter().enumerate() {
+        let n = &joint.name;
+        let what = if joint.ground.is_some() {
+            format!("bearing force the mechanism exerts on the ground at pivot {n}")
+        } else {
+            let first = mechanism
+                .links
+                .iter()
+                .find(|l| l.joints.contains(n))
+                .map_or("?", |l| l.name.as_str());
+            format!(
+                "force the pin of joint {n} exerts on link {first} (the other link takes the negative)"
+            )
+        };
+        for (axis, binding) in [
+            ("x", Binding::JointReactionX(j)),
+            ("y", Binding::JointReactionY(j)),
+        ] {
+            b.output(
+                format!("joint.{n}.reaction.{axis}"),
+                "N",
+                None,
+                format!("Global {} component of the {what}", axis.to_uppercase()),
+                binding,
+            );
+        }
+    }
     VariableTable {
         variables: b.variables,
         bindings: b.bindings,
@@ -691,7 +765,10 @@ pub fn description(
         Drive::Angle => "angle-driven",
         Drive::Torque => "torque-driven",
     });
-    key.push_str(&mechanism.to_json());
+    // The description's own model identifier does not enter either.
+    let mut keyed = mechanism.clone();
+    keyed.model_identifier = None;
+    key.push_str(&keyed.to_json());
     for v in &table.variables {
         key.push_str(&format!("{v:?}"));
     }
