@@ -166,6 +166,8 @@ Time integration: Newmark average acceleration in sub-steps no longer than <code
 <li>SI units. Ground pivot A at the origin, D on +X; crank angle measured from AD, counter-clockwise positive.</li>
 <li>Each link's local x runs from its first to its second joint; local y = e<sub>z</sub> &times; local x.</li>
 <li>Stress &gt; 0 is tension in the fibre on the local &minus;y side; torque is what the driver applies to the crank, counter-clockwise positive.</li>
+<li><code>stress_minus_y</code> / <code>stress_plus_y</code>: N/A + M c/I / N/A &minus; M c/I in the outer fibres on the local &minus;y / +y sides; <code>shear_force</code> kGA (dv/dx &minus; psi), the local-y force of the part of the link beyond the probe on the part before it.</li>
+<li><code>joint.&lt;name&gt;.reaction.x|y</code> [N, global]: at a ground pivot the bearing force on the ground; at a joint between links the force its pin exerts on the first link of the description that ends there (the other link takes the negative).</li>
 <li>Over a communication step the crank follows angle + speed t + acceleration t<sup>2</sup>/2 from the inputs at the step's start.</li>
 <li>Inputs left at their start values: the mechanism at rest. <code>init.steady_state</code> starts in the periodic steady state of the initial crank speed.</li>
 </ul>
