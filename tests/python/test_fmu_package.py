@@ -39,7 +39,7 @@ def test_fmpy_info_cli(fmu_path):
         out = proc.stdout
         assert "Co-Simulation" in out
         assert re.search(r"FMI Version\s+2\.0", out)
-        assert re.search(r"Variables\s+43\b", out)
+        assert re.search(r"Variables\s+59\b", out)
         for name in ("crank.angle", "crank.speed", "crank.acceleration", "crank.torque",
                      "mesh.dofs"):
             assert name in out
@@ -98,7 +98,7 @@ def test_model_description(md, fmu_path, engine):
     assert cs.canHandleVariableCommunicationStepSize
     assert not cs.canBeInstantiatedOnlyOncePerProcess
     by_name = {v.name: v for v in md.modelVariables}
-    assert len(by_name) == 43
+    assert len(by_name) == 59  # 43 before the outputs for sizing parts (2 probes x 4, 4 joints x 2)
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
     assert inputs == ["crank.angle", "crank.speed", "crank.acceleration"]
     assert all(float(by_name[n].start) == 0.0 for n in inputs)
