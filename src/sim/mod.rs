@@ -364,14 +364,21 @@ impl<D: Drive> Simulation<D> {
                 ("stress", r.stress),
                 ("bending_moment", r.bending_moment),
                 ("axial_force", r.axial_force),
+                ("shear_force", r.shear_force),
+                ("stress_minus_y", r.stress_minus_y),
+                ("stress_plus_y", r.stress_plus_y),
+                ("stress_max_abs", r.stress_max_abs),
             ] {
                 outputs.push((format!("{}.{what}", probe.name), v));
             }
         }
         for (j, joint) in core.mechanism.joints.iter().enumerate() {
             let p = core.joint_position(j);
-            outputs.push((format!("{}.x", joint.name), p[0]));
-            outputs.push((format!("{}.y", joint.name), p[1]));
+            outputs.push((format!("joint.{}.x", joint.name), p[0]));
+            outputs.push((format!("joint.{}.y", joint.name), p[1]));
+            let f = core.joint_reaction(j);
+            outputs.push((format!("joint.{}.reaction.x", joint.name), f[0]));
+            outputs.push((format!("joint.{}.reaction.y", joint.name), f[1]));
         }
         match outputs.into_iter().find(|(_, v)| !v.is_finite()) {
             Some((name, value)) => Err(SimulationError::InvalidState(format!(
