@@ -12,7 +12,10 @@ mod rigid;
 use std::ffi::CStr;
 use std::sync::OnceLock;
 
-use common::{CO_SIMULATION, ERROR, H, Message, OK, STOP, Session, assert_error, fmi, resources};
+use common::{
+    CO_SIMULATION, ERROR, FATAL, H, Message, OK, STOP, Session, WARNING, assert_error, fmi,
+    resign_state, resources, state_slave_range,
+};
 use ked_fmu::fmi2::slave::{Causality, ModelDescription, VariableType};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::Mechanism;
@@ -548,4 +551,151 @@ fn two_instances_interleaved() {
     assert!(speed_light > speed_heavy && speed_heavy > SPEED0);
     assert!(light.recorder.errors().is_empty());
     assert!(heavy.recorder.errors().is_empty());
+}
+
+/// Every Real output of the torque-driven FMU.
+fn outputs(session: &Session) -> Vec<f64> {
+    let vrs: Vec<u32> = description()
+        .variables
+        .iter()
+        .filter(|v| v.variable_type == VariableType::Real && v.causality == Causality::Output)
+        .map(|v| v.value_reference)
+        .collect();
+    session.reals(&vrs)
+}
+
+/// A torque-driven state whose model part is damaged but whose checksum is right (as a buggy
+/// or hostile importer could hand one over) is refused with fmi2Error naming what is wrong,
+/// or accepted and then stepped with finite outputs — never fmi2Fatal, never a crash — and a
+/// good state afterwards restores the run bit for bit.
+#[test]
+fn damaged_torque_state_with_a_valid_checksum() {
+    let session = Session::initialized(c"damaged torque");
+    run(&session, 0, 5);
+    let state = session.get_state();
+    let good = session.serialize(state);
+    let reference = run(&session, 5, 3);
+    let range = state_slave_range(&good);
+
+    // Targeted damage: the simulation record (KEDSIM) inside the slave's: a NaN in its last
+    // number (the saved balance vector), then a finite number so large that the restored
+    // state is beyond the model.
+    let sim = good[range.clone()]
+        .windows(6)
+        .position(|w| w == b"KEDSIM")
+        .map(|i| range.start + i)
+        .expect("the simulation record inside the slave's");
+    assert!(sim > range.start);
+    let last = range.end - 8;
+    let mut cases: Vec<(Vec<u8>, &str)> = Vec::new();
+    let mut nan = good.clone();
+    nan[last..range.end].copy_from_slice(&f64::NAN.to_le_bytes());
+    cases.push((
+        nan,
+        "FMU state rejected: state data is invalid: non-finite values",
+    ));
+    let mut magic = good.clone();
+    magic[sim] ^= 0xff;
+    cases.push((
+        magic,
+        "FMU state rejected: state data is invalid: the bytes are not a KEDSIM record",
+    ));
+    for (mut bytes, fragment) in cases {
+        resign_state(&mut bytes);
+        let (status, damaged) = session.deserialize(&bytes);
+        assert_eq!(status, OK, "{:?}", session.recorder.errors());
+        let status = session.set_state(damaged);
+        assert_error(&session, status, fragment);
+        session.free_state(damaged);
+        assert_eq!(session.set_state(state), OK);
+        assert_eq!(run(&session, 5, 3), reference);
+    }
+
+    // Every single byte of the model part flipped.
+    let mut accepted = 0;
+    for position in range.clone() {
+        for mask in [0x80u8, 0x7f] {
+            let mut bytes = good.clone();
+            bytes[position] ^= mask;
+            resign_state(&mut bytes);
+            let (status, damaged) = session.deserialize(&bytes);
+            assert_eq!(status, OK);
+            let status = session.set_state(damaged);
+            session.free_state(damaged);
+            assert!(
+                status == OK || status == ERROR,
+                "byte {} ^ {mask:#x}: status {status}, {:?}",
+                position - range.start,
+                session.recorder.errors()
+            );
+            if status == OK {
+                accepted += 1;
+                assert!(outputs(&session).iter().all(|v| v.is_finite()));
+                let status = session.step(session.time(), H);
+                assert_ne!(status, FATAL, "byte {}", position - range.start);
+                assert!(
+                    [OK, WARNING, ERROR].contains(&status),
+                    "byte {} ^ {mask:#x}: step status {status}",
+                    position - range.start
+                );
+                if status != ERROR {
+                    assert!(
+                        outputs(&session).iter().all(|v| v.is_finite()),
+                        "byte {} ^ {mask:#x}: a non-finite output after status {status}",
+                        position - range.start
+                    );
+                }
+            }
+            session.recorder.take();
+            assert_eq!(session.set_state(state), OK);
+        }
+    }
+    assert!(accepted > 0);
+    assert_eq!(run(&session, 5, 3), reference);
+    session.free_state(state);
+}
+
+/// A state saved by an instance with another mesh (2 elements per link) restores into one
+/// with the default mesh: the state carries its parameters, so the instance takes the saved
+/// model and continues exactly as the saving instance does.
+#[test]
+fn torque_state_restores_into_an_instance_with_another_mesh() {
+    let elements = common::vr_in(
+        description(),
+        "mesh.elements_per_link",
+        VariableType::Integer,
+    );
+    let dofs = common::vr_in(description(), "mesh.dofs", VariableType::Integer);
+    let fine = Session::new(c"fine");
+    assert_eq!(fine.set_integer(elements, 2), OK);
+    let v = vrs();
+    assert_eq!(
+        fine.set_reals(&[v.inertia, v.speed0], &[INERTIA, SPEED0]),
+        OK
+    );
+    // SAFETY: a live component.
+    unsafe {
+        assert_eq!((fmi().setup_experiment)(fine.c, 1, 1e-6, 0.0, 1, STOP), OK);
+        assert_eq!((fmi().enter_initialization_mode)(fine.c), OK);
+        assert_eq!(fine.set_reals(&[v.torque], &[TORQUE]), OK);
+        assert_eq!((fmi().exit_initialization_mode)(fine.c), OK);
+    }
+    run(&fine, 0, 4);
+    let state = fine.get_state();
+    let bytes = fine.serialize(state);
+    fine.free_state(state);
+    let reference = run(&fine, 4, 3);
+    let coarse = Session::initialized(c"coarse");
+    assert_eq!(coarse.integer(dofs), 18);
+    let (status, restored) = coarse.deserialize(&bytes);
+    assert_eq!(status, OK);
+    assert_eq!(
+        coarse.set_state(restored),
+        OK,
+        "{:?}",
+        coarse.recorder.errors()
+    );
+    coarse.free_state(restored);
+    assert_eq!(coarse.integer(dofs), 36);
+    assert_eq!(run(&coarse, 4, 3), reference);
 }

@@ -499,6 +499,14 @@ impl Drop for Session {
     }
 }
 
+/// Rewrites the checksum of a serialized FMU state (FNV-1a 64 of every byte before it), as a
+/// buggy or hostile importer could after changing bytes.
+pub fn resign_state(bytes: &mut [u8]) {
+    let body = bytes.len() - ked_fmu::fmi2::fmu_state::CHECKSUM_LENGTH;
+    let hash = ked_fmu::codec::fnv1a64(&bytes[..body]);
+    bytes[body..].copy_from_slice(&hash.to_le_bytes());
+}
+
 /// The byte range of the slave's part (`Slave::snapshot`) of a serialized FMU state, found
 /// from the end: the slave bytes are the last field, followed only by the 8-byte checksum
 /// (see `src/fmi2/fmu_state.rs`); their length comes from decoding the blob with the crate.
