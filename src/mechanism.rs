@@ -12,7 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::kinematics::{JointSpec, LinkSpec, Linkage};
+use crate::kinematics::{JointSpec, LinkSpec, Linkage, SliderSpec};
 
 /// JSON of the built-in benchmark mechanism.
 pub const FOUR_BAR_JSON: &str = include_str!("../resources/fourbar.json");
@@ -192,6 +192,28 @@ pub struct Inertia {
     pub mass: f64,
 }
 
+/// A prismatic joint: the moving joint `joint` slides on a straight guide fixed to the ground,
+/// the line through `point` along `direction` (an offset guide need not pass through the
+/// crank pivot; no end stops). The links that meet at the joint are pinned to the slider block
+/// (revolute); the block only translates and carries the lumped `mass`. Elastically the joint
+/// moves freely along the guide and not across it. A guide on a moving link is not supported.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Slider {
+    /// Output name prefix, e.g. `slider`.
+    pub name: String,
+    /// The moving joint on the guide.
+    pub joint: String,
+    /// A point of the guide line [m].
+    pub point: [f64; 2],
+    /// Direction of the guide line, any length but zero; positions along the guide are
+    /// measured from `point` in this direction [-].
+    pub direction: [f64; 2],
+    /// Mass of the slider block, lumped at the joint [kg].
+    #[serde(default)]
+    pub mass: f64,
+}
+
 /// A point on a link whose deflection and stresses are output.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -229,6 +251,9 @@ pub struct Mechanism {
     pub driver: Driver,
     #[serde(default)]
     pub inertias: Vec<Inertia>,
+    /// Prismatic joints on ground guides.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sliders: Vec<Slider>,
     /// Gravitational acceleration [m/s^2].
     #[serde(default)]
     pub gravity: [f64; 2],
@@ -400,6 +425,7 @@ impl Mechanism {
         unique("links", self.links.iter().map(|l| l.name.as_str()))?;
         unique("inertias", self.inertias.iter().map(|l| l.name.as_str()))?;
         unique("probes", self.probes.iter().map(|l| l.name.as_str()))?;
+        unique("sliders", self.sliders.iter().map(|s| s.name.as_str()))?;
         for m in &self.materials {
             positive(
                 format!("materials[{}].youngs_modulus", m.name),
@@ -555,6 +581,7 @@ impl Mechanism {
             non_negative(format!("inertias[{}].inertia", i.name), i.inertia)?;
             non_negative(format!("inertias[{}].mass", i.name), i.mass)?;
         }
+        self.validate_sliders()?;
         finite("gravity[0]", self.gravity[0])?;
         finite("gravity[1]", self.gravity[1])?;
         for p in &self.probes {
@@ -575,6 +602,56 @@ impl Mechanism {
         non_negative("damping.alpha", self.damping.alpha)?;
         non_negative("damping.beta", self.damping.beta)?;
         Ok(())
+    }
+
+    /// Checks the sliders: a moving joint each, at most one slider per joint, a finite point,
+    /// a guide direction of nonzero length, a mass zero or greater.
+    fn validate_sliders(&self) -> Result<(), MechanismError> {
+        for (k, s) in self.sliders.iter().enumerate() {
+            let field = |f: &str| format!("sliders[{}].{f}", s.name);
+            let Some(joint) = self.joint_index(&s.joint) else {
+                return Err(MechanismError::UnknownName {
+                    field: field("joint"),
+                    name: s.joint.clone(),
+                });
+            };
+            if self.joints[joint].ground.is_some() {
+                return Err(MechanismError::Invalid {
+                    field: field("joint"),
+                    reason: format!(
+                        "joint '{}' is a ground pivot; a slider needs a moving joint",
+                        s.joint
+                    ),
+                });
+            }
+            if self.sliders[..k].iter().any(|o| o.joint == s.joint) {
+                return Err(MechanismError::Invalid {
+                    field: field("joint"),
+                    reason: format!("joint '{}' already slides on another guide", s.joint),
+                });
+            }
+            finite(field("point[0]"), s.point[0])?;
+            finite(field("point[1]"), s.point[1])?;
+            finite(field("direction[0]"), s.direction[0])?;
+            finite(field("direction[1]"), s.direction[1])?;
+            let length = s.direction[0].hypot(s.direction[1]);
+            if length == 0.0 {
+                return Err(MechanismError::InvalidValue {
+                    field: field("direction"),
+                    value: length,
+                    reason: "the guide direction must have a length greater than zero",
+                });
+            }
+            non_negative(field("mass"), s.mass)?;
+        }
+        Ok(())
+    }
+
+    /// The unit guide direction of slider `slider` [-].
+    pub fn slider_direction(&self, slider: usize) -> [f64; 2] {
+        let d = self.sliders[slider].direction;
+        let length = d[0].hypot(d[1]);
+        [d[0] / length, d[1] / length]
     }
 
     /// The rigid linkage for [`crate::kinematics`].
@@ -598,7 +675,16 @@ impl Mechanism {
                 })
                 .collect(),
             bodies: Vec::new(),
-            sliders: Vec::new(),
+            sliders: self
+                .sliders
+                .iter()
+                .map(|s| SliderSpec {
+                    name: s.name.clone(),
+                    joint: self.joint_index(&s.joint).expect("validated"),
+                    point: s.point,
+                    direction: s.direction,
+                })
+                .collect(),
             driver,
             reference_crank_angle: self.driver.reference_angle,
         }
@@ -695,6 +781,34 @@ mod tests {
         assert!(matches!(e, MechanismError::DuplicateName { .. }), "{e}");
         let e = with(|v| v["links"][1]["colour"] = "red".into()).unwrap_err();
         assert!(matches!(e, MechanismError::Json(_)), "{e}");
+    }
+
+    #[test]
+    fn rejects_bad_sliders_naming_field_and_value() {
+        let slider = |joint: &'static str, direction: [f64; 2], mass: f64| {
+            move |v: &mut serde_json::Value| {
+                v["sliders"] = serde_json::json!([{
+                    "name": "block", "joint": joint, "point": [0.0, 0.0],
+                    "direction": direction, "mass": mass
+                }]);
+            }
+        };
+        let e = with(slider("C", [0.0, 0.0], 1.0)).unwrap_err();
+        assert_eq!(
+            e,
+            MechanismError::InvalidValue {
+                field: "sliders[block].direction".into(),
+                value: 0.0,
+                reason: "the guide direction must have a length greater than zero"
+            }
+        );
+        let e = with(slider("D", [1.0, 0.0], 1.0)).unwrap_err();
+        assert!(e.to_string().contains("sliders[block].joint"), "{e}");
+        assert!(e.to_string().contains("ground pivot"), "{e}");
+        let e = with(slider("X", [1.0, 0.0], 1.0)).unwrap_err();
+        assert!(e.to_string().contains("sliders[block].joint"), "{e}");
+        let e = with(slider("C", [1.0, 0.0], -1.0)).unwrap_err();
+        assert!(e.to_string().contains("sliders[block].mass = -1"), "{e}");
     }
 
     #[test]

@@ -28,6 +28,9 @@ pub struct Core {
     ledger: Ledger,
     /// (link, position as a fraction of its length) of every probe.
     probes: Vec<(usize, f64)>,
+    /// Every slider's joint, the link and distance along its local x [m] of that joint, the
+    /// guide's point [m] and unit direction [-].
+    sliders: Vec<SliderPlace>,
     /// Length of the longest and the shortest link [m].
     longest_link: f64,
     shortest_link: f64,
@@ -35,6 +38,17 @@ pub struct Core {
     large_deflection_warned: bool,
     /// Warnings not yet taken by the caller.
     warnings: Vec<String>,
+}
+
+/// Where a slider sits: its joint on a link and its guide.
+#[derive(Debug, Clone, Copy)]
+struct SliderPlace {
+    joint: usize,
+    link: usize,
+    /// Distance of the joint from the link's first joint along its local x [m].
+    along_link: f64,
+    point: [f64; 2],
+    direction: [f64; 2],
 }
 
 /// Elastic deflection, as a fraction of the longest link, beyond which a run warns once that
@@ -77,6 +91,30 @@ impl Core {
                 )
             })
             .collect();
+        let sliders = (0..mechanism.sliders.len())
+            .map(|k| {
+                let joint = mechanism
+                    .joint_index(&mechanism.sliders[k].joint)
+                    .expect("validated");
+                let (link, end) = (0..links)
+                    .find_map(|i| {
+                        let ends = mechanism.link_joints(i);
+                        ends.iter().position(|&j| j == joint).map(|end| (i, end))
+                    })
+                    .expect("validated: a slider's joint is on a link");
+                SliderPlace {
+                    joint,
+                    link,
+                    along_link: if end == 0 {
+                        0.0
+                    } else {
+                        mechanism.links[link].length
+                    },
+                    point: mechanism.sliders[k].point,
+                    direction: mechanism.slider_direction(k),
+                }
+            })
+            .collect();
         Ok(Core {
             crank: CrankMotion {
                 angle: mechanism.driver.reference_angle,
@@ -92,6 +130,7 @@ impl Core {
             time: 0.0,
             ledger: Ledger::default(),
             probes,
+            sliders,
             longest_link,
             shortest_link,
             large_deflection_warned: false,
@@ -175,6 +214,43 @@ impl Core {
             .position(|p| p.name == name)
             .ok_or_else(|| SimulationError::UnknownProbe(name.to_string()))?;
         Ok(self.probe(index))
+    }
+
+    /// Number of sliders (mechanism order).
+    pub fn slider_count(&self) -> usize {
+        self.sliders.len()
+    }
+
+    /// Position of slider `index` (mechanism order) along its guide, rigid plus elastic,
+    /// measured from the guide's `point` in its `direction` [m].
+    pub fn slider_position(&self, index: usize) -> f64 {
+        let s = self.sliders[index];
+        let rigid = self.motions[s.link].point_position(s.along_link);
+        let elastic = self
+            .fem
+            .joint_displacement(s.joint, &self.state.displacement);
+        let d = s.direction;
+        (rigid[0] + elastic[0] - s.point[0]) * d[0] + (rigid[1] + elastic[1] - s.point[1]) * d[1]
+    }
+
+    /// Velocity of slider `index` along its guide, rigid plus elastic [m/s].
+    pub fn slider_speed(&self, index: usize) -> f64 {
+        let s = self.sliders[index];
+        let rigid = self.motions[s.link].point_velocity(s.along_link);
+        let elastic = self.fem.joint_displacement(s.joint, &self.state.velocity);
+        let d = s.direction;
+        (rigid[0] + elastic[0]) * d[0] + (rigid[1] + elastic[1]) * d[1]
+    }
+
+    /// Acceleration of slider `index` along its guide, rigid plus elastic [m/s^2].
+    pub fn slider_acceleration(&self, index: usize) -> f64 {
+        let s = self.sliders[index];
+        let rigid = self.motions[s.link].point_acceleration(s.along_link);
+        let elastic = self
+            .fem
+            .joint_displacement(s.joint, &self.state.acceleration);
+        let d = s.direction;
+        (rigid[0] + elastic[0]) * d[0] + (rigid[1] + elastic[1]) * d[1]
     }
 
     /// Rigid plus elastic position of joint `joint` [m].

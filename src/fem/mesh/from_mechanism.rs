@@ -5,7 +5,10 @@
 //! frame: origin at the first joint, x towards the second). Every joint becomes a revolute
 //! joint (a ground pivot if grounded) at the link ends that meet there, listed in the links'
 //! order; the driven link's rotation at its pivot is prescribed ([`DRIVEN_ROTATION`]); the
-//! rigid inertias sit at their link's end node at their joint. Indices carry over: body i =
+//! rigid inertias sit at their link's end node at their joint. A joint on a slider becomes a
+//! ground guide along the slider's direction (the link ends stay pinned to each other and to
+//! the block), the block's mass a lumped mass (no rotary inertia) at the joint's first node,
+//! after the description's inertias. Indices carry over: body i =
 //! beam i = link i, mesh joint j = description joint j, probe k = description probe k.
 
 use super::{Beam, JointKind, Mesh, NodeInertia, NodeRef, PrescribedDof, Probe, RayleighDamping};
@@ -73,8 +76,13 @@ impl Mesh {
             let nodes: Vec<NodeRef> = (0..mechanism.links.len())
                 .filter_map(|link| end_node(&mesh, link, &joint.name))
                 .collect();
+            let slider = mechanism.sliders.iter().position(|s| s.joint == joint.name);
             let kind = if joint.ground.is_some() {
                 JointKind::GroundPivot
+            } else if let Some(slider) = slider {
+                JointKind::GroundGuide {
+                    direction: mechanism.slider_direction(slider),
+                }
             } else {
                 JointKind::Revolute
             };
@@ -90,6 +98,18 @@ impl Mesh {
                 node: end_node(&mesh, link, &inertia.joint).expect("validated"),
                 inertia: inertia.inertia,
                 mass: inertia.mass,
+            });
+        }
+        // The slider blocks' masses at their joints (after the description's inertias, whose
+        // indices carry over).
+        for slider in &mechanism.sliders {
+            let joint = mechanism.joint_index(&slider.joint).expect("validated");
+            let node = mesh.joints[joint].nodes[0];
+            mesh.inertias.push(NodeInertia {
+                name: slider.name.clone(),
+                node,
+                inertia: 0.0,
+                mass: slider.mass,
             });
         }
         for probe in &mechanism.probes {

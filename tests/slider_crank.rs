@@ -1,0 +1,165 @@
+//! The slider-crank example (`examples/slider_crank.json`) in the rigid limit against the
+//! closed-form inverse dynamics of the rigid slider-crank, derived here independently of the
+//! kinematics module.
+//!
+//! Rigid slider-crank, crank r about O, rod l from A to B, slider B on the x axis (no offset):
+//!
+//! ```text
+//! A = r (cos theta, sin theta),  sin phi = -(r / l) sin theta,  cos phi = +sqrt(1 - sin^2 phi)
+//! x_B = r cos theta + l cos phi
+//! dphi/dtheta = -(r / l) cos theta / cos phi
+//! dx_B/dtheta = -r sin theta - l sin phi dphi/dtheta
+//! G = A + (l / 2) (cos phi, sin phi)
+//! I(theta) = J_O + m_rod |dG/dtheta|^2 + J_G (dphi/dtheta)^2 + m_s (dx_B/dtheta)^2
+//! tau = I theta'' + I'/2 theta'^2 - F (dx_B/dtheta)
+//! ```
+//!
+//! with J_O = rho A r^3 / 3 + rho I r, J_G = rho A l^3 / 12 + rho I l (the beams' rotary
+//! inertia included), F the force on the slider along x. x_B'' at constant speed from
+//! central differences of x_B (step 1e-4 rad, error ~1e-9 relative).
+
+use ked_fmu::mechanism::Mechanism;
+use ked_fmu::motion::CrankMotion;
+use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
+
+const OMEGA: f64 = 150.0;
+const R: f64 = 0.15;
+const L: f64 = 0.30;
+
+fn example(name: &str) -> Mechanism {
+    let path = format!("{}/examples/{name}", env!("CARGO_MANIFEST_DIR"));
+    Mechanism::from_json(&std::fs::read_to_string(&path).unwrap()).unwrap()
+}
+
+/// The example with both links of steel with E, G x `factor` and beta / sqrt(`factor`).
+fn rigid(name: &str, factor: f64) -> Mechanism {
+    let mut m = example(name);
+    for link in &mut m.links {
+        link.material = "steel".into();
+    }
+    let steel = m.materials.iter_mut().find(|x| x.name == "steel").unwrap();
+    steel.youngs_modulus *= factor;
+    steel.shear_modulus *= factor;
+    // The same modal damping ratios as the example's (beta omega / 2, omega ~ sqrt(E)).
+    m.damping.beta /= factor.sqrt();
+    m
+}
+
+/// (x_B, dx_B/dtheta, I(theta)) of the rigid slider-crank.
+fn rigid_slider_crank(theta: f64, m: &Mechanism) -> (f64, f64, f64) {
+    let section = m.link_section(1);
+    let rho = m.materials[0].density;
+    let (rho_a, rho_i) = (rho * section.area, rho * section.second_moment);
+    let slider_mass = m.sliders[0].mass;
+    let (s, c) = theta.sin_cos();
+    let sin_phi = -(R / L) * s;
+    let cos_phi = (1.0 - sin_phi * sin_phi).sqrt();
+    let x_b = R * c + L * cos_phi;
+    let dphi = -(R / L) * c / cos_phi;
+    let dx_b = -R * s - L * sin_phi * dphi;
+    let dg = [
+        -R * s - 0.5 * L * sin_phi * dphi,
+        R * c + 0.5 * L * cos_phi * dphi,
+    ];
+    let j_o = rho_a * R.powi(3) / 3.0 + rho_i * R;
+    let m_rod = rho_a * L;
+    let j_g = rho_a * L.powi(3) / 12.0 + rho_i * L;
+    let inertia = j_o
+        + m_rod * (dg[0] * dg[0] + dg[1] * dg[1])
+        + j_g * dphi * dphi
+        + slider_mass * dx_b * dx_b;
+    (x_b, dx_b, inertia)
+}
+
+/// Rigid driving torque at constant speed OMEGA under the slider force `force(theta)` [N m],
+/// slider position [m] and acceleration [m/s^2].
+fn rigid_reference(theta: f64, m: &Mechanism, force: &dyn Fn(f64) -> f64) -> [f64; 3] {
+    let h = 1e-4;
+    let (x, dx, _) = rigid_slider_crank(theta, m);
+    let (x_ahead, _, i_ahead) = rigid_slider_crank(theta + h, m);
+    let (x_behind, _, i_behind) = rigid_slider_crank(theta - h, m);
+    let di = (i_ahead - i_behind) / (2.0 * h);
+    let torque = 0.5 * di * OMEGA * OMEGA - force(theta) * dx;
+    let acceleration = (x_ahead - 2.0 * x + x_behind) / (h * h) * OMEGA * OMEGA;
+    [torque, x, acceleration]
+}
+
+/// Largest deviations of the model's torque, slider position and acceleration over one steady
+/// revolution from the rigid references, each relative to the reference's peak.
+fn rigid_limit_deviation(m: Mechanism, force: &dyn Fn(f64) -> f64) -> [f64; 3] {
+    let reference_mechanism = m.clone();
+    let mut sim = AngleDrivenSimulation::new(m, ModelOptions::default()).unwrap();
+    let steps = 1440;
+    sim.start_periodic(0.0, OMEGA, steps).unwrap();
+    let h = 2.0 * std::f64::consts::PI / OMEGA / steps as f64;
+    let mut deviation = [0.0f64; 3];
+    let mut peak = [0.0f64; 3];
+    for k in 0..steps {
+        let theta = sim.crank().angle;
+        let reference = rigid_reference(theta, &reference_mechanism, force);
+        let core = sim.core();
+        let model = [
+            sim.crank_torque(),
+            core.slider_position(0),
+            core.slider_acceleration(0),
+        ];
+        for i in 0..3 {
+            deviation[i] = deviation[i].max((model[i] - reference[i]).abs());
+            peak[i] = peak[i].max(reference[i].abs());
+        }
+        sim.step(
+            h,
+            CrankMotion {
+                angle: OMEGA * h * (k + 1) as f64,
+                speed: OMEGA,
+                acceleration: 0.0,
+            },
+        )
+        .unwrap();
+    }
+    [
+        deviation[0] / peak[0],
+        deviation[1] / peak[1],
+        deviation[2] / peak[2],
+    ]
+}
+
+/// The rigid-limit gaps at E, G x1000 and x10000 for the slider force `force`: small at
+/// x1000, and falling like 1/E (the elastic deflections of the links, 15 um at the crank tip
+/// at x1000, are what remains).
+fn check_rigid_limit(name: &str, force: &dyn Fn(f64) -> f64) {
+    let coarse = rigid_limit_deviation(rigid(name, 1e3), force);
+    let fine = rigid_limit_deviation(rigid(name, 1e4), force);
+    eprintln!("{name}: rigid-limit gaps (torque, x_B, x_B'') x1000 {coarse:?}, x10000 {fine:?}");
+    for (what, c, f) in [
+        ("torque", coarse[0], fine[0]),
+        ("slider position", coarse[1], fine[1]),
+        ("slider acceleration", coarse[2], fine[2]),
+    ] {
+        assert!(c < 5e-3, "{what} deviates by {c:e} of its peak at x1000");
+        let ratio = c / f;
+        assert!(
+            (7.0..13.0).contains(&ratio),
+            "{what}: the gap falls by {ratio} from x1000 to x10000 (1/E: 10)"
+        );
+    }
+}
+
+#[test]
+fn rigid_limit_slider_crank_matches_closed_form_inverse_dynamics() {
+    check_rigid_limit("slider_crank.json", &|_| 0.0);
+}
+
+#[test]
+fn slider_crank_example_runs_with_its_slider_outputs() {
+    let m = example("slider_crank.json");
+    assert_eq!(m.sliders.len(), 1);
+    let mut sim = AngleDrivenSimulation::new(m, ModelOptions::default()).unwrap();
+    sim.start_periodic(0.0, OMEGA, 1080).unwrap();
+    let core = sim.core();
+    // At crank angle 0 the slider is at x_B = r + l (top dead centre), at rest.
+    assert!((core.slider_position(0) - (R + L)).abs() < 1e-4);
+    assert!(core.slider_speed(0).abs() < 1e-2 * R * OMEGA);
+    let deflection = sim.probe_by_name("rod.midspan").unwrap().deflection;
+    assert!(deflection.is_finite());
+}
