@@ -214,6 +214,93 @@ pub struct Slider {
     pub mass: f64,
 }
 
+/// A force and a moment at a joint or at a point of a link, fixed in the global frame: the sum
+/// of a constant, a periodic table over the crank angle (an indicator diagram) and a run-time
+/// input (0 at the start; [`crate::sim::Core::set_load_input`], the FMU input named after the
+/// load). It enters the load P of the elastic model, so the kineto-static axial forces of the
+/// geometric stiffening include it.
+///
+/// Where: at `joint` (on the end of `link` there; without `link`, on the first link in the
+/// description's order that ends at the joint: the moment acts on that link's rotation), or
+/// at the point `position` (a fraction of the length from the first joint) of `link`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Load {
+    /// Name, also of the run-time input.
+    pub name: String,
+    /// The joint it acts at.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint: Option<String>,
+    /// The link it acts on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link: Option<String>,
+    /// Position along `link` as a fraction of its length, 0 at its first joint (without a
+    /// `joint` only) [-].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position: Option<f64>,
+    /// Constant force (F_x, F_y) in the global frame [N].
+    #[serde(default)]
+    pub force: [f64; 2],
+    /// Constant moment about the out-of-plane axis, counter-clockwise positive [N m].
+    #[serde(default)]
+    pub moment: f64,
+    /// Periodic part over the crank angle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<LoadTable>,
+}
+
+/// A load's periodic part over the crank angle: values at crank angles in degrees, linearly
+/// interpolated and periodic in one revolution (the last point joins the first at its angle
+/// plus 360 deg). A column left empty is zero.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadTable {
+    /// Crank angles, strictly increasing, spanning less than one revolution [deg].
+    pub crank_angle_deg: Vec<f64>,
+    /// Force along global X at each angle [N].
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub force_x: Vec<f64>,
+    /// Force along global Y at each angle [N].
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub force_y: Vec<f64>,
+    /// Moment at each angle, counter-clockwise positive [N m].
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub moment: Vec<f64>,
+}
+
+impl LoadTable {
+    /// (F_x, F_y) [N] and moment [N m] at crank angle `crank_angle` [rad] (any size).
+    pub fn value(&self, crank_angle: f64) -> ([f64; 2], f64) {
+        let angles = &self.crank_angle_deg;
+        let first = angles[0];
+        let phase = (crank_angle.rem_euclid(std::f64::consts::TAU).to_degrees() - first)
+            .rem_euclid(360.0)
+            + first;
+        // The interval [angles[k], angles[k + 1]] (k + 1 = n: the wrap to first + 360).
+        let k = angles.partition_point(|&a| a <= phase).saturating_sub(1);
+        let n = angles.len();
+        let (next, next_angle) = if k + 1 < n {
+            (k + 1, angles[k + 1])
+        } else {
+            (0, first + 360.0)
+        };
+        let span = next_angle - angles[k];
+        let t = if span > 0.0 {
+            ((phase - angles[k]) / span).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let at = |column: &[f64]| {
+            if column.is_empty() {
+                0.0
+            } else {
+                column[k] + t * (column[next] - column[k])
+            }
+        };
+        ([at(&self.force_x), at(&self.force_y)], at(&self.moment))
+    }
+}
+
 /// A point on a link whose deflection and stresses are output.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -261,6 +348,9 @@ pub struct Mechanism {
     pub probes: Vec<Probe>,
     #[serde(default)]
     pub damping: Damping,
+    /// External forces and moments.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub loads: Vec<Load>,
 }
 
 fn positive(field: impl Into<String>, value: f64) -> Result<(), MechanismError> {
@@ -426,6 +516,7 @@ impl Mechanism {
         unique("inertias", self.inertias.iter().map(|l| l.name.as_str()))?;
         unique("probes", self.probes.iter().map(|l| l.name.as_str()))?;
         unique("sliders", self.sliders.iter().map(|s| s.name.as_str()))?;
+        unique("loads", self.loads.iter().map(|s| s.name.as_str()))?;
         for m in &self.materials {
             positive(
                 format!("materials[{}].youngs_modulus", m.name),
@@ -582,6 +673,7 @@ impl Mechanism {
             non_negative(format!("inertias[{}].mass", i.name), i.mass)?;
         }
         self.validate_sliders()?;
+        self.validate_loads()?;
         finite("gravity[0]", self.gravity[0])?;
         finite("gravity[1]", self.gravity[1])?;
         for p in &self.probes {
@@ -645,6 +737,138 @@ impl Mechanism {
             non_negative(field("mass"), s.mass)?;
         }
         Ok(())
+    }
+
+    /// Checks the loads: a known joint or link, the link at the joint, a position on the
+    /// link, finite values, a table of increasing angles within one revolution and columns of
+    /// its length.
+    fn validate_loads(&self) -> Result<(), MechanismError> {
+        for load in &self.loads {
+            let field = |f: &str| format!("loads[{}].{f}", load.name);
+            let link = match &load.link {
+                Some(name) => {
+                    Some(
+                        self.link_index(name)
+                            .ok_or_else(|| MechanismError::UnknownName {
+                                field: field("link"),
+                                name: name.clone(),
+                            })?,
+                    )
+                }
+                None => None,
+            };
+            match (&load.joint, link, load.position) {
+                (Some(joint), _, None) => {
+                    if self.joint_index(joint).is_none() {
+                        return Err(MechanismError::UnknownName {
+                            field: field("joint"),
+                            name: joint.clone(),
+                        });
+                    }
+                    if let Some(l) = link
+                        && !self.links[l].joints.contains(joint)
+                    {
+                        return Err(MechanismError::Invalid {
+                            field: field("link"),
+                            reason: format!("link '{}' has no joint '{joint}'", self.links[l].name),
+                        });
+                    }
+                }
+                (None, Some(_), Some(position)) => {
+                    if !(position.is_finite() && (0.0..=1.0).contains(&position)) {
+                        return Err(MechanismError::InvalidValue {
+                            field: field("position"),
+                            value: position,
+                            reason: "must be a fraction of the link length between 0 and 1",
+                        });
+                    }
+                }
+                _ => {
+                    return Err(MechanismError::Invalid {
+                        field: format!("loads[{}]", load.name),
+                        reason: "a load acts at a 'joint' (optionally on a 'link' there) or at a 'position' on a 'link'".into(),
+                    });
+                }
+            }
+            finite(field("force[0]"), load.force[0])?;
+            finite(field("force[1]"), load.force[1])?;
+            finite(field("moment"), load.moment)?;
+            if let Some(table) = &load.table {
+                let angles = &table.crank_angle_deg;
+                if angles.is_empty() {
+                    return Err(MechanismError::Invalid {
+                        field: field("table.crank_angle_deg"),
+                        reason: "the table needs at least one crank angle".into(),
+                    });
+                }
+                for (k, &a) in angles.iter().enumerate() {
+                    finite(
+                        format!("loads[{}].table.crank_angle_deg[{k}]", load.name),
+                        a,
+                    )?;
+                    if k > 0 && a <= angles[k - 1] {
+                        return Err(MechanismError::InvalidValue {
+                            field: format!("loads[{}].table.crank_angle_deg[{k}]", load.name),
+                            value: a,
+                            reason: "the crank angles must increase strictly",
+                        });
+                    }
+                }
+                let span = angles[angles.len() - 1] - angles[0];
+                if span >= 360.0 {
+                    return Err(MechanismError::InvalidValue {
+                        field: field("table.crank_angle_deg"),
+                        value: span,
+                        reason: "the table's angles must span less than one revolution (360 deg)",
+                    });
+                }
+                for (name, column) in [
+                    ("force_x", &table.force_x),
+                    ("force_y", &table.force_y),
+                    ("moment", &table.moment),
+                ] {
+                    if !column.is_empty() && column.len() != angles.len() {
+                        return Err(MechanismError::InvalidValue {
+                            field: field(&format!("table.{name}")),
+                            value: column.len() as f64,
+                            reason: "a column needs one value per crank angle (or none)",
+                        });
+                    }
+                    for (k, &v) in column.iter().enumerate() {
+                        finite(format!("loads[{}].table.{name}[{k}]", load.name), v)?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Where load `load` acts: (link index, position as a fraction of its length [-]).
+    pub fn load_place(&self, load: usize) -> (usize, f64) {
+        let load = &self.loads[load];
+        match &load.joint {
+            Some(joint) => {
+                let link = match &load.link {
+                    Some(name) => self.link_index(name).expect("validated"),
+                    None => self
+                        .links
+                        .iter()
+                        .position(|l| l.joints.contains(joint))
+                        .expect("validated: every joint is on a link"),
+                };
+                let end = self.links[link]
+                    .joints
+                    .iter()
+                    .position(|j| j == joint)
+                    .expect("validated");
+                (link, end as f64)
+            }
+            None => (
+                self.link_index(load.link.as_ref().expect("validated"))
+                    .expect("validated"),
+                load.position.expect("validated"),
+            ),
+        }
     }
 
     /// The unit guide direction of slider `slider` [-].

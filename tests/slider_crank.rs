@@ -150,6 +150,84 @@ fn rigid_limit_slider_crank_matches_closed_form_inverse_dynamics() {
     check_rigid_limit("slider_crank.json", &|_| 0.0);
 }
 
+/// The gas force of `examples/slider_crank_gas.json`: F(theta) = -F0 (1 - cos theta) / 2 along
+/// x, F0 = 150 N (its 2-degree table interpolates it to 1e-2 N).
+fn gas_force(theta: f64) -> f64 {
+    -150.0 * (1.0 - theta.cos()) / 2.0
+}
+
+#[test]
+fn rigid_limit_slider_crank_with_the_gas_table_matches_closed_form_inverse_dynamics() {
+    check_rigid_limit("slider_crank_gas.json", &gas_force);
+}
+
+#[test]
+fn the_gas_table_is_the_indicator_diagram_between_its_points() {
+    let m = example("slider_crank_gas.json");
+    let table = m.loads[0].table.as_ref().unwrap();
+    for k in 0..=720 {
+        let theta = k as f64 * std::f64::consts::PI / 360.0 + 1e5 * std::f64::consts::TAU;
+        let (force, moment) = table.value(theta);
+        assert!(
+            (force[0] - gas_force(theta)).abs() < 0.02,
+            "{theta}: {force:?}"
+        );
+        assert_eq!((force[1], moment), (0.0, 0.0));
+    }
+}
+
+/// The rod of the slider-crank at top dead centre as a pinned-pinned column (A on the crank
+/// tip, the crank E, G x10^4; B on the guide) under a compressive thrust at B from the run-time
+/// input of a load: with geometric stiffening its first bending frequency follows
+/// f(P) = f(0) sqrt(1 - P/P_E), P_E = pi^2 EI / l^2 (Euler; 1395 N here).
+#[test]
+fn column_frequency_falls_with_the_axial_load_of_a_load_input() {
+    let mut m = example("slider_crank.json");
+    m.links[1].elements = 8;
+    let stiff = m
+        .materials
+        .iter_mut()
+        .find(|x| x.name == "rigid_steel")
+        .unwrap();
+    stiff.youngs_modulus *= 10.0;
+    stiff.shear_modulus *= 10.0;
+    m.loads.push(ked_fmu::mechanism::Load {
+        name: "thrust".into(),
+        joint: Some("B".into()),
+        link: None,
+        position: None,
+        force: [0.0, 0.0],
+        moment: 0.0,
+        table: None,
+    });
+    let steel = &m.materials[0];
+    let section = m.link_section(1);
+    let euler = std::f64::consts::PI.powi(2) * steel.youngs_modulus * section.second_moment / L / L;
+    let options = ModelOptions {
+        geometric_stiffening: true,
+        ..Default::default()
+    };
+    let mut sim = AngleDrivenSimulation::new(m, options).unwrap();
+    let frequency = |sim: &mut AngleDrivenSimulation, load: f64| {
+        sim.set_load_input(0, [-load, 0.0], 0.0).unwrap();
+        sim.freeze_at(0.0).unwrap();
+        sim.modes().unwrap()[0].frequency
+    };
+    let f0 = frequency(&mut sim, 0.0);
+    // Pinned-pinned Euler-Bernoulli f(0) = (pi / 2 l^2) sqrt(EI / rho A): 132 Hz.
+    assert!((f0 - 132.0).abs() < 2.0, "f(0) = {f0} Hz");
+    for ratio in [0.25, 0.5, 0.75, 0.9] {
+        let f = frequency(&mut sim, ratio * euler);
+        let reference = f0 * (1.0 - ratio).sqrt();
+        assert!(
+            (f - reference).abs() < 2e-3 * f0,
+            "P = {ratio} P_E: {f} Hz against {reference} Hz"
+        );
+    }
+    assert!(sim.set_load_input(0, [f64::NAN, 0.0], 0.0).is_err());
+    assert!(sim.set_load_input(1, [0.0, 0.0], 0.0).is_err());
+}
+
 #[test]
 fn slider_crank_example_runs_with_its_slider_outputs() {
     let m = example("slider_crank.json");

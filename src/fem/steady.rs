@@ -67,6 +67,27 @@ pub enum SteadyStateError {
     NotConverged { residual: f64, marches: usize },
 }
 
+/// The point loads of every step of a period: `point_loads[k][i]` is point load i's force
+/// (global frame) [N] and moment [N m] at step k; empty: the model's point loads stay as they
+/// are (loads that vary with the crank angle, an indicator diagram, change from step to step).
+pub type PeriodPointLoads = [Vec<([f64; 2], f64)>];
+
+/// Moves the model to step `k` of the period: its point loads (if given), then its motions (so
+/// the kineto-static axial forces of the geometric stiffness include the loads).
+fn configure_step(
+    model: &mut ElasticLinkage,
+    motions: &[Vec<LinkMotion>],
+    point_loads: &PeriodPointLoads,
+    k: usize,
+) -> Result<(), FemError> {
+    if let Some(loads) = point_loads.get(k) {
+        for (i, &(force, moment)) in loads.iter().enumerate() {
+            model.set_point_load(i, force, moment);
+        }
+    }
+    model.set_configuration(&motions[k])
+}
+
 /// Marches one period of `motions` (motions[k] at t = k h, k = 0..steps; the period closes
 /// on motions[0]) from `state`, with the load (`forced`) or without it.
 pub fn march_period(
@@ -78,9 +99,24 @@ pub fn march_period(
     forced: bool,
     zero_load: &[f64],
 ) -> Result<(), FemError> {
+    march_loaded_period(model, integrator, motions, &[], h, state, forced, zero_load)
+}
+
+/// [`march_period`] with the point loads of every step.
+#[allow(clippy::too_many_arguments)]
+fn march_loaded_period(
+    model: &mut ElasticLinkage,
+    integrator: &mut Integrator,
+    motions: &[Vec<LinkMotion>],
+    point_loads: &PeriodPointLoads,
+    h: f64,
+    state: &mut ElasticState,
+    forced: bool,
+    zero_load: &[f64],
+) -> Result<(), FemError> {
     let steps = motions.len();
     for k in 1..=steps {
-        model.set_configuration(&motions[k % steps])?;
+        configure_step(model, motions, point_loads, k % steps)?;
         let load = if forced { model.load() } else { zero_load };
         integrator.step(model, load, h, state)?;
     }
@@ -94,6 +130,7 @@ struct PeriodMap<'a> {
     model: &'a mut ElasticLinkage,
     integrator: &'a mut Integrator,
     motions: &'a [Vec<LinkMotion>],
+    point_loads: &'a PeriodPointLoads,
     h: f64,
     n: usize,
     blocks: usize,
@@ -115,7 +152,7 @@ impl PeriodMap<'_> {
         let n = self.n;
         self.state.displacement.copy_from_slice(&z[..n]);
         self.state.velocity.copy_from_slice(&z[n..2 * n]);
-        self.model.set_configuration(&self.motions[0])?;
+        configure_step(self.model, self.motions, self.point_loads, 0)?;
         let load = if forced {
             self.model.load()
         } else {
@@ -135,10 +172,11 @@ impl PeriodMap<'_> {
     /// out = Phi w (forced = false) or Phi w + g (forced = true).
     fn apply(&mut self, w: &[f64], out: &mut [f64], forced: bool) -> Result<(), FemError> {
         self.load_state(w, forced)?;
-        march_period(
+        march_loaded_period(
             self.model,
             self.integrator,
             self.motions,
+            self.point_loads,
             self.h,
             &mut self.state,
             forced,
@@ -196,10 +234,11 @@ fn period_map<'a>(
     model: &'a mut ElasticLinkage,
     integrator: &'a mut Integrator,
     motions: &'a [Vec<LinkMotion>],
+    point_loads: &'a PeriodPointLoads,
     h: f64,
 ) -> Result<PeriodMap<'a>, FemError> {
     let n = model.free_dofs();
-    model.set_configuration(&motions[0])?;
+    configure_step(model, motions, point_loads, 0)?;
     let mut stiffness = model.mass().clone();
     model.assemble_elastic_stiffness(&mut stiffness);
     let blocks = if integrator.acceleration_is_consistent() {
@@ -211,6 +250,7 @@ fn period_map<'a>(
         model,
         integrator,
         motions,
+        point_loads,
         h,
         n,
         blocks,
@@ -233,10 +273,23 @@ pub fn periodic_steady_state(
     h: f64,
     options: PeriodicOptions,
 ) -> Result<PeriodicSolution, SteadyStateError> {
+    periodic_loaded_steady_state(model, integrator, motions, &[], h, options)
+}
+
+/// [`periodic_steady_state`] with the point loads of every step (`point_loads[k]` at motions[k]
+/// or, empty, the model's point loads as they are).
+pub fn periodic_loaded_steady_state(
+    model: &mut ElasticLinkage,
+    integrator: &mut Integrator,
+    motions: &[Vec<LinkMotion>],
+    point_loads: &PeriodPointLoads,
+    h: f64,
+    options: PeriodicOptions,
+) -> Result<PeriodicSolution, SteadyStateError> {
     if motions.is_empty() {
         return Err(SteadyStateError::NoMotion);
     }
-    let mut map = period_map(model, integrator, motions, h)?;
+    let mut map = period_map(model, integrator, motions, point_loads, h)?;
     let dim = map.dim();
     // g: the forced response from rest (z = 0).
     let zero = vec![0.0; dim];
@@ -383,10 +436,23 @@ pub fn floquet_multipliers(
     h: f64,
     count: usize,
 ) -> Result<Vec<Complex<f64>>, FemError> {
+    floquet_loaded_multipliers(model, integrator, motions, &[], h, count)
+}
+
+/// [`floquet_multipliers`] with the point loads of every step (they change the monodromy only
+/// through the geometric stiffness).
+pub fn floquet_loaded_multipliers(
+    model: &mut ElasticLinkage,
+    integrator: &mut Integrator,
+    motions: &[Vec<LinkMotion>],
+    point_loads: &PeriodPointLoads,
+    h: f64,
+    count: usize,
+) -> Result<Vec<Complex<f64>>, FemError> {
     if motions.is_empty() {
         return Err(FemError::Eigen("no motions given for the period".into()));
     }
-    let mut map = period_map(model, integrator, motions, h)?;
+    let mut map = period_map(model, integrator, motions, point_loads, h)?;
     let dim = map.dim();
     let wanted = count.min(dim);
     if wanted == 0 {

@@ -20,7 +20,9 @@ use crate::fem::assembly::{EnergyTerms, ProbeResult};
 use crate::fem::integrator::{ElasticState, Integrator};
 use crate::fem::mesh::DRIVEN_ROTATION;
 use crate::fem::modes::{Mode, natural_modes};
-use crate::fem::steady::{PeriodicOptions, floquet_multipliers, periodic_steady_state};
+use crate::fem::steady::{
+    PeriodicOptions, floquet_loaded_multipliers, periodic_loaded_steady_state,
+};
 use crate::motion::{CrankMotion, LinkMotion};
 
 /// Summary of a periodic steady-state solve.
@@ -42,6 +44,9 @@ pub struct RevolutionSample {
     /// Probe outputs in the mechanism's probe order.
     pub probes: Vec<ProbeResult>,
 }
+
+/// One revolution's rigid motions and loads per step (see `revolution_motions`).
+type RevolutionConfigurations = (Vec<Vec<LinkMotion>>, Vec<Vec<([f64; 2], f64)>>);
 
 /// The prescribed-angle drive: the time integrator of the elastic state.
 #[derive(Debug, Clone)]
@@ -82,6 +87,7 @@ impl Drive for PrescribedAngle {
 
     fn configure(&mut self, core: &mut Core, crank: CrankMotion) -> Result<(), SimulationError> {
         core.kinematics.solve(&crank, &mut core.motions)?;
+        core.apply_loads(crank.angle);
         core.fem.set_configuration(&core.motions)?;
         core.crank = crank;
         update_rates(core)
@@ -213,9 +219,11 @@ impl Simulation<PrescribedAngle> {
             let angles = [crank.angle + step, crank.angle - step];
             for (angle, out) in [(angles[0], &mut ahead), (angles[1], &mut behind)] {
                 kinematics.solve(&CrankMotion { angle, ..crank }, &mut motions)?;
+                core.apply_loads(angle);
                 core.fem.set_configuration(&motions)?;
                 core.fem.static_response(out)?;
             }
+            core.apply_loads(crank.angle);
             core.fem.set_configuration(&core.motions)?;
             let span = angles[0] - angles[1];
             for ((v, a), b) in core.state.velocity.iter_mut().zip(&ahead).zip(&behind) {
@@ -229,15 +237,17 @@ impl Simulation<PrescribedAngle> {
         Ok(())
     }
 
-    /// Rigid motions over one revolution at constant `speed` from `angle`, `steps` samples.
+    /// Rigid motions over one revolution at constant `speed` from `angle`, `steps` samples,
+    /// and the loads at each (empty without loads).
     fn revolution_motions(
         &self,
         angle: f64,
         speed: f64,
         steps: usize,
-    ) -> Result<Vec<Vec<LinkMotion>>, SimulationError> {
+    ) -> Result<RevolutionConfigurations, SimulationError> {
         let direction = if speed < 0.0 { -1.0 } else { 1.0 };
         let mut out = Vec::with_capacity(steps);
+        let mut loads = Vec::new();
         let mut motions = self.core.motions.clone();
         // On a copy: the simulation's own kinematic state (and so its continuation) is kept.
         let mut kinematics = self.core.kinematics.clone();
@@ -249,8 +259,11 @@ impl Simulation<PrescribedAngle> {
             };
             kinematics.solve(&crank, &mut motions)?;
             out.push(motions.clone());
+            if self.core.load_count() > 0 {
+                loads.push(self.core.loads_at(crank.angle));
+            }
         }
-        Ok(out)
+        Ok((out, loads))
     }
 
     /// Starts in the periodic steady state of constant crank speed `speed` [rad/s] (nonzero),
@@ -269,12 +282,13 @@ impl Simulation<PrescribedAngle> {
         };
         check_crank(&crank)?;
         check_revolution(speed, steps)?;
-        let motions = self.revolution_motions(angle, speed, steps)?;
+        let (motions, loads) = self.revolution_motions(angle, speed, steps)?;
         let h = 2.0 * std::f64::consts::PI / speed.abs() / steps as f64;
-        let solution = periodic_steady_state(
+        let solution = periodic_loaded_steady_state(
             &mut self.core.fem,
             &mut self.drive.integrator,
             &motions,
+            &loads,
             h,
             PeriodicOptions::default(),
         )?;
@@ -296,14 +310,15 @@ impl Simulation<PrescribedAngle> {
     ) -> Result<Vec<Complex<f64>>, SimulationError> {
         check_revolution(speed, steps)?;
         let angle = self.core.crank.angle;
-        let motions = self.revolution_motions(angle, speed, steps)?;
+        let (motions, loads) = self.revolution_motions(angle, speed, steps)?;
         let h = 2.0 * std::f64::consts::PI / speed.abs() / steps as f64;
         let mut integrator = self.drive.integrator.clone();
         let mut fem = self.core.fem.clone();
-        Ok(floquet_multipliers(
+        Ok(floquet_loaded_multipliers(
             &mut fem,
             &mut integrator,
             &motions,
+            &loads,
             h,
             count,
         )?)

@@ -7,7 +7,7 @@ use super::{ModelOptions, SimulationError};
 use crate::fem::assembly::{ElasticLinkage, EnergyTerms, FemOptions, ProbeResult};
 use crate::fem::integrator::ElasticState;
 use crate::kinematics::Kinematics;
-use crate::mechanism::{Damping, Mechanism};
+use crate::mechanism::{Damping, LoadTable, Mechanism};
 use crate::motion::{CrankMotion, LinkMotion};
 
 /// Kinematics, elastic model, state, probes and energy ledger of a run.
@@ -31,6 +31,8 @@ pub struct Core {
     /// Every slider's joint, the link and distance along its local x [m] of that joint, the
     /// guide's point [m] and unit direction [-].
     sliders: Vec<SliderPlace>,
+    /// Every load's parts (mechanism order = the fem's point-load order).
+    loads: Vec<LoadParts>,
     /// Length of the longest and the shortest link [m].
     longest_link: f64,
     shortest_link: f64,
@@ -38,6 +40,32 @@ pub struct Core {
     large_deflection_warned: bool,
     /// Warnings not yet taken by the caller.
     warnings: Vec<String>,
+}
+
+/// The parts of a load whose sum is applied: constant + table(crank angle) + run-time input.
+#[derive(Debug, Clone)]
+struct LoadParts {
+    /// Constant force [N] and moment [N m].
+    constant: ([f64; 2], f64),
+    table: Option<LoadTable>,
+    /// Run-time input force [N] and moment [N m] (0 at the start).
+    input: ([f64; 2], f64),
+    /// The value last given to the fem.
+    applied: ([f64; 2], f64),
+}
+
+impl LoadParts {
+    /// The total force [N] and moment [N m] at crank angle `angle` [rad].
+    fn value(&self, angle: f64) -> ([f64; 2], f64) {
+        let (mut force, mut moment) = self.constant;
+        if let Some(table) = &self.table {
+            let (f, m) = table.value(angle);
+            force = [force[0] + f[0], force[1] + f[1]];
+            moment += m;
+        }
+        let (f, m) = self.input;
+        ([force[0] + f[0], force[1] + f[1]], moment + m)
+    }
 }
 
 /// Where a slider sits: its joint on a link and its guide.
@@ -115,6 +143,16 @@ impl Core {
                 }
             })
             .collect();
+        let loads = mechanism
+            .loads
+            .iter()
+            .map(|l| LoadParts {
+                constant: (l.force, l.moment),
+                table: l.table.clone(),
+                input: ([0.0, 0.0], 0.0),
+                applied: (l.force, l.moment),
+            })
+            .collect();
         Ok(Core {
             crank: CrankMotion {
                 angle: mechanism.driver.reference_angle,
@@ -131,6 +169,7 @@ impl Core {
             ledger: Ledger::default(),
             probes,
             sliders,
+            loads,
             longest_link,
             shortest_link,
             large_deflection_warned: false,
@@ -214,6 +253,76 @@ impl Core {
             .position(|p| p.name == name)
             .ok_or_else(|| SimulationError::UnknownProbe(name.to_string()))?;
         Ok(self.probe(index))
+    }
+
+    /// Number of loads (mechanism order).
+    pub fn load_count(&self) -> usize {
+        self.loads.len()
+    }
+
+    /// Sets the run-time input of load `index` (mechanism order): force (F_x, F_y) in the
+    /// global frame [N] and moment, counter-clockwise positive [N m], added to the load's
+    /// constant and table values (0 at the start). The load vector P follows at once; the
+    /// geometric stiffness (if on) at the next configuration (the next step). Refuses an index
+    /// out of range or a value that is not finite.
+    pub fn set_load_input(
+        &mut self,
+        index: usize,
+        force: [f64; 2],
+        moment: f64,
+    ) -> Result<(), SimulationError> {
+        let Some(name) = self.mechanism.loads.get(index).map(|l| l.name.clone()) else {
+            return Err(SimulationError::InvalidInput {
+                name: "load index",
+                value: index as f64,
+                reason: "there is no load with this index",
+            });
+        };
+        for (quantity, value) in [
+            ("force[0]", force[0]),
+            ("force[1]", force[1]),
+            ("moment", moment),
+        ] {
+            if !value.is_finite() {
+                return Err(SimulationError::InvalidLoadInput {
+                    load: name,
+                    quantity,
+                    value,
+                });
+            }
+        }
+        self.loads[index].input = (force, moment);
+        self.apply_loads(self.crank.angle);
+        Ok(())
+    }
+
+    /// The run-time input of load `index`: force [N] and moment [N m].
+    pub fn load_input(&self, index: usize) -> ([f64; 2], f64) {
+        self.loads[index].input
+    }
+
+    /// The applied value of load `index` at the current configuration (constant + table +
+    /// input): force in the global frame [N] and moment [N m].
+    pub fn load_value(&self, index: usize) -> ([f64; 2], f64) {
+        self.loads[index].applied
+    }
+
+    /// Gives every load's value at crank angle `angle` [rad] to the elastic model (before its
+    /// configuration is set, so the geometric stiffness sees them). Does nothing without loads.
+    pub fn apply_loads(&mut self, angle: f64) {
+        for (i, load) in self.loads.iter_mut().enumerate() {
+            let value = load.value(angle);
+            if value != load.applied {
+                load.applied = value;
+                self.fem.set_point_load(i, value.0, value.1);
+            }
+        }
+    }
+
+    /// Every load's value at crank angle `angle` [rad] (force [N], moment [N m]); empty without
+    /// loads.
+    pub(super) fn loads_at(&self, angle: f64) -> Vec<([f64; 2], f64)> {
+        self.loads.iter().map(|l| l.value(angle)).collect()
     }
 
     /// Number of sliders (mechanism order).

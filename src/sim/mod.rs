@@ -98,6 +98,12 @@ pub enum SimulationError {
         bound: f64,
         unit: &'static str,
     },
+    #[error("the input of load '{load}': {quantity} = {value} is invalid: must be finite")]
+    InvalidLoadInput {
+        load: String,
+        quantity: &'static str,
+        value: f64,
+    },
     #[error("no probe named '{0}'")]
     UnknownProbe(String),
     #[error("state data is invalid: {0}")]
@@ -297,6 +303,17 @@ impl<D: Drive> Simulation<D> {
     /// Strain energy 1/2 delta^T K delta [J].
     pub fn strain_energy(&self) -> f64 {
         self.core.strain_energy()
+    }
+
+    /// Sets the run-time input of load `index` (mechanism order): force [N], moment [N m];
+    /// see [`Core::set_load_input`].
+    pub fn set_load_input(
+        &mut self,
+        index: usize,
+        force: [f64; 2],
+        moment: f64,
+    ) -> Result<(), SimulationError> {
+        self.core.set_load_input(index, force, moment)
     }
 
     /// Changes the Rayleigh damping during the run.

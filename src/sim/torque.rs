@@ -171,6 +171,7 @@ impl Drive for TorqueDrive {
             crank.acceleration,
             &mut core.motions,
         );
+        core.apply_loads(crank.angle);
         core.fem.set_configuration(&core.motions)?;
         core.fem.rigid_velocities(&self.unit, &mut self.q);
         for (r, u) in core.rates.iter_mut().zip(&self.unit) {

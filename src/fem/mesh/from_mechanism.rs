@@ -8,10 +8,13 @@
 //! rigid inertias sit at their link's end node at their joint. A joint on a slider becomes a
 //! ground guide along the slider's direction (the link ends stay pinned to each other and to
 //! the block), the block's mass a lumped mass (no rotary inertia) at the joint's first node,
-//! after the description's inertias. Indices carry over: body i =
+//! after the description's inertias. Load k becomes point load k at its link's point, with
+//! its constant value. Indices carry over: body i =
 //! beam i = link i, mesh joint j = description joint j, probe k = description probe k.
 
-use super::{Beam, JointKind, Mesh, NodeInertia, NodeRef, PrescribedDof, Probe, RayleighDamping};
+use super::{
+    Beam, JointKind, Mesh, NodeInertia, NodeRef, PointLoad, PrescribedDof, Probe, RayleighDamping,
+};
 use crate::fem::element::BeamProperties;
 use crate::mechanism::{Damping, Mechanism};
 
@@ -110,6 +113,17 @@ impl Mesh {
                 node,
                 inertia: 0.0,
                 mass: slider.mass,
+            });
+        }
+        // The loads at their constant values (the simulation adds the table and the input).
+        for (k, load) in mechanism.loads.iter().enumerate() {
+            let (beam, position) = mechanism.load_place(k);
+            mesh.loads.push(PointLoad {
+                name: load.name.clone(),
+                beam,
+                position,
+                force: load.force,
+                moment: load.moment,
             });
         }
         for probe in &mechanism.probes {
