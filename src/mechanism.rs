@@ -59,20 +59,48 @@ pub struct Section {
     pub name: String,
     #[serde(flatten)]
     pub shape: SectionShape,
+    /// Timoshenko shear correction factor k [-]: overrides the shape's own value; required for
+    /// a `general` section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shear_correction: Option<f64>,
 }
 
-/// Geometry of a cross-section.
+/// Geometry of a cross-section. Bending is about the out-of-plane axis; the outer fibre is the
+/// largest distance from the centroid in the plane of motion.
+///
+/// Shear correction factors k (unless `shear_correction` overrides them), with Poisson's ratio
+/// nu = E / (2 G) - 1 of the link's material, from G. R. Cowper, "The shear coefficient in
+/// Timoshenko's beam theory", J. Appl. Mech. 33 (1966) 335-340, Table 1:
+///
+/// ```text
+/// rectangle   k = 5/6 (the classical value, independent of nu; Cowper: 10 (1 + nu) / (12 + 11 nu))
+/// circle      k = 6 (1 + nu) / (7 + 6 nu)                      (0.886 at nu = 0.3)
+/// tube        k = 6 (1 + nu) (1 + m^2)^2 / ((7 + 6 nu) (1 + m^2)^2 + (20 + 12 nu) m^2),
+///             m = inner / outer diameter                         (0.530 at nu = 0.3, m -> 1)
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "shape", rename_all = "snake_case")]
 pub enum SectionShape {
-    /// Solid rectangle; shear correction factor 5/6.
+    /// Solid rectangle: A = b h, I = b h^3 / 12, c = h / 2.
     Rectangle {
         /// Out-of-plane width b [m].
         width: f64,
         /// In-plane height h [m] (the bending depth).
         height: f64,
     },
-    /// Any section given by its properties.
+    /// Solid circle: A = pi d^2 / 4, I = pi d^4 / 64, c = d / 2.
+    Circle {
+        /// Diameter d [m].
+        diameter: f64,
+    },
+    /// Circular tube: A = pi (D^2 - d^2) / 4, I = pi (D^4 - d^4) / 64, c = D / 2.
+    Tube {
+        /// Outer diameter D [m].
+        outer_diameter: f64,
+        /// Inner diameter d, smaller than D (0: a solid circle) [m].
+        inner_diameter: f64,
+    },
+    /// Any section given by its properties (with `shear_correction` on the section).
     General {
         /// Area A [m^2].
         area: f64,
@@ -80,12 +108,10 @@ pub enum SectionShape {
         second_moment: f64,
         /// Distance from the centroid to the outer fibre c [m].
         outer_fibre: f64,
-        /// Timoshenko shear correction factor k [-].
-        shear_correction: f64,
     },
 }
 
-/// Section properties derived from a [`SectionShape`].
+/// Section properties derived from a [`Section`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SectionProperties {
     /// Area A [m^2].
@@ -98,27 +124,51 @@ pub struct SectionProperties {
     pub shear_correction: f64,
 }
 
-impl SectionShape {
-    /// Area, second moment, outer-fibre distance and shear correction.
-    pub fn properties(&self) -> SectionProperties {
-        match *self {
-            SectionShape::Rectangle { width, height } => SectionProperties {
-                area: width * height,
-                second_moment: width * height.powi(3) / 12.0,
-                outer_fibre: height / 2.0,
-                shear_correction: 5.0 / 6.0,
-            },
+/// Cowper's shear correction factor of a circular tube of diameter ratio `m` = inner / outer
+/// (0: the solid circle) at Poisson's ratio `poisson` [-].
+pub fn tube_shear_correction(m: f64, poisson: f64) -> f64 {
+    let q = (1.0 + m * m).powi(2);
+    6.0 * (1.0 + poisson) * q / ((7.0 + 6.0 * poisson) * q + (20.0 + 12.0 * poisson) * m * m)
+}
+
+impl Section {
+    /// Area, second moment, outer-fibre distance and shear correction, with Poisson's ratio
+    /// `poisson` [-] for the shapes whose shear correction depends on it.
+    pub fn properties(&self, poisson: f64) -> SectionProperties {
+        use std::f64::consts::PI;
+        let (area, second_moment, outer_fibre, shear_correction) = match self.shape {
+            SectionShape::Rectangle { width, height } => (
+                width * height,
+                width * height.powi(3) / 12.0,
+                height / 2.0,
+                5.0 / 6.0,
+            ),
+            SectionShape::Circle { diameter } => (
+                PI * diameter * diameter / 4.0,
+                PI * diameter.powi(4) / 64.0,
+                diameter / 2.0,
+                tube_shear_correction(0.0, poisson),
+            ),
+            SectionShape::Tube {
+                outer_diameter,
+                inner_diameter,
+            } => (
+                PI * (outer_diameter * outer_diameter - inner_diameter * inner_diameter) / 4.0,
+                PI * (outer_diameter.powi(4) - inner_diameter.powi(4)) / 64.0,
+                outer_diameter / 2.0,
+                tube_shear_correction(inner_diameter / outer_diameter, poisson),
+            ),
             SectionShape::General {
                 area,
                 second_moment,
                 outer_fibre,
-                shear_correction,
-            } => SectionProperties {
-                area,
-                second_moment,
-                outer_fibre,
-                shear_correction,
-            },
+            } => (area, second_moment, outer_fibre, f64::NAN),
+        };
+        SectionProperties {
+            area,
+            second_moment,
+            outer_fibre,
+            shear_correction: self.shear_correction.unwrap_or(shear_correction),
         }
     }
 }
@@ -440,15 +490,17 @@ impl Mechanism {
             .expect("validated")
     }
 
-    /// The section properties of link `link`.
+    /// The section properties of link `link` (the shear correction with the Poisson's ratio
+    /// E / (2 G) - 1 of its material).
     pub fn link_section(&self, link: usize) -> SectionProperties {
         let name = &self.links[link].section;
+        let material = self.link_material(link);
+        let poisson = material.youngs_modulus / (2.0 * material.shear_modulus) - 1.0;
         self.sections
             .iter()
             .find(|s| &s.name == name)
             .expect("validated")
-            .shape
-            .properties()
+            .properties(poisson)
     }
 
     /// Index of the driven link.
@@ -535,17 +587,39 @@ impl Mechanism {
                     positive(field("width"), width)?;
                     positive(field("height"), height)?;
                 }
+                SectionShape::Circle { diameter } => positive(field("diameter"), diameter)?,
+                SectionShape::Tube {
+                    outer_diameter,
+                    inner_diameter,
+                } => {
+                    positive(field("outer_diameter"), outer_diameter)?;
+                    non_negative(field("inner_diameter"), inner_diameter)?;
+                    if inner_diameter >= outer_diameter {
+                        return Err(MechanismError::InvalidValue {
+                            field: field("inner_diameter"),
+                            value: inner_diameter,
+                            reason: "must be smaller than the outer diameter",
+                        });
+                    }
+                }
                 SectionShape::General {
                     area,
                     second_moment,
                     outer_fibre,
-                    shear_correction,
                 } => {
                     positive(field("area"), area)?;
                     positive(field("second_moment"), second_moment)?;
                     non_negative(field("outer_fibre"), outer_fibre)?;
-                    positive(field("shear_correction"), shear_correction)?;
+                    if s.shear_correction.is_none() {
+                        return Err(MechanismError::Invalid {
+                            field: field("shear_correction"),
+                            reason: "a general section needs its shear correction factor".into(),
+                        });
+                    }
                 }
+            }
+            if let Some(k) = s.shear_correction {
+                positive(field("shear_correction"), k)?;
             }
         }
         for j in &self.joints {
@@ -1005,6 +1079,78 @@ mod tests {
         assert!(matches!(e, MechanismError::DuplicateName { .. }), "{e}");
         let e = with(|v| v["links"][1]["colour"] = "red".into()).unwrap_err();
         assert!(matches!(e, MechanismError::Json(_)), "{e}");
+    }
+
+    #[test]
+    fn circle_and_tube_sections_with_cowper_shear_factors() {
+        let circle = Section {
+            name: "c".into(),
+            shape: SectionShape::Circle { diameter: 0.006 },
+            shear_correction: None,
+        };
+        let p = circle.properties(0.3);
+        assert!((p.area - std::f64::consts::PI * 9e-6).abs() < 1e-20);
+        assert!((p.second_moment - std::f64::consts::PI * 0.006f64.powi(4) / 64.0).abs() < 1e-25);
+        assert_eq!(p.outer_fibre, 0.003);
+        // Cowper: 6 (1.3) / 8.8 for the solid circle at nu = 0.3.
+        assert!((p.shear_correction - 7.8 / 8.8).abs() < 1e-15);
+        let overridden = Section {
+            shear_correction: Some(0.9),
+            ..circle
+        };
+        assert_eq!(overridden.properties(0.3).shear_correction, 0.9);
+        let tube = |inner: f64| Section {
+            name: "t".into(),
+            shape: SectionShape::Tube {
+                outer_diameter: 0.04,
+                inner_diameter: inner,
+            },
+            shear_correction: None,
+        };
+        // m = 0: the circle; a thin wall (m -> 1): 2 (1 + nu) / (4 + 3 nu), Cowper's thin tube.
+        assert!((tube(0.0).properties(0.3).shear_correction - 7.8 / 8.8).abs() < 1e-15);
+        let thin = tube(0.04 * (1.0 - 1e-6)).properties(0.3).shear_correction;
+        assert!((thin - 2.6 / 4.9).abs() < 1e-6, "{thin}");
+        let p = tube(0.03).properties(0.3);
+        assert!(
+            (p.area - std::f64::consts::PI * (0.04f64.powi(2) - 0.03f64.powi(2)) / 4.0).abs()
+                < 1e-18
+        );
+        // The description: a tube whose inner diameter is not smaller is refused, naming it.
+        let e = with(|v| {
+            v["sections"][0] = serde_json::json!({"name": "square", "shape": "tube",
+                "outer_diameter": 0.03, "inner_diameter": 0.03});
+        })
+        .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("sections[square].inner_diameter = 0.03"),
+            "{e}"
+        );
+        let e = with(|v| {
+            v["sections"][0] = serde_json::json!({"name": "square", "shape": "general",
+                "area": 1e-4, "second_moment": 1e-9, "outer_fibre": 0.01});
+        })
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("sections[square].shear_correction"),
+            "{e}"
+        );
+        let e = with(|v| v["sections"][0]["shear_correction"] = (-1.0).into()).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("sections[square].shear_correction = -1"),
+            "{e}"
+        );
+        // The rectangle keeps 5/6 unless overridden.
+        let m = with(|v| v["sections"][0]["shear_correction"] = 0.85.into()).unwrap();
+        assert_eq!(m.link_section(0).shear_correction, 0.85);
+        assert_eq!(
+            Mechanism::four_bar_benchmark()
+                .link_section(0)
+                .shear_correction,
+            5.0 / 6.0
+        );
     }
 
     #[test]

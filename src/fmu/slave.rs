@@ -180,7 +180,7 @@ impl KedSlave {
     fn rectangle(&mut self, section: usize) -> (&mut f64, &mut f64) {
         match &mut self.mechanism.sections[section].shape {
             SectionShape::Rectangle { width, height } => (width, height),
-            SectionShape::General { .. } => unreachable!("only rectangles are bound"),
+            _ => unreachable!("only rectangles are bound"),
         }
     }
 
@@ -280,7 +280,7 @@ impl Slave for KedSlave {
                         height
                     }
                 }
-                SectionShape::General { .. } => 0.0,
+                _ => 0.0,
             },
             Binding::Inertia(i) => m.inertias[i].inertia,
             Binding::DampingAlpha => m.damping.alpha,
