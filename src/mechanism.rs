@@ -12,7 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::kinematics::{JointSpec, LinkSpec, Linkage, SliderSpec};
+use crate::kinematics::{JointSpec, Kinematics, KinematicsError, LinkSpec, Linkage, SliderSpec};
 
 /// JSON of the built-in benchmark mechanism.
 pub const FOUR_BAR_JSON: &str = include_str!("../resources/fourbar.json");
@@ -767,6 +767,14 @@ impl Mechanism {
         }
         non_negative("damping.alpha", self.damping.alpha)?;
         non_negative("damping.beta", self.damping.beta)?;
+        // The mobility, as the kinematics counts it (other kinematic failures, an assembly
+        // that does not close, are reported where the kinematics is built).
+        if let Err(e @ KinematicsError::WrongMobility { .. }) = Kinematics::new(self.linkage()) {
+            return Err(MechanismError::Invalid {
+                field: "links".into(),
+                reason: e.to_string(),
+            });
+        }
         Ok(())
     }
 
@@ -1179,6 +1187,28 @@ mod tests {
         assert!(e.to_string().contains("sliders[block].joint"), "{e}");
         let e = with(slider("C", [1.0, 0.0], -1.0)).unwrap_err();
         assert!(e.to_string().contains("sliders[block].mass = -1"), "{e}");
+    }
+
+    #[test]
+    fn rejects_a_mobility_other_than_one() {
+        // A brace B-D locks the four-bar (mobility 0).
+        let e = with(|v| {
+            v["links"].as_array_mut().unwrap().push(serde_json::json!({
+                "name": "brace", "joints": ["B", "D"], "length": 0.6096,
+                "section": "square", "material": "aluminium"
+            }))
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("links:"), "{e}");
+        assert!(e.to_string().contains("mobility 0"), "{e}");
+        // A slider on C over-constrains it too.
+        let e = with(|v| {
+            v["sliders"] = serde_json::json!([{
+                "name": "block", "joint": "C", "point": [0.0, 0.7], "direction": [1.0, 0.0]
+            }]);
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("mobility 0"), "{e}");
     }
 
     #[test]

@@ -15,6 +15,7 @@ const EXAMPLES: &[(&str, f64)] = &[
     ("slider_crank.json", 1432.394488),
     ("slider_crank_gas.json", 1432.394488),
     ("four_bar_loaded.json", 600.0),
+    ("six_bar.json", 300.0),
 ];
 
 fn path(name: &str) -> PathBuf {
@@ -162,4 +163,25 @@ fn loaded_four_bar_static_torque_is_the_virtual_work_one() {
             "{deg} deg: {torque} N m against {reference} N m"
         );
     }
+}
+
+/// The six-bar assembles on the branch its description states: E near (1.406, 0.879) at crank
+/// angle 0, 0.6 m from C and 0.9 m from F.
+#[test]
+fn six_bar_assembles_with_e_above_c_f() {
+    let m = Mechanism::from_json(&std::fs::read_to_string(path("six_bar.json")).unwrap()).unwrap();
+    let (c, e) = (m.joint_index("C").unwrap(), m.joint_index("E").unwrap());
+    let mut sim = AngleDrivenSimulation::new(m, ModelOptions::default()).unwrap();
+    sim.freeze_at(0.0).unwrap();
+    let kinematics = sim.core().kinematics();
+    let [pc, pe] = [
+        kinematics.joint_positions()[c],
+        kinematics.joint_positions()[e],
+    ];
+    assert!(
+        (pe[0] - 1.406).abs() < 5e-3 && (pe[1] - 0.879).abs() < 5e-3,
+        "E at {pe:?}"
+    );
+    assert!(((pe[0] - pc[0]).hypot(pe[1] - pc[1]) - 0.6).abs() < 1e-9);
+    assert!(((pe[0] - 1.6).hypot(pe[1]) - 0.9).abs() < 1e-9);
 }
