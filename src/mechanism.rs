@@ -9,6 +9,21 @@
 //!
 //! The built-in [`Mechanism::four_bar_benchmark`] is the Nath & Ghosh four-bar of the seed
 //! paper: A at the origin, D on +X, open assembly with the coupler above AD.
+//!
+//! Beyond revolute joints and binary links:
+//! - [`Slider`]: a prismatic joint, a moving joint on a straight guide fixed to the ground
+//!   (any point and direction: offset guides allowed) with the block's lumped mass; the links
+//!   at the joint are pinned to the block. A guide on a moving link is out of scope.
+//! - [`Load`]: a force and a moment at a joint or at a point of a link, as a constant, a
+//!   periodic table over the crank angle in degrees (an indicator diagram) and a run-time
+//!   input; they enter the elastic model's load P.
+//! - [`SectionShape`]: rectangle, solid circle and tube with their shear correction factors
+//!   (Cowper), or any section by its properties; [`Section::shear_correction`] overrides.
+//!
+//! [`Mechanism::validate`] refuses a description that cannot be used with an error naming the
+//! field and the value (a linkage whose mobility is not one included); it never panics.
+//! `examples/*.json` are templates: a slider-crank, the same with a gas force, the benchmark
+//! under gravity and a load torque, a Watt six-bar.
 
 use serde::{Deserialize, Serialize};
 
