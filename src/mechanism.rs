@@ -9,10 +9,25 @@
 //!
 //! The built-in [`Mechanism::four_bar_benchmark`] is the Nath & Ghosh four-bar of the seed
 //! paper: A at the origin, D on +X, open assembly with the coupler above AD.
+//!
+//! Beyond revolute joints and binary links:
+//! - [`Slider`]: a prismatic joint, a moving joint on a straight guide fixed to the ground
+//!   (any point and direction: offset guides allowed) with the block's lumped mass; the links
+//!   at the joint are pinned to the block. A guide on a moving link is out of scope.
+//! - [`Load`]: a force and a moment at a joint or at a point of a link, as a constant, a
+//!   periodic table over the crank angle in degrees (an indicator diagram) and a run-time
+//!   input; they enter the elastic model's load P.
+//! - [`SectionShape`]: rectangle, solid circle and tube with their shear correction factors
+//!   (Cowper), or any section by its properties; [`Section::shear_correction`] overrides.
+//!
+//! [`Mechanism::validate`] refuses a description that cannot be used with an error naming the
+//! field and the value (a linkage whose mobility is not one included); it never panics.
+//! `examples/*.json` are templates: a slider-crank, the same with a gas force, the benchmark
+//! under gravity and a load torque, a Watt six-bar.
 
 use serde::{Deserialize, Serialize};
 
-use crate::kinematics::{JointSpec, LinkSpec, Linkage};
+use crate::kinematics::{JointSpec, Kinematics, KinematicsError, LinkSpec, Linkage, SliderSpec};
 
 /// JSON of the built-in benchmark mechanism.
 pub const FOUR_BAR_JSON: &str = include_str!("../resources/fourbar.json");
@@ -59,20 +74,48 @@ pub struct Section {
     pub name: String,
     #[serde(flatten)]
     pub shape: SectionShape,
+    /// Timoshenko shear correction factor k [-]: overrides the shape's own value; required for
+    /// a `general` section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shear_correction: Option<f64>,
 }
 
-/// Geometry of a cross-section.
+/// Geometry of a cross-section. Bending is about the out-of-plane axis; the outer fibre is the
+/// largest distance from the centroid in the plane of motion.
+///
+/// Shear correction factors k (unless `shear_correction` overrides them), with Poisson's ratio
+/// nu = E / (2 G) - 1 of the link's material, from G. R. Cowper, "The shear coefficient in
+/// Timoshenko's beam theory", J. Appl. Mech. 33 (1966) 335-340, Table 1:
+///
+/// ```text
+/// rectangle   k = 5/6 (the classical value, independent of nu; Cowper: 10 (1 + nu) / (12 + 11 nu))
+/// circle      k = 6 (1 + nu) / (7 + 6 nu)                      (0.886 at nu = 0.3)
+/// tube        k = 6 (1 + nu) (1 + m^2)^2 / ((7 + 6 nu) (1 + m^2)^2 + (20 + 12 nu) m^2),
+///             m = inner / outer diameter                         (0.530 at nu = 0.3, m -> 1)
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "shape", rename_all = "snake_case")]
 pub enum SectionShape {
-    /// Solid rectangle; shear correction factor 5/6.
+    /// Solid rectangle: A = b h, I = b h^3 / 12, c = h / 2.
     Rectangle {
         /// Out-of-plane width b [m].
         width: f64,
         /// In-plane height h [m] (the bending depth).
         height: f64,
     },
-    /// Any section given by its properties.
+    /// Solid circle: A = pi d^2 / 4, I = pi d^4 / 64, c = d / 2.
+    Circle {
+        /// Diameter d [m].
+        diameter: f64,
+    },
+    /// Circular tube: A = pi (D^2 - d^2) / 4, I = pi (D^4 - d^4) / 64, c = D / 2.
+    Tube {
+        /// Outer diameter D [m].
+        outer_diameter: f64,
+        /// Inner diameter d, smaller than D (0: a solid circle) [m].
+        inner_diameter: f64,
+    },
+    /// Any section given by its properties (with `shear_correction` on the section).
     General {
         /// Area A [m^2].
         area: f64,
@@ -80,12 +123,10 @@ pub enum SectionShape {
         second_moment: f64,
         /// Distance from the centroid to the outer fibre c [m].
         outer_fibre: f64,
-        /// Timoshenko shear correction factor k [-].
-        shear_correction: f64,
     },
 }
 
-/// Section properties derived from a [`SectionShape`].
+/// Section properties derived from a [`Section`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SectionProperties {
     /// Area A [m^2].
@@ -98,27 +139,51 @@ pub struct SectionProperties {
     pub shear_correction: f64,
 }
 
-impl SectionShape {
-    /// Area, second moment, outer-fibre distance and shear correction.
-    pub fn properties(&self) -> SectionProperties {
-        match *self {
-            SectionShape::Rectangle { width, height } => SectionProperties {
-                area: width * height,
-                second_moment: width * height.powi(3) / 12.0,
-                outer_fibre: height / 2.0,
-                shear_correction: 5.0 / 6.0,
-            },
+/// Cowper's shear correction factor of a circular tube of diameter ratio `m` = inner / outer
+/// (0: the solid circle) at Poisson's ratio `poisson` [-].
+pub fn tube_shear_correction(m: f64, poisson: f64) -> f64 {
+    let q = (1.0 + m * m).powi(2);
+    6.0 * (1.0 + poisson) * q / ((7.0 + 6.0 * poisson) * q + (20.0 + 12.0 * poisson) * m * m)
+}
+
+impl Section {
+    /// Area, second moment, outer-fibre distance and shear correction, with Poisson's ratio
+    /// `poisson` [-] for the shapes whose shear correction depends on it.
+    pub fn properties(&self, poisson: f64) -> SectionProperties {
+        use std::f64::consts::PI;
+        let (area, second_moment, outer_fibre, shear_correction) = match self.shape {
+            SectionShape::Rectangle { width, height } => (
+                width * height,
+                width * height.powi(3) / 12.0,
+                height / 2.0,
+                5.0 / 6.0,
+            ),
+            SectionShape::Circle { diameter } => (
+                PI * diameter * diameter / 4.0,
+                PI * diameter.powi(4) / 64.0,
+                diameter / 2.0,
+                tube_shear_correction(0.0, poisson),
+            ),
+            SectionShape::Tube {
+                outer_diameter,
+                inner_diameter,
+            } => (
+                PI * (outer_diameter * outer_diameter - inner_diameter * inner_diameter) / 4.0,
+                PI * (outer_diameter.powi(4) - inner_diameter.powi(4)) / 64.0,
+                outer_diameter / 2.0,
+                tube_shear_correction(inner_diameter / outer_diameter, poisson),
+            ),
             SectionShape::General {
                 area,
                 second_moment,
                 outer_fibre,
-                shear_correction,
-            } => SectionProperties {
-                area,
-                second_moment,
-                outer_fibre,
-                shear_correction,
-            },
+            } => (area, second_moment, outer_fibre, f64::NAN),
+        };
+        SectionProperties {
+            area,
+            second_moment,
+            outer_fibre,
+            shear_correction: self.shear_correction.unwrap_or(shear_correction),
         }
     }
 }
@@ -192,6 +257,115 @@ pub struct Inertia {
     pub mass: f64,
 }
 
+/// A prismatic joint: the moving joint `joint` slides on a straight guide fixed to the ground,
+/// the line through `point` along `direction` (an offset guide need not pass through the
+/// crank pivot; no end stops). The links that meet at the joint are pinned to the slider block
+/// (revolute); the block only translates and carries the lumped `mass`. Elastically the joint
+/// moves freely along the guide and not across it. A guide on a moving link is not supported.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Slider {
+    /// Output name prefix, e.g. `slider`.
+    pub name: String,
+    /// The moving joint on the guide.
+    pub joint: String,
+    /// A point of the guide line [m].
+    pub point: [f64; 2],
+    /// Direction of the guide line, any length but zero; positions along the guide are
+    /// measured from `point` in this direction [-].
+    pub direction: [f64; 2],
+    /// Mass of the slider block, lumped at the joint [kg].
+    #[serde(default)]
+    pub mass: f64,
+}
+
+/// A force and a moment at a joint or at a point of a link, fixed in the global frame: the sum
+/// of a constant, a periodic table over the crank angle (an indicator diagram) and a run-time
+/// input (0 at the start; [`crate::sim::Core::set_load_input`], the FMU input named after the
+/// load). It enters the load P of the elastic model, so the kineto-static axial forces of the
+/// geometric stiffening include it.
+///
+/// Where: at `joint` (on the end of `link` there; without `link`, on the first link in the
+/// description's order that ends at the joint: the moment acts on that link's rotation), or
+/// at the point `position` (a fraction of the length from the first joint) of `link`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Load {
+    /// Name, also of the run-time input.
+    pub name: String,
+    /// The joint it acts at.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint: Option<String>,
+    /// The link it acts on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link: Option<String>,
+    /// Position along `link` as a fraction of its length, 0 at its first joint (without a
+    /// `joint` only) [-].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position: Option<f64>,
+    /// Constant force (F_x, F_y) in the global frame [N].
+    #[serde(default)]
+    pub force: [f64; 2],
+    /// Constant moment about the out-of-plane axis, counter-clockwise positive [N m].
+    #[serde(default)]
+    pub moment: f64,
+    /// Periodic part over the crank angle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<LoadTable>,
+}
+
+/// A load's periodic part over the crank angle: values at crank angles in degrees, linearly
+/// interpolated and periodic in one revolution (the last point joins the first at its angle
+/// plus 360 deg). A column left empty is zero.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadTable {
+    /// Crank angles, strictly increasing, spanning less than one revolution [deg].
+    pub crank_angle_deg: Vec<f64>,
+    /// Force along global X at each angle [N].
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub force_x: Vec<f64>,
+    /// Force along global Y at each angle [N].
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub force_y: Vec<f64>,
+    /// Moment at each angle, counter-clockwise positive [N m].
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub moment: Vec<f64>,
+}
+
+impl LoadTable {
+    /// (F_x, F_y) [N] and moment [N m] at crank angle `crank_angle` [rad] (any size).
+    pub fn value(&self, crank_angle: f64) -> ([f64; 2], f64) {
+        let angles = &self.crank_angle_deg;
+        let first = angles[0];
+        let phase = (crank_angle.rem_euclid(std::f64::consts::TAU).to_degrees() - first)
+            .rem_euclid(360.0)
+            + first;
+        // The interval [angles[k], angles[k + 1]] (k + 1 = n: the wrap to first + 360).
+        let k = angles.partition_point(|&a| a <= phase).saturating_sub(1);
+        let n = angles.len();
+        let (next, next_angle) = if k + 1 < n {
+            (k + 1, angles[k + 1])
+        } else {
+            (0, first + 360.0)
+        };
+        let span = next_angle - angles[k];
+        let t = if span > 0.0 {
+            ((phase - angles[k]) / span).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let at = |column: &[f64]| {
+            if column.is_empty() {
+                0.0
+            } else {
+                column[k] + t * (column[next] - column[k])
+            }
+        };
+        ([at(&self.force_x), at(&self.force_y)], at(&self.moment))
+    }
+}
+
 /// A point on a link whose deflection and stresses are output.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -233,6 +407,9 @@ pub struct Mechanism {
     pub driver: Driver,
     #[serde(default)]
     pub inertias: Vec<Inertia>,
+    /// Prismatic joints on ground guides.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sliders: Vec<Slider>,
     /// Gravitational acceleration [m/s^2].
     #[serde(default)]
     pub gravity: [f64; 2],
@@ -240,6 +417,9 @@ pub struct Mechanism {
     pub probes: Vec<Probe>,
     #[serde(default)]
     pub damping: Damping,
+    /// External forces and moments.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub loads: Vec<Load>,
 }
 
 fn positive(field: impl Into<String>, value: f64) -> Result<(), MechanismError> {
@@ -329,15 +509,17 @@ impl Mechanism {
             .expect("validated")
     }
 
-    /// The section properties of link `link`.
+    /// The section properties of link `link` (the shear correction with the Poisson's ratio
+    /// E / (2 G) - 1 of its material).
     pub fn link_section(&self, link: usize) -> SectionProperties {
         let name = &self.links[link].section;
+        let material = self.link_material(link);
+        let poisson = material.youngs_modulus / (2.0 * material.shear_modulus) - 1.0;
         self.sections
             .iter()
             .find(|s| &s.name == name)
             .expect("validated")
-            .shape
-            .properties()
+            .properties(poisson)
     }
 
     /// Index of the driven link.
@@ -404,6 +586,8 @@ impl Mechanism {
         unique("links", self.links.iter().map(|l| l.name.as_str()))?;
         unique("inertias", self.inertias.iter().map(|l| l.name.as_str()))?;
         unique("probes", self.probes.iter().map(|l| l.name.as_str()))?;
+        unique("sliders", self.sliders.iter().map(|s| s.name.as_str()))?;
+        unique("loads", self.loads.iter().map(|s| s.name.as_str()))?;
         for m in &self.materials {
             positive(
                 format!("materials[{}].youngs_modulus", m.name),
@@ -422,17 +606,39 @@ impl Mechanism {
                     positive(field("width"), width)?;
                     positive(field("height"), height)?;
                 }
+                SectionShape::Circle { diameter } => positive(field("diameter"), diameter)?,
+                SectionShape::Tube {
+                    outer_diameter,
+                    inner_diameter,
+                } => {
+                    positive(field("outer_diameter"), outer_diameter)?;
+                    non_negative(field("inner_diameter"), inner_diameter)?;
+                    if inner_diameter >= outer_diameter {
+                        return Err(MechanismError::InvalidValue {
+                            field: field("inner_diameter"),
+                            value: inner_diameter,
+                            reason: "must be smaller than the outer diameter",
+                        });
+                    }
+                }
                 SectionShape::General {
                     area,
                     second_moment,
                     outer_fibre,
-                    shear_correction,
                 } => {
                     positive(field("area"), area)?;
                     positive(field("second_moment"), second_moment)?;
                     non_negative(field("outer_fibre"), outer_fibre)?;
-                    positive(field("shear_correction"), shear_correction)?;
+                    if s.shear_correction.is_none() {
+                        return Err(MechanismError::Invalid {
+                            field: field("shear_correction"),
+                            reason: "a general section needs its shear correction factor".into(),
+                        });
+                    }
                 }
+            }
+            if let Some(k) = s.shear_correction {
+                positive(field("shear_correction"), k)?;
             }
         }
         for j in &self.joints {
@@ -559,6 +765,8 @@ impl Mechanism {
             non_negative(format!("inertias[{}].inertia", i.name), i.inertia)?;
             non_negative(format!("inertias[{}].mass", i.name), i.mass)?;
         }
+        self.validate_sliders()?;
+        self.validate_loads()?;
         finite("gravity[0]", self.gravity[0])?;
         finite("gravity[1]", self.gravity[1])?;
         for p in &self.probes {
@@ -578,7 +786,197 @@ impl Mechanism {
         }
         non_negative("damping.alpha", self.damping.alpha)?;
         non_negative("damping.beta", self.damping.beta)?;
+        // The mobility, as the kinematics counts it (other kinematic failures, an assembly
+        // that does not close, are reported where the kinematics is built).
+        if let Err(e @ KinematicsError::WrongMobility { .. }) = Kinematics::new(self.linkage()) {
+            return Err(MechanismError::Invalid {
+                field: "links".into(),
+                reason: e.to_string(),
+            });
+        }
         Ok(())
+    }
+
+    /// Checks the sliders: a moving joint each, at most one slider per joint, a finite point,
+    /// a guide direction of nonzero length, a mass zero or greater.
+    fn validate_sliders(&self) -> Result<(), MechanismError> {
+        for (k, s) in self.sliders.iter().enumerate() {
+            let field = |f: &str| format!("sliders[{}].{f}", s.name);
+            let Some(joint) = self.joint_index(&s.joint) else {
+                return Err(MechanismError::UnknownName {
+                    field: field("joint"),
+                    name: s.joint.clone(),
+                });
+            };
+            if self.joints[joint].ground.is_some() {
+                return Err(MechanismError::Invalid {
+                    field: field("joint"),
+                    reason: format!(
+                        "joint '{}' is a ground pivot; a slider needs a moving joint",
+                        s.joint
+                    ),
+                });
+            }
+            if self.sliders[..k].iter().any(|o| o.joint == s.joint) {
+                return Err(MechanismError::Invalid {
+                    field: field("joint"),
+                    reason: format!("joint '{}' already slides on another guide", s.joint),
+                });
+            }
+            finite(field("point[0]"), s.point[0])?;
+            finite(field("point[1]"), s.point[1])?;
+            finite(field("direction[0]"), s.direction[0])?;
+            finite(field("direction[1]"), s.direction[1])?;
+            let length = s.direction[0].hypot(s.direction[1]);
+            if length == 0.0 {
+                return Err(MechanismError::InvalidValue {
+                    field: field("direction"),
+                    value: length,
+                    reason: "the guide direction must have a length greater than zero",
+                });
+            }
+            non_negative(field("mass"), s.mass)?;
+        }
+        Ok(())
+    }
+
+    /// Checks the loads: a known joint or link, the link at the joint, a position on the
+    /// link, finite values, a table of increasing angles within one revolution and columns of
+    /// its length.
+    fn validate_loads(&self) -> Result<(), MechanismError> {
+        for load in &self.loads {
+            let field = |f: &str| format!("loads[{}].{f}", load.name);
+            let link = match &load.link {
+                Some(name) => {
+                    Some(
+                        self.link_index(name)
+                            .ok_or_else(|| MechanismError::UnknownName {
+                                field: field("link"),
+                                name: name.clone(),
+                            })?,
+                    )
+                }
+                None => None,
+            };
+            match (&load.joint, link, load.position) {
+                (Some(joint), _, None) => {
+                    if self.joint_index(joint).is_none() {
+                        return Err(MechanismError::UnknownName {
+                            field: field("joint"),
+                            name: joint.clone(),
+                        });
+                    }
+                    if let Some(l) = link
+                        && !self.links[l].joints.contains(joint)
+                    {
+                        return Err(MechanismError::Invalid {
+                            field: field("link"),
+                            reason: format!("link '{}' has no joint '{joint}'", self.links[l].name),
+                        });
+                    }
+                }
+                (None, Some(_), Some(position)) => {
+                    if !(position.is_finite() && (0.0..=1.0).contains(&position)) {
+                        return Err(MechanismError::InvalidValue {
+                            field: field("position"),
+                            value: position,
+                            reason: "must be a fraction of the link length between 0 and 1",
+                        });
+                    }
+                }
+                _ => {
+                    return Err(MechanismError::Invalid {
+                        field: format!("loads[{}]", load.name),
+                        reason: "a load acts at a 'joint' (optionally on a 'link' there) or at a 'position' on a 'link'".into(),
+                    });
+                }
+            }
+            finite(field("force[0]"), load.force[0])?;
+            finite(field("force[1]"), load.force[1])?;
+            finite(field("moment"), load.moment)?;
+            if let Some(table) = &load.table {
+                let angles = &table.crank_angle_deg;
+                if angles.is_empty() {
+                    return Err(MechanismError::Invalid {
+                        field: field("table.crank_angle_deg"),
+                        reason: "the table needs at least one crank angle".into(),
+                    });
+                }
+                for (k, &a) in angles.iter().enumerate() {
+                    finite(
+                        format!("loads[{}].table.crank_angle_deg[{k}]", load.name),
+                        a,
+                    )?;
+                    if k > 0 && a <= angles[k - 1] {
+                        return Err(MechanismError::InvalidValue {
+                            field: format!("loads[{}].table.crank_angle_deg[{k}]", load.name),
+                            value: a,
+                            reason: "the crank angles must increase strictly",
+                        });
+                    }
+                }
+                let span = angles[angles.len() - 1] - angles[0];
+                if span >= 360.0 {
+                    return Err(MechanismError::InvalidValue {
+                        field: field("table.crank_angle_deg"),
+                        value: span,
+                        reason: "the table's angles must span less than one revolution (360 deg)",
+                    });
+                }
+                for (name, column) in [
+                    ("force_x", &table.force_x),
+                    ("force_y", &table.force_y),
+                    ("moment", &table.moment),
+                ] {
+                    if !column.is_empty() && column.len() != angles.len() {
+                        return Err(MechanismError::InvalidValue {
+                            field: field(&format!("table.{name}")),
+                            value: column.len() as f64,
+                            reason: "a column needs one value per crank angle (or none)",
+                        });
+                    }
+                    for (k, &v) in column.iter().enumerate() {
+                        finite(format!("loads[{}].table.{name}[{k}]", load.name), v)?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Where load `load` acts: (link index, position as a fraction of its length [-]).
+    pub fn load_place(&self, load: usize) -> (usize, f64) {
+        let load = &self.loads[load];
+        match &load.joint {
+            Some(joint) => {
+                let link = match &load.link {
+                    Some(name) => self.link_index(name).expect("validated"),
+                    None => self
+                        .links
+                        .iter()
+                        .position(|l| l.joints.contains(joint))
+                        .expect("validated: every joint is on a link"),
+                };
+                let end = self.links[link]
+                    .joints
+                    .iter()
+                    .position(|j| j == joint)
+                    .expect("validated");
+                (link, end as f64)
+            }
+            None => (
+                self.link_index(load.link.as_ref().expect("validated"))
+                    .expect("validated"),
+                load.position.expect("validated"),
+            ),
+        }
+    }
+
+    /// The unit guide direction of slider `slider` [-].
+    pub fn slider_direction(&self, slider: usize) -> [f64; 2] {
+        let d = self.sliders[slider].direction;
+        let length = d[0].hypot(d[1]);
+        [d[0] / length, d[1] / length]
     }
 
     /// The rigid linkage for [`crate::kinematics`].
@@ -602,7 +1000,16 @@ impl Mechanism {
                 })
                 .collect(),
             bodies: Vec::new(),
-            sliders: Vec::new(),
+            sliders: self
+                .sliders
+                .iter()
+                .map(|s| SliderSpec {
+                    name: s.name.clone(),
+                    joint: self.joint_index(&s.joint).expect("validated"),
+                    point: s.point,
+                    direction: s.direction,
+                })
+                .collect(),
             driver,
             reference_crank_angle: self.driver.reference_angle,
         }
@@ -699,6 +1106,128 @@ mod tests {
         assert!(matches!(e, MechanismError::DuplicateName { .. }), "{e}");
         let e = with(|v| v["links"][1]["colour"] = "red".into()).unwrap_err();
         assert!(matches!(e, MechanismError::Json(_)), "{e}");
+    }
+
+    #[test]
+    fn circle_and_tube_sections_with_cowper_shear_factors() {
+        let circle = Section {
+            name: "c".into(),
+            shape: SectionShape::Circle { diameter: 0.006 },
+            shear_correction: None,
+        };
+        let p = circle.properties(0.3);
+        assert!((p.area - std::f64::consts::PI * 9e-6).abs() < 1e-20);
+        assert!((p.second_moment - std::f64::consts::PI * 0.006f64.powi(4) / 64.0).abs() < 1e-25);
+        assert_eq!(p.outer_fibre, 0.003);
+        // Cowper: 6 (1.3) / 8.8 for the solid circle at nu = 0.3.
+        assert!((p.shear_correction - 7.8 / 8.8).abs() < 1e-15);
+        let overridden = Section {
+            shear_correction: Some(0.9),
+            ..circle
+        };
+        assert_eq!(overridden.properties(0.3).shear_correction, 0.9);
+        let tube = |inner: f64| Section {
+            name: "t".into(),
+            shape: SectionShape::Tube {
+                outer_diameter: 0.04,
+                inner_diameter: inner,
+            },
+            shear_correction: None,
+        };
+        // m = 0: the circle; a thin wall (m -> 1): 2 (1 + nu) / (4 + 3 nu), Cowper's thin tube.
+        assert!((tube(0.0).properties(0.3).shear_correction - 7.8 / 8.8).abs() < 1e-15);
+        let thin = tube(0.04 * (1.0 - 1e-6)).properties(0.3).shear_correction;
+        assert!((thin - 2.6 / 4.9).abs() < 1e-6, "{thin}");
+        let p = tube(0.03).properties(0.3);
+        assert!(
+            (p.area - std::f64::consts::PI * (0.04f64.powi(2) - 0.03f64.powi(2)) / 4.0).abs()
+                < 1e-18
+        );
+        // The description: a tube whose inner diameter is not smaller is refused, naming it.
+        let e = with(|v| {
+            v["sections"][0] = serde_json::json!({"name": "square", "shape": "tube",
+                "outer_diameter": 0.03, "inner_diameter": 0.03});
+        })
+        .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("sections[square].inner_diameter = 0.03"),
+            "{e}"
+        );
+        let e = with(|v| {
+            v["sections"][0] = serde_json::json!({"name": "square", "shape": "general",
+                "area": 1e-4, "second_moment": 1e-9, "outer_fibre": 0.01});
+        })
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("sections[square].shear_correction"),
+            "{e}"
+        );
+        let e = with(|v| v["sections"][0]["shear_correction"] = (-1.0).into()).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("sections[square].shear_correction = -1"),
+            "{e}"
+        );
+        // The rectangle keeps 5/6 unless overridden.
+        let m = with(|v| v["sections"][0]["shear_correction"] = 0.85.into()).unwrap();
+        assert_eq!(m.link_section(0).shear_correction, 0.85);
+        assert_eq!(
+            Mechanism::four_bar_benchmark()
+                .link_section(0)
+                .shear_correction,
+            5.0 / 6.0
+        );
+    }
+
+    #[test]
+    fn rejects_bad_sliders_naming_field_and_value() {
+        let slider = |joint: &'static str, direction: [f64; 2], mass: f64| {
+            move |v: &mut serde_json::Value| {
+                v["sliders"] = serde_json::json!([{
+                    "name": "block", "joint": joint, "point": [0.0, 0.0],
+                    "direction": direction, "mass": mass
+                }]);
+            }
+        };
+        let e = with(slider("C", [0.0, 0.0], 1.0)).unwrap_err();
+        assert_eq!(
+            e,
+            MechanismError::InvalidValue {
+                field: "sliders[block].direction".into(),
+                value: 0.0,
+                reason: "the guide direction must have a length greater than zero"
+            }
+        );
+        let e = with(slider("D", [1.0, 0.0], 1.0)).unwrap_err();
+        assert!(e.to_string().contains("sliders[block].joint"), "{e}");
+        assert!(e.to_string().contains("ground pivot"), "{e}");
+        let e = with(slider("X", [1.0, 0.0], 1.0)).unwrap_err();
+        assert!(e.to_string().contains("sliders[block].joint"), "{e}");
+        let e = with(slider("C", [1.0, 0.0], -1.0)).unwrap_err();
+        assert!(e.to_string().contains("sliders[block].mass = -1"), "{e}");
+    }
+
+    #[test]
+    fn rejects_a_mobility_other_than_one() {
+        // A brace B-D locks the four-bar (mobility 0).
+        let e = with(|v| {
+            v["links"].as_array_mut().unwrap().push(serde_json::json!({
+                "name": "brace", "joints": ["B", "D"], "length": 0.6096,
+                "section": "square", "material": "aluminium"
+            }))
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("links:"), "{e}");
+        assert!(e.to_string().contains("mobility 0"), "{e}");
+        // A slider on C over-constrains it too.
+        let e = with(|v| {
+            v["sliders"] = serde_json::json!([{
+                "name": "block", "joint": "C", "point": [0.0, 0.7], "direction": [1.0, 0.0]
+            }]);
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("mobility 0"), "{e}");
     }
 
     #[test]

@@ -8,7 +8,7 @@ use crate::fem::assembly::{ElasticLinkage, EnergyTerms, FemOptions, ProbeResult}
 use crate::fem::integrator::ElasticState;
 use crate::fem::mesh::NodeRef;
 use crate::kinematics::Kinematics;
-use crate::mechanism::{Damping, Mechanism};
+use crate::mechanism::{Damping, LoadTable, Mechanism};
 use crate::motion::{CrankMotion, LinkMotion};
 
 /// Kinematics, elastic model, state, probes and energy ledger of a run.
@@ -29,6 +29,11 @@ pub struct Core {
     ledger: Ledger,
     /// (link, position as a fraction of its length) of every probe.
     probes: Vec<(usize, f64)>,
+    /// Every slider's joint, the link and distance along its local x [m] of that joint, the
+    /// guide's point [m] and unit direction [-].
+    sliders: Vec<SliderPlace>,
+    /// Every load's parts (mechanism order = the fem's point-load order).
+    loads: Vec<LoadParts>,
     /// Length of the longest link [m].
     longest_link: f64,
     /// Whether this run has warned of a large deflection.
@@ -37,6 +42,43 @@ pub struct Core {
     pub(super) warnings: Vec<String>,
     /// The free dofs that are nodal translations (the rest are section rotations).
     translations: Vec<usize>,
+}
+
+/// The parts of a load whose sum is applied: constant + table(crank angle) + run-time input.
+#[derive(Debug, Clone)]
+struct LoadParts {
+    /// Constant force [N] and moment [N m].
+    constant: ([f64; 2], f64),
+    table: Option<LoadTable>,
+    /// Run-time input force [N] and moment [N m] (0 at the start).
+    input: ([f64; 2], f64),
+    /// The value last given to the fem.
+    applied: ([f64; 2], f64),
+}
+
+impl LoadParts {
+    /// The total force [N] and moment [N m] at crank angle `angle` [rad].
+    fn value(&self, angle: f64) -> ([f64; 2], f64) {
+        let (mut force, mut moment) = self.constant;
+        if let Some(table) = &self.table {
+            let (f, m) = table.value(angle);
+            force = [force[0] + f[0], force[1] + f[1]];
+            moment += m;
+        }
+        let (f, m) = self.input;
+        ([force[0] + f[0], force[1] + f[1]], moment + m)
+    }
+}
+
+/// Where a slider sits: its joint on a link and its guide.
+#[derive(Debug, Clone, Copy)]
+struct SliderPlace {
+    joint: usize,
+    link: usize,
+    /// Distance of the joint from the link's first joint along its local x [m].
+    along_link: f64,
+    point: [f64; 2],
+    direction: [f64; 2],
 }
 
 /// Elastic deflection, as a fraction of the longest link, beyond which a run warns once that
@@ -88,6 +130,40 @@ impl Core {
                 )
             })
             .collect();
+        let sliders = (0..mechanism.sliders.len())
+            .map(|k| {
+                let joint = mechanism
+                    .joint_index(&mechanism.sliders[k].joint)
+                    .expect("validated");
+                let (link, end) = (0..links)
+                    .find_map(|i| {
+                        let ends = mechanism.link_joints(i);
+                        ends.iter().position(|&j| j == joint).map(|end| (i, end))
+                    })
+                    .expect("validated: a slider's joint is on a link");
+                SliderPlace {
+                    joint,
+                    link,
+                    along_link: if end == 0 {
+                        0.0
+                    } else {
+                        mechanism.links[link].length
+                    },
+                    point: mechanism.sliders[k].point,
+                    direction: mechanism.slider_direction(k),
+                }
+            })
+            .collect();
+        let loads = mechanism
+            .loads
+            .iter()
+            .map(|l| LoadParts {
+                constant: (l.force, l.moment),
+                table: l.table.clone(),
+                input: ([0.0, 0.0], 0.0),
+                applied: (l.force, l.moment),
+            })
+            .collect();
         Ok(Core {
             crank: CrankMotion {
                 angle: mechanism.driver.reference_angle,
@@ -103,6 +179,8 @@ impl Core {
             time: 0.0,
             ledger: Ledger::default(),
             probes,
+            sliders,
+            loads,
             longest_link,
             large_deflection_warned: false,
             warnings: Vec::new(),
@@ -186,6 +264,113 @@ impl Core {
             .position(|p| p.name == name)
             .ok_or_else(|| SimulationError::UnknownProbe(name.to_string()))?;
         Ok(self.probe(index))
+    }
+
+    /// Number of loads (mechanism order).
+    pub fn load_count(&self) -> usize {
+        self.loads.len()
+    }
+
+    /// Sets the run-time input of load `index` (mechanism order): force (F_x, F_y) in the
+    /// global frame [N] and moment, counter-clockwise positive [N m], added to the load's
+    /// constant and table values (0 at the start). The load vector P follows at once; the
+    /// geometric stiffness (if on) at the next configuration (the next step). Refuses an index
+    /// out of range or a value that is not finite.
+    pub fn set_load_input(
+        &mut self,
+        index: usize,
+        force: [f64; 2],
+        moment: f64,
+    ) -> Result<(), SimulationError> {
+        let Some(name) = self.mechanism.loads.get(index).map(|l| l.name.clone()) else {
+            return Err(SimulationError::InvalidInput {
+                name: "load index",
+                value: index as f64,
+                reason: "there is no load with this index",
+            });
+        };
+        for (quantity, value) in [
+            ("force[0]", force[0]),
+            ("force[1]", force[1]),
+            ("moment", moment),
+        ] {
+            if !value.is_finite() {
+                return Err(SimulationError::InvalidLoadInput {
+                    load: name,
+                    quantity,
+                    value,
+                });
+            }
+        }
+        self.loads[index].input = (force, moment);
+        self.apply_loads(self.crank.angle);
+        Ok(())
+    }
+
+    /// The run-time input of load `index`: force [N] and moment [N m].
+    pub fn load_input(&self, index: usize) -> ([f64; 2], f64) {
+        self.loads[index].input
+    }
+
+    /// The applied value of load `index` at the current configuration (constant + table +
+    /// input): force in the global frame [N] and moment [N m].
+    pub fn load_value(&self, index: usize) -> ([f64; 2], f64) {
+        self.loads[index].applied
+    }
+
+    /// Gives every load's value at crank angle `angle` [rad] to the elastic model (before its
+    /// configuration is set, so the geometric stiffness sees them). Does nothing without loads.
+    pub fn apply_loads(&mut self, angle: f64) {
+        for (i, load) in self.loads.iter_mut().enumerate() {
+            let value = load.value(angle);
+            if value != load.applied {
+                load.applied = value;
+                self.fem.set_point_load(i, value.0, value.1);
+            }
+        }
+    }
+
+    /// Every load's value at crank angle `angle` [rad] (force [N], moment [N m]); empty without
+    /// loads.
+    pub(super) fn loads_at(&self, angle: f64) -> Vec<([f64; 2], f64)> {
+        self.loads.iter().map(|l| l.value(angle)).collect()
+    }
+
+    /// Number of sliders (mechanism order).
+    pub fn slider_count(&self) -> usize {
+        self.sliders.len()
+    }
+
+    /// Position of slider `index` (mechanism order) along its guide, rigid plus elastic,
+    /// measured from the guide's `point` in its `direction` [m].
+    pub fn slider_position(&self, index: usize) -> f64 {
+        let s = self.sliders[index];
+        let rigid = self.motions[s.link].point_position(s.along_link);
+        let elastic = self
+            .fem
+            .joint_displacement(s.joint, &self.state.displacement);
+        let d = s.direction;
+        (rigid[0] + elastic[0] - s.point[0]) * d[0] + (rigid[1] + elastic[1] - s.point[1]) * d[1]
+    }
+
+    /// Velocity of slider `index` along its guide, rigid plus elastic [m/s].
+    pub fn slider_speed(&self, index: usize) -> f64 {
+        let s = self.sliders[index];
+        let rigid = self.motions[s.link].point_velocity(s.along_link);
+        let elastic = self.fem.joint_displacement(s.joint, &self.state.velocity);
+        let d = s.direction;
+        (rigid[0] + elastic[0]) * d[0] + (rigid[1] + elastic[1]) * d[1]
+    }
+
+    /// Acceleration of slider `index` along its guide, rigid plus elastic [m/s^2].
+    pub fn slider_acceleration(&self, index: usize) -> f64 {
+        let s = self.sliders[index];
+        let rigid = self.motions[s.link].point_acceleration(s.along_link);
+        let elastic = self
+            .fem
+            .joint_displacement(s.joint, &self.state.acceleration);
+        let d = s.direction;
+        (rigid[0] + elastic[0]) * d[0] + (rigid[1] + elastic[1]) * d[1]
     }
 
     /// Rigid plus elastic position of joint `joint` [m].
