@@ -218,3 +218,25 @@ fn a_failing_torque_driven_step_names_its_state_not_a_valid_input() {
         "{errors:?}"
     );
 }
+
+/// With no rotor inertia (`drive.inertia` = 0, the default) the torque-driven FMU released
+/// from the periodic steady state at 600 rpm under crank.torque = 0 steps on (its first step
+/// failed with "did not converge"), and the crank keeps turning forward.
+#[test]
+fn a_torque_driven_crank_with_no_rotor_inertia_steps_on() {
+    let session = initializing(c"no rotor", Drive::Torque);
+    let speed = vr(Drive::Torque, "crank.speed0");
+    assert_eq!(session.set_reals(&[speed], &[62.83]), OK);
+    assert_eq!(
+        session.set_boolean(boolean_vr(Drive::Torque, "init.steady_state"), true),
+        OK
+    );
+    assert_eq!(exit_initialization(&session), OK);
+    let angle = vr(Drive::Torque, "crank.angle");
+    for k in 0..50 {
+        assert_eq!(session.step(k as f64 * 1e-3, 1e-3), OK, "step {k}");
+    }
+    assert!(session.recorder.errors().is_empty());
+    let theta = session.reals(&[angle])[0];
+    assert!(theta.is_finite() && theta > 1.0, "crank angle {theta} rad");
+}

@@ -280,3 +280,132 @@ fn strain_energy_angle_derivative_matches_finite_differences() {
         "dU/dtheta: analytic {analytic}, finite difference {numeric}"
     );
 }
+
+/// The torque FMU's mechanism with the motor rotor's inertia `inertia` [kg m^2] on the crank.
+fn with_drive_inertia(inertia: f64) -> Mechanism {
+    let mut m = ked_fmu::fmu::variant_mechanism(
+        &Mechanism::four_bar_benchmark(),
+        ked_fmu::fmu::Drive::Torque,
+    );
+    let rotor = m
+        .inertias
+        .iter_mut()
+        .find(|i| i.name == ked_fmu::fmu::DRIVE_INERTIA)
+        .expect("the torque variant has a drive inertia");
+    rotor.inertia = inertia;
+    m
+}
+
+/// With no rotor inertia (`drive.inertia` = 0) only the crank's root section turns with the
+/// crank angle. Released from the 600 rpm periodic state (which needs -725 N m at 0 rad) with
+/// the torque 0, from crank angle 0 and 1e4 rad, the steps run (they failed after one step and
+/// after 428 steps), and the coasting linkage loses energy: with no driver work its kinetic
+/// plus strain energy falls by what the damping takes (to 40 % of the start's over 0.2 s from
+/// 0 rad) and the speed over the last tenth of the run is below 600 rpm on average. In the
+/// first steps the released root section's stiff transient raises the energy of the
+/// time-discrete solution above the start's (measured +10.3 % from 0 rad): the average
+/// acceleration scheme conserves the discrete energy of a linear system, not of the
+/// configuration-dependent coefficients over a step that turns the root by a large
+/// elastic angle; bounded here by 15 %. A torque of +-1e4 N m on the bare crank (3.7 GPa of
+/// bending stress at its root) runs too, in up to 16 sub-steps per step; it takes the linear
+/// model far beyond its range (measured: +1e4 N m, largest deflection 0.076 m, energy gained
+/// 2422 J of 5747 J driver work; -1e4 N m, 1.5 m, where the run warns that the linear model
+/// is no longer meaningful and its energies are not), so only its numbers' finiteness is
+/// asserted.
+#[test]
+fn a_crank_with_no_rotor_inertia_runs_under_any_torque() {
+    for angle in [0.0, 1e4] {
+        let mut sim =
+            TorqueDrivenSimulation::new(with_drive_inertia(0.0), ModelOptions::default()).unwrap();
+        sim.start_periodic(angle, OMEGA, 0.0, 1000).unwrap();
+        let e0 = sim.kinetic_energy() + sim.strain_energy();
+        let steps = 2000;
+        let mut largest = 0.0f64;
+        let mut late_speed = 0.0;
+        for k in 0..steps {
+            sim.step(1e-4, 0.0)
+                .unwrap_or_else(|e| panic!("from {angle} rad, step {k}: {e}"));
+            largest = largest.max(sim.kinetic_energy() + sim.strain_energy());
+            if k >= steps - steps / 10 {
+                late_speed += sim.crank().speed / (steps / 10) as f64;
+            }
+        }
+        let e = sim.kinetic_energy() + sim.strain_energy();
+        eprintln!(
+            "from {angle} rad: energy {e0:.3} J -> {e:.3} J (largest {largest:.3} J), mean speed of the last 20 ms {late_speed:.3} rad/s"
+        );
+        assert!(largest <= 1.15 * e0, "{largest} J > {e0} J");
+        assert!(e < 0.9 * e0, "{e} J from {e0} J");
+        assert!(
+            late_speed < OMEGA && late_speed > 0.5 * OMEGA,
+            "{late_speed}"
+        );
+    }
+    for tau in [1e4, -1e4] {
+        let mut sim =
+            TorqueDrivenSimulation::new(with_drive_inertia(0.0), ModelOptions::default()).unwrap();
+        sim.start_periodic(0.0, OMEGA, tau, 1000).unwrap();
+        let e0 = sim.kinetic_energy() + sim.strain_energy();
+        let mut substeps = 0;
+        for k in 0..30 {
+            sim.step(1e-4, tau)
+                .unwrap_or_else(|e| panic!("tau {tau} N m, step {k}: {e}"));
+            substeps = substeps.max(sim.last_substeps());
+        }
+        let work = tau * sim.crank().angle;
+        let gained = sim.kinetic_energy() + sim.strain_energy() - e0;
+        let deflection = sim.core().largest_deflection();
+        eprintln!(
+            "tau {tau} N m: driver work {work:.3} J, energy gained {gained:.3} J, up to {substeps} sub-steps, largest deflection {deflection:.3} m"
+        );
+        assert!(work > 100.0, "{work} J");
+        assert!(gained.is_finite() && deflection.is_finite());
+    }
+}
+
+/// The crank row's gradient of the pulls (strain energy and damping) in the elastic
+/// displacement, which Newton's Jacobian uses, against central differences.
+#[test]
+fn pull_gradient_matches_finite_differences() {
+    use ked_fmu::fem::Mesh;
+    use ked_fmu::fem::assembly::{ElasticLinkage, FemOptions};
+    use ked_fmu::kinematics::Kinematics;
+    use ked_fmu::motion::LinkMotion;
+    let mechanism = Mechanism::four_bar_benchmark();
+    let mut kinematics = Kinematics::new(mechanism.linkage()).unwrap();
+    let mut fem =
+        ElasticLinkage::new(&Mesh::from_mechanism(&mechanism), FemOptions::default()).unwrap();
+    let mut motions = vec![LinkMotion::default(); 3];
+    let crank = CrankMotion {
+        angle: 0.7,
+        speed: OMEGA,
+        acceleration: 0.0,
+    };
+    kinematics.solve(&crank, &mut motions).unwrap();
+    fem.set_configuration(&motions).unwrap();
+    let rates: Vec<f64> = motions.iter().map(|m| m.angular_velocity / OMEGA).collect();
+    let n = fem.free_dofs();
+    let mut x = vec![0.0; n];
+    fem.kineto_static(&mut x).unwrap();
+    let v: Vec<f64> = (0..n).map(|i| 0.3 * (i as f64 * 0.9).cos()).collect();
+    let pull = |x: &[f64]| {
+        fem.strain_energy_mode_derivative(x, &rates) + fem.damping_mode_force(x, &v, &rates)
+    };
+    let mut gradient = vec![0.0; n];
+    fem.mode_force_displacement_gradient(&x, &v, &rates, &mut gradient);
+    let scale = gradient.iter().fold(0.0f64, |m, g| m.max(g.abs()));
+    assert!(scale > 1e3, "gradient {scale}");
+    for i in 0..n {
+        let e = 1e-7;
+        let mut up = x.clone();
+        up[i] += e;
+        let mut down = x.clone();
+        down[i] -= e;
+        let numeric = (pull(&up) - pull(&down)) / (2.0 * e);
+        assert!(
+            (gradient[i] - numeric).abs() < 1e-6 * scale,
+            "dof {i}: analytic {}, finite difference {numeric}",
+            gradient[i]
+        );
+    }
+}

@@ -43,7 +43,8 @@ pub use angle::{PeriodicReport, PrescribedAngle, RevolutionSample};
 pub use core::Core;
 pub use ledger::EnergyAccount;
 pub use torque::{
-    ANGLE_TOLERANCE, DISPLACEMENT_TOLERANCE, MAX_ANGLE_PER_STEP, MAX_ITERATIONS, TorqueDrive,
+    ANGLE_TOLERANCE, DISPLACEMENT_TOLERANCE, MAX_ANGLE_PER_STEP, MAX_ITERATIONS, MAX_STEP_HALVINGS,
+    TorqueDrive,
 };
 
 use crate::fem::assembly::{EnergyTerms, FemError};

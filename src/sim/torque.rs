@@ -21,11 +21,36 @@
 //! energy U = 1/2 delta^T K(theta) delta at fixed delta, is the generalized force of the
 //! elastic energy on the crank (K turns with the links): with it the crank equation is the
 //! Lagrange equation of the model's kinetic and strain energy, and the input work equals the
-//! change of kinetic plus strain energy plus the damping work. Both unknowns are integrated with Newmark's
-//! average acceleration; within a step the configuration-dependent coefficients (K, q, M q,
-//! a0) are re-evaluated at the latest iterate of the crank angle until it changes by less than
-//! [`ANGLE_TOLERANCE`], and the linear system at fixed coefficients is solved exactly by block
-//! elimination (two solves with the skyline factor of the elastic effective matrix).
+//! change of kinetic plus strain energy plus the damping work. Both unknowns are integrated
+//! with Newmark's average acceleration.
+//!
+//! # The step: Newton's method on (u, phi)
+//!
+//! The unknowns of a step are the increments u of the elastic displacement and phi of the
+//! crank angle; the configuration-dependent coefficients (K, q, M q, a0, the pulls) are
+//! evaluated at the iterate. The Jacobian: the elastic block (c0 + c1 alpha) M +
+//! (1 + c1 beta) K (the co-rotation part -beta G, unsymmetric, is left to the iteration); the
+//! crank row exactly ((c0 + c1 alpha) (M q)_f + (1 + c1 beta) (K q)_f, the pulls' gradients in
+//! x and v); the column of phi by a forward difference of the residual in the crank angle
+//! (one more configuration), with its dominant part c0 (M q)_f exact. With a small rotor
+//! inertia (`drive.inertia` = 0: only the crank's root section turns with theta) the crank's
+//! effective inertia with the elastic dofs free, the Schur complement
+//! q^T M q - (M q)_f^T M_ff^-1 (M q)_f, is a small remainder of the mechanism's: a fixed
+//! point or secant iteration on theta amplifies every error of the other terms by their
+//! ratio. Newton's column is therefore taken along the rigid-body mode (du = dy - q_f dphi):
+//! the elastic dofs' rigid share of the root's rotation cancels in the vector
+//! J_x,phi - J_xx q_f before any solve, and the block elimination with the skyline factor of
+//! the elastic block (two solves per Jacobian, one per further iteration) no longer
+//! amplifies the approximations. The Jacobian is kept while the corrections contract by 10
+//! per iteration. A step whose iteration does not converge (an iterate turning the crank by
+//! more than [`MAX_ANGLE_PER_STEP`], [`MAX_ITERATIONS`] spent) is retried as two half steps,
+//! down to 2^-[`MAX_STEP_HALVINGS`] of the step.
+//!
+//! With no rotor inertia the root section's mode is very stiff (the crank's bending over the
+//! root section's inertia) and strongly damped by the beta damping; average acceleration is
+//! not L-stable, so after a sudden change of torque that mode rings at the step's Nyquist
+//! frequency, decaying over hundreds of steps: the crank acceleration output alternates
+//! in sign from step to step while the speed and angle stay smooth.
 //!
 //! Neglected, as in the angle-driven model: second-order coupling of the elastic
 //! displacements into the rigid kinematics (the configuration is the rigid one), and
@@ -45,23 +70,35 @@ use crate::fem::integrator::{ElasticState, newmark_coefficients};
 use crate::fem::skyline::SkylineMatrix;
 use crate::motion::{CrankMotion, LinkMotion};
 
-/// Largest change of the crank angle between two iterations of a step at convergence [rad].
+/// Largest Newton correction of the crank angle at convergence, relative to the angle's
+/// magnitude where that exceeds 1 rad [rad].
 pub const ANGLE_TOLERANCE: f64 = 1e-12;
-/// Largest relative change of the elastic displacement between two iterations of a step at
-/// convergence.
+/// Largest Newton correction of the elastic displacement at convergence, relative to the
+/// largest elastic displacement.
 pub const DISPLACEMENT_TOLERANCE: f64 = 1e-9;
-/// Iterations allowed per step.
-pub const MAX_ITERATIONS: usize = 60;
-/// An iterate that turns the crank further than this in one step is a failed step [rad].
+/// Newton iterations allowed per (sub-)step.
+pub const MAX_ITERATIONS: usize = 40;
+/// An iterate that turns the crank further than this in one (sub-)step is a failed attempt
+/// [rad].
 pub const MAX_ANGLE_PER_STEP: f64 = 1.0;
+/// Halvings of a step whose Newton iteration does not converge: a step is cut into at most
+/// 2^12 = 4096 sub-steps before it fails.
+pub const MAX_STEP_HALVINGS: u32 = 12;
+/// Perturbation of the crank angle for the finite-difference column of the Jacobian [rad].
+const ANGLE_PERTURBATION: f64 = 1e-8;
+/// The Jacobian is kept from one Newton iteration to the next while each correction is
+/// below this fraction of the previous one.
+const REFRESH_CONTRACTION: f64 = 0.1;
 
 /// The torque drive: the input torque and the data of the augmented system.
 #[derive(Debug, Clone)]
 pub struct TorqueDrive {
     /// The input torque of the current step [N m].
     torque: f64,
-    /// Iterations the last step needed.
+    /// Newton iterations the last step needed (all its sub-steps and attempts).
     iterations: usize,
+    /// Sub-steps the last step was completed in.
+    substeps: usize,
     matrix: SkylineMatrix,
     mass_factor: SkylineMatrix,
     /// Link motions at unit crank speed and zero crank acceleration.
@@ -74,8 +111,21 @@ pub struct TorqueDrive {
     border: Vec<f64>,
     /// Buffer for the state at the start of a step.
     start_buffer: ElasticState,
-    /// The part of a step's elastic right-hand side that is fixed during its iterations.
-    fixed: Vec<f64>,
+    /// The Newton iterate's increment of the elastic displacement over the step [m, rad].
+    increment: Vec<f64>,
+    /// Elastic rows of the step's residual [N, N m], and at the perturbed angle.
+    residual: Vec<f64>,
+    /// The Jacobian's column of the crank angle (elastic rows), then A^-1 times it.
+    column: Vec<f64>,
+    /// The Jacobian's crank row (gradient in the elastic increment) [N m per m or rad].
+    row: Vec<f64>,
+    /// K x at the iterate and at the perturbed angle [N, N m].
+    kx: Vec<f64>,
+    kx_perturbed: Vec<f64>,
+    /// The rigid-body mode on the free dofs at the Jacobian's iterate, and the column shift
+    /// of the change of unknowns along it.
+    mode: Vec<f64>,
+    shift: Vec<f64>,
     /// Gradient of the damping's pull with respect to the elastic velocity.
     gradient: Vec<f64>,
     work: Vec<f64>,
@@ -141,6 +191,7 @@ impl Drive for TorqueDrive {
         Ok(TorqueDrive {
             torque: 0.0,
             iterations: 0,
+            substeps: 0,
             matrix: fem.mass().clone(),
             mass_factor,
             unit: vec![LinkMotion::default(); links],
@@ -150,7 +201,14 @@ impl Drive for TorqueDrive {
             rhs: vec![0.0; n],
             border: vec![0.0; n],
             start_buffer: ElasticState::zeros(n),
-            fixed: vec![0.0; n],
+            increment: vec![0.0; n],
+            residual: vec![0.0; n],
+            column: vec![0.0; n],
+            row: vec![0.0; n],
+            kx: vec![0.0; n],
+            kx_perturbed: vec![0.0; n],
+            mode: vec![0.0; n],
+            shift: vec![0.0; n],
             gradient: vec![0.0; n],
             work: vec![0.0; n],
             work2: vec![0.0; n],
@@ -246,9 +304,15 @@ impl Simulation<TorqueDrive> {
         self.drive.torque
     }
 
-    /// Iterations the last step needed.
+    /// Newton iterations the last step needed (over all its sub-steps and attempts).
     pub fn last_iterations(&self) -> usize {
         self.drive.iterations
+    }
+
+    /// Sub-steps the last step was completed in (1 unless its Newton iteration needed
+    /// shorter steps).
+    pub fn last_substeps(&self) -> usize {
+        self.drive.substeps
     }
 
     /// Rigid generalized inertia I(theta) = q^T M q at the current angle [kg m^2].
@@ -415,7 +479,10 @@ impl Simulation<TorqueDrive> {
         self.start_from(angle, speed, torque, &s.displacement, &s.velocity)
     }
 
-    /// One step of `h` [s] under the input torque `torque` [N m] (held over the step).
+    /// One step of `h` [s] under the input torque `torque` [N m] (held over the step). A step
+    /// whose Newton iteration does not converge is retried as two steps of half the length,
+    /// down to 2^-[`MAX_STEP_HALVINGS`] of `h`; beyond that it fails with
+    /// [`SimulationError::StepFailed`] and the state of the last completed sub-step.
     pub fn step(&mut self, h: f64, torque: f64) -> Result<(), SimulationError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(SimulationError::InvalidInput {
@@ -431,194 +498,258 @@ impl Simulation<TorqueDrive> {
                 reason: "must be finite",
             });
         }
-        let n = self.core.fem.free_dofs();
-        // Average acceleration (beta = 1/4, gamma = 1/2).
-        let [c0, c1, c2, c3, c4, c5] = newmark_coefficients(0.25, 0.5, h);
-        let start = self.core.crank;
-        // The state at the start of the step, in a buffer kept between steps (no allocation).
-        let mut start_state = std::mem::take(&mut self.drive.start_buffer);
-        copy_state(&self.core.state, &mut start_state);
-        let theta_a = c0 * start.angle + c2 * start.speed + c3 * start.acceleration;
-        let theta_v = c1 * start.angle + c4 * start.speed + c5 * start.acceleration;
-        // Predictor: constant acceleration.
-        let mut theta = start.angle + h * start.speed + 0.5 * h * h * start.acceleration;
-        self.drive.torque = torque;
-        // theta -> G(theta): the angle the linear system gives with the coefficients at theta;
-        // its fixed point is found with secant steps (plain substitution is slow or unstable
-        // when the crank's own inertia is small against the load's).
-        let mut converged = false;
-        let mut iterations = 0;
-        let mut previous: Option<(f64, f64)> = None;
-        while iterations < MAX_ITERATIONS {
-            iterations += 1;
-            let crank = CrankMotion {
-                angle: theta,
-                speed: c1 * theta - theta_v,
-                acceleration: 0.0,
-            };
-            if self.configure(crank).is_err() {
-                break;
-            }
-            let d = self.core.fem.damping();
-            let x0 = &start_state.displacement;
-            let v0 = &start_state.velocity;
-            let a0 = &start_state.acceleration;
-            // Elastic effective matrix and right-hand side (as in the angle-driven Newmark step).
-            self.core
-                .fem
-                .assemble(c0 + c1 * d.alpha, 1.0 + c1 * d.beta, &mut self.drive.matrix);
-            self.drive.matrix.factor().map_err(FemError::from)?;
-            // The part of the elastic right-hand side that does not depend on the iterate.
-            for i in 0..n {
-                let dv = c1 * x0[i] + c4 * v0[i] + c5 * a0[i];
-                self.drive.work[i] = c0 * x0[i] + c2 * v0[i] + c3 * a0[i] + d.alpha * dv;
-                self.drive.work2[i] = d.beta * dv;
-            }
-            self.core
-                .fem
-                .mass_times(&self.drive.work, &mut self.drive.fixed);
-            self.core
-                .fem
-                .stiffness_times(&self.drive.work2, &mut self.drive.border);
-            let load = self.core.fem.load();
-            for i in 0..n {
-                self.drive.fixed[i] += self.drive.border[i] + load[i] + self.drive.mq[i] * theta_a;
-            }
-            // Crank row: g . delta + c0 m_qq theta = s.
-            let m_qq = dot(&self.drive.q, &self.drive.mq);
-            let mut s_fixed =
-                torque + dot(&self.drive.q, self.core.fem.load_all()) + m_qq * theta_a;
-            for i in 0..n {
-                let da = c0 * x0[i] + c2 * v0[i] + c3 * a0[i];
-                let dv = c1 * x0[i] + c4 * v0[i] + c5 * a0[i];
-                s_fixed += self.drive.mq[i] * (da + d.alpha * dv) + d.beta * self.drive.kq[i] * dv;
-            }
-            let gain_m = c0 + c1 * d.alpha;
-            let gain_k = 1.0 + c1 * d.beta;
-            for i in 0..n {
-                self.drive.border[i] = c0 * self.drive.mq[i];
-            }
-            self.drive.matrix.solve_in_place(&mut self.drive.border);
-            let g_dot = |mq: &[f64], kq: &[f64], v: &[f64]| -> f64 {
-                (0..n)
-                    .map(|i| (gain_m * mq[i] + gain_k * kq[i]) * v[i])
-                    .sum()
-            };
-            // At these coefficients, converge the terms that depend on the elastic iterate:
-            // the co-rotation part of the objective damping (beta G delta) and the strain
-            // energy's and damping's pulls on the crank.
-            let mut new_theta = theta;
-            let mut inner_converged = false;
-            let mut last_change = f64::INFINITY;
-            for _ in 0..MAX_ITERATIONS {
-                for i in 0..n {
-                    let dx = self.core.state.displacement[i] - x0[i];
-                    self.core.state.velocity[i] = c1 * dx - c4 * v0[i] - c5 * a0[i];
-                }
-                self.drive.rhs.copy_from_slice(&self.drive.fixed);
-                if d.beta != 0.0 {
-                    self.core
-                        .fem
-                        .corotation_times(&self.core.state.displacement, &mut self.drive.work);
-                    for i in 0..n {
-                        self.drive.rhs[i] += d.beta * self.drive.work[i];
-                    }
-                }
-                // The damping's pull is linear in the elastic velocity v = c1 delta + ...:
-                // that part is implicit (its gradient joins the crank row), the rest lags.
-                let pull = self
-                    .core
-                    .fem
-                    .strain_energy_mode_derivative(&self.core.state.displacement, &self.core.rates)
-                    + self.core.fem.damping_mode_force(
-                        &self.core.state.displacement,
-                        &self.core.state.velocity,
-                        &self.core.rates,
-                    );
-                self.core.fem.damping_mode_force_gradient(
-                    &self.core.state.displacement,
-                    &self.core.rates,
-                    &mut self.drive.gradient,
-                );
-                let implicit = c1 * dot(&self.drive.gradient, &self.core.state.displacement);
-                self.drive.matrix.solve_in_place(&mut self.drive.rhs);
-                let row = |v: &[f64]| {
-                    g_dot(&self.drive.mq, &self.drive.kq, v) + c1 * dot(&self.drive.gradient, v)
-                };
-                new_theta = (s_fixed - pull + implicit - row(&self.drive.rhs))
-                    / (c0 * m_qq - row(&self.drive.border));
-                let mut change = 0.0f64;
-                let mut size = 0.0f64;
-                for i in 0..n {
-                    let x = self.drive.rhs[i] - new_theta * self.drive.border[i];
-                    change = change.max((x - self.core.state.displacement[i]).abs());
-                    size = size.max(x.abs());
-                    self.core.state.displacement[i] = x;
-                }
-                if !new_theta.is_finite() {
-                    break;
-                }
-                // Converged, or stalled at round-off.
-                if change <= DISPLACEMENT_TOLERANCE * size
-                    || (change <= 1e3 * DISPLACEMENT_TOLERANCE * size && change >= last_change)
-                {
-                    inner_converged = true;
-                    break;
-                }
-                last_change = change;
-            }
-            if !inner_converged {
-                break;
-            }
-            let residual = new_theta - theta;
+        self.drive.iterations = 0;
+        self.drive.substeps = 0;
+        self.step_or_halve(h, torque, 0)
+    }
 
-            if !new_theta.is_finite() || (new_theta - start.angle).abs() > MAX_ANGLE_PER_STEP {
-                break;
-            }
-            if residual.abs() <= ANGLE_TOLERANCE * new_theta.abs().max(1.0) {
-                theta = new_theta;
-                converged = true;
-                break;
-            }
-            let next = match previous {
-                Some((theta_p, residual_p)) if residual != residual_p => {
-                    theta - residual * (theta - theta_p) / (residual - residual_p)
-                }
-                _ => new_theta,
-            };
-            previous = Some((theta, residual));
-            theta = next;
+    /// A step of `h` [s], or two of `h / 2` if it does not converge (`depth` halvings so far).
+    fn step_or_halve(&mut self, h: f64, torque: f64, depth: u32) -> Result<(), SimulationError> {
+        if self.newton_step(h, torque)? {
+            self.drive.substeps += 1;
+            return Ok(());
         }
-        if !converged {
-            copy_state(&start_state, &mut self.core.state);
-            self.drive.start_buffer = start_state;
-            self.configure(start)?;
+        if depth >= MAX_STEP_HALVINGS {
+            let start = self.core.crank;
             return Err(SimulationError::StepFailed {
                 time: self.core.time,
                 crank_angle: start.angle,
                 crank_speed: start.speed,
                 torque,
-                reason: "the crank angle iteration of the step did not converge: the torque changed too much for the crank's own inertia (give drive.inertia, the rotor inertia of the drive, or reduce solver.max_step)",
+                reason: "the Newton iteration on the crank angle and the elastic state did not converge, even in sub-steps of 1/4096 of the step (is the mechanism at a dead point, or the torque beyond what the model can represent?)",
             });
         }
-        self.drive.iterations = iterations;
-        let x0 = &start_state.displacement;
-        let v0 = &start_state.velocity;
-        let a0 = &start_state.acceleration;
-        for i in 0..n {
-            let dx = self.core.state.displacement[i] - x0[i];
-            self.core.state.acceleration[i] = c0 * dx - c2 * v0[i] - c3 * a0[i];
-            self.core.state.velocity[i] = c1 * dx - c4 * v0[i] - c5 * a0[i];
+        self.step_or_halve(0.5 * h, torque, depth + 1)?;
+        self.step_or_halve(0.5 * h, torque, depth + 1)
+    }
+
+    /// Sets the elastic iterate x = x0 + u with its Newmark velocity and acceleration
+    /// (`coefficients` of [`newmark_coefficients`]) from the start state `start` and the
+    /// increment u in the drive's buffer.
+    fn set_iterate(&mut self, start: &ElasticState, coefficients: &[f64; 6]) {
+        let [c0, c1, c2, c3, c4, c5] = *coefficients;
+        let s = &mut self.core.state;
+        let u = &self.drive.increment;
+        for i in 0..u.len() {
+            s.displacement[i] = start.displacement[i] + u[i];
+            s.velocity[i] = c1 * u[i] - c4 * start.velocity[i] - c5 * start.acceleration[i];
+            s.acceleration[i] = c0 * u[i] - c2 * start.velocity[i] - c3 * start.acceleration[i];
         }
+    }
+
+    /// Attempts one step of `h` [s]: Newton's method on (u, phi), the increments of the
+    /// elastic displacement and of the crank angle over the step. Returns whether it
+    /// converged; if not, the state is back at the step's start.
+    fn newton_step(&mut self, h: f64, torque: f64) -> Result<bool, SimulationError> {
+        let n = self.core.fem.free_dofs();
+        // Average acceleration (beta = 1/4, gamma = 1/2).
+        let coefficients = newmark_coefficients(0.25, 0.5, h);
+        let [c0, c1, c2, c3, c4, c5] = coefficients;
+        let start = self.core.crank;
+        // The state at the start of the step, in a buffer kept between steps (no allocation).
+        let mut start_state = std::mem::take(&mut self.drive.start_buffer);
+        copy_state(&self.core.state, &mut start_state);
+        self.drive.torque = torque;
+        // theta'' = c0 phi - theta_a and theta' = c1 phi - theta_v.
+        let theta_a = c2 * start.speed + c3 * start.acceleration;
+        let theta_v = c4 * start.speed + c5 * start.acceleration;
+        // Predictor: constant accelerations.
+        let mut phi = h * start.speed + 0.5 * h * h * start.acceleration;
+        for i in 0..n {
+            self.drive.increment[i] =
+                h * start_state.velocity[i] + 0.5 * h * h * start_state.acceleration[i];
+        }
+        let mut converged = false;
+        let mut refresh = true;
+        let mut schur = 0.0;
+        let mut last_change = f64::INFINITY;
+        let mut iterations = 0;
+        while iterations < MAX_ITERATIONS {
+            iterations += 1;
+            // The representable angle and its exact increment.
+            let theta = start.angle + phi;
+            phi = theta - start.angle;
+            let crank = CrankMotion {
+                angle: theta,
+                speed: c1 * phi - theta_v,
+                acceleration: 0.0,
+            };
+            if self.configure(crank).is_err() {
+                break;
+            }
+            self.set_iterate(&start_state, &coefficients);
+            let r = self.residual(c0 * phi - theta_a, torque, false);
+            if refresh {
+                let d = self.core.fem.damping();
+                self.core.fem.assemble(
+                    c0 + c1 * d.alpha,
+                    1.0 + c1 * d.beta,
+                    &mut self.drive.matrix,
+                );
+                if self.drive.matrix.factor().is_err() {
+                    break;
+                }
+                let x = &self.core.state.displacement;
+                let rates = &self.core.rates;
+                let fem = &self.core.fem;
+                let drive = &mut self.drive;
+                // The crank row's gradient in u (through x, v = c1 u + .. and a = c0 u + ..).
+                fem.damping_mode_force_gradient(x, rates, &mut drive.gradient);
+                fem.mode_force_displacement_gradient(
+                    x,
+                    &self.core.state.velocity,
+                    rates,
+                    &mut drive.row,
+                );
+                for i in 0..n {
+                    drive.row[i] += (c0 + c1 * d.alpha) * drive.mq[i]
+                        + (1.0 + c1 * d.beta) * drive.kq[i]
+                        + c1 * drive.gradient[i];
+                }
+                // The unknown angle is taken along the rigid-body mode: du = dy - q_f d_phi,
+                // so that the elastic dofs' rigid share of the root's rotation cancels in the
+                // column before any solve (the crank's own inertia with the elastic dofs
+                // free can be a small remainder of the mechanism's). The column's shift:
+                // c0 (M q)_f (the phi-derivative of theta'' (M q)_f) - J_xx q_f, with
+                // J_xx = (c0 + c1 alpha) M + (1 + c1 beta) K - beta G.
+                drive.mode.copy_from_slice(&drive.q[..n]);
+                for i in 0..n {
+                    drive.work[i] = (c0 + c1 * d.alpha) * drive.mode[i];
+                }
+                fem.mass_times(&drive.work, &mut drive.shift);
+                for i in 0..n {
+                    drive.work[i] = (1.0 + c1 * d.beta) * drive.mode[i];
+                }
+                fem.stiffness_corotation_times(&drive.work, -d.beta, &drive.mode, &mut drive.work2);
+                for i in 0..n {
+                    drive.shift[i] = c0 * drive.mq[i] - drive.shift[i] - drive.work2[i];
+                }
+                let shift_tt = c0 * dot(&drive.q, &drive.mq) - dot(&drive.row, &drive.mode);
+                // The rest of the phi column by a forward difference at the same theta''
+                // (configuration and speed move together).
+                let perturbed = theta + ANGLE_PERTURBATION;
+                let e = perturbed - theta;
+                let crank_e = CrankMotion {
+                    angle: perturbed,
+                    speed: c1 * (phi + e) - theta_v,
+                    acceleration: 0.0,
+                };
+                if self.configure(crank_e).is_err() {
+                    break;
+                }
+                let r_e = self.residual(c0 * phi - theta_a, torque, true);
+                let drive = &mut self.drive;
+                for i in 0..n {
+                    drive.column[i] = (drive.column[i] - drive.residual[i]) / e + drive.shift[i];
+                }
+                let j_tt = (r_e - r) / e + shift_tt;
+                drive.matrix.solve_in_place(&mut drive.column);
+                schur = j_tt - dot(&drive.row, &drive.column);
+                if !(schur.is_finite() && schur > 0.0) {
+                    break;
+                }
+                // Back to du: the column of d_phi is A^-1 (shifted column) + q_f.
+                for i in 0..n {
+                    drive.column[i] += drive.mode[i];
+                }
+            }
+            // Block elimination: z = A^-1 r_x, d_phi = -(r - row . z) / S, du = -z - w d_phi.
+            self.drive.rhs.copy_from_slice(&self.drive.residual);
+            self.drive.matrix.solve_in_place(&mut self.drive.rhs);
+            let d_phi = -(r - dot(&self.drive.row, &self.drive.rhs)) / schur;
+            let mut change = 0.0f64;
+            let mut size = 0.0f64;
+            for i in 0..n {
+                let du = -self.drive.rhs[i] - self.drive.column[i] * d_phi;
+                self.drive.increment[i] += du;
+                change = change.max(du.abs());
+                size = size.max((start_state.displacement[i] + self.drive.increment[i]).abs());
+            }
+            phi += d_phi;
+            if !(phi.is_finite() && change.is_finite()) || phi.abs() > MAX_ANGLE_PER_STEP {
+                break;
+            }
+            if d_phi.abs() <= ANGLE_TOLERANCE * (start.angle + phi).abs().max(1.0)
+                && change <= DISPLACEMENT_TOLERANCE * size
+            {
+                converged = true;
+                break;
+            }
+            // A slow contraction: a fresh Jacobian at the next iterate.
+            let measure = (d_phi.abs() / (start.angle + phi).abs().max(1.0) / ANGLE_TOLERANCE)
+                .max(change / (DISPLACEMENT_TOLERANCE * size.max(f64::MIN_POSITIVE)));
+            refresh = measure > REFRESH_CONTRACTION * last_change;
+            last_change = measure;
+        }
+        self.drive.iterations += iterations;
+        if !converged {
+            copy_state(&start_state, &mut self.core.state);
+            self.drive.start_buffer = start_state;
+            self.configure(start)?;
+            return Ok(false);
+        }
+        let theta = start.angle + phi;
+        let phi = theta - start.angle;
+        self.set_iterate(&start_state, &coefficients);
         let crank = CrankMotion {
             angle: theta,
-            speed: c1 * theta - theta_v,
-            acceleration: c0 * theta - theta_a,
+            speed: c1 * phi - theta_v,
+            acceleration: c0 * phi - theta_a,
         };
         self.configure(crank)?;
         self.book_step(h)?;
         self.drive.start_buffer = start_state;
-        Ok(())
+        Ok(true)
+    }
+
+    /// The step's equations at the configured crank motion (angle, speed, no acceleration)
+    /// for the elastic iterate in the core's state, the crank acceleration `theta2`
+    /// [rad/s^2] and the input torque `torque` [N m]: the elastic rows
+    /// M (a + alpha v) + theta'' (M q)_f + K (x + beta v) - beta G x - (P - M a0)_f [N, N m]
+    /// into the drive's `residual` (or `column` if `perturbed`) and K x into `kx` (or
+    /// `kx_perturbed`); returns the crank row
+    /// (M q)_f . (a + alpha v) + q^T M q theta'' + (K q)_f . (x + beta v) + dU/dtheta
+    /// + dD/dtheta' - tau - q^T (P - M a0) [N m].
+    fn residual(&mut self, theta2: f64, torque: f64, perturbed: bool) -> f64 {
+        let n = self.core.fem.free_dofs();
+        let fem = &self.core.fem;
+        let drive = &mut self.drive;
+        let d = fem.damping();
+        let s = &self.core.state;
+        let (x, v, a) = (&s.displacement, &s.velocity, &s.acceleration);
+        let (out, kx) = if perturbed {
+            (&mut drive.column, &mut drive.kx_perturbed)
+        } else {
+            (&mut drive.residual, &mut drive.kx)
+        };
+        for i in 0..n {
+            drive.work[i] = a[i] + d.alpha * v[i];
+        }
+        let inertia = dot(&drive.mq[..n], &drive.work);
+        fem.mass_times(&drive.work, out);
+        fem.stiffness_times(x, kx);
+        if d.beta != 0.0 {
+            for i in 0..n {
+                drive.work[i] = d.beta * v[i];
+            }
+            fem.stiffness_corotation_times(&drive.work, -d.beta, x, &mut drive.work2);
+            for i in 0..n {
+                out[i] += drive.work2[i];
+            }
+        }
+        let load = fem.load();
+        for i in 0..n {
+            out[i] += kx[i] + theta2 * drive.mq[i] - load[i];
+        }
+        let kq = &drive.kq[..n];
+        inertia
+            + dot(&drive.q, &drive.mq) * theta2
+            + dot(kq, x)
+            + d.beta * dot(kq, v)
+            + fem.strain_energy_mode_derivative(x, &self.core.rates)
+            + fem.damping_mode_force(x, v, &self.core.rates)
+            - torque
+            - dot(&drive.q, fem.load_all())
     }
 
     /// Advances by `duration` [s] in equal sub-steps no longer than `max_step` [s], under the

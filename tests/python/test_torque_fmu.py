@@ -1,6 +1,6 @@
 """The torque-driven FMU (FourBarKED_Torque) through fmpy: validation, a run, the rigid
 response to a torque step, a start in the steady state driven by the torque the
-angle-driven FMU needs, state rollback, a step that cannot converge, and bad input."""
+angle-driven FMU needs, state rollback, a torque release with no drive inertia, and bad input."""
 import math
 import os
 import pathlib
@@ -141,13 +141,18 @@ def test_starts_in_the_steady_state_and_rolls_back_bit_exactly(unzipped, unzipdi
     s.freeInstance()
 
 
-def test_a_step_whose_crank_angle_iteration_cannot_converge_fails(unzipped):
-    """drive.inertia = 0 (the default): started in the periodic steady state at 600 rpm and
-    given crank.torque = 0, the crank root section alone (tiny inertia) takes the imbalance
-    and the crank-angle iteration of the step cannot converge: fmi2DoStep returns fmi2Error
-    with the reason and the remedy, the last outputs can still be read, and the instance
-    can be freed. The same step with drive.inertia as advised converges (the crank, not
-    braked, speeds up)."""
+def test_a_torque_release_with_no_drive_inertia_runs_and_coasts(unzipped):
+    """drive.inertia = 0 (the default): started in the periodic steady state at 600 rpm
+    (which needs -725 N m at 0 rad) and given crank.torque = 0, the crank root section alone
+    (tiny inertia) takes the imbalance; the steps run (they failed with "did not converge")
+    over a revolution of 1 ms communication steps. The coasting linkage has no driver work
+    and loses energy to the damping: kinetic plus strain energy falls (measured 686.2 J to
+    373.0 J after 0.1 s, never above the start at the communication points; within the first
+    sub-steps the released root's stiff transient can lift the time-discrete energy by about
+    10 %, tests/torque.rs, bounded here at 15 %), and the crank turns on, slower than 600 rpm
+    on average over the last 20 ms (measured 60.42 rad/s). The same release with
+    drive.inertia = 0.025 kg m2 speeds the crank up at once (not braked) and loses less
+    (735.5 J to 527.8 J)."""
     directory, md_torque = unzipped
     for inertia in (0.0, DRIVE_INERTIA):
         s = Slave(directory, md_torque)
@@ -156,22 +161,27 @@ def test_a_step_whose_crank_angle_iteration_cannot_converge_fails(unzipped):
         s.fmu.enterInitializationMode()
         s.fmu.exitInitializationMode()
         s.set({"crank.torque": 0.0})
+        names = ["crank.angle", "crank.speed", "energy.kinetic", "energy.strain",
+                 "energy.driver_work"]
+        start = s.get(names)
+        rows = []
+        for k in range(100):
+            s.fmu.doStep(k * H, H)
+            rows.append(s.get(names))
+        assert s.error_messages() == []
+        angle, speed, kinetic, strain, driver = np.array(rows).T
+        energy0 = start[2] + start[3]
+        energy = kinetic + strain
+        assert np.all(driver == 0.0)
+        assert np.all(np.isfinite(speed))
+        assert np.max(energy) < 1.15 * energy0
         if inertia == 0.0:
-            with pytest.raises(FMICallException) as err:
-                s.fmu.doStep(0.0, H)
-            assert err.value.function == "fmi2DoStep"
-            assert err.value.status == 3
-            messages = s.error_messages()
-            assert len(messages) == 1
-            assert messages[0].startswith("fmi2DoStep: ")
-            assert "the crank angle iteration of the step did not converge: " in messages[0]
-            assert messages[0].endswith("(give drive.inertia, the rotor inertia of the drive, "
-                                        "or reduce solver.max_step)")
-            assert s.get(["crank.speed", "crank.angle"]) == [OMEGA, 0.0]
+            assert energy[-1] < 0.6 * energy0
+            assert 0.3 * OMEGA < np.mean(speed[-20:]) < OMEGA
+            assert angle[-1] > 2.0
         else:
-            s.fmu.doStep(0.0, H)
-            assert s.error_messages() == []
-            assert s.get(["crank.speed"])[0] > 1.1 * OMEGA
+            assert rows[0][1] > 1.1 * OMEGA
+            assert energy[-1] < energy0
         s.free()
 
 

@@ -8,7 +8,7 @@
 //! pivots and is 1 at a prescribed rotation of unit rate:
 //! q^T M q theta'' + (M q)_f . delta'' + q^T C d(delta) + (K q)_f . delta = tau + q^T (P - M a0).
 
-use super::{ElasticLinkage, RigidSource, point_rates};
+use super::{ElasticLinkage, RigidSource, objective, point_rates};
 use crate::fem::element::{self, ElementVector};
 use crate::motion::LinkMotion;
 
@@ -92,6 +92,44 @@ impl ElasticLinkage {
             total += rate * turned.dot(&(link.local_stiffness * local));
         }
         total
+    }
+
+    /// Gradient with respect to the elastic displacement `x` (at fixed velocity `v`) of the
+    /// pulls along the rigid-body mode, [`ElasticLinkage::strain_energy_mode_derivative`] +
+    /// [`ElasticLinkage::damping_mode_force`], into `out` (free dofs) [N m per m or rad].
+    /// Per element, with J the quarter turn of the nodal translations (J^T = -J) and
+    /// r = d phi / d theta: dU/dtheta = -r (J x)^T K x has the gradient r (J K x - K J x)
+    /// (K without the geometric stiffness), and dD/dtheta' = -beta r (J x)^T K (v - omega J x)
+    /// the gradient beta r J K (v - 2 omega J x).
+    pub fn mode_force_displacement_gradient(
+        &self,
+        x: &[f64],
+        v: &[f64],
+        body_rates: &[f64],
+        out: &mut [f64],
+    ) {
+        out.iter_mut().for_each(|g| *g = 0.0);
+        let beta = self.damping.beta;
+        for (e, el) in self.elements.iter().enumerate() {
+            let rate = body_rates[el.body];
+            if rate == 0.0 {
+                continue;
+            }
+            let xe = super::gather(x, &el.dofs);
+            let jx = objective::turned(&xe);
+            let k = &self.elastic_stiffness[el.matrix];
+            let mut ge = (objective::turned(&(k * xe)) - k * jx) * rate;
+            if beta != 0.0 {
+                let omega = self.body_motion[el.body].angular_velocity;
+                let rate_of_strain = super::gather(v, &el.dofs) - jx * (2.0 * omega);
+                ge += objective::turned(&(self.stiffness_of(e) * rate_of_strain)) * (beta * rate);
+            }
+            for (i, &d) in el.dofs.iter().enumerate() {
+                if d < self.free {
+                    out[d] += ge[i];
+                }
+            }
+        }
     }
 
     /// Positions of the nodes of beam `beam` along its length, rigid plus `scale` times the
