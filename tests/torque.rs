@@ -409,3 +409,32 @@ fn pull_gradient_matches_finite_differences() {
         );
     }
 }
+
+/// The energy ledger's mismatch, driver work - damping work - change of kinetic and strain
+/// energy, is the time discretization's and falls as h^2: halving the step divides it by
+/// about 4 (coasting with a 1 kg m^2 rotor from the 600 rpm quasi-static start, 0.1 s;
+/// measured -8.366 J, -2.099 J and -0.525 J at h = 2e-4, 1e-4 and 5e-5 s: ratios 3.985 and
+/// 3.998).
+/// The ledger integrates the power terms with the trapezoidal rule, which is not the discrete
+/// work of the average-acceleration scheme: per step it books the damping with an excess
+/// (h/4) dv^T C dv over the scheme's (h/4) (v0 + v1)^T C (v0 + v1), and with q(theta) and
+/// K(theta) changing over a step the scheme itself conserves the discrete energy only to
+/// O(h^3) per step, so no ledger of the works alone closes to round-off.
+#[test]
+fn energy_ledger_mismatch_falls_as_the_step_squared() {
+    let mismatch = |h: f64| {
+        let mut sim =
+            TorqueDrivenSimulation::new(with_drive_inertia(1.0), ModelOptions::default()).unwrap();
+        sim.start_quasi_static(0.0, OMEGA, 0.0).unwrap();
+        let e0 = sim.kinetic_energy() + sim.strain_energy();
+        sim.advance(0.1, 0.0, 0.0, h).unwrap();
+        let e = sim.energy();
+        e.driver_work - e.damping_work - (sim.kinetic_energy() + sim.strain_energy() - e0)
+    };
+    let m: Vec<f64> = [2e-4, 1e-4, 5e-5].iter().map(|&h| mismatch(h)).collect();
+    eprintln!("mismatch at h = 2e-4, 1e-4, 5e-5 s: {m:?} J");
+    for pair in m.windows(2) {
+        let ratio = pair[0] / pair[1];
+        assert!((3.9..4.1).contains(&ratio), "ratio {ratio}: {m:?}");
+    }
+}

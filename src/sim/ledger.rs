@@ -1,6 +1,14 @@
 //! The energy ledger: works since the start, integrated from the power terms of the
 //! equation of motion with the trapezoidal rule (see the module documentation of
 //! [`crate::sim`]).
+//!
+//! The trapezoidal rule on the power is not the discrete work of Newmark's average
+//! acceleration: per step it books the damping with an excess (h/4) dv^T C dv over the
+//! scheme's midpoint work (h/4) (v0 + v1)^T C (v0 + v1), and with the rigid-body mode q(theta)
+//! and K(theta) changing over a step the scheme conserves the discrete kinetic plus strain
+//! energy only to O(h^3) per step. The books therefore close to O(h^2) over a run, not to
+//! round-off: halving the step divides the mismatch by 4 (tests/torque.rs,
+//! `energy_ledger_mismatch_falls_as_the_step_squared`).
 
 /// Accumulated works since the start [J].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
