@@ -24,11 +24,11 @@ use std::ptr::{null, null_mut};
 use std::sync::OnceLock;
 
 use common::{
-    CO_SIMULATION, DISCARD, DO_STEP_STATUS, ERROR, FATAL, H, LAST_SUCCESSFUL_TIME, MODEL_EXCHANGE,
-    OK, PENDING_STATUS, STOP, SYMBOLS, Session, TERMINATED, WARNING, assert_error,
-    assert_instantiation_fails, file_uri, fmi, resources, resources_with, scratch_folder,
+    CO_SIMULATION, DISCARD, DO_STEP_STATUS, ERROR, H, LAST_SUCCESSFUL_TIME, MODEL_EXCHANGE, OK,
+    PENDING_STATUS, STOP, SYMBOLS, Session, TERMINATED, assert_error, assert_instantiation_fails,
+    file_uri, fmi, resources, resources_with, scratch_folder,
 };
-use ked_fmu::fmi2::slave::{Causality, ModelDescription, VariableType};
+use ked_fmu::fmi2::slave::{ModelDescription, VariableType};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::Mechanism;
 use ked_fmu::motion::CrankMotion;
@@ -826,56 +826,9 @@ fn damaged_state_with_a_valid_checksum() {
 
     // Every single byte of the model part flipped: fmi2OK or fmi2Error, never fmi2Fatal; a
     // good state then restores the run.
-    let mut accepted = 0;
-    for position in range.clone() {
-        for mask in [0x80u8, 0x7f] {
-            let mut bytes = good.clone();
-            bytes[position] ^= mask;
-            resign(&mut bytes);
-            let (status, damaged) = session.deserialize(&bytes);
-            assert_eq!(status, OK);
-            let status = session.set_state(damaged);
-            session.free_state(damaged);
-            assert_ne!(status, FATAL, "byte {}", position - range.start);
-            assert!(
-                status == OK || status == ERROR,
-                "byte {} ^ {mask:#x}: status {status}, {:?}",
-                position - range.start,
-                session.recorder.errors()
-            );
-            if status == OK {
-                accepted += 1;
-                session.set_crank(session.time());
-                let status = session.step(session.time(), H);
-                // fmi2Warning: the restored state deflects past 10 % of a link.
-                assert!(
-                    status == OK || status == WARNING || status == ERROR,
-                    "byte {} ^ {mask:#x}: step status {status}, {:?}",
-                    position - range.start,
-                    session.recorder.errors()
-                );
-                if status != ERROR {
-                    let outputs: Vec<u32> = description()
-                        .variables
-                        .iter()
-                        .filter(|v| {
-                            v.variable_type == VariableType::Real
-                                && v.causality == Causality::Output
-                        })
-                        .map(|v| v.value_reference)
-                        .collect();
-                    let values = session.reals(&outputs);
-                    assert!(
-                        values.iter().all(|v| v.is_finite()),
-                        "byte {} ^ {mask:#x}: a non-finite output after status {status}: {values:?}",
-                        position - range.start
-                    );
-                }
-            }
-            session.recorder.take();
-            assert_eq!(session.set_state(state), OK);
-        }
-    }
+    let accepted = common::fuzz_model_part(&session, description(), &good, state, &|s| {
+        s.set_crank(s.time())
+    });
     assert!(accepted > 0);
     assert_eq!(run(&session, 5, 3), reference);
     session.free_state(state);

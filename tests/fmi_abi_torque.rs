@@ -13,8 +13,8 @@ use std::ffi::CStr;
 use std::sync::OnceLock;
 
 use common::{
-    CO_SIMULATION, ERROR, FATAL, H, Message, OK, STOP, Session, WARNING, assert_error, fmi,
-    resign_state, resources, state_slave_range,
+    CO_SIMULATION, ERROR, H, Message, OK, STOP, Session, assert_error, fmi, resign_state,
+    resources, state_slave_range,
 };
 use ked_fmu::fmi2::slave::{Causality, ModelDescription, VariableType};
 use ked_fmu::fmu::{Drive, export};
@@ -553,17 +553,6 @@ fn two_instances_interleaved() {
     assert!(heavy.recorder.errors().is_empty());
 }
 
-/// Every Real output of the torque-driven FMU.
-fn outputs(session: &Session) -> Vec<f64> {
-    let vrs: Vec<u32> = description()
-        .variables
-        .iter()
-        .filter(|v| v.variable_type == VariableType::Real && v.causality == Causality::Output)
-        .map(|v| v.value_reference)
-        .collect();
-    session.reals(&vrs)
-}
-
 /// A torque-driven state whose model part is damaged but whose checksum is right (as a buggy
 /// or hostile importer could hand one over) is refused with fmi2Error naming what is wrong,
 /// or accepted and then stepped with finite outputs — never fmi2Fatal, never a crash — and a
@@ -612,44 +601,7 @@ fn damaged_torque_state_with_a_valid_checksum() {
     }
 
     // Every single byte of the model part flipped.
-    let mut accepted = 0;
-    for position in range.clone() {
-        for mask in [0x80u8, 0x7f] {
-            let mut bytes = good.clone();
-            bytes[position] ^= mask;
-            resign_state(&mut bytes);
-            let (status, damaged) = session.deserialize(&bytes);
-            assert_eq!(status, OK);
-            let status = session.set_state(damaged);
-            session.free_state(damaged);
-            assert!(
-                status == OK || status == ERROR,
-                "byte {} ^ {mask:#x}: status {status}, {:?}",
-                position - range.start,
-                session.recorder.errors()
-            );
-            if status == OK {
-                accepted += 1;
-                assert!(outputs(&session).iter().all(|v| v.is_finite()));
-                let status = session.step(session.time(), H);
-                assert_ne!(status, FATAL, "byte {}", position - range.start);
-                assert!(
-                    [OK, WARNING, ERROR].contains(&status),
-                    "byte {} ^ {mask:#x}: step status {status}",
-                    position - range.start
-                );
-                if status != ERROR {
-                    assert!(
-                        outputs(&session).iter().all(|v| v.is_finite()),
-                        "byte {} ^ {mask:#x}: a non-finite output after status {status}",
-                        position - range.start
-                    );
-                }
-            }
-            session.recorder.take();
-            assert_eq!(session.set_state(state), OK);
-        }
-    }
+    let accepted = common::fuzz_model_part(&session, description(), &good, state, &|_| {});
     assert!(accepted > 0);
     assert_eq!(run(&session, 5, 3), reference);
     session.free_state(state);

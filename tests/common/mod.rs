@@ -557,3 +557,76 @@ pub fn assert_instantiation_fails(
         );
     }
 }
+
+/// Every Real output of the model description `description`.
+pub fn real_outputs(description: &ModelDescription) -> Vec<u32> {
+    description
+        .variables
+        .iter()
+        .filter(|v| {
+            v.variable_type == VariableType::Real
+                && v.causality == ked_fmu::fmi2::slave::Causality::Output
+        })
+        .map(|v| v.value_reference)
+        .collect()
+}
+
+/// Flips every byte of the model part of the serialized state `good` (two masks each),
+/// re-signs it and hands it to `session`: the restore is fmi2OK or fmi2Error, never
+/// fmi2Fatal; an accepted state has finite outputs, and one step from it (after
+/// `before_step` sets the inputs) is fmi2OK, fmi2Warning (a deflection past 10 % of a link) or
+/// fmi2Error, with finite outputs unless an error. `state` (the good one) is restored after
+/// each. Returns how many damaged states were accepted.
+pub fn fuzz_model_part(
+    session: &Session,
+    description: &ModelDescription,
+    good: &[u8],
+    state: *mut c_void,
+    before_step: &dyn Fn(&Session),
+) -> usize {
+    let range = state_slave_range(good);
+    let outputs = real_outputs(description);
+    let mut accepted = 0;
+    for position in range.clone() {
+        let byte = position - range.start;
+        for mask in [0x80u8, 0x7f] {
+            let mut bytes = good.to_vec();
+            bytes[position] ^= mask;
+            resign_state(&mut bytes);
+            let (status, damaged) = session.deserialize(&bytes);
+            assert_eq!(status, OK);
+            let status = session.set_state(damaged);
+            session.free_state(damaged);
+            assert!(
+                status == OK || status == ERROR,
+                "byte {byte} ^ {mask:#x}: status {status}, {:?}",
+                session.recorder.errors()
+            );
+            if status == OK {
+                accepted += 1;
+                let values = session.reals(&outputs);
+                assert!(
+                    values.iter().all(|v| v.is_finite()),
+                    "byte {byte} ^ {mask:#x}: a non-finite output after the restore"
+                );
+                before_step(session);
+                let status = session.step(session.time(), H);
+                assert!(
+                    [OK, WARNING, ERROR].contains(&status),
+                    "byte {byte} ^ {mask:#x}: step status {status}, {:?}",
+                    session.recorder.errors()
+                );
+                if status != ERROR {
+                    let values = session.reals(&outputs);
+                    assert!(
+                        values.iter().all(|v| v.is_finite()),
+                        "byte {byte} ^ {mask:#x}: a non-finite output after status {status}"
+                    );
+                }
+            }
+            session.recorder.take();
+            assert_eq!(session.set_state(state), OK);
+        }
+    }
+    accepted
+}
