@@ -602,3 +602,24 @@ fn invalid_option_values() {
         "{err}"
     );
 }
+
+/// `--rho-inf` outside [0, 1] (its help says "in [0, 1]"), or not a number, is an invalid
+/// option value: exit code 2, the option and the value named, nothing computed.
+#[test]
+fn rho_inf_outside_0_1_is_refused() {
+    for rho in ["2", "1.5", "-0.5", "nan"] {
+        let output = ked(&[
+            "steady",
+            "--integrator",
+            "generalized-alpha",
+            &format!("--rho-inf={rho}"),
+        ]);
+        let stderr = String::from_utf8(output.stderr).unwrap();
+        assert_eq!(output.status.code(), Some(2), "--rho-inf {rho}: {stderr}");
+        assert!(
+            stderr.contains("--rho-inf") && stderr.contains(rho),
+            "{stderr}"
+        );
+        assert!(output.stdout.is_empty());
+    }
+}

@@ -94,7 +94,7 @@ enum Command {
         #[arg(long, value_enum, default_value = "newmark")]
         integrator: IntegratorArg,
         /// Spectral radius at infinity of generalized-alpha, in [0, 1].
-        #[arg(long, default_value_t = 0.9)]
+        #[arg(long, default_value_t = 0.9, value_parser = spectral_radius)]
         rho_inf: f64,
         /// Also report the largest Floquet multipliers (parametric stability).
         #[arg(long)]
@@ -497,5 +497,17 @@ fn main() -> ExitCode {
             eprintln!("ked: error: {message}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// A spectral radius at infinity: a number in [0, 1].
+fn spectral_radius(text: &str) -> Result<f64, String> {
+    let value: f64 = text
+        .parse()
+        .map_err(|e| format!("{text} is not a number: {e}"))?;
+    if (0.0..=1.0).contains(&value) {
+        Ok(value)
+    } else {
+        Err(format!("{text} is outside [0, 1]"))
     }
 }
