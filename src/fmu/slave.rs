@@ -54,6 +54,8 @@ pub struct KedSlave {
     crank: CrankMotion,
     /// Derivatives of the crank angle input set by fmi2SetRealInputDerivatives (order 1, 2).
     angle_derivatives: [Option<f64>; 2],
+    /// Run-time parts of the loads: force X [N], force Y [N], moment [N m] (mechanism order).
+    load_inputs: Vec<[f64; 3]>,
     /// Input torque (torque drive) [N m] and its time derivative [N m/s].
     torque: f64,
     torque_rate: f64,
@@ -67,10 +69,21 @@ fn model_error(e: SimulationError) -> SlaveError {
     SlaveError::Error(e.to_string())
 }
 
+/// Gives the engine the run-time parts of its loads.
+fn apply_load_inputs(
+    engine: &mut dyn DrivenSimulation,
+    inputs: &[[f64; 3]],
+) -> Result<(), SimulationError> {
+    for (i, [x, y, moment]) in inputs.iter().enumerate() {
+        engine.set_load_input(i, [*x, *y], *moment)?;
+    }
+    Ok(())
+}
+
 /// Record kind of the slave's snapshot ([`crate::codec`]).
 const SNAPSHOT_KIND: &codec::Kind = b"KEDSLV";
 /// Its format version.
-const SNAPSHOT_VERSION: u16 = 3;
+const SNAPSHOT_VERSION: u16 = 4;
 
 /// The slave's snapshot: the parameters (the mechanism as JSON and the settings), the inputs
 /// and, once initialized, the simulation's own state record.
@@ -90,6 +103,8 @@ struct SlaveRecord {
     torque_rate: f64,
     /// Angle input derivatives of order 1 and 2 set by fmi2SetRealInputDerivatives.
     angle_derivatives: [Option<f64>; 2],
+    /// Run-time parts of the loads [N, N, N m].
+    load_inputs: Vec<[f64; 3]>,
     /// The simulation's state record, once initialized.
     simulation: Option<Vec<u8>>,
 }
@@ -106,6 +121,7 @@ impl KedSlave {
             angle: mechanism.driver.reference_angle,
             ..Default::default()
         };
+        let loads = mechanism.loads.len();
         KedSlave {
             drive,
             description,
@@ -115,6 +131,7 @@ impl KedSlave {
             settings: Settings::default(),
             crank,
             angle_derivatives: [None, None],
+            load_inputs: vec![[0.0; 3]; loads],
             torque: 0.0,
             torque_rate: 0.0,
             simulation: None,
@@ -237,6 +254,7 @@ impl KedSlave {
                     .map_err(model_error)?,
             ),
         };
+        apply_load_inputs(engine.as_mut(), &self.load_inputs).map_err(model_error)?;
         let start = if steady {
             Start::Periodic {
                 steps_per_revolution: steps,
@@ -310,6 +328,10 @@ impl Slave for KedSlave {
             Binding::ProbeStressMaxAbs(i) => out(&|s| s.core().probe(i).stress_max_abs)?,
             Binding::JointReactionX(j) => out(&|s| s.core().joint_reaction(j)[0])?,
             Binding::JointReactionY(j) => out(&|s| s.core().joint_reaction(j)[1])?,
+            Binding::LoadInput(i, k) => self.load_inputs[i][k],
+            Binding::SliderPosition(i) => out(&|s| s.core().slider_position(i))?,
+            Binding::SliderSpeed(i) => out(&|s| s.core().slider_speed(i))?,
+            Binding::SliderAcceleration(i) => out(&|s| s.core().slider_acceleration(i))?,
             Binding::KineticEnergy => out(&|s| s.core().kinetic_energy())?,
             Binding::StrainEnergy => out(&|s| s.core().strain_energy())?,
             Binding::DriverWork => out(&|s| s.core().energy().driver_work)?,
@@ -426,6 +448,21 @@ impl Slave for KedSlave {
                 self.mechanism.gravity[axis] = value;
             }
             Binding::MaxStep => self.settings.max_step = self.positive(vr, value)?,
+            Binding::LoadInput(i, k) => {
+                if !value.is_finite() {
+                    return Err(SlaveError::error(format!(
+                        "{} = {value} is invalid: inputs must be finite",
+                        self.name(vr)
+                    )));
+                }
+                let mut inputs = self.load_inputs[i];
+                inputs[k] = value;
+                if let Some(sim) = self.simulation.as_mut() {
+                    sim.set_load_input(i, [inputs[0], inputs[1]], inputs[2])
+                        .map_err(model_error)?;
+                }
+                self.load_inputs[i] = inputs;
+            }
             _ => {
                 return Err(SlaveError::error(format!(
                     "{} (vr {vr}) cannot be set",
@@ -605,6 +642,7 @@ impl Slave for KedSlave {
             ..Default::default()
         };
         self.angle_derivatives = [None, None];
+        self.load_inputs = vec![[0.0; 3]; self.base.loads.len()];
         self.torque = 0.0;
         self.torque_rate = 0.0;
         self.simulation = None;
@@ -623,6 +661,7 @@ impl Slave for KedSlave {
             torque: self.torque,
             torque_rate: self.torque_rate,
             angle_derivatives: self.angle_derivatives,
+            load_inputs: self.load_inputs.clone(),
             simulation: self.simulation.as_ref().map(|sim| sim.snapshot()),
         };
         codec::encode(SNAPSHOT_KIND, SNAPSHOT_VERSION, &record)
@@ -678,6 +717,11 @@ impl Slave for KedSlave {
         {
             return Err(bad("non-finite input derivative"));
         }
+        if record.load_inputs.len() != self.base.loads.len()
+            || record.load_inputs.iter().flatten().any(|v| !v.is_finite())
+        {
+            return Err(bad("corrupted load inputs"));
+        }
         let same_parameters = mechanism == self.mechanism && settings == self.settings;
         let mut candidate = if same_parameters {
             self.simulation.clone()
@@ -713,7 +757,11 @@ impl Slave for KedSlave {
                         }
                     },
                 };
-                if let Err(e) = engine.restore(saved) {
+                // The loads' run-time parts first, so that the restore's configuration
+                // includes them as a step's does.
+                let restored = apply_load_inputs(engine.as_mut(), &record.load_inputs)
+                    .and_then(|()| engine.restore(saved));
+                if let Err(e) = restored {
                     (self.mechanism, self.settings, self.crank) = previous;
                     return Err(bad(&e.to_string()));
                 }
@@ -726,6 +774,7 @@ impl Slave for KedSlave {
         self.torque = inputs[3];
         self.torque_rate = inputs[4];
         self.angle_derivatives = record.angle_derivatives;
+        self.load_inputs = record.load_inputs;
         Ok(())
     }
 }

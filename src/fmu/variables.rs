@@ -47,6 +47,13 @@ pub enum Binding {
     CrankSpeed,
     CrankAcceleration,
     CrankTorque,
+    /// Run-time part of load `.0`: component `.1` (0: force X [N], 1: force Y [N], 2: moment
+    /// [N m]).
+    LoadInput(usize, usize),
+    /// Position [m], speed [m/s] and acceleration [m/s2] of slider `.0` along its guide.
+    SliderPosition(usize),
+    SliderSpeed(usize),
+    SliderAcceleration(usize),
     CrankAngle0,
     CrankSpeed0,
     ProbeDeflection(usize),
@@ -93,7 +100,8 @@ impl Binding {
             | Binding::CrankSpeed
             | Binding::CrankSpeed0
             | Binding::CrankAcceleration
-            | Binding::CrankTorque => Some(-bound),
+            | Binding::CrankTorque
+            | Binding::LoadInput(..) => Some(-bound),
             Binding::Inertia(_) | Binding::DampingAlpha | Binding::DampingBeta => Some(0.0),
             _ => None,
         };
@@ -119,6 +127,8 @@ impl Binding {
             Binding::CrankSpeed | Binding::CrankSpeed0 => (crate::sim::MAX_CRANK_SPEED, "rad/s"),
             Binding::CrankAcceleration => (crate::sim::MAX_CRANK_ACCELERATION, "rad/s2"),
             Binding::CrankTorque => (1e9, "N.m"),
+            Binding::LoadInput(_, 2) => (1e9, "N.m"),
+            Binding::LoadInput(..) => (1e9, "N"),
             _ => return None,
         })
     }
@@ -663,6 +673,51 @@ pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
             );
         }
     }
+    // The loads' run-time parts and the sliders' motion, after every older variable.
+    for (i, load) in mechanism.loads.iter().enumerate() {
+        let n = &load.name;
+        for (k, (suffix, unit, what)) in [
+            ("force.x", "N", "Global X force"),
+            ("force.y", "N", "Global Y force"),
+            ("moment", "N.m", "Moment, counter-clockwise positive,"),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            b.add(
+                format!("{n}.{suffix}"),
+                VariableType::Real,
+                Causality::Input,
+                Variability::Continuous,
+                Some(Start::Real(0.0)),
+                Some(unit),
+                None,
+                format!("{what} added to the constant and table values of load {n} (its run-time part, held over the step)"),
+                Binding::LoadInput(i, k),
+            );
+        }
+    }
+    for (i, slider) in mechanism.sliders.iter().enumerate() {
+        let n = &slider.name;
+        for (suffix, unit, what, binding) in [
+            ("position", "m", "Position", Binding::SliderPosition(i)),
+            ("speed", "m/s", "Speed", Binding::SliderSpeed(i)),
+            (
+                "acceleration",
+                "m/s2",
+                "Acceleration",
+                Binding::SliderAcceleration(i),
+            ),
+        ] {
+            b.output(
+                format!("{n}.{suffix}"),
+                unit,
+                None,
+                format!("{what} of slider {n} along its guide, from the guide's point (rigid plus elastic)"),
+                binding,
+            );
+        }
+    }
     let mut table = VariableTable {
         variables: b.variables,
         bindings: b.bindings,
@@ -764,6 +819,7 @@ pub fn unit_definitions() -> Vec<UnitDefinition> {
         unit("1/s", BaseUnit { s: -1, ..b() }, &[]),
         unit("s", BaseUnit { s: 1, ..b() }, &[]),
         unit("m/s2", BaseUnit { m: 1, s: -2, ..b() }, &[]),
+        unit("m/s", BaseUnit { m: 1, s: -1, ..b() }, &[]),
         unit(
             "J",
             BaseUnit {

@@ -463,6 +463,13 @@ pub trait DrivenSimulation: Send {
     fn restore(&mut self, bytes: &[u8]) -> Result<(), SimulationError>;
     /// Warnings of the run not yet taken (each once).
     fn take_warnings(&mut self) -> Vec<String>;
+    /// Sets the run-time part of load `index`: force [N], moment [N m].
+    fn set_load_input(
+        &mut self,
+        index: usize,
+        force: [f64; 2],
+        moment: f64,
+    ) -> Result<(), SimulationError>;
     /// A boxed copy.
     fn clone_box(&self) -> Box<dyn DrivenSimulation>;
 }
@@ -503,6 +510,15 @@ impl<D: Drive> DrivenSimulation for Simulation<D> {
 
     fn take_warnings(&mut self) -> Vec<String> {
         self.core.take_warnings()
+    }
+
+    fn set_load_input(
+        &mut self,
+        index: usize,
+        force: [f64; 2],
+        moment: f64,
+    ) -> Result<(), SimulationError> {
+        Simulation::set_load_input(self, index, force, moment)
     }
 
     fn clone_box(&self) -> Box<dyn DrivenSimulation> {
