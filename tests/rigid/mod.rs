@@ -2,7 +2,7 @@
 //! closed-form position of the open assembly (circle intersection), velocity coefficients by
 //! central differences of it, the generalized inertia of slender uniform bars plus the
 //! flywheel, and the kineto-static bending moment at the rocker midspan. The data are those of
-//! the Nath & Ghosh benchmark (`/work/shared/docs/METHOD.md`, the table "Benchmark"), typed in
+//! the Nath & Ghosh benchmark (`../shared/docs/METHOD.md` beside the project, the table "Benchmark"), typed in
 //! here, not read from the crate's mechanism.
 //!
 //! Used by `tests/fmi_abi.rs` and `tests/fmi_abi_torque.rs` to replace order-of-magnitude
