@@ -6,6 +6,8 @@
 //! of the rigid linkage and relations between runs (a time step halved, a magnification
 //! doubled). Runs use the 1-element mesh and short tables where the claim allows.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -14,6 +16,15 @@ const CRANK: f64 = 0.3048;
 const COUPLER: f64 = 0.9144;
 const ROCKER: f64 = 0.762;
 const GROUND: f64 = 0.9144;
+
+/// The shared library `ked export` packs, as `cargo test` builds it (given with `--library`
+/// so that the export tests do not depend on a `cargo build` having run first).
+fn library() -> String {
+    common::find_library()
+        .expect("the library beside the test")
+        .to_string_lossy()
+        .into_owned()
+}
 
 /// Runs `ked args...`; returns its output (never panics on a failing exit).
 fn ked(args: &[&str]) -> Output {
@@ -449,8 +460,11 @@ fn mechanism_template_round_trips() {
 fn export_with_a_model_identifier() {
     let dir = scratch("export");
     let fmu = dir.join("Renamed.fmu");
+    let lib = library();
     let (_, err) = ked_ok(&[
         "export",
+        "--library",
+        &lib,
         "--model-identifier",
         "Renamed_4bar",
         "-o",
@@ -480,6 +494,8 @@ fn export_with_a_model_identifier() {
     let err = ked_fails(
         &[
             "export",
+            "--library",
+            &lib,
             "--model-identifier",
             "bad name",
             "-o",
@@ -529,6 +545,8 @@ fn a_bad_mechanism_file() {
     let err = ked_fails(
         &[
             "export",
+            "--library",
+            &library(),
             "--mechanism",
             negative.to_str().unwrap(),
             "-o",

@@ -2,6 +2,8 @@
 //! `ked export` (both drives) without error and with finite outputs; the loaded four-bar's
 //! static crank torque against virtual work.
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -28,6 +30,15 @@ fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("ked-examples-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
+}
+
+/// The shared library `ked export` packs, as `cargo test` builds it (given with `--library`
+/// so that the export tests do not depend on a `cargo build` having run first).
+fn library() -> String {
+    common::find_library()
+        .expect("the library beside the test")
+        .to_string_lossy()
+        .into_owned()
 }
 
 fn ked(args: &[&str]) -> String {
@@ -92,7 +103,18 @@ fn every_example_runs_through_steady_modes_and_export() {
         for drive in ["angle", "torque"] {
             let out = scratch(&format!("{name}.{drive}.fmu"));
             let out = out.to_str().unwrap();
-            ked(&["export", "--mechanism", file, "--drive", drive, "-o", out]);
+            let lib = library();
+            ked(&[
+                "export",
+                "--library",
+                &lib,
+                "--mechanism",
+                file,
+                "--drive",
+                drive,
+                "-o",
+                out,
+            ]);
             assert!(
                 std::fs::metadata(out).unwrap().len() > 1000,
                 "{name} {drive}"
