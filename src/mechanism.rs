@@ -17,17 +17,23 @@
 //! - [`Load`]: a force and a moment at a joint or at a point of a link, as a constant, a
 //!   periodic table over the crank angle in degrees (an indicator diagram) and a run-time
 //!   input; they enter the elastic model's load P.
+//! - [`Body`]: a welded (rigid-jointed) set of straight beams between points of its own frame,
+//!   jointed at any of its points that is a joint of the description (a ternary plate, a
+//!   bell-crank); beams are numbered links first, then the bodies' beams ([`Mechanism::beam`]),
+//!   bodies links first, then the welded bodies (the kinematics' body order).
 //! - [`SectionShape`]: rectangle, solid circle and tube with their shear correction factors
 //!   (Cowper), or any section by its properties; [`Section::shear_correction`] overrides.
 //!
 //! [`Mechanism::validate`] refuses a description that cannot be used with an error naming the
 //! field and the value (a linkage whose mobility is not one included); it never panics.
 //! `examples/*.json` are templates: a slider-crank, the same with a gas force, the benchmark
-//! under gravity and a load torque, a Watt six-bar.
+//! under gravity and a load torque, a Watt six-bar, a six-bar with a welded ternary plate.
 
 use serde::{Deserialize, Serialize};
 
-use crate::kinematics::{JointSpec, Kinematics, KinematicsError, LinkSpec, Linkage, SliderSpec};
+use crate::kinematics::{
+    BodyJoint, BodySpec, JointSpec, Kinematics, KinematicsError, LinkSpec, Linkage, SliderSpec,
+};
 
 /// JSON of the built-in benchmark mechanism.
 pub const FOUR_BAR_JSON: &str = include_str!("../resources/fourbar.json");
@@ -231,11 +237,78 @@ fn one() -> usize {
     1
 }
 
+/// A rigid-jointed (welded) body of several straight beams: a ternary plate as a triangle of
+/// beams, a bent bell-crank, a link with a side arm. Its `points` are given in the body's own
+/// frame (any origin and orientation: the kinematics places the body by its joints). A point
+/// named like a joint of the description is that joint (pinned there to the other links and
+/// bodies, a ground pivot or a slider as for links); any other point is an internal corner.
+/// All beams of the body that meet at a point are welded there (they share translation and
+/// rotation). Joints sit at beam ends: to joint a body in the middle of a beam, split the
+/// beam there. The body needs at least two joints.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Body {
+    pub name: String,
+    /// The body's joints and corners in its own frame.
+    pub points: Vec<BodyPoint>,
+    /// The straight beams between the points.
+    pub beams: Vec<BodyBeam>,
+}
+
+/// A named point of a [`Body`] in the body's frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyPoint {
+    /// A joint's name, or the name of an internal corner.
+    pub name: String,
+    /// Position in the body frame [m].
+    pub local: [f64; 2],
+}
+
+/// A straight beam of a [`Body`] between two of its points; its local x runs from the first
+/// point to the second, its length is their distance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyBeam {
+    /// Name, unique among the links and all bodies' beams (probes and loads name it as their
+    /// `link`).
+    pub name: String,
+    /// First and second point.
+    pub points: [String; 2],
+    pub section: String,
+    pub material: String,
+    /// Number of 3-node beam elements along the beam.
+    #[serde(default = "one")]
+    pub elements: usize,
+}
+
+/// Where a beam of the description lies: a link, or a beam of a welded body.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BeamGeometry<'a> {
+    pub name: &'a str,
+    /// The body it belongs to, in body order (links, then the welded bodies) [-].
+    pub body: usize,
+    /// Names of its first and second end points (joints or body corners).
+    pub ends: [&'a str; 2],
+    /// Its ends in the body frame (a link's frame: first joint at the origin, second on the
+    /// local x axis) [m].
+    pub start: [f64; 2],
+    pub end: [f64; 2],
+    /// Length [m].
+    pub length: f64,
+    pub section: &'a str,
+    pub material: &'a str,
+    /// Number of elements [-].
+    pub elements: usize,
+}
+
 /// The driven link.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Driver {
-    /// Name of the crank; it turns about its first joint, a ground pivot.
+    /// Name of the crank, a link or a welded body; it turns about its first joint (a body's:
+    /// its first point that is a joint), a ground pivot. A body crank's angle is that of its
+    /// frame's local x axis.
     pub link: String,
     /// Crank angle at which the joints' `guess` positions hold [rad].
     #[serde(default)]
@@ -248,7 +321,7 @@ pub struct Driver {
 pub struct Inertia {
     pub name: String,
     pub joint: String,
-    /// The link it turns with.
+    /// The link it turns with (or a welded body, or one of its beams).
     pub link: String,
     /// Moment of inertia about the joint axis J [kg m^2].
     pub inertia: f64,
@@ -404,6 +477,9 @@ pub struct Mechanism {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ground_link: Option<GroundLink>,
     pub links: Vec<Link>,
+    /// Welded multi-beam bodies (after the links in body order).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub bodies: Vec<Body>,
     pub driver: Driver,
     #[serde(default)]
     pub inertias: Vec<Inertia>,
@@ -502,29 +578,155 @@ impl Mechanism {
 
     /// The material of link `link`.
     pub fn link_material(&self, link: usize) -> &Material {
-        let name = &self.links[link].material;
-        self.materials
-            .iter()
-            .find(|m| &m.name == name)
-            .expect("validated")
+        self.beam_material(link)
     }
 
     /// The section properties of link `link` (the shear correction with the Poisson's ratio
     /// E / (2 G) - 1 of its material).
     pub fn link_section(&self, link: usize) -> SectionProperties {
-        let name = &self.links[link].section;
-        let material = self.link_material(link);
+        self.beam_section(link)
+    }
+
+    /// Number of beams: the links, then every welded body's beams in order.
+    pub fn beam_count(&self) -> usize {
+        self.links.len() + self.bodies.iter().map(|b| b.beams.len()).sum::<usize>()
+    }
+
+    /// Beam `beam` (beam i < links.len() is link i, the bodies' beams follow in order).
+    pub fn beam(&self, beam: usize) -> BeamGeometry<'_> {
+        if let Some(link) = self.links.get(beam) {
+            return BeamGeometry {
+                name: &link.name,
+                body: beam,
+                ends: [&link.joints[0], &link.joints[1]],
+                start: [0.0, 0.0],
+                end: [link.length, 0.0],
+                length: link.length,
+                section: &link.section,
+                material: &link.material,
+                elements: link.elements,
+            };
+        }
+        let mut k = beam - self.links.len();
+        for (b, body) in self.bodies.iter().enumerate() {
+            if k < body.beams.len() {
+                let bb = &body.beams[k];
+                let at = |name: &str| {
+                    body.points
+                        .iter()
+                        .find(|p| p.name == name)
+                        .map_or([f64::NAN; 2], |p| p.local)
+                };
+                let (start, end) = (at(&bb.points[0]), at(&bb.points[1]));
+                return BeamGeometry {
+                    name: &bb.name,
+                    body: self.links.len() + b,
+                    ends: [&bb.points[0], &bb.points[1]],
+                    start,
+                    end,
+                    length: (end[0] - start[0]).hypot(end[1] - start[1]),
+                    section: &bb.section,
+                    material: &bb.material,
+                    elements: bb.elements,
+                };
+            }
+            k -= body.beams.len();
+        }
+        panic!(
+            "beam index {beam} out of range ({} beams)",
+            self.beam_count()
+        )
+    }
+
+    /// Index of the link or body beam named `name`.
+    pub fn beam_index(&self, name: &str) -> Option<usize> {
+        (0..self.beam_count()).find(|&i| self.beam(i).name == name)
+    }
+
+    /// Index in body order (links, then welded bodies) of the link or body named `name`.
+    pub fn body_index(&self, name: &str) -> Option<usize> {
+        self.link_index(name).or_else(|| {
+            self.bodies
+                .iter()
+                .position(|b| b.name == name)
+                .map(|b| self.links.len() + b)
+        })
+    }
+
+    /// The beams with an end at joint (or body point) `joint`, in beam order, with the end
+    /// (0: first, 1: second).
+    pub fn beam_ends_at<'a>(&'a self, joint: &'a str) -> impl Iterator<Item = (usize, usize)> + 'a {
+        (0..self.beam_count()).filter_map(move |i| {
+            self.beam(i)
+                .ends
+                .iter()
+                .position(|e| *e == joint)
+                .map(|end| (i, end))
+        })
+    }
+
+    /// The material of beam `beam`.
+    pub fn beam_material(&self, beam: usize) -> &Material {
+        let name = self.beam(beam).material;
+        self.materials
+            .iter()
+            .find(|m| m.name == name)
+            .expect("validated")
+    }
+
+    /// The section properties of beam `beam` (the shear correction with the Poisson's ratio
+    /// E / (2 G) - 1 of its material).
+    pub fn beam_section(&self, beam: usize) -> SectionProperties {
+        let name = self.beam(beam).section;
+        let material = self.beam_material(beam);
         let poisson = material.youngs_modulus / (2.0 * material.shear_modulus) - 1.0;
         self.sections
             .iter()
-            .find(|s| &s.name == name)
+            .find(|s| s.name == name)
             .expect("validated")
             .properties(poisson)
     }
 
-    /// Index of the driven link.
+    /// Where inertia `inertia` sits: (beam, end 0 or 1) of the first beam of its link or body
+    /// that ends at its joint.
+    pub fn inertia_place(&self, inertia: usize) -> (usize, usize) {
+        let i = &self.inertias[inertia];
+        self.beam_ends_at(&i.joint)
+            .find(|&(beam, _)| {
+                let b = self.beam(beam);
+                b.name == i.link || Some(b.body) == self.body_index(&i.link)
+            })
+            .expect("validated")
+    }
+
+    /// Index of the driven link or body in body order (links, then welded bodies).
     pub fn driver_index(&self) -> usize {
-        self.link_index(&self.driver.link).expect("validated")
+        self.body_index(&self.driver.link).expect("validated")
+    }
+
+    /// The joint the crank turns about: a link's first joint, a body's first point that is a
+    /// joint (None for an unknown driver).
+    pub fn driver_pivot(&self) -> Option<&str> {
+        match self.link_index(&self.driver.link) {
+            Some(link) => Some(&self.links[link].joints[0]),
+            None => self
+                .bodies
+                .iter()
+                .find(|b| b.name == self.driver.link)?
+                .points
+                .iter()
+                .map(|p| p.name.as_str())
+                .find(|p| self.joint_index(p).is_some()),
+        }
+    }
+
+    /// The beam (and its end) of the crank at its pivot, whose rotation the drive prescribes.
+    pub fn driver_pivot_place(&self) -> (usize, usize) {
+        let driver = self.driver_index();
+        let pivot = self.driver_pivot().expect("validated");
+        self.beam_ends_at(pivot)
+            .find(|&(beam, _)| self.beam(beam).body == driver)
+            .expect("validated")
     }
 
     /// Joint indices of link `link` (first, second).
@@ -536,10 +738,13 @@ impl Mechanism {
         ]
     }
 
-    /// Sets every link's number of elements.
+    /// Sets every link's and every body beam's number of elements.
     pub fn set_elements_per_link(&mut self, elements: usize) {
         for link in &mut self.links {
             link.elements = elements;
+        }
+        for beam in self.bodies.iter_mut().flat_map(|b| b.beams.iter_mut()) {
+            beam.elements = elements;
         }
     }
 
@@ -588,6 +793,21 @@ impl Mechanism {
         unique("probes", self.probes.iter().map(|l| l.name.as_str()))?;
         unique("sliders", self.sliders.iter().map(|s| s.name.as_str()))?;
         unique("loads", self.loads.iter().map(|s| s.name.as_str()))?;
+        unique(
+            "links and bodies",
+            self.links
+                .iter()
+                .map(|l| l.name.as_str())
+                .chain(self.bodies.iter().map(|b| b.name.as_str())),
+        )?;
+        unique(
+            "links and body beams",
+            self.links.iter().map(|l| l.name.as_str()).chain(
+                self.bodies
+                    .iter()
+                    .flat_map(|b| b.beams.iter().map(|bb| bb.name.as_str())),
+            ),
+        )?;
         for m in &self.materials {
             positive(
                 format!("materials[{}].youngs_modulus", m.name),
@@ -696,22 +916,23 @@ impl Mechanism {
                 });
             }
         }
+        self.validate_bodies()?;
         for j in &self.joints {
-            if !self.links.iter().any(|l| l.joints.contains(&j.name)) {
+            if self.beam_ends_at(&j.name).next().is_none() {
                 return Err(MechanismError::Invalid {
                     field: format!("joints[{}]", j.name),
-                    reason: "the joint is not connected to any link".into(),
+                    reason: "the joint is not connected to any link or body beam".into(),
                 });
             }
         }
-        let Some(driver) = self.link_index(&self.driver.link) else {
+        let (Some(_), Some(pivot)) = (self.body_index(&self.driver.link), self.driver_pivot())
+        else {
             return Err(MechanismError::UnknownName {
                 field: "driver.link".into(),
                 name: self.driver.link.clone(),
             });
         };
         finite("driver.reference_angle", self.driver.reference_angle)?;
-        let pivot = &self.links[driver].joints[0];
         if self.joints[self.joint_index(pivot).expect("checked")]
             .ground
             .is_none()
@@ -724,9 +945,12 @@ impl Mechanism {
                 ),
             });
         }
-        let driven_end = &self.links[driver].joints[1];
+        // A link crank places its second joint; every other moving joint needs its guess.
+        let driven_end = self
+            .link_index(&self.driver.link)
+            .map(|l| self.links[l].joints[1].as_str());
         for j in &self.joints {
-            if j.ground.is_none() && j.guess.is_none() && &j.name != driven_end {
+            if j.ground.is_none() && j.guess.is_none() && Some(j.name.as_str()) != driven_end {
                 return Err(MechanismError::Invalid {
                     field: format!("joints[{}]", j.name),
                     reason: "a moving joint needs a 'guess' position to select the assembly branch"
@@ -750,13 +974,18 @@ impl Mechanism {
         }
         for i in &self.inertias {
             joint_known(format!("inertias[{}].joint", i.name), &i.joint)?;
-            let Some(l) = self.link_index(&i.link) else {
+            let body = self.body_index(&i.link);
+            if body.is_none() && self.beam_index(&i.link).is_none() {
                 return Err(MechanismError::UnknownName {
                     field: format!("inertias[{}].link", i.name),
                     name: i.link.clone(),
                 });
+            }
+            let on = |beam: usize| {
+                let b = self.beam(beam);
+                b.name == i.link || Some(b.body) == body
             };
-            if !self.links[l].joints.contains(&i.joint) {
+            if !self.beam_ends_at(&i.joint).any(|(beam, _)| on(beam)) {
                 return Err(MechanismError::Invalid {
                     field: format!("inertias[{}]", i.name),
                     reason: format!("link '{}' has no joint '{}'", i.link, i.joint),
@@ -770,7 +999,7 @@ impl Mechanism {
         finite("gravity[0]", self.gravity[0])?;
         finite("gravity[1]", self.gravity[1])?;
         for p in &self.probes {
-            if self.link_index(&p.link).is_none() {
+            if self.beam_index(&p.link).is_none() {
                 return Err(MechanismError::UnknownName {
                     field: format!("probes[{}].link", p.name),
                     name: p.link.clone(),
@@ -793,6 +1022,128 @@ impl Mechanism {
                 field: "links".into(),
                 reason: e.to_string(),
             });
+        }
+        Ok(())
+    }
+
+    /// Checks the welded bodies: at least one beam and two joints each, finite and distinct
+    /// points each on a beam, beams between two known points of nonzero length with a known
+    /// section and material and 1 to 512 elements, all beams of a body connected.
+    fn validate_bodies(&self) -> Result<(), MechanismError> {
+        for body in &self.bodies {
+            let field = |f: &str| format!("bodies[{}].{f}", body.name);
+            unique(
+                &field("points"),
+                body.points.iter().map(|p| p.name.as_str()),
+            )?;
+            unique(&field("beams"), body.beams.iter().map(|b| b.name.as_str()))?;
+            if body.beams.is_empty() {
+                return Err(MechanismError::Invalid {
+                    field: field("beams"),
+                    reason: "a body needs at least one beam".into(),
+                });
+            }
+            for p in &body.points {
+                finite(
+                    format!("bodies[{}].points[{}].local[0]", body.name, p.name),
+                    p.local[0],
+                )?;
+                finite(
+                    format!("bodies[{}].points[{}].local[1]", body.name, p.name),
+                    p.local[1],
+                )?;
+            }
+            for (k, p) in body.points.iter().enumerate() {
+                if let Some(q) = body.points[..k]
+                    .iter()
+                    .find(|q| q.local[0] == p.local[0] && q.local[1] == p.local[1])
+                {
+                    return Err(MechanismError::Invalid {
+                        field: format!("bodies[{}].points[{}].local", body.name, p.name),
+                        reason: format!("it is the position of point '{}' too", q.name),
+                    });
+                }
+            }
+            let joints = body
+                .points
+                .iter()
+                .filter(|p| self.joint_index(&p.name).is_some())
+                .count();
+            if joints < 2 {
+                return Err(MechanismError::InvalidValue {
+                    field: field("points"),
+                    value: joints as f64,
+                    reason: "a body needs at least two points that are joints of the mechanism",
+                });
+            }
+            for b in &body.beams {
+                let beam_field = |f: &str| format!("bodies[{}].beams[{}].{f}", body.name, b.name);
+                for (k, point) in b.points.iter().enumerate() {
+                    if !body.points.iter().any(|p| &p.name == point) {
+                        return Err(MechanismError::UnknownName {
+                            field: beam_field(&format!("points[{k}]")),
+                            name: point.clone(),
+                        });
+                    }
+                }
+                if b.points[0] == b.points[1] {
+                    return Err(MechanismError::Invalid {
+                        field: beam_field("points"),
+                        reason: format!("both ends are point '{}'", b.points[0]),
+                    });
+                }
+                if !self.sections.iter().any(|s| s.name == b.section) {
+                    return Err(MechanismError::UnknownName {
+                        field: beam_field("section"),
+                        name: b.section.clone(),
+                    });
+                }
+                if !self.materials.iter().any(|m| m.name == b.material) {
+                    return Err(MechanismError::UnknownName {
+                        field: beam_field("material"),
+                        name: b.material.clone(),
+                    });
+                }
+                if b.elements == 0 || b.elements > MAX_ELEMENTS_PER_LINK {
+                    return Err(MechanismError::InvalidValue {
+                        field: beam_field("elements"),
+                        value: b.elements as f64,
+                        reason: "must be between 1 and 512",
+                    });
+                }
+            }
+            for p in &body.points {
+                if !body.beams.iter().any(|b| b.points.contains(&p.name)) {
+                    return Err(MechanismError::Invalid {
+                        field: format!("bodies[{}].points[{}]", body.name, p.name),
+                        reason: "the point is the end of none of the body's beams".into(),
+                    });
+                }
+            }
+            // Connected: grow the set of points reached from the first beam's.
+            let mut reached = vec![body.beams[0].points[0].as_str()];
+            loop {
+                let before = reached.len();
+                for b in &body.beams {
+                    let [p, q] = [b.points[0].as_str(), b.points[1].as_str()];
+                    if reached.contains(&p) != reached.contains(&q) {
+                        reached.push(if reached.contains(&p) { q } else { p });
+                    }
+                }
+                if reached.len() == before {
+                    break;
+                }
+            }
+            if let Some(p) = body
+                .points
+                .iter()
+                .find(|p| !reached.contains(&p.name.as_str()))
+            {
+                return Err(MechanismError::Invalid {
+                    field: format!("bodies[{}].points[{}]", body.name, p.name),
+                    reason: "no chain of the body's beams reaches it from the first beam: describe separate bodies".into(),
+                });
+            }
         }
         Ok(())
     }
@@ -849,7 +1200,7 @@ impl Mechanism {
             let link = match &load.link {
                 Some(name) => {
                     Some(
-                        self.link_index(name)
+                        self.beam_index(name)
                             .ok_or_else(|| MechanismError::UnknownName {
                                 field: field("link"),
                                 name: name.clone(),
@@ -867,11 +1218,11 @@ impl Mechanism {
                         });
                     }
                     if let Some(l) = link
-                        && !self.links[l].joints.contains(joint)
+                        && !self.beam(l).ends.contains(&joint.as_str())
                     {
                         return Err(MechanismError::Invalid {
                             field: field("link"),
-                            reason: format!("link '{}' has no joint '{joint}'", self.links[l].name),
+                            reason: format!("link '{}' has no joint '{joint}'", self.beam(l).name),
                         });
                     }
                 }
@@ -944,28 +1295,30 @@ impl Mechanism {
         Ok(())
     }
 
-    /// Where load `load` acts: (link index, position as a fraction of its length [-]).
+    /// Where load `load` acts: (beam index, position as a fraction of its length [-]).
     pub fn load_place(&self, load: usize) -> (usize, f64) {
         let load = &self.loads[load];
         match &load.joint {
             Some(joint) => {
-                let link = match &load.link {
-                    Some(name) => self.link_index(name).expect("validated"),
-                    None => self
-                        .links
-                        .iter()
-                        .position(|l| l.joints.contains(joint))
-                        .expect("validated: every joint is on a link"),
+                let beam = match &load.link {
+                    Some(name) => self.beam_index(name).expect("validated"),
+                    None => {
+                        self.beam_ends_at(joint)
+                            .next()
+                            .expect("validated: every joint is on a beam")
+                            .0
+                    }
                 };
-                let end = self.links[link]
-                    .joints
+                let end = self
+                    .beam(beam)
+                    .ends
                     .iter()
-                    .position(|j| j == joint)
+                    .position(|j| *j == joint)
                     .expect("validated");
-                (link, end as f64)
+                (beam, end as f64)
             }
             None => (
-                self.link_index(load.link.as_ref().expect("validated"))
+                self.beam_index(load.link.as_ref().expect("validated"))
                     .expect("validated"),
                 load.position.expect("validated"),
             ),
@@ -999,7 +1352,23 @@ impl Mechanism {
                     length: self.links[i].length,
                 })
                 .collect(),
-            bodies: Vec::new(),
+            bodies: self
+                .bodies
+                .iter()
+                .map(|b| BodySpec {
+                    name: b.name.clone(),
+                    joints: b
+                        .points
+                        .iter()
+                        .filter_map(|p| {
+                            self.joint_index(&p.name).map(|joint| BodyJoint {
+                                joint,
+                                local: p.local,
+                            })
+                        })
+                        .collect(),
+                })
+                .collect(),
             sliders: self
                 .sliders
                 .iter()
@@ -1228,6 +1597,132 @@ mod tests {
         })
         .unwrap_err();
         assert!(e.to_string().contains("mobility 0"), "{e}");
+    }
+
+    /// The benchmark with its rocker D -> C as a welded body edited by `edit`.
+    fn with_body(edit: impl FnOnce(&mut serde_json::Value)) -> Result<Mechanism, MechanismError> {
+        with(|v| {
+            v["links"].as_array_mut().unwrap().remove(2);
+            v["bodies"] = serde_json::json!([{
+                "name": "rocker",
+                "points": [
+                    {"name": "D", "local": [0.0, 0.0]},
+                    {"name": "mid", "local": [0.381, 0.0]},
+                    {"name": "C", "local": [0.762, 0.0]}
+                ],
+                "beams": [
+                    {"name": "lower", "points": ["D", "mid"], "section": "square",
+                     "material": "aluminium"},
+                    {"name": "upper", "points": ["mid", "C"], "section": "square",
+                     "material": "aluminium", "elements": 2}
+                ]
+            }]);
+            v["probes"][0]["link"] = "upper".into();
+            edit(v);
+        })
+    }
+
+    #[test]
+    fn welded_bodies_are_read_and_numbered_after_the_links() {
+        let m = with_body(|_| {}).unwrap();
+        assert_eq!(m.beam_count(), 4);
+        let upper = m.beam(3);
+        assert_eq!(
+            (upper.name, upper.body, upper.ends),
+            ("upper", 2, ["mid", "C"])
+        );
+        assert!((upper.length - 0.381).abs() < 1e-15);
+        assert_eq!(upper.elements, 2);
+        assert_eq!(m.beam_index("lower"), Some(2));
+        assert_eq!(m.body_index("rocker"), Some(2));
+        // The flywheel names the body: it sits on the first of its beams at D.
+        assert_eq!(m.inertia_place(0), (2, 0));
+        let linkage = m.linkage();
+        assert_eq!(linkage.bodies.len(), 1);
+        assert_eq!(linkage.bodies[0].joints.len(), 2);
+        assert_eq!(Mechanism::from_json(&m.to_json()).unwrap(), m);
+        let mut m = m;
+        m.set_elements_per_link(3);
+        assert_eq!(m.bodies[0].beams[1].elements, 3);
+    }
+
+    #[test]
+    fn rejects_bad_bodies_naming_field_and_value() {
+        let e = with_body(|v| v["bodies"][0]["beams"][1]["points"][1] = "X".into()).unwrap_err();
+        assert_eq!(
+            e,
+            MechanismError::UnknownName {
+                field: "bodies[rocker].beams[upper].points[1]".into(),
+                name: "X".into()
+            }
+        );
+        let e = with_body(|v| v["bodies"][0]["points"][1]["local"] = serde_json::json!([0.0, 0.0]))
+            .unwrap_err();
+        assert!(
+            e.to_string().contains("bodies[rocker].points[mid].local"),
+            "{e}"
+        );
+        // A body with one joint.
+        let e = with_body(|v| {
+            v["bodies"][0]["points"][2]["name"] = "tip".into();
+            v["bodies"][0]["beams"][1]["points"][1] = "tip".into();
+        })
+        .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("at least two points that are joints"),
+            "{e}"
+        );
+        // Two separate pieces.
+        let e = with_body(|v| {
+            v["bodies"][0]["points"]
+                .as_array_mut()
+                .unwrap()
+                .push(serde_json::json!({"name": "far", "local": [1.0, 1.0]}));
+            v["bodies"][0]["beams"][1]["points"][0] = "far".into();
+        })
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("no chain of the body's beams"),
+            "{e}"
+        );
+        let e = with_body(|v| {
+            v["bodies"][0]["points"]
+                .as_array_mut()
+                .unwrap()
+                .push(serde_json::json!({"name": "lonely", "local": [1.0, 1.0]}));
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("points[lonely]"), "{e}");
+        let e = with_body(|v| v["bodies"][0]["beams"][0]["name"] = "crank".into()).unwrap_err();
+        assert!(matches!(e, MechanismError::DuplicateName { .. }), "{e}");
+        let e = with_body(|v| v["bodies"][0]["beams"][0]["elements"] = 0.into()).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("bodies[rocker].beams[lower].elements = 0"),
+            "{e}"
+        );
+        let e = with_body(|v| v["bodies"][0]["beams"][0]["section"] = "round".into()).unwrap_err();
+        assert!(e.to_string().contains("beams[lower].section"), "{e}");
+        // The body crank must turn about a ground pivot: the rocker body's first joint is D.
+        let m = with_body(|v| {
+            v["bodies"][0]["points"].as_array_mut().unwrap().swap(0, 2);
+            v["driver"]["link"] = "rocker".into();
+        });
+        assert!(m.is_err_and(|e| e.to_string().contains("ground pivot")));
+        // Driven so, the crank's second joint B is no longer placed by the driver.
+        let e = with_body(|v| v["driver"]["link"] = "rocker".into()).unwrap_err();
+        assert!(e.to_string().contains("joints[B]"), "{e}");
+        let m = with_body(|v| {
+            v["driver"]["link"] = "rocker".into();
+            v["joints"][1]["guess"] = serde_json::json!([0.3048, 0.0]);
+        })
+        .unwrap();
+        assert_eq!((m.driver_index(), m.driver_pivot()), (2, Some("D")));
+        assert_eq!(m.driver_pivot_place(), (2, 0));
+        let e = with_body(|v| v["inertias"][0]["link"] = "upper".into()).unwrap_err();
+        assert!(e.to_string().contains("has no joint 'D'"), "{e}");
+        assert!(with_body(|v| v["inertias"][0]["link"] = "lower".into()).is_ok());
     }
 
     #[test]

@@ -18,6 +18,7 @@ const EXAMPLES: &[(&str, f64)] = &[
     ("slider_crank_gas.json", 1432.394488),
     ("four_bar_loaded.json", 600.0),
     ("six_bar.json", 300.0),
+    ("six_bar_ternary.json", 300.0),
 ];
 
 fn path(name: &str) -> PathBuf {

@@ -247,7 +247,9 @@ fn run(cli: Cli) -> Result<(), String> {
             output,
         } => {
             let mechanism = load(&model)?;
-            let names: Vec<String> = mechanism.links.iter().map(|l| l.name.clone()).collect();
+            let names: Vec<String> = (0..mechanism.beam_count())
+                .map(|i| mechanism.beam(i).name.to_string())
+                .collect();
             let mut sim = AngleDrivenSimulation::new(
                 mechanism,
                 ModelOptions {

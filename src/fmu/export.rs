@@ -135,13 +135,19 @@ fn documentation(mechanism: &Mechanism, md: &ModelDescription, benchmark: bool) 
             escape(&v.description)
         ));
     }
-    let links: Vec<String> = mechanism
-        .links
-        .iter()
-        .map(|l| {
+    let links: Vec<String> = (0..mechanism.beam_count())
+        .map(|i| {
+            let b = mechanism.beam(i);
+            let body = mechanism
+                .bodies
+                .get(b.body.wrapping_sub(mechanism.links.len()));
             format!(
-                "{} ({} to {}, {} m)",
-                l.name, l.joints[0], l.joints[1], l.length
+                "{}{} ({} to {}, {} m)",
+                body.map_or(String::new(), |body| format!("{}: ", body.name)),
+                b.name,
+                b.ends[0],
+                b.ends[1],
+                b.length
             )
         })
         .collect();

@@ -88,11 +88,10 @@ pub const DRIVE_INERTIA: &str = "drive";
 pub fn variant_mechanism(mechanism: &Mechanism, drive: Drive) -> Mechanism {
     let mut m = mechanism.clone();
     if drive == Drive::Torque && !m.inertias.iter().any(|i| i.name == DRIVE_INERTIA) {
-        let crank = m.driver_index();
         m.inertias.push(crate::mechanism::Inertia {
             name: DRIVE_INERTIA.into(),
-            joint: m.links[crank].joints[0].clone(),
-            link: m.links[crank].name.clone(),
+            joint: m.driver_pivot().expect("validated").to_string(),
+            link: m.driver.link.clone(),
             inertia: 0.0,
             mass: 0.0,
         });

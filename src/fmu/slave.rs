@@ -685,6 +685,7 @@ impl Slave for KedSlave {
         let mechanism = Mechanism::from_json(&record.mechanism)
             .map_err(|e| bad(&format!("its parameters: {e}")))?;
         if mechanism.links.len() != self.base.links.len()
+            || mechanism.bodies != self.base.bodies
             || mechanism.joints.len() != self.base.joints.len()
             || mechanism.probes.len() != self.base.probes.len()
             || mechanism.inertias.len() != self.base.inertias.len()

@@ -652,10 +652,9 @@ pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
             format!("bearing force the mechanism exerts on the ground at pivot {n}")
         } else {
             let first = mechanism
-                .links
-                .iter()
-                .find(|l| l.joints.contains(n))
-                .map_or("?", |l| l.name.as_str());
+                .beam_ends_at(n)
+                .next()
+                .map_or("?", |(beam, _)| mechanism.beam(beam).name);
             format!(
                 "force the pin of joint {n} exerts on link {first} (the other link takes the negative)"
             )

@@ -70,13 +70,14 @@ impl LoadParts {
     }
 }
 
-/// Where a slider sits: its joint on a link and its guide.
+/// Where a slider sits: its joint on a body and its guide.
 #[derive(Debug, Clone, Copy)]
 struct SliderPlace {
     joint: usize,
-    link: usize,
-    /// Distance of the joint from the link's first joint along its local x [m].
-    along_link: f64,
+    /// The body (body order) of the first beam at the joint.
+    body: usize,
+    /// The joint in that body's frame [m].
+    local: [f64; 2],
     point: [f64; 2],
     direction: [f64; 2],
 }
@@ -118,14 +119,16 @@ impl Core {
             .collect();
         translations.sort_unstable();
         translations.dedup();
-        let links = mechanism.links.len();
-        let longest_link = mechanism.links.iter().map(|l| l.length).fold(0.0, f64::max);
+        let bodies = mechanism.links.len() + mechanism.bodies.len();
+        let longest_link = (0..mechanism.beam_count())
+            .map(|i| mechanism.beam(i).length)
+            .fold(0.0, f64::max);
         let probes = mechanism
             .probes
             .iter()
             .map(|p| {
                 (
-                    mechanism.link_index(&p.link).expect("validated"),
+                    mechanism.beam_index(&p.link).expect("validated"),
                     p.position,
                 )
             })
@@ -135,20 +138,15 @@ impl Core {
                 let joint = mechanism
                     .joint_index(&mechanism.sliders[k].joint)
                     .expect("validated");
-                let (link, end) = (0..links)
-                    .find_map(|i| {
-                        let ends = mechanism.link_joints(i);
-                        ends.iter().position(|&j| j == joint).map(|end| (i, end))
-                    })
-                    .expect("validated: a slider's joint is on a link");
+                let (beam, end) = mechanism
+                    .beam_ends_at(&mechanism.sliders[k].joint)
+                    .next()
+                    .expect("validated: a slider's joint is on a beam");
+                let beam = mechanism.beam(beam);
                 SliderPlace {
                     joint,
-                    link,
-                    along_link: if end == 0 {
-                        0.0
-                    } else {
-                        mechanism.links[link].length
-                    },
+                    body: beam.body,
+                    local: if end == 0 { beam.start } else { beam.end },
                     point: mechanism.sliders[k].point,
                     direction: mechanism.slider_direction(k),
                 }
@@ -174,8 +172,8 @@ impl Core {
             kinematics,
             fem,
             state: ElasticState::zeros(n),
-            motions: vec![LinkMotion::default(); links],
-            rates: vec![0.0; links],
+            motions: vec![LinkMotion::default(); bodies],
+            rates: vec![0.0; bodies],
             time: 0.0,
             ledger: Ledger::default(),
             probes,
@@ -345,7 +343,7 @@ impl Core {
     /// measured from the guide's `point` in its `direction` [m].
     pub fn slider_position(&self, index: usize) -> f64 {
         let s = self.sliders[index];
-        let rigid = self.motions[s.link].point_position(s.along_link);
+        let rigid = self.motions[s.body].local_point_position(s.local);
         let elastic = self
             .fem
             .joint_displacement(s.joint, &self.state.displacement);
@@ -356,7 +354,7 @@ impl Core {
     /// Velocity of slider `index` along its guide, rigid plus elastic [m/s].
     pub fn slider_speed(&self, index: usize) -> f64 {
         let s = self.sliders[index];
-        let rigid = self.motions[s.link].point_velocity(s.along_link);
+        let rigid = self.motions[s.body].local_point_velocity(s.local);
         let elastic = self.fem.joint_displacement(s.joint, &self.state.velocity);
         let d = s.direction;
         (rigid[0] + elastic[0]) * d[0] + (rigid[1] + elastic[1]) * d[1]
@@ -365,7 +363,7 @@ impl Core {
     /// Acceleration of slider `index` along its guide, rigid plus elastic [m/s^2].
     pub fn slider_acceleration(&self, index: usize) -> f64 {
         let s = self.sliders[index];
-        let rigid = self.motions[s.link].point_acceleration(s.along_link);
+        let rigid = self.motions[s.body].local_point_acceleration(s.local);
         let elastic = self
             .fem
             .joint_displacement(s.joint, &self.state.acceleration);

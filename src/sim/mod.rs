@@ -599,9 +599,20 @@ pub const MAX_PERIODIC_STEPS: usize = 4320;
 /// second-order accurate, and the run then continues with `max_step`.
 pub fn periodic_steps(speed: f64, max_step: f64) -> usize {
     let period = 2.0 * std::f64::consts::PI / speed.abs();
-    (period / max_step)
-        .ceil()
-        .clamp(8.0, MAX_PERIODIC_STEPS as f64) as usize
+    steps_covering(period / max_step).clamp(8.0, MAX_PERIODIC_STEPS as f64) as usize
+}
+
+/// The number of steps of at most one unit that cover `ratio` units: its ceiling, except that
+/// a ratio within 1e-9 relative of a whole number is that number (a `max_step` of period / N
+/// gives N steps, not N + 1 from the quotient's rounding; the steps are then at most 1e-9
+/// relative longer than `max_step`).
+fn steps_covering(ratio: f64) -> f64 {
+    let whole = ratio.round();
+    if whole >= 1.0 && (ratio - whole).abs() <= 1e-9 * whole {
+        whole
+    } else {
+        ratio.ceil()
+    }
 }
 
 /// A time step must be finite and positive.
@@ -617,8 +628,8 @@ fn check_step(h: f64) -> Result<(), SimulationError> {
     }
 }
 
-/// The equal sub-steps, no longer than `max_step` [s], that cover `duration` [s]: their
-/// number and length.
+/// The equal sub-steps, no longer than `max_step` [s] (to 1e-9 relative: [`steps_covering`]),
+/// that cover `duration` [s]: their number and length.
 pub fn substeps(duration: f64, max_step: f64) -> Result<(usize, f64), SimulationError> {
     check_step(duration)?;
     if !(max_step.is_finite() && max_step > 0.0) {
@@ -628,7 +639,7 @@ pub fn substeps(duration: f64, max_step: f64) -> Result<(usize, f64), Simulation
             reason: "must be finite and greater than zero",
         });
     }
-    let count = (duration / max_step).ceil().max(1.0);
+    let count = steps_covering(duration / max_step).max(1.0);
     if count > 1e9 {
         return Err(SimulationError::InvalidInput {
             name: "step",
@@ -645,6 +656,22 @@ mod tests {
     use super::*;
 
     const SPEED: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
+
+    #[test]
+    fn a_max_step_of_a_whole_fraction_gives_that_many_steps() {
+        // period / max_step rounds to a hair above 1080 for some speeds: still 1080 steps.
+        for speed in [SPEED, 150.0, 10.0 * std::f64::consts::PI, 1.0] {
+            let period = std::f64::consts::TAU / speed;
+            for n in [8, 360, 1080, 4320] {
+                assert_eq!(periodic_steps(speed, period / n as f64), n, "{speed} {n}");
+            }
+            assert_eq!(periodic_steps(speed, period / 1080.5), 1081);
+        }
+        assert_eq!(substeps(1.0, 1.0 / 3.0).unwrap().0, 3);
+        assert_eq!(substeps(0.1, 0.1 / 7.0).unwrap().0, 7);
+        assert_eq!(substeps(1.0, 0.3).unwrap().0, 4);
+        assert_eq!(substeps(1.0, 2.0).unwrap().0, 1);
+    }
 
     fn bits(sim: &dyn DrivenSimulation) -> Vec<u64> {
         let core = sim.core();

@@ -2,15 +2,18 @@
 //! [`crate::mechanism`].
 //!
 //! Every link is a body carrying one beam from its first joint along its local x (the body
-//! frame: origin at the first joint, x towards the second). Every joint becomes a revolute
-//! joint (a ground pivot if grounded) at the link ends that meet there, listed in the links'
-//! order; the driven link's rotation at its pivot is prescribed ([`DRIVEN_ROTATION`]); the
+//! frame: origin at the first joint, x towards the second); every welded body of the
+//! description is a body carrying its beams, in its own frame (the frame its points are given
+//! in, which the kinematics moves). Every joint becomes a revolute joint (a ground pivot if
+//! grounded) at one node of each body that meets there (the first of its beams' ends there,
+//! in beam order: links, then the bodies' beams); a body with several beams at a joint, or at
+//! an internal corner, has them welded there (weld joints after the description's joints); the driven link's rotation at its pivot is prescribed ([`DRIVEN_ROTATION`]); the
 //! rigid inertias sit at their link's end node at their joint. A joint on a slider becomes a
 //! ground guide along the slider's direction (the link ends stay pinned to each other and to
 //! the block), the block's mass a lumped mass (no rotary inertia) at the joint's first node,
 //! after the description's inertias. Load k becomes point load k at its link's point, with
-//! its constant value. Indices carry over: body i =
-//! beam i = link i, mesh joint j = description joint j, probe k = description probe k.
+//! its constant value. Indices carry over: body i = beam i = link i (the welded bodies' beams
+//! follow), mesh joint j = description joint j, probe k = description probe k.
 
 use super::{
     Beam, JointKind, Mesh, NodeInertia, NodeRef, PointLoad, PrescribedDof, Probe, RayleighDamping,
@@ -39,17 +42,27 @@ impl Mesh {
             damping: mechanism.damping.into(),
             ..Mesh::default()
         };
-        for (i, link) in mechanism.links.iter().enumerate() {
-            let material = mechanism.link_material(i);
-            let section = mechanism.link_section(i);
-            let body = mesh.add_body(link.name.clone());
+        for link in &mechanism.links {
+            mesh.add_body(link.name.clone());
+        }
+        for body in &mechanism.bodies {
+            mesh.add_body(body.name.clone());
+        }
+        for i in 0..mechanism.beam_count() {
+            let beam = mechanism.beam(i);
+            let material = mechanism.beam_material(i);
+            let section = mechanism.beam_section(i);
+            let direction = [
+                (beam.end[0] - beam.start[0]) / beam.length,
+                (beam.end[1] - beam.start[1]) / beam.length,
+            ];
             mesh.add_beam(Beam {
-                name: link.name.clone(),
-                body,
-                start: [0.0, 0.0],
-                direction: [1.0, 0.0],
-                length: link.length,
-                elements: link.elements,
+                name: beam.name.to_string(),
+                body: beam.body,
+                start: beam.start,
+                direction,
+                length: beam.length,
+                elements: beam.elements,
                 properties: BeamProperties {
                     axial_stiffness: material.youngs_modulus * section.area,
                     bending_stiffness: material.youngs_modulus * section.second_moment,
@@ -63,22 +76,37 @@ impl Mesh {
                 youngs_modulus: material.youngs_modulus,
             });
         }
-        // The node of link `link` at joint `joint`.
-        let end_node = |mesh: &Mesh, link: usize, joint: &str| -> Option<NodeRef> {
-            let end = mechanism.links[link]
-                .joints
-                .iter()
-                .position(|n| n == joint)?;
-            Some(if end == 0 {
-                mesh.start(link)
+        // The node of beam `beam` at its end `end` (0: first, 1: second).
+        let end_node = |mesh: &Mesh, (beam, end): (usize, usize)| -> NodeRef {
+            if end == 0 {
+                mesh.start(beam)
             } else {
-                mesh.end(link)
-            })
+                mesh.end(beam)
+            }
         };
+        // The nodes at point `point`, grouped by body in beam order.
+        let by_body = |mesh: &Mesh, point: &str| -> Vec<Vec<NodeRef>> {
+            let mut groups: Vec<(usize, Vec<NodeRef>)> = Vec::new();
+            for place in mechanism.beam_ends_at(point) {
+                let body = mesh.beams[place.0].body;
+                let node = end_node(mesh, place);
+                match groups.iter_mut().find(|(b, _)| *b == body) {
+                    Some((_, nodes)) => nodes.push(node),
+                    None => groups.push((body, vec![node])),
+                }
+            }
+            groups.into_iter().map(|(_, nodes)| nodes).collect()
+        };
+        let mut welds = Vec::new();
         for joint in &mechanism.joints {
-            let nodes: Vec<NodeRef> = (0..mechanism.links.len())
-                .filter_map(|link| end_node(&mesh, link, &joint.name))
-                .collect();
+            let groups = by_body(&mesh, &joint.name);
+            let nodes: Vec<NodeRef> = groups.iter().map(|g| g[0]).collect();
+            welds.extend(
+                groups
+                    .into_iter()
+                    .filter(|g| g.len() > 1)
+                    .map(|g| (joint.name.clone(), g)),
+            );
             let slider = mechanism.sliders.iter().position(|s| s.joint == joint.name);
             let kind = if joint.ground.is_some() {
                 JointKind::GroundPivot
@@ -91,14 +119,35 @@ impl Mesh {
             };
             mesh.add_joint(joint.name.clone(), kind, &nodes);
         }
-        let driver = mechanism.driver_index();
-        let driven = mesh.prescribe_rotation(mechanism.driver.link.clone(), mesh.start(driver));
+        // A welded body's beams at a joint, then at its internal corners, are welded (after
+        // the description's joints, whose indices carry over).
+        for (name, nodes) in welds {
+            mesh.add_joint(name, JointKind::Weld, &nodes);
+        }
+        for body in &mechanism.bodies {
+            for point in &body.points {
+                if mechanism.joint_index(&point.name).is_some() {
+                    continue;
+                }
+                for nodes in by_body(&mesh, &point.name) {
+                    if nodes.len() > 1 {
+                        mesh.add_joint(
+                            format!("{}.{}", body.name, point.name),
+                            JointKind::Weld,
+                            &nodes,
+                        );
+                    }
+                }
+            }
+        }
+        let pivot = end_node(&mesh, mechanism.driver_pivot_place());
+        let driven = mesh.prescribe_rotation(mechanism.driver.link.clone(), pivot);
         debug_assert_eq!(driven, DRIVEN_ROTATION);
-        for inertia in &mechanism.inertias {
-            let link = mechanism.link_index(&inertia.link).expect("validated");
+        for k in 0..mechanism.inertias.len() {
+            let inertia = &mechanism.inertias[k];
             mesh.inertias.push(NodeInertia {
                 name: inertia.name.clone(),
-                node: end_node(&mesh, link, &inertia.joint).expect("validated"),
+                node: end_node(&mesh, mechanism.inertia_place(k)),
                 inertia: inertia.inertia,
                 mass: inertia.mass,
             });
@@ -129,7 +178,7 @@ impl Mesh {
         for probe in &mechanism.probes {
             mesh.probes.push(Probe {
                 name: probe.name.clone(),
-                beam: mechanism.link_index(&probe.link).expect("validated"),
+                beam: mechanism.beam_index(&probe.link).expect("validated"),
                 position: probe.position,
             });
         }

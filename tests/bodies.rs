@@ -1,0 +1,253 @@
+//! Welded multi-beam bodies of the mechanism description (`bodies`).
+//!
+//! - An L-shaped welded crank held at rest is a cantilever clamped at its pivot (the driven
+//!   rotation fixed, the pivot grounded) whose tip carries a load; the coupler to a free
+//!   slider transmits nothing. Its tip deflection against the unit-load method of frame
+//!   theory with bending, shear and axial compliance. Arm 1 from the clamp A along x (length
+//!   a), arm 2 from the corner K along y (length b), tip B = (a, b), tip force (F_x, F_y):
+//!
+//! ```text
+//! delta_x = F_x (b^3 / 3 + a b^2) / EI - F_y a^2 b / (2 EI) + F_x b / (k G A) + F_x a / (EA)
+//! delta_y = F_y a^3 / (3 EI) - F_x a^2 b / (2 EI) + F_y a / (k G A) + F_y b / (EA)
+//! psi     = F_y a^2 / (2 EI) - F_x (b^2 / 2 + a b) / EI
+//! ```
+//!
+//! - A straight link described as a welded body of two collinear beams is the same model as
+//!   the link with their elements: the benchmark's periodic steady state with the rocker
+//!   split so, in a body frame placed and turned anywhere, equals the link's to round-off.
+//! - The ternary six-bar example runs, and the rigid motion keeps its welded plate's shape.
+
+use ked_fmu::fem::mesh::NodeRef;
+use ked_fmu::mechanism::Mechanism;
+use ked_fmu::motion::CrankMotion;
+use ked_fmu::sim::{AngleDrivenSimulation, DriveInputs, ModelOptions, Start};
+
+const A: f64 = 0.4;
+const B: f64 = 0.25;
+const E: f64 = 2.1e11;
+const G: f64 = 8.1e10;
+const H: f64 = 0.02;
+const F: [f64; 2] = [300.0, -500.0];
+
+fn l_crank(elements: usize) -> Mechanism {
+    let json = serde_json::json!({
+        "name": "L-crank",
+        "materials": [{"name": "steel", "youngs_modulus": E, "shear_modulus": G, "density": 7850.0}],
+        "sections": [{"name": "bar", "shape": "rectangle", "width": H, "height": H}],
+        "joints": [
+            {"name": "A", "ground": [0.0, 0.0]},
+            {"name": "B", "guess": [A, B]},
+            {"name": "C", "guess": [A + 0.5, B]}
+        ],
+        "links": [
+            {"name": "coupler", "joints": ["B", "C"], "length": 0.5, "section": "bar",
+             "material": "steel", "elements": 2}
+        ],
+        "bodies": [{
+            "name": "crank",
+            "points": [
+                {"name": "A", "local": [0.0, 0.0]},
+                {"name": "K", "local": [A, 0.0]},
+                {"name": "B", "local": [A, B]}
+            ],
+            "beams": [
+                {"name": "arm_ak", "points": ["A", "K"], "section": "bar", "material": "steel",
+                 "elements": elements},
+                {"name": "arm_kb", "points": ["K", "B"], "section": "bar", "material": "steel",
+                 "elements": elements}
+            ]
+        }],
+        "sliders": [{"name": "slider", "joint": "C", "point": [0.0, B], "direction": [1.0, 0.0]}],
+        "driver": {"link": "crank"},
+        "loads": [{"name": "tip", "joint": "B", "link": "arm_kb", "force": F}],
+        "probes": [{"name": "clamp", "link": "arm_ak", "position": 0.0}]
+    });
+    Mechanism::from_json(&json.to_string()).unwrap()
+}
+
+#[test]
+fn an_l_shaped_welded_crank_at_rest_deflects_as_frame_theory_says() {
+    let area = H * H;
+    let ei = E * H.powi(4) / 12.0;
+    let kga = 5.0 / 6.0 * G * area;
+    let ea = E * area;
+    let [fx, fy] = F;
+    let dx = fx * (B.powi(3) / 3.0 + A * B * B) / ei - fy * A * A * B / (2.0 * ei)
+        + fx * B / kga
+        + fx * A / ea;
+    let dy = fy * A.powi(3) / (3.0 * ei) - fx * A * A * B / (2.0 * ei) + fy * A / kga + fy * B / ea;
+    let psi = fy * A * A / (2.0 * ei) - fx * (B * B / 2.0 + A * B) / ei;
+    for elements in [1, 4] {
+        let m = l_crank(elements);
+        let b = m.joint_index("B").unwrap();
+        let sim = AngleDrivenSimulation::new(m, ModelOptions::default()).unwrap();
+        let x = &sim.state().displacement;
+        let [u, v] = sim.fem().joint_displacement(b, x);
+        // Quadratic Timoshenko elements are exact for a linear moment and constant shear.
+        assert!(
+            (u - dx).abs() < 1e-9 * dx.abs(),
+            "{elements} el.: {u} vs {dx}"
+        );
+        assert!(
+            (v - dy).abs() < 1e-9 * dy.abs(),
+            "{elements} el.: {v} vs {dy}"
+        );
+        // The tip rotation, from the bending moment's slope at the tip beam's end: the probe
+        // gives the clamp moment M = a F_y - b F_x, the statics of the whole frame.
+        let clamp = sim.probe(0);
+        let moment = A * fy - B * fx;
+        assert!(
+            (clamp.bending_moment.abs() - moment.abs()).abs() < 1e-9 * moment.abs(),
+            "{} vs {moment}",
+            clamp.bending_moment
+        );
+        // The slider and coupler carry nothing: the crank torque, the driver's power per unit
+        // crank speed, balances the tip load alone at its displaced point (turning the crank
+        // turns the deflected frame): -(r_B + delta) x F.
+        let torque = sim.crank_torque();
+        let expected = -((A + u) * fy - (B + v) * fx);
+        assert!(
+            (torque - expected).abs() < 1e-9 * expected.abs(),
+            "{torque} vs {expected}"
+        );
+        // The tip rotation: the rotation dof of the tip beam's end node (beams: the coupler,
+        // then the crank's arm_ak and arm_kb).
+        let tip_node = NodeRef {
+            beam: 2,
+            node: 2 * elements,
+        };
+        let tip = x[sim.fem().node_dofs(tip_node).rotation];
+        assert!((tip - psi).abs() < 1e-9 * psi.abs(), "{tip} vs {psi}");
+    }
+}
+
+/// The benchmark with its rocker D -> C as a welded body of two collinear beams of one element
+/// each, its frame at `origin` turned by `turn` [rad].
+fn split_rocker(origin: [f64; 2], turn: f64) -> Mechanism {
+    let mut v: serde_json::Value = serde_json::from_str(ked_fmu::mechanism::FOUR_BAR_JSON).unwrap();
+    let links = v["links"].as_array_mut().unwrap();
+    let k = links.iter().position(|l| l["name"] == "rocker").unwrap();
+    let rocker = links.remove(k);
+    let length = rocker["length"].as_f64().unwrap();
+    let at = |s: f64| [origin[0] + s * turn.cos(), origin[1] + s * turn.sin()];
+    let beam = |name: &str, p: &str, q: &str| {
+        serde_json::json!({"name": name, "points": [p, q], "section": rocker["section"],
+            "material": rocker["material"], "elements": 1})
+    };
+    v["bodies"] = serde_json::json!([{
+        "name": "rocker",
+        "points": [
+            {"name": "D", "local": at(0.0)},
+            {"name": "mid", "local": at(0.5 * length)},
+            {"name": "C", "local": at(length)}
+        ],
+        "beams": [beam("rocker_lower", "D", "mid"), beam("rocker_upper", "mid", "C")]
+    }]);
+    // The rocker's probe at a quarter: the lower beam's midpoint.
+    for probe in v["probes"].as_array_mut().unwrap() {
+        if probe["link"] == "rocker" {
+            probe["link"] = "rocker_lower".into();
+            probe["position"] = 0.5.into();
+        }
+    }
+    Mechanism::from_json(&v.to_string()).unwrap()
+}
+
+/// Crank torque and every probe's stress over one revolution of the periodic steady state at
+/// 600 rpm, 360 steps.
+fn revolution(m: Mechanism) -> Vec<f64> {
+    let mut sim = AngleDrivenSimulation::new(m, ModelOptions::default()).unwrap();
+    let speed = 20.0 * std::f64::consts::PI;
+    let steps = 360;
+    let crank = CrankMotion {
+        angle: 0.0,
+        speed,
+        acceleration: 0.0,
+    };
+    let inputs = DriveInputs {
+        crank,
+        ..Default::default()
+    };
+    sim.start(
+        &inputs,
+        Start::Periodic {
+            steps_per_revolution: steps,
+        },
+    )
+    .unwrap();
+    let h = std::f64::consts::TAU / speed / steps as f64;
+    let mut out = Vec::new();
+    for k in 0..steps {
+        out.push(sim.crank_torque());
+        for p in 0..sim.core().probe_count() {
+            out.push(sim.probe(p).stress);
+        }
+        let crank = CrankMotion {
+            angle: speed * h * (k + 1) as f64,
+            ..crank
+        };
+        sim.step(h, crank).unwrap();
+    }
+    out
+}
+
+#[test]
+fn a_straight_link_as_a_welded_body_of_two_beams_is_the_link_with_two_elements() {
+    let mut link = Mechanism::four_bar_benchmark();
+    let rocker = link.link_index("rocker").unwrap();
+    link.links[rocker].elements = 2;
+    for probe in &mut link.probes {
+        if probe.link == "rocker" {
+            probe.position = 0.25;
+        }
+    }
+    let reference = revolution(link);
+    let scale = reference.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    for (origin, turn) in [([0.0, 0.0], 0.0), ([1.5, -2.0], 2.0)] {
+        let body = revolution(split_rocker(origin, turn));
+        assert_eq!(body.len(), reference.len());
+        let gap = body
+            .iter()
+            .zip(&reference)
+            .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+        // Torque [N m] and stresses [Pa] share the vector; the gap relative to the largest.
+        assert!(
+            gap < 1e-9 * scale,
+            "frame at {origin:?} turned {turn}: gap {gap:e} of {scale:e}"
+        );
+    }
+}
+
+#[test]
+fn the_ternary_six_bar_runs_and_its_plate_stays_rigid() {
+    let path = format!(
+        "{}/examples/six_bar_ternary.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let m = Mechanism::from_json(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let [d, c, g] = ["D", "C", "G"].map(|n| m.joint_index(n).unwrap());
+    let mut sim = AngleDrivenSimulation::new(m, ModelOptions::default()).unwrap();
+    let speed = 10.0 * std::f64::consts::PI; // 300 rpm, the design speed
+    let steps = 360;
+    let h = std::f64::consts::TAU / speed / steps as f64;
+    let distance = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
+    for k in 0..steps {
+        let crank = CrankMotion {
+            angle: speed * h * (k + 1) as f64,
+            speed,
+            acceleration: 0.0,
+        };
+        sim.step(h, crank).unwrap();
+        // The rigid motion keeps the plate's triangle D (0, 0), C (0.762, 0), G (0.381, -0.3).
+        let [pd, pc, pg] = [d, c, g].map(|j| sim.core().kinematics().joint_positions()[j]);
+        assert!((distance(pd, pc) - 0.762).abs() < 1e-10);
+        assert!((distance(pc, pg) - 0.381f64.hypot(0.3)).abs() < 1e-10);
+        assert!((distance(pg, pd) - 0.381f64.hypot(0.3)).abs() < 1e-10);
+        // G to the right of D -> C.
+        let cross = (pc[0] - pd[0]) * (pg[1] - pd[1]) - (pc[1] - pd[1]) * (pg[0] - pd[0]);
+        assert!(cross < 0.0);
+        for p in 0..sim.core().probe_count() {
+            assert!(sim.probe(p).stress.is_finite());
+        }
+    }
+}
