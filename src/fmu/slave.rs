@@ -234,6 +234,15 @@ impl KedSlave {
         self.mechanism
             .validate()
             .map_err(|e| SlaveError::error(e.to_string()))?;
+        // A crank that cannot turn a whole revolution is refused here rather than at the
+        // step that reaches its dead point.
+        crate::kinematics::Kinematics::new(self.mechanism.linkage())
+            .and_then(|mut k| k.check_full_revolution())
+            .map_err(|e| {
+                SlaveError::error(format!(
+                    "{e}; the crank must be able to turn a whole revolution"
+                ))
+            })?;
         let options = ModelOptions {
             geometric_stiffening: self.settings.geometric_stiffening,
             ..Default::default()

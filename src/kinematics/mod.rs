@@ -723,6 +723,22 @@ impl Kinematics {
         Ok(())
     }
 
+    /// Checks that the crank can turn a whole revolution from the current configuration on
+    /// its assembly branch (a trial revolution in sub-steps; the configuration is put back
+    /// exactly afterwards): the continuation's error where it cannot, e.g.
+    /// [`KinematicsError::Locked`] with the crank angle of the dead point.
+    pub fn check_full_revolution(&mut self) -> Result<(), KinematicsError> {
+        let path_valid = self.path_valid;
+        self.work.q_turn.copy_from(&self.q);
+        self.angles_turn.copy_from_slice(&self.angles);
+        let from = phase::reduce(self.theta);
+        let marched = self.march(from, from + TAU, from + TAU, self.theta - from);
+        self.q.copy_from(&self.work.q_turn);
+        self.angles.copy_from_slice(&self.angles_turn);
+        self.path_valid = path_valid;
+        marched
+    }
+
     /// Whether the crank turns fully on the current branch, found once per branch by a trial
     /// revolution from the current configuration (which is put back exactly afterwards); on
     /// Full, `windings` holds each body's whole turns per crank revolution.

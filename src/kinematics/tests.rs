@@ -1157,3 +1157,30 @@ fn a_stephenson_six_bar_follows_its_independent_solution_and_differences() {
 fn a_watt_six_bar_follows_its_independent_solution_and_differences() {
     check_six_bar(watt());
 }
+
+#[test]
+fn a_full_revolution_check_passes_a_crank_rocker_and_names_the_dead_point_otherwise() {
+    let mut k = Kinematics::new(nath_ghosh_open()).unwrap();
+    let mut motions = vec![LinkMotion::default(); k.body_count()];
+    k.solve(&motion(0.3, 0.0, 0.0), &mut motions).unwrap();
+    let before = k.configuration();
+    k.check_full_revolution().unwrap();
+    // The configuration is put back exactly.
+    assert_eq!(k.configuration(), before);
+    // Ground 1.2 m, crank 0.6 m: B leaves C's reach where |BD| = coupler + rocker.
+    let mut k = Kinematics::new(four_bar([0.6, 0.9144, 0.762, 1.2], [0.7, 0.7], 0.0)).unwrap();
+    let before = k.configuration();
+    let toggle = ((0.6f64.powi(2) + 1.2f64.powi(2) - (0.9144f64 + 0.762).powi(2))
+        / (2.0 * 0.6 * 1.2))
+        .acos();
+    match k.check_full_revolution() {
+        Err(KinematicsError::Locked { crank_angle, .. }) => {
+            assert!(
+                (crank_angle - toggle).abs() < 0.01,
+                "{crank_angle} vs {toggle}"
+            )
+        }
+        other => panic!("expected a dead point, got {other:?}"),
+    }
+    assert_eq!(k.configuration(), before);
+}

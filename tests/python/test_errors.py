@@ -265,28 +265,20 @@ def test_linkage_that_cannot_be_assembled(fresh, params):
     assert_survives(s)
 
 
-def test_linkage_that_locks_while_stepping(fresh):
+def test_linkage_that_locks_during_the_revolution_is_refused_at_initialization(fresh):
     """Ground 1.2 m, crank 0.6 m: assembled at 0 rad, but B moves out of reach of C at
-    2.35 rad (|BD| = coupler + rocker): the step there fails, naming the crank angle."""
+    2.35 rad (|BD| = coupler + rocker): exitInitializationMode fails, naming the crank angle
+    of the dead point, instead of a step there."""
     s = fresh(initialized=False)
-    s.initialize({"ground.length": 1.2, "crank.length": 0.6})
-    with pytest.raises(FMICallException):
-        for _ in range(100):
-            s.step(1e-3, OMEGA * s.t, OMEGA)
-    assert s.t < 0.04  # before the crank got to 2.4 rad
-    message = s.error_messages()[-1]
-    assert message.startswith("fmi2DoStep: the linkage locks at crank angle 2.34")
-    assert "toggle position" in message
+    s.fmu.setupExperiment(startTime=0.0)
+    s.fmu.enterInitializationMode()
+    s.set({"ground.length": 1.2, "crank.length": 0.6})
+    message = assert_error(s, s.fmu.exitInitializationMode, "fmi2ExitInitializationMode",
+                           "the linkage locks at crank angle 2.34", "toggle position",
+                           "the crank must be able to turn a whole revolution")
     toggle = math.acos((0.6 ** 2 + 1.2 ** 2 - (0.9144 + 0.762) ** 2) / (2 * 0.6 * 1.2))
     assert float(message.split("crank angle ")[1].split(" ")[0]) == pytest.approx(toggle, abs=0.01)
-    assert_survives_reset_only(s)
-
-
-def assert_survives_reset_only(s):
-    assert len(s.fmu.getReal(list(range(24)))) == 24
-    s.fmu.reset()
-    s.initialize({"ground.length": 1.2, "crank.length": 0.6})
-    s.step(1e-3, 0.0, 1.0)
+    assert_survives(s)
 
 
 # --------------------------------------------------------------------------------------
