@@ -164,6 +164,17 @@ impl KedSlave {
         }
     }
 
+    fn finite(&self, vr: u32, value: f64) -> Result<f64, SlaveError> {
+        if value.is_finite() {
+            Ok(value)
+        } else {
+            Err(SlaveError::error(format!(
+                "{} = {value} is invalid: must be finite",
+                self.name(vr)
+            )))
+        }
+    }
+
     fn non_negative(&self, vr: u32, value: f64) -> Result<f64, SlaveError> {
         if value.is_finite() && value >= 0.0 {
             Ok(value)
@@ -295,6 +306,7 @@ impl Slave for KedSlave {
         let torque_drive = self.drive == Drive::Torque;
         Ok(match self.binding(vr)? {
             Binding::LinkLength(i) => m.links[i].length,
+            Binding::BodyPoint(i, k, axis) => m.bodies[i].points[k].local[axis],
             Binding::GroundLength => m.ground_length().unwrap_or(0.0),
             Binding::YoungsModulus(i) => m.materials[i].youngs_modulus,
             Binding::ShearModulus(i) => m.materials[i].shear_modulus,
@@ -409,6 +421,9 @@ impl Slave for KedSlave {
                 }
             }
             Binding::LinkLength(i) => self.mechanism.links[i].length = self.positive(vr, value)?,
+            Binding::BodyPoint(i, k, axis) => {
+                self.mechanism.bodies[i].points[k].local[axis] = self.finite(vr, value)?
+            }
             Binding::GroundLength => {
                 let v = self.positive(vr, value)?;
                 self.mechanism
@@ -694,7 +709,7 @@ impl Slave for KedSlave {
         let mechanism = Mechanism::from_json(&record.mechanism)
             .map_err(|e| bad(&format!("its parameters: {e}")))?;
         if mechanism.links.len() != self.base.links.len()
-            || mechanism.bodies != self.base.bodies
+            || !same_bodies(&mechanism, &self.base)
             || mechanism.joints.len() != self.base.joints.len()
             || mechanism.probes.len() != self.base.probes.len()
             || mechanism.inertias.len() != self.base.inertias.len()
@@ -787,4 +802,19 @@ impl Slave for KedSlave {
         self.load_inputs = record.load_inputs;
         Ok(())
     }
+}
+
+/// Whether two descriptions have the same welded bodies up to their points' coordinates (FMU
+/// parameters): the same names, points and beams.
+fn same_bodies(a: &Mechanism, b: &Mechanism) -> bool {
+    a.bodies.len() == b.bodies.len()
+        && a.bodies.iter().zip(&b.bodies).all(|(x, y)| {
+            x.name == y.name
+                && x.beams == y.beams
+                && x.points.len() == y.points.len()
+                && x.points
+                    .iter()
+                    .zip(&y.points)
+                    .all(|(p, q)| p.name == q.name)
+        })
 }

@@ -54,6 +54,8 @@ pub enum Binding {
     SliderPosition(usize),
     SliderSpeed(usize),
     SliderAcceleration(usize),
+    /// Coordinate `.2` (0: x, 1: y) of point `.1` of welded body `.0` in the body's frame [m].
+    BodyPoint(usize, usize, usize),
     CrankAngle0,
     CrankSpeed0,
     ProbeDeflection(usize),
@@ -101,7 +103,8 @@ impl Binding {
             | Binding::CrankSpeed0
             | Binding::CrankAcceleration
             | Binding::CrankTorque
-            | Binding::LoadInput(..) => Some(-bound),
+            | Binding::LoadInput(..)
+            | Binding::BodyPoint(..) => Some(-bound),
             Binding::Inertia(_) | Binding::DampingAlpha | Binding::DampingBeta => Some(0.0),
             _ => None,
         };
@@ -115,7 +118,7 @@ impl Binding {
     /// finite number.
     pub fn magnitude_bound(self) -> Option<(f64, &'static str)> {
         Some(match self {
-            Binding::LinkLength(_) | Binding::GroundLength => (1e3, "m"),
+            Binding::LinkLength(_) | Binding::GroundLength | Binding::BodyPoint(..) => (1e3, "m"),
             Binding::SectionWidth(_) | Binding::SectionHeight(_) => (10.0, "m"),
             Binding::YoungsModulus(_) | Binding::ShearModulus(_) => (1e16, "Pa"),
             Binding::Density(_) => (1e5, "kg/m3"),
@@ -715,6 +718,23 @@ pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
                 format!("{what} of slider {n} along its guide, from the guide's point (rigid plus elastic)"),
                 binding,
             );
+        }
+    }
+    for (i, body) in mechanism.bodies.iter().enumerate() {
+        for (k, point) in body.points.iter().enumerate() {
+            for (axis, name) in ["x", "y"].into_iter().enumerate() {
+                b.parameter(
+                    format!("{}.{}.{name}", body.name, point.name),
+                    point.local[axis],
+                    "m",
+                    Some("mm"),
+                    format!(
+                        "Local {name} of point {} in the frame of welded body {} (its beams' lengths follow)",
+                        point.name, body.name
+                    ),
+                    Binding::BodyPoint(i, k, axis),
+                );
+            }
         }
     }
     let mut table = VariableTable {

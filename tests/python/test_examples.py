@@ -101,3 +101,25 @@ def test_the_torque_driven_fmu_runs_at_the_design_speed(example):
     # A heavy rotor: the speed moves by a few percent at most over a quarter revolution.
     assert np.max(np.abs(result["crank.speed"] / speed - 1)) < 0.1, name
     assert result["crank.angle"][-1] > 0.2 * math.pi / 2, name
+
+
+def test_a_welded_body_point_is_a_parameter_that_moves_the_joint(tmp_path):
+    """The ternary plate's corner G is the parameter pair rocker.G.x/y (the plate's frame:
+    D at the origin, C on the x axis); at rest G sits where the plate's frame puts it."""
+    path = tmp_path / "ternary.fmu"
+    run_ked("export", "--mechanism", REPO / "examples" / "six_bar_ternary.json", "-o", path)
+    names = {v.name: v for v in read_model_description(str(path)).modelVariables}
+    assert names["rocker.G.y"].causality == "parameter"
+    assert names["rocker.G.y"].unit == "m"
+    assert float(names["rocker.G.y"].start) == -0.3
+    joints = [f"joint.{j}.{axis}" for j in "DCG" for axis in "xy"]
+    for y in (-0.3, -0.35):
+        result = simulate_fmu(str(path), stop_time=1e-3, output_interval=1e-3,
+                              start_values={"rocker.G.y": y, "crank.speed": 0.0},
+                              output=joints)
+        d, c, g = (np.array([result[f"joint.{j}.x"][0], result[f"joint.{j}.y"][0]])
+                   for j in "DCG")
+        axis = (c - d) / np.linalg.norm(c - d)
+        normal = np.array([-axis[1], axis[0]])
+        expected = d + 0.381 * axis + y * normal
+        assert np.max(np.abs(g - expected)) < 1e-9, (y, g, expected)
