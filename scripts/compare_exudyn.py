@@ -463,7 +463,7 @@ def build_model(mbs, desc, elements_of, crank, start_angle=0.0):
             mbs.AddObject(ObjectConnectorCoordinateVector(
                 markerNumbers=m_node, scalingMarker0=[[normal[0], normal[1], 0.0]],
                 scalingMarker1=[[0.0, 0.0, 0.0]],
-                offset=[float(normal @ np.array(s["point"], dtype=float))]))
+                offset=[-float(normal @ np.array(s["point"], dtype=float))]))
             mass = s.get("mass", 0.0)
             if mass > 0.0:
                 mbs.AddObject(ObjectRigidBody2D(nodeNumber=nodes[0], mass=mass, inertia=0.0))
@@ -682,14 +682,16 @@ def run_ked(ked_bin, mechanism, elements, rpm, beta, geometric_stiffening, colum
 
 
 # --- Self-test of the builder (welded bodies, which ked does not read yet) --------------------
-def march(desc, elements_of, rpm, steps, steps_per_rev=1080, ramp=0.2):
-    """Marches `steps` steps from rest; returns the probes' stresses at the end [Pa]."""
+def march(desc, elements_of, rpm, steps, steps_per_rev=1080, ramp=0.2, start_angle=0.0,
+          absolute_tolerance=1e-7):
+    """Marches `steps` steps from rest at crank angle `start_angle` [rad] (Newton to the
+    residual `absolute_tolerance` [N]); returns the probes' stresses at the end [Pa]."""
     omega = rpm * 2.0 * math.pi / 60.0
     h = 2.0 * math.pi / omega / steps_per_rev
     crank = CrankRamp(omega, ramp)
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
-    model = build_model(mbs, desc, elements_of, crank)
+    model = build_model(mbs, desc, elements_of, crank, start_angle)
     mbs.Assemble()
     settings = exu.SimulationSettings()
     ti = settings.timeIntegration
@@ -698,7 +700,7 @@ def march(desc, elements_of, rpm, steps, steps_per_rev=1080, ramp=0.2):
     ti.verboseMode = 0
     ti.generalizedAlpha.spectralRadius = 0.9
     ti.newton.relativeTolerance = 1e-10
-    ti.newton.absoluteTolerance = 1e-7
+    ti.newton.absoluteTolerance = absolute_tolerance
     ti.automaticStepSize = False
     ti.adaptiveStep = False
     settings.solution.file.write = False
@@ -804,6 +806,39 @@ def self_test():
     report(bool(np.all(np.isfinite(s_plate))),
            f"marched (a smoke test): rocker stress {s_plate[0] / 1e6:.3f} MPa (links-only four-bar "
            f"{s_links[0] / 1e6:.3f} MPa: the plate adds mass), plate beam {s_plate[2] / 1e6:.3f} MPa")
+
+    print("self-test 4: slider-crank with its gas force on a guide turned by 30 deg and moved")
+    with open(os.path.join(REPOSITORY, "examples", "slider_crank_gas.json"), encoding="utf-8") as f:
+        original = json.load(f)
+    turned = json.loads(json.dumps(original))
+    turn = math.radians(30.0)
+    shift = np.array([0.1, 0.2])
+
+    def place(p):
+        return list(shift + rotation(turn) @ np.array(p, dtype=float))
+
+    for j in turned["joints"]:
+        for key in ("ground", "guess"):
+            if key in j:
+                j[key] = place(j[key])
+    for s in turned["sliders"]:
+        s["point"] = place(s["point"])
+        s["direction"] = list(rotation(turn) @ np.array(s["direction"], dtype=float))
+    for load in turned["loads"]:  # the gas force turns with the guide, its table is by angle
+        table = load["table"]
+        fx = np.array(table.get("force_x") or [0.0] * len(table["crank_angle_deg"]))
+        fy = np.array(table.get("force_y") or [0.0] * len(fx))
+        table["force_x"], table["force_y"] = (list(math.cos(turn) * fx - math.sin(turn) * fy),
+                                              list(math.sin(turn) * fx + math.cos(turn) * fy))
+        table["crank_angle_deg"] = [a + 30.0 for a in table["crank_angle_deg"]]
+    turned["driver"]["reference_angle"] = turn
+    # The nearly rigid crank's EA = 5.7e9 N sets the residual's round-off floor near 1e-4 N.
+    s_original = march(Description(original), two, 1432.394488, 300, absolute_tolerance=1e-3)
+    s_turned = march(Description(turned), two, 1432.394488, 300, start_angle=turn,
+                     absolute_tolerance=1e-3)
+    gap = np.max(np.abs(s_turned - s_original)) / np.max(np.abs(s_original))
+    report(gap < 1e-6, f"rod stress after 300 steps: original {s_original[0] / 1e6:.6f} MPa, turned "
+                       f"{s_turned[0] / 1e6:.6f} MPa, relative gap {gap:.1e}")
     return failures
 
 
