@@ -542,8 +542,7 @@ def build_model(mbs, desc, elements_of, crank, start_angle=0.0):
                        "E": beam["E"], "c": beam["c"]})
     if not probes:
         raise SystemExit("the description has no probe: nothing to compare")
-    return {"drive": drive, "probes": probes, "member_node": member_node,
-            "max_axial_stiffness": max(b["EA"] for b in beams.values())}
+    return {"drive": drive, "probes": probes, "member_node": member_node}
 
 
 def probe_stress(mbs, probe):
@@ -556,7 +555,35 @@ def probe_stress(mbs, probe):
 # --- March to the periodic steady state --------------------------------------------------------
 def simulate(desc, elements_of, rpm, args):
     """Marches from rest to the periodic steady state; returns a dict with the last
-    revolution's stresses per probe and torque at 1-degree steps, and the statistics."""
+    revolution's stresses per probe and torque at 1-degree steps, and the statistics. When
+    Exudyn's Newton iteration stalls at the residual's round-off floor (its relative error
+    stops falling above the tolerance: large models, very stiff links) before the absolute
+    tolerance is reached, the march is restarted with ten times the absolute tolerance, at
+    most twice (said in the output and in the result)."""
+    tolerance = args.newton_abs_tolerance
+    for attempt in range(3):
+        try:
+            return simulate_once(desc, elements_of, rpm, args, tolerance)
+        except exu.SolverError:
+            if attempt == 2:
+                raise
+            tolerance = 10.0 * (tolerance if tolerance is not None else
+                                max(1e-5, 2e-13 * max_axial_stiffness(desc)))
+            print(f"Exudyn's Newton iteration failed: restarting with the absolute tolerance "
+                  f"{tolerance:.0e} N", flush=True)
+    raise AssertionError("unreachable")
+
+
+def max_axial_stiffness(desc):
+    """Largest EA of the description's beams [N]."""
+    return max(desc.materials[b["material"]]["youngs_modulus"]
+               * section_properties(desc.sections[b["section"]], desc.materials[b["material"]])[0]
+               for b in desc.beams)
+
+
+def simulate_once(desc, elements_of, rpm, args, absolute_tolerance):
+    """One march (see simulate) with the Newton absolute tolerance `absolute_tolerance` [N]
+    (None: 2e-13 times the largest EA, at least 1e-5)."""
     omega = rpm * 2.0 * math.pi / 60.0
     t_rev = 2.0 * math.pi / omega
     n = args.steps_per_rev
@@ -574,7 +601,6 @@ def simulate(desc, elements_of, rpm, args):
     n_ode2 = len(mbs.systemData.GetODE2Coordinates())
     n_ae = len(mbs.systemData.GetAECoordinates())
     probes = model["probes"]
-    steady_probes = probes if args.steady_all_probes else probes[:1]
 
     steps_per_degree = n // 360
     state = {"rev_stress": [], "rev_torque": [], "stress": np.zeros((len(probes), n)),
@@ -601,7 +627,7 @@ def simulate(desc, elements_of, rpm, args):
             if rev > 1:
                 prev = state["rev_stress"][-2]
                 change = max(np.max(np.abs(cur[p] - prev[p])) / peaks[p]
-                             for p in range(len(steady_probes)))
+                             for p in range(len(probes)))
             else:
                 change = float("nan")
             print(f"revolution {rev:3d}: peak |sigma| = {peaks[0] / 1e6:9.4f} MPa "
@@ -623,10 +649,9 @@ def simulate(desc, elements_of, rpm, args):
     ti.verboseMode = args.verbose
     ti.generalizedAlpha.spectralRadius = args.spectral_radius
     ti.newton.relativeTolerance = args.newton_tolerance
-    if args.newton_abs_tolerance is not None:
-        ti.newton.absoluteTolerance = args.newton_abs_tolerance
-    else:
-        ti.newton.absoluteTolerance = max(1e-5, 2e-13 * model["max_axial_stiffness"])
+    if absolute_tolerance is None:
+        absolute_tolerance = max(1e-5, 2e-13 * max_axial_stiffness(desc))
+    ti.newton.absoluteTolerance = absolute_tolerance
     ti.automaticStepSize = False  # constant step h, as in ked
     ti.adaptiveStep = False  # fail rather than silently reduce the step
     settings.solution.file.write = False
@@ -640,7 +665,8 @@ def simulate(desc, elements_of, rpm, args):
     print(f"Exudyn {exu.__version__}: {sum(elements_of(b) for b in desc.beams)} beam elements "
           f"({per_beam}), {n_ode2} ODE2 "
           f"coordinates, {n_ae} constraints; {rpm:g} rpm, h = {h:.4e} s, ramp {t_ramp:.4f} s "
-          f"({ramp_steps} steps, {ramp_revs} revolution(s))", flush=True)
+          f"({ramp_steps} steps, {ramp_revs} revolution(s)); Newton absolute tolerance "
+          f"{absolute_tolerance:.1e} N", flush=True)
     state["t0"] = time.perf_counter()
     mbs.SolveDynamic(settings, solverType=exu.DynamicSolverType.GeneralizedAlpha)
     wall = time.perf_counter() - state["t0"]
@@ -652,7 +678,7 @@ def simulate(desc, elements_of, rpm, args):
             "torque": state["rev_torque"][-1][::steps_per_degree],
             "probes": [p["name"] for p in probes], "columns": [p["column"] for p in probes],
             "converged": state["converged"], "revs": revs, "steps": ramp_steps + revs * n,
-            "wall": wall}
+            "wall": wall, "newton_abs_tolerance": absolute_tolerance}
 
 
 def run_ked(ked_bin, mechanism, elements, rpm, beta, geometric_stiffening, columns):
@@ -1024,11 +1050,8 @@ def main():
                              "nearest whole number (at least 1) of revolutions of the ramp's crank "
                              "angle (default: 0.2)")
     parser.add_argument("--tolerance", type=float, default=1e-3,
-                        help="steady state when the per-revolution stress curve changes by less than "
-                             "this fraction of its peak (default: 1e-3)")
-    parser.add_argument("--steady-all-probes", action="store_true",
-                        help="apply the steady-state tolerance to every probe (default: the first "
-                             "probe of the description)")
+                        help="steady state when every probe's per-revolution stress curve changes by "
+                             "less than this fraction of its peak (default: 1e-3)")
     parser.add_argument("--max-revs", type=int, default=60,
                         help="maximum revolutions after the ramp (default: 60)")
     parser.add_argument("--spectral-radius", type=float, default=0.9,
