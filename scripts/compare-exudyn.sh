@@ -22,7 +22,7 @@ fi
 cargo build --release --quiet --bin ked
 # Configurations of the examples' table checked by --check (ked elements per link, Exudyn
 # factor, ked flags); the others of the table are left out to keep the check short.
-CHECK_EXAMPLES=("8 2")
+CHECK_EXAMPLES=("8 2" "16 4 --ked-geometric-stiffening")
 if [ "${1:-}" = "--check" ]; then
     [ "$#" -eq 1 ] || { echo "compare-exudyn.sh: --check takes no other argument" >&2; exit 2; }
     out=$(mktemp -d)
