@@ -1010,6 +1010,20 @@ def comparison_metrics(stress, torque, k_stress, k_torque):
                        "peak": float(np.max(np.abs(k_torque)))}}
 
 
+def gap_harmonics(exudyn, ked, count=4):
+    """Where in the crank harmonics the gap between two periodic curves (360 samples) lies: the
+    `count` harmonics with the largest share of its mean square, and the amplitude ratio
+    ked / Exudyn of harmonics 1 to 3."""
+    gap = np.fft.rfft(ked - exudyn)
+    k, e = np.fft.rfft(ked), np.fft.rfft(exudyn)
+    power = np.abs(gap[1:]) ** 2
+    top = np.argsort(power)[::-1][:count]
+    shares = ", ".join(f"{h + 1}: {power[h] / np.sum(power) * 100:.0f} %" for h in top)
+    ratios = ", ".join(f"{abs(k[h]) / abs(e[h]):.3f}" if abs(e[h]) > 0 else "-" for h in (1, 2, 3))
+    return (f"share of the gap's mean square by crank harmonic {shares}; amplitude ked / Exudyn "
+            f"of harmonics 1 to 3: {ratios}")
+
+
 def example_measured(probes, metrics):
     measured = {}
     for p, name in enumerate(probes):
@@ -1136,6 +1150,8 @@ def main():
                   f"({(m['peak_ked'] - m['peak_exudyn']) / m['peak_exudyn'] * 100:+.2f} %); RMS gap "
                   f"{m['rms']:.4f} MPa ({m['rms_pp']:.2f} % of ked's peak-to-peak), max gap "
                   f"{m['max']:.4f} MPa")
+        for p, name in enumerate(probes):
+            print(f"{name}: {gap_harmonics(stress[p], k_stress[p])}")
         t = metrics["torque"]
         print(f"crank torque: peak |ked| {t['peak']:.3f} N m, RMS gap {t['rms']:.4f} N m, max gap "
               f"{t['max']:.4f} N m")
