@@ -770,7 +770,6 @@ def self_test():
     settings.show.statistics = False
     settings.show.computationTime = False
     mbs.SolveStatic(settings)
-    beams = {b["name"]: b for b in frame.beams}
     mat = frame.materials["steel"]
     a_len, b_len = 0.4, 0.3
     area, inertia, fibre, k_shear = section_properties(frame.sections["bar"], mat)
@@ -789,7 +788,6 @@ def self_test():
         theory = -moment * fibre / inertia
         report(abs(value / theory - 1.0) < 1e-3,
                f"{name} stress {value / 1e6:.4f} MPa, beam theory {theory / 1e6:.4f} MPa")
-    assert beams  # the frame has its two beams
 
     print("self-test 2: four-bar with the coupler as a one-beam welded body = links only")
     with open(DEFAULT_MECHANISM, encoding="utf-8") as f:
