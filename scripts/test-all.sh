@@ -3,8 +3,9 @@
 # run), Rust unit and integration tests in the release profile (for speed), then builds the
 # FMUs and runs the Python tests that drive them through fmpy, then the Exudyn cross-check of
 # the README's figures (scripts/compare-exudyn.sh --check, about 4 minutes here: every example
-# in two configurations). Fails on the first failure, and when fewer tests ran than were collected less the declared skips (pytest: none
-# collected, or all skipped, also fail; Rust: an ignored test fails).
+# in two configurations). Fails on the first failure, and when fewer tests ran than were
+# collected less the declared skips (pytest: none collected, or all skipped, also fail; Rust:
+# an ignored test fails).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
