@@ -3,8 +3,8 @@
 mechanism dashed, the deformed one with the elastic displacements magnified, at several crank
 angles.
 
-Usage: plot_shapes.py [--ked target/release/ked] [--elements 8] [--scale 5]
-                      [--png docs/deflection_shapes.png]
+Usage: plot_shapes.py [--ked target/release/ked] [--mechanism FILE.json] [--elements 8]
+                      [--scale 5] [--rpm 600] [--png docs/deflection_shapes.png]
 """
 import argparse
 import os
@@ -18,6 +18,7 @@ import numpy as np
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--ked", default="target/release/ked")
+    parser.add_argument("--mechanism", help="mechanism description (default: the benchmark)")
     parser.add_argument("--elements", type=int, default=8, help="elements per link")
     parser.add_argument("--scale", type=float, default=5.0, help="magnification")
     parser.add_argument("--rpm", type=float, default=600.0)
@@ -26,7 +27,8 @@ def main():
 
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "shapes.csv")
-        subprocess.run([args.ked, "shapes", "--elements-per-link", str(args.elements),
+        mechanism = ["--mechanism", args.mechanism] if args.mechanism else []
+        subprocess.run([args.ked, "shapes", *mechanism, "--elements-per-link", str(args.elements),
                         "--speed-rpm", str(args.rpm), "--scale", str(args.scale), "-o", path],
                        check=True)
         data = np.genfromtxt(path, delimiter=",", names=True, dtype=None, encoding="utf-8")
@@ -41,7 +43,17 @@ def main():
     rows = (len(angles) + columns - 1) // columns
     fig, axes = plt.subplots(rows, columns, figsize=(3.2 * columns, 3.0 * rows),
                              constrained_layout=True, squeeze=False)
-    colours = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"]
+    colours = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
+               "tab:pink", "tab:olive", "tab:cyan"]
+    if args.mechanism:
+        # Limits around every position the plot shows, with a margin.
+        xs = np.concatenate([data["x_m"], data["rigid_x_m"]])
+        ys = np.concatenate([data["y_m"], data["rigid_y_m"]])
+        margin = 0.05 * max(np.ptp(xs), np.ptp(ys))
+        xlim = (xs.min() - margin, xs.max() + margin)
+        ylim = (ys.min() - margin, ys.max() + margin)
+    else:
+        xlim, ylim = (-0.4, 1.3), (-0.45, 1.1)
     for ax, angle in zip(axes.flat, angles):
         for i, link in enumerate(links):
             sel = (data["crank_angle_deg"] == angle) & (data["link"] == link)
@@ -50,8 +62,8 @@ def main():
                     color=colours[i % len(colours)], label=link)
         ax.set_title(f"crank {angle:g} deg")
         ax.set_aspect("equal")
-        ax.set_xlim(-0.4, 1.3)
-        ax.set_ylim(-0.45, 1.1)
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*ylim)
         ax.grid(True, lw=0.3)
     for ax in list(axes.flat)[len(angles):]:
         ax.axis("off")
