@@ -16,11 +16,15 @@
 //!   the link with their elements: the benchmark's periodic steady state with the rocker
 //!   split so, in a body frame placed and turned anywhere, equals the link's to round-off.
 //! - The ternary six-bar example runs, and the rigid motion keeps its welded plate's shape.
+//! - A welded body as the crank of the torque drive: a torque step accelerates it as the rigid
+//!   rotor, arms and coupler (to 2e-3).
 
 use ked_fmu::fem::mesh::NodeRef;
 use ked_fmu::mechanism::Mechanism;
 use ked_fmu::motion::CrankMotion;
-use ked_fmu::sim::{AngleDrivenSimulation, DriveInputs, ModelOptions, Start};
+use ked_fmu::sim::{
+    AngleDrivenSimulation, DriveInputs, ModelOptions, Start, TorqueDrivenSimulation,
+};
 
 const A: f64 = 0.4;
 const B: f64 = 0.25;
@@ -250,4 +254,40 @@ fn the_ternary_six_bar_runs_and_its_plate_stays_rigid() {
             assert!(sim.probe(p).stress.is_finite());
         }
     }
+}
+
+#[test]
+fn a_welded_body_crank_takes_the_torque_drive() {
+    // The L-crank with a rotor on it (the torque-driven FMU's `drive` inertia names the body):
+    // 10 N m more than its static torque accelerate it as they would the rigid rotor, arms
+    // and coupler.
+    let mut m = ked_fmu::fmu::variant_mechanism(&l_crank(2), ked_fmu::fmu::Drive::Torque);
+    let rotor = m.inertias.iter_mut().find(|i| i.name == "drive").unwrap();
+    assert_eq!((rotor.link.as_str(), rotor.joint.as_str()), ("crank", "A"));
+    rotor.inertia = 2.0;
+    let held = AngleDrivenSimulation::new(m.clone(), ModelOptions::default())
+        .unwrap()
+        .crank_torque();
+    let acceleration = |torque: f64| {
+        let mut sim = TorqueDrivenSimulation::new(m.clone(), ModelOptions::default()).unwrap();
+        sim.start_quasi_static(0.0, 0.0, torque).unwrap();
+        for _ in 0..10 {
+            sim.step(1e-4, torque).unwrap();
+        }
+        sim.crank().acceleration
+    };
+    let rho_a = 7850.0 * H * H;
+    let arms = rho_a * A.powi(3) / 3.0 + rho_a * B * (A * A + B * B / 3.0);
+    // The coupler B -> C (length l = 0.5 m along x, C on the x guide): per unit crank rate B
+    // moves at (-b, a), C at (-b, 0), so its centre at (-b, a / 2) and it turns at -a / l.
+    let (l, coupler_mass) = (0.5, rho_a * 0.5);
+    let coupler =
+        coupler_mass * (B * B + A * A / 4.0) + coupler_mass * l * l / 12.0 * (A / l).powi(2);
+    let rigid = 10.0 / (2.0 + arms + coupler);
+    let (a0, a10) = (acceleration(held), acceleration(held + 10.0));
+    assert!(a0.is_finite() && a10.is_finite());
+    assert!(
+        ((a10 - a0) - rigid).abs() < 2e-3 * rigid,
+        "{a10} - {a0} vs {rigid}"
+    );
 }
