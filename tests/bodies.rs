@@ -14,7 +14,9 @@
 //!
 //! - A straight link described as a welded body of two collinear beams is the same model as
 //!   the link with their elements: the benchmark's periodic steady state with the rocker
-//!   split so, in a body frame placed and turned anywhere, equals the link's to round-off.
+//!   split so, in a body frame placed and turned anywhere, equals the link's to round-off, and
+//!   so does the slider-crank's with its rod split (the slider's joint a body point: slider
+//!   position, speed and acceleration too).
 //! - The ternary six-bar example runs, and the rigid motion keeps its welded plate's shape.
 //! - A welded body as the crank of the torque drive: a torque step accelerates it as the rigid
 //!   rotor, arms and coupler (to 2e-3).
@@ -125,43 +127,56 @@ fn an_l_shaped_welded_crank_at_rest_deflects_as_frame_theory_says() {
     }
 }
 
-/// The benchmark with its rocker D -> C as a welded body of two collinear beams of one element
-/// each, its frame at `origin` turned by `turn` [rad].
-fn split_rocker(origin: [f64; 2], turn: f64) -> Mechanism {
-    let mut v: serde_json::Value = serde_json::from_str(ked_fmu::mechanism::FOUR_BAR_JSON).unwrap();
+/// `json` with its link `name` as a welded body of two collinear beams of one element each,
+/// its frame at `origin` turned by `turn` [rad]; the link's probes move to the first beam's
+/// midpoint (the link's quarter point).
+fn split_link(json: &str, name: &str, origin: [f64; 2], turn: f64) -> Mechanism {
+    let mut v: serde_json::Value = serde_json::from_str(json).unwrap();
     let links = v["links"].as_array_mut().unwrap();
-    let k = links.iter().position(|l| l["name"] == "rocker").unwrap();
-    let rocker = links.remove(k);
-    let length = rocker["length"].as_f64().unwrap();
+    let k = links.iter().position(|l| l["name"] == name).unwrap();
+    let link = links.remove(k);
+    let length = link["length"].as_f64().unwrap();
+    let [first, second] = [&link["joints"][0], &link["joints"][1]];
     let at = |s: f64| [origin[0] + s * turn.cos(), origin[1] + s * turn.sin()];
-    let beam = |name: &str, p: &str, q: &str| {
-        serde_json::json!({"name": name, "points": [p, q], "section": rocker["section"],
-            "material": rocker["material"], "elements": 1})
+    let beam = |beam: &str, p: &serde_json::Value, q: &serde_json::Value| {
+        serde_json::json!({"name": beam, "points": [p, q], "section": link["section"],
+            "material": link["material"], "elements": 1})
     };
+    let mid = serde_json::Value::from("mid");
     v["bodies"] = serde_json::json!([{
-        "name": "rocker",
+        "name": name,
         "points": [
-            {"name": "D", "local": at(0.0)},
+            {"name": first, "local": at(0.0)},
             {"name": "mid", "local": at(0.5 * length)},
-            {"name": "C", "local": at(length)}
+            {"name": second, "local": at(length)}
         ],
-        "beams": [beam("rocker_lower", "D", "mid"), beam("rocker_upper", "mid", "C")]
+        "beams": [beam("lower", first, &mid), beam("upper", &mid, second)]
     }]);
-    // The rocker's probe at a quarter: the lower beam's midpoint.
     for probe in v["probes"].as_array_mut().unwrap() {
-        if probe["link"] == "rocker" {
-            probe["link"] = "rocker_lower".into();
+        if probe["link"] == name {
+            probe["link"] = "lower".into();
             probe["position"] = 0.5.into();
         }
     }
     Mechanism::from_json(&v.to_string()).unwrap()
 }
 
-/// Crank torque and every probe's stress over one revolution of the periodic steady state at
-/// 600 rpm, 360 steps.
-fn revolution(m: Mechanism) -> Vec<f64> {
+/// `m` with link `name` in 2 elements and its probes at its quarter point.
+fn two_elements(mut m: Mechanism, name: &str) -> Mechanism {
+    let link = m.link_index(name).unwrap();
+    m.links[link].elements = 2;
+    for probe in &mut m.probes {
+        if probe.link == name {
+            probe.position = 0.25;
+        }
+    }
+    m
+}
+
+/// Crank torque, every probe's stress and every slider's position, speed and acceleration
+/// over one revolution of the periodic steady state at `speed` [rad/s], 360 steps.
+fn revolution(m: Mechanism, speed: f64) -> Vec<f64> {
     let mut sim = AngleDrivenSimulation::new(m, ModelOptions::default()).unwrap();
-    let speed = 20.0 * std::f64::consts::PI;
     let steps = 360;
     let crank = CrankMotion {
         angle: 0.0,
@@ -183,8 +198,16 @@ fn revolution(m: Mechanism) -> Vec<f64> {
     let mut out = Vec::new();
     for k in 0..steps {
         out.push(sim.crank_torque());
-        for p in 0..sim.core().probe_count() {
+        let core = sim.core();
+        for p in 0..core.probe_count() {
             out.push(sim.probe(p).stress);
+        }
+        for s in 0..core.slider_count() {
+            out.extend([
+                core.slider_position(s),
+                core.slider_speed(s),
+                core.slider_acceleration(s),
+            ]);
         }
         let crank = CrankMotion {
             angle: speed * h * (k + 1) as f64,
@@ -195,31 +218,58 @@ fn revolution(m: Mechanism) -> Vec<f64> {
     out
 }
 
+/// Largest difference of the two runs relative to the largest magnitude of each quantity.
+fn relative_gap(a: &[f64], b: &[f64], per_step: usize) -> f64 {
+    assert_eq!(a.len(), b.len());
+    (0..per_step)
+        .map(|q| {
+            let column = |v: &[f64]| {
+                v.iter()
+                    .skip(q)
+                    .step_by(per_step)
+                    .copied()
+                    .collect::<Vec<_>>()
+            };
+            let (x, y) = (column(a), column(b));
+            let scale = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            x.iter()
+                .zip(&y)
+                .fold(0.0_f64, |m, (p, q)| m.max((p - q).abs()))
+                / scale
+        })
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn a_straight_link_as_a_welded_body_of_two_beams_is_the_link_with_two_elements() {
-    let mut link = Mechanism::four_bar_benchmark();
-    let rocker = link.link_index("rocker").unwrap();
-    link.links[rocker].elements = 2;
-    for probe in &mut link.probes {
-        if probe.link == "rocker" {
-            probe.position = 0.25;
-        }
-    }
-    let reference = revolution(link);
-    let scale = reference.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    let json = ked_fmu::mechanism::FOUR_BAR_JSON;
+    let reference = revolution(
+        two_elements(Mechanism::from_json(json).unwrap(), "rocker"),
+        20.0 * std::f64::consts::PI,
+    );
     for (origin, turn) in [([0.0, 0.0], 0.0), ([1.5, -2.0], 2.0)] {
-        let body = revolution(split_rocker(origin, turn));
-        assert_eq!(body.len(), reference.len());
-        let gap = body
-            .iter()
-            .zip(&reference)
-            .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
-        // Torque [N m] and stresses [Pa] share the vector; the gap relative to the largest.
-        assert!(
-            gap < 1e-9 * scale,
-            "frame at {origin:?} turned {turn}: gap {gap:e} of {scale:e}"
+        let body = revolution(
+            split_link(json, "rocker", origin, turn),
+            20.0 * std::f64::consts::PI,
         );
+        let gap = relative_gap(&body, &reference, 3);
+        assert!(gap < 1e-9, "frame at {origin:?} turned {turn}: gap {gap:e}");
     }
+}
+
+#[test]
+fn a_slider_on_a_welded_body_is_the_slider_on_the_link() {
+    // The slider-crank's rod as a welded body: the slider's joint B is a body point.
+    let path = format!("{}/examples/slider_crank.json", env!("CARGO_MANIFEST_DIR"));
+    let json = std::fs::read_to_string(path).unwrap();
+    let reference = revolution(
+        two_elements(Mechanism::from_json(&json).unwrap(), "rod"),
+        150.0,
+    );
+    let body = revolution(split_link(&json, "rod", [0.3, 0.1], -1.0), 150.0);
+    // Torque, the rod's probe, the slider's position, speed and acceleration.
+    let gap = relative_gap(&body, &reference, 5);
+    assert!(gap < 1e-9, "gap {gap:e}");
 }
 
 #[test]
