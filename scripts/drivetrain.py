@@ -89,8 +89,38 @@ a reference run (coupling A iterative at half the smallest step) for each step a
 recorded), the iteration counts, the
 energy flows, and those of a 1 s run (A iterative) in the periodic regime.
 
+Other mechanisms: `--mechanism my.json` exports the description's two FMUs with `ked export
+--mechanism my.json [--drive torque]` (or give them with --fmu-angle / --fmu-torque), at the
+operating speed `--speed-rpm`; the stress plotted and compared is that of the FMU's first probe
+(`<probe>.stress`, or `--probe NAME`). The study's communication steps and the FMUs' max_step
+are scaled by the power of two nearest to (600 rpm / speed) and its durations keep their
+numbers of revolutions. The drivetrain (`--drivetrain scaled`, the default for anything but the
+benchmark) is the four-bar's made dynamically similar (`Drivetrain.similar`): the torque scale
+is the energy swing of the mechanism's constant-speed crank torque over that of the four-bar
+(664.4 J), the speed scale the crank speed over 600 rpm, the gear ratio puts the motor at 3000
+rpm; seen from the crank, inertias scale with torque / speed^2 (the same relative speed
+ripple), the shaft stiffness with the torque and its damping with torque / speed (the shaft's
+torsional frequency in proportion to the crank speed, the same damping ratio), the motor's
+speed-torque slope k^2 n^2 / R with torque / speed and L / R with 1 / speed, voltage and
+current each with the square root of the power (torque x speed). `--set NAME=VALUE` overrides
+any parameter after that. For the slider-crank (`examples/slider_crank.json` at 150 rad/s =
+1432.39 rpm: crank torque -30 .. +30 N m, energy swing 23.93 J, mean 2.2e-3 N m, that is the
+0.33 W its damping dissipates) that gives n = 2.094, R = 0.4 ohm, L = 8.4e-4 H, k = 0.176 N m/A,
+J_m = 3.6e-3 kg m2, J_g = 3.6e-5 kg m2, k_s = 1026 N m/rad, c_s = 0.172 N m s/rad, V = 55.3 V;
+the crank runs at 1398 .. 1468.5 rpm, the current within -3.6 .. +4.2 A, the shaft torque
+within +-13.4 N m; the motor draws 4.7 W, mostly copper loss (2.8 W) and shaft damping (1.2 W).
+Coupling B diverges above 2 c_s / k_s = 3.35e-4 s (the four-bar's limit times 62.83 / 150),
+coupling A explicit at every step of the study (the slider-crank's reflected inertia, 7.5e-4 ..
+2.9e-3 kg m2, against J_g n^2 = 1.6e-4 kg m2, closes the loop with a larger gain), A iterative
+converges::
+
+    .venv/bin/python scripts/drivetrain.py --mechanism examples/slider_crank.json \
+        --speed-rpm 1432.394488 [--quick] [--out out/]
+
 Usage: drivetrain.py [--quick] [--fmu-angle out/FourBarKED.fmu]
                      [--fmu-torque out/FourBarKED_Torque.fmu] [--out docs/]
+                     [--mechanism my.json] [--ked target/release/ked] [--speed-rpm 600]
+                     [--probe NAME] [--drivetrain four-bar|scaled] [--set NAME=VALUE ...]
 """
 from __future__ import annotations
 
@@ -100,6 +130,7 @@ import ctypes
 import itertools
 import math
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -116,6 +147,7 @@ RPM0 = 600.0
 OMEGA0 = RPM0 * 2.0 * math.pi / 60.0  # crank speed [rad/s]
 RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
 FMU_MAX_STEP = 6.25e-5  # solver.max_step of both FMUs [s]: divides every step of the study
+DEFAULT_PROBE = "rocker.midspan"  # the benchmark's probe whose stress the runs record
 SUBSTEPS = 10  # RK4 sub-steps of the master per communication step
 
 STEPS = [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4]  # communication steps of the study [s]
@@ -130,6 +162,13 @@ SCHEMES = ("A explicit", "A iterative", "B explicit")
 LONG_STEP = 2.5e-4
 LONG_DURATION = 1.0
 LONG_FIRST_REVOLUTION = 5
+
+# The design figures of the four-bar drivetrain (`Drivetrain()`), from which `scaled_drivetrain`
+# derives a similar one for another mechanism: the energy swing of the four-bar's crank torque
+# at a constant 600 rpm (`energy_swing` of the angle-driven FMU's torque, 720 steps) and its
+# motor speed, n w0.
+FOUR_BAR_ENERGY_SWING = 664.4  # [J]
+MOTOR_SPEED = 5.0 * OMEGA0  # [rad/s] (3000 rpm)
 
 
 @dataclass(frozen=True)
@@ -148,6 +187,22 @@ class Drivetrain:
 
     def shaft_torque(self, th_m, w_m, th_g, w_g):
         return self.k_s * (th_m - th_g) + self.c_s * (w_m - w_g)
+
+    def similar(self, torque_ratio, speed_ratio, n):
+        """The drivetrain dynamically similar to this one for a mechanism whose torques are
+        `torque_ratio` times and whose crank speed is `speed_ratio` times this one's, with
+        the gear ratio `n` (see "Other mechanisms" in the module docstring): seen from the
+        crank, inertias scale with torque / speed^2, the shaft stiffness with the torque,
+        the shaft damping and the motor's speed-torque slope k^2 n^2 / R with torque / speed,
+        the electrical time constant L / R with 1 / speed, and the voltage (and the current)
+        with the square root of the power, torque x speed. V is set by `operating_point`."""
+        T, s = torque_ratio, speed_ratio
+        g2 = (self.n / n) ** 2  # motor-side quantities: crank-side ones / n^2
+        kn = self.k * self.n * math.sqrt(T * s) / s  # k n ~ voltage / speed
+        R = self.R * (kn / (self.k * self.n)) ** 2 * s / T
+        return replace(self, n=n, R=R, L=self.L * (R / self.R) / s, k=kn / n,
+                       J_m=self.J_m * g2 * T / s ** 2, J_g=self.J_g * g2 * T / s ** 2,
+                       k_s=self.k_s * g2 * T, c_s=self.c_s * g2 * T / s)
 
 
 @dataclass(frozen=True)
@@ -317,15 +372,14 @@ class Fmu:
 # --------------------------------------------------------------------------------------
 
 
-def crank_load(fmu_angle, omega=OMEGA0, steps=720):
-    """(mean crank torque over one revolution, crank torque at angle 0) [N m] at constant
-    speed in the periodic steady state of the angle-driven FMU (trapezoidal mean of the
-    torque at the communication points)."""
+def crank_torque_curve(fmu_angle, omega=OMEGA0, steps=720, max_step=FMU_MAX_STEP):
+    """The crank torque [N m] at the crank angles 2 pi j / steps, j = 0 .. steps, at
+    constant speed `omega` [rad/s] in the periodic steady state of the angle-driven FMU."""
     period = 2.0 * math.pi / omega
     h = period / steps
     with Fmu(fmu_angle, "load") as f:
         f.initialize({"init.steady_state": True, "crank.speed": omega,
-                      "solver.max_step": FMU_MAX_STEP})
+                      "solver.max_step": max_step})
         vr = [f.vr("crank.angle"), f.vr("crank.speed"), f.vr("crank.acceleration")]
         vt = [f.vr("crank.torque")]
         torque = [f.get_reals(vt)[0]]
@@ -333,8 +387,26 @@ def crank_load(fmu_angle, omega=OMEGA0, steps=720):
             f.set_reals(vr, [omega * j * h, omega, 0.0])
             f.do_step(h)
             torque.append(f.get_reals(vt)[0])
-    torque = np.array(torque)
+    return np.array(torque)
+
+
+def crank_load(fmu_angle, omega=OMEGA0, steps=720, max_step=FMU_MAX_STEP):
+    """(mean crank torque over one revolution, crank torque at angle 0) [N m] at constant
+    speed in the periodic steady state of the angle-driven FMU (trapezoidal mean of the
+    torque at the communication points)."""
+    torque = crank_torque_curve(fmu_angle, omega, steps, max_step)
     return float((torque[1:] + torque[:-1]).sum() / (2 * steps)), float(torque[0])
+
+
+def energy_swing(torque):
+    """The largest minus the smallest work [J] of the crank torque less its mean over one
+    revolution (`torque` at equidistant crank angles from 0 to 2 pi, trapezoidal rule): the
+    energy a flywheel must take up and give back to keep the speed constant."""
+    torque = np.asarray(torque, dtype=float)
+    dtheta = 2.0 * math.pi / (len(torque) - 1)
+    work = np.concatenate([[0.0], np.cumsum(0.5 * (torque[1:] + torque[:-1]) * dtheta)])
+    work -= np.linspace(0.0, work[-1], len(work))
+    return float(work.max() - work.min())
 
 
 def operating_point(dt: Drivetrain, tau_mean, tau_initial, omega=OMEGA0):
@@ -348,6 +420,56 @@ def operating_point(dt: Drivetrain, tau_mean, tau_initial, omega=OMEGA0):
     tau_s = tau_initial / dt.n
     return dt, Start(omega=omega, tau_mean=tau_mean, tau_initial=tau_initial, current=current,
                      motor_angle=tau_s / dt.k_s, motor_speed=w_m, shaft_torque=tau_s)
+
+
+def scaled_drivetrain(swing, omega, base=Drivetrain()):
+    """The four-bar drivetrain `base` made similar for a mechanism whose constant-speed crank
+    torque has the energy swing `swing` [J] at the crank speed `omega` [rad/s]
+    (`Drivetrain.similar`, torque ratio = swing / FOUR_BAR_ENERGY_SWING, speed ratio =
+    omega / OMEGA0, gear ratio for the motor speed MOTOR_SPEED)."""
+    if not (swing > 0.0 and math.isfinite(swing)):
+        raise ValueError(f"energy swing of the crank torque {swing!r} J: must be positive")
+    return base.similar(swing / FOUR_BAR_ENERGY_SWING, omega / OMEGA0, MOTOR_SPEED / omega)
+
+
+def time_scale(omega):
+    """The power of two nearest to OMEGA0 / omega: the communication steps and the FMUs'
+    max_step of the study scaled by it keep their ratios to the crank period (within a
+    factor sqrt 2) and remain exact binary fractions that divide each other."""
+    return 2.0 ** round(math.log2(OMEGA0 / omega))
+
+
+def revolutions_duration(revolutions, omega, step):
+    """`revolutions` crank periods at `omega` [rad/s] and a tenth of one more (the crank may
+    run slower than `omega` on average), rounded up to a multiple of `step` [s] (so that
+    every run of the study ends at a point of the reference)."""
+    return math.ceil((revolutions + 0.1) * 2.0 * math.pi / omega / step) * step
+
+
+def probes(fmu_path):
+    """The probes of the FMU's mechanism, in the FMU's order: the names p with the outputs
+    `p.stress` and `p.deflection`."""
+    from fmpy.model_description import read_model_description
+
+    outputs = [v.name for v in read_model_description(str(fmu_path)).modelVariables
+               if v.causality == "output"]
+    names = set(outputs)
+    return [n[: -len(".stress")] for n in outputs if n.endswith(".stress")
+            and n[: -len(".stress")] + ".deflection" in names]
+
+
+def export_fmus(mechanism, folder, ked=None):
+    """Both FMUs of the mechanism description `mechanism` (JSON file), packaged with
+    `ked export --mechanism ... [--drive torque]` into `folder`: (angle FMU, torque FMU)."""
+    ked = Path(ked) if ked else REPO / "target" / "release" / "ked"
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    stem = Path(mechanism).stem
+    angle, torque = folder / f"{stem}.fmu", folder / f"{stem}_Torque.fmu"
+    for path, drive in [(angle, []), (torque, ["--drive", "torque"])]:
+        subprocess.run([str(ked), "export", "--mechanism", str(mechanism), *drive, "-o",
+                        str(path)], check=True, capture_output=True, text=True)
+    return str(angle), str(torque)
 
 
 # --------------------------------------------------------------------------------------
@@ -445,9 +567,11 @@ class Diverged(RuntimeError):
     pass
 
 
-def _check(omega_c, t):
-    if not math.isfinite(omega_c) or abs(omega_c - OMEGA0) > OMEGA0:
-        raise Diverged(f"crank speed {omega_c:.4g} rad/s at t = {t:.4g} s (diverged)")
+def _check(speed_ratio, t):
+    """`speed_ratio`: the crank speed over the operating speed (the runs start at 1)."""
+    if not math.isfinite(speed_ratio) or abs(speed_ratio - 1.0) > 1.0:
+        raise Diverged(f"crank speed {speed_ratio:.4g} times the operating speed at "
+                       f"t = {t:.4g} s (diverged)")
 
 
 def _finish(run, rows, started, error=None):
@@ -460,10 +584,12 @@ def _finish(run, rows, started, error=None):
 
 
 def run_angle(fmu_path, p: Drivetrain, start: Start, h, duration, iterative,
-              substeps=SUBSTEPS, tol=1e-8, max_iterations=25):
+              substeps=SUBSTEPS, tol=1e-8, max_iterations=25, probe=DEFAULT_PROBE,
+              max_step=FMU_MAX_STEP):
     """Coupling A (angle-driven FMU). `tol`: convergence of the iteration, |r| h < tol w0
     (the crank speeds of FMU and master at the end of the step differ by less than
-    tol w0)."""
+    tol w0). `probe`: the probe whose `<probe>.stress` is recorded as "stress";
+    `max_step`: the FMU's solver.max_step [s]."""
     run = Run("A iterative" if iterative else "A explicit", h)
     started = time.perf_counter()
     steps = int(round(duration / h))
@@ -475,9 +601,9 @@ def run_angle(fmu_path, p: Drivetrain, start: Start, h, duration, iterative,
         with Fmu(fmu_path, "drive-A") as f:
             f.initialize({"init.steady_state": True, "crank.angle": 0.0,
                           "crank.speed": start.omega, "crank.acceleration": 0.0,
-                          "solver.max_step": FMU_MAX_STEP})
+                          "solver.max_step": max_step})
             v_in = [f.vr("crank.angle"), f.vr("crank.speed"), f.vr("crank.acceleration")]
-            v_out = [f.vr(v) for v in ("crank.torque", "rocker.midspan.stress") + FMU_ENERGY]
+            v_out = [f.vr(v) for v in ("crank.torque", f"{probe}.stress") + FMU_ENERGY]
             out = f.get_reals(v_out)
 
             def record(t, x, alpha, out):
@@ -528,15 +654,17 @@ def run_angle(fmu_path, p: Drivetrain, start: Start, h, duration, iterative,
                     run.iterations.append(count)
                     alpha = a0
                     x, out = result
-                _check(x[4] / n, t + h)
+                _check(x[4] / n / start.omega, t + h)
                 record((j + 1) * h, x, alpha, out)
     except (FmuError, Diverged, OverflowError, ValueError, ZeroDivisionError) as exc:
         return _finish(run, rows, started, exc)
     return _finish(run, rows, started)
 
 
-def run_torque(fmu_path, p: Drivetrain, start: Start, h, duration, substeps=SUBSTEPS):
-    """Coupling B (torque-driven FMU, gearbox input inertia inside the FMU)."""
+def run_torque(fmu_path, p: Drivetrain, start: Start, h, duration, substeps=SUBSTEPS,
+               probe=DEFAULT_PROBE, max_step=FMU_MAX_STEP):
+    """Coupling B (torque-driven FMU, gearbox input inertia inside the FMU); `probe`,
+    `max_step` as in `run_angle`."""
     run = Run("B explicit", h)
     started = time.perf_counter()
     steps = int(round(duration / h))
@@ -548,17 +676,17 @@ def run_torque(fmu_path, p: Drivetrain, start: Start, h, duration, substeps=SUBS
             f.initialize({"init.steady_state": True, "crank.angle0": 0.0,
                           "crank.speed0": start.omega, "drive.inertia": p.J_g * n * n,
                           "crank.torque": n * start.shaft_torque,
-                          "solver.max_step": FMU_MAX_STEP})
+                          "solver.max_step": max_step})
             v_in = [f.vr("crank.torque")]
             v_out = [f.vr(v) for v in ("crank.angle", "crank.speed", "crank.acceleration",
-                                       "rocker.midspan.stress") + FMU_ENERGY]
+                                       f"{probe}.stress") + FMU_ENERGY]
             out = f.get_reals(v_out)
             for j in range(steps + 1):
                 th_c, w_c = out[0], out[1]
                 tau_s = p.shaft_torque(x[1], x[2], n * th_c, n * w_c)
                 rows.append([j * h, th_c, w_c, out[2], n * tau_s, out[3], x[0], x[2], tau_s]
                             + x[3:7] + out[4:8])
-                _check(w_c, j * h)
+                _check(w_c / start.omega, j * h)
                 if j == steps:
                     break
                 f.set_reals(v_in, [n * tau_s])
@@ -570,13 +698,14 @@ def run_torque(fmu_path, p: Drivetrain, start: Start, h, duration, substeps=SUBS
     return _finish(run, rows, started)
 
 
-def run_scheme(scheme, fmu_angle, fmu_torque, p, start, h, duration):
+def run_scheme(scheme, fmu_angle, fmu_torque, p, start, h, duration, **fmu):
+    """One run; `fmu`: `probe` and `max_step` (see `run_angle`)."""
     if scheme == "A explicit":
-        return run_angle(fmu_angle, p, start, h, duration, iterative=False)
+        return run_angle(fmu_angle, p, start, h, duration, iterative=False, **fmu)
     if scheme == "A iterative":
-        return run_angle(fmu_angle, p, start, h, duration, iterative=True)
+        return run_angle(fmu_angle, p, start, h, duration, iterative=True, **fmu)
     if scheme == "B explicit":
-        return run_torque(fmu_torque, p, start, h, duration)
+        return run_torque(fmu_torque, p, start, h, duration, **fmu)
     raise ValueError(scheme)
 
 
@@ -605,21 +734,28 @@ class Study:
     duration: float
     reference: Run
     runs: dict  # (scheme, h) -> Run
+    probe: str = DEFAULT_PROBE  # the probe whose stress the runs record
+    max_step: float = FMU_MAX_STEP  # the FMUs' solver.max_step [s]
 
     def deviations(self, key):
         return {(s, h): deviation(r, self.reference, key) for (s, h), r in self.runs.items()}
 
 
 def study(fmu_angle, fmu_torque, steps=STEPS, duration=DURATION, drivetrain=Drivetrain(),
-          schemes=SCHEMES, progress=None):
-    """All runs of the convergence study; the reference is A iterative at min(steps)/2."""
-    tau_mean, tau_initial = crank_load(fmu_angle)
-    p, start = operating_point(drivetrain, tau_mean, tau_initial)
+          schemes=SCHEMES, progress=None, omega=OMEGA0, probe=DEFAULT_PROBE,
+          max_step=FMU_MAX_STEP):
+    """All runs of the convergence study at the crank speed `omega` [rad/s]; the reference
+    is A iterative at min(steps)/2. `probe`, `max_step`: see `run_angle` (`max_step` must
+    divide min(steps)/2)."""
+    tau_mean, tau_initial = crank_load(fmu_angle, omega, max_step=max_step)
+    p, start = operating_point(drivetrain, tau_mean, tau_initial, omega)
+    fmu = {"probe": probe, "max_step": max_step}
     if progress:
-        progress(f"crank torque at {RPM0:g} rpm: mean {tau_mean:.4f} N m, at angle 0 "
-                 f"{tau_initial:.4f} N m; V = {p.V:.4f} V")
+        progress(f"crank torque at {omega * RAD_S_TO_RPM:g} rpm: mean {tau_mean:.4f} N m, at "
+                 f"angle 0 {tau_initial:.4f} N m; V = {p.V:.4f} V")
     h_ref = min(steps) / 2.0
-    reference = run_scheme("A iterative", fmu_angle, fmu_torque, p, start, h_ref, duration)
+    reference = run_scheme("A iterative", fmu_angle, fmu_torque, p, start, h_ref, duration,
+                           **fmu)
     if progress:
         progress(f"reference: A iterative h = {h_ref:8.2e} s: {reference.status} "
                  f"({reference.wall:.2f} s)")
@@ -628,11 +764,11 @@ def study(fmu_angle, fmu_torque, steps=STEPS, duration=DURATION, drivetrain=Driv
     runs = {}
     for scheme in schemes:
         for h in steps:
-            r = run_scheme(scheme, fmu_angle, fmu_torque, p, start, h, duration)
+            r = run_scheme(scheme, fmu_angle, fmu_torque, p, start, h, duration, **fmu)
             runs[(scheme, h)] = r
             if progress:
                 progress(f"{scheme:12s} h = {h:8.2e} s: {r.status} ({r.wall:.2f} s)")
-    return Study(p, start, list(steps), duration, reference, runs)
+    return Study(p, start, list(steps), duration, reference, runs, probe, max_step)
 
 
 def table(st: Study):
@@ -640,7 +776,7 @@ def table(st: Study):
     dw = st.deviations("crank_speed")
     ds = st.deviations("stress")
     lines = [f"largest deviation from the reference (A iterative, h = {st.reference.h:g} s) "
-             f"over {st.duration:g} s: crank speed [rpm] / rocker midspan stress [MPa]",
+             f"over {st.duration:g} s: crank speed [rpm] / {st.probe} stress [MPa]",
              f"{'h [s]':>9}" + "".join(f" | {s:>23}" for s in SCHEMES)]
     for h in st.steps:
         cells = []
@@ -745,10 +881,11 @@ def revolution_times(run: Run):
 
 
 def periodic_regime(fmu_angle, p: Drivetrain, start: Start, h=LONG_STEP, duration=LONG_DURATION,
-                    first=LONG_FIRST_REVOLUTION):
+                    first=LONG_FIRST_REVOLUTION, **fmu):
     """A iterative over `duration`, and its energy account from the end of revolution
-    `first` (the start transient has died out) to the end of the last complete one."""
-    run = run_angle(fmu_angle, p, start, h, duration, iterative=True)
+    `first` (the start transient has died out) to the end of the last complete one.
+    `fmu`: `probe` and `max_step` (see `run_angle`)."""
+    run = run_angle(fmu_angle, p, start, h, duration, iterative=True, **fmu)
     if not run.ok:
         raise RuntimeError(f"the long run failed: {run.status}")
     ends = revolution_times(run)
@@ -757,12 +894,12 @@ def periodic_regime(fmu_angle, p: Drivetrain, start: Start, h=LONG_STEP, duratio
 
 def format_account(e):
     T = e["duration"]
-    return (f"mean power [W]: electrical {e['electric'] / T:.1f} = copper {e['copper'] / T:.1f} "
-            f"+ shaft damping {e['shaft_damping'] / T:.1f} + stored {e['stored'] / T:.1f} + "
-            f"to the FMU {e['to_fmu'] / T:.1f} (residual {e['master_residual'] / T:.1e}); FMU: "
-            f"driver work {e['fmu_driver_work'] / T:.1f}, d(kinetic + strain) "
-            f"{e['fmu_dE'] / T:.1f}, damping {e['fmu_damping_work'] / T:.1f}, created by the model "
-            f"{e['fmu_created'] / T:.1f}")
+    return (f"mean power [W]: electrical {e['electric'] / T:.4g} = copper {e['copper'] / T:.4g} "
+            f"+ shaft damping {e['shaft_damping'] / T:.4g} + stored {e['stored'] / T:.4g} + "
+            f"to the FMU {e['to_fmu'] / T:.4g} (residual {e['master_residual'] / T:.1e}); FMU: "
+            f"driver work {e['fmu_driver_work'] / T:.4g}, d(kinetic + strain) "
+            f"{e['fmu_dE'] / T:.4g}, damping {e['fmu_damping_work'] / T:.4g}, created by the model "
+            f"{e['fmu_created'] / T:.4g}")
 
 
 # --------------------------------------------------------------------------------------
@@ -784,10 +921,11 @@ def plot_history(st: Study, path):
     if a is not None and a.ok:
         runs.append((a, f"A explicit, h = {h:g} s", ":", 1.1))
     fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True, constrained_layout=True)
-    panels = [("crank_speed", lambda v: v * RAD_S_TO_RPM - RPM0, "crank speed - 600 [rpm]"),
+    rpm0 = st.start.omega * RAD_S_TO_RPM
+    panels = [("crank_speed", lambda v: v * RAD_S_TO_RPM - rpm0, f"crank speed - {rpm0:.6g} [rpm]"),
               ("current", lambda v: v, "armature current [A]"),
               ("shaft_torque", lambda v: v, "shaft torque tau_s [N m]"),
-              ("stress", lambda v: v / 1e6, "rocker midspan stress [MPa]")]
+              ("stress", lambda v: v / 1e6, f"{st.probe} stress [MPa]")]
     for ax, (key, f, label) in zip(axes, panels):
         for r, name, style, lw in runs:
             ax.plot(r["time"], f(r[key]), style, lw=lw, label=name)
@@ -796,8 +934,9 @@ def plot_history(st: Study, path):
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time [s]")
     p = st.drivetrain
-    axes[0].set_title(f"DC motor + elastic shaft + gearbox (n = {p.n:g}) driving the KED four-bar "
-                      f"at {RPM0:g} rpm: both couplings")
+    what = "four-bar" if st.probe == DEFAULT_PROBE else "mechanism"
+    axes[0].set_title(f"DC motor + elastic shaft + gearbox (n = {p.n:.4g}) driving the KED {what} "
+                      f"at {rpm0:.6g} rpm: both couplings")
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -809,7 +948,7 @@ def plot_convergence(st: Study, path):
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
     for ax, key, scale, label in [(axes[0], "crank_speed", RAD_S_TO_RPM, "crank speed [rpm]"),
-                                  (axes[1], "stress", 1e-6, "rocker midspan stress [MPa]")]:
+                                  (axes[1], "stress", 1e-6, f"{st.probe} stress [MPa]")]:
         dev = st.deviations(key)
         top = np.nanmax([v for v in dev.values()] + [1e-12]) * scale
         for j, (scheme, marker) in enumerate(zip(SCHEMES, "sox")):
@@ -840,26 +979,93 @@ def plot_convergence(st: Study, path):
 # --------------------------------------------------------------------------------------
 
 
+def _setting(text):
+    name, sep, value = text.partition("=")
+    if not sep or name not in Drivetrain.__dataclass_fields__ or name == "V":
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected NAME=VALUE with NAME one of n, R, L, k, J_m, J_g, k_s, c_s")
+    try:
+        return name, float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: {value!r} is not a number") from None
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true",
-                        help=f"{QUICK_DURATION:g} s and steps {QUICK_STEPS} (for CI)")
+                        help=f"{QUICK_DURATION:g} s and steps {QUICK_STEPS} (for CI; both "
+                             "scaled by the time scale at another speed)")
+    parser.add_argument("--mechanism", help="a mechanism description (JSON): its two FMUs are "
+                        "exported with `ked export` (into a temporary folder) and used "
+                        "instead of --fmu-*")
+    parser.add_argument("--ked", default=str(REPO / "target" / "release" / "ked"),
+                        help="the ked executable for --mechanism")
     parser.add_argument("--fmu-angle", default=str(DEFAULT_FMU_ANGLE))
     parser.add_argument("--fmu-torque", default=str(DEFAULT_FMU_TORQUE))
-    parser.add_argument("--out", default=str(REPO / "docs"), help="folder for the PNGs")
+    parser.add_argument("--speed-rpm", type=float, default=RPM0,
+                        help="operating crank speed [rpm] (default %(default)g)")
+    parser.add_argument("--probe", help="the probe whose stress is plotted and compared "
+                        "(default: the FMU's first probe)")
+    parser.add_argument("--drivetrain", choices=("four-bar", "scaled"),
+                        help="four-bar: the parameters of `Drivetrain` (the default for the "
+                        "default FMUs at 600 rpm); scaled: those made similar for the FMU's "
+                        "mechanism and speed (the default otherwise, see the docstring)")
+    parser.add_argument("--set", type=_setting, action="append", default=[],
+                        metavar="NAME=VALUE", help="override a drivetrain parameter (SI) after "
+                        "the choice of --drivetrain, e.g. --set J_m=2e-3; repeatable")
+    parser.add_argument("--out", help="folder for the PNGs (default: docs/ for the benchmark, "
+                        "out/ otherwise)")
     args = parser.parse_args(argv)
 
+    if args.mechanism:
+        if not Path(args.mechanism).is_file():
+            parser.error(f"no mechanism description at {args.mechanism} (--mechanism)")
+        folder = tempfile.mkdtemp(prefix="drivetrain-export-")
+        atexit.register(shutil.rmtree, folder, ignore_errors=True)
+        try:
+            args.fmu_angle, args.fmu_torque = export_fmus(args.mechanism, folder, args.ked)
+        except (OSError, subprocess.CalledProcessError) as exc:
+            detail = (getattr(exc, "stderr", "") or str(exc)).strip()
+            parser.error(f"ked export --mechanism {args.mechanism} failed: {detail}")
     for path, flag in [(args.fmu_angle, "--fmu-angle"), (args.fmu_torque, "--fmu-torque")]:
         if not Path(path).is_file():
             parser.error(f"no FMU at {path} ({flag}; build it with `ked export`, see the README)")
-    steps = QUICK_STEPS if args.quick else STEPS
+    if not (args.speed_rpm > 0.0 and math.isfinite(args.speed_rpm)):
+        parser.error(f"--speed-rpm {args.speed_rpm}: must be a positive number")
+    omega = args.speed_rpm / RAD_S_TO_RPM
+    available = probes(args.fmu_angle)
+    probe = args.probe or (available[0] if available else None)
+    if probe not in available:
+        parser.error(f"probe {probe!r} not among the FMU's probes {available} (--probe)")
+    benchmark = (not args.mechanism and args.fmu_angle == str(DEFAULT_FMU_ANGLE)
+                 and args.speed_rpm == RPM0)
+    choice = args.drivetrain or ("four-bar" if benchmark else "scaled")
+    scale = 1.0 if omega == OMEGA0 else time_scale(omega)
+    max_step = FMU_MAX_STEP * scale
+    steps = [h * scale for h in (QUICK_STEPS if args.quick else STEPS)]
     duration = QUICK_DURATION if args.quick else DURATION
+    long_duration = LONG_DURATION
+    if omega != OMEGA0:  # the same number of revolutions
+        duration = revolutions_duration(duration * OMEGA0 / (2 * math.pi), omega, max(steps))
+        long_duration = revolutions_duration(LONG_DURATION * OMEGA0 / (2 * math.pi), omega,
+                                             max(steps))
     started = time.perf_counter()
 
     def progress(msg):
         print(f"[{time.perf_counter() - started:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
-    st = study(args.fmu_angle, args.fmu_torque, steps, duration, progress=progress)
+    drivetrain = Drivetrain()
+    if choice == "scaled":
+        torque = crank_torque_curve(args.fmu_angle, omega, max_step=max_step)
+        swing = energy_swing(torque)
+        drivetrain = scaled_drivetrain(swing, omega)
+        progress(f"drivetrain scaled for the crank torque's energy swing {swing:.4g} J at "
+                 f"{args.speed_rpm:g} rpm (torque {torque.min():.4g} .. {torque.max():.4g} N m)")
+    drivetrain = replace(drivetrain, **dict(args.set))
+    progress(f"probe {probe}; steps {', '.join(f'{h:g}' for h in steps)} s over {duration:g} s; "
+             f"FMU max_step {max_step:g} s")
+    st = study(args.fmu_angle, args.fmu_torque, steps, duration, drivetrain, progress=progress,
+               omega=omega, probe=probe, max_step=max_step)
     p, s0 = st.drivetrain, st.start
     print("parameters: " + ", ".join(f"{k} = {getattr(p, k):g}" for k in
                                      ("n", "R", "L", "k", "J_m", "J_g", "k_s", "c_s", "V")))
@@ -892,17 +1098,18 @@ def main(argv=None):
               f"(Richardson, h = {h:g} and {sorted(steps)[1]:g} s): "
               f"{richardson_b(st, 'crank_speed') * RAD_S_TO_RPM:.3f} rpm, "
               f"{richardson_b(st, 'stress') / 1e6:.3f} MPa")
-    long_h = 2 * LONG_STEP if args.quick else LONG_STEP
-    run, e, (r0, r1) = periodic_regime(args.fmu_angle, p, s0, long_h)
+    long_h = (2 * LONG_STEP if args.quick else LONG_STEP) * scale
+    run, e, (r0, r1) = periodic_regime(args.fmu_angle, p, s0, long_h, long_duration,
+                                       probe=probe, max_step=max_step)
     q = summary(run, p, revolution_times(run)[r0 - 1])
-    progress(f"periodic regime: A iterative h = {long_h:g} s over {LONG_DURATION:g} s "
+    progress(f"periodic regime: A iterative h = {long_h:g} s over {long_duration:g} s "
              f"({run.wall:.2f} s)")
     print(f"periodic regime (A iterative, h = {long_h:g} s, revolutions {r0 + 1} to {r1}): crank "
           f"{q['crank_rpm_min']:.1f} .. {q['crank_rpm_max']:.1f} rpm (mean "
           f"{q['crank_rpm_mean']:.2f}), current {q['current_min']:.1f} .. {q['current_max']:.1f}"
           f" A (mean {q['current_mean']:.2f})")
     print("    " + format_account(e))
-    out = Path(args.out)
+    out = Path(args.out or (REPO / ("docs" if benchmark else "out")))
     out.mkdir(parents=True, exist_ok=True)
     plot_history(st, out / "drivetrain.png")
     plot_convergence(st, out / "drivetrain_convergence.png")

@@ -196,3 +196,164 @@ def test_figures(study, tmp_path):
     for name in ("drivetrain.png", "drivetrain_convergence.png"):
         data = (tmp_path / name).read_bytes()
         assert data.startswith(b"\x89PNG") and len(data) > 20_000
+
+
+# --------------------------------------------------------------------------------------
+# Another mechanism: the slider-crank example at 150 rad/s with the scaled drivetrain
+# --------------------------------------------------------------------------------------
+
+SLIDER_CRANK = REPO / "examples" / "slider_crank.json"
+SC_OMEGA = 150.0  # [rad/s]
+SC_PROBE = "rod.midspan"
+SC_MAX_STEP = dt.FMU_MAX_STEP * dt.time_scale(SC_OMEGA)  # 3.125e-5 s
+SC_STEPS = [5e-4, 2.5e-4, 1.25e-4]
+
+
+@pytest.fixture(scope="module")
+def sc_fmus(tmp_path_factory):
+    """Both FMUs of examples/slider_crank.json, exported the way `--mechanism` does."""
+    from conftest import KED_BIN
+
+    if not KED_BIN.is_file():
+        pytest.fail(f"no ked executable at {KED_BIN} (set KED_BIN, or `cargo build --release`)")
+    return dt.export_fmus(SLIDER_CRANK, tmp_path_factory.mktemp("slider-crank"), KED_BIN)
+
+
+@pytest.fixture(scope="module")
+def sc_steady(tmp_path_factory):
+    """`ked steady` of the slider-crank at 150 rad/s: 360 rows, one per crank degree."""
+    from conftest import run_ked
+
+    out = tmp_path_factory.mktemp("slider-crank-steady") / "steady.csv"
+    run_ked("steady", "--mechanism", SLIDER_CRANK, "--speed-rpm", SC_OMEGA * RPM, "-o", out)
+    table = np.genfromtxt(out, delimiter=",", names=True)
+    assert len(table) == 360
+    return table
+
+
+@pytest.fixture(scope="module")
+def sc_torque(sc_fmus):
+    """The angle-driven FMU's crank torque at a constant 150 rad/s (721 points, 0 .. 2 pi)."""
+    return dt.crank_torque_curve(sc_fmus[0], SC_OMEGA, max_step=SC_MAX_STEP)
+
+
+@pytest.fixture(scope="module")
+def sc_study(sc_fmus, sc_torque):
+    """A short study: 3 revolutions, steps 5e-4 .. 1.25e-4 s, reference at 6.25e-5 s, with
+    the drivetrain made similar to the four-bar's for the slider-crank's energy swing."""
+    drivetrain = dt.scaled_drivetrain(dt.energy_swing(sc_torque), SC_OMEGA)
+    return dt.study(*sc_fmus, steps=SC_STEPS,
+                    duration=dt.revolutions_duration(3, SC_OMEGA, max(SC_STEPS)),
+                    drivetrain=drivetrain, omega=SC_OMEGA, probe=SC_PROBE, max_step=SC_MAX_STEP)
+
+
+@pytest.fixture(scope="module")
+def sc_periodic(sc_fmus, sc_study):
+    """A iterative at 2.5e-4 s over 10 revolutions; account over revolutions 6 to 10."""
+    return dt.periodic_regime(sc_fmus[0], sc_study.drivetrain, sc_study.start, 2.5e-4,
+                              dt.revolutions_duration(10, SC_OMEGA, max(SC_STEPS)),
+                              probe=SC_PROBE, max_step=SC_MAX_STEP)
+
+
+def test_slider_crank_probes_come_from_the_fmu(sc_fmus):
+    assert dt.probes(sc_fmus[0]) == [SC_PROBE]
+    assert dt.probes(FMU_ANGLE) == ["rocker.midspan", "coupler.midspan"]
+
+
+def test_slider_crank_load_equals_ked_steady(sc_torque, sc_steady, sc_study):
+    """The constant-speed crank torque the script takes from the angle-driven FMU (which sets
+    the drivetrain's size, its voltage and its start) against `ked steady`, computed by the
+    engine directly: pointwise within 0.01 N m of the 30 N m peak (measured 1.0e-3 N m: the
+    two time grids differ), the mean, 2.2e-3 N m (the 0.33 W that the damping dissipates at
+    150 rad/s, a small difference of large inertial torques), within 3e-5 N m (measured
+    6.7e-6), and the energy swing, 23.93 J, within 0.1 %."""
+    ked = sc_steady["crank_torque_Nm"]
+    assert np.max(np.abs(ked)) == pytest.approx(30.0, abs=0.5)
+    assert np.max(np.abs(sc_torque[:-1:2] - ked)) < 0.01
+    assert abs(sc_study.start.tau_mean - ked.mean()) < 3e-5
+    assert ked.mean() * SC_OMEGA == pytest.approx(0.334, abs=0.01)
+    swing = dt.energy_swing(np.append(ked, ked[0]))
+    assert swing == pytest.approx(23.93, abs=0.02)
+    assert dt.energy_swing(sc_torque) == pytest.approx(swing, rel=1e-3)
+
+
+def test_slider_crank_drivetrain_is_similar_to_the_four_bars(sc_study):
+    """The scaled drivetrain: motor at 3000 rpm (n = 2.094), voltage and current with the
+    square root of the power scale; the time constants scale with the crank period, so the
+    torque-driven coupling's limit 2 c_s / k_s is the four-bar's 8e-4 s times 62.83 / 150
+    (3.35e-4 s): B diverges at 5e-4 s and is stable at 2.5e-4 s, as the four-bar's B at 1e-3
+    and 5e-4 s. The explicit A diverges at every step: the slider-crank's reflected inertia
+    (7.5e-4 .. 2.9e-3 kg m2 against J_g n^2 = 1.6e-4 kg m2) closes its algebraic loop with a
+    larger gain than the four-bar's."""
+    p, four_bar = sc_study.drivetrain, dt.Drivetrain()
+    assert p.n * SC_OMEGA == pytest.approx(dt.MOTOR_SPEED, rel=1e-12)
+    assert 2 * p.c_s / p.k_s == pytest.approx(2 * four_bar.c_s / four_bar.k_s
+                                              * dt.OMEGA0 / SC_OMEGA, rel=1e-12)
+    assert 40.0 < p.V < 70.0  # measured 55.3 V
+    assert not sc_study.runs[("B explicit", 5e-4)].ok
+    assert sc_study.runs[("B explicit", 2.5e-4)].ok
+    for h in SC_STEPS:
+        assert not sc_study.runs[("A explicit", h)].ok
+        assert sc_study.runs[("A iterative", h)].ok
+
+
+def test_slider_crank_couplings_agree(sc_study):
+    """B at 1.25e-4 s against A iterative at 6.25e-5 s over 3 revolutions: crank speed within
+    6 rpm (measured 4.0 rpm of a 70 rpm ripple), rod stress within 4 MPa (measured 2.2 MPa of
+    a 550 MPa swing); B first order (8.06 -> 3.99 rpm from 2.5e-4 to 1.25e-4 s), its
+    Richardson extrapolation within 4 rpm / 2 MPa (measured 2.4 rpm, 1.2 MPa); A iterative
+    converges as the step shrinks (2.45, 1.22, 0.43 rpm)."""
+    h = min(SC_STEPS)
+    assert dev(sc_study, "B explicit", h) * RPM < 6.0
+    assert dev(sc_study, "B explicit", h, "stress") < 4e6
+    assert dev(sc_study, "B explicit", 2 * h) > 1.6 * dev(sc_study, "B explicit", h)
+    assert dt.richardson_b(sc_study, "crank_speed") * RPM < 4.0
+    assert dt.richardson_b(sc_study, "stress") < 2e6
+    d = [dev(sc_study, "A iterative", hh) for hh in SC_STEPS]
+    assert d[0] > 1.5 * d[1] > 1.5 * 1.5 * d[2], d
+    assert np.ptp(sc_study.reference["stress"]) > 4e8
+
+
+def test_slider_crank_energy_balances_in_coupling_b(sc_study):
+    """Coupling B at 1.25e-4 s from the end of the first revolution on: the torque-driven
+    FMU's energy outputs balance, d(kinetic + strain) + damping work = driver work, within
+    0.01 W (measured 1e-4 W) of the 0.32 W that the rod's damping dissipates (a power that
+    is small against the 4.5 kW the crank exchanges at its peaks), and the dissipation is
+    that of the constant-speed state of `ked steady` (0.334 W) within 10 %."""
+    b = sc_study.runs[("B explicit", min(SC_STEPS))]
+    ends = dt.revolution_times(b)
+    e = dt.energy_account(b, sc_study.drivetrain, ends[0], ends[-1])
+    T = e["duration"]
+    assert abs(e["fmu_created"]) / T < 0.01
+    assert e["fmu_damping_work"] / T == pytest.approx(sc_study.start.tau_mean * SC_OMEGA,
+                                                      rel=0.1)
+
+
+def test_slider_crank_periodic_regime_is_physical(sc_periodic, sc_study, sc_torque):
+    """Revolutions 6 to 10 at 2.5e-4 s: the crank runs at the operating speed on average
+    (measured 1431.7 of 1432.4 rpm), its ripple (measured 1398 .. 1468.5 rpm) below the rigid
+    flywheel estimate swing / (J omega) with J the motor's and the gearbox input's inertia
+    seen from the crank (95.5 rpm peak to peak; the mechanism's own inertia and the motor's
+    speed-torque slope take part of the swing) and above 60 % of it; the master's energy
+    balance closes (residual 5e-9 W of 4.7 W drawn); the work the master does on the crank
+    equals the FMU's energy.driver_work within 1e-4 of the peak crank power (measured
+    0.044 W of 4.5 kW). The motor's 4.7 W go to copper (2.8 W) and shaft damping (1.2 W).
+    Not asserted: here, in coupling A, the FMU's energy outputs are off by 0.32 W, about the
+    damping work, and as much at 1.25e-4 s, while the same FMU balances within 1e-4 W in
+    coupling B and within 0.1 W (falling with the step) driven along an exact trajectory;
+    unexplained."""
+    run, e, (r0, r1) = sc_periodic
+    p = sc_study.drivetrain
+    assert r0 == 5 and r1 >= 9
+    T = e["duration"]
+    q = dt.summary(run, p, dt.revolution_times(run)[r0 - 1])
+    assert q["crank_rpm_mean"] == pytest.approx(SC_OMEGA * RPM, rel=2e-3)
+    ripple = q["crank_rpm_max"] - q["crank_rpm_min"]
+    estimate = dt.energy_swing(sc_torque) / (p.n ** 2 * (p.J_m + p.J_g) * SC_OMEGA) * RPM
+    assert 0.6 * estimate < ripple < estimate
+    assert abs(e["master_residual"]) / T < 1e-6
+    assert e["electric"] > 0 and e["copper"] > 0 and e["shaft_damping"] > 0
+    peak = np.max(np.abs(run["crank_torque"] * run["crank_speed"]))
+    assert peak > 3e3
+    assert abs(e["to_fmu"] - e["fmu_driver_work"]) / T < 1e-4 * peak
+    assert -10.0 < q["current_min"] and q["current_max"] < 10.0
