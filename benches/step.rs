@@ -1,6 +1,8 @@
 //! Cost of one Newmark step of the KED model (kinematics + configuration update + effective
-//! matrix refactorization + solve), for 1..64 elements per link, and of the periodic steady
-//! state of the 8-element benchmark. Run: `cargo bench --bench step`.
+//! matrix refactorization + solve), for 1..64 elements per link of the benchmark four-bar and
+//! for the slider-crank example (`examples/slider_crank.json`, 8 elements per link, angle
+//! drive at its 150 rad/s), and of the periodic steady state of the 8-element benchmark. Run:
+//! `cargo bench --bench step`.
 
 use std::hint::black_box;
 
@@ -11,10 +13,17 @@ use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
 
 const SPEED: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
 const STEPS_PER_REV: usize = 1080;
+/// The slider-crank example's crank speed [rad/s].
+const SLIDER_CRANK_SPEED: f64 = 150.0;
 
 fn simulation(elements: usize, geometric_stiffening: bool) -> AngleDrivenSimulation {
     let mut mechanism = Mechanism::four_bar_benchmark();
     mechanism.set_elements_per_link(elements);
+    started(mechanism, geometric_stiffening, SPEED)
+}
+
+/// The description's model started quasi-statically at crank angle 0 and `speed` [rad/s].
+fn started(mechanism: Mechanism, geometric_stiffening: bool, speed: f64) -> AngleDrivenSimulation {
     let mut sim = AngleDrivenSimulation::new(
         mechanism,
         ModelOptions {
@@ -25,7 +34,7 @@ fn simulation(elements: usize, geometric_stiffening: bool) -> AngleDrivenSimulat
     .expect("benchmark model");
     sim.start_quasi_static(CrankMotion {
         angle: 0.0,
-        speed: SPEED,
+        speed,
         acceleration: 0.0,
     })
     .expect("start");
@@ -59,6 +68,30 @@ fn newmark_step(c: &mut Criterion) {
     step_group(c, "newmark_step_geometric_stiffening", &[1, 8], true);
 }
 
+/// One step of the slider-crank example at 8 elements per link (crank and rod), 1080 steps
+/// per revolution at 150 rad/s, prescribed crank angle.
+fn slider_crank_step(c: &mut Criterion) {
+    let mut mechanism = Mechanism::from_json(include_str!("../examples/slider_crank.json"))
+        .expect("examples/slider_crank.json");
+    mechanism.set_elements_per_link(8);
+    let mut sim = started(mechanism, false, SLIDER_CRANK_SPEED);
+    let h = 2.0 * std::f64::consts::PI / SLIDER_CRANK_SPEED / STEPS_PER_REV as f64;
+    let dofs = sim.dof_count();
+    let mut group = c.benchmark_group("slider_crank_step");
+    group.bench_with_input(BenchmarkId::new("dofs", dofs), &dofs, |b, _| {
+        b.iter(|| {
+            let crank = sim.crank();
+            let next = CrankMotion {
+                angle: crank.angle + SLIDER_CRANK_SPEED * h,
+                speed: SLIDER_CRANK_SPEED,
+                acceleration: 0.0,
+            };
+            sim.step(black_box(h), next).expect("step");
+        })
+    });
+    group.finish();
+}
+
 fn steady_state(c: &mut Criterion) {
     let mut group = c.benchmark_group("periodic_steady_state");
     group.sample_size(10);
@@ -77,5 +110,5 @@ fn steady_state(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, newmark_step, steady_state);
+criterion_group!(benches, newmark_step, slider_crank_step, steady_state);
 criterion_main!(benches);
