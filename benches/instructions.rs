@@ -4,7 +4,9 @@
 //! different step counts and prints the instructions per step (the difference removes the
 //! set-up cost).
 //!
-//! Usage: `instructions DRIVE STEPS [ELEMENTS]` with DRIVE `angle` or `torque`.
+//! Usage: `instructions DRIVE STEPS [ELEMENTS [MECHANISM SPEED]]` with DRIVE `angle` or
+//! `torque`; MECHANISM a description (JSON file) to run instead of the benchmark, at the crank
+//! speed SPEED [rad/s] (1/1080 revolution per step), e.g. `examples/slider_crank.json 150`.
 
 use std::hint::black_box;
 
@@ -25,24 +27,31 @@ fn main() {
     let drive = args[0].as_str();
     let steps: usize = args.get(1).and_then(|s| s.parse().ok()).expect("STEPS");
     let elements: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
-    let mut mechanism = Mechanism::four_bar_benchmark();
+    let (mut mechanism, speed) = match args.get(3) {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).expect("MECHANISM file");
+            let speed: f64 = args.get(4).and_then(|s| s.parse().ok()).expect("SPEED");
+            (Mechanism::from_json(&text).expect("MECHANISM"), speed)
+        }
+        None => (Mechanism::four_bar_benchmark(), SPEED),
+    };
     mechanism.set_elements_per_link(elements);
-    let h = 2.0 * std::f64::consts::PI / SPEED / STEPS_PER_REV as f64;
+    let h = 2.0 * std::f64::consts::PI / speed / STEPS_PER_REV as f64;
     let options = ModelOptions::default();
     match drive {
         "angle" => {
             let mut sim = AngleDrivenSimulation::new(mechanism, options).expect("benchmark model");
             sim.start_quasi_static(CrankMotion {
                 angle: 0.0,
-                speed: SPEED,
+                speed,
                 acceleration: 0.0,
             })
             .expect("start");
             for _ in 0..steps {
                 let crank = sim.crank();
                 let next = CrankMotion {
-                    angle: crank.angle + SPEED * h,
-                    speed: SPEED,
+                    angle: crank.angle + speed * h,
+                    speed,
                     acceleration: 0.0,
                 };
                 sim.step(black_box(h), next).expect("step");
@@ -61,7 +70,7 @@ fn main() {
                 rotor.inertia = 1.0;
             }
             let mut sim = TorqueDrivenSimulation::new(mechanism, options).expect("benchmark model");
-            sim.start_quasi_static(0.0, SPEED, 0.0).expect("start");
+            sim.start_quasi_static(0.0, speed, 0.0).expect("start");
             for _ in 0..steps {
                 sim.step(black_box(h), 0.0).expect("step");
             }
