@@ -42,7 +42,11 @@
 //! J_x,phi - J_xx q_f before any solve, and the block elimination with the skyline factor of
 //! the elastic block (two solves per Jacobian, one per further iteration) no longer
 //! amplifies the approximations. The Jacobian is kept while the corrections contract by 10
-//! per iteration. A step whose iteration does not converge (an iterate turning the crank by
+//! per iteration. At convergence the step ends at the last iterate's crank angle, whose
+//! configuration is current (the last correction of the angle, below [`ANGLE_TOLERANCE`], is
+//! left out of the angle but not of the crank speed and acceleration nor the elastic state):
+//! only the crank rates of the configuration are updated, not the kinematics. A step whose
+//! iteration does not converge (an iterate turning the crank by
 //! more than [`MAX_ANGLE_PER_STEP`], [`MAX_ITERATIONS`] spent) is retried as two half steps,
 //! down to 2^-[`MAX_STEP_HALVINGS`] of the step.
 //!
@@ -176,6 +180,28 @@ fn check_start(angle: f64, speed: f64, torque: f64) -> Result<(), SimulationErro
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+impl TorqueDrive {
+    /// The crank's speed and acceleration changed at the configured angle: the link motions
+    /// and the fem's configuration (its loads P - M d2R0) follow; the kinematics at unit
+    /// speed, q, M q, K q and the loads of the angle stay as they are.
+    fn set_crank_rates(
+        &mut self,
+        core: &mut Core,
+        crank: CrankMotion,
+    ) -> Result<(), SimulationError> {
+        debug_assert_eq!(crank.angle.to_bits(), core.crank.angle.to_bits());
+        scaled(
+            &self.unit,
+            crank.speed,
+            crank.acceleration,
+            &mut core.motions,
+        );
+        core.fem.set_configuration(&core.motions)?;
+        core.crank = crank;
+        Ok(())
+    }
 }
 
 impl Drive for TorqueDrive {
@@ -569,6 +595,11 @@ impl Simulation<TorqueDrive> {
         let mut schur = 0.0;
         let mut last_change = f64::INFINITY;
         let mut iterations = 0;
+        // The last iterate's crank angle and its increment, while the configuration is the
+        // iterate's (not the perturbed one of a fresh Jacobian).
+        // The last iterate's crank angle while the configuration is the iterate's (not the
+        // perturbed one of a fresh Jacobian).
+        let mut configured: Option<f64> = None;
         while iterations < MAX_ITERATIONS {
             iterations += 1;
             // The representable angle and its exact increment.
@@ -579,9 +610,11 @@ impl Simulation<TorqueDrive> {
                 speed: c1 * phi - theta_v,
                 acceleration: 0.0,
             };
+            configured = None;
             if self.configure(crank).is_err() {
                 break;
             }
+            configured = Some(theta);
             self.set_iterate(&start_state, &coefficients);
             let r = self.residual(c0 * phi - theta_a, torque, false);
             if refresh {
@@ -639,6 +672,7 @@ impl Simulation<TorqueDrive> {
                     speed: c1 * (phi + e) - theta_v,
                     acceleration: 0.0,
                 };
+                configured = None;
                 if self.configure(crank_e).is_err() {
                     break;
                 }
@@ -696,12 +730,22 @@ impl Simulation<TorqueDrive> {
         let theta = start.angle + phi;
         let phi = theta - start.angle;
         self.set_iterate(&start_state, &coefficients);
-        let crank = CrankMotion {
+        let mut crank = CrankMotion {
             angle: theta,
             speed: c1 * phi - theta_v,
             acceleration: c0 * phi - theta_a,
         };
-        self.configure(crank)?;
+        match configured {
+            // The last correction of the angle was below its tolerance: the step ends at the
+            // last iterate's angle, whose configuration is current, with the corrected
+            // elastic state, crank speed and acceleration (so that the correction left out
+            // is not amplified by the Newmark rates, c1 and c0 times it).
+            Some(configured) => {
+                crank.angle = configured;
+                self.drive.set_crank_rates(&mut self.core, crank)?;
+            }
+            None => self.configure(crank)?,
+        }
         self.book_step(h)?;
         self.drive.start_buffer = start_state;
         Ok(true)
