@@ -1032,7 +1032,7 @@ def main(argv=None):
             parser.error(f"no FMU at {path} ({flag}; build it with `ked export`, see the README)")
     if not (args.speed_rpm > 0.0 and math.isfinite(args.speed_rpm)):
         parser.error(f"--speed-rpm {args.speed_rpm}: must be a positive number")
-    omega = args.speed_rpm / RAD_S_TO_RPM
+    omega = args.speed_rpm * 2.0 * math.pi / 60.0  # as OMEGA0: equal to it at 600 rpm
     available = probes(args.fmu_angle)
     probe = args.probe or (available[0] if available else None)
     if probe not in available:
