@@ -339,9 +339,11 @@ def test_slider_crank_periodic_regime_is_physical(sc_periodic, sc_study, sc_torq
     equals the FMU's energy.driver_work within 1e-4 of the peak crank power (measured
     0.044 W of 4.5 kW). The motor's 4.7 W go to copper (2.8 W) and shaft damping (1.2 W).
     Not asserted: here, in coupling A, the FMU's energy outputs are off by 0.32 W, about the
-    damping work, and as much at 1.25e-4 s, while the same FMU balances within 1e-4 W in
-    coupling B and within 0.1 W (falling with the step) driven along an exact trajectory;
-    unexplained."""
+    damping work (as much at 1.25e-4 s), and by 0.5 W (0.11 W at 3.1e-5 s) when the same FMU
+    is driven along an exact crank trajectory with its inputs restarted at every 2.5e-4 s,
+    while in coupling B they balance within 1e-4 W: this points at the restarts of the
+    angle-driven FMU's crank path at the communication points, which matter against the
+    mechanism's small dissipation."""
     run, e, (r0, r1) = sc_periodic
     p = sc_study.drivetrain
     assert r0 == 5 and r1 >= 9
