@@ -3,6 +3,12 @@
 //! periodic start at a very slow crank takes bounded work, a solution that grows without
 //! bound fails with a message before any output stops being a number, and a torque-driven
 //! step that fails says where it was instead of blaming a valid input.
+//!
+//! Two of the probes of issue 11 are here at a scale set by `KED_PROBE_SCALE`
+//! (`common::ProbeScale`; `scripts/probe-long.sh` runs them at `full`): randomly damaged FMU
+//! state blobs (500 per FMU, 10,000 with `full`), and a long run of the angle-driven FMU
+//! (2,000 steps of 1 ms, 1,000,000 with `full`) whose outputs stay finite and whose energy
+//! account closes within its O(h^2) bound.
 #![cfg(not(all(target_vendor = "apple", target_arch = "aarch64")))]
 #![allow(unsafe_code)]
 
@@ -10,7 +16,9 @@ mod common;
 
 use std::ffi::CStr;
 
-use common::{CO_SIMULATION, ERROR, OK, STOP, Session, WARNING, assert_error, fmi, resources};
+use common::{
+    CO_SIMULATION, ERROR, H, OK, ProbeScale, STOP, Session, WARNING, assert_error, fmi, resources,
+};
 use ked_fmu::fmi2::slave::{ModelDescription, VariableType};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::Mechanism;
@@ -333,4 +341,204 @@ fn a_torque_driven_crank_with_no_rotor_inertia_steps_on() {
     assert!(session.recorder.errors().is_empty());
     let theta = session.reals(&[angle])[0];
     assert!(theta.is_finite() && theta > 1.0, "crank angle {theta} rad");
+}
+
+/// 600 rpm [rad/s].
+const OMEGA: f64 = 600.0 * std::f64::consts::PI / 30.0;
+
+/// The value references of the crank inputs of the angle-driven FMU.
+fn crank_inputs() -> [u32; 3] {
+    static VRS: std::sync::OnceLock<[u32; 3]> = std::sync::OnceLock::new();
+    *VRS.get_or_init(|| {
+        ["crank.angle", "crank.speed", "crank.acceleration"].map(|n| vr(Drive::Angle, n))
+    })
+}
+
+/// The crank inputs of a constant 600 rpm from angle 0 at time `t` (angle-driven FMU).
+fn crank_at(session: &Session, t: f64) {
+    assert_eq!(
+        session.set_reals(&crank_inputs(), &[OMEGA * t, OMEGA, 0.0]),
+        OK
+    );
+}
+
+/// Damaged FMU states (issue 11: 20,000 mutated blobs with `KED_PROBE_SCALE=full`, 10,000 per
+/// FMU): random flips, random and extreme-number bytes, swapped words, cuts and extensions,
+/// with and without a rewritten checksum, of a state saved after 20 steps of each FMU
+/// (`common::fuzz_random_blobs` says what each answer must be). Every kind of answer occurs.
+#[test]
+fn randomly_damaged_state_blobs_are_refused_or_restored_with_finite_outputs() {
+    let count = ProbeScale::from_env().pick(500, 10_000);
+    for drive in Drive::ALL {
+        let session = initializing(c"blobs", drive);
+        let before_step = |s: &Session| {
+            if drive == Drive::Angle {
+                crank_at(s, s.time());
+            }
+        };
+        if drive == Drive::Torque {
+            let [torque, speed0] = ["crank.torque", "crank.speed0"].map(|n| vr(drive, n));
+            assert_eq!(session.set_reals(&[torque, speed0], &[5.0, OMEGA]), OK);
+        } else {
+            crank_at(&session, 0.0);
+        }
+        assert_eq!(exit_initialization(&session), OK);
+        for k in 0..20 {
+            before_step(&session);
+            assert_eq!(session.step(k as f64 * H, H), OK);
+        }
+        let state = session.get_state();
+        let good = session.serialize(state);
+        let description = description(drive);
+        let seed = 0x6b65_645f_626c_6f62 ^ drive as u64;
+        let tally = common::fuzz_random_blobs(
+            &session,
+            &description,
+            &good,
+            state,
+            &before_step,
+            seed,
+            count,
+        );
+        println!(
+            "{drive:?}: {count} damaged blobs of {} bytes: {tally:?}",
+            good.len()
+        );
+        assert_eq!(
+            tally.refused_bytes + tally.refused_state + tally.restored,
+            count
+        );
+        assert!(
+            tally.refused_bytes > 0
+                && tally.refused_state > 0
+                && tally.restored > 0
+                && tally.stepped > 0,
+            "{drive:?}: {tally:?}"
+        );
+        session.free_state(state);
+    }
+}
+
+/// The energy figures of a run of `steps` steps of 1 ms of the angle-driven benchmark FMU at
+/// 600 rpm from its periodic steady state with `solver.max_step` = `max_step` [s], the crank
+/// inputs set before each step: every step must be fmi2OK and every output finite after it.
+struct LongRun {
+    /// Work of the driving torque at the end [J].
+    driver_work: f64,
+    /// Work done against the damping at the end [J].
+    damping_work: f64,
+    /// Driver work less the change of kinetic and strain energy and the damping work, at the
+    /// end [J].
+    miss: f64,
+    /// The largest |miss| over the run [J].
+    largest_miss: f64,
+    /// Wall-clock time of the steps [s].
+    seconds: f64,
+}
+
+fn long_run(steps: usize, max_step: f64) -> LongRun {
+    let md = description(Drive::Angle);
+    let session = initializing(c"long run", Drive::Angle);
+    // No stop time: the run may be as long as it likes.
+    // SAFETY: a live component in InitializationMode; fmi2Reset takes it back to Instantiated.
+    unsafe {
+        assert_eq!((fmi().reset)(session.c), OK);
+        assert_eq!((fmi().setup_experiment)(session.c, 0, 0.0, 0.0, 0, 0.0), OK);
+        assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
+    }
+    assert_eq!(
+        session.set_boolean(boolean_vr(Drive::Angle, "init.steady_state"), true),
+        OK
+    );
+    assert_eq!(
+        session.set_reals(&[vr(Drive::Angle, "solver.max_step")], &[max_step]),
+        OK
+    );
+    crank_at(&session, 0.0);
+    assert_eq!(exit_initialization(&session), OK);
+    let outputs = common::real_outputs(&md);
+    let energy = [
+        "energy.kinetic",
+        "energy.strain",
+        "energy.driver_work",
+        "energy.damping_work",
+    ]
+    .map(|n| {
+        let value_reference = vr(Drive::Angle, n);
+        outputs.iter().position(|&o| o == value_reference).unwrap()
+    });
+    let start = session.reals(&outputs);
+    let miss = |values: &[f64]| {
+        let [kinetic, strain, driver, damping] = energy.map(|i| values[i]);
+        driver - (kinetic - start[energy[0]] + strain - start[energy[1]] + damping)
+    };
+    let mut largest_miss = 0.0f64;
+    let mut values = start.clone();
+    let clock = std::time::Instant::now();
+    for k in 0..steps {
+        let t = k as f64 * H;
+        crank_at(&session, t);
+        let status = session.step(t, H);
+        assert_eq!(status, OK, "step {k}: {:?}", session.recorder.errors());
+        values = session.reals(&outputs);
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            panic!("step {k}: output vr {} = {}", outputs[i], values[i]);
+        }
+        largest_miss = largest_miss.max(miss(&values).abs());
+    }
+    LongRun {
+        driver_work: values[energy[2]],
+        damping_work: values[energy[3]],
+        miss: miss(&values),
+        largest_miss,
+        seconds: clock.elapsed().as_secs_f64(),
+    }
+}
+
+/// A long run of the angle-driven benchmark FMU (issue 11: 1,000,000 steps of 1 ms, 10,000
+/// revolutions, with `KED_PROBE_SCALE=full`; 2,000 otherwise) keeps every output finite, and
+/// its energy account (driver work = change of kinetic and strain energy + damping work;
+/// gravity is off) closes within its O(h^2) bound (src/sim/ledger.rs): in the periodic steady
+/// state the books drift by a fixed part of the damping work per revolution (measured 5.9e-4
+/// at solver.max_step 1e-4 s: -0.044 J of 75.36 J; the trapezoidal booking of the damping
+/// against the scheme's midpoint work), held below 1e-3 of the damping work plus 0.15 J (the
+/// miss within a revolution, tests/python/test_energy.py). At half the sub-step the drift
+/// falls fourfold (O(h^2)).
+#[test]
+fn a_long_run_keeps_finite_outputs_and_closes_its_energy_account() {
+    let steps: usize = ProbeScale::from_env().pick(2_000, 1_000_000);
+    let run = long_run(steps, 1e-4);
+    let revolutions = steps as f64 * H * OMEGA / std::f64::consts::TAU;
+    let bound = 0.15 + 1e-3 * run.damping_work;
+    println!(
+        "{steps} steps of 1 ms ({revolutions:.0} revolutions) in {:.1} s: driver work {:.6e} J, \
+         damping work {:.6e} J, energy miss at the end {:.4e} J ({:.2e} of the driver \
+         work), largest {:.4e} J (bound {bound:.4e} J)",
+        run.seconds,
+        run.driver_work,
+        run.damping_work,
+        run.miss,
+        run.miss / run.driver_work,
+        run.largest_miss,
+    );
+    assert!(
+        run.driver_work > 0.0,
+        "the driver works against the damping: {} J",
+        run.driver_work
+    );
+    assert!(
+        run.largest_miss <= bound,
+        "energy miss {} J > {bound} J",
+        run.largest_miss
+    );
+    // O(h^2): 10 revolutions at max_step 1e-4 s and 5e-5 s.
+    let [coarse, fine] = [1e-4, 5e-5].map(|max_step| long_run(1_000, max_step).miss);
+    let ratio = coarse / fine;
+    println!(
+        "energy miss over 10 revolutions: {coarse:.4e} J at max_step 1e-4 s, {fine:.4e} J at 5e-5 s (ratio {ratio:.2})"
+    );
+    assert!(
+        (3.5..4.5).contains(&ratio),
+        "ratio {ratio}: {coarse} J, {fine} J"
+    );
 }

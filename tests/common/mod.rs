@@ -630,3 +630,277 @@ pub fn fuzz_model_part(
     }
     accepted
 }
+
+// ---------------------------------------------------------------------------------------------
+// Reliability probes: their scale, a seeded random generator, mutated FMU-state blobs.
+
+/// How large the reliability probes run: `Short` in the normal test command, `Full` (the
+/// figures of issue 11: 20,000 mutated state blobs, 44,000 call sequences per FMU, 1,000,000
+/// steps) with `KED_PROBE_SCALE=full` (`scripts/probe-long.sh`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProbeScale {
+    Short,
+    Full,
+}
+
+impl ProbeScale {
+    /// `short` or `full` from `KED_PROBE_SCALE` (unset: short); any other value panics, so
+    /// that a misspelt long run does not pass as a short one.
+    pub fn from_env() -> ProbeScale {
+        match std::env::var("KED_PROBE_SCALE").as_deref() {
+            Err(_) | Ok("") | Ok("short") => ProbeScale::Short,
+            Ok("full") => ProbeScale::Full,
+            Ok(other) => panic!("KED_PROBE_SCALE = {other:?}: must be \"short\" or \"full\""),
+        }
+    }
+
+    /// `short` or `full`, whichever this scale is.
+    pub fn pick<T>(self, short: T, full: T) -> T {
+        match self {
+            ProbeScale::Short => short,
+            ProbeScale::Full => full,
+        }
+    }
+}
+
+/// SplitMix64 (Steele, Lea and Flood 2014): a small seeded generator, so that a probe that
+/// fails reproduces from the seed it prints.
+#[derive(Debug, Clone)]
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Rng {
+        Rng(seed)
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `0..n` (n > 0; the modulo bias is below 2^-40 for the n used here).
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform in [low, high).
+    pub fn uniform(&mut self, low: f64, high: f64) -> f64 {
+        low + (high - low) * self.unit()
+    }
+
+    /// True with probability `p`.
+    pub fn chance(&mut self, p: f64) -> bool {
+        self.unit() < p
+    }
+
+    /// One element of `items` (not empty).
+    pub fn pick<'a, T>(&mut self, items: &'a [T]) -> &'a T {
+        &items[self.below(items.len())]
+    }
+}
+
+/// How a serialized FMU state was damaged by [`mutate_blob`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Damage {
+    /// Bytes changed anywhere and the checksum left as it was: must be refused by
+    /// fmi2DeSerializeFMUstate.
+    Unsigned,
+    /// Cut short or lengthened (checksum not rewritten): must be refused.
+    Length,
+    /// Bytes of the model part (`state_slave_range`) changed and the checksum rewritten: the
+    /// blob decodes; whether the model accepts it is the model's call.
+    SignedModelPart,
+    /// Bytes anywhere changed and the checksum rewritten: the header may or may not decode.
+    SignedAnywhere,
+}
+
+/// A damaged copy of the serialized FMU state `good` and how it was damaged: one to eight
+/// bytes flipped, set to random or to extreme-number bytes (NaN, infinity, 1e308), a cut, an
+/// extension or a swapped pair of 8-byte words.
+pub fn mutate_blob(rng: &mut Rng, good: &[u8]) -> (Vec<u8>, Damage) {
+    let mut bytes = good.to_vec();
+    let model = state_slave_range(good);
+    let damage = *rng.pick(&[
+        Damage::Unsigned,
+        Damage::Length,
+        Damage::SignedModelPart,
+        Damage::SignedModelPart,
+        Damage::SignedModelPart,
+        Damage::SignedAnywhere,
+    ]);
+    let body = good.len() - ked_fmu::fmi2::fmu_state::CHECKSUM_LENGTH;
+    let range = match damage {
+        Damage::SignedModelPart => model,
+        Damage::Unsigned => 0..good.len(),
+        _ => 0..body,
+    };
+    if damage == Damage::Length {
+        if rng.chance(0.5) {
+            bytes.truncate(rng.below(good.len()));
+        } else {
+            let extra = 1 + rng.below(16);
+            bytes.extend((0..extra).map(|_| rng.next_u64() as u8));
+        }
+        return (bytes, damage);
+    }
+    let at = |rng: &mut Rng| range.start + rng.below(range.len());
+    match rng.below(4) {
+        0 => {
+            for _ in 0..1 + rng.below(8) {
+                let i = at(rng);
+                bytes[i] ^= 1 << rng.below(8);
+            }
+        }
+        1 => {
+            for _ in 0..1 + rng.below(8) {
+                let i = at(rng);
+                bytes[i] = rng.next_u64() as u8;
+            }
+        }
+        2 if range.len() >= 8 => {
+            let word = *rng.pick(&[f64::NAN, f64::INFINITY, -f64::INFINITY, 1e308, -1e308, 0.0]);
+            let i = range.start + rng.below(range.len() - 7);
+            bytes[i..i + 8].copy_from_slice(&word.to_le_bytes());
+        }
+        _ if range.len() >= 16 => {
+            let i = range.start + rng.below(range.len() - 15);
+            let (a, b) = bytes[i..i + 16].split_at_mut(8);
+            a.swap_with_slice(b);
+        }
+        _ => {
+            let i = at(rng);
+            bytes[i] ^= 0xff;
+        }
+    }
+    if bytes == good {
+        // A swap of equal words, or a byte set to its own value: damage one for certain.
+        let i = at(rng);
+        bytes[i] ^= 0x01;
+    }
+    if damage != Damage::Unsigned {
+        resign_state(&mut bytes);
+    }
+    (bytes, damage)
+}
+
+/// What [`fuzz_random_blobs`] saw.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct BlobTally {
+    /// Refused by fmi2DeSerializeFMUstate.
+    pub refused_bytes: usize,
+    /// Decoded, refused by fmi2SetFMUstate.
+    pub refused_state: usize,
+    /// Restored (fmi2SetFMUstate fmi2OK).
+    pub restored: usize,
+    /// Restored in StepComplete and stepped with fmi2OK or fmi2Warning.
+    pub stepped: usize,
+}
+
+/// `count` damaged copies of the serialized state `good` ([`mutate_blob`], the generator of
+/// blob `i` seeded with `seed ^ i`) handed to `session` (in StepComplete, `state` its good
+/// state). fmi2DeSerializeFMUstate refuses with fmi2Error exactly the blobs that are no FMU
+/// state of this model: a checksum that does not match, a changed length, a header that does
+/// not decode or names another model (decided with the crate's own decoder); fmi2SetFMUstate
+/// answers fmi2OK or fmi2Error, never anything else; a restored state has finite outputs and
+/// one step from it (after `before_step`) is fmi2OK or fmi2Warning with finite outputs, or
+/// fmi2Error; a restored state in another call-sequence state refuses fmi2DoStep. Every
+/// fmi2Error is logged. `state` is restored after each blob.
+pub fn fuzz_random_blobs(
+    session: &Session,
+    description: &ModelDescription,
+    good: &[u8],
+    state: *mut c_void,
+    before_step: &dyn Fn(&Session),
+    seed: u64,
+    count: usize,
+) -> BlobTally {
+    use ked_fmu::fmi2::{FmuState, ModelState};
+    let outputs = real_outputs(description);
+    let mut tally = BlobTally::default();
+    let logged_error = |session: &Session, what: &str| {
+        let messages = session.recorder.take();
+        assert!(
+            messages.iter().any(|m| m.status == ERROR),
+            "{what}: fmi2Error without a logged error: {messages:?}"
+        );
+    };
+    for i in 0..count {
+        let blob_seed = seed ^ i as u64;
+        let mut rng = Rng::new(blob_seed);
+        let (bytes, damage) = mutate_blob(&mut rng, good);
+        let what = format!("blob {i} (seed {blob_seed:#x}, {damage:?})");
+        let decoded = FmuState::decode(&bytes).ok().filter(|s| {
+            s.guid() == description.guid && s.model_identifier() == description.model_identifier
+        });
+        match damage {
+            Damage::Unsigned | Damage::Length => assert!(decoded.is_none(), "{what} decodes"),
+            Damage::SignedModelPart => assert!(decoded.is_some(), "{what} does not decode"),
+            Damage::SignedAnywhere => {}
+        }
+        let (status, damaged) = session.deserialize(&bytes);
+        let Some(decoded) = decoded else {
+            assert_eq!(status, ERROR, "{what}: fmi2DeSerializeFMUstate");
+            assert!(
+                damaged.is_null(),
+                "{what}: a state handed out with fmi2Error"
+            );
+            logged_error(session, &what);
+            tally.refused_bytes += 1;
+            assert_eq!(session.set_state(state), OK, "{what}: the good state");
+            continue;
+        };
+        assert_eq!(status, OK, "{what}: {:?}", session.recorder.errors());
+        let status = session.set_state(damaged);
+        session.free_state(damaged);
+        assert!(
+            status == OK || status == ERROR,
+            "{what}: fmi2SetFMUstate status {status}, {:?}",
+            session.recorder.errors()
+        );
+        if status == ERROR {
+            logged_error(session, &what);
+            tally.refused_state += 1;
+        } else {
+            tally.restored += 1;
+            if decoded.state() == ModelState::StepComplete {
+                let values = session.reals(&outputs);
+                assert!(
+                    values.iter().all(|v| v.is_finite()),
+                    "{what}: a non-finite output after the restore"
+                );
+                before_step(session);
+                let status = session.step(session.time(), H);
+                assert!(
+                    [OK, WARNING, ERROR].contains(&status),
+                    "{what}: step status {status}, {:?}",
+                    session.recorder.errors()
+                );
+                if status == ERROR {
+                    logged_error(session, &what);
+                } else {
+                    tally.stepped += 1;
+                    let values = session.reals(&outputs);
+                    assert!(
+                        values.iter().all(|v| v.is_finite()),
+                        "{what}: a non-finite output after status {status}"
+                    );
+                }
+            } else {
+                let status = session.step(0.0, H);
+                assert_eq!(status, ERROR, "{what}: fmi2DoStep in {}", decoded.state());
+                logged_error(session, &what);
+            }
+        }
+        session.recorder.take();
+        assert_eq!(session.set_state(state), OK, "{what}: the good state");
+    }
+    tally
+}
