@@ -904,3 +904,46 @@ pub fn fuzz_random_blobs(
     }
     tally
 }
+
+impl Session {
+    /// fmi2Instantiate with every argument the importer chooses: the name, GUID and resource
+    /// location may be NULL, `visible` and `logging_on` are passed as given. The session (if
+    /// one was made) and what was logged while instantiating.
+    pub fn try_new_with(
+        name: Option<&CStr>,
+        fmu_type: c_int,
+        guid: Option<&CStr>,
+        location: Option<&CStr>,
+        visible: bool,
+        logging_on: bool,
+    ) -> (Option<Session>, Vec<Message>) {
+        let recorder = Box::<Recorder>::default();
+        let callbacks = Box::new(CallbackFunctions {
+            logger: Some(record),
+            allocate_memory: null(),
+            free_memory: null(),
+            step_finished: null(),
+            component_environment: (&*recorder as *const Recorder).cast_mut().cast(),
+        });
+        // SAFETY: NULL or valid strings, and callbacks that outlive the instance (kept in the
+        // session).
+        let c = unsafe {
+            (fmi().instantiate)(
+                name.map_or(null(), CStr::as_ptr),
+                fmu_type,
+                guid.map_or(null(), CStr::as_ptr),
+                location.map_or(null(), CStr::as_ptr),
+                &*callbacks,
+                c_int::from(visible),
+                c_int::from(logging_on),
+            )
+        };
+        let messages = recorder.take();
+        let session = (!c.is_null()).then(|| Session {
+            c,
+            recorder,
+            _callbacks: callbacks,
+        });
+        (session, messages)
+    }
+}
