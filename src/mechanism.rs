@@ -568,7 +568,18 @@ impl Mechanism {
         let b = self.joints[ib].ground.expect("validated");
         let old = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
         let ratio = length / old;
-        self.joints[ib].ground = Some([a[0] + (b[0] - a[0]) * ratio, a[1] + (b[1] - a[1]) * ratio]);
+        let moved = [a[0] + (b[0] - a[0]) * ratio, a[1] + (b[1] - a[1]) * ratio];
+        // The distance as `ground_length` (and `validate`) computes it: below about 1e-154 m
+        // its square underflows to zero, and the mechanism could not be read back.
+        let placed = ((moved[0] - a[0]).powi(2) + (moved[1] - a[1]).powi(2)).sqrt();
+        if !(placed.is_finite() && placed > 0.0) {
+            return Err(MechanismError::InvalidValue {
+                field: "ground_link.length".into(),
+                value: length,
+                reason: "is too small: the ground pivots' distance underflows to zero",
+            });
+        }
+        self.joints[ib].ground = Some(moved);
         for joint in &mut self.joints {
             if let Some(guess) = joint.guess.as_mut() {
                 guess[0] = a[0] + (guess[0] - a[0]) * ratio;
@@ -1239,6 +1250,16 @@ mod tests {
         let g = m.joints[2].guess.unwrap();
         assert!((g[0] - 0.70 * 1.2 / 0.9144).abs() < 1e-12);
         assert!(m.set_ground_length(0.0).is_err());
+        // A length whose square underflows is refused (the mechanism would not validate: an
+        // FMU state with it could not be restored), and the pivots stay where they were.
+        let before = m.ground_length();
+        for tiny in [1e-200, 5e-324] {
+            let error = m.set_ground_length(tiny).unwrap_err().to_string();
+            assert!(error.starts_with(&format!("ground_link.length = {tiny} is invalid")));
+            assert_eq!(m.ground_length(), before);
+        }
+        m.set_ground_length(1e-150).unwrap();
+        m.validate().unwrap();
     }
 
     #[test]
