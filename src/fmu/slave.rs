@@ -230,20 +230,16 @@ impl KedSlave {
         }
     }
 
-    fn make_engine(&self) -> Result<(Engine, Vec<String>), SlaveError> {
+    /// The engine of the current parameters and load inputs, not yet started: restoring an
+    /// FMU state into it sets its whole state, so the start (which the saved inputs need not
+    /// allow, and which may be a periodic one) is not computed.
+    fn build_engine(&self) -> Result<Engine, SlaveError> {
         self.mechanism
             .validate()
             .map_err(|e| SlaveError::error(e.to_string()))?;
         let options = ModelOptions {
             geometric_stiffening: self.settings.geometric_stiffening,
             ..Default::default()
-        };
-        let crank = self.crank;
-        let steady = self.settings.steady_state && crank.speed != 0.0;
-        let steps = if steady {
-            crate::sim::periodic_steps(crank.speed, self.settings.max_step)
-        } else {
-            0
         };
         let mut engine: Engine = match self.drive {
             Drive::Angle => Box::new(
@@ -255,6 +251,18 @@ impl KedSlave {
             ),
         };
         apply_load_inputs(engine.as_mut(), &self.load_inputs).map_err(model_error)?;
+        Ok(engine)
+    }
+
+    fn make_engine(&self) -> Result<(Engine, Vec<String>), SlaveError> {
+        let mut engine = self.build_engine()?;
+        let crank = self.crank;
+        let steady = self.settings.steady_state && crank.speed != 0.0;
+        let steps = if steady {
+            crate::sim::periodic_steps(crank.speed, self.settings.max_step)
+        } else {
+            0
+        };
         let start = if steady {
             Start::Periodic {
                 steps_per_revolution: steps,
@@ -749,8 +757,8 @@ impl Slave for KedSlave {
             Some(saved) => {
                 let mut engine = match candidate {
                     Some(engine) => engine,
-                    None => match self.make_engine() {
-                        Ok((engine, _)) => engine,
+                    None => match self.build_engine() {
+                        Ok(engine) => engine,
                         Err(e) => {
                             (self.mechanism, self.settings, self.crank) = previous;
                             return Err(bad(&e.to_string()));

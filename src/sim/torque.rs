@@ -674,8 +674,11 @@ impl Simulation<TorqueDrive> {
             if !(phi.is_finite() && change.is_finite()) || phi.abs() > MAX_ANGLE_PER_STEP {
                 break;
             }
+            // A change below the smallest normal number (2.2e-308 m) is converged too: under a
+            // torque of that size the increments are subnormal, have too few bits to meet a
+            // relative tolerance, and the step failed at every halving.
             if d_phi.abs() <= ANGLE_TOLERANCE * (start.angle + phi).abs().max(1.0)
-                && change <= DISPLACEMENT_TOLERANCE * size
+                && change <= (DISPLACEMENT_TOLERANCE * size).max(f64::MIN_POSITIVE)
             {
                 converged = true;
                 break;
