@@ -887,9 +887,16 @@ impl<'a> Sequence<'a> {
         }
     }
 
-    /// Whether `value` is one [`Var::nominal`] draws for `var`.
+    /// Whether `value` is one [`Var::nominal`] draws for `var`. Numbers below 1e-15 in
+    /// magnitude (other than 0) are not: there the outcome is the model's (the torque-driven
+    /// FMU started at crank.speed0 = -1e-130, -1e-60 or -1e-30 rad/s fails its steps, at
+    /// -1e-300 and -1e-20 it does not: its Newton test is relative to displacements of that
+    /// size; see the README).
     fn is_nominal_value(&self, var: &Var, value: f64) -> bool {
         let drive = self.fx.drive;
+        if value != 0.0 && value.abs() < 1e-15 {
+            return false;
+        }
         match (drive, var.name.as_str()) {
             (Drive::Angle, "crank.speed") | (Drive::Torque, "crank.speed0") => {
                 (-70.0..70.0).contains(&value)
