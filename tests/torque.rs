@@ -438,3 +438,41 @@ fn energy_ledger_mismatch_falls_as_the_step_squared() {
         assert!((3.9..4.1).contains(&ratio), "ratio {ratio}: {m:?}");
     }
 }
+
+#[test]
+fn tiny_start_speeds_step_like_rest() {
+    // At 1e-130 to 1e-30 rad/s the elastic displacements are so small that the round-off of the
+    // rigid-body terms kept the Newton corrections above their relative tolerance and every
+    // step failed; below 1e-15 of the longest link a correction is converged. The run then
+    // stays where the one from rest goes: the crank speed stays that small, the outputs finite.
+    let mechanism = ked_fmu::fmu::variant_mechanism(
+        &Mechanism::four_bar_benchmark(),
+        ked_fmu::fmu::Drive::Torque,
+    );
+    let at_rest = {
+        let mut sim =
+            TorqueDrivenSimulation::new(mechanism.clone(), ModelOptions::default()).unwrap();
+        sim.start_quasi_static(0.0, 0.0, 0.0).unwrap();
+        for _ in 0..20 {
+            sim.step(1e-4, 0.0).unwrap();
+        }
+        sim.crank().angle
+    };
+    for speed in [-1e-300, -1e-130, -1e-60, -1e-30, 1e-30, -1e-20] {
+        let mut sim =
+            TorqueDrivenSimulation::new(mechanism.clone(), ModelOptions::default()).unwrap();
+        sim.start_quasi_static(0.0, speed, 0.0).unwrap();
+        for k in 0..20 {
+            sim.step(1e-4, 0.0)
+                .unwrap_or_else(|e| panic!("{speed:e} rad/s, step {k}: {e}"));
+        }
+        let crank = sim.crank();
+        assert!(crank.speed.is_finite() && crank.acceleration.is_finite());
+        assert!(
+            (crank.angle - at_rest).abs() < 1e-12 + 1e-2 * at_rest.abs(),
+            "{speed:e}: {} vs {at_rest}",
+            crank.angle
+        );
+        assert!(sim.crank_torque().is_finite() && sim.probe(0).stress.is_finite());
+    }
+}

@@ -35,7 +35,7 @@ pub struct Core {
     /// Every load's parts (mechanism order = the fem's point-load order).
     loads: Vec<LoadParts>,
     /// Length of the longest link [m].
-    longest_link: f64,
+    pub(super) longest_link: f64,
     /// Whether this run has warned of a large deflection.
     large_deflection_warned: bool,
     /// Warnings not yet taken by the caller.

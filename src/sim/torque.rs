@@ -80,6 +80,12 @@ pub const ANGLE_TOLERANCE: f64 = 1e-12;
 /// Largest Newton correction of the elastic displacement at convergence, relative to the
 /// largest elastic displacement.
 pub const DISPLACEMENT_TOLERANCE: f64 = 1e-9;
+/// A Newton correction of the elastic displacement below this fraction of the longest link is
+/// converged whatever its relative size (1e-15 m on a 1 m link): at rest or at a crank speed
+/// of 1e-30 rad/s the displacements are so small that the round-off of the rigid-body terms
+/// keeps their relative corrections above [`DISPLACEMENT_TOLERANCE`] (and a torque of
+/// 2.2e-308 N m makes them subnormal).
+pub const DISPLACEMENT_FLOOR: f64 = 1e-15;
 /// Newton iterations allowed per (sub-)step.
 pub const MAX_ITERATIONS: usize = 40;
 /// An iterate that turns the crank further than this in one (sub-)step is a failed attempt
@@ -708,18 +714,17 @@ impl Simulation<TorqueDrive> {
             if !(phi.is_finite() && change.is_finite()) || phi.abs() > MAX_ANGLE_PER_STEP {
                 break;
             }
-            // A change below the smallest normal number (2.2e-308 m) is converged too: under a
-            // torque of that size the increments are subnormal, have too few bits to meet a
-            // relative tolerance, and the step failed at every halving.
+            // A change below DISPLACEMENT_FLOOR of the longest link is converged too.
+            let floor = DISPLACEMENT_FLOOR * self.core.longest_link;
             if d_phi.abs() <= ANGLE_TOLERANCE * (start.angle + phi).abs().max(1.0)
-                && change <= (DISPLACEMENT_TOLERANCE * size).max(f64::MIN_POSITIVE)
+                && change <= (DISPLACEMENT_TOLERANCE * size).max(floor)
             {
                 converged = true;
                 break;
             }
             // A slow contraction: a fresh Jacobian at the next iterate.
             let measure = (d_phi.abs() / (start.angle + phi).abs().max(1.0) / ANGLE_TOLERANCE)
-                .max(change / (DISPLACEMENT_TOLERANCE * size.max(f64::MIN_POSITIVE)));
+                .max(change / (DISPLACEMENT_TOLERANCE * size).max(floor));
             refresh = measure > REFRESH_CONTRACTION * last_change;
             last_change = measure;
         }
