@@ -1,6 +1,7 @@
 //! The slider-crank example (`examples/slider_crank.json`) in the rigid limit against the
 //! closed-form inverse dynamics of the rigid slider-crank, derived here independently of the
-//! kinematics module.
+//! kinematics module: the driving torque, the slider's position and acceleration and the
+//! force on the slider's guide (see `rigid_guide_force`).
 //!
 //! Rigid slider-crank, crank r about O, rod l from A to B, slider B on the x axis (no offset):
 //!
@@ -71,6 +72,48 @@ fn rigid_slider_crank(theta: f64, m: &Mechanism) -> (f64, f64, f64) {
     (x_b, dx_b, inertia)
 }
 
+/// The rigid rod's positions at crank angle `theta`: A, B, the centre G and the angle phi of
+/// B - A [m, rad].
+fn rod_positions(theta: f64) -> ([f64; 2], [f64; 2], [f64; 2], f64) {
+    let a = [R * theta.cos(), R * theta.sin()];
+    let sin_phi = -(R / L) * theta.sin();
+    let phi = sin_phi.asin();
+    let b = [a[0] + L * phi.cos(), 0.0];
+    let g = [(a[0] + b[0]) / 2.0, a[1] / 2.0];
+    (a, b, g, phi)
+}
+
+/// The force the mechanism exerts on the slider's guide at constant speed OMEGA under the
+/// slider force `force(theta)` along x, across the guide (along y) [N]: with R the rod's
+/// force on the block, the block's m_s x_B'' = R_x + F and 0 = R_y + N (N the guide's force
+/// on it, -N what the block exerts on the guide); the rod's moments about A,
+/// (B - A) x (-R) = J_G phi'' + m_rod (G - A) x a_G, give R_y. Accelerations from central
+/// differences in theta (step 1e-4 rad).
+fn rigid_guide_force(theta: f64, m: &Mechanism, force: &dyn Fn(f64) -> f64) -> f64 {
+    let section = m.link_section(1);
+    let rho = m.materials[0].density;
+    let (rho_a, rho_i) = (rho * section.area, rho * section.second_moment);
+    let (m_rod, j_g) = (rho_a * L, rho_a * L.powi(3) / 12.0 + rho_i * L);
+    let h = 1e-4;
+    let (a, b, g, phi) = rod_positions(theta);
+    let (_, b_ahead, g_ahead, phi_ahead) = rod_positions(theta + h);
+    let (_, b_behind, g_behind, phi_behind) = rod_positions(theta - h);
+    let second =
+        |ahead: f64, at: f64, behind: f64| (ahead - 2.0 * at + behind) / (h * h) * OMEGA * OMEGA;
+    let x_b_acceleration = second(b_ahead[0], b[0], b_behind[0]);
+    let a_g = [
+        second(g_ahead[0], g[0], g_behind[0]),
+        second(g_ahead[1], g[1], g_behind[1]),
+    ];
+    let phi_acceleration = second(phi_ahead, phi, phi_behind);
+    let r_x = m.sliders[0].mass * x_b_acceleration - force(theta);
+    let d = [b[0] - a[0], b[1] - a[1]];
+    let ga = [g[0] - a[0], g[1] - a[1]];
+    let moment = j_g * phi_acceleration + m_rod * (ga[0] * a_g[1] - ga[1] * a_g[0]);
+    // -(d_x R_y - d_y R_x) = moment.
+    (d[1] * r_x - moment) / d[0]
+}
+
 /// Rigid driving torque at constant speed OMEGA under the slider force `force(theta)` [N m],
 /// slider position [m] and acceleration [m/s^2].
 fn rigid_reference(theta: f64, m: &Mechanism, force: &dyn Fn(f64) -> f64) -> [f64; 3] {
@@ -84,26 +127,41 @@ fn rigid_reference(theta: f64, m: &Mechanism, force: &dyn Fn(f64) -> f64) -> [f6
     [torque, x, acceleration]
 }
 
-/// Largest deviations of the model's torque, slider position and acceleration over one steady
+/// Largest deviations of the model's torque, slider position and acceleration and the guide's
+/// bearing force (`joint.B.reaction`: across the guide; along it, nothing) over one steady
 /// revolution from the rigid references, each relative to the reference's peak.
-fn rigid_limit_deviation(m: Mechanism, force: &dyn Fn(f64) -> f64) -> [f64; 3] {
+fn rigid_limit_deviation(m: Mechanism, force: &dyn Fn(f64) -> f64) -> [f64; 4] {
     let reference_mechanism = m.clone();
+    let guide = m.joint_index("B").unwrap();
     let mut sim = AngleDrivenSimulation::new(m, ModelOptions::default()).unwrap();
     let steps = 1440;
     sim.start_periodic(0.0, OMEGA, steps).unwrap();
     let h = 2.0 * std::f64::consts::PI / OMEGA / steps as f64;
-    let mut deviation = [0.0f64; 3];
-    let mut peak = [0.0f64; 3];
+    let mut deviation = [0.0f64; 4];
+    let mut peak = [0.0f64; 4];
     for k in 0..steps {
         let theta = sim.crank().angle;
-        let reference = rigid_reference(theta, &reference_mechanism, force);
+        let [torque, x, acceleration] = rigid_reference(theta, &reference_mechanism, force);
+        let reference = [
+            torque,
+            x,
+            acceleration,
+            rigid_guide_force(theta, &reference_mechanism, force),
+        ];
         let core = sim.core();
+        let bearing = core.joint_reaction(guide);
+        // Along the guide the block slides freely.
+        assert!(
+            bearing[0].abs() < 1e-9 * bearing[1].abs().max(1.0),
+            "{bearing:?}"
+        );
         let model = [
             sim.crank_torque(),
             core.slider_position(0),
             core.slider_acceleration(0),
+            bearing[1],
         ];
-        for i in 0..3 {
+        for i in 0..4 {
             deviation[i] = deviation[i].max((model[i] - reference[i]).abs());
             peak[i] = peak[i].max(reference[i].abs());
         }
@@ -117,11 +175,7 @@ fn rigid_limit_deviation(m: Mechanism, force: &dyn Fn(f64) -> f64) -> [f64; 3] {
         )
         .unwrap();
     }
-    [
-        deviation[0] / peak[0],
-        deviation[1] / peak[1],
-        deviation[2] / peak[2],
-    ]
+    [0, 1, 2, 3].map(|i| deviation[i] / peak[i])
 }
 
 /// The rigid-limit gaps at E, G x1000 and x10000 for the slider force `force`: small at
@@ -130,11 +184,14 @@ fn rigid_limit_deviation(m: Mechanism, force: &dyn Fn(f64) -> f64) -> [f64; 3] {
 fn check_rigid_limit(name: &str, force: &dyn Fn(f64) -> f64) {
     let coarse = rigid_limit_deviation(rigid(name, 1e3), force);
     let fine = rigid_limit_deviation(rigid(name, 1e4), force);
-    eprintln!("{name}: rigid-limit gaps (torque, x_B, x_B'') x1000 {coarse:?}, x10000 {fine:?}");
+    eprintln!(
+        "{name}: rigid-limit gaps (torque, x_B, x_B'', guide force) x1000 {coarse:?}, x10000 {fine:?}"
+    );
     for (what, c, f) in [
         ("torque", coarse[0], fine[0]),
         ("slider position", coarse[1], fine[1]),
         ("slider acceleration", coarse[2], fine[2]),
+        ("guide force", coarse[3], fine[3]),
     ] {
         assert!(c < 5e-3, "{what} deviates by {c:e} of its peak at x1000");
         let ratio = c / f;
