@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{CO_SIMULATION, OK, STOP, Session, fmi, resources_with};
+use common::{OK, Session};
 use ked_fmu::fmi2::slave::{ModelDescription, VariableType};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::Mechanism;
@@ -34,27 +34,15 @@ fn vr(name: &str) -> u32 {
     common::vr_in(&description(), name, VariableType::Real)
 }
 
-/// An instance of the example, in initialization mode with `reals` set; the status of
+/// An instance of the example with the Reals `reals` set at initialization; the status of
 /// fmi2ExitInitializationMode.
 fn initialized(reals: &[(&str, f64)]) -> (Session, i32) {
     let (_, text) = mechanism();
-    let (_dir, uri) = resources_with("fmu bodies", &text);
-    let md = description();
-    let (session, messages) = Session::try_new(c"bodies", CO_SIMULATION, &md.guid, Some(&uri));
-    let session = session.unwrap_or_else(|| panic!("{messages:?}"));
-    let vrs: Vec<u32> = reals.iter().map(|(name, _)| vr(name)).collect();
-    let values: Vec<f64> = reals.iter().map(|(_, value)| *value).collect();
-    // SAFETY: a live component.
-    let status = unsafe {
-        assert_eq!(
-            (fmi().setup_experiment)(session.c, 1, 1e-6, 0.0, 1, STOP),
-            OK
-        );
-        assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
-        assert_eq!(session.set_reals(&vrs, &values), OK);
-        (fmi().exit_initialization_mode)(session.c)
-    };
-    (session, status)
+    let reals: Vec<(u32, f64)> = reals
+        .iter()
+        .map(|&(name, value)| (vr(name), value))
+        .collect();
+    Session::of_description(c"fmu bodies", &text, &description(), &reals)
 }
 
 /// Initialized at crank angle 0 and 300 rpm with the corner G at local y = `g_y`.

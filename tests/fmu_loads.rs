@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{CO_SIMULATION, OK, STOP, Session, fmi, resources_with};
+use common::{OK, Session};
 use ked_fmu::fmi2::slave::{ModelDescription, VariableType};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::Mechanism;
@@ -39,23 +39,9 @@ fn vr(name: &str) -> u32 {
 /// Initialized at crank angle 0 and 150 rad/s with `gas.force.x` = -40 N.
 fn session() -> Session {
     let (_, text) = mechanism();
-    let (_dir, uri) = resources_with("fmu loads", &text);
-    let md = description();
-    let (session, messages) = Session::try_new(c"loads", CO_SIMULATION, &md.guid, Some(&uri));
-    let session = session.unwrap_or_else(|| panic!("{messages:?}"));
-    // SAFETY: a live component.
-    unsafe {
-        assert_eq!(
-            (fmi().setup_experiment)(session.c, 1, 1e-6, 0.0, 1, STOP),
-            OK
-        );
-        assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
-        assert_eq!(
-            session.set_reals(&[vr("crank.speed"), vr("gas.force.x")], &[SPEED, GAS_X]),
-            OK
-        );
-        assert_eq!((fmi().exit_initialization_mode)(session.c), OK);
-    }
+    let reals = [(vr("crank.speed"), SPEED), (vr("gas.force.x"), GAS_X)];
+    let (session, status) = Session::of_description(c"fmu loads", &text, &description(), &reals);
+    assert_eq!(status, OK, "{:?}", session.recorder.errors());
     session
 }
 

@@ -389,6 +389,32 @@ impl Session {
         }
     }
 
+    /// A co-simulation instance of the description `text` (in a resources folder of its
+    /// own) whose model description is `md`, set up and in initialization mode with the Reals
+    /// `reals` (value reference, value) set; the status of fmi2ExitInitializationMode.
+    pub fn of_description(
+        name: &CStr,
+        text: &str,
+        md: &ModelDescription,
+        reals: &[(u32, f64)],
+    ) -> (Session, Status) {
+        let (_dir, uri) = resources_with(&name.to_string_lossy(), text);
+        let (session, messages) = Session::try_new(name, CO_SIMULATION, &md.guid, Some(&uri));
+        let session = session.unwrap_or_else(|| panic!("{messages:?}"));
+        let (vrs, values): (Vec<u32>, Vec<f64>) = reals.iter().copied().unzip();
+        // SAFETY: a live component.
+        let status = unsafe {
+            assert_eq!(
+                (fmi().setup_experiment)(session.c, 1, 1e-6, 0.0, 1, STOP),
+                OK
+            );
+            assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
+            assert_eq!(session.set_reals(&vrs, &values), OK);
+            (fmi().exit_initialization_mode)(session.c)
+        };
+        (session, status)
+    }
+
     pub fn reals(&self, vrs: &[u32]) -> Vec<f64> {
         let mut values = vec![f64::NAN; vrs.len()];
         // SAFETY: arrays of length vrs.len().
