@@ -328,7 +328,9 @@ def read_results(folder: str | Path) -> pd.DataFrame | None:
 
 
 def read_csv(path: Path) -> pd.DataFrame:
-    df = pd.read_csv(path, keep_default_na=False, na_values=["", "nan", "NaN"])
+    text = ("error", "warnings", "status", "worker", "case_id")
+    df = pd.read_csv(path, keep_default_na=False, na_values=["", "nan", "NaN"],
+                     dtype={c: str for c in text})
     names, units = [], {}
     for col in df.columns:
         m = _UNIT_HEADER.match(col)
@@ -337,9 +339,9 @@ def read_csv(path: Path) -> pd.DataFrame:
             units[name] = m.group(2)
         names.append(name)
     df.columns = names
-    for col in ("error", "warnings", "status", "worker", "case_id"):
+    for col in text:
         if col in df:
-            df[col] = df[col].fillna("").astype(str)
+            df[col] = df[col].fillna("")
     df.attrs["units"] = units
     return df
 
@@ -420,6 +422,8 @@ class Summary:
     workers: int
 
     def text(self) -> str:
+        if not self.ran:
+            return f"{self.total} cases: all {self.skipped} already done, nothing to run"
         rate = self.ran / self.wall if self.wall > 0 else float("nan")
         cost = self.busy / self.ran if self.ran else float("nan")
         return (f"{self.total} cases: {self.skipped} already done, {self.ran} run "
