@@ -80,8 +80,14 @@ def line_plot(study, ok, units, folder):
     fig, axes = plt.subplots(rows, ncol, figsize=(4.5 * ncol, 3.2 * rows), squeeze=False)
     x = _display(p, ok[p.name])
     order = np.argsort(x)
+    warned = (ok["warnings"].astype(str) != "").to_numpy()
     for ax, col in zip(axes.flat, cols):
-        ax.plot(x[order], ok[col].to_numpy()[order], ".-")
+        y = ok[col].to_numpy()
+        ax.plot(x[order], y[order], ".-")
+        if warned.any():
+            ax.plot(x[warned], y[warned], "o", mfc="none", color="r", ms=6,
+                    label="FMU warning")
+            ax.legend(fontsize=7)
         ax.set_xlabel(_label(p.name, units, p.display_unit))
         ax.set_ylabel(_label(col, units))
         ax.grid(alpha=0.3)
@@ -101,19 +107,37 @@ def heat_maps(study, ok, units, folder):
     cols = _reductions(study)[:MAX_PANELS]
     rows, ncol = _grid(cols)
     fig, axes = plt.subplots(rows, ncol, figsize=(5.0 * ncol, 3.8 * rows), squeeze=False)
+    from matplotlib.colors import LogNorm
+
     xs, ys = _display(px, px.values), _display(py, py.values)
+    contours = (study.text.get("plots", {}) or {}).get("contours", {})
+    warned = ok[ok["warnings"].astype(str) != ""]
     for ax, col in zip(axes.flat, cols):
         table = ok.pivot_table(index=py.name, columns=px.name, values=col, aggfunc="mean")
         table = table.reindex(index=py.values, columns=px.values)
-        mesh = ax.pcolormesh(xs, ys, table.to_numpy(dtype=float), shading="nearest")
+        z = table.to_numpy(dtype=float)
+        finite = z[np.isfinite(z)]
+        norm = None
+        if finite.size and finite.min() > 0 and finite.max() / finite.min() > 10:
+            norm = LogNorm(finite.min(), finite.max())
+        mesh = ax.pcolormesh(xs, ys, z, shading="nearest", norm=norm)
         fig.colorbar(mesh, ax=ax, label=_label(col, units))
+        levels = contours.get(col)
+        if levels and finite.size and len(xs) > 1 and len(ys) > 1:
+            cs = ax.contour(xs, ys, z, levels=sorted(float(v) for v in np.atleast_1d(levels)),
+                            colors="w", linewidths=1.5)
+            ax.clabel(cs, fmt="%.3g", fontsize=7)
+        if len(warned):
+            ax.plot(_display(px, warned[px.name]), _display(py, warned[py.name]), "x",
+                    color="r", ms=4, label="FMU warning (linear model exceeded)")
+            ax.legend(fontsize=6, loc="lower left")
         ax.set_xlabel(_label(px.name, units, px.display_unit))
         ax.set_ylabel(_label(py.name, units, py.display_unit))
         if len(ys) > 1 and np.all(ys > 0) and ys.max() / ys.min() > 20:
             ax.set_yscale("log")
     for ax in list(axes.flat)[len(cols):]:
         ax.set_visible(False)
-    fig.suptitle(f"{study.name} (blank: failed or missing cases)")
+    fig.suptitle(f"{study.name} (blank: failed or missing cases; x: the FMU warned)")
     fig.tight_layout()
     path = folder / "maps.png"
     fig.savefig(path, dpi=110)
@@ -240,7 +264,6 @@ def campbell(study, speeds_rpm):
 
 def campbell_plot(study, ok, units, folder):
     plt = _plt()
-    p = next(p for p in study.grid if p.name == "crank.speed")
     speeds = np.unique(ok["crank.speed"].to_numpy(dtype=float)) * 30.0 / math.pi
     if len(speeds) < 2:
         return []
@@ -252,6 +275,12 @@ def campbell_plot(study, ok, units, folder):
     order = np.argsort(ok["crank.speed"].to_numpy())
     x = ok["crank.speed"].to_numpy()[order] * 30.0 / math.pi
     a1.plot(x, ok[col].to_numpy()[order], ".-", color="k")
+    warned = (ok["warnings"].astype(str) != "").to_numpy()
+    if warned.any():
+        a1.plot(ok["crank.speed"].to_numpy()[warned] * 30.0 / math.pi,
+                ok[col].to_numpy()[warned], "o", mfc="none", color="r", ms=7,
+                label="FMU warning: deflection beyond the linear model")
+        a1.legend(fontsize=7, loc="lower right")
     a1.set_xlabel("crank speed [rpm]")
     a1.set_ylabel(_label(col, units))
     if study.campbell.get("log_y", True):
@@ -287,5 +316,4 @@ def campbell_plot(study, ok, units, folder):
     path = folder / "campbell.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    _ = p
     return [path, folder / "campbell.csv", folder / "crossings.csv"]

@@ -71,7 +71,7 @@ UNITS = {
     "GPa": (1e9, "Pa"),
     "MPa": (1e6, "Pa"),
 }
-STATUS_COLUMNS = ["status", "error", "warnings", "seconds", "worker"]
+STATUS_COLUMNS = ["status", "error", "warnings", "seconds", "cpu_seconds", "worker"]
 FLUSH_SECONDS = 20.0
 
 
@@ -300,7 +300,7 @@ _UNIT_HEADER = re.compile(r"^(.*) \[(.*)\]$")
 
 
 def column_units(study: Study, variables: dict, names: list[str]) -> dict[str, str]:
-    units = {"seconds": "s"}
+    units = {"seconds": "s", "cpu_seconds": "s"}
     for name in names:
         if name in variables:
             units[name] = variable_unit(variables[name])
@@ -416,19 +416,22 @@ class Summary:
     ran: int
     ok: int
     failed: int
+    warned: int  # completed cases whose FMU logged a warning
     setup: float  # starting/connecting the cluster, shipping the code and the FMU [s]
     wall: float  # from then to the last result [s]
-    busy: float  # summed per-case seconds of the cases run
+    busy: float  # summed wall seconds of the cases run, on their workers
+    cpu: float  # summed CPU seconds of the cases run
     workers: int
 
     def text(self) -> str:
         if not self.ran:
             return f"{self.total} cases: all {self.skipped} already done, nothing to run"
         rate = self.ran / self.wall if self.wall > 0 else float("nan")
-        cost = self.busy / self.ran if self.ran else float("nan")
+        cost = self.busy / self.ran
+        cpu = self.cpu / self.ran
         return (f"{self.total} cases: {self.skipped} already done, {self.ran} run "
-                f"({self.ok} ok, {self.failed} failed) on {self.workers} worker(s) in "
-                f"{self.wall:.1f} s (+{self.setup:.1f} s cluster setup): {rate:.2f} cases/s, {cost * 1e3:.0f} ms per case on a worker")
+                f"({self.ok} ok, {self.failed} failed, {self.warned} with FMU warnings) on {self.workers} worker(s) in "
+                f"{self.wall:.1f} s (+{self.setup:.1f} s cluster setup): {rate:.2f} cases/s, {cost * 1e3:.0f} ms wall, {cpu * 1e3:.0f} ms CPU per case on a worker")
 
 
 def run_study(study: Study, output: str | Path, workers: int | None = None,
@@ -474,7 +477,7 @@ def run_study(study: Study, output: str | Path, workers: int | None = None,
             return pd.DataFrame(columns=columns)
         df = pd.concat(parts, ignore_index=True) if len(parts) > 1 else parts[0]
         extra = [c for c in df.columns if c not in columns]
-        df = df[columns + extra].drop_duplicates("case_id", keep="last")
+        df = df.reindex(columns=columns + extra).drop_duplicates("case_id", keep="last")
         return df.sort_values("case", kind="stable").reset_index(drop=True)
 
     bar = None
@@ -545,10 +548,11 @@ def run_study(study: Study, output: str | Path, workers: int | None = None,
     df = frame()
     write_results(df, units, output)
     new = pd.DataFrame(rows, columns=columns)
-    summary = Summary(total=len(cases), skipped=skipped, ran=len(rows),
-                      ok=int((new["status"] == "ok").sum()) if len(new) else 0,
-                      failed=int((new["status"] != "ok").sum()) if len(new) else 0,
-                      setup=setup, wall=wall, busy=float(new["seconds"].sum()) if len(new) else 0.0,
+    ok = new["status"] == "ok"
+    summary = Summary(total=len(cases), skipped=skipped, ran=len(rows), ok=int(ok.sum()),
+                      failed=int((~ok).sum()), warned=int((ok & (new["warnings"] != "")).sum()),
+                      setup=setup, wall=wall, busy=float(new["seconds"].sum()),
+                      cpu=float(new["cpu_seconds"].sum()),
                       workers=n_workers if workers != 0 or scheduler else 0)
     log(summary.text())
     failed = new[new["status"] != "ok"] if len(new) else new

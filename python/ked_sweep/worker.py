@@ -216,10 +216,11 @@ def simulate(slave, variables, case: dict, outputs: list[str]) -> np.ndarray:
 
 
 def run_case(case: dict, fmu_data: bytes, digest: str, outputs: dict[str, list[str]]) -> dict:
-    """Runs one case; returns {"status", "error", "warnings", "seconds", "<out>.<red>": value}.
+    """Runs one case; returns {"status", "error", "warnings", "seconds" (wall), "cpu_seconds"
+    (this process's CPU time: the cost on a dedicated core), "worker", "<out>.<red>": value}.
 
     Never raises for a failure of the FMU or of the case: the error is in the result."""
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     result: dict = {"status": "ok", "error": "", "warnings": ""}
     entry = _fmu(fmu_data, digest)
     slave = _acquire(entry)
@@ -248,5 +249,6 @@ def run_case(case: dict, fmu_data: bytes, digest: str, outputs: dict[str, list[s
             for r in outputs[name]:
                 result[f"{name}.{r}"] = math.nan
     result["seconds"] = time.perf_counter() - start
+    result["cpu_seconds"] = time.process_time() - cpu
     result["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     return result

@@ -97,7 +97,7 @@ def test_dask_equals_single_process_runs(dask_run, serial):
     df = read_results(out)
     cases, results = serial
     assert len(df) == 12
-    assert "12 run (8 ok, 4 failed) on 2 worker(s)" in stdout
+    assert "12 run (8 ok, 4 failed, 0 with FMU warnings) on 2 worker(s)" in stdout
     by_id = df.set_index("case_id")
     workers = set()
     for case, result in zip(cases, results):
