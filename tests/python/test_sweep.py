@@ -240,3 +240,24 @@ def test_a_bad_description_names_the_entry():
                      "outputs": {"crank.torque": ["peak"]}})
     with pytest.raises(StudyError, match="unknown reduction 'median'"):
         parse_study({"outputs": {"crank.torque": ["median"]}})
+
+
+def test_the_sensitivity_ranking_recovers_a_known_linear_model():
+    """y = 3 x1 - 1 x2 + 0 x3 (+ 1 % noise) with x ~ uniform: the standardized regression
+    coefficients are b_j std(x_j) / std(y), ranked by magnitude, and R^2 is about 1."""
+    from ked_sweep.plots import sensitivity
+
+    study = parse_study({
+        "parameters": {n: {"distribution": "uniform", "low": 0.0, "high": 1.0}
+                       for n in ("a", "b", "c")},
+        "monte_carlo": {"samples": 400, "seed": 3}, "outputs": {"y": ["peak"]}})
+    rng = np.random.default_rng(5)
+    x = rng.uniform(0.0, 1.0, (400, 3))
+    y = 3 * x[:, 0] - x[:, 1] + 0.01 * rng.standard_normal(400)
+    ok = pd.DataFrame({"a": x[:, 0], "b": x[:, 1], "c": x[:, 2], "y.peak": y})
+    table = sensitivity(study, ok).set_index("parameter")
+    expected = np.array([3.0, -1.0, 0.0]) * x.std(axis=0) / y.std()
+    assert np.allclose(table.loc[["a", "b", "c"], "src"], expected, atol=5e-3)
+    assert list(table.sort_values("rank").index) == ["a", "b", "c"]
+    assert table["r2"].iloc[0] > 0.999
+    assert table.loc["a", "spearman"] > 0.9 and table.loc["b", "spearman"] < -0.2
