@@ -35,13 +35,16 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         study = load_study(args.study)
-        _, summary = run_study(study, args.output, workers=args.workers,
-                               scheduler=args.scheduler, limit=args.limit,
-                               retry_failed=args.retry_failed, progress=not args.no_progress,
-                               plots=not args.no_plots)
+        run_study(study, args.output, workers=args.workers, scheduler=args.scheduler,
+                  limit=args.limit, retry_failed=args.retry_failed,
+                  progress=not args.no_progress, plots=not args.no_plots)
     except StudyError as exc:
         print(f"sweep: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("sweep: interrupted (the completed cases are in the output; rerun to resume)",
+              file=sys.stderr)
+        return 130
     return 0
 
 

@@ -182,8 +182,9 @@ def distribution_plots(study, ok, units, folder):
         y = ok[col].to_numpy(dtype=float)
         ax.hist(y, bins=max(10, int(math.sqrt(len(y)))), color="tab:blue", alpha=0.8)
         ax.axvline(np.mean(y), color="k", lw=1)
-        ax.set_title(f"mean {np.mean(y):.4g}, std {np.std(y):.3g} ({np.std(y) / abs(np.mean(y)) * 100:.2f} %)"
-                     if np.mean(y) else "", fontsize=8)
+        m, sd = np.mean(y), np.std(y, ddof=1) if len(y) > 1 else 0.0
+        ax.set_title(f"mean {m:.4g}, std {sd:.3g} ({sd / abs(m) * 100:.2f} %)" if m else "",
+                     fontsize=8)
         ax.set_xlabel(_label(col, units))
         ax.set_ylabel("cases")
     for ax in list(axes.flat)[len(cols):]:

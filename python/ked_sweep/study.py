@@ -125,7 +125,12 @@ def _path(value, base: Path) -> Path:
 
 def load_study(path: str | Path) -> Study:
     path = Path(path)
-    text = tomllib.loads(path.read_text())
+    try:
+        text = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise StudyError(f"{path}: no such study file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise StudyError(f"{path}: not valid TOML ({exc})") from None
     return parse_study(text, path)
 
 
@@ -138,7 +143,8 @@ def parse_study(text: dict, path: Path | None = None) -> Study:
         raise StudyError("study: give `fmu` or `mechanism`, not both")
     drive = meta.get("drive", "angle")
     if drive != "angle":
-        raise StudyError(f"study.drive = {drive!r}: the steady-revolution cases need the angle drive")
+        raise StudyError(f"study.drive = {drive!r}: the steady-revolution cases need the "
+                         "angle drive")
     params = []
     for name, spec in text.get("parameters", {}).items():
         unit = spec.get("unit")
@@ -430,8 +436,10 @@ class Summary:
         cost = self.busy / self.ran
         cpu = self.cpu / self.ran
         return (f"{self.total} cases: {self.skipped} already done, {self.ran} run "
-                f"({self.ok} ok, {self.failed} failed, {self.warned} with FMU warnings) on {self.workers} worker(s) in "
-                f"{self.wall:.1f} s (+{self.setup:.1f} s cluster setup): {rate:.2f} cases/s, {cost * 1e3:.0f} ms wall, {cpu * 1e3:.0f} ms CPU per case on a worker")
+                f"({self.ok} ok, {self.failed} failed, {self.warned} with FMU warnings) on "
+                f"{self.workers} worker(s) in {self.wall:.1f} s (+{self.setup:.1f} s cluster "
+                f"setup): {rate:.2f} cases/s, {cost * 1e3:.0f} ms wall, {cpu * 1e3:.0f} ms CPU "
+                "per case on a worker")
 
 
 def run_study(study: Study, output: str | Path, workers: int | None = None,
@@ -444,6 +452,22 @@ def run_study(study: Study, output: str | Path, workers: int | None = None,
     process without Dask. scheduler: the address of an existing Dask cluster instead."""
     output = Path(output)
     output.mkdir(parents=True, exist_ok=True)
+    import fcntl
+
+    lock = open(output / ".sweep.lock", "w")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        lock.close()
+        raise StudyError(f"{output}: another sweep is writing to this folder") from None
+    try:
+        return _run_study(study, output, workers, scheduler, limit, retry_failed, progress,
+                          plots, log)
+    finally:
+        lock.close()
+
+
+def _run_study(study, output, workers, scheduler, limit, retry_failed, progress, plots, log):
     fmu = resolve_fmu(study, output)
     variables = model_variables(fmu)
     data = fmu.read_bytes()
@@ -489,59 +513,67 @@ def run_study(study: Study, output: str | Path, workers: int | None = None,
     last_flush = start
     n_workers = 1
     setup = 0.0
-    if not todo:
-        pass
-    elif workers == 0 and scheduler is None:
-        for cid, case in todo:
-            rows.append(row(cid, case, worker.run_case(case, data, digest, study.outputs)))
-            if bar:
-                bar.update()
-            if time.perf_counter() - last_flush > FLUSH_SECONDS:
-                write_results(frame(), units, output)
-                last_flush = time.perf_counter()
-    else:
-        from dask.distributed import Client, LocalCluster, as_completed
-
-        cluster = None
-        if scheduler is None:
-            n = workers or os.cpu_count() or 1
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=40)
-            client = Client(cluster)
-        else:
-            client = Client(scheduler)
-        try:
-            n_workers = len(client.scheduler_info(n_workers=-1)["workers"]) if scheduler else n
-            # To the workers only (a LocalCluster's scheduler lives in this process).
-            from distributed.diagnostics.plugin import UploadFile
-
-            with tempfile.TemporaryDirectory() as tmp:
-                client.register_plugin(UploadFile(str(_package_zip(Path(tmp)))))
-            fmu_future = client.scatter(data, broadcast=True, hash=False)
-            setup = time.perf_counter() - start
-            start = time.perf_counter()  # cases per second count from the cluster being up
-            futures = client.map(worker.run_case, [c for _, c in todo], fmu_data=fmu_future,
-                                 digest=digest, outputs=study.outputs,
-                                 key=[f"ked-case-{cid}-{time.time_ns()}" for cid, _ in todo],
-                                 pure=False)
-            by_key = {f.key: (cid, case) for f, (cid, case) in zip(futures, todo)}
-            for fut in as_completed(futures):
-                cid, case = by_key[fut.key]
-                try:
-                    result = fut.result()
-                except Exception as exc:  # noqa: BLE001  (a lost worker: recorded)
-                    result = {"status": "error", "error": f"{type(exc).__name__}: {exc}",
-                              "warnings": ""}
-                rows.append(row(cid, case, result))
+    try:
+        if not todo:
+            pass
+        elif workers == 0 and scheduler is None:
+            for cid, case in todo:
+                rows.append(row(cid, case, worker.run_case(case, data, digest, study.outputs)))
                 if bar:
                     bar.update()
                 if time.perf_counter() - last_flush > FLUSH_SECONDS:
                     write_results(frame(), units, output)
                     last_flush = time.perf_counter()
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+        else:
+            from dask.distributed import Client, LocalCluster, as_completed
+
+            cluster = None
+            if scheduler is None:
+                n = workers or os.cpu_count() or 1
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, silence_logs=40)
+                client = Client(cluster)
+            else:
+                client = Client(scheduler)
+            try:
+                n_workers = len(client.scheduler_info(n_workers=-1)["workers"]) if scheduler else n
+                # To the workers only (a LocalCluster's scheduler lives in this process).
+                from distributed.diagnostics.plugin import UploadFile
+
+                with tempfile.TemporaryDirectory() as tmp:
+                    client.register_plugin(UploadFile(str(_package_zip(Path(tmp)))))
+                fmu_future = client.scatter(data, broadcast=True, hash=False)
+                setup = time.perf_counter() - start
+                start = time.perf_counter()  # cases per second count from the cluster being up
+                futures = client.map(worker.run_case, [c for _, c in todo], fmu_data=fmu_future,
+                                     digest=digest, outputs=study.outputs,
+                                     key=[f"ked-case-{cid}-{time.time_ns()}" for cid, _ in todo],
+                                     pure=False)
+                by_key = {f.key: (cid, case) for f, (cid, case) in zip(futures, todo)}
+                for fut in as_completed(futures):
+                    cid, case = by_key[fut.key]
+                    try:
+                        result = fut.result()
+                    except Exception as exc:  # noqa: BLE001  (a lost worker: recorded)
+                        result = {"status": "error", "error": f"{type(exc).__name__}: {exc}",
+                                  "warnings": ""}
+                    rows.append(row(cid, case, result))
+                    if bar:
+                        bar.update()
+                    if time.perf_counter() - last_flush > FLUSH_SECONDS:
+                        write_results(frame(), units, output)
+                        last_flush = time.perf_counter()
+            finally:
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+    except KeyboardInterrupt:
+        # What has completed is kept: the next run resumes from it.
+        write_results(frame(), units, output)
+        if bar:
+            bar.close()
+        log(f"interrupted: {len(rows)} new cases written to {output}")
+        raise
     wall = time.perf_counter() - start
     if bar:
         bar.close()

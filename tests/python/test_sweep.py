@@ -24,8 +24,8 @@ from conftest import REPO, steady_start_run
 sys.path.insert(0, str(REPO / "python"))
 
 from ked_sweep import worker  # noqa: E402
-from ked_sweep.study import (case_id, limited, load_study, make_cases, model_variables,  # noqa: E402
-                             parse_study, read_csv, read_results, run_study)
+from ked_sweep.study import (case_id, limited, load_study, make_cases,  # noqa: E402
+                             model_variables, parse_study, read_csv, read_results, run_study)
 
 SPEEDS_RPM = [450.0, 600.0, 750.0, 900.0]
 CRANK_LENGTHS = [0.3, 0.3048, 1.5]  # 1.5 m: the linkage locks (cannot be assembled around)
@@ -229,7 +229,8 @@ def test_the_example_studies_parse(fmu_path):
     assert abs(e.mean() / 70.3e9 - 1) < 0.003 and 0.008 < e.std() / 70.3e9 < 0.012
     damping = make_cases(load_study(REPO / "examples/studies/damping_speed.toml"), variables)
     assert len(damping) == 8 * 13
-    assert [case_id(c) for c in limited(speed, 5)] == [case_id(speed[i]) for i in (0, 7, 14, 21, 28)]
+    spread = [case_id(speed[i]) for i in (0, 7, 14, 21, 28)]
+    assert [case_id(c) for c in limited(speed, 5)] == spread
 
 
 def test_a_bad_description_names_the_entry():
@@ -261,3 +262,14 @@ def test_the_sensitivity_ranking_recovers_a_known_linear_model():
     assert list(table.sort_values("rank").index) == ["a", "b", "c"]
     assert table["r2"].iloc[0] > 0.999
     assert table.loc["a", "spearman"] > 0.9 and table.loc["b", "spearman"] < -0.2
+
+
+def test_a_second_sweep_on_the_same_folder_is_refused(study_file, tmp_path):
+    import fcntl
+
+    from ked_sweep.study import StudyError
+
+    with open(tmp_path / ".sweep.lock", "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(StudyError, match="another sweep is writing to this folder"):
+            run_study(load_study(study_file), tmp_path, workers=0, progress=False)
