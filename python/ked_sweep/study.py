@@ -27,6 +27,16 @@ Description (all sections but ``[outputs]`` optional)::
     [outputs]
     "rocker.midspan.stress" = ["peak", "max", "min", "rms", "mean", "peak_angle"]
 
+    [campbell]                       # with a crank.speed grid: campbell.png (plots.py)
+    output = "rocker.midspan.stress.peak"
+    modes = 3                        # natural frequencies per crank angle (`ked modes --count`)
+    harmonics = 8                    # crank harmonics k = 1..8
+    crank_angle_step_deg = 10
+    geometric_stiffening = true      # `ked modes --geometric-stiffening --speed-rpm n`
+
+    [plots]
+    contours."rocker.midspan.stress.peak" = [1.0e8]   # lines on the heat maps
+
 Cases: the Cartesian product of the grids (in the order given, the last fastest) times the
 Monte Carlo samples (sample i draws every distribution from ``numpy.random.default_rng(seed)``,
 one vector of ``samples`` draws per distribution in the order given). Every case sets the
@@ -37,7 +47,14 @@ binary floats), so resuming finds a case again whatever its position in the list
 Tables: ``results.parquet`` (column names ``<variable>`` and ``<output>.<reduction>``, the
 unit in each Arrow field's metadata ``unit``) and ``results.csv`` (the same columns, each
 header ``name [unit]`` when it has a unit); ``read_results`` reads either back with the plain
-names and the units in ``DataFrame.attrs["units"]``.
+names and the units in ``DataFrame.attrs["units"]``. Resume: a case is done when its id is in
+every results file of the folder (so deleting rows from either runs them again); the tables
+are rewritten every ``FLUSH_SECONDS`` and when a run is interrupted.
+
+Execution: in this process (``workers=0``), on a LocalCluster of one-threaded worker
+processes, or on an existing cluster (``scheduler``); the workers get this package through
+an ``UploadFile`` plugin and the FMU's bytes through one broadcast ``scatter``, and run
+``worker.run_case`` per case.
 """
 from __future__ import annotations
 
