@@ -21,7 +21,9 @@ and dropped. Nothing is kept in the FMU between cases other than what fmi2Reset 
 
 The FMU's log messages are collected per instance, so that a failed case reports the FMU's
 own error message (e.g. "the linkage locks at crank angle ...") and a completed case its
-warnings.
+warnings. fmpy's native logger proxy forwards to a single Python logger per process (the last
+installed), so this module installs its collector once per process, lazily, and a process
+that has one already hands it over with ``set_log``.
 """
 from __future__ import annotations
 
@@ -122,6 +124,20 @@ def _log() -> _Log:
         if not _LOG:
             _LOG.append(_Log())
         return _LOG[0]
+
+
+def set_log(collector) -> None:
+    """Use a log collector the process already has instead of installing another one.
+
+    fmpy's native logger proxy forwards to one Python logger per process, the last one
+    installed: a process that has its own (e.g. a test session) hands it over here before the
+    first case, as an object with ``callbacks`` (an fmi2CallbackFunctions whose logger is
+    proxied) and ``take(instance_name) -> [(status, message), ...]`` (and forgets them)."""
+    with _CACHE_LOCK:
+        if _LOG and _LOG[0] is not collector:
+            raise RuntimeError("ked_sweep.worker: a log collector is installed already")
+        if not _LOG:
+            _LOG.append(collector)
 
 
 def _fmu(data: bytes, digest: str) -> _Fmu:

@@ -19,11 +19,28 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import REPO, steady_start_run
+from conftest import LOG, REPO, steady_start_run
 
 sys.path.insert(0, str(REPO / "python"))
 
 from ked_sweep import worker  # noqa: E402
+
+
+class _SessionLog:
+    """conftest's process-wide log collector for the cases run in this process (fmpy's
+    logger proxy serves one Python logger per process: a second one would take the other
+    tests' messages)."""
+
+    callbacks = LOG.callbacks
+
+    @staticmethod
+    def take(name):
+        messages = LOG.messages(name)
+        LOG.clear(name)
+        return [(status, text) for status, _, text in messages]
+
+
+worker.set_log(_SessionLog())
 from ked_sweep.study import (case_id, limited, load_study, make_cases,  # noqa: E402
                              model_variables, parse_study, read_csv, read_results, run_study)
 
@@ -273,3 +290,17 @@ def test_a_second_sweep_on_the_same_folder_is_refused(study_file, tmp_path):
         fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
         with pytest.raises(StudyError, match="another sweep is writing to this folder"):
             run_study(load_study(study_file), tmp_path, workers=0, progress=False)
+
+
+def test_in_process_cases_keep_the_sessions_fmu_log(serial, unzipdir, md):
+    """The cases run in this process report the FMU's messages through the session's log
+    collector, which still serves the other tests' instances afterwards."""
+    from conftest import FMICallException, Slave
+
+    cases, results = serial
+    failed = [r for c, r in zip(cases, results) if c["crank.length"] == 1.5]
+    assert failed and all("the linkage locks" in r["error"] for r in failed)
+    with Slave(unzipdir, md) as s:
+        with pytest.raises(FMICallException):
+            s.fmu.getReal([0])  # no fmi2Get* before fmi2EnterInitializationMode
+        assert s.error_messages() == ["fmi2GetReal: Illegal call sequence."]
