@@ -17,7 +17,7 @@
 //!
 //! `fem` and `kinematics` do not import each other: the rigid motion of each link passes
 //! between them as plain data ([`motion::LinkMotion`]). [`codec`], the record format of every
-//! saved state, depends on nothing else in the crate.
+//! saved state, and [`shown`], the numbers in messages, depend on nothing else in the crate.
 //!
 //! Units are SI everywhere inside: m, kg, s, rad, N, Pa.
 #![deny(unsafe_code)]
@@ -29,6 +29,7 @@ pub mod fmu;
 pub mod kinematics;
 pub mod mechanism;
 pub mod motion;
+pub mod shown;
 pub mod sim;
 
 // The FMI 2.0 functions of this library: the generic layer with the KED models' factory.

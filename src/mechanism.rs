@@ -29,6 +29,7 @@
 //! `examples/*.json` are templates: a slider-crank, the same with a gas force, the benchmark
 //! under gravity and a load torque, a Watt six-bar, a six-bar with a welded ternary plate.
 
+use crate::shown::Shown;
 use serde::{Deserialize, Serialize};
 
 use crate::kinematics::{
@@ -46,7 +47,7 @@ pub const MAX_ELEMENTS_PER_LINK: usize = 512;
 pub enum MechanismError {
     #[error("mechanism JSON is invalid: {0}")]
     Json(String),
-    #[error("{field} = {value} is invalid: {reason}")]
+    #[error("{field} = {} is invalid: {reason}", Shown(*value))]
     InvalidValue {
         field: String,
         value: f64,
@@ -1750,7 +1751,7 @@ mod tests {
         let before = m.ground_length();
         for tiny in [1e-200, 5e-324] {
             let error = m.set_ground_length(tiny).unwrap_err().to_string();
-            assert!(error.starts_with(&format!("ground_link.length = {tiny} is invalid")));
+            assert!(error.starts_with(&format!("ground_link.length = {tiny:e} is invalid")));
             assert_eq!(m.ground_length(), before);
         }
         m.set_ground_length(1e-150).unwrap();

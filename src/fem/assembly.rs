@@ -26,6 +26,7 @@ use super::mesh::{Mesh, NodeRef, PrescribedDof, RayleighDamping};
 use super::skyline::{SkylineError, SkylineMatrix, SkylinePattern};
 use super::sparse::SymmetricSparse;
 use crate::motion::LinkMotion;
+use crate::shown::Shown;
 use dof_map::DofMap;
 pub use dof_map::NodeDofs;
 
@@ -38,7 +39,7 @@ pub enum FemError {
     SingularSystem { dof: usize, pivot: f64 },
     #[error("expected motions of {expected} bodies, got {got}")]
     WrongBodyCount { expected: usize, got: usize },
-    #[error("mesh {field} = {value} is invalid: {reason}")]
+    #[error("mesh {field} = {} is invalid: {reason}", Shown(*value))]
     InvalidMesh {
         field: String,
         value: f64,

@@ -11,6 +11,7 @@ use crate::codec;
 use crate::fmi2::slave::{ModelDescription, Slave, SlaveError};
 use crate::mechanism::{Mechanism, SectionShape};
 use crate::motion::CrankMotion;
+use crate::shown::Shown;
 use crate::sim::{
     AngleDrivenSimulation, DriveInputs, DrivenSimulation, ModelOptions, SimulationError, Start,
     TorqueDrivenSimulation,
@@ -158,8 +159,9 @@ impl KedSlave {
             Ok(value)
         } else {
             Err(SlaveError::error(format!(
-                "{} = {value} is invalid: must be a finite number greater than zero",
-                self.name(vr)
+                "{} = {} is invalid: must be a finite number greater than zero",
+                self.name(vr),
+                Shown(value)
             )))
         }
     }
@@ -169,8 +171,9 @@ impl KedSlave {
             Ok(value)
         } else {
             Err(SlaveError::error(format!(
-                "{} = {value} is invalid: must be finite",
-                self.name(vr)
+                "{} = {} is invalid: must be finite",
+                self.name(vr),
+                Shown(value)
             )))
         }
     }
@@ -180,8 +183,9 @@ impl KedSlave {
             Ok(value)
         } else {
             Err(SlaveError::error(format!(
-                "{} = {value} is invalid: must be a finite number, zero or greater",
-                self.name(vr)
+                "{} = {} is invalid: must be a finite number, zero or greater",
+                self.name(vr),
+                Shown(value)
             )))
         }
     }

@@ -84,6 +84,7 @@ use nalgebra::DVector;
 use thiserror::Error;
 
 use crate::motion::{CrankMotion, LinkMotion};
+use crate::shown::Shown;
 
 mod closed_form;
 mod constraints;
@@ -280,8 +281,9 @@ pub enum KinematicsError {
     /// [`Kinematics::new`], or by continuation in [`Kinematics::solve`]); `residual` is the
     /// smallest largest loop-closure error relative to its link's length that was reached.
     #[error(
-        "the linkage cannot be assembled at crank angle {crank_angle} rad \
-         (relative loop-closure residual {residual})"
+        "the linkage cannot be assembled at crank angle {} rad \
+         (relative loop-closure residual {residual})",
+        Shown(*crank_angle)
     )]
     CannotAssemble { crank_angle: f64, residual: f64 },
     /// A dead or toggle position: the Jacobian's 1-norm condition number `condition` is too
@@ -290,8 +292,9 @@ pub enum KinematicsError {
     /// lies beyond it, or the requested or reference angle when the configuration there is
     /// singular.
     #[error(
-        "the linkage locks at crank angle {crank_angle} rad \
-         (Jacobian condition number {condition}): a dead or toggle position"
+        "the linkage locks at crank angle {} rad \
+         (Jacobian condition number {condition}): a dead or toggle position",
+        Shown(*crank_angle)
     )]
     Locked { crank_angle: f64, condition: f64 },
     /// The slice of link motions given to `solve` does not have one entry per body (links,
@@ -317,8 +320,9 @@ pub enum KinematicsError {
     /// A configuration's positions do not close the loops at its crank angle [rad] to the
     /// tolerance; `residual` is relative to the link lengths.
     #[error(
-        "the configuration does not close the loops at crank angle {crank_angle} rad \
-         (relative residual {residual})"
+        "the configuration does not close the loops at crank angle {} rad \
+         (relative residual {residual})",
+        Shown(*crank_angle)
     )]
     ConfigurationNotClosed { crank_angle: f64, residual: f64 },
     /// A configuration's link angle [rad] is not the direction of its joints (up to whole

@@ -54,6 +54,7 @@ use crate::fem::steady::SteadyStateError;
 use crate::kinematics::KinematicsError;
 use crate::mechanism::{Damping, Mechanism, MechanismError};
 use crate::motion::CrankMotion;
+use crate::shown::Shown;
 
 /// Errors of the simulation, each naming the value that was wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -66,7 +67,7 @@ pub enum SimulationError {
     Fem(#[from] FemError),
     #[error(transparent)]
     SteadyState(#[from] SteadyStateError),
-    #[error("{name} = {value} is invalid: {reason}")]
+    #[error("{name} = {} is invalid: {reason}", Shown(*value))]
     InvalidInput {
         name: &'static str,
         value: f64,
@@ -80,7 +81,11 @@ pub enum SimulationError {
         unit: &'static str,
     },
     #[error(
-        "the step at t = {time} s (crank angle {crank_angle} rad, speed {crank_speed} rad/s, torque {torque} N m) failed: {reason}"
+        "the step at t = {} s (crank angle {} rad, speed {} rad/s, torque {} N m) failed: {reason}",
+        Shown(*time),
+        Shown(*crank_angle),
+        Shown(*crank_speed),
+        Shown(*torque)
     )]
     StepFailed {
         time: f64,
@@ -99,7 +104,7 @@ pub enum SimulationError {
         bound: f64,
         unit: &'static str,
     },
-    #[error("the input of load '{load}': {quantity} = {value} is invalid: must be finite")]
+    #[error("the input of load '{load}': {quantity} = {} is invalid: must be finite", Shown(*value))]
     InvalidLoadInput {
         load: String,
         quantity: &'static str,
