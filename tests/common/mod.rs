@@ -265,9 +265,13 @@ pub fn file_uri(path: &Path) -> CString {
     CString::new(format!("file://{encoded}")).unwrap()
 }
 
-/// A resources folder holding `mechanism.json` with `text`, and its URI.
+/// A resources folder holding `mechanism.json` with `text`, and its URI: a folder of its own
+/// per call (`<name> <call number>`), so that tests running in parallel never read a file
+/// another is writing.
 pub fn resources_with(name: &str, text: &str) -> (PathBuf, CString) {
-    let path = scratch_folder(name);
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let path = scratch_folder(&format!("{name} {call}"));
     std::fs::write(path.join("mechanism.json"), text).unwrap();
     let uri = file_uri(&path);
     (path, uri)
