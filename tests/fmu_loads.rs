@@ -57,12 +57,8 @@ fn outputs(session: &Session) -> Vec<u64> {
 }
 
 fn step(session: &Session, k: usize) -> Vec<u64> {
-    let t = k as f64 * H;
-    assert_eq!(
-        session.set_reals(&[vr("crank.angle"), vr("crank.speed")], &[SPEED * t, SPEED]),
-        OK
-    );
-    assert_eq!(session.step(t, H), OK, "{:?}", session.recorder.errors());
+    let crank = [vr("crank.angle"), vr("crank.speed")];
+    session.angle_step(crank, SPEED, k as f64 * H, H);
     outputs(session)
 }
 

@@ -419,6 +419,14 @@ impl Session {
         (session, status)
     }
 
+    /// One communication step [t, t + h] of the angle-driven FMU at constant crank speed
+    /// `speed` [rad/s]: the inputs `crank` = (crank.angle, crank.speed) value references set
+    /// to (speed t, speed), then fmi2DoStep, which must return fmi2OK.
+    pub fn angle_step(&self, crank: [u32; 2], speed: f64, t: f64, h: f64) {
+        assert_eq!(self.set_reals(&crank, &[speed * t, speed]), OK);
+        assert_eq!(self.step(t, h), OK, "{:?}", self.recorder.errors());
+    }
+
     pub fn reals(&self, vrs: &[u32]) -> Vec<f64> {
         let mut values = vec![f64::NAN; vrs.len()];
         // SAFETY: arrays of length vrs.len().
@@ -601,6 +609,37 @@ pub fn real_outputs(description: &ModelDescription) -> Vec<u32> {
         .collect()
 }
 
+/// After a damaged state was restored (`what` names it): its outputs are finite, and one step
+/// from it (after `before_step` sets the inputs) is fmi2OK, fmi2Warning (a deflection past 10 %
+/// of a link) or fmi2Error, with finite outputs unless an error. Returns the step's status.
+fn step_from_restored(
+    session: &Session,
+    outputs: &[u32],
+    before_step: &dyn Fn(&Session),
+    what: &str,
+) -> Status {
+    let values = session.reals(outputs);
+    assert!(
+        values.iter().all(|v| v.is_finite()),
+        "{what}: a non-finite output after the restore"
+    );
+    before_step(session);
+    let status = session.step(session.time(), H);
+    assert!(
+        [OK, WARNING, ERROR].contains(&status),
+        "{what}: step status {status}, {:?}",
+        session.recorder.errors()
+    );
+    if status != ERROR {
+        let values = session.reals(outputs);
+        assert!(
+            values.iter().all(|v| v.is_finite()),
+            "{what}: a non-finite output after status {status}"
+        );
+    }
+    status
+}
+
 /// Flips every byte of the model part of the serialized state `good` (two masks each),
 /// re-signs it and hands it to `session`: the restore is fmi2OK or fmi2Error, never
 /// fmi2Fatal; an accepted state has finite outputs, and one step from it (after
@@ -634,25 +673,12 @@ pub fn fuzz_model_part(
             );
             if status == OK {
                 accepted += 1;
-                let values = session.reals(&outputs);
-                assert!(
-                    values.iter().all(|v| v.is_finite()),
-                    "byte {byte} ^ {mask:#x}: a non-finite output after the restore"
+                step_from_restored(
+                    session,
+                    &outputs,
+                    before_step,
+                    &format!("byte {byte} ^ {mask:#x}"),
                 );
-                before_step(session);
-                let status = session.step(session.time(), H);
-                assert!(
-                    [OK, WARNING, ERROR].contains(&status),
-                    "byte {byte} ^ {mask:#x}: step status {status}, {:?}",
-                    session.recorder.errors()
-                );
-                if status != ERROR {
-                    let values = session.reals(&outputs);
-                    assert!(
-                        values.iter().all(|v| v.is_finite()),
-                        "byte {byte} ^ {mask:#x}: a non-finite output after status {status}"
-                    );
-                }
             }
             session.recorder.take();
             assert_eq!(session.set_state(state), OK);
@@ -901,27 +927,10 @@ pub fn fuzz_random_blobs(
         } else {
             tally.restored += 1;
             if decoded.state() == ModelState::StepComplete {
-                let values = session.reals(&outputs);
-                assert!(
-                    values.iter().all(|v| v.is_finite()),
-                    "{what}: a non-finite output after the restore"
-                );
-                before_step(session);
-                let status = session.step(session.time(), H);
-                assert!(
-                    [OK, WARNING, ERROR].contains(&status),
-                    "{what}: step status {status}, {:?}",
-                    session.recorder.errors()
-                );
-                if status == ERROR {
+                if step_from_restored(session, &outputs, before_step, &what) == ERROR {
                     logged_error(session, &what);
                 } else {
                     tally.stepped += 1;
-                    let values = session.reals(&outputs);
-                    assert!(
-                        values.iter().all(|v| v.is_finite()),
-                        "{what}: a non-finite output after status {status}"
-                    );
                 }
             } else {
                 let status = session.step(0.0, H);
