@@ -4,6 +4,7 @@
 //! drive at its 150 rad/s), and of the periodic steady state of the 8-element benchmark. Run:
 //! `cargo bench --bench step`.
 
+use ked_fmu::sim::ModelLevel;
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
@@ -27,7 +28,11 @@ fn started(mechanism: Mechanism, geometric_stiffening: bool, speed: f64) -> Angl
     let mut sim = AngleDrivenSimulation::new(
         mechanism,
         ModelOptions {
-            geometric_stiffening,
+            level: if geometric_stiffening {
+                ModelLevel::Stiffened
+            } else {
+                ModelLevel::Linear
+            },
             ..Default::default()
         },
     )

@@ -6,6 +6,7 @@
 //! test: closed-form kinematics, statics by hand, the analytic recurrences of the integrators,
 //! dense eigen-analysis of matrices built column by column.
 
+use ked_fmu::sim::ModelLevel;
 use std::f64::consts::TAU;
 
 use ked_fmu::fem::Mesh;
@@ -1136,7 +1137,7 @@ fn geometric_form(fem: &ElasticLinkage, m: &Mechanism, link: usize, n: [f64; 2],
 fn geometric_stiffness_follows_the_axial_forces() {
     let m = benchmark(undamped(), 1);
     let geometric = FemOptions {
-        geometric_stiffening: true,
+        level: ModelLevel::Stiffened,
         ..Default::default()
     };
     // 20 deg: the rocker is compressed (about -2.9 kN), the coupler and crank in tension;
@@ -1215,7 +1216,11 @@ fn quasi_static_start_at_rest_is_an_equilibrium_with_geometric_stiffening() {
         let mut sim = AngleDrivenSimulation::new(
             m.clone(),
             ModelOptions {
-                geometric_stiffening,
+                level: if geometric_stiffening {
+                    ModelLevel::Stiffened
+                } else {
+                    ModelLevel::Linear
+                },
                 ..Default::default()
             },
         )

@@ -70,7 +70,7 @@ fn variable_tables_obey_the_standard() {
             "damping.beta",
             "gravity.y",
             "solver.max_step",
-            "model.geometric_stiffening",
+            "model.level",
             "init.steady_state",
         ] {
             assert!(

@@ -21,6 +21,7 @@
 
 use ked_fmu::mechanism::Mechanism;
 use ked_fmu::motion::CrankMotion;
+use ked_fmu::sim::ModelLevel;
 use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
 
 const OMEGA: f64 = 150.0;
@@ -261,7 +262,7 @@ fn column_frequency_falls_with_the_axial_load_of_a_load_input() {
     let section = m.link_section(1);
     let euler = std::f64::consts::PI.powi(2) * steel.youngs_modulus * section.second_moment / L / L;
     let options = ModelOptions {
-        geometric_stiffening: true,
+        level: ModelLevel::Stiffened,
         ..Default::default()
     };
     let mut sim = AngleDrivenSimulation::new(m, options).unwrap();

@@ -23,6 +23,7 @@
 
 use ked_fmu::mechanism::Mechanism;
 use ked_fmu::motion::CrankMotion;
+use ked_fmu::sim::ModelLevel;
 use ked_fmu::sim::{AngleDrivenSimulation, DriveInputs, ModelOptions, Start};
 
 const L: f64 = 1.0;
@@ -62,7 +63,11 @@ fn rotating_frequency(lambda: f64, geometric_stiffening: bool) -> f64 {
     let mut sim = AngleDrivenSimulation::new(
         m,
         ModelOptions {
-            geometric_stiffening,
+            level: if geometric_stiffening {
+                ModelLevel::Stiffened
+            } else {
+                ModelLevel::Linear
+            },
             ..Default::default()
         },
     )

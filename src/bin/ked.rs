@@ -12,7 +12,7 @@ use ked_fmu::fem::integrator::IntegratorKind;
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::{Damping, Mechanism};
 use ked_fmu::motion::CrankMotion;
-use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
+use ked_fmu::sim::{AngleDrivenSimulation, ModelLevel, ModelOptions};
 
 #[derive(Parser)]
 #[command(
@@ -43,9 +43,39 @@ struct ModelArgs {
     /// Number of 3-node elements on every link (default: as in the description, 1).
     #[arg(long, value_name = "N")]
     elements_per_link: Option<usize>,
-    /// Add the geometric stiffness of the kineto-static axial forces.
-    #[arg(long)]
+    /// Model level (default: linear).
+    #[arg(long, value_enum)]
+    level: Option<LevelArg>,
+    /// Same as --level stiffened.
+    #[arg(long, conflicts_with = "level")]
     geometric_stiffening: bool,
+}
+
+impl ModelArgs {
+    fn level(&self) -> ModelLevel {
+        level_of(self.level, self.geometric_stiffening)
+    }
+}
+
+/// The model level of `--level` and `--geometric-stiffening`.
+fn level_of(level: Option<LevelArg>, geometric_stiffening: bool) -> ModelLevel {
+    match (level, geometric_stiffening) {
+        (Some(LevelArg::Linear), _) => ModelLevel::Linear,
+        (Some(LevelArg::Stiffened), _) | (None, true) => ModelLevel::Stiffened,
+        (Some(LevelArg::Exact), _) => ModelLevel::Exact,
+        (None, false) => ModelLevel::Linear,
+    }
+}
+
+/// The model levels.
+#[derive(Copy, Clone, ValueEnum)]
+enum LevelArg {
+    /// The seed's KED equation.
+    Linear,
+    /// With the geometric stiffness of the kineto-static axial forces.
+    Stiffened,
+    /// Geometrically exact beams (angle-driven models).
+    Exact,
 }
 
 #[derive(Copy, Clone, ValueEnum)]
@@ -114,8 +144,11 @@ enum Command {
         /// Steps per revolution, comma-separated (multiples of 360).
         #[arg(long, value_delimiter = ',', default_value = "360,720,1440,2880")]
         steps: Vec<usize>,
-        /// Add the geometric stiffness.
-        #[arg(long)]
+        /// Model level (default: linear).
+        #[arg(long, value_enum)]
+        level: Option<LevelArg>,
+        /// Same as --level stiffened.
+        #[arg(long, conflicts_with = "level")]
         geometric_stiffening: bool,
     },
     /// Deflected shapes of the links in the periodic steady state at crank angles, as CSV
@@ -218,6 +251,7 @@ fn run(cli: Cli) -> Result<(), String> {
             let mechanism = load(&ModelArgs {
                 mechanism,
                 elements_per_link: None,
+                level: None,
                 geometric_stiffening: false,
             })?;
             let drive = match drive {
@@ -253,7 +287,7 @@ fn run(cli: Cli) -> Result<(), String> {
             let mut sim = AngleDrivenSimulation::new(
                 mechanism,
                 ModelOptions {
-                    geometric_stiffening: model.geometric_stiffening,
+                    level: model.level(),
                     ..Default::default()
                 },
             )
@@ -316,7 +350,7 @@ fn run(cli: Cli) -> Result<(), String> {
             let mut sim = AngleDrivenSimulation::new(
                 mechanism,
                 ModelOptions {
-                    geometric_stiffening: model.geometric_stiffening,
+                    level: model.level(),
                     ..Default::default()
                 },
             )
@@ -364,7 +398,7 @@ fn run(cli: Cli) -> Result<(), String> {
             };
             mechanism.validate().map_err(|e| e.to_string())?;
             let options = ModelOptions {
-                geometric_stiffening: model.geometric_stiffening,
+                level: model.level(),
                 integrator: match integrator {
                     IntegratorArg::Newmark => IntegratorKind::Newmark,
                     IntegratorArg::GeneralizedAlpha => IntegratorKind::GeneralizedAlpha {
@@ -435,16 +469,13 @@ fn run(cli: Cli) -> Result<(), String> {
             speed_rpm,
             elements,
             steps,
+            level,
             geometric_stiffening,
         } => {
             let speed = rpm_to_rad_s(speed_rpm);
+            let level = level_of(level, geometric_stiffening);
             println!(
-                "Peak |rocker midspan stress| [MPa] of the periodic steady state at {speed_rpm} rpm{}",
-                if geometric_stiffening {
-                    ", with geometric stiffening"
-                } else {
-                    ""
-                }
+                "Peak |rocker midspan stress| [MPa] of the periodic steady state at {speed_rpm} rpm, model level {level}"
             );
             println!();
             let head: Vec<String> = steps.iter().map(|s| format!("{s} steps/rev")).collect();
@@ -460,7 +491,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     let mut sim = AngleDrivenSimulation::new(
                         mechanism.clone(),
                         ModelOptions {
-                            geometric_stiffening,
+                            level,
                             ..Default::default()
                         },
                     )

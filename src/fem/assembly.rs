@@ -16,6 +16,7 @@
 
 mod coupling;
 mod dof_map;
+mod exact;
 mod objective;
 mod reactions;
 
@@ -29,6 +30,7 @@ use crate::motion::LinkMotion;
 use crate::shown::Shown;
 use dof_map::DofMap;
 pub use dof_map::NodeDofs;
+pub use exact::ExactTotals;
 
 /// Errors of the finite-element model.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -47,6 +49,15 @@ pub enum FemError {
     },
     #[error("eigenvalue problem failed: {0}")]
     Eigen(String),
+    #[error(
+        "the geometrically exact {what} did not converge: correction {} m after {iterations} Newton iterations (the deformation is too large for the step, or the structure buckles)",
+        Shown(*correction)
+    )]
+    NotConverged {
+        what: &'static str,
+        iterations: usize,
+        correction: f64,
+    },
 }
 
 impl From<SkylineError> for FemError {
@@ -63,13 +74,80 @@ impl From<SkylineError> for FemError {
     }
 }
 
+/// The model level: how the elastic forces depend on the deformation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+pub enum ModelLevel {
+    /// The seed's KED equation: K(theta) delta, K = T K0 T^T about the rigid configuration.
+    #[default]
+    Linear,
+    /// The linear model plus the geometric stiffness K_G of the kineto-static axial forces.
+    Stiffened,
+    /// Geometrically exact (Reissner) beams at the total configuration R0 + delta, solved by
+    /// Newton's method at every step ([`crate::fem::reissner`]).
+    Exact,
+}
+
+impl ModelLevel {
+    /// Every level, in the order of their numbers (0, 1, 2).
+    pub const ALL: [ModelLevel; 3] = [ModelLevel::Linear, ModelLevel::Stiffened, ModelLevel::Exact];
+
+    /// The level's name: `linear`, `stiffened` or `exact`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelLevel::Linear => "linear",
+            ModelLevel::Stiffened => "stiffened",
+            ModelLevel::Exact => "exact",
+        }
+    }
+
+    /// The level's number (0 linear, 1 stiffened, 2 exact).
+    pub fn number(self) -> i32 {
+        match self {
+            ModelLevel::Linear => 0,
+            ModelLevel::Stiffened => 1,
+            ModelLevel::Exact => 2,
+        }
+    }
+
+    /// The level of a number (0 linear, 1 stiffened, 2 exact).
+    pub fn from_number(number: i64) -> Option<ModelLevel> {
+        ModelLevel::ALL
+            .into_iter()
+            .find(|l| i64::from(l.number()) == number)
+    }
+
+    /// The level of a name (`linear`, `stiffened`, `exact`).
+    pub fn from_name(name: &str) -> Option<ModelLevel> {
+        ModelLevel::ALL.into_iter().find(|l| l.name() == name)
+    }
+}
+
+impl std::fmt::Display for ModelLevel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// Modelling options.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FemOptions {
     /// Integration of the shear term (reduced: locking-free, the default).
     pub shear_integration: ShearIntegration,
-    /// Add the geometric stiffness of the kineto-static axial forces.
-    pub geometric_stiffening: bool,
+    /// The model level.
+    pub level: ModelLevel,
+}
+
+impl FemOptions {
+    /// Whether the geometric stiffness of the kineto-static axial forces is added (level
+    /// `stiffened`).
+    pub fn geometric_stiffening(&self) -> bool {
+        self.level == ModelLevel::Stiffened
+    }
+
+    /// Whether the beams are geometrically exact (level `exact`).
+    pub fn exact(&self) -> bool {
+        self.level == ModelLevel::Exact
+    }
 }
 
 /// Where the rigid-body motion of a dof comes from.
@@ -530,7 +608,7 @@ impl ElasticLinkage {
         let mut model = ElasticLinkage {
             bodies: mesh.bodies.len(),
             elastic_stiffness: vec![ElementMatrix::zeros(); matrices],
-            element_stiffness: if options.geometric_stiffening {
+            element_stiffness: if options.geometric_stiffening() {
                 vec![ElementMatrix::zeros(); elements.len()]
             } else {
                 Vec::new()
@@ -622,6 +700,15 @@ impl ElasticLinkage {
     /// The modelling options.
     pub fn options(&self) -> FemOptions {
         self.options
+    }
+
+    /// Changes the model level; the geometric stiffness of level `stiffened` follows at the
+    /// next [`ElasticLinkage::set_configuration`].
+    pub fn set_level(&mut self, level: ModelLevel) {
+        self.options.level = level;
+        if level == ModelLevel::Stiffened && self.element_stiffness.len() != self.elements.len() {
+            self.element_stiffness = vec![ElementMatrix::zeros(); self.elements.len()];
+        }
     }
 
     /// The constant mass matrix on the free dofs (with the lumped inertias).
@@ -723,7 +810,7 @@ impl ElasticLinkage {
                 self.load[d] += f;
             }
         }
-        if self.options.geometric_stiffening {
+        if self.options.geometric_stiffening() {
             self.update_geometric_stiffness()?;
         }
         Ok(())
@@ -740,7 +827,10 @@ impl ElasticLinkage {
     /// (the kineto-static solution when geometric stiffening is off) into `out` (free dofs)
     /// [m, rad].
     pub fn static_response(&mut self, out: &mut [f64]) -> Result<(), FemError> {
-        if !self.options.geometric_stiffening {
+        if self.options.exact() {
+            return self.exact_static_response(out);
+        }
+        if !self.options.geometric_stiffening() {
             return self.kineto_static(out);
         }
         out.copy_from_slice(&self.load[..self.free]);
@@ -813,7 +903,7 @@ impl ElasticLinkage {
     }
 
     fn stiffness_of(&self, element: usize) -> &ElementMatrix {
-        if self.options.geometric_stiffening {
+        if self.options.geometric_stiffening() {
             &self.element_stiffness[element]
         } else {
             &self.elastic_stiffness[self.elements[element].matrix]
@@ -904,6 +994,25 @@ impl ElasticLinkage {
         let (alpha, beta) = (self.damping.alpha, self.damping.beta);
         // The rigid inertia of this row (and of lumped inertias on it) is inside the load.
         let mut r = -self.load[dof];
+        if self.options.exact() {
+            let mut totals = ExactTotals::default();
+            for &e in &self.constrained_elements[dof - self.free] {
+                let el = &self.elements[e];
+                let m = &self.masses[el.matrix];
+                let row = el
+                    .dofs
+                    .iter()
+                    .position(|&d| d == dof)
+                    .expect("element touches dof");
+                for (j, &d) in el.dofs.iter().enumerate() {
+                    if d < self.free {
+                        r += m[(row, j)] * (a[d] + alpha * v[d]);
+                    }
+                }
+                r += self.exact_element_force(e, x, Some(v), &mut totals)[row];
+            }
+            return r;
+        }
         for &e in &self.constrained_elements[dof - self.free] {
             let el = &self.elements[e];
             let k = self.stiffness_of(e);
@@ -962,11 +1071,17 @@ impl ElasticLinkage {
             let el = &self.elements[data.first_element + e];
             let global = self.global_element(x, el);
             let local = element::to_local_dofs_rotated(&global, (s, c));
-            let strains = element::strains(data.element_length, &local, r);
+            let mut strains = element::strains(data.element_length, &local, r);
+            if self.options.exact() {
+                let exact = self.exact_strains(data.first_element + e, x, r);
+                strains.axial_strain = exact.axial_strain;
+                strains.shear_strain = exact.shear_strain;
+            }
             result.curvature += weight * strains.curvature;
             result.axial_force += weight * data.properties.axial_stiffness * strains.axial_strain;
             axial_strain += weight * strains.axial_strain;
             let gamma = match self.options.shear_integration {
+                _ if self.options.exact() => strains.shear_strain,
                 ShearIntegration::Full => strains.shear_strain,
                 ShearIntegration::Reduced => {
                     // Linear through the values at the Gauss points r = -+1/sqrt(3).
@@ -1038,6 +1153,25 @@ impl ElasticLinkage {
     pub fn elastic_power(&self, x: &[f64], v: &[f64]) -> f64 {
         let w = |d: usize| self.rigid_velocity[d] + if d < self.free { v[d] } else { 0.0 };
         let mut power = 0.0;
+        if self.options.exact() {
+            let mut totals = ExactTotals::default();
+            let no_rate = self.damping.beta == 0.0;
+            for (e, el) in self.elements.iter().enumerate() {
+                // The elastic force alone: no damping rate.
+                let f = if no_rate {
+                    self.exact_element_force(e, x, None, &mut totals)
+                } else {
+                    self.exact_elastic_element_force(e, x)
+                };
+                power += el
+                    .dofs
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &d)| f[i] * w(d))
+                    .sum::<f64>();
+            }
+            return power;
+        }
         for (e, el) in self.elements.iter().enumerate() {
             let we = ElementVector::from_fn(|i, _| w(el.dofs[i]));
             power += we.dot(&(self.stiffness_of(e) * gather(x, &el.dofs)));
@@ -1047,6 +1181,9 @@ impl ElasticLinkage {
 
     /// Strain energy 1/2 x^T K x (without the geometric stiffness) [J].
     pub fn strain_energy(&self, x: &[f64]) -> f64 {
+        if self.options.exact() {
+            return self.exact_strain_energy(x);
+        }
         let mut energy = 0.0;
         for el in &self.elements {
             let xe = gather(x, &el.dofs);
@@ -1113,7 +1250,30 @@ impl ElasticLinkage {
         let elastic = |d: usize| if d < self.free { v[d] } else { 0.0 };
         let (mut mode_derivative, mut mode_force, mut gravity_power, mut dissipation, mut power) =
             (0.0, 0.0, 0.0, 0.0, 0.0);
+        let exact = self.options.exact();
         for (e, el) in self.elements.iter().enumerate() {
+            if exact {
+                // The exact strain energy is a function of the total configuration: no
+                // derivative along the mode at fixed delta, no damping force along it.
+                let mut totals = ExactTotals::default();
+                let f = self.exact_elastic_element_force(e, x);
+                if beta != 0.0 {
+                    self.exact_element_force(e, x, Some(v), &mut totals);
+                }
+                let ve = gather(v, &el.dofs);
+                let we = ElementVector::from_fn(|i, _| w(el.dofs[i]));
+                if gravity {
+                    for (i, &d) in el.dofs.iter().enumerate() {
+                        gravity_power += self.gravity_loads[el.matrix][i] * w(d);
+                    }
+                }
+                if alpha != 0.0 {
+                    dissipation += alpha * we.dot(&(self.masses[el.matrix] * ve));
+                }
+                dissipation += totals.dissipation;
+                power += we.dot(&f);
+                continue;
+            }
             let k = self.stiffness_of(e);
             let xe = gather(x, &el.dofs);
             let ve = gather(v, &el.dofs);
@@ -1124,7 +1284,7 @@ impl ElasticLinkage {
             if rate != 0.0 {
                 // d/dphi of 1/2 w^T K0 w with w = T^T x: (dT^T/dphi x)^T K0 T^T x
                 // = -(J x)^T K_elastic x (T commutes with the quarter turn J).
-                let elastic_kx = if self.options.geometric_stiffening {
+                let elastic_kx = if self.options.geometric_stiffening() {
                     self.elastic_stiffness[el.matrix] * xe
                 } else {
                     kx
@@ -1393,7 +1553,11 @@ mod tests {
         });
         for geometric_stiffening in [false, true] {
             let options = FemOptions {
-                geometric_stiffening,
+                level: if geometric_stiffening {
+                    ModelLevel::Stiffened
+                } else {
+                    ModelLevel::Linear
+                },
                 ..Default::default()
             };
             let mut fem = ElasticLinkage::new(&mesh, options).unwrap();

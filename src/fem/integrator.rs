@@ -32,6 +32,15 @@ const MAX_CORRECTION_SOLVES: usize = 6;
 /// of three solves by about 1e-9 relative, the torque by about 3e-8.
 const CORRECTION_TOLERANCE: f64 = 1e-9;
 
+/// Newton iterations of a step of the exact level before it fails.
+const EXACT_STEP_ITERATIONS: usize = 30;
+/// Relative size of the last Newton correction of an exact step (against the largest
+/// displacement) at which it is converged.
+const EXACT_STEP_TOLERANCE: f64 = 1e-10;
+/// Contraction of the Newton correction of an exact step below which the tangent of the
+/// predictor is kept; a slower one refreshes it at every further iterate.
+const EXACT_REFRESH_CONTRACTION: f64 = 0.25;
+
 /// Number of solves of a step: each contracts the error by about
 /// rho = (1-af) beta max|omega| / stiffness coefficient (G against the stiff part of the
 /// effective matrix) from the predictor's error of about (max|omega| h)^2 relative. The
@@ -138,6 +147,8 @@ pub struct Integrator {
     work: Vec<f64>,
     work2: Vec<f64>,
     previous: Vec<f64>,
+    /// Forces on all dofs (the exact level's internal forces).
+    forces: Vec<f64>,
 }
 
 impl Integrator {
@@ -164,6 +175,7 @@ impl Integrator {
             work: vec![0.0; n],
             work2: vec![0.0; n],
             previous: vec![0.0; n],
+            forces: vec![0.0; model.total_dofs()],
         }
     }
 
@@ -216,9 +228,24 @@ impl Integrator {
         state.balance.copy_from_slice(&self.rhs);
     }
 
-    /// rhs = F - C v - K x = F - alpha M v - K (x + beta v).
+    /// rhs = F - C v - K x = F - alpha M v - K (x + beta v) (the exact level:
+    /// F - alpha M v - f(x) - f_d(x, v)).
     fn balance(&mut self, model: &ElasticLinkage, load: &[f64], x: &[f64], v: &[f64]) {
         let d = model.damping();
+        if model.options().exact() {
+            model.exact_forces(x, Some(v), &mut self.forces);
+            model.mass_times(v, &mut self.work);
+            for (((r, f), k), m) in self
+                .rhs
+                .iter_mut()
+                .zip(load)
+                .zip(&self.forces)
+                .zip(&self.work)
+            {
+                *r = f - k - d.alpha * m;
+            }
+            return;
+        }
         for ((w, xi), vi) in self.work.iter_mut().zip(x).zip(v) {
             *w = xi + d.beta * vi;
         }
@@ -251,6 +278,9 @@ impl Integrator {
         h: f64,
         state: &mut ElasticState,
     ) -> Result<(), FemError> {
+        if model.options().exact() {
+            return self.exact_step(model, load, h, state);
+        }
         let (am, af, b, g) = (self.alpha_m, self.alpha_f, self.beta, self.gamma);
         let d = model.damping();
         let [c0, c1, c2, c3, c4, c5] = newmark_coefficients(b, g, h);
@@ -339,6 +369,126 @@ impl Integrator {
             state_x[i] = self.rhs[i];
             state_v[i] = v1;
             state_a[i] = a1;
+        }
+        if af != 0.0 {
+            self.balance(model, load, &state.displacement, &state.velocity);
+            state.balance.copy_from_slice(&self.rhs);
+        }
+        Ok(())
+    }
+
+    /// A step of the exact level: Newton's method on the nonlinear balance
+    /// M [(1-am) a1 + am a0] + (1-af) [alpha M v1 + f(x1) + f_d(x1, v1) - F1] - af B0 = 0
+    /// (B0 the balance of the step's start, a1 and v1 from x1 by the Newmark relations), with
+    /// the tangent (1-am) c0 M + (1-af) [c1 alpha M + (1 + c1 beta) K_T] at the predictor
+    /// x0 + h v0 + h^2/2 a0 factored once (the damping's tangent taken as beta K_T).
+    fn exact_step(
+        &mut self,
+        model: &ElasticLinkage,
+        load: &[f64],
+        h: f64,
+        state: &mut ElasticState,
+    ) -> Result<(), FemError> {
+        let (am, af, b, g) = (self.alpha_m, self.alpha_f, self.beta, self.gamma);
+        let d = model.damping();
+        let [c0, c1, c2, c3, c4, c5] = newmark_coefficients(b, g, h);
+        let mass_coefficient = (1.0 - am) * c0 + (1.0 - af) * c1 * d.alpha;
+        let stiffness_coefficient = (1.0 - af) * (1.0 + c1 * d.beta);
+        let n = state.len();
+        // previous: the iterate x1; work2: v1; work: the mass part; rhs: the residual.
+        for i in 0..n {
+            let (x, v, a) = (
+                state.displacement[i],
+                state.velocity[i],
+                state.acceleration[i],
+            );
+            self.previous[i] = x + h * v + 0.5 * h * h * a;
+        }
+        model.assemble_exact_tangent(
+            mass_coefficient,
+            stiffness_coefficient,
+            &self.previous,
+            &mut self.matrix,
+        );
+        self.matrix.factor()?;
+        let scale = state
+            .displacement
+            .iter()
+            .chain(&self.previous)
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        let mut correction = f64::INFINITY;
+        let mut converged = false;
+        let mut refresh = false;
+        for _ in 0..EXACT_STEP_ITERATIONS {
+            if refresh {
+                // Slow contraction: the tangent at the predictor is too far from the iterate's
+                // (a state far from the step's solution); Newton's full tangent from here on.
+                model.assemble_exact_tangent(
+                    mass_coefficient,
+                    stiffness_coefficient,
+                    &self.previous,
+                    &mut self.matrix,
+                );
+                self.matrix.factor()?;
+            }
+            for i in 0..n {
+                let (x0, v0, a0) = (
+                    state.displacement[i],
+                    state.velocity[i],
+                    state.acceleration[i],
+                );
+                let dx = self.previous[i] - x0;
+                let a1 = c0 * dx - c2 * v0 - c3 * a0;
+                let v1 = c1 * dx - c4 * v0 - c5 * a0;
+                self.work2[i] = v1;
+                self.work[i] = (1.0 - am) * a1 + am * a0 + (1.0 - af) * d.alpha * v1;
+            }
+            model.mass_times(&self.work, &mut self.rhs);
+            model.exact_forces(&self.previous, Some(&self.work2), &mut self.forces);
+            for (((r, f), l), b) in self
+                .rhs
+                .iter_mut()
+                .zip(&self.forces)
+                .zip(load)
+                .zip(&state.balance)
+            {
+                *r += (1.0 - af) * (f - l) - af * b;
+            }
+            self.matrix.solve_in_place(&mut self.rhs);
+            let last = correction;
+            correction = self.rhs.iter().fold(0.0f64, |m, x| {
+                if x.is_finite() {
+                    m.max(x.abs())
+                } else {
+                    f64::NAN
+                }
+            });
+            refresh = refresh || correction > EXACT_REFRESH_CONTRACTION * last;
+            for (x, r) in self.previous.iter_mut().zip(&self.rhs) {
+                *x -= r;
+            }
+            if !correction.is_finite() {
+                break;
+            }
+            if correction <= EXACT_STEP_TOLERANCE * scale.max(correction) || correction == 0.0 {
+                converged = true;
+                break;
+            }
+        }
+        if !converged {
+            return Err(FemError::NotConverged {
+                what: "step",
+                iterations: EXACT_STEP_ITERATIONS,
+                correction,
+            });
+        }
+        for i in 0..n {
+            let dx = self.previous[i] - state.displacement[i];
+            let a1 = c0 * dx - c2 * state.velocity[i] - c3 * state.acceleration[i];
+            let v1 = c1 * dx - c4 * state.velocity[i] - c5 * state.acceleration[i];
+            state.displacement[i] = self.previous[i];
+            state.velocity[i] = v1;
+            state.acceleration[i] = a1;
         }
         if af != 0.0 {
             self.balance(model, load, &state.displacement, &state.velocity);

@@ -17,10 +17,11 @@ pub mod element;
 pub mod integrator;
 pub mod mesh;
 pub mod modes;
+pub mod reissner;
 pub mod skyline;
 pub mod sparse;
 pub mod steady;
 
-pub use assembly::{ElasticLinkage, FemError, ProbeResult};
+pub use assembly::{ElasticLinkage, FemError, ModelLevel, ProbeResult};
 pub use integrator::{ElasticState, Integrator, IntegratorKind};
 pub use mesh::{Mesh, PrescribedDof};

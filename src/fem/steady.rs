@@ -19,7 +19,7 @@
 
 use nalgebra::{Complex, DMatrix};
 
-use super::assembly::{ElasticLinkage, FemError};
+use super::assembly::{ElasticLinkage, FemError, ModelLevel};
 use super::integrator::{ElasticState, Integrator};
 use super::skyline::SkylineMatrix;
 use crate::motion::LinkMotion;
@@ -290,6 +290,17 @@ pub fn periodic_loaded_steady_state(
         return Err(SteadyStateError::NoMotion);
     }
     let mut map = period_map(model, integrator, motions, point_loads, h)?;
+    if map.model.options().exact() {
+        let (z, residual) = exact_periodic_state(&mut map, options);
+        map.model.set_level(ModelLevel::Exact);
+        let (z, residual) = (z?, residual);
+        map.load_state(&z, true)?;
+        return Ok(PeriodicSolution {
+            state: map.state.clone(),
+            marches: map.marches,
+            residual,
+        });
+    }
     let dim = map.dim();
     // g: the forced response from rest (z = 0).
     let zero = vec![0.0; dim];
@@ -314,6 +325,90 @@ pub fn periodic_loaded_steady_state(
         marches: map.marches,
         residual,
     })
+}
+
+/// Outer iterations of the exact level's shooting before it fails.
+const EXACT_SHOOTING_ITERATIONS: usize = 40;
+
+/// Relative residual of the inner (stiffened) solves of the exact level's shooting.
+const EXACT_INNER_TOLERANCE: f64 = 1e-3;
+
+/// The periodic state of the exact level: quasi-Newton shooting on the nonlinear period map
+/// P, z <- z + (I - Phi_s)^-1 (P(z) - z), with the monodromy Phi_s of the stiffened level
+/// (the linearization about the rigid configuration with its kineto-static axial forces)
+/// in place of P's Jacobian, each correction solved by GMRES on marches of the stiffened
+/// model, from the stiffened level's periodic state. The iteration contracts by the
+/// difference of the two linearizations (of the order of the deformation): a few outer
+/// iterations, each one march of the exact model. Returns the reduced state and the
+/// relative residual ||P(z) - z|| / ||P(z)||; leaves the model at level stiffened.
+fn exact_periodic_state(
+    map: &mut PeriodMap<'_>,
+    options: PeriodicOptions,
+) -> (Result<Vec<f64>, SteadyStateError>, f64) {
+    let dim = map.dim();
+    let mut z = vec![0.0; dim];
+    let mut residual = f64::INFINITY;
+    let result = (|| {
+        let mut scratch = vec![0.0; dim];
+        let mut pz = vec![0.0; dim];
+        let mut r = vec![0.0; dim];
+        let inner = |marches: usize, tolerance: f64| PeriodicOptions {
+            tolerance,
+            max_marches: marches + options.max_marches,
+        };
+        map.model.set_level(ModelLevel::Stiffened);
+        map.apply(&vec![0.0; dim], &mut pz, true)?;
+        if map.norm(&pz, &mut scratch) > 0.0 {
+            gmres(map, &pz, &mut z, inner(map.marches, options.tolerance))?;
+        }
+        // The stiffened state's displacement carries no foreshortening: replace it by the
+        // one at which the exact elastic force is the stiffened model's, f(x) = (K + K_G) x_s
+        // (at the period's start), so that the first exact march starts without the axial
+        // shock of the difference.
+        let n = map.n;
+        configure_step(map.model, map.motions, map.point_loads, 0)?;
+        let mut force = vec![0.0; n];
+        map.model.stiffness_times(&z[..n], &mut force);
+        map.model.set_level(ModelLevel::Exact);
+        let mut consistent = vec![0.0; n];
+        map.model.exact_static_solution(&force, &mut consistent)?;
+        z[..n].copy_from_slice(&consistent);
+        for _ in 0..EXACT_SHOOTING_ITERATIONS {
+            map.model.set_level(ModelLevel::Exact);
+            map.apply(&z, &mut pz, true)?;
+            for i in 0..dim {
+                r[i] = pz[i] - z[i];
+            }
+            let scale = map.norm(&pz, &mut scratch);
+            residual = if scale > 0.0 {
+                map.norm(&r, &mut scratch) / scale
+            } else {
+                0.0
+            };
+            if !residual.is_finite() || map.marches >= options.max_marches {
+                break;
+            }
+            if residual <= options.tolerance {
+                return Ok(());
+            }
+            map.model.set_level(ModelLevel::Stiffened);
+            let mut delta = vec![0.0; dim];
+            gmres(
+                map,
+                &r,
+                &mut delta,
+                inner(map.marches, EXACT_INNER_TOLERANCE),
+            )?;
+            for (zi, d) in z.iter_mut().zip(&delta) {
+                *zi += d;
+            }
+        }
+        Err(SteadyStateError::NotConverged {
+            residual,
+            marches: map.marches,
+        })
+    })();
+    (result.map(|()| z), residual)
 }
 
 /// Restarted GMRES on (I - Phi) z = g in the energy norm; returns the relative residual
@@ -452,6 +547,27 @@ pub fn floquet_loaded_multipliers(
     if motions.is_empty() {
         return Err(FemError::Eigen("no motions given for the period".into()));
     }
+    let exact = model.options().exact();
+    if exact {
+        // The exact level's multipliers about the rigid configuration are the stiffened
+        // level's (its linearization there).
+        model.set_level(ModelLevel::Stiffened);
+    }
+    let result = floquet_of_level(model, integrator, motions, point_loads, h, count);
+    if exact {
+        model.set_level(ModelLevel::Exact);
+    }
+    result
+}
+
+fn floquet_of_level(
+    model: &mut ElasticLinkage,
+    integrator: &mut Integrator,
+    motions: &[Vec<LinkMotion>],
+    point_loads: &PeriodPointLoads,
+    h: f64,
+    count: usize,
+) -> Result<Vec<Complex<f64>>, FemError> {
     let mut map = period_map(model, integrator, motions, point_loads, h)?;
     let dim = map.dim();
     let wanted = count.min(dim);

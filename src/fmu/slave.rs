@@ -13,13 +13,13 @@ use crate::mechanism::{Mechanism, SectionShape};
 use crate::motion::CrankMotion;
 use crate::shown::Shown;
 use crate::sim::{
-    AngleDrivenSimulation, DriveInputs, DrivenSimulation, ModelOptions, SimulationError, Start,
-    TorqueDrivenSimulation,
+    AngleDrivenSimulation, DriveInputs, DrivenSimulation, ModelLevel, ModelOptions,
+    SimulationError, Start, TorqueDrivenSimulation,
 };
 use std::cell::RefCell;
 
 use super::Drive;
-use super::variables::{Binding, DEFAULT_MAX_STEP, VariableTable};
+use super::variables::{Binding, DEFAULT_LEVEL, DEFAULT_MAX_STEP, VariableTable};
 
 /// The running simulation of the slave's drive.
 type Engine = Box<dyn DrivenSimulation>;
@@ -28,7 +28,7 @@ type Engine = Box<dyn DrivenSimulation>;
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Settings {
     max_step: f64,
-    geometric_stiffening: bool,
+    level: ModelLevel,
     steady_state: bool,
 }
 
@@ -36,7 +36,7 @@ impl Default for Settings {
     fn default() -> Self {
         Settings {
             max_step: DEFAULT_MAX_STEP,
-            geometric_stiffening: false,
+            level: DEFAULT_LEVEL,
             steady_state: false,
         }
     }
@@ -84,7 +84,7 @@ fn apply_load_inputs(
 /// Record kind of the slave's snapshot ([`crate::codec`]).
 const SNAPSHOT_KIND: &codec::Kind = b"KEDSLV";
 /// Its format version.
-const SNAPSHOT_VERSION: u16 = 4;
+const SNAPSHOT_VERSION: u16 = 5;
 
 /// The slave's snapshot: the parameters (the mechanism as JSON and the settings), the inputs
 /// and, once initialized, the simulation's own state record.
@@ -94,7 +94,8 @@ struct SlaveRecord {
     mechanism: String,
     /// solver.max_step [s].
     max_step: f64,
-    geometric_stiffening: bool,
+    /// model.level (0 linear, 1 stiffened, 2 exact).
+    level: i32,
     steady_state: bool,
     /// Crank angle [rad], speed [rad/s], acceleration [rad/s^2] inputs (angle drive); the
     /// initial angle and speed (torque drive).
@@ -262,7 +263,7 @@ impl KedSlave {
                 ))
             })?;
         let options = ModelOptions {
-            geometric_stiffening: self.settings.geometric_stiffening,
+            level: self.settings.level,
             ..Default::default()
         };
         let mut engine: Engine = match self.drive {
@@ -512,6 +513,7 @@ impl Slave for KedSlave {
     fn get_integer(&self, vr: u32) -> Result<i32, SlaveError> {
         match self.binding(vr)? {
             Binding::ElementsPerLink => Ok(self.mechanism.links[0].elements as i32),
+            Binding::ModelLevel => Ok(self.settings.level.number()),
             Binding::DofCount => self.output(|s| s.core().dof_count() as i32),
             _ => Err(SlaveError::error(format!(
                 "{} is not an Integer",
@@ -533,6 +535,14 @@ impl Slave for KedSlave {
                 self.mechanism.set_elements_per_link(value as usize);
                 Ok(())
             }
+            Binding::ModelLevel => {
+                self.settings.level = ModelLevel::from_number(value.into()).ok_or_else(|| {
+                    SlaveError::error(format!(
+                        "model.level = {value} is invalid: must be 0 (linear), 1 (stiffened) or 2 (exact)"
+                    ))
+                })?;
+                Ok(())
+            }
             _ => Err(SlaveError::error(format!(
                 "{} (vr {vr}) is not a settable Integer",
                 self.name(vr)
@@ -542,7 +552,6 @@ impl Slave for KedSlave {
 
     fn get_boolean(&self, vr: u32) -> Result<bool, SlaveError> {
         match self.binding(vr)? {
-            Binding::GeometricStiffening => Ok(self.settings.geometric_stiffening),
             Binding::SteadyStateInit => Ok(self.settings.steady_state),
             _ => Err(SlaveError::error(format!(
                 "{} is not a Boolean",
@@ -554,7 +563,6 @@ impl Slave for KedSlave {
     fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), SlaveError> {
         self.preview.get_mut().take();
         match self.binding(vr)? {
-            Binding::GeometricStiffening => self.settings.geometric_stiffening = value,
             Binding::SteadyStateInit => self.settings.steady_state = value,
             _ => {
                 return Err(SlaveError::error(format!(
@@ -691,7 +699,7 @@ impl Slave for KedSlave {
         let record = SlaveRecord {
             mechanism: self.mechanism.to_json(),
             max_step: self.settings.max_step,
-            geometric_stiffening: self.settings.geometric_stiffening,
+            level: self.settings.level.number(),
             steady_state: self.settings.steady_state,
             crank: [self.crank.angle, self.crank.speed, self.crank.acceleration],
             torque: self.torque,
@@ -730,7 +738,8 @@ impl Slave for KedSlave {
         }
         let settings = Settings {
             max_step: record.max_step,
-            geometric_stiffening: record.geometric_stiffening,
+            level: ModelLevel::from_number(record.level.into())
+                .ok_or_else(|| bad("corrupted model.level"))?,
             steady_state: record.steady_state,
         };
         if !(settings.max_step.is_finite() && settings.max_step > 0.0) {

@@ -21,6 +21,7 @@ use crate::fmi2::slave::{
     Start, UnitDefinition, Variability, Variable, VariableType,
 };
 use crate::mechanism::{Mechanism, SectionShape};
+use crate::sim::ModelLevel;
 
 use super::Drive;
 
@@ -41,7 +42,7 @@ pub enum Binding {
     GravityX,
     GravityY,
     MaxStep,
-    GeometricStiffening,
+    ModelLevel,
     SteadyStateInit,
     CrankAngle,
     CrankSpeed,
@@ -80,6 +81,9 @@ pub enum Binding {
 
 /// Default largest integration sub-step [s].
 pub const DEFAULT_MAX_STEP: f64 = 1e-4;
+
+/// Default model level (`model.level`).
+pub const DEFAULT_LEVEL: ModelLevel = ModelLevel::Linear;
 
 impl Binding {
     /// The range declared in `modelDescription.xml` (`min`, `max`, inclusive): the
@@ -580,16 +584,15 @@ pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
     );
     b.parameter("solver.max_step".into(), DEFAULT_MAX_STEP, "s", None, "Largest integration sub-step; every communication step is cut into equal sub-steps no longer than this".into(), Binding::MaxStep);
     b.add(
-        "model.geometric_stiffening".into(),
-        VariableType::Boolean,
+        "model.level".into(),
+        VariableType::Integer,
         Causality::Parameter,
         Variability::Fixed,
-        Some(Start::Boolean(false)),
+        Some(Start::Integer(DEFAULT_LEVEL.number())),
         None,
         None,
-        "Add the geometric stiffness of the kineto-static axial forces (off: the seed's model)"
-            .into(),
-        Binding::GeometricStiffening,
+        "Model level: 0 linear (the seed's KED equation), 1 stiffened (plus the geometric stiffness of the kineto-static axial forces), 2 exact (geometrically exact beams; angle-driven model only)".into(),
+        Binding::ModelLevel,
     );
     b.add(
         "init.steady_state".into(),

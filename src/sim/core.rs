@@ -105,7 +105,7 @@ impl Core {
             &mesh,
             FemOptions {
                 shear_integration: options.shear_integration,
-                geometric_stiffening: options.geometric_stiffening,
+                level: options.level,
             },
         )?;
         let n = fem.free_dofs();

@@ -47,6 +47,7 @@ pub use torque::{
     TorqueDrive,
 };
 
+pub use crate::fem::assembly::ModelLevel;
 use crate::fem::assembly::{EnergyTerms, FemError};
 use crate::fem::element::ShearIntegration;
 use crate::fem::integrator::IntegratorKind;
@@ -114,6 +115,12 @@ pub enum SimulationError {
     UnknownProbe(String),
     #[error("state data is invalid: {0}")]
     InvalidState(String),
+    #[error("model level '{level}' is not available for the {drive}-driven model: {reason}")]
+    LevelUnavailable {
+        level: ModelLevel,
+        drive: &'static str,
+        reason: &'static str,
+    },
 }
 
 /// Options of the simulation beyond the mechanism description.
@@ -121,8 +128,8 @@ pub enum SimulationError {
 pub struct ModelOptions {
     pub integrator: IntegratorKind,
     pub shear_integration: ShearIntegration,
-    /// Add the geometric stiffness of the kineto-static axial forces.
-    pub geometric_stiffening: bool,
+    /// The model level (linear, stiffened, exact).
+    pub level: ModelLevel,
 }
 
 /// What a drive is given over a communication interval.

@@ -66,8 +66,8 @@
 
 use super::core::Core;
 use super::{
-    AngleDrivenSimulation, Drive, DriveInputs, ModelOptions, Simulation, SimulationError, Start,
-    check_crank_motion, check_finite, substeps,
+    AngleDrivenSimulation, Drive, DriveInputs, ModelLevel, ModelOptions, Simulation,
+    SimulationError, Start, check_crank_motion, check_finite, substeps,
 };
 use crate::fem::assembly::FemError;
 use crate::fem::integrator::{ElasticState, newmark_coefficients};
@@ -215,6 +215,13 @@ impl Drive for TorqueDrive {
 
     fn new(core: &Core) -> Result<Self, SimulationError> {
         let fem = &core.fem;
+        if fem.options().exact() {
+            return Err(SimulationError::LevelUnavailable {
+                level: ModelLevel::Exact,
+                drive: Self::NAME,
+                reason: "the torque drive couples the crank to the linear (or stiffened) elastic equations; use level 'stiffened'",
+            });
+        }
         let n = fem.free_dofs();
         let total = fem.total_dofs();
         let links = core.motions.len();
@@ -502,7 +509,7 @@ impl Simulation<TorqueDrive> {
         let mut driven = AngleDrivenSimulation::new(
             self.core.mechanism.clone(),
             ModelOptions {
-                geometric_stiffening: self.core.fem.options().geometric_stiffening,
+                level: self.core.fem.options().level,
                 shear_integration: self.core.fem.options().shear_integration,
                 ..Default::default()
             },

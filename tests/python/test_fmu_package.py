@@ -104,7 +104,9 @@ def test_model_description(md, fmu_path, engine):
     assert all(float(by_name[n].start) == 0.0 for n in inputs)
     assert by_name["mesh.dofs"].type == "Integer" and by_name["mesh.dofs"].causality == "output"
     assert by_name["mesh.elements_per_link"].type == "Integer"
-    for name in ("model.geometric_stiffening", "init.steady_state"):
+    assert by_name["model.level"].type == "Integer" and by_name["model.level"].variability == "fixed"
+    assert int(by_name["model.level"].start) == 0
+    for name in ("init.steady_state",):
         assert by_name[name].type == "Boolean" and by_name[name].variability == "fixed"
     for name in ("damping.alpha", "damping.beta"):
         assert by_name[name].variability == "tunable"

@@ -108,7 +108,7 @@ OTHER_PARAMETERS = {
     "mesh.elements_per_link": 2,
     "flywheel.inertia": 0.0,
     "solver.max_step": 5e-5,
-    "model.geometric_stiffening": True,
+    "model.level": 1,
 }
 SAVED_PARAMETERS = {
     "material.E": E0,
@@ -116,7 +116,7 @@ SAVED_PARAMETERS = {
     "mesh.elements_per_link": 1,
     "flywheel.inertia": 0.08065,
     "solver.max_step": 1e-4,
-    "model.geometric_stiffening": False,
+    "model.level": 0,
 }
 
 

@@ -75,6 +75,10 @@ impl ElasticLinkage {
     /// This is the generalized force that the strain energy exerts along the mode (the
     /// geometric stiffness is left out, like in the strain energy).
     pub fn strain_energy_mode_derivative(&self, x: &[f64], body_rates: &[f64]) -> f64 {
+        if self.options.exact() {
+            // The exact strain energy depends on the total configuration only.
+            return 0.0;
+        }
         let mut total = 0.0;
         for el in &self.elements {
             let rate = body_rates[el.body];

@@ -94,7 +94,7 @@ impl ElasticLinkage {
     /// i's angular rate per unit generalized speed.
     pub fn damping_mode_force(&self, x: &[f64], v: &[f64], body_rates: &[f64]) -> f64 {
         let beta = self.damping.beta;
-        if beta == 0.0 {
+        if beta == 0.0 || self.options.exact() {
             return 0.0;
         }
         let mut total = 0.0;
@@ -147,7 +147,11 @@ impl ElasticLinkage {
                 let we = ElementVector::from_fn(|i, _| w(el.dofs[i]));
                 power += alpha * we.dot(&(self.masses[el.matrix] * ve));
             }
-            if beta != 0.0 {
+            if beta != 0.0 && self.options.exact() {
+                let mut totals = super::ExactTotals::default();
+                self.exact_element_force(e, x, Some(v), &mut totals);
+                power += totals.dissipation;
+            } else if beta != 0.0 {
                 let omega = self.body_motion[el.body].angular_velocity;
                 let strain_rate = ve - turned(&gather(x, &el.dofs)) * omega;
                 power += beta * strain_rate.dot(&(self.stiffness_of(e) * strain_rate));

@@ -95,9 +95,18 @@ impl ElasticLinkage {
             self.rigid_acceleration[d] + if d < self.free { a[d] } else { 0.0 }
         });
         let k = self.stiffness_of(element);
-        let mut f = self.masses[el.matrix] * (acceleration + ve * alpha) + k * (xe + ve * beta)
-            - self.gravity_loads[el.matrix];
-        if beta != 0.0 {
+        let exact = self.options.exact();
+        let mut f = if exact {
+            // The exact elastic and damping forces, in the element's dofs as the rest.
+            let mut totals = super::ExactTotals::default();
+            let internal = self.exact_element_force(element, x, Some(v), &mut totals);
+            self.masses[el.matrix] * (acceleration + ve * alpha) + internal
+                - self.gravity_loads[el.matrix]
+        } else {
+            self.masses[el.matrix] * (acceleration + ve * alpha) + k * (xe + ve * beta)
+                - self.gravity_loads[el.matrix]
+        };
+        if beta != 0.0 && !exact {
             let omega = self.body_motion[el.body].angular_velocity;
             if omega != 0.0 {
                 f -= k * objective::turned(&xe) * (beta * omega);
