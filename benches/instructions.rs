@@ -4,7 +4,8 @@
 //! different step counts and prints the instructions per step (the difference removes the
 //! set-up cost).
 //!
-//! Usage: `instructions DRIVE STEPS [ELEMENTS [MECHANISM SPEED]]` with DRIVE `angle` or
+//! Usage: `instructions DRIVE STEPS [ELEMENTS [MECHANISM SPEED]]` with DRIVE `angle`,
+//! `angle-stiffened`, `angle-exact` (the angle drive at model level stiffened or exact) or
 //! `torque`; MECHANISM a description (JSON file) to run instead of the benchmark, at the crank
 //! speed SPEED [rad/s] (1/1080 revolution per step), e.g. `examples/slider_crank.json 150`.
 
@@ -13,7 +14,7 @@ use std::hint::black_box;
 use ked_fmu::mechanism::Mechanism;
 use ked_fmu::motion::CrankMotion;
 use ked_fmu::sim::TorqueDrivenSimulation;
-use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
+use ked_fmu::sim::{AngleDrivenSimulation, ModelLevel, ModelOptions};
 
 const SPEED: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
 const STEPS_PER_REV: usize = 1080;
@@ -39,7 +40,13 @@ fn main() {
     let h = 2.0 * std::f64::consts::PI / speed / STEPS_PER_REV as f64;
     let options = ModelOptions::default();
     match drive {
-        "angle" => {
+        "angle" | "angle-stiffened" | "angle-exact" => {
+            let level = match drive {
+                "angle" => ModelLevel::Linear,
+                "angle-stiffened" => ModelLevel::Stiffened,
+                _ => ModelLevel::Exact,
+            };
+            let options = ModelOptions { level, ..options };
             let mut sim = AngleDrivenSimulation::new(mechanism, options).expect("benchmark model");
             sim.start_quasi_static(CrankMotion {
                 angle: 0.0,

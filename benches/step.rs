@@ -17,22 +17,18 @@ const STEPS_PER_REV: usize = 1080;
 /// The slider-crank example's crank speed [rad/s].
 const SLIDER_CRANK_SPEED: f64 = 150.0;
 
-fn simulation(elements: usize, geometric_stiffening: bool) -> AngleDrivenSimulation {
+fn simulation(elements: usize, level: ModelLevel) -> AngleDrivenSimulation {
     let mut mechanism = Mechanism::four_bar_benchmark();
     mechanism.set_elements_per_link(elements);
-    started(mechanism, geometric_stiffening, SPEED)
+    started(mechanism, level, SPEED)
 }
 
 /// The description's model started quasi-statically at crank angle 0 and `speed` [rad/s].
-fn started(mechanism: Mechanism, geometric_stiffening: bool, speed: f64) -> AngleDrivenSimulation {
+fn started(mechanism: Mechanism, level: ModelLevel, speed: f64) -> AngleDrivenSimulation {
     let mut sim = AngleDrivenSimulation::new(
         mechanism,
         ModelOptions {
-            level: if geometric_stiffening {
-                ModelLevel::Stiffened
-            } else {
-                ModelLevel::Linear
-            },
+            level,
             ..Default::default()
         },
     )
@@ -47,11 +43,11 @@ fn started(mechanism: Mechanism, geometric_stiffening: bool, speed: f64) -> Angl
 }
 
 /// One group of step benchmarks for the given meshes.
-fn step_group(c: &mut Criterion, name: &str, meshes: &[usize], geometric_stiffening: bool) {
+fn step_group(c: &mut Criterion, name: &str, meshes: &[usize], level: ModelLevel) {
     let h = 2.0 * std::f64::consts::PI / SPEED / STEPS_PER_REV as f64;
     let mut group = c.benchmark_group(name);
     for &elements in meshes {
-        let mut sim = simulation(elements, geometric_stiffening);
+        let mut sim = simulation(elements, level);
         let dofs = sim.dof_count();
         group.bench_with_input(BenchmarkId::new("dofs", dofs), &dofs, |b, _| {
             b.iter(|| {
@@ -69,8 +65,19 @@ fn step_group(c: &mut Criterion, name: &str, meshes: &[usize], geometric_stiffen
 }
 
 fn newmark_step(c: &mut Criterion) {
-    step_group(c, "newmark_step", &[1, 2, 4, 8, 16, 32, 64], false);
-    step_group(c, "newmark_step_geometric_stiffening", &[1, 8], true);
+    step_group(
+        c,
+        "newmark_step",
+        &[1, 2, 4, 8, 16, 32, 64],
+        ModelLevel::Linear,
+    );
+    step_group(
+        c,
+        "newmark_step_geometric_stiffening",
+        &[1, 8, 16],
+        ModelLevel::Stiffened,
+    );
+    step_group(c, "newmark_step_exact", &[1, 8, 16], ModelLevel::Exact);
 }
 
 /// One step of the slider-crank example at 8 elements per link (crank and rod), 1080 steps
@@ -79,7 +86,7 @@ fn slider_crank_step(c: &mut Criterion) {
     let mut mechanism = Mechanism::from_json(include_str!("../examples/slider_crank.json"))
         .expect("examples/slider_crank.json");
     mechanism.set_elements_per_link(8);
-    let mut sim = started(mechanism, false, SLIDER_CRANK_SPEED);
+    let mut sim = started(mechanism, ModelLevel::Linear, SLIDER_CRANK_SPEED);
     let h = 2.0 * std::f64::consts::PI / SLIDER_CRANK_SPEED / STEPS_PER_REV as f64;
     let dofs = sim.dof_count();
     let mut group = c.benchmark_group("slider_crank_step");
@@ -101,7 +108,7 @@ fn steady_state(c: &mut Criterion) {
     let mut group = c.benchmark_group("periodic_steady_state");
     group.sample_size(10);
     for elements in [1usize, 8] {
-        let sim = simulation(elements, false);
+        let sim = simulation(elements, ModelLevel::Linear);
         let dofs = sim.dof_count();
         group.bench_with_input(BenchmarkId::new("dofs", dofs), &dofs, |b, _| {
             b.iter(|| {

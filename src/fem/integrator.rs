@@ -404,13 +404,7 @@ impl Integrator {
             );
             self.previous[i] = x + h * v + 0.5 * h * h * a;
         }
-        model.assemble_exact_tangent(
-            mass_coefficient,
-            stiffness_coefficient,
-            &self.previous,
-            &mut self.matrix,
-        );
-        self.matrix.factor()?;
+        self.factor_exact_tangent(model, mass_coefficient, stiffness_coefficient, true)?;
         let scale = state
             .displacement
             .iter()
@@ -423,13 +417,7 @@ impl Integrator {
             if refresh {
                 // Slow contraction: the tangent at the predictor is too far from the iterate's
                 // (a state far from the step's solution); Newton's full tangent from here on.
-                model.assemble_exact_tangent(
-                    mass_coefficient,
-                    stiffness_coefficient,
-                    &self.previous,
-                    &mut self.matrix,
-                );
-                self.matrix.factor()?;
+                self.factor_exact_tangent(model, mass_coefficient, stiffness_coefficient, true)?;
             }
             for i in 0..n {
                 let (x0, v0, a0) = (
@@ -494,6 +482,40 @@ impl Integrator {
             self.balance(model, load, &state.displacement, &state.velocity);
             state.balance.copy_from_slice(&self.rhs);
         }
+        Ok(())
+    }
+
+    /// Factors the exact step's iteration matrix mass_coefficient M + stiffness_coefficient K_T
+    /// at the iterate `previous`, or, where that tangent is not positive definite (an iterate
+    /// far from the solution, with large spurious axial forces), at zero displacement: the
+    /// elastic stiffness K(theta), always positive definite on a valid mesh, with which
+    /// Newton's method still converges, more slowly.
+    fn factor_exact_tangent(
+        &mut self,
+        model: &ElasticLinkage,
+        mass_coefficient: f64,
+        stiffness_coefficient: f64,
+        at_iterate: bool,
+    ) -> Result<(), FemError> {
+        if at_iterate {
+            model.assemble_exact_tangent(
+                mass_coefficient,
+                stiffness_coefficient,
+                &self.previous,
+                &mut self.matrix,
+            );
+            if self.matrix.factor().is_ok() {
+                return Ok(());
+            }
+        }
+        self.work.iter_mut().for_each(|x| *x = 0.0);
+        model.assemble_exact_tangent(
+            mass_coefficient,
+            stiffness_coefficient,
+            &self.work,
+            &mut self.matrix,
+        );
+        self.matrix.factor()?;
         Ok(())
     }
 }

@@ -361,21 +361,49 @@ fn exact_periodic_state(
         if map.norm(&pz, &mut scratch) > 0.0 {
             gmres(map, &pz, &mut z, inner(map.marches, options.tolerance))?;
         }
-        // The stiffened state's displacement carries no foreshortening: replace it by the
-        // one at which the exact elastic force is the stiffened model's, f(x) = (K + K_G) x_s
-        // (at the period's start), so that the first exact march starts without the axial
-        // shock of the difference.
+        // The stiffened state carries no foreshortening (the axial shortening of a bent beam):
+        // started from it, the exact model would ring axially. The iteration starts instead
+        // from one exact revolution marched from the exact quasi-static deflection at the
+        // period's start, moving along with the motion.
         let n = map.n;
-        configure_step(map.model, map.motions, map.point_loads, 0)?;
-        let mut force = vec![0.0; n];
-        map.model.stiffness_times(&z[..n], &mut force);
+        let steps = map.motions.len();
         map.model.set_level(ModelLevel::Exact);
-        let mut consistent = vec![0.0; n];
-        map.model.exact_static_solution(&force, &mut consistent)?;
-        z[..n].copy_from_slice(&consistent);
+        z.iter_mut().for_each(|x| *x = 0.0);
+        let mut ahead = vec![0.0; n];
+        let mut behind = vec![0.0; n];
+        for (k, out) in [(1 % steps, &mut ahead), (steps - 1, &mut behind)] {
+            configure_step(map.model, map.motions, map.point_loads, k)?;
+            map.model.static_response(out)?;
+        }
+        configure_step(map.model, map.motions, map.point_loads, 0)?;
+        map.model.static_response(&mut z[..n])?;
+        // The velocity with which the quasi-static deflection moves along with the motion.
+        let span = if steps > 1 {
+            2.0 * map.h
+        } else {
+            f64::INFINITY
+        };
+        for ((v, a), b) in z[n..2 * n].iter_mut().zip(&ahead).zip(&behind) {
+            *v = (a - b) / span;
+        }
+        map.apply(&z.clone(), &mut z, true)?;
+        // The end of the last march, a state on a trajectory of the exact model.
+        let mut reached: Option<Vec<f64>> = None;
         for _ in 0..EXACT_SHOOTING_ITERATIONS {
             map.model.set_level(ModelLevel::Exact);
-            map.apply(&z, &mut pz, true)?;
+            if let Err(e) = map.apply(&z, &mut pz, true) {
+                // A corrected state the exact model cannot march from (the linear correction
+                // put in axial strains the exact model rings with): one plain march instead,
+                // from the last march's end.
+                match reached.take() {
+                    Some(end) => {
+                        z.copy_from_slice(&end);
+                        continue;
+                    }
+                    None => return Err(e.into()),
+                }
+            }
+            reached = Some(pz.clone());
             for i in 0..dim {
                 r[i] = pz[i] - z[i];
             }
