@@ -158,9 +158,14 @@ enum Command {
         /// The FMU's shared library; default: libked_fmu.so beside this executable.
         #[arg(long, value_name = "FILE")]
         library: Option<PathBuf>,
-        /// Output .fmu file.
-        #[arg(short, long)]
-        output: PathBuf,
+        /// Output .fmu file (optional with --ssp).
+        #[arg(short, long, required_unless_present = "ssp")]
+        output: Option<PathBuf>,
+        /// Also (or only) write an SSP 1.0 package: SystemStructure.ssd with the FMU as its
+        /// component, the FMU under resources/ and the description's parameter values as a
+        /// parameter set resources/<id>.ssv.
+        #[arg(long, value_name = "FILE")]
+        ssp: Option<PathBuf>,
     },
 }
 
@@ -214,6 +219,7 @@ fn run(cli: Cli) -> Result<(), String> {
             model_identifier,
             library,
             output,
+            ssp,
         } => {
             let mechanism = load(&ModelArgs {
                 mechanism,
@@ -229,15 +235,29 @@ fn run(cli: Cli) -> Result<(), String> {
                 .ok_or("cannot find libked_fmu.so beside ked: build with `cargo build --release` or pass --library")?;
             let identifier = model_identifier
                 .unwrap_or_else(|| ked_fmu::fmu::model_identifier(&mechanism, drive));
-            let md = export::export_fmu(&mechanism, drive, &identifier, &library, &output)
-                .map_err(|e| e.to_string())?;
-            eprintln!(
-                "wrote {} (model identifier {}, GUID {}, {} variables)",
-                output.display(),
-                md.model_identifier,
-                md.guid,
-                md.variables.len()
-            );
+            if let Some(output) = output {
+                let md = export::export_fmu(&mechanism, drive, &identifier, &library, &output)
+                    .map_err(|e| e.to_string())?;
+                eprintln!(
+                    "wrote {} (model identifier {}, GUID {}, {} variables)",
+                    output.display(),
+                    md.model_identifier,
+                    md.guid,
+                    md.variables.len()
+                );
+            }
+            if let Some(ssp) = ssp {
+                let md =
+                    ked_fmu::fmu::ssp::export_ssp(&mechanism, drive, &identifier, &library, &ssp)
+                        .map_err(|e| e.to_string())?;
+                eprintln!(
+                    "wrote {} (SSP 1.0: {}, {}, {})",
+                    ssp.display(),
+                    ked_fmu::fmu::ssp::SSD_FILE,
+                    ked_fmu::fmu::ssp::fmu_path(&md),
+                    ked_fmu::fmu::ssp::parameter_set_path(&md)
+                );
+            }
         }
         Command::Shapes {
             model,

@@ -1,6 +1,7 @@
 //! Packaging of an FMU archive: `modelDescription.xml`, `binaries/linux64/<id>.so`,
-//! `resources/mechanism.json` and `documentation/index.html` (with the benchmark plot), as a
-//! deflate zip with forward-slash paths.
+//! `resources/mechanism.json`, `documentation/index.html` (with the benchmark plot) and
+//! `terminalsAndIcons/terminalsAndIcons.xml` ([`super::terminals`]), as a deflate zip with
+//! forward-slash paths.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -96,6 +97,12 @@ pub fn export_fmu(
         (
             "documentation/index.html".into(),
             documentation(mechanism, &md, benchmark).into_bytes(),
+        ),
+        (
+            super::terminals::TERMINALS_FILE.into(),
+            super::terminals::terminals_and_icons_xml(&super::terminals::terminals(mechanism))
+                .map_err(|e| write_error(&e))?
+                .into_bytes(),
         ),
     ];
     if benchmark {

@@ -1,5 +1,5 @@
-//! The KED models as FMUs: the variable tables, the slaves behind the FMI layer, and the
-//! packaging of `.fmu` archives.
+//! The KED models as FMUs: the variable tables, the slaves behind the FMI layer, the
+//! packaging of `.fmu` archives (with their terminals) and of `.ssp` packages.
 //!
 //! An FMU carries its mechanism description in `resources/mechanism.json`; the shared
 //! library builds the model from it at `fmi2Instantiate` and checks the GUID against the
@@ -7,6 +7,8 @@
 
 pub mod export;
 pub mod slave;
+pub mod ssp;
+pub mod terminals;
 pub mod variables;
 
 use std::path::Path;
