@@ -4,7 +4,7 @@ that fmpy ships (FMI 2.0.4 lets an FMI 2.0 FMU carry that file, `fmiVersion="3.0
 consistent with the model description: the crank flange's members phi, w, a, tau are the
 crank's angle, speed, acceleration and torque with their units and the drive's causality
 (angle drive: kinematics in, torque out; torque drive: the reverse), tau the one flow
-(`inflow`); one terminal per load with its force and moment inputs (`inflow`)."""
+(`inflow`); one terminal per load with its force and moment inputs (`inflow`); every input of the FMU is a member of a terminal."""
 import json
 import os
 import zipfile
@@ -60,6 +60,11 @@ def test_terminals_are_schema_valid_and_name_the_fmus_variables(description, dri
         for m in members:
             v = variables[m.get("variableName")]
             assert v.causality in ("input", "output"), v.name
+
+    # Every input belongs to a terminal: the terminals cover the FMU's whole run-time interface.
+    members_of_all = {m.get("variableName") for m in root.iter("TerminalMemberVariable")}
+    inputs = {v.name for v in md.modelVariables if v.causality == "input"}
+    assert inputs <= members_of_all, inputs - members_of_all
 
     crank = mechanism["driver"]["link"]
     flange, *loads = terminals
