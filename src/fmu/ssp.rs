@@ -157,6 +157,40 @@ fn finish(writer: Writer<Vec<u8>>) -> std::io::Result<String> {
     String::from_utf8(bytes).map_err(std::io::Error::other)
 }
 
+/// The inside of the FMU's `ssd:Component`: its connectors and its parameter binding.
+fn write_component<W: Write>(w: &mut Writer<W>, md: &ModelDescription) -> std::io::Result<()> {
+    w.create_element("ssd:Connectors")
+        .write_inner_content(|w| {
+            for v in &md.variables {
+                let Some(kind) = connector_kind(v.causality) else {
+                    continue;
+                };
+                w.create_element("ssd:Connector")
+                    .with_attribute(attribute("name", &v.name))
+                    .with_attribute(attribute("kind", kind))
+                    .with_attribute(attribute("description", &v.description))
+                    .write_inner_content(|w| {
+                        let mut ty =
+                            w.create_element(format!("ssc:{}", type_element(v.variable_type)));
+                        if let Some(unit) = &v.unit {
+                            ty = ty.with_attribute(attribute("unit", unit));
+                        }
+                        ty.write_empty().map(|_| ())
+                    })?;
+            }
+            Ok(())
+        })?;
+    w.create_element("ssd:ParameterBindings")
+        .write_inner_content(|w| {
+            w.create_element("ssd:ParameterBinding")
+                .with_attribute(attribute("type", "application/x-ssp-parameter-set"))
+                .with_attribute(attribute("source", &parameter_set_path(md)))
+                .write_empty()
+                .map(|_| ())
+        })
+        .map(|_| ())
+}
+
 /// `SystemStructure.ssd` of the package of the FMU described by `md`.
 pub fn system_structure_xml(md: &ModelDescription) -> std::io::Result<String> {
     let mut writer = Writer::new_with_indent(Vec::new(), b' ', 2);
@@ -182,51 +216,7 @@ pub fn system_structure_xml(md: &ModelDescription) -> std::io::Result<String> {
                             .with_attribute(attribute("type", "application/x-fmu-sharedlibrary"))
                             .with_attribute(attribute("source", &fmu_path(md)))
                             .with_attribute(attribute("implementation", "CoSimulation"))
-                            .write_inner_content(|w| {
-                                w.create_element("ssd:Connectors")
-                                    .write_inner_content(|w| {
-                                        for v in &md.variables {
-                                            let Some(kind) = connector_kind(v.causality) else {
-                                                continue;
-                                            };
-                                            w.create_element("ssd:Connector")
-                                                .with_attribute(attribute("name", &v.name))
-                                                .with_attribute(attribute("kind", kind))
-                                                .with_attribute(attribute(
-                                                    "description",
-                                                    &v.description,
-                                                ))
-                                                .write_inner_content(|w| {
-                                                    let mut ty = w.create_element(format!(
-                                                        "ssc:{}",
-                                                        type_element(v.variable_type)
-                                                    ));
-                                                    if let Some(unit) = &v.unit {
-                                                        ty = ty.with_attribute(attribute(
-                                                            "unit", unit,
-                                                        ));
-                                                    }
-                                                    ty.write_empty().map(|_| ())
-                                                })?;
-                                        }
-                                        Ok(())
-                                    })?;
-                                w.create_element("ssd:ParameterBindings")
-                                    .write_inner_content(|w| {
-                                        w.create_element("ssd:ParameterBinding")
-                                            .with_attribute(attribute(
-                                                "type",
-                                                "application/x-ssp-parameter-set",
-                                            ))
-                                            .with_attribute(attribute(
-                                                "source",
-                                                &parameter_set_path(md),
-                                            ))
-                                            .write_empty()?;
-                                        Ok(())
-                                    })?;
-                                Ok(())
-                            })?;
+                            .write_inner_content(|w| write_component(w, md))?;
                         Ok(())
                     })?;
                     Ok(())
