@@ -138,7 +138,14 @@ struct PeriodMap<'a> {
     state: ElasticState,
     zero: Vec<f64>,
     marches: usize,
+    /// A state z and its image P(z) under the forced period map: the homogeneous map is then
+    /// P's linearization at z, by a directional difference (the exact level's Newton-Krylov).
+    linearization: Option<(Vec<f64>, Vec<f64>)>,
 }
+
+/// Relative size (energy norm, against the state's) of the directional differences of the
+/// exact level's linearized period map.
+const DIFFERENCE_STEP: f64 = 1e-6;
 
 impl PeriodMap<'_> {
     fn dim(&self) -> usize {
@@ -171,6 +178,26 @@ impl PeriodMap<'_> {
 
     /// out = Phi w (forced = false) or Phi w + g (forced = true).
     fn apply(&mut self, w: &[f64], out: &mut [f64], forced: bool) -> Result<(), FemError> {
+        if !forced && let Some((z, pz)) = self.linearization.take() {
+            // P'(z) w = (P(z + e w) - P(z)) / e.
+            let mut scratch = vec![0.0; w.len()];
+            let size = self.norm(&z, &mut scratch).max(f64::MIN_POSITIVE);
+            let length = self.norm(w, &mut scratch);
+            let result = if length == 0.0 {
+                out.iter_mut().for_each(|o| *o = 0.0);
+                Ok(())
+            } else {
+                let e = DIFFERENCE_STEP * size / length;
+                let shifted: Vec<f64> = z.iter().zip(w).map(|(a, b)| a + e * b).collect();
+                self.apply(&shifted, out, true).map(|()| {
+                    for (o, p) in out.iter_mut().zip(&pz) {
+                        *o = (*o - p) / e;
+                    }
+                })
+            };
+            self.linearization = Some((z, pz));
+            return result;
+        }
         self.load_state(w, forced)?;
         march_loaded_period(
             self.model,
@@ -258,6 +285,7 @@ fn period_map<'a>(
         state: ElasticState::zeros(n),
         zero: vec![0.0; n],
         marches: 0,
+        linearization: None,
     })
 }
 
@@ -330,17 +358,16 @@ pub fn periodic_loaded_steady_state(
 /// Outer iterations of the exact level's shooting before it fails.
 const EXACT_SHOOTING_ITERATIONS: usize = 40;
 
-/// Relative residual of the inner (stiffened) solves of the exact level's shooting.
-const EXACT_INNER_TOLERANCE: f64 = 1e-3;
+/// Relative residual of the inner (linearized) solves of the exact level's shooting.
+const EXACT_INNER_TOLERANCE: f64 = 1e-2;
 
-/// The periodic state of the exact level: quasi-Newton shooting on the nonlinear period map
-/// P, z <- z + (I - Phi_s)^-1 (P(z) - z), with the monodromy Phi_s of the stiffened level
-/// (the linearization about the rigid configuration with its kineto-static axial forces)
-/// in place of P's Jacobian, each correction solved by GMRES on marches of the stiffened
-/// model, from the stiffened level's periodic state. The iteration contracts by the
-/// difference of the two linearizations (of the order of the deformation): a few outer
-/// iterations, each one march of the exact model. Returns the reduced state and the
-/// relative residual ||P(z) - z|| / ||P(z)||; leaves the model at level stiffened.
+/// The periodic state of the exact level: Newton-Krylov shooting on the nonlinear period
+/// map P, z <- z + (I - P'(z))^-1 (P(z) - z), each correction solved by GMRES (to
+/// [`EXACT_INNER_TOLERANCE`]) with the products P'(z) w by directional differences, one march
+/// of the exact model each. It starts from one march from the exact quasi-static deflection
+/// at the period's start (moving along with the motion); a corrected state the exact model
+/// cannot march from is replaced by the last march's end (one plain march). Returns the
+/// reduced state and the relative residual ||P(z) - z|| / ||P(z)|| (energy norm).
 fn exact_periodic_state(
     map: &mut PeriodMap<'_>,
     options: PeriodicOptions,
@@ -356,11 +383,6 @@ fn exact_periodic_state(
             tolerance,
             max_marches: marches + options.max_marches,
         };
-        map.model.set_level(ModelLevel::Stiffened);
-        map.apply(&vec![0.0; dim], &mut pz, true)?;
-        if map.norm(&pz, &mut scratch) > 0.0 {
-            gmres(map, &pz, &mut z, inner(map.marches, options.tolerance))?;
-        }
         // The stiffened state carries no foreshortening (the axial shortening of a bent beam):
         // started from it, the exact model would ring axially. The iteration starts instead
         // from one exact revolution marched from the exact quasi-static deflection at the
@@ -419,14 +441,17 @@ fn exact_periodic_state(
             if residual <= options.tolerance {
                 return Ok(());
             }
-            map.model.set_level(ModelLevel::Stiffened);
+            // Newton: (I - P'(z)) delta = P(z) - z, P' by directional differences.
+            map.linearization = Some((z.clone(), pz.clone()));
             let mut delta = vec![0.0; dim];
-            gmres(
+            let solved = gmres(
                 map,
                 &r,
                 &mut delta,
                 inner(map.marches, EXACT_INNER_TOLERANCE),
-            )?;
+            );
+            map.linearization = None;
+            solved?;
             for (zi, d) in z.iter_mut().zip(&delta) {
                 *zi += d;
             }
