@@ -37,6 +37,9 @@ const EXACT_STEP_ITERATIONS: usize = 30;
 /// Relative size of the last Newton correction of an exact step (against the largest
 /// displacement) at which it is converged.
 const EXACT_STEP_TOLERANCE: f64 = 1e-10;
+/// Displacement [in lengths of the longest beam] below which an exact Newton correction is
+/// round-off (it stalls at about machine precision times the element lengths).
+pub(crate) const ROUND_OFF_LENGTHS: f64 = 1e-4;
 /// Contraction of the Newton correction of an exact step below which the tangent of the
 /// predictor is kept; a slower one refreshes it at every further iterate.
 const EXACT_REFRESH_CONTRACTION: f64 = 0.25;
@@ -458,7 +461,12 @@ impl Integrator {
             if !correction.is_finite() {
                 break;
             }
-            if correction <= EXACT_STEP_TOLERANCE * scale.max(correction) || correction == 0.0 {
+            let size = self
+                .previous
+                .iter()
+                .fold(scale, |m, x| m.max(x.abs()))
+                .max(ROUND_OFF_LENGTHS * model.length_scale());
+            if correction <= EXACT_STEP_TOLERANCE * size {
                 converged = true;
                 break;
             }

@@ -111,6 +111,14 @@ impl ElasticLinkage {
         totals
     }
 
+    /// The length of the longest beam [m]: the scale of the exact level's round-off.
+    pub fn length_scale(&self) -> f64 {
+        self.beams
+            .iter()
+            .map(|b| b.element_length * b.elements as f64)
+            .fold(0.0, f64::max)
+    }
+
     /// Exact strain energy at displacement `x` (free dofs) [J].
     pub fn exact_strain_energy(&self, x: &[f64]) -> f64 {
         let mut energy = 0.0;
@@ -245,7 +253,8 @@ impl ElasticLinkage {
             if !correction.is_finite() {
                 break;
             }
-            if correction <= STATIC_TOLERANCE * size || size == 0.0 {
+            let floor = crate::fem::integrator::ROUND_OFF_LENGTHS * self.length_scale();
+            if correction <= STATIC_TOLERANCE * size.max(floor) {
                 return Ok(());
             }
         }
