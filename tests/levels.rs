@@ -479,8 +479,9 @@ fn in_the_rigid_limit_every_level_has_the_rigid_crank_torque() {
         assert!(gaps[1][level] < 1e-3, "{gaps:?}");
     }
     // The exact level's torque is the linear one's to O(1/E^2) (1.0e-5, 1.2e-7: the
-    // deformation's effect on itself), the stiffened level's differs at O(1/E) (8.71e-4,
-    // 8.66e-5), within an eighth of the compliance's gap.
+    // deformation's effect on itself). The stiffened level's differs at O(1/E) (8.71e-4,
+    // 8.66e-5: an eighth of the compliance's gap, asserted below a fifth of it), as its K_G
+    // delta, unlike K delta, has power on the rigid-body velocity (see the energy test).
     let ratio = differences[0][2] / differences[1][2];
     assert!(ratio > 50.0, "{differences:?}");
     assert!(differences[1][2] < 1e-6, "{differences:?}");
@@ -630,9 +631,12 @@ fn energy_run(level: ModelLevel, steps: usize, periodic: bool) -> EnergyRun {
 
 #[test]
 fn linear_and_exact_energy_books_close_at_second_order_in_the_step() {
-    // The stiffened level's books do not close (its driving torque and strain energy miss
-    // the crank angle's effect on K_G; over a periodic revolution the driver supplies 28 J
-    // more than the damping dissipates, at either step): left out here.
+    // The stiffened level's books do not close and are left out here: over a periodic
+    // revolution its driver supplies 28.1 J (360 steps), 28.3 J (720) more than the damping
+    // dissipates (60.9 J), the ledger's own balance being -0.82 J at either step. Most of it
+    // is the power of K_G delta on the rigid-body velocity, d(R0)^T K_G delta (K d(R0) = 0,
+    // K_G d(R0) != 0): 30.5 J over the revolution; at E x 1000 the two agree to 3e-4
+    // (2.025e-2 J), first order in the compliance like the strain energy itself.
     for level in [ModelLevel::Linear, ModelLevel::Exact] {
         for periodic in [true, false] {
             let runs: Vec<EnergyRun> = [360, 720]
