@@ -4,11 +4,11 @@
 //! periodic steady state against marching, the small-deformation limit of the exact level, and
 //! the energy balance over a periodic revolution.
 //!
-//! The static tests build a single clamped beam directly as a `fem::Mesh` with an
-//! `ElasticLinkage` (the mechanism description has no way to clamp a lone beam and load it at
-//! rest apart from the driven crank, and the mesh level gives the static solve of every level
-//! without a time integration); the dynamic tests run the benchmark four-bar through
-//! `AngleDrivenSimulation`.
+//! The static tests build a single clamped beam as a `fem::Mesh` with an `ElasticLinkage`
+//! (the static solve of every level, loads changed at will, the exact tangent at hand) and,
+//! once, as the lone crank of a mechanism description clamped at its driven pivot and started
+//! at rest (the same static solve through `AngleDrivenSimulation`); the dynamic tests run the
+//! benchmark four-bar through `AngleDrivenSimulation`.
 
 use std::f64::consts::{PI, TAU};
 
@@ -169,6 +169,65 @@ fn the_exact_cantilever_under_a_large_tip_load_follows_the_elastica() {
     // than a fifth of the length.
     let reference = elastica_tip(3.0 * ei / (l * l), ei, l);
     assert!(reference[0] < -0.2 * l, "{reference:?}");
+}
+
+/// A lone crank of length `length` [m], square steel section of side `side` [m], `elements`
+/// elements, clamped at its driven pivot A, with the constant load `force` [N] at its tip B,
+/// at rest at crank angle 0 (the start of `AngleDrivenSimulation::new`: the static solution of
+/// the level).
+fn loaded_crank(
+    length: f64,
+    side: f64,
+    elements: usize,
+    level: ModelLevel,
+    force: [f64; 2],
+) -> AngleDrivenSimulation {
+    let json = serde_json::json!({
+        "name": "clamped beam",
+        "materials": [{"name": "steel", "youngs_modulus": E, "shear_modulus": G,
+                       "density": RHO}],
+        "sections": [{"name": "bar", "shape": "rectangle", "width": side, "height": side}],
+        "joints": [{"name": "A", "ground": [0.0, 0.0]}, {"name": "B"}],
+        "links": [{"name": "beam", "joints": ["A", "B"], "length": length, "section": "bar",
+                   "material": "steel", "elements": elements}],
+        "driver": {"link": "beam"},
+        "loads": [{"name": "tip", "joint": "B", "force": force}]
+    });
+    simulation(Mechanism::from_json(&json.to_string()).unwrap(), level)
+}
+
+#[test]
+fn the_exact_crank_of_a_mechanism_under_a_large_tip_load_follows_the_elastica() {
+    // The same cantilever as above through the mechanism description and the simulation's
+    // start at rest: the tip joint's position against the elastica at P L^2/EI = 3, within
+    // 0.5 % (and the 3e-4 of the exact beam's stretch and shear, as above).
+    let (l, h) = (1.0, 0.01);
+    let ei = steel(h, h).bending_stiffness;
+    let p = 3.0 * ei / (l * l);
+    let reference = elastica_tip(p, ei, l);
+    let sim = loaded_crank(l, h, 8, ModelLevel::Exact, [0.0, p]);
+    let tip = sim.mechanism().joint_index("B").unwrap();
+    let position = sim.joint_position(tip);
+    let d = [position[0] - l, position[1]];
+    let error = (d[0] - reference[0]).hypot(d[1] - reference[1]) / reference[0].hypot(reference[1]);
+    eprintln!(
+        "mechanism: tip displacement ({:.6}, {:.6}) m, elastica ({:.6}, {:.6}) m, error {error:.2e}",
+        d[0], d[1], reference[0], reference[1]
+    );
+    assert!(error < 3e-4, "{error}");
+    // The linear level of the same description: P L^3 / 3EI + P L / kGA (the section's own
+    // shear correction) to round-off, here that of a slender beam's stiffness (condition
+    // number about 1e7; 2.5e-10 relative measured).
+    let small = 1.0;
+    let sim = loaded_crank(l, h, 8, ModelLevel::Linear, [0.0, small]);
+    let section = sim.mechanism().link_section(0);
+    let expected =
+        small * l.powi(3) / (3.0 * ei) + small * l / (section.shear_correction * G * section.area);
+    let position = sim.joint_position(tip);
+    assert!(
+        (position[1] - expected).abs() < 2e-9 * expected,
+        "{position:?} vs {expected}"
+    );
 }
 
 #[test]
