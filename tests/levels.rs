@@ -812,7 +812,10 @@ fn the_torque_drive_refuses_the_exact_level() {
             ..Default::default()
         },
     );
-    let error = result.err().expect("refused").to_string();
+    let Err(error) = result else {
+        panic!("the torque drive accepted the exact level")
+    };
+    let error = error.to_string();
     assert!(
         error.contains("'exact'") && error.contains("torque"),
         "{error}"
