@@ -92,7 +92,9 @@ fn description() -> ModelDescription {
             max_output_derivative_order: 0,
             can_get_and_set_fmu_state: true,
             can_serialize_fmu_state: true,
+            provides_directional_derivative: false,
         },
+        output_dependencies: Default::default(),
     }
 }
 

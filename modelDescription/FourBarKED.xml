@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{bff51791-881c-b5ab-7a2a-581ee8ba0f40}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
-  <CoSimulation modelIdentifier="FourBarKED" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{b6065063-8392-14b9-c192-81015708caec}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="FourBarKED" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
   <UnitDefinitions>
     <Unit name="m">
       <BaseUnit m="1"/>
@@ -296,44 +296,44 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="4"/>
-      <Unknown index="5"/>
-      <Unknown index="6"/>
-      <Unknown index="7"/>
-      <Unknown index="8"/>
-      <Unknown index="9"/>
-      <Unknown index="10"/>
-      <Unknown index="11"/>
-      <Unknown index="12"/>
-      <Unknown index="13"/>
-      <Unknown index="14"/>
-      <Unknown index="15"/>
-      <Unknown index="16"/>
-      <Unknown index="17"/>
-      <Unknown index="18"/>
-      <Unknown index="19"/>
-      <Unknown index="20"/>
-      <Unknown index="21"/>
-      <Unknown index="22"/>
-      <Unknown index="23"/>
-      <Unknown index="24"/>
-      <Unknown index="43"/>
-      <Unknown index="44"/>
-      <Unknown index="45"/>
-      <Unknown index="46"/>
-      <Unknown index="47"/>
-      <Unknown index="48"/>
-      <Unknown index="49"/>
-      <Unknown index="50"/>
-      <Unknown index="51"/>
-      <Unknown index="52"/>
-      <Unknown index="53"/>
-      <Unknown index="54"/>
-      <Unknown index="55"/>
-      <Unknown index="56"/>
-      <Unknown index="57"/>
-      <Unknown index="58"/>
-      <Unknown index="59"/>
+      <Unknown index="4" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="5" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="6" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="7" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="8" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="9" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="10" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="11" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="12" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="13" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="14" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="15" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="16" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="17" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="18" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="19" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="20" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="21" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="22" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="23" dependencies=""/>
+      <Unknown index="24" dependencies=""/>
+      <Unknown index="43" dependencies=""/>
+      <Unknown index="44" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="45" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="46" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="47" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="48" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="49" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="50" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="51" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="52" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="53" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="54" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="55" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="56" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="57" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="58" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="59" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="4"/>

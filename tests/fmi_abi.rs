@@ -461,7 +461,7 @@ fn wrong_call_order() {
     unsafe {
         let status =
             (fmi().get_directional_derivative)(session.c, null(), 0, null(), 0, null(), null_mut());
-        assert_error(&session, status, "providesDirectionalDerivative");
+        assert_error(&session, status, "nUnknown = 0");
     }
     let session = Session::initialized(c"order5");
     // SAFETY: a live component.

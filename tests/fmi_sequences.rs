@@ -1278,10 +1278,18 @@ impl<'a> Sequence<'a> {
 
     fn get_directional_derivative(&mut self) {
         let unknown = [self.fx.outputs[0]];
-        let known = [self.fx.reals.iter().find(|v| v.settable != 0).unwrap().vr];
+        // A fixed parameter (settable only before initialization ends): not a known of a
+        // co-simulation directional derivative, so fmi2Error where the call is allowed (the
+        // derivatives themselves: tests/fmi_derivatives.rs).
+        let known = [self
+            .fx
+            .reals
+            .iter()
+            .find(|v| v.settable == I | N)
+            .unwrap()
+            .vr];
         let seed = [1.0];
         let mut result = [f64::NAN];
-        // Not provided (providesDirectionalDerivative="false"): fmi2Error where allowed.
         let expect = Expect::Is(ERROR);
         // SAFETY: a live component; arrays of length 1.
         let status = unsafe {

@@ -671,7 +671,7 @@ pub unsafe fn fmi2_deserialize_fmu_state(
 // -------------------------------------------------------------------------------------------
 // Derivatives.
 
-/// Not provided: always `fmi2Error` with a logged reason (after the call-sequence check).
+/// dvUnknown = J dvKnown at the current communication point ([`Instance::get_directional_derivative`]).
 ///
 /// # Safety
 /// See the module documentation.
@@ -684,20 +684,30 @@ pub unsafe fn fmi2_get_directional_derivative(
     dvKnown: *const fmi2Real,
     dvUnknown: *mut fmi2Real,
 ) -> fmi2Status {
-    let _ = (
-        vUnknown_ref,
-        nUnknown,
-        vKnown_ref,
-        nKnown,
-        dvKnown,
-        dvUnknown,
-    );
     // SAFETY: `c` is NULL or a live component.
     let Some(instance) = (unsafe { instance(c) }) else {
         return fmi2Error;
     };
-    guarded(instance, Function::GetDirectionalDerivative, |i| {
-        i.get_directional_derivative()
+    let function = Function::GetDirectionalDerivative;
+    if let Err(message) = check_array(vUnknown_ref, nUnknown, "vUnknown_ref[]")
+        .and_then(|()| check_array(dvUnknown, nUnknown, "dvUnknown[]"))
+        .and_then(|()| check_array(vKnown_ref, nKnown, "vKnown_ref[]"))
+        .and_then(|()| check_array(dvKnown, nKnown, "dvKnown[]"))
+    {
+        return instance.invalid_argument(function, &message);
+    }
+    // SAFETY: the unknowns' arrays have `nUnknown` elements, the knowns' `nKnown` (checked
+    // non-null when the count is > 0).
+    let (unknowns, knowns, seed, out) = unsafe {
+        (
+            input(vUnknown_ref, nUnknown),
+            input(vKnown_ref, nKnown),
+            input(dvKnown, nKnown),
+            output(dvUnknown, nUnknown),
+        )
+    };
+    guarded(instance, function, |i| {
+        i.get_directional_derivative(unknowns, knowns, seed, out)
     })
 }
 

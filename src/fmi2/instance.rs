@@ -1060,15 +1060,80 @@ impl Instance {
         }))
     }
 
-    /// `fmi2GetDirectionalDerivative`: not provided.
-    pub fn get_directional_derivative(&mut self) -> fmi2Status {
+    /// `fmi2GetDirectionalDerivative`: `dv_unknown` = J `dv_known` with J the partial
+    /// derivatives of the Real outputs `unknowns` with respect to the Real inputs `knowns`
+    /// at the current communication point. Refuses a model without the capability, empty
+    /// lists, unknown value references, unknowns that are not outputs and knowns that are
+    /// not inputs (naming the variable) and non-finite seeds.
+    pub fn get_directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        dv_known: &[f64],
+        dv_unknown: &mut [f64],
+    ) -> fmi2Status {
         let function = Function::GetDirectionalDerivative;
-        self.trace(function, format_args!(""));
-        ok(self.call(function, |_| {
-            Err::<(), _>(InstanceError::Unsupported {
+        self.trace(
+            function,
+            format_args!(
+                "vUnknown_ref = {unknowns:?}, vKnown_ref = {knowns:?}, dvKnown = {dv_known:?}"
+            ),
+        );
+        ok(self.call(function, |instance| {
+            if !instance.description().capabilities.provides_directional_derivative {
+                return Err(InstanceError::Unsupported {
+                    function: function.name(),
+                    reason: "directional derivatives are not provided (providesDirectionalDerivative=\"false\").",
+                });
+            }
+            let invalid = |message: String| InstanceError::InvalidArgument {
                 function: function.name(),
-                reason: "directional derivatives are not provided (providesDirectionalDerivative=\"false\").",
-            })
+                message,
+            };
+            if unknowns.is_empty() {
+                return Err(invalid(
+                    "nUnknown = 0: there is no unknown to differentiate (vUnknown_ref must list Real outputs)."
+                        .into(),
+                ));
+            }
+            if knowns.is_empty() {
+                return Err(invalid(
+                    "nKnown = 0: there is no known to differentiate by (vKnown_ref must list Real inputs)."
+                        .into(),
+                ));
+            }
+            lengths_match(function, unknowns.len(), dv_unknown.len())?;
+            lengths_match(function, knowns.len(), dv_known.len())?;
+            for &value_reference in unknowns {
+                let variable = instance.variable(function, VariableType::Real, value_reference)?;
+                if variable.causality != Causality::Output {
+                    return Err(invalid(format!(
+                        "vUnknown_ref: variable {} (vr {value_reference}) has causality {}; the unknowns of a co-simulation directional derivative are outputs.",
+                        variable.name,
+                        causality_name(variable.causality)
+                    )));
+                }
+            }
+            for (&value_reference, &seed) in knowns.iter().zip(dv_known) {
+                let variable = instance.variable(function, VariableType::Real, value_reference)?;
+                if variable.causality != Causality::Input {
+                    return Err(invalid(format!(
+                        "vKnown_ref: variable {} (vr {value_reference}) has causality {}; the knowns of a co-simulation directional derivative are inputs.",
+                        variable.name,
+                        causality_name(variable.causality)
+                    )));
+                }
+                if !seed.is_finite() {
+                    return Err(invalid(format!(
+                        "dvKnown = {seed:?} for variable {} (vr {value_reference}) is not a finite number.",
+                        variable.name
+                    )));
+                }
+            }
+            instance
+                .slave
+                .directional_derivative(unknowns, knowns, dv_known, dv_unknown)
+                .map_err(slave_error(function))
         }))
     }
 
@@ -1758,7 +1823,10 @@ mod tests {
                 instance.force_state(saved);
                 instance.deserialize_fmu_state(&bytes, &mut std::ptr::null_mut())
             }
-            Function::GetDirectionalDerivative => instance.get_directional_derivative(),
+            Function::GetDirectionalDerivative => {
+                let mut out = [0.0];
+                instance.get_directional_derivative(&[POSITION], &[FORCE], &[1.0], &mut out)
+            }
             Function::SetRealInputDerivatives => {
                 instance.set_real_input_derivatives(&[FORCE], &[1], &[0.0])
             }
@@ -1968,7 +2036,11 @@ mod tests {
         assert!(errors[0].contains("never a step to cancel"));
 
         let (mut instance, recorder) = initialized();
-        assert_eq!(instance.get_directional_derivative(), ERROR);
+        let mut out = [0.0];
+        assert_eq!(
+            instance.get_directional_derivative(&[POSITION], &[FORCE], &[1.0], &mut out),
+            ERROR
+        );
         assert!(recorder.errors()[0].contains("providesDirectionalDerivative=\"false\""));
     }
 

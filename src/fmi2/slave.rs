@@ -150,6 +150,8 @@ pub struct Capabilities {
     pub max_output_derivative_order: u32,
     pub can_get_and_set_fmu_state: bool,
     pub can_serialize_fmu_state: bool,
+    /// `providesDirectionalDerivative`: [`Slave::directional_derivative`] answers.
+    pub provides_directional_derivative: bool,
 }
 
 /// Everything `modelDescription.xml` says about a model.
@@ -166,6 +168,11 @@ pub struct ModelDescription {
     pub variables: Vec<Variable>,
     pub default_experiment: DefaultExperiment,
     pub capabilities: Capabilities,
+    /// `ModelStructure/Outputs` dependencies: for an output's value reference, the value
+    /// references of the inputs it depends on directly at a communication point (empty: on
+    /// none, only on the state). An output not in the map depends on every input (no
+    /// `dependencies` attribute).
+    pub output_dependencies: std::collections::BTreeMap<u32, Vec<u32>>,
 }
 
 /// A model behind an FMU instance, in safe Rust.
@@ -228,6 +235,23 @@ pub trait Slave: Send {
     /// Restore a state produced by [`Slave::snapshot`] of an instance of the same model
     /// (same description); anything else is rejected with an error, never a panic.
     fn restore(&mut self, bytes: &[u8]) -> Result<(), SlaveError>;
+
+    /// `fmi2GetDirectionalDerivative` at the current communication point: `out[i]` =
+    /// sum over j of d(unknowns[i]) / d(knowns[j]) `seed[j]`, the unknowns Real outputs and
+    /// the knowns Real inputs (checked by the FMI layer, as the equal lengths). The default:
+    /// not provided.
+    fn directional_derivative(
+        &self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SlaveError> {
+        let _ = (unknowns, knowns, seed, out);
+        Err(SlaveError::error(
+            "directional derivatives are not provided (providesDirectionalDerivative=\"false\").",
+        ))
+    }
 
     /// Warnings raised by the last `fmi2ExitInitializationMode` or `fmi2DoStep` (each once):
     /// the call then returns `fmi2Warning` and logs them under `logStatusWarning`. The

@@ -268,7 +268,11 @@ pub fn model_description_xml(md: &ModelDescription) -> String {
         "canSerializeFMUstate",
         boolean(caps.can_serialize_fmu_state),
     );
-    attribute(&mut out, "providesDirectionalDerivative", "false");
+    attribute(
+        &mut out,
+        "providesDirectionalDerivative",
+        boolean(caps.provides_directional_derivative),
+    );
     out.push_str("/>\n");
 
     if !md.unit_definitions.is_empty() {
@@ -367,16 +371,51 @@ pub fn model_description_xml(md: &ModelDescription) -> String {
     out.push_str("  </ModelVariables>\n");
 
     out.push_str("  <ModelStructure>\n");
-    for (element, indices) in [
-        ("Outputs", output_indices(md)),
-        ("InitialUnknowns", initial_unknown_indices(md)),
+    // 1-based indices of the variables by value reference (Reals: the inputs and outputs).
+    let index_of: HashMap<u32, usize> = md
+        .variables
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.variable_type == VariableType::Real)
+        .map(|(i, v)| (v.value_reference, i + 1))
+        .collect();
+    for (element, indices, with_dependencies) in [
+        ("Outputs", output_indices(md), true),
+        ("InitialUnknowns", initial_unknown_indices(md), false),
     ] {
         if indices.is_empty() {
             continue;
         }
         let _ = writeln!(out, "    <{element}>");
         for index in indices {
-            let _ = writeln!(out, "      <Unknown index=\"{index}\"/>");
+            let variable = &md.variables[index - 1];
+            let dependencies = with_dependencies
+                .then(|| md.output_dependencies.get(&variable.value_reference))
+                .flatten();
+            match dependencies {
+                // Initial unknowns depend on every known of the initialization (the
+                // inputs and the exact parameters): no attribute.
+                None => {
+                    let _ = writeln!(out, "      <Unknown index=\"{index}\"/>");
+                }
+                Some(inputs) => {
+                    let list: Vec<String> = inputs
+                        .iter()
+                        .filter_map(|vr| index_of.get(vr).map(usize::to_string))
+                        .collect();
+                    let kinds = if list.is_empty() {
+                        String::new()
+                    } else {
+                        let kinds = vec!["dependent"; list.len()].join(" ");
+                        format!(" dependenciesKind=\"{kinds}\"")
+                    };
+                    let _ = writeln!(
+                        out,
+                        "      <Unknown index=\"{index}\" dependencies=\"{}\"{kinds}/>",
+                        list.join(" ")
+                    );
+                }
+            }
         }
         let _ = writeln!(out, "    </{element}>");
     }
@@ -750,6 +789,31 @@ pub fn check_description(md: &ModelDescription) -> Result<(), String> {
         problems.push(format!(
             "{independents} variables have causality independent; at most one is allowed"
         ));
+    }
+    // ModelStructure/Outputs dependencies: from outputs on Real inputs.
+    let real = |vr: u32| {
+        md.variables
+            .iter()
+            .find(|v| v.variable_type == VariableType::Real && v.value_reference == vr)
+    };
+    for (&output, inputs) in &md.output_dependencies {
+        let outputs = md
+            .variables
+            .iter()
+            .filter(|v| v.value_reference == output && v.causality == Causality::Output);
+        if outputs.count() != 1 {
+            problems.push(format!(
+                "dependencies are declared for vr {output}, which is not the value reference of one output"
+            ));
+        }
+        for &input in inputs {
+            match real(input) {
+                Some(v) if v.causality == Causality::Input => {}
+                _ => problems.push(format!(
+                    "the output with vr {output} is declared to depend on vr {input}, which is not a Real input"
+                )),
+            }
+        }
     }
 
     if problems.is_empty() {

@@ -12,6 +12,7 @@ use crate::fmi2::slave::{ModelDescription, Slave, SlaveError};
 use crate::mechanism::{Mechanism, SectionShape};
 use crate::motion::CrankMotion;
 use crate::shown::Shown;
+use crate::sim::sensitivity::{self, Known};
 use crate::sim::{
     AngleDrivenSimulation, DriveInputs, DrivenSimulation, ModelOptions, SimulationError, Start,
     TorqueDrivenSimulation,
@@ -64,6 +65,15 @@ pub struct KedSlave {
     /// Before initialization ends: the model built from the current parameters and inputs to
     /// answer output queries (initial unknowns), with its start messages; dropped on any set.
     preview: RefCell<Option<(Engine, Vec<String>)>>,
+    /// A crank input (or its derivative) or the input torque was set since the last step:
+    /// the outputs answer it where it differs from the engine's own
+    /// ([`crate::sim::sensitivity`]).
+    answer_crank: bool,
+    /// A load input was set since the last step: the outputs answer it.
+    answer_loads: bool,
+    /// The engine's state settled at the inputs set since the last step, built on the first
+    /// output query; dropped on any set, step or restore.
+    answered: RefCell<Option<Engine>>,
 }
 
 fn model_error(e: SimulationError) -> SlaveError {
@@ -84,7 +94,7 @@ fn apply_load_inputs(
 /// Record kind of the slave's snapshot ([`crate::codec`]).
 const SNAPSHOT_KIND: &codec::Kind = b"KEDSLV";
 /// Its format version.
-const SNAPSHOT_VERSION: u16 = 4;
+const SNAPSHOT_VERSION: u16 = 5;
 
 /// The slave's snapshot: the parameters (the mechanism as JSON and the settings), the inputs
 /// and, once initialized, the simulation's own state record.
@@ -106,7 +116,11 @@ struct SlaveRecord {
     angle_derivatives: [Option<f64>; 2],
     /// Run-time parts of the loads [N, N, N m].
     load_inputs: Vec<[f64; 3]>,
-    /// The simulation's state record, once initialized.
+    /// Crank (or torque) and load inputs set since the last step ([`KedSlave`]).
+    answer_crank: bool,
+    answer_loads: bool,
+    /// The simulation's state record, once initialized (last: the engine's vectors end the
+    /// record).
     simulation: Option<Vec<u8>>,
 }
 
@@ -137,6 +151,9 @@ impl KedSlave {
             torque_rate: 0.0,
             simulation: None,
             preview: RefCell::new(None),
+            answer_crank: false,
+            answer_loads: false,
+            answered: RefCell::new(None),
         }
     }
 
@@ -190,11 +207,59 @@ impl KedSlave {
         }
     }
 
-    /// `f` of the running engine, or before initialization ends of the preview built from
+    /// Whether the outputs must answer inputs set since the last step: a load input, or crank
+    /// inputs (torque) other than those the engine's state was computed with.
+    fn needs_answer(&self, engine: &Engine) -> bool {
+        if self.answer_loads {
+            return true;
+        }
+        if !self.answer_crank {
+            return false;
+        }
+        match self.drive {
+            Drive::Angle => {
+                let (a, b) = (self.inputs().crank, engine.core().crank());
+                a.angle.to_bits() != b.angle.to_bits()
+                    || a.speed.to_bits() != b.speed.to_bits()
+                    || a.acceleration.to_bits() != b.acceleration.to_bits()
+            }
+            Drive::Torque => self.torque.to_bits() != engine.crank_torque().to_bits(),
+        }
+    }
+
+    /// Marks a set input for the outputs to answer (after initialization) and drops the
+    /// answered state and the preview.
+    fn inputs_changed(&mut self, binding: Binding) {
+        self.answered.get_mut().take();
+        if self.simulation.is_some() {
+            match binding {
+                Binding::LoadInput(..) => self.answer_loads = true,
+                Binding::CrankAngle
+                | Binding::CrankSpeed
+                | Binding::CrankAcceleration
+                | Binding::CrankTorque => self.answer_crank = true,
+                _ => {}
+            }
+        }
+    }
+
+    /// `f` of the running engine (settled at the inputs set since the last step, see
+    /// [`KedSlave::needs_answer`]), or before initialization ends of the preview built from
     /// the current parameters and inputs.
     fn output<T: Default>(&self, f: impl Fn(&Engine) -> T) -> Result<T, SlaveError> {
         let f_default = T::default;
         if let Some(engine) = &self.simulation {
+            if self.needs_answer(engine) {
+                let mut answered = self.answered.borrow_mut();
+                if answered.is_none() {
+                    *answered = Some(engine.settled(&self.inputs()).map_err(|e| {
+                        SlaveError::error(format!(
+                            "the outputs cannot answer the inputs set at this communication point: {e}"
+                        ))
+                    })?);
+                }
+                return Ok(f(answered.as_ref().expect("built")));
+            }
             return Ok(f(engine));
         }
         let mut preview = self.preview.borrow_mut();
@@ -341,34 +406,15 @@ impl Slave for KedSlave {
             Binding::MaxStep => self.settings.max_step,
             Binding::CrankAngle0 => self.crank.angle,
             Binding::CrankSpeed0 => self.crank.speed,
-            Binding::CrankAngle if torque_drive => out(&|s| s.core().crank().angle)?,
-            Binding::CrankSpeed if torque_drive => out(&|s| s.core().crank().speed)?,
-            Binding::CrankAcceleration if torque_drive => out(&|s| s.core().crank().acceleration)?,
             Binding::CrankTorque if torque_drive => self.torque,
-            Binding::CrankAngle => self.crank.angle,
-            Binding::CrankSpeed => self.crank.speed,
-            Binding::CrankAcceleration => self.crank.acceleration,
-            Binding::CrankTorque => out(&|s| s.crank_torque())?,
-            Binding::ProbeDeflection(i) => out(&|s| s.core().probe(i).deflection)?,
-            Binding::ProbeStress(i) => out(&|s| s.core().probe(i).stress)?,
-            Binding::ProbeBendingMoment(i) => out(&|s| s.core().probe(i).bending_moment)?,
-            Binding::ProbeAxialForce(i) => out(&|s| s.core().probe(i).axial_force)?,
-            Binding::JointX(j) => out(&|s| s.core().joint_position(j)[0])?,
-            Binding::JointY(j) => out(&|s| s.core().joint_position(j)[1])?,
-            Binding::ProbeShearForce(i) => out(&|s| s.core().probe(i).shear_force)?,
-            Binding::ProbeStressMinusY(i) => out(&|s| s.core().probe(i).stress_minus_y)?,
-            Binding::ProbeStressPlusY(i) => out(&|s| s.core().probe(i).stress_plus_y)?,
-            Binding::ProbeStressMaxAbs(i) => out(&|s| s.core().probe(i).stress_max_abs)?,
-            Binding::JointReactionX(j) => out(&|s| s.core().joint_reaction(j)[0])?,
-            Binding::JointReactionY(j) => out(&|s| s.core().joint_reaction(j)[1])?,
+            Binding::CrankAngle if !torque_drive => self.crank.angle,
+            Binding::CrankSpeed if !torque_drive => self.crank.speed,
+            Binding::CrankAcceleration if !torque_drive => self.crank.acceleration,
             Binding::LoadInput(i, k) => self.load_inputs[i][k],
-            Binding::SliderPosition(i) => out(&|s| s.core().slider_position(i))?,
-            Binding::SliderSpeed(i) => out(&|s| s.core().slider_speed(i))?,
-            Binding::SliderAcceleration(i) => out(&|s| s.core().slider_acceleration(i))?,
-            Binding::KineticEnergy => out(&|s| s.core().kinetic_energy())?,
-            Binding::StrainEnergy => out(&|s| s.core().strain_energy())?,
-            Binding::DriverWork => out(&|s| s.core().energy().driver_work)?,
-            Binding::DampingWork => out(&|s| s.core().energy().damping_work)?,
+            b if b != Binding::DofCount && b.feedthrough(self.drive).is_some() => {
+                let drive = self.drive;
+                out(&|s| engine_output(drive, b, s.as_ref()).unwrap_or(0.0))?
+            }
             _ => {
                 return Err(SlaveError::error(format!(
                     "{} is not a Real",
@@ -381,6 +427,7 @@ impl Slave for KedSlave {
     fn set_real(&mut self, vr: u32, value: f64) -> Result<(), SlaveError> {
         self.preview.get_mut().take();
         let binding = self.binding(vr)?;
+        self.inputs_changed(binding);
         if let Some((bound, unit)) = binding.magnitude_bound()
             && value.abs() > bound
             && value.is_finite()
@@ -522,6 +569,7 @@ impl Slave for KedSlave {
 
     fn set_integer(&mut self, vr: u32, value: i32) -> Result<(), SlaveError> {
         self.preview.get_mut().take();
+        self.answered.get_mut().take();
         match self.binding(vr)? {
             Binding::ElementsPerLink => {
                 if !(1..=crate::mechanism::MAX_ELEMENTS_PER_LINK as i32).contains(&value) {
@@ -553,6 +601,7 @@ impl Slave for KedSlave {
 
     fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), SlaveError> {
         self.preview.get_mut().take();
+        self.answered.get_mut().take();
         match self.binding(vr)? {
             Binding::GeometricStiffening => self.settings.geometric_stiffening = value,
             Binding::SteadyStateInit => self.settings.steady_state = value,
@@ -587,6 +636,9 @@ impl Slave for KedSlave {
         value: f64,
     ) -> Result<(), SlaveError> {
         self.preview.get_mut().take();
+        if let Some(binding) = self.table.binding(vr) {
+            self.inputs_changed(binding);
+        }
         if !value.is_finite() {
             return Err(SlaveError::error(format!(
                 "derivative of order {order} of {} = {value} is invalid: must be finite",
@@ -627,6 +679,90 @@ impl Slave for KedSlave {
         }
     }
 
+    /// The partial derivatives of [`crate::sim::sensitivity`] at the inputs set at this
+    /// communication point, outputs by inputs, only where [`Binding::feedthrough`] declares a
+    /// dependency (elsewhere they are 0 exactly).
+    fn directional_derivative(
+        &self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SlaveError> {
+        let Some(engine) = &self.simulation else {
+            return Err(SlaveError::error(
+                "directional derivatives are provided once the model is initialized (after fmi2ExitInitializationMode): in initialization mode the initial unknowns depend on every known through the start solve",
+            ));
+        };
+        let drive = self.drive;
+        let mut outputs = Vec::with_capacity(unknowns.len());
+        for &vr in unknowns {
+            let binding = self.binding(vr)?;
+            match binding.feedthrough(drive) {
+                Some(feedthrough) if binding != Binding::DofCount => {
+                    outputs.push((binding, feedthrough))
+                }
+                _ => {
+                    return Err(SlaveError::error(format!(
+                        "{} (vr {vr}) is not a Real output",
+                        self.name(vr)
+                    )));
+                }
+            }
+        }
+        let mut inputs = Vec::with_capacity(knowns.len());
+        for &vr in knowns {
+            let binding = self.binding(vr)?;
+            let known = match (binding, drive) {
+                (Binding::CrankAngle, Drive::Angle) => Known::CrankAngle,
+                (Binding::CrankSpeed, Drive::Angle) => Known::CrankSpeed,
+                (Binding::CrankAcceleration, Drive::Angle) => Known::CrankAcceleration,
+                (Binding::CrankTorque, Drive::Torque) => Known::Torque,
+                (Binding::LoadInput(index, component), _) => Known::Load { index, component },
+                _ => {
+                    return Err(SlaveError::error(format!(
+                        "{} (vr {vr}) is not a Real input",
+                        self.name(vr)
+                    )));
+                }
+            };
+            inputs.push((vr, binding, known));
+        }
+        out.iter_mut().for_each(|o| *o = 0.0);
+        let state = self.inputs();
+        for (&(vr, binding, known), &dv) in inputs.iter().zip(seed) {
+            if dv == 0.0 {
+                continue;
+            }
+            // The unknowns that depend on this known.
+            let dependent: Vec<usize> = (0..outputs.len())
+                .filter(|&i| binding.is_named_by(outputs[i].1, drive))
+                .collect();
+            if dependent.is_empty() {
+                continue;
+            }
+            let evaluate = |s: &dyn DrivenSimulation| -> Vec<f64> {
+                dependent
+                    .iter()
+                    .map(|&i| engine_output(drive, outputs[i].0, s).unwrap_or(0.0))
+                    .collect()
+            };
+            let derivatives =
+                sensitivity::partial_derivatives(engine.as_ref(), &state, known, &evaluate)
+                    .map_err(|e| {
+                        SlaveError::error(format!(
+                            "derivative of {} with respect to {} (vr {vr}): {e}",
+                            self.name(unknowns[dependent[0]]),
+                            self.name(vr)
+                        ))
+                    })?;
+            for (&i, d) in dependent.iter().zip(derivatives) {
+                out[i] += d * dv;
+            }
+        }
+        Ok(())
+    }
+
     fn get_real_output_derivative(&self, vr: u32, order: i32) -> Result<f64, SlaveError> {
         Err(SlaveError::error(format!(
             "output derivatives are not provided (maxOutputDerivativeOrder = 0): {} order {order}",
@@ -643,6 +779,9 @@ impl Slave for KedSlave {
     }
 
     fn exit_initialization(&mut self) -> Result<Vec<String>, SlaveError> {
+        self.answer_crank = false;
+        self.answer_loads = false;
+        self.answered.get_mut().take();
         self.build()
     }
 
@@ -653,9 +792,12 @@ impl Slave for KedSlave {
             .simulation
             .as_mut()
             .ok_or_else(|| SlaveError::error("the model is not initialized"))?;
+        self.answered.get_mut().take();
         engine
             .advance(step, &inputs, max_step)
             .map_err(model_error)?;
+        self.answer_crank = false;
+        self.answer_loads = false;
         // The inputs now describe the end of the step until the importer sets new ones.
         match self.drive {
             Drive::Angle => {
@@ -683,6 +825,9 @@ impl Slave for KedSlave {
         self.torque_rate = 0.0;
         self.simulation = None;
         self.preview.get_mut().take();
+        self.answer_crank = false;
+        self.answer_loads = false;
+        self.answered.get_mut().take();
         Ok(())
     }
 
@@ -698,6 +843,8 @@ impl Slave for KedSlave {
             torque_rate: self.torque_rate,
             angle_derivatives: self.angle_derivatives,
             load_inputs: self.load_inputs.clone(),
+            answer_crank: self.answer_crank,
+            answer_loads: self.answer_loads,
             simulation: self.simulation.as_ref().map(|sim| sim.snapshot()),
         };
         codec::encode(SNAPSHOT_KIND, SNAPSHOT_VERSION, &record)
@@ -812,8 +959,44 @@ impl Slave for KedSlave {
         self.torque_rate = inputs[4];
         self.angle_derivatives = record.angle_derivatives;
         self.load_inputs = record.load_inputs;
+        self.answered.get_mut().take();
+        let initialized = self.simulation.is_some();
+        self.answer_crank = record.answer_crank && initialized;
+        self.answer_loads = record.answer_loads && initialized;
         Ok(())
     }
+}
+
+/// The value of the output bound to `binding` in the `drive` variant on `s` (`None` for a
+/// binding that is no such output).
+fn engine_output(drive: Drive, binding: Binding, s: &dyn DrivenSimulation) -> Option<f64> {
+    let c = s.core();
+    Some(match binding {
+        Binding::CrankTorque if drive == Drive::Angle => s.crank_torque(),
+        Binding::CrankAngle if drive == Drive::Torque => c.crank().angle,
+        Binding::CrankSpeed if drive == Drive::Torque => c.crank().speed,
+        Binding::CrankAcceleration if drive == Drive::Torque => c.crank().acceleration,
+        Binding::ProbeDeflection(i) => c.probe(i).deflection,
+        Binding::ProbeStress(i) => c.probe(i).stress,
+        Binding::ProbeBendingMoment(i) => c.probe(i).bending_moment,
+        Binding::ProbeAxialForce(i) => c.probe(i).axial_force,
+        Binding::ProbeShearForce(i) => c.probe(i).shear_force,
+        Binding::ProbeStressMinusY(i) => c.probe(i).stress_minus_y,
+        Binding::ProbeStressPlusY(i) => c.probe(i).stress_plus_y,
+        Binding::ProbeStressMaxAbs(i) => c.probe(i).stress_max_abs,
+        Binding::JointX(j) => c.joint_position(j)[0],
+        Binding::JointY(j) => c.joint_position(j)[1],
+        Binding::JointReactionX(j) => c.joint_reaction(j)[0],
+        Binding::JointReactionY(j) => c.joint_reaction(j)[1],
+        Binding::SliderPosition(i) => c.slider_position(i),
+        Binding::SliderSpeed(i) => c.slider_speed(i),
+        Binding::SliderAcceleration(i) => c.slider_acceleration(i),
+        Binding::KineticEnergy => c.kinetic_energy(),
+        Binding::StrainEnergy => c.strain_energy(),
+        Binding::DriverWork => c.energy().driver_work,
+        Binding::DampingWork => c.energy().damping_work,
+        _ => return None,
+    })
 }
 
 /// Whether two descriptions have the same welded bodies up to their points' coordinates (FMU

@@ -137,6 +137,132 @@ impl Binding {
     }
 }
 
+/// The inputs an output answers at once at a communication point, with the elastic
+/// displacement and velocity held ([`crate::sim::sensitivity`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Feedthrough {
+    /// The crank angle input (angle drive): the configuration.
+    pub angle: bool,
+    /// The crank speed input (angle drive): rigid velocities, centripetal loads, co-rotation.
+    pub speed: bool,
+    /// The crank acceleration input (angle drive): the rigid accelerations.
+    pub acceleration: bool,
+    /// The input torque (torque drive): the crank's and the elastic accelerations.
+    pub torque: bool,
+    /// The loads' run-time parts: the load vector, so the accelerations and reactions.
+    pub loads: bool,
+}
+
+impl Binding {
+    /// What the output bound to `self` depends on directly in the `drive` variant; `None`
+    /// for a binding that is not an output there. Quantities of the accelerations (the
+    /// driving torque, the reactions, the slider's acceleration, the torque drive's crank
+    /// acceleration) answer every input; those of positions only the configuration; the
+    /// energies' integrals (works) and the dof count none.
+    pub fn feedthrough(self, drive: Drive) -> Option<Feedthrough> {
+        let none = Feedthrough::default();
+        let configuration = Feedthrough {
+            angle: true,
+            ..none
+        };
+        let motion = Feedthrough {
+            speed: true,
+            ..configuration
+        };
+        let all = match drive {
+            Drive::Angle => Feedthrough {
+                acceleration: true,
+                loads: true,
+                ..motion
+            },
+            Drive::Torque => Feedthrough {
+                torque: true,
+                loads: true,
+                ..none
+            },
+        };
+        let angle = drive == Drive::Angle;
+        Some(match self {
+            Binding::CrankTorque if angle => all,
+            Binding::CrankAcceleration if !angle => all,
+            Binding::CrankAngle | Binding::CrankSpeed if !angle => none,
+            Binding::JointReactionX(_)
+            | Binding::JointReactionY(_)
+            | Binding::SliderAcceleration(_) => all,
+            Binding::ProbeDeflection(_)
+            | Binding::ProbeStress(_)
+            | Binding::ProbeBendingMoment(_)
+            | Binding::ProbeAxialForce(_)
+            | Binding::ProbeShearForce(_)
+            | Binding::ProbeStressMinusY(_)
+            | Binding::ProbeStressPlusY(_)
+            | Binding::ProbeStressMaxAbs(_)
+            | Binding::JointX(_)
+            | Binding::JointY(_)
+            | Binding::SliderPosition(_)
+            | Binding::StrainEnergy => {
+                if angle {
+                    configuration
+                } else {
+                    none
+                }
+            }
+            Binding::SliderSpeed(_) | Binding::KineticEnergy => {
+                if angle {
+                    motion
+                } else {
+                    none
+                }
+            }
+            Binding::DriverWork | Binding::DampingWork | Binding::DofCount => none,
+            _ => return None,
+        })
+    }
+
+    /// Whether the input bound to `self` is one of those `feedthrough` names.
+    pub fn is_named_by(self, feedthrough: Feedthrough, drive: Drive) -> bool {
+        match (self, drive) {
+            (Binding::CrankAngle, Drive::Angle) => feedthrough.angle,
+            (Binding::CrankSpeed, Drive::Angle) => feedthrough.speed,
+            (Binding::CrankAcceleration, Drive::Angle) => feedthrough.acceleration,
+            (Binding::CrankTorque, Drive::Torque) => feedthrough.torque,
+            (Binding::LoadInput(..), _) => feedthrough.loads,
+            _ => false,
+        }
+    }
+}
+
+/// `ModelStructure/Outputs` dependencies of the `drive` variant's table: for every output's
+/// value reference, the value references of the inputs it depends on directly
+/// ([`Binding::feedthrough`]).
+pub fn output_dependencies(
+    table: &VariableTable,
+    drive: Drive,
+) -> std::collections::BTreeMap<u32, Vec<u32>> {
+    let inputs: Vec<(u32, Binding)> = table
+        .variables
+        .iter()
+        .zip(&table.bindings)
+        .filter(|(v, _)| v.causality == Causality::Input && v.variable_type == VariableType::Real)
+        .map(|(v, b)| (v.value_reference, *b))
+        .collect();
+    table
+        .variables
+        .iter()
+        .zip(&table.bindings)
+        .filter(|(v, _)| v.causality == Causality::Output)
+        .filter_map(|(v, b)| {
+            let feedthrough = b.feedthrough(drive)?;
+            let list = inputs
+                .iter()
+                .filter(|(_, input)| input.is_named_by(feedthrough, drive))
+                .map(|(vr, _)| *vr)
+                .collect();
+            Some((v.value_reference, list))
+        })
+        .collect()
+}
+
 /// The table: variables with their bindings, in value-reference order.
 #[derive(Debug, Clone)]
 pub struct VariableTable {
@@ -883,6 +1009,8 @@ pub fn description(
     for v in &table.variables {
         key.push_str(&format!("{v:?}"));
     }
+    let dependencies = output_dependencies(&table, drive);
+    key.push_str(&format!("{dependencies:?}"));
     let (a, b) = (fnv1a(key.as_bytes(), 0), fnv1a(key.as_bytes(), 0x5bd1_e995));
     let guid = format!(
         "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
@@ -924,7 +1052,9 @@ pub fn description(
             max_output_derivative_order: 0,
             can_get_and_set_fmu_state: true,
             can_serialize_fmu_state: true,
+            provides_directional_derivative: true,
         },
+        output_dependencies: dependencies,
     };
     (description, table)
 }

@@ -152,6 +152,18 @@ impl Drive for PrescribedAngle {
         sim.advance(duration, inputs.crank, max_step)
     }
 
+    /// The crank motion of `inputs`, the elastic displacement and velocity held: a from
+    /// M a = P - M d2R0 - C v - K x (+ beta G x) at that motion.
+    fn settle(sim: &mut Simulation<Self>, inputs: &DriveInputs) -> Result<(), SimulationError> {
+        check_crank(&inputs.crank)?;
+        sim.configure(inputs.crank)?;
+        let core = &mut sim.core;
+        sim.drive
+            .integrator
+            .initialize(&core.fem, core.fem.load(), &mut core.state)?;
+        Ok(())
+    }
+
     fn saved_values(&self) -> Vec<f64> {
         Vec::new()
     }

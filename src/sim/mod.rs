@@ -37,6 +37,7 @@ mod angle;
 mod core;
 mod ledger;
 mod record;
+pub mod sensitivity;
 mod torque;
 
 pub use angle::{PeriodicReport, PrescribedAngle, RevolutionSample};
@@ -185,6 +186,12 @@ pub trait Drive: Clone + std::fmt::Debug + Send + Sized + 'static {
         inputs: &DriveInputs,
         max_step: f64,
     ) -> Result<(), SimulationError>;
+
+    /// Makes the elastic (and, for the torque drive, the crank) accelerations consistent
+    /// with the equation of motion under `inputs` at the current elastic displacement and
+    /// velocity: the state of a communication point answering the inputs set there (see
+    /// [`sensitivity`]). Time, ledger and elastic displacement and velocity stay.
+    fn settle(sim: &mut Simulation<Self>, inputs: &DriveInputs) -> Result<(), SimulationError>;
 
     /// The drive's own dynamic values for a saved state (e.g. the input torque).
     fn saved_values(&self) -> Vec<f64>;
@@ -477,6 +484,11 @@ pub trait DrivenSimulation: Send {
     ) -> Result<(), SimulationError>;
     /// A boxed copy.
     fn clone_box(&self) -> Box<dyn DrivenSimulation>;
+    /// A copy whose accelerations answer `inputs` at the current elastic displacement and
+    /// velocity ([`Drive::settle`]).
+    fn settled(&self, inputs: &DriveInputs) -> Result<Box<dyn DrivenSimulation>, SimulationError>;
+    /// The drive's name ([`Drive::NAME`]).
+    fn drive_name(&self) -> &'static str;
 }
 
 impl<D: Drive> DrivenSimulation for Simulation<D> {
@@ -528,6 +540,16 @@ impl<D: Drive> DrivenSimulation for Simulation<D> {
 
     fn clone_box(&self) -> Box<dyn DrivenSimulation> {
         Box::new(self.clone())
+    }
+
+    fn settled(&self, inputs: &DriveInputs) -> Result<Box<dyn DrivenSimulation>, SimulationError> {
+        let mut copy = self.clone();
+        D::settle(&mut copy, inputs)?;
+        Ok(Box::new(copy))
+    }
+
+    fn drive_name(&self) -> &'static str {
+        D::NAME
     }
 }
 

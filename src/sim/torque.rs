@@ -313,6 +313,24 @@ impl Drive for TorqueDrive {
         sim.advance(duration, inputs.torque, inputs.torque_rate, max_step)
     }
 
+    /// The input torque of `inputs` at the current crank angle and speed, the elastic
+    /// displacement and velocity held: the crank and elastic accelerations from the
+    /// augmented mass system.
+    fn settle(sim: &mut Simulation<Self>, inputs: &DriveInputs) -> Result<(), SimulationError> {
+        check_finite([("crank.torque", inputs.torque)])?;
+        sim.drive.torque = inputs.torque;
+        let crank = CrankMotion {
+            acceleration: 0.0,
+            ..sim.core.crank
+        };
+        sim.configure(crank)?;
+        let theta2 = sim.consistent_accelerations()?;
+        sim.configure(CrankMotion {
+            acceleration: theta2,
+            ..crank
+        })
+    }
+
     fn saved_values(&self) -> Vec<f64> {
         vec![self.torque]
     }

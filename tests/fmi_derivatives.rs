@@ -1,0 +1,453 @@
+//! Direct feedthrough and `fmi2GetDirectionalDerivative` through the C ABI of the built
+//! library, for both drives, on the benchmark four-bar and on general mechanisms (the
+//! slider-crank with its gas-force load input, the six-bar):
+//!
+//! - outputs read after setting an input at a communication point answer it (the driving
+//!   torque follows a new crank acceleration at once), and setting it back gives the step's
+//!   outputs bit for bit; the step itself is the same whether outputs were read or not, and a
+//!   saved state carries the answered outputs;
+//! - every dependent output/input pair of `ModelStructure/Outputs` against central finite
+//!   differences of the outputs through fmi2SetReal/fmi2GetReal, and every output declared
+//!   independent of an input does not move with it; a seed over several inputs is J dv;
+//! - bad input: unknown value references, wrong causality, zero counts with null arrays,
+//!   null arrays, non-finite seeds, the crank angle (not provided), initialization mode and
+//!   before it; each a clear fmi2Error, the instance usable where the standard says so.
+#![cfg(not(all(target_vendor = "apple", target_arch = "aarch64")))]
+#![allow(unsafe_code)]
+
+mod common;
+
+use std::ptr::{null, null_mut};
+
+use common::{ERROR, OK, Session, assert_error, fmi};
+use ked_fmu::fmi2::slave::{Causality, ModelDescription, VariableType};
+use ked_fmu::fmu::{Drive, export};
+use ked_fmu::mechanism::Mechanism;
+
+/// Crank speed [rad/s] (600 rpm).
+const SPEED: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
+/// Communication step [s].
+const H: f64 = 1e-3;
+
+struct Case {
+    name: &'static str,
+    text: String,
+    md: ModelDescription,
+    drive: Drive,
+}
+
+fn case(name: &'static str, file: Option<&str>, drive: Drive) -> Case {
+    let text = match file {
+        None => Mechanism::four_bar_benchmark().to_json(),
+        Some(file) => {
+            std::fs::read_to_string(format!("{}/examples/{file}", env!("CARGO_MANIFEST_DIR")))
+                .expect("the example")
+        }
+    };
+    let mechanism = Mechanism::from_json(&text).expect("valid");
+    let md = export::description(&mechanism, drive, "Derivatives");
+    Case {
+        name,
+        text,
+        md,
+        drive,
+    }
+}
+
+fn cases() -> Vec<Case> {
+    vec![
+        case("benchmark angle", None, Drive::Angle),
+        case("benchmark torque", None, Drive::Torque),
+        case(
+            "slider-crank gas angle",
+            Some("slider_crank_gas.json"),
+            Drive::Angle,
+        ),
+        case(
+            "slider-crank gas torque",
+            Some("slider_crank_gas.json"),
+            Drive::Torque,
+        ),
+        case("six-bar angle", Some("six_bar.json"), Drive::Angle),
+        case("six-bar torque", Some("six_bar.json"), Drive::Torque),
+    ]
+}
+
+impl Case {
+    fn vr(&self, name: &str) -> u32 {
+        common::vr_in(&self.md, name, VariableType::Real)
+    }
+
+    fn name_of(&self, vr: u32) -> &str {
+        let v = self.md.variables.iter().find(|v| v.value_reference == vr);
+        v.map_or("?", |v| v.name.as_str())
+    }
+
+    fn inputs(&self) -> Vec<u32> {
+        self.md
+            .variables
+            .iter()
+            .filter(|v| v.causality == Causality::Input)
+            .map(|v| v.value_reference)
+            .collect()
+    }
+
+    fn outputs(&self) -> Vec<u32> {
+        common::real_outputs(&self.md)
+    }
+
+    /// Initialized at 600 rpm (torque drive: 20 N m input torque), ten steps run, then new
+    /// inputs set at t = 10 ms: a crank acceleration of 80 rad/s^2 and a speed 1 % higher
+    /// (angle drive) or a torque of 35 N m (torque drive), and the load inputs changed.
+    fn session(&self) -> Session {
+        let mut reals = Vec::new();
+        match self.drive {
+            Drive::Angle => reals.push((self.vr("crank.speed"), SPEED)),
+            Drive::Torque => {
+                reals.push((self.vr("crank.speed0"), SPEED));
+                reals.push((self.vr("crank.torque"), 20.0));
+            }
+        }
+        let (session, status) =
+            Session::of_description(c"derivatives", &self.text, &self.md, &reals);
+        assert_eq!(status, OK, "{}: {:?}", self.name, session.recorder.errors());
+        for k in 0..10 {
+            if self.drive == Drive::Angle {
+                assert_eq!(
+                    session.set_reals(&[self.vr("crank.acceleration")], &[-30.0]),
+                    OK
+                );
+            }
+            assert_eq!(
+                session.step(k as f64 * H, H),
+                OK,
+                "{:?}",
+                session.recorder.errors()
+            );
+        }
+        match self.drive {
+            Drive::Angle => {
+                let speed = session.reals(&[self.vr("crank.speed")])[0];
+                let vrs = [self.vr("crank.speed"), self.vr("crank.acceleration")];
+                assert_eq!(session.set_reals(&vrs, &[1.01 * speed, 80.0]), OK);
+            }
+            Drive::Torque => assert_eq!(session.set_reals(&[self.vr("crank.torque")], &[35.0]), OK),
+        }
+        for vr in self.inputs() {
+            if self.name_of(vr).contains(".force.") {
+                assert_eq!(session.set_reals(&[vr], &[-25.0]), OK);
+            }
+        }
+        session.recorder.take();
+        session
+    }
+}
+
+/// dvUnknown of fmi2GetDirectionalDerivative, or the status and the first error.
+fn derivative(
+    session: &Session,
+    unknowns: &[u32],
+    knowns: &[u32],
+    seed: &[f64],
+) -> Result<Vec<f64>, (i32, String)> {
+    let mut out = vec![f64::NAN; unknowns.len()];
+    // SAFETY: a live component; arrays of the lengths passed.
+    let status = unsafe {
+        (fmi().get_directional_derivative)(
+            session.c,
+            unknowns.as_ptr(),
+            unknowns.len(),
+            knowns.as_ptr(),
+            knowns.len(),
+            seed.as_ptr(),
+            out.as_mut_ptr(),
+        )
+    };
+    if status == OK {
+        Ok(out)
+    } else {
+        let errors = session.recorder.errors();
+        Err((status, errors.first().cloned().unwrap_or_default()))
+    }
+}
+
+/// Central differences of `outputs` in the input `vr` (value `value`, step `h`) through
+/// fmi2SetReal / fmi2GetReal at the communication point; the input is set back.
+fn differences(session: &Session, outputs: &[u32], vr: u32, value: f64, h: f64) -> (Vec<f64>, f64) {
+    let at = |v: f64| {
+        assert_eq!(
+            session.set_reals(&[vr], &[v]),
+            OK,
+            "{:?}",
+            session.recorder.errors()
+        );
+        session.reals(outputs)
+    };
+    let (plus, minus) = (at(value + h), at(value - h));
+    assert_eq!(session.set_reals(&[vr], &[value]), OK);
+    // The outputs' terms are of the size of the largest: their round-off over 2 h.
+    let scale = plus
+        .iter()
+        .chain(&minus)
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+        / h;
+    let d = plus
+        .iter()
+        .zip(&minus)
+        .map(|(p, m)| (p - m) / (2.0 * h))
+        .collect();
+    (d, scale)
+}
+
+/// Every dependent output/input pair against central differences, every independent pair
+/// unmoved, and a two-input seed equal to J dv.
+#[test]
+fn directional_derivatives_match_central_differences_for_every_dependent_pair() {
+    let mut pairs = 0;
+    for case in cases() {
+        let session = case.session();
+        let outputs = case.outputs();
+        let values = session.reals(&outputs);
+        let mut columns = Vec::new();
+        for known in case.inputs() {
+            let name = case.name_of(known);
+            let depends: Vec<bool> = outputs
+                .iter()
+                .map(|o| case.md.output_dependencies[o].contains(&known))
+                .collect();
+            let value = session.reals(&[known])[0];
+            if name.ends_with(".angle") {
+                // Declared (the configuration moves every position) but not provided.
+                // On a session of its own: the error moves an instance to the error state.
+                assert!(depends.iter().any(|d| *d));
+                let other = case.session();
+                let (status, error) = derivative(&other, &outputs, &[known], &[1.0])
+                    .expect_err("the crank angle is not provided");
+                assert_eq!(status, ERROR);
+                assert!(error.contains("crank angle are not provided"), "{error}");
+                continue;
+            }
+            let exact = derivative(&session, &outputs, &[known], &[1.0])
+                .unwrap_or_else(|e| panic!("{}: {name}: {e:?}", case.name));
+            // The outputs are polynomials of degree <= 3 of the input at fixed state: central
+            // differences have a truncation error of h^2 f'''/6, at h = 1e-3 of the input
+            // below the round-off.
+            let h = 1e-3 * value.abs().max(1.0);
+            let (fd, scale) = differences(&session, &outputs, known, value, h);
+            for (i, &o) in outputs.iter().enumerate() {
+                let what = format!("{}: d {} / d {name}", case.name, case.name_of(o));
+                if depends[i] {
+                    pairs += 1;
+                    assert!(
+                        (exact[i] - fd[i]).abs() <= 1e-6 * exact[i].abs() + 1e-12 * scale,
+                        "{what}: {} against differences {}",
+                        exact[i],
+                        fd[i]
+                    );
+                } else {
+                    assert_eq!(exact[i], 0.0, "{what}");
+                    assert!(
+                        fd[i].abs() <= 1e-12 * scale,
+                        "{what}: declared independent but moves: {}",
+                        fd[i]
+                    );
+                }
+            }
+            // Setting the input back gives the same outputs, bit for bit.
+            assert_eq!(
+                bits(&session.reals(&outputs)),
+                bits(&values),
+                "{}",
+                case.name
+            );
+            columns.push((known, exact));
+        }
+        assert!(!columns.is_empty(), "{}", case.name);
+        // J dv over two inputs at once is the sum of the columns.
+        if columns.len() >= 2 {
+            let (a, b) = (&columns[0], &columns[columns.len() - 1]);
+            let both = derivative(&session, &outputs, &[a.0, b.0], &[2.0, -0.5]).unwrap();
+            for ((value, x), y) in both.iter().zip(&a.1).zip(&b.1) {
+                let sum = 2.0 * x - 0.5 * y;
+                assert!(
+                    (value - sum).abs() <= 1e-12 * (x.abs() + y.abs()),
+                    "{}: {value} against {sum}",
+                    case.name
+                );
+            }
+        }
+    }
+    // Benchmark: torque + 8 reactions + kinetic energy in speed and acceleration, the
+    // torque drive's acceleration and reactions in the torque; the examples' sliders and
+    // loads on top.
+    assert!(pairs > 60, "{pairs} pairs checked");
+    eprintln!("{pairs} dependent output/input pairs checked");
+}
+
+fn bits(values: &[f64]) -> Vec<u64> {
+    values.iter().map(|v| v.to_bits()).collect()
+}
+
+/// The driving torque answers a crank acceleration set at the communication point through
+/// the effective inertia; setting the step's value back restores the step's outputs bit for
+/// bit; reading outputs does not change the step; a saved state carries answered outputs.
+#[test]
+fn outputs_answer_the_inputs_set_at_the_communication_point() {
+    let case = case("benchmark angle", None, Drive::Angle);
+    let (speed, acceleration, torque) = (
+        case.vr("crank.speed"),
+        case.vr("crank.acceleration"),
+        case.vr("crank.torque"),
+    );
+    let outputs = case.outputs();
+    let run = |read: bool| {
+        let (session, status) =
+            Session::of_description(c"answer", &case.text, &case.md, &[(speed, SPEED)]);
+        assert_eq!(status, OK);
+        for k in 0..5 {
+            assert_eq!(session.step(k as f64 * H, H), OK);
+        }
+        let before = session.reals(&outputs);
+        assert_eq!(session.set_reals(&[acceleration], &[500.0]), OK);
+        let answered = session.reals(&outputs);
+        if read {
+            let inertia = derivative(&session, &[torque], &[acceleration], &[1.0]).unwrap()[0];
+            let i = outputs.iter().position(|&o| o == torque).unwrap();
+            // Affine in the acceleration: the torque moved by exactly I_eff * 500.
+            let moved = answered[i] - before[i];
+            assert!(
+                (moved - 500.0 * inertia).abs() <= 1e-9 * before[i].abs().max(moved.abs()),
+                "{moved} against {}",
+                500.0 * inertia
+            );
+            assert!(inertia > 0.0);
+            // Back to the step's own acceleration (0): the step's outputs, bit for bit.
+            assert_eq!(session.set_reals(&[acceleration], &[0.0]), OK);
+            assert_eq!(bits(&session.reals(&outputs)), bits(&before));
+            assert_eq!(session.set_reals(&[acceleration], &[500.0]), OK);
+            assert_eq!(bits(&session.reals(&outputs)), bits(&answered));
+            // A saved state carries the answered outputs.
+            let state = session.get_state();
+            assert_eq!(session.step(5.0 * H, H), OK);
+            assert_eq!(session.set_state(state), OK);
+            assert_eq!(bits(&session.reals(&outputs)), bits(&answered));
+            session.free_state(state);
+        }
+        assert_eq!(session.step(5.0 * H, H), OK);
+        session.reals(&outputs)
+    };
+    assert_eq!(bits(&run(true)), bits(&run(false)));
+}
+
+/// The torque drive's crank acceleration answers the input torque at once.
+#[test]
+fn the_torque_drive_crank_acceleration_answers_the_torque() {
+    let case = case("benchmark torque", None, Drive::Torque);
+    let session = case.session();
+    let (torque, acceleration) = (case.vr("crank.torque"), case.vr("crank.acceleration"));
+    let a35 = session.reals(&[acceleration])[0];
+    assert_eq!(session.set_reals(&[torque], &[45.0]), OK);
+    let a45 = session.reals(&[acceleration])[0];
+    let slope = derivative(&session, &[acceleration], &[torque], &[1.0]).unwrap()[0];
+    assert!(slope > 0.0);
+    assert!(
+        ((a45 - a35) - 10.0 * slope).abs() <= 1e-9 * a45.abs().max(1.0),
+        "{a35} {a45} {slope}"
+    );
+}
+
+#[test]
+fn bad_input_is_refused_with_a_clear_error() {
+    let case = case("benchmark angle", None, Drive::Angle);
+    let torque = case.vr("crank.torque");
+    let acceleration = case.vr("crank.acceleration");
+    let length = case.vr("crank.length");
+    let refused = |unknowns: &[u32], knowns: &[u32], seed: &[f64], fragment: &str| {
+        let session = case.session();
+        let (status, error) = derivative(&session, unknowns, knowns, seed).expect_err(fragment);
+        assert_eq!(status, ERROR);
+        assert!(error.contains(fragment), "{error} lacks {fragment:?}");
+        // In the error state the getters still answer and fmi2Reset makes the instance new.
+        assert_eq!(session.reals(&[torque]).len(), 1);
+        assert_eq!(unsafe { (fmi().reset)(session.c) }, OK);
+        assert_eq!(session.set_reals(&[length], &[0.1]), OK);
+    };
+    refused(
+        &[99_999],
+        &[acceleration],
+        &[1.0],
+        "unknown value reference 99999",
+    );
+    refused(
+        &[torque],
+        &[99_999],
+        &[1.0],
+        "unknown value reference 99999",
+    );
+    refused(
+        &[acceleration],
+        &[acceleration],
+        &[1.0],
+        "vUnknown_ref: variable crank.acceleration",
+    );
+    refused(&[torque], &[length], &[1.0], "has causality parameter");
+    refused(
+        &[torque],
+        &[torque],
+        &[1.0],
+        "vKnown_ref: variable crank.torque",
+    );
+    refused(&[torque], &[acceleration], &[f64::NAN], "dvKnown = NaN");
+    refused(
+        &[torque],
+        &[case.vr("crank.angle")],
+        &[1.0],
+        "crank angle are not provided",
+    );
+    // Zero counts with null arrays, null arrays with counts.
+    for (n_unknown, n_known, null_unknowns, fragment) in [
+        (0, 1, true, "nUnknown = 0"),
+        (1, 0, false, "nKnown = 0"),
+        (1, 1, true, "vUnknown_ref[] = NULL"),
+    ] {
+        let session = case.session();
+        let (unknown, known, seed, mut out) = ([torque], [acceleration], [1.0], [0.0]);
+        // SAFETY: a live component; the null arrays are refused before any read, the others
+        // have one element.
+        let status = unsafe {
+            (fmi().get_directional_derivative)(
+                session.c,
+                if null_unknowns {
+                    null()
+                } else {
+                    unknown.as_ptr()
+                },
+                n_unknown,
+                if n_known == 0 { null() } else { known.as_ptr() },
+                n_known,
+                if n_known == 0 { null() } else { seed.as_ptr() },
+                if null_unknowns {
+                    null_mut()
+                } else {
+                    out.as_mut_ptr()
+                },
+            )
+        };
+        assert_error(&session, status, fragment);
+    }
+    // Before initialization (illegal call sequence) and in initialization mode.
+    let (session, status) = Session::of_description(c"early", &case.text, &case.md, &[]);
+    assert_eq!(status, OK);
+    assert_eq!(unsafe { (fmi().reset)(session.c) }, OK);
+    let (status, error) = derivative(&session, &[torque], &[acceleration], &[1.0]).unwrap_err();
+    assert_eq!(status, ERROR);
+    assert!(error.contains("Illegal call sequence"), "{error}");
+    assert_eq!(unsafe { (fmi().reset)(session.c) }, OK);
+    unsafe {
+        assert_eq!((fmi().setup_experiment)(session.c, 0, 0.0, 0.0, 0, 1.0), OK);
+        assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
+    }
+    let (status, error) = derivative(&session, &[torque], &[acceleration], &[1.0]).unwrap_err();
+    assert_eq!(status, ERROR);
+    assert!(error.contains("once the model is initialized"), "{error}");
+}
