@@ -63,6 +63,23 @@ Couplings:
     ((w_g(t+h) - w_g(t)) / (n h)) with tau_crank interpolated linearly between its values at
     the start and the end of the step (the latter from the FMU run with alpha), and the FMU
     rolled back with fmi2SetFMUstate before each retry.
+  - "Jacobian": one pass, no rollback. At each communication point the master sets the motion
+    (theta_g/n, w_g/n) with the previous alpha, reads the torque tau* that answers it (the
+    FMU's outputs follow the inputs set at a communication point) and
+    I_eff = d(crank.torque)/d(crank.acceleration) from fmi2GetDirectionalDerivative; the
+    torque is affine in the crank acceleration there, tau(a) = tau* + I_eff (a - alpha), so
+    the loop J_g n a = tau_s - tau(a) / n is solved exactly, the FMU steps once with a, and
+    the master integrates with tau_crank linear from tau(a) to the FMU's value at the end.
+    Measured: I_eff = 3.28e-6 kg m2, the mechanism's effective inertia with its elastic dofs
+    free (the crank's root section: a sudden crank acceleration does not move the flywheel at
+    once, the links deform), far below J_g n^2 = 0.025 kg m2. The loop's instantaneous gain
+    is therefore small, and the scheme is as unstable as the explicit one at h >= 2e-3 s:
+    that instability comes from the step's dynamics (the rigid inertia I(theta), reached
+    through the stiff links within a step), which no derivative at a communication point
+    contains. Where stable it is 1.1 .. 14 times (crank speed; stress 2.7 .. 51) as accurate
+    as the explicit A (its torque
+    answers the motion it is given instead of lagging a step) at one FMU step per
+    communication step, first order in h, and less accurate than the iterative A.
 * B (torque-driven FMU `FourBarKED_Torque.fmu`: torque in, motion out): `drive.inertia` =
   J_g n^2 (the gearbox input inertia moves into the FMU); the FMU input is
   tau_crank = n tau_s at the start of the step (held); the master integrates the motor
@@ -86,7 +103,7 @@ midspan stress over time, the couplings overlaid), `drivetrain_convergence.png` 
 (printed) of the largest deviation of the crank speed and of the rocker-midspan stress from
 a reference run (coupling A iterative at half the smallest step) for each step and scheme
 ("unstable": the crank speed left 0 .. 2 w0, or the FMU returned an error, whose message is
-recorded), the iteration counts, the
+recorded), the iteration counts and wall times, the range of A Jacobian's I_eff, the
 energy flows, and those of a 1 s run (A iterative) in the periodic regime.
 
 Other mechanisms: `--mechanism my.json` exports the description's two FMUs with `ked export
@@ -155,7 +172,7 @@ DURATION = 0.5  # 5 crank revolutions [s]
 QUICK_STEPS = [2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4]
 QUICK_DURATION = 0.2  # 2 revolutions [s]
 
-SCHEMES = ("A explicit", "A iterative", "B explicit")
+SCHEMES = ("A explicit", "A iterative", "A Jacobian", "B explicit")
 
 # The run for the energy figures of the periodic regime (A iterative): 1 s, from the end of
 # revolution 5 to the end of the last complete one.
@@ -548,7 +565,8 @@ class Run:
     h: float
     status: str = "ok"  # "ok" or "unstable: <reason>"
     data: dict = field(default_factory=dict)
-    iterations: list = field(default_factory=list)  # FMU steps per communication step (A iterative)
+    iterations: list = field(default_factory=list)  # FMU steps per communication step (A iterative, A Jacobian)
+    inertias: list = field(default_factory=list)  # A Jacobian: d(crank.torque)/d(crank.acceleration) [kg m2]
     not_converged: int = 0  # steps at the iteration limit
     wall: float = 0.0
 
@@ -585,12 +603,15 @@ def _finish(run, rows, started, error=None):
 
 def run_angle(fmu_path, p: Drivetrain, start: Start, h, duration, iterative,
               substeps=SUBSTEPS, tol=1e-8, max_iterations=25, probe=DEFAULT_PROBE,
-              max_step=FMU_MAX_STEP):
+              max_step=FMU_MAX_STEP, jacobian=False):
     """Coupling A (angle-driven FMU). `tol`: convergence of the iteration, |r| h < tol w0
     (the crank speeds of FMU and master at the end of the step differ by less than
     tol w0). `probe`: the probe whose `<probe>.stress` is recorded as "stress";
-    `max_step`: the FMU's solver.max_step [s]."""
-    run = Run("A iterative" if iterative else "A explicit", h)
+    `max_step`: the FMU's solver.max_step [s]. `jacobian` (with `iterative` False): the
+    "A Jacobian" scheme, the algebraic loop solved at each communication point with the
+    FMU's d(crank.torque)/d(crank.acceleration), one FMU step per communication step."""
+    name = "A Jacobian" if jacobian else "A iterative" if iterative else "A explicit"
+    run = Run(name, h)
     started = time.perf_counter()
     steps = int(round(duration / h))
     rows = []
@@ -617,7 +638,30 @@ def run_angle(fmu_path, p: Drivetrain, start: Start, h, duration, iterative,
             for j in range(steps):
                 t = j * h
                 tau = out[0]
-                if not iterative:
+                if jacobian:
+                    # At the communication point the FMU's torque answers the motion set
+                    # there and is affine in the crank acceleration: tau(a) = tau* +
+                    # I_eff (a - a*), I_eff = d(crank.torque)/d(crank.acceleration), the
+                    # mechanism's effective inertia with its elastic dofs free. The loop
+                    # J_g n a = tau_s - tau(a) / n is then solved exactly, in one pass.
+                    f.set_reals(v_in, [x[3] / n, x[4] / n, alpha])
+                    tau_star = f.get_reals(v_out[:1])[0]
+                    inertia = f.call("getDirectionalDerivative", f.fmu.getDirectionalDerivative,
+                                     v_out[:1], v_in[2:], [1.0])[0]
+                    tau_s = p.shaft_torque(*x[1:5])
+                    a_new = (tau_s - (tau_star - inertia * alpha) / n) / (p.J_g * n
+                                                                           + inertia / n)
+                    f.set_reals(v_in[2:], [a_new])
+                    tau0 = f.get_reals(v_out[:1])[0]
+                    f.do_step(h)
+                    out = f.get_reals(v_out)
+                    # The master over the step: the crank torque from its value answering
+                    # a_new at the start to the FMU's at the end.
+                    x = step_a(p, x, h, tau0, out[0], substeps)
+                    alpha = a_new
+                    run.iterations.append(1)
+                    run.inertias.append(inertia)
+                elif not iterative:
                     alpha = rhs_a(p, x, tau)[4] / n
                     f.set_reals(v_in, [x[3] / n, x[4] / n, alpha])
                     f.do_step(h)
@@ -704,6 +748,8 @@ def run_scheme(scheme, fmu_angle, fmu_torque, p, start, h, duration, **fmu):
         return run_angle(fmu_angle, p, start, h, duration, iterative=False, **fmu)
     if scheme == "A iterative":
         return run_angle(fmu_angle, p, start, h, duration, iterative=True, **fmu)
+    if scheme == "A Jacobian":
+        return run_angle(fmu_angle, p, start, h, duration, iterative=False, jacobian=True, **fmu)
     if scheme == "B explicit":
         return run_torque(fmu_torque, p, start, h, duration, **fmu)
     raise ValueError(scheme)
@@ -790,12 +836,20 @@ def table(st: Study):
                 cells.append(f"{dw[(s, h)] * RAD_S_TO_RPM:10.3e} / {ds[(s, h)] / 1e6:10.3e}")
         lines.append(f"{h:9.2e}" + "".join(f" | {c}" for c in cells))
     lines.append("")
-    lines.append("A iterative: FMU steps per communication step (mean, max), steps at the limit")
+    lines.append("A iterative: FMU steps per communication step (mean, max), steps at the limit;"
+                 " A Jacobian: 1 FMU step and 1 directional derivative per step; wall time [s]")
     for h in st.steps:
         r = st.runs.get(("A iterative", h))
+        j = st.runs.get(("A Jacobian", h))
         if r is not None and r.iterations:
+            wall = f"; wall {r.wall:.2f} s" + (f" (A Jacobian {j.wall:.2f} s)" if j else "")
             lines.append(f"  h = {h:8.2e} s: {r.mean_iterations():.2f}, {max(r.iterations)}, "
-                         f"{r.not_converged}")
+                         f"{r.not_converged}{wall}")
+    j = next((r for (s, _), r in st.runs.items() if s == "A Jacobian" and r.inertias), None)
+    if j is not None:
+        lines.append(f"A Jacobian: d(crank.torque)/d(crank.acceleration) {min(j.inertias):.4g} .. "
+                     f"{max(j.inertias):.4g} kg m2 (the mechanism's effective inertia; J_g n^2 = "
+                     f"{st.drivetrain.J_g * st.drivetrain.n ** 2:.4g} kg m2)")
     ref = st.reference
     lines.append(f"  reference h = {ref.h:8.2e} s: {ref.mean_iterations():.2f}, "
                  f"{max(ref.iterations)}, {ref.not_converged}")
@@ -920,6 +974,9 @@ def plot_history(st: Study, path):
     a = st.runs.get(("A explicit", h))
     if a is not None and a.ok:
         runs.append((a, f"A explicit, h = {h:g} s", ":", 1.1))
+    a = st.runs.get(("A Jacobian", h))
+    if a is not None and a.ok:
+        runs.append((a, f"A Jacobian, h = {h:g} s", "-.", 1.1))
     fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True, constrained_layout=True)
     rpm0 = st.start.omega * RAD_S_TO_RPM
     panels = [("crank_speed", lambda v: v * RAD_S_TO_RPM - rpm0, f"crank speed - {rpm0:.6g} [rpm]"),
@@ -951,7 +1008,7 @@ def plot_convergence(st: Study, path):
                                   (axes[1], "stress", 1e-6, f"{st.probe} stress [MPa]")]:
         dev = st.deviations(key)
         top = np.nanmax([v for v in dev.values()] + [1e-12]) * scale
-        for j, (scheme, marker) in enumerate(zip(SCHEMES, "sox")):
+        for j, (scheme, marker) in enumerate(zip(SCHEMES, "sodx")):
             hs = [h for h in st.steps if (scheme, h) in st.runs]
             vals = [dev[(scheme, h)] * scale for h in hs]
             ok = [math.isfinite(v) for v in vals]

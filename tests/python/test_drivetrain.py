@@ -1,6 +1,8 @@
 """The drivetrain co-simulation of `scripts/drivetrain.py` (DC motor, elastic shaft, gearbox
 driving the four-bar) in quick mode: both couplings of the same physical system, the angle-
-driven FMU (coupling A, explicit and iterative) and the torque-driven FMU (coupling B).
+driven FMU (coupling A: explicit, iterative with rollback, and one-pass with the FMU's
+directional derivative d(crank.torque)/d(crank.acceleration)) and the torque-driven FMU
+(coupling B).
 
 FMUs from the environment: ``KED_FMU`` (angle-driven, default ``<repo>/out/FourBarKED.fmu``)
 and ``KED_FMU_TORQUE`` (torque-driven, default ``<repo>/out/FourBarKED_Torque.fmu``).
@@ -149,6 +151,41 @@ def test_iterative_coupling_is_stable_where_the_explicit_one_is_not(study):
     assert not study.runs[("B explicit", 1e-3)].ok
     assert study.runs[("B explicit", 5e-4)].ok
     assert "unstable" in dt.table(study)
+
+
+def test_jacobian_coupling_is_one_pass_and_more_accurate_than_the_explicit_one(study):
+    """A Jacobian: at each communication point the master solves the algebraic loop
+    J_g n alpha = tau_s - tau(alpha) / n with the FMU's torque answering the motion set there
+    and d(crank.torque)/d(crank.acceleration) from fmi2GetDirectionalDerivative, then one FMU
+    step: 1 FMU step per communication step, no rollback. That derivative is the mechanism's
+    effective inertia with its elastic dofs free, 3.28e-6 kg m2 (the crank's root section:
+    an instantaneous crank acceleration does not move the flywheel, the links deform), far
+    below J_g n^2 = 0.025 kg m2, so the loop's instantaneous gain is small; what makes the
+    explicit A diverge at h >= 2e-3 s is the step's dynamics, the rigid inertia I(theta)
+    reached through the links within a step, which no derivative at the communication point
+    contains: the Jacobian scheme diverges at 2e-3 s too. Where stable it is more accurate
+    than the explicit A (measured 49, 8.0, 3.2, 1.4 rpm against 55, 48, 34, 21 rpm over
+    1e-3 .. 1.25e-4 s), first order (about 2.3x per halving) and less accurate than the
+    iterative A (second order: 2.4 .. 0.038 rpm at 2.6 .. 2.2 FMU steps)."""
+    inertia = []
+    for h in study.steps:
+        j = study.runs[("A Jacobian", h)]
+        if h >= 2e-3:
+            assert not j.ok, j.status
+            continue
+        assert j.ok, j.status
+        assert set(j.iterations) == {1}  # one FMU step per communication step
+        inertia += j.inertias
+        for key in ("crank_speed", "stress"):
+            assert dev(study, "A Jacobian", h, key) < dev(study, "A explicit", h, key)
+            assert dev(study, "A Jacobian", h, key) > dev(study, "A iterative", h, key)
+        if h <= 5e-4:
+            assert dev(study, "A Jacobian", h) * 5.0 < dev(study, "A explicit", h)
+    fine = [dev(study, "A Jacobian", h) for h in (5e-4, 2.5e-4, 1.25e-4)]
+    assert fine[0] > 1.8 * fine[1] > 1.8 ** 2 * fine[2], fine
+    assert dev(study, "A Jacobian", 1.25e-4) * RPM < 2.0
+    assert 3.2e-6 < min(inertia) and max(inertia) < 3.4e-6
+    assert max(inertia) < 1e-3 * study.drivetrain.J_g * study.drivetrain.n ** 2
 
 
 def test_fmu_errors_are_recorded(fmus, study, monkeypatch):

@@ -1,0 +1,149 @@
+"""Direct feedthrough and directional derivatives through fmpy (``FMU2Slave.
+getDirectionalDerivative``) on both FMUs: fmpy reads the ModelStructure dependencies, every
+declared output/input pair of the angle-driven FMU's crank speed and acceleration and of the
+torque-driven FMU's torque agrees with central differences of the outputs through
+setReal/getReal at the communication point, and the crank angle's derivative is refused with a
+clear message.
+
+FMUs from the environment: ``KED_FMU`` (angle-driven) and ``KED_FMU_TORQUE`` (torque-driven).
+"""
+import os
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy.fmi2 import FMU2Slave
+from fmpy.model_description import read_model_description
+
+from conftest import LOG, OMEGA, unique_name
+
+REPO = Path(__file__).resolve().parents[2]
+FMU_ANGLE = Path(os.environ.get("KED_FMU", REPO / "out" / "FourBarKED.fmu"))
+FMU_TORQUE = Path(os.environ.get("KED_FMU_TORQUE", REPO / "out" / "FourBarKED_Torque.fmu"))
+
+
+class Instance:
+    def __init__(self, path, tmp):
+        if not path.is_file():
+            pytest.fail(f"no FMU at {path} (see scripts/test-all.sh)")
+        self.md = read_model_description(str(path), validate=True)
+        unzipdir = fmpy.extract(str(path), str(tmp))
+        self.name = unique_name("derivatives")
+        self.fmu = FMU2Slave(guid=self.md.guid,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             unzipDirectory=unzipdir, instanceName=self.name)
+        self.fmu.instantiate(callbacks=LOG.callbacks)
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.t = 0.0
+
+    def vr(self, name):
+        return self.vars[name].valueReference
+
+    def initialize(self, values):
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        for name, value in values.items():
+            self.fmu.setReal([self.vr(name)], [value])
+        self.fmu.exitInitializationMode()
+
+    def step(self, h):
+        self.fmu.doStep(self.t, h)
+        self.t += h
+
+    def errors(self):
+        return [m for status, _, m in LOG.messages(self.name) if status >= 3]
+
+
+def dependencies(md):
+    """{output name: [input names]} from fmpy's reading of ModelStructure/Outputs."""
+    return {u.variable.name: [d.name for d in (u.dependencies or [])] for u in md.outputs}
+
+
+def check_pairs(inst, known_names, h_rel=1e-3):
+    deps = dependencies(inst.md)
+    outputs = [n for n in deps if inst.vars[n].type == "Real"]
+    out_vrs = [inst.vr(n) for n in outputs]
+    checked = 0
+    for known in known_names:
+        vr = inst.vr(known)
+        value = inst.fmu.getReal([vr])[0]
+        exact = np.array(inst.fmu.getDirectionalDerivative(out_vrs, [vr], [1.0]))
+        h = h_rel * max(abs(value), 1.0)
+        inst.fmu.setReal([vr], [value + h])
+        plus = np.array(inst.fmu.getReal(out_vrs))
+        inst.fmu.setReal([vr], [value - h])
+        minus = np.array(inst.fmu.getReal(out_vrs))
+        inst.fmu.setReal([vr], [value])
+        fd = (plus - minus) / (2 * h)
+        scale = max(np.max(np.abs(plus)), np.max(np.abs(minus))) / h
+        for i, name in enumerate(outputs):
+            if known in deps[name]:
+                checked += 1
+                assert abs(exact[i] - fd[i]) <= 1e-6 * abs(exact[i]) + 1e-12 * scale, (
+                    f"d {name} / d {known}: {exact[i]} against {fd[i]}")
+            else:
+                assert exact[i] == 0.0 and abs(fd[i]) <= 1e-12 * scale, (name, known)
+    return checked
+
+
+def test_angle_fmu_derivatives_match_differences(tmp_path):
+    inst = Instance(FMU_ANGLE, tmp_path)
+    try:
+        inst.initialize({"crank.speed": OMEGA})
+        for _ in range(10):
+            inst.step(1e-3)
+        speed = inst.fmu.getReal([inst.vr("crank.speed")])[0]
+        inst.fmu.setReal([inst.vr("crank.speed"), inst.vr("crank.acceleration")],
+                         [1.01 * speed, 80.0])
+        deps = dependencies(inst.md)
+        assert deps["crank.torque"] == ["crank.angle", "crank.speed", "crank.acceleration"]
+        assert deps["rocker.midspan.stress"] == ["crank.angle"]
+        assert deps["energy.kinetic"] == ["crank.angle", "crank.speed"]
+        assert deps["energy.driver_work"] == []
+        # The torque and the 8 reactions of the 4 joints in both, the kinetic energy in speed.
+        assert check_pairs(inst, ["crank.speed", "crank.acceleration"]) == 2 * 9 + 1
+        # d torque / d acceleration: the effective inertia, positive.
+        inertia = inst.fmu.getDirectionalDerivative([inst.vr("crank.torque")],
+                                                    [inst.vr("crank.acceleration")], [1.0])[0]
+        assert inertia > 0.0
+    finally:
+        inst.fmu.freeInstance()
+
+
+def test_angle_derivative_is_refused_clearly(tmp_path):
+    inst = Instance(FMU_ANGLE, tmp_path)
+    try:
+        inst.initialize({"crank.speed": OMEGA})
+        inst.step(1e-3)
+        with pytest.raises(Exception):
+            inst.fmu.getDirectionalDerivative([inst.vr("crank.torque")],
+                                              [inst.vr("crank.angle")], [1.0])
+        assert any("crank angle are not provided" in m for m in inst.errors()), inst.errors()
+        # Wrong causality: a parameter as the known.
+        inst.fmu.reset()
+        inst.initialize({"crank.speed": OMEGA})
+        with pytest.raises(Exception):
+            inst.fmu.getDirectionalDerivative([inst.vr("crank.torque")],
+                                              [inst.vr("crank.length")], [1.0])
+        assert any("causality parameter" in m for m in inst.errors()), inst.errors()
+    finally:
+        inst.fmu.freeInstance()
+
+
+def test_torque_fmu_derivatives_match_differences(tmp_path):
+    inst = Instance(FMU_TORQUE, tmp_path)
+    try:
+        inst.initialize({"crank.speed0": OMEGA, "crank.torque": 20.0})
+        for _ in range(10):
+            inst.step(1e-3)
+        inst.fmu.setReal([inst.vr("crank.torque")], [35.0])
+        deps = dependencies(inst.md)
+        assert deps["crank.acceleration"] == ["crank.torque"]
+        assert deps["crank.speed"] == [] and deps["rocker.midspan.stress"] == []
+        assert check_pairs(inst, ["crank.torque"]) == 1 + 8
+        slope = inst.fmu.getDirectionalDerivative([inst.vr("crank.acceleration")],
+                                                  [inst.vr("crank.torque")], [1.0])[0]
+        assert slope > 0.0
+    finally:
+        inst.fmu.freeInstance()
