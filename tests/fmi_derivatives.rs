@@ -213,7 +213,7 @@ fn directional_derivatives_match_central_differences_for_every_dependent_pair() 
             let name = case.name_of(known);
             let depends: Vec<bool> = outputs
                 .iter()
-                .map(|o| case.md.output_dependencies[o].contains(&known))
+                .map(|&o| case.md.output_dependencies[case.name_of(o)].contains(&known))
                 .collect();
             let value = session.reals(&[known])[0];
             if name.ends_with(".angle") {

@@ -168,11 +168,11 @@ pub struct ModelDescription {
     pub variables: Vec<Variable>,
     pub default_experiment: DefaultExperiment,
     pub capabilities: Capabilities,
-    /// `ModelStructure/Outputs` dependencies: for an output's value reference, the value
-    /// references of the inputs it depends on directly at a communication point (empty: on
-    /// none, only on the state). An output not in the map depends on every input (no
-    /// `dependencies` attribute).
-    pub output_dependencies: std::collections::BTreeMap<u32, Vec<u32>>,
+    /// `ModelStructure/Outputs` dependencies: for an output's name, the value references of
+    /// the Real inputs it depends on directly at a communication point (empty: on none, only
+    /// on the state). An output not in the map depends on every input (no `dependencies`
+    /// attribute).
+    pub output_dependencies: std::collections::BTreeMap<String, Vec<u32>>,
 }
 
 /// A model behind an FMU instance, in safe Rust.

@@ -390,7 +390,7 @@ pub fn model_description_xml(md: &ModelDescription) -> String {
         for index in indices {
             let variable = &md.variables[index - 1];
             let dependencies = with_dependencies
-                .then(|| md.output_dependencies.get(&variable.value_reference))
+                .then(|| md.output_dependencies.get(&variable.name))
                 .flatten();
             match dependencies {
                 // Initial unknowns depend on every known of the initialization (the
@@ -796,21 +796,21 @@ pub fn check_description(md: &ModelDescription) -> Result<(), String> {
             .iter()
             .find(|v| v.variable_type == VariableType::Real && v.value_reference == vr)
     };
-    for (&output, inputs) in &md.output_dependencies {
-        let outputs = md
+    for (output, inputs) in &md.output_dependencies {
+        if !md
             .variables
             .iter()
-            .filter(|v| v.value_reference == output && v.causality == Causality::Output);
-        if outputs.count() != 1 {
+            .any(|v| &v.name == output && v.causality == Causality::Output)
+        {
             problems.push(format!(
-                "dependencies are declared for vr {output}, which is not the value reference of one output"
+                "dependencies are declared for {output}, which is not an output"
             ));
         }
         for &input in inputs {
             match real(input) {
                 Some(v) if v.causality == Causality::Input => {}
                 _ => problems.push(format!(
-                    "the output with vr {output} is declared to depend on vr {input}, which is not a Real input"
+                    "output {output} is declared to depend on vr {input}, which is not a Real input"
                 )),
             }
         }
@@ -850,6 +850,59 @@ mod tests {
     #[test]
     fn toy_description_is_valid() {
         check_description(&toy()).unwrap();
+    }
+
+    fn vr_of(md: &ModelDescription, name: &str) -> u32 {
+        md.variables
+            .iter()
+            .find(|v| v.name == name)
+            .expect("in the toy table")
+            .value_reference
+    }
+
+    /// Outputs' dependencies are written as 1-based indices of the inputs with one kind each
+    /// (an empty list without kinds), the initial unknowns without (they depend on every
+    /// known), and the capability follows the flag.
+    #[test]
+    fn output_dependencies_are_written_as_input_indices() {
+        let mut md = toy();
+        let force = vr_of(&md, "force");
+        let velocity = vr_of(&md, "velocity");
+        md.output_dependencies
+            .insert("position".into(), vec![force]);
+        md.output_dependencies.insert("velocity".into(), vec![]);
+        md.capabilities.provides_directional_derivative = true;
+        check_description(&md).unwrap();
+        let xml = model_description_xml(&md);
+        let index = |name: &str| 1 + md.variables.iter().position(|v| v.name == name).unwrap();
+        let (p, f, v) = (index("position"), index("force"), index("velocity"));
+        let outputs = xml
+            .split("<Outputs>")
+            .nth(1)
+            .unwrap()
+            .split("</Outputs>")
+            .next()
+            .unwrap();
+        assert!(
+            outputs.contains(&format!(
+                "<Unknown index=\"{p}\" dependencies=\"{f}\" dependenciesKind=\"dependent\"/>"
+            )),
+            "{outputs}"
+        );
+        assert!(outputs.contains(&format!("<Unknown index=\"{v}\" dependencies=\"\"/>")));
+        let initial = xml.split("<InitialUnknowns>").nth(1).unwrap();
+        assert!(
+            initial.contains(&format!("<Unknown index=\"{p}\"/>")),
+            "{initial}"
+        );
+        assert!(xml.contains("providesDirectionalDerivative=\"true\""));
+        // On a known that is not an input, or for an unknown that is not an output: refused.
+        md.output_dependencies
+            .insert("position".into(), vec![velocity]);
+        rejected(&md, "which is not a Real input");
+        md.output_dependencies.remove("position");
+        md.output_dependencies.insert("force".into(), vec![]);
+        rejected(&md, "force, which is not an output");
     }
 
     #[test]

@@ -233,12 +233,12 @@ impl Binding {
 }
 
 /// `ModelStructure/Outputs` dependencies of the `drive` variant's table: for every output's
-/// value reference, the value references of the inputs it depends on directly
+/// name, the value references of the inputs it depends on directly
 /// ([`Binding::feedthrough`]).
 pub fn output_dependencies(
     table: &VariableTable,
     drive: Drive,
-) -> std::collections::BTreeMap<u32, Vec<u32>> {
+) -> std::collections::BTreeMap<String, Vec<u32>> {
     let inputs: Vec<(u32, Binding)> = table
         .variables
         .iter()
@@ -258,7 +258,7 @@ pub fn output_dependencies(
                 .filter(|(_, input)| input.is_named_by(feedthrough, drive))
                 .map(|(vr, _)| *vr)
                 .collect();
-            Some((v.value_reference, list))
+            Some((v.name.clone(), list))
         })
         .collect()
 }
