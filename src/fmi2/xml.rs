@@ -268,7 +268,11 @@ pub fn model_description_xml(md: &ModelDescription) -> String {
         "canSerializeFMUstate",
         boolean(caps.can_serialize_fmu_state),
     );
-    attribute(&mut out, "providesDirectionalDerivative", "false");
+    attribute(
+        &mut out,
+        "providesDirectionalDerivative",
+        boolean(caps.provides_directional_derivative),
+    );
     out.push_str("/>\n");
 
     if !md.unit_definitions.is_empty() {
@@ -367,16 +371,51 @@ pub fn model_description_xml(md: &ModelDescription) -> String {
     out.push_str("  </ModelVariables>\n");
 
     out.push_str("  <ModelStructure>\n");
-    for (element, indices) in [
-        ("Outputs", output_indices(md)),
-        ("InitialUnknowns", initial_unknown_indices(md)),
+    // 1-based indices of the variables by value reference (Reals: the inputs and outputs).
+    let index_of: HashMap<u32, usize> = md
+        .variables
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.variable_type == VariableType::Real)
+        .map(|(i, v)| (v.value_reference, i + 1))
+        .collect();
+    for (element, indices, with_dependencies) in [
+        ("Outputs", output_indices(md), true),
+        ("InitialUnknowns", initial_unknown_indices(md), false),
     ] {
         if indices.is_empty() {
             continue;
         }
         let _ = writeln!(out, "    <{element}>");
         for index in indices {
-            let _ = writeln!(out, "      <Unknown index=\"{index}\"/>");
+            let variable = &md.variables[index - 1];
+            let dependencies = with_dependencies
+                .then(|| md.output_dependencies.get(&variable.name))
+                .flatten();
+            match dependencies {
+                // Initial unknowns depend on every known of the initialization (the
+                // inputs and the exact parameters): no attribute.
+                None => {
+                    let _ = writeln!(out, "      <Unknown index=\"{index}\"/>");
+                }
+                Some(inputs) => {
+                    let list: Vec<String> = inputs
+                        .iter()
+                        .filter_map(|vr| index_of.get(vr).map(usize::to_string))
+                        .collect();
+                    let kinds = if list.is_empty() {
+                        String::new()
+                    } else {
+                        let kinds = vec!["dependent"; list.len()].join(" ");
+                        format!(" dependenciesKind=\"{kinds}\"")
+                    };
+                    let _ = writeln!(
+                        out,
+                        "      <Unknown index=\"{index}\" dependencies=\"{}\"{kinds}/>",
+                        list.join(" ")
+                    );
+                }
+            }
         }
         let _ = writeln!(out, "    </{element}>");
     }
@@ -751,6 +790,31 @@ pub fn check_description(md: &ModelDescription) -> Result<(), String> {
             "{independents} variables have causality independent; at most one is allowed"
         ));
     }
+    // ModelStructure/Outputs dependencies: from outputs on Real inputs.
+    let real = |vr: u32| {
+        md.variables
+            .iter()
+            .find(|v| v.variable_type == VariableType::Real && v.value_reference == vr)
+    };
+    for (output, inputs) in &md.output_dependencies {
+        if !md
+            .variables
+            .iter()
+            .any(|v| &v.name == output && v.causality == Causality::Output)
+        {
+            problems.push(format!(
+                "dependencies are declared for {output}, which is not an output"
+            ));
+        }
+        for &input in inputs {
+            match real(input) {
+                Some(v) if v.causality == Causality::Input => {}
+                _ => problems.push(format!(
+                    "output {output} is declared to depend on vr {input}, which is not a Real input"
+                )),
+            }
+        }
+    }
 
     if problems.is_empty() {
         Ok(())
@@ -786,6 +850,59 @@ mod tests {
     #[test]
     fn toy_description_is_valid() {
         check_description(&toy()).unwrap();
+    }
+
+    fn vr_of(md: &ModelDescription, name: &str) -> u32 {
+        md.variables
+            .iter()
+            .find(|v| v.name == name)
+            .expect("in the toy table")
+            .value_reference
+    }
+
+    /// Outputs' dependencies are written as 1-based indices of the inputs with one kind each
+    /// (an empty list without kinds), the initial unknowns without (they depend on every
+    /// known), and the capability follows the flag.
+    #[test]
+    fn output_dependencies_are_written_as_input_indices() {
+        let mut md = toy();
+        let force = vr_of(&md, "force");
+        let velocity = vr_of(&md, "velocity");
+        md.output_dependencies
+            .insert("position".into(), vec![force]);
+        md.output_dependencies.insert("velocity".into(), vec![]);
+        md.capabilities.provides_directional_derivative = true;
+        check_description(&md).unwrap();
+        let xml = model_description_xml(&md);
+        let index = |name: &str| 1 + md.variables.iter().position(|v| v.name == name).unwrap();
+        let (p, f, v) = (index("position"), index("force"), index("velocity"));
+        let outputs = xml
+            .split("<Outputs>")
+            .nth(1)
+            .unwrap()
+            .split("</Outputs>")
+            .next()
+            .unwrap();
+        assert!(
+            outputs.contains(&format!(
+                "<Unknown index=\"{p}\" dependencies=\"{f}\" dependenciesKind=\"dependent\"/>"
+            )),
+            "{outputs}"
+        );
+        assert!(outputs.contains(&format!("<Unknown index=\"{v}\" dependencies=\"\"/>")));
+        let initial = xml.split("<InitialUnknowns>").nth(1).unwrap();
+        assert!(
+            initial.contains(&format!("<Unknown index=\"{p}\"/>")),
+            "{initial}"
+        );
+        assert!(xml.contains("providesDirectionalDerivative=\"true\""));
+        // On a known that is not an input, or for an unknown that is not an output: refused.
+        md.output_dependencies
+            .insert("position".into(), vec![velocity]);
+        rejected(&md, "which is not a Real input");
+        md.output_dependencies.remove("position");
+        md.output_dependencies.insert("force".into(), vec![]);
+        rejected(&md, "force, which is not an output");
     }
 
     #[test]
