@@ -52,8 +52,12 @@ Modelling notes
   small deflections; Exudyn's acts on its nonlinear strain rates. Mass-proportional damping
   (alpha != 0) has no counterpart on Exudyn's beams: such a description is refused.
 - Exudyn's beams are geometrically nonlinear (geometric stiffening from the axial forces is
-  included), ked's model is linear (small deflections on the rigid-body motion; compare with
-  --ked-geometric-stiffening to include the kineto-static axial-force stiffening).
+  included). ked is run at the model level --ked-level: `linear` (the default: small
+  deflections on the rigid-body motion), `stiffened` (with the geometric stiffness of the
+  kineto-static axial forces; --ked-geometric-stiffening is its synonym) or `exact`
+  (geometrically exact Reissner beams on ked's 3-node elements, the counterpart of Exudyn's
+  beams; angle drive only). The level is named in the report and in the CSV's column
+  `ked_level`.
 - Stress at a probe: sigma = E*c*kappa, kappa the curvature with the beam's local x running from
   its first joint (point) to its second; sigma > 0 is tension in the fibre on the local -y side
   (y = e_z x x), ked's sign convention (ked steady's `<probe>_stress_Pa`, '.' -> '_'). With
@@ -67,6 +71,8 @@ Modelling notes
 Usage examples:
     python scripts/compare_exudyn.py --elements-per-link 8 -o out/compare_exudyn.csv
     python scripts/compare_exudyn.py --mechanism examples/slider_crank.json --elements-per-link 8
+    python scripts/compare_exudyn.py --elements-per-link 16 --exudyn-factor 4 --beta 1.5e-4 \
+        --ked-level exact -o out/compare_exudyn_exact.csv
 """
 import argparse
 import json
@@ -85,6 +91,10 @@ from exudyn.itemInterface import (LoadCoordinate, MarkerNodeCoordinate, MarkerNo
                                   NodePointGround, NodeRigidBody2D, ObjectBeamGeometricallyExact2D,
                                   ObjectConnectorCoordinate, ObjectConnectorCoordinateVector,
                                   ObjectRigidBody2D)
+
+LEVELS = ("linear", "stiffened", "exact")
+# The level's name in the README's tables (the rows --check-readme reads).
+LEVEL_LABELS = {"linear": "linear", "stiffened": "geometric stiffening", "exact": "exact"}
 
 REPOSITORY = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEFAULT_MECHANISM = os.path.join(REPOSITORY, "resources", "fourbar.json")
@@ -681,8 +691,10 @@ def simulate_once(desc, elements_of, rpm, args, absolute_tolerance):
             "wall": wall, "newton_abs_tolerance": absolute_tolerance}
 
 
-def run_ked(ked_bin, mechanism, elements, rpm, beta, geometric_stiffening, columns):
-    """Runs `ked steady`; returns (crank_angle_deg, stresses [probe, angle], torque, wall_time_s,
+def run_ked(ked_bin, mechanism, elements, rpm, beta, level, columns, steps_per_rev,
+            integrator=None, rho_inf=None):
+    """Runs `ked steady --level LEVEL --steps-per-rev STEPS_PER_REV` (with `--integrator
+    INTEGRATOR` and, for generalized-alpha, `--rho-inf RHO_INF` where given); returns (crank_angle_deg, stresses [probe, angle], torque, wall_time_s,
     stderr line)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "ked.csv")
@@ -693,8 +705,11 @@ def run_ked(ked_bin, mechanism, elements, rpm, beta, geometric_stiffening, colum
             cmd += ["--elements-per-link", str(elements)]
         if beta is not None:
             cmd += ["--beta", repr(beta)]
-        if geometric_stiffening:
-            cmd.append("--geometric-stiffening")
+        cmd += ["--level", level, "--steps-per-rev", str(steps_per_rev)]
+        if integrator is not None:
+            cmd += ["--integrator", integrator]
+            if integrator == "generalized-alpha" and rho_inf is not None:
+                cmd += ["--rho-inf", repr(rho_inf)]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             sys.exit(f"{' '.join(cmd)} failed:\n{proc.stderr}")
@@ -867,7 +882,7 @@ def self_test():
 
 
 # --- README figures -------------------------------------------------------------------------
-def readme_figures(readme, geometric_stiffening, ked_elements, exudyn_elements):
+def readme_figures(readme, level, ked_elements, exudyn_elements):
     """The figures the README's cross-check states for one configuration, each as
     (what, value, half a unit of its last printed digit): the table row of the configuration
     (peak rocker stress of ked and Exudyn [MPa], their difference [%], the Exudyn step count
@@ -877,8 +892,7 @@ def readme_figures(readme, geometric_stiffening, ked_elements, exudyn_elements):
     def half_unit(text):
         return 0.5 * 10.0 ** -(len(text.split(".")[1]) if "." in text else 0)
 
-    label = (f"geometric stiffening, {ked_elements} el./link" if geometric_stiffening
-             else f"linear, {ked_elements} el./link")
+    label = f"{LEVEL_LABELS[level]}, {ked_elements} el./link"
     rows = [line for line in readme.splitlines() if line.startswith(f"| {label} |")]
     if len(rows) != 1:
         raise SystemExit(f"README: {len(rows)} rows of the cross-check table start with '| {label} |'")
@@ -895,7 +909,7 @@ def readme_figures(readme, geometric_stiffening, ked_elements, exudyn_elements):
     steps = re.search(r"\(([0-9]+) steps", cells[4])
     if steps:
         figures.append(("Exudyn steps to the steady state", steps[1]))
-    if geometric_stiffening:
+    if level == "stiffened":
         text = " ".join(readme.split())
         curves = re.search(r"the stress curves to ([0-9.]+) % of the peak pointwise "
                            r"\(RMS ([0-9.]+) %\)", text)
@@ -1056,7 +1070,8 @@ def main():
     parser.add_argument("--beta", type=float, default=None,
                         help="stiffness-proportional damping beta [s] (default: the description's)")
     parser.add_argument("--steps-per-rev", type=int, default=1080,
-                        help="time steps per revolution, a multiple of 360 (default: 1080)")
+                        help="time steps per revolution of both codes, a multiple of 360 "
+                             "(default: 1080)")
     parser.add_argument("--ramp", type=float, default=0.2,
                         help="duration of the smooth speed ramp from rest [s], rounded to the "
                              "nearest whole number (at least 1) of revolutions of the ramp's crank "
@@ -1077,8 +1092,14 @@ def main():
                         help="absolute Newton tolerance of Exudyn [N] (default: 2e-13 times the largest "
                              "axial stiffness EA, at least 1e-5: the round-off floor of the residual "
                              "grows with the stiff axial terms, about 1e-6 for the four-bar's EA)")
+    parser.add_argument("--ked-level", choices=LEVELS, default=None,
+                        help="ked's model level, passed as `ked steady --level` (default: linear)")
     parser.add_argument("--ked-geometric-stiffening", action="store_true",
-                        help="run ked with --geometric-stiffening")
+                        help="same as --ked-level stiffened")
+    parser.add_argument("--ked-integrator", choices=["newmark", "generalized-alpha"], default=None,
+                        help="ked's time integrator (default: ked's, Newmark's average acceleration); "
+                             "generalized-alpha runs with --spectral-radius as ked's --rho-inf, "
+                             "Exudyn's integrator")
     parser.add_argument("--no-ked", action="store_true", help="do not run ked")
     parser.add_argument("--check-readme", metavar="README",
                         help="fail (exit code 1) when the figures of this configuration differ "
@@ -1100,6 +1121,9 @@ def main():
         parser.error("--check-readme and --readme-rows need the ked run (drop --no-ked)")
     if args.steps_per_rev % 360 != 0:
         parser.error("--steps-per-rev must be a multiple of 360")
+    if args.ked_geometric_stiffening and args.ked_level not in (None, "stiffened"):
+        parser.error(f"--ked-geometric-stiffening is --ked-level stiffened, not {args.ked_level}")
+    level = args.ked_level or ("stiffened" if args.ked_geometric_stiffening else "linear")
 
     mechanism = args.mechanism or DEFAULT_MECHANISM
     with open(mechanism, encoding="utf-8") as f:
@@ -1136,12 +1160,13 @@ def main():
     if not args.no_ked:
         ked_bin = os.environ.get("KED_BIN", os.path.join(REPOSITORY, "target", "release", "ked"))
         k_angle, k_stress, k_torque, k_wall, k_line = run_ked(
-            ked_bin, args.mechanism, n_ked, rpm, args.beta, args.ked_geometric_stiffening,
-            result["columns"])
+            ked_bin, args.mechanism, n_ked, rpm, args.beta, level, result["columns"],
+            args.steps_per_rev, args.ked_integrator, args.spectral_radius)
         if len(k_angle) != 360 or np.any(np.abs(k_angle - angle) > 1e-9):
             sys.exit("unexpected crank angles in the ked output")
         metrics = comparison_metrics(stress, torque, k_stress, k_torque)
-        print(f"ked ({n_ked or 'own'} elements/link): {k_line}")
+        print(f"ked, level {level}, {args.ked_integrator or 'default'} integrator "
+              f"({n_ked or 'own'} elements/link): {k_line}")
         for p, name in enumerate(probes):
             m = metrics["probes"][p]
             print(f"{name}: peak |sigma| ked {m['peak_ked']:.3f} MPa, Exudyn {m['peak_exudyn']:.3f} MPa "
@@ -1153,15 +1178,14 @@ def main():
         t = metrics["torque"]
         print(f"crank torque: peak |ked| {t['peak']:.3f} N m, RMS gap {t['rms']:.4f} N m, max gap "
               f"{t['max']:.4f} N m")
-        print(f"wall time to the periodic steady state: Exudyn {wall:.3f} s, ked {k_wall:.3f} s "
-              f"(ratio {wall / k_wall:.0f})")
+        print(f"wall time to the periodic steady state: Exudyn {wall:.3f} s, ked (level {level}) "
+              f"{k_wall:.3f} s (ratio {wall / k_wall:.1f})")
         columns += list(k_stress) + [k_torque]
         header += "," + ",".join([f"ked_{c}_stress_Pa" for c in result["columns"]]
                                  + ["ked_crank_torque_Nm"])
         stem = os.path.splitext(os.path.basename(mechanism))[0]
-        label = (f"{'geometric stiffening' if args.ked_geometric_stiffening else 'linear'}, "
-                 f"{n_ked} el./link" if n_ked is not None else
-                 f"{'geometric stiffening' if args.ked_geometric_stiffening else 'linear'}, as described")
+        label = (f"{LEVEL_LABELS[level]}, {n_ked} el./link" if n_ked is not None else
+                 f"{LEVEL_LABELS[level]}, as described")
         exu_cell = n_exu if n_exu is not None else "x" + str(args.exudyn_factor)
         if args.readme_rows:
             print("\n".join(example_rows(stem, rpm, label, exu_cell, probes, metrics)))
@@ -1169,8 +1193,12 @@ def main():
     out_dir = os.path.dirname(args.output)
     if out_dir:
         os.makedirs(out_dir, exist_ok=True)
-    np.savetxt(args.output, np.column_stack(columns), delimiter=",", header=header, comments="",
-               fmt=["%.0f"] + ["%.9e"] * (len(columns) - 1))
+    # The ked level as a text column (numeric readers such as np.genfromtxt read it as NaN).
+    with open(args.output, "w", encoding="utf-8") as f:
+        f.write(header + ("" if args.no_ked else ",ked_level") + "\n")
+        for row in np.column_stack(columns):
+            cells = [f"{row[0]:.0f}"] + [f"{v:.9e}" for v in row[1:]]
+            f.write(",".join(cells + ([] if args.no_ked else [level])) + "\n")
     print(f"wrote {args.output}")
     if args.check_readme:
         with open(args.check_readme, encoding="utf-8") as f:
@@ -1197,7 +1225,7 @@ def main():
                 "max |torque difference| [N m]": np.max(np.abs(torque - k_torque)),
                 "peak |torque| Exudyn [N m]": np.max(np.abs(torque)),
             }
-            label, figures = readme_figures(readme, args.ked_geometric_stiffening, n_ked, n_exu)
+            label, figures = readme_figures(readme, level, n_ked, n_exu)
         else:
             measured = example_measured(probes, metrics)
             figures = example_figures(readme, stem, label, n_exu, probes)
