@@ -65,6 +65,11 @@ Modelling notes
   values are averaged (central difference of the cross-section rotations).
 - Crank torque: the Lagrange multiplier of the crank rotation constraint, negated: the torque
   applied by the driver to the crank, counter-clockwise positive (ked's `crank_torque_Nm`).
+- Sampling: Exudyn's pre-step user function is called with the time t_(n+1) of the coming step
+  and the state of t_n; each sample is labelled with t_n (--exudyn-lag-one-step: with t_(n+1),
+  one step late, as the README's tables of the linear and stiffened models were made; the lag
+  is a phase shift of 360/steps-per-rev degrees, worth 2.3 MPa of RMS gap at the four-bar's
+  rocker at 1080 steps per revolution).
 - Crank speed: --speed-rpm, else the `--speed-rpm X` of the description's own run command in its
   `description` text (the examples state their design speed there), else 600 rpm.
 
@@ -616,9 +621,17 @@ def simulate_once(desc, elements_of, rpm, args, absolute_tolerance):
     state = {"rev_stress": [], "rev_torque": [], "stress": np.zeros((len(probes), n)),
              "torque": np.zeros(n), "converged": False}
 
+    # Exudyn calls the pre-step function with the time t_(n+1) of the step it is about to
+    # compute while the state is still that of t_n (checked: the drive node's rotation there is
+    # the prescribed crank angle at t - h to the last digit), so the state sampled at t is the
+    # one of step round(t / h) - 1. --exudyn-lag-one-step labels it with t instead (one step,
+    # 1/3 degree at 1080 steps per revolution, late), as the figures of the README's tables of
+    # the linear and stiffened models were made.
+    lag = 0 if args.exudyn_lag_one_step else 1
+
     def record(mbs, t):
-        """Samples the state at time t (called before each step and once at the end)."""
-        k = int(round(t / h)) - ramp_steps
+        """Samples the state of step round(t / h) - lag (called before each step)."""
+        k = int(round(t / h)) - lag - ramp_steps
         if k < 0:
             return True
         i = k % n
@@ -1100,6 +1113,11 @@ def main():
                         help="ked's time integrator (default: ked's, Newmark's average acceleration); "
                              "generalized-alpha runs with --spectral-radius as ked's --rho-inf, "
                              "Exudyn's integrator")
+    parser.add_argument("--exudyn-lag-one-step", action="store_true",
+                        help="label each Exudyn sample with the time of the step after it (one step "
+                             "late), as the figures of the README's tables of the linear and "
+                             "stiffened models were made (compare-exudyn.sh --check reproduces "
+                             "them so)")
     parser.add_argument("--no-ked", action="store_true", help="do not run ked")
     parser.add_argument("--check-readme", metavar="README",
                         help="fail (exit code 1) when the figures of this configuration differ "
