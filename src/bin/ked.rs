@@ -9,6 +9,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand, ValueEnum};
 
 use ked_fmu::fem::integrator::IntegratorKind;
+use ked_fmu::fmu::platform::{Platform, UnknownPlatform};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::{Damping, Mechanism};
 use ked_fmu::motion::CrankMotion;
@@ -155,9 +156,18 @@ enum Command {
         /// for the torque drive (the built-in four-bar: FourBarKED, FourBarKED_Torque).
         #[arg(long)]
         model_identifier: Option<String>,
-        /// The FMU's shared library; default: libked_fmu.so beside this executable.
+        /// The FMU's linux64 shared library; default: libked_fmu.so beside this executable.
         #[arg(long, value_name = "FILE")]
         library: Option<PathBuf>,
+        /// A binary to pack for a platform (linux64, win64, aarch64-linux), e.g.
+        /// `win64=ked_fmu.dll`; repeatable. Renamed <model identifier>.so/.dll in the FMU.
+        #[arg(long, value_name = "PLATFORM=FILE", value_parser = platform_binary)]
+        binary: Vec<export::Binary>,
+        /// Platforms to pack, comma-separated; default: linux64 and those given with --binary.
+        /// A platform without --binary is taken from the target folder of this executable
+        /// (`target/<triple>/release/`, as `cargo build --target <triple>` leaves it).
+        #[arg(long, value_delimiter = ',', value_name = "PLATFORMS")]
+        platform: Option<Vec<Platform>>,
         /// Output .fmu file.
         #[arg(short, long)]
         output: PathBuf,
@@ -170,6 +180,66 @@ enum DriveArg {
     Angle,
     /// Crank torque in; crank angle, speed and acceleration out (FourBarKED_Torque).
     Torque,
+}
+
+/// `--binary PLATFORM=FILE`.
+fn platform_binary(arg: &str) -> Result<export::Binary, String> {
+    let (platform, path) = arg
+        .split_once('=')
+        .ok_or_else(|| format!("'{arg}' is not PLATFORM=FILE"))?;
+    Ok(export::Binary {
+        platform: platform
+            .parse()
+            .map_err(|e: UnknownPlatform| e.to_string())?,
+        path: PathBuf::from(path),
+    })
+}
+
+/// The binaries `ked export` packs: one per platform of `--platform` (default: linux64 and the
+/// platforms of `--binary`), each from `--binary`, else (linux64) `--library`, else the
+/// default location.
+fn export_binaries(
+    library: Option<PathBuf>,
+    given: Vec<export::Binary>,
+    platforms: Option<Vec<Platform>>,
+) -> Result<Vec<export::Binary>, String> {
+    if library.is_some() && given.iter().any(|b| b.platform == Platform::Linux64) {
+        return Err("--library and --binary linux64=FILE both give the linux64 binary".into());
+    }
+    let platforms = platforms.unwrap_or_else(|| {
+        let mut p = vec![Platform::Linux64];
+        p.extend(given.iter().map(|b| b.platform));
+        p
+    });
+    let mut binaries: Vec<export::Binary> = Vec::new();
+    for platform in platforms {
+        if binaries.iter().any(|b| b.platform == platform) {
+            continue;
+        }
+        if let Some(b) = given.iter().find(|b| b.platform == platform) {
+            binaries.push(b.clone());
+            continue;
+        }
+        let path = match platform {
+            Platform::Linux64 => library.clone().or_else(export::default_library_path),
+            _ => export::default_binary_path(platform),
+        }
+        .ok_or_else(|| {
+            format!(
+                "no {platform} binary: pass --binary {platform}=FILE (built by `cargo build --release --lib --target {}`; scripts/export-all-platforms.sh builds every platform)",
+                platform.target_triple()
+            )
+        })?;
+        binaries.push(export::Binary { platform, path });
+    }
+    if let Some(b) = given.iter().find(|b| !binaries.contains(b)) {
+        return Err(format!(
+            "--binary {}={} is for a platform not in --platform",
+            b.platform,
+            b.path.display()
+        ));
+    }
+    Ok(binaries)
 }
 
 fn load(args: &ModelArgs) -> Result<Mechanism, String> {
@@ -213,6 +283,8 @@ fn run(cli: Cli) -> Result<(), String> {
             drive,
             model_identifier,
             library,
+            binary,
+            platform,
             output,
         } => {
             let mechanism = load(&ModelArgs {
@@ -224,13 +296,12 @@ fn run(cli: Cli) -> Result<(), String> {
                 DriveArg::Angle => Drive::Angle,
                 DriveArg::Torque => Drive::Torque,
             };
-            let library = library
-                .or_else(export::default_library_path)
-                .ok_or("cannot find libked_fmu.so beside ked: build with `cargo build --release` or pass --library")?;
+            let binaries = export_binaries(library, binary, platform)?;
             let identifier = model_identifier
                 .unwrap_or_else(|| ked_fmu::fmu::model_identifier(&mechanism, drive));
-            let md = export::export_fmu(&mechanism, drive, &identifier, &library, &output)
-                .map_err(|e| e.to_string())?;
+            let md =
+                export::export_fmu_binaries(&mechanism, drive, &identifier, &binaries, &output)
+                    .map_err(|e| e.to_string())?;
             eprintln!(
                 "wrote {} (model identifier {}, GUID {}, {} variables)",
                 output.display(),

@@ -1,6 +1,7 @@
-//! Packaging of an FMU archive: `modelDescription.xml`, `binaries/linux64/<id>.so`,
-//! `resources/mechanism.json` and `documentation/index.html` (with the benchmark plot), as a
-//! deflate zip with forward-slash paths.
+//! Packaging of an FMU archive: `modelDescription.xml`, one binary per platform under
+//! `binaries/<platform>/<id>.<so|dll>` (see [`super::platform`]: each binary checked to be one
+//! of its platform), `resources/mechanism.json` and `documentation/index.html` (with the
+//! benchmark plot), as a deflate zip with forward-slash paths.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -9,6 +10,7 @@ use crate::fmi2::slave::{ModelDescription, Start};
 use crate::fmi2::xml::{causality_name, escape_attribute as escape, model_description_xml};
 use crate::mechanism::Mechanism;
 
+pub use super::platform::{Binary, Platform};
 use super::{Drive, MECHANISM_FILE, variables};
 
 /// The benchmark plot shipped in every FMU's documentation.
@@ -26,6 +28,16 @@ pub enum ExportError {
     Write { path: PathBuf, message: String },
     #[error("model identifier '{0}' is not a valid C identifier")]
     Identifier(String),
+    #[error("{path} is not a binary for {platform}: it is {found}")]
+    WrongPlatform {
+        path: PathBuf,
+        platform: Platform,
+        found: String,
+    },
+    #[error("two binaries for platform {0}")]
+    DuplicatePlatform(Platform),
+    #[error("no binary to pack: an FMU needs at least one platform")]
+    NoBinary,
 }
 
 /// The model description of a variant of `mechanism`.
@@ -51,13 +63,25 @@ pub fn default_library_path() -> Option<PathBuf> {
         .find(|p| p.is_file())
 }
 
+/// `platform`'s library as `cargo build --release --target <triple>` leaves it in the target
+/// folder of the running executable (`target/<triple>/release/`).
+pub fn default_binary_path(platform: Platform) -> Option<PathBuf> {
+    let exe = std::env::current_exe().ok()?;
+    let target = exe.parent()?.parent()?;
+    let path = target
+        .join(platform.target_triple())
+        .join("release")
+        .join(platform.library_file_name());
+    path.is_file().then_some(path)
+}
+
 fn valid_identifier(id: &str) -> bool {
     let mut chars = id.chars();
     matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
         && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
-/// Writes the FMU of `mechanism` to `output`, with the shared library at `library`.
+/// Writes the FMU of `mechanism` to `output`, with the linux64 shared library at `library`.
 pub fn export_fmu(
     mechanism: &Mechanism,
     drive: Drive,
@@ -65,13 +89,58 @@ pub fn export_fmu(
     library: &Path,
     output: &Path,
 ) -> Result<ModelDescription, ExportError> {
+    let binary = Binary {
+        platform: Platform::Linux64,
+        path: library.to_path_buf(),
+    };
+    export_fmu_binaries(mechanism, drive, model_identifier, &[binary], output)
+}
+
+/// Writes the FMU of `mechanism` to `output` with one binary per platform of `binaries`, each
+/// renamed `<model_identifier>.<so|dll>`; refused, before `output` is created, if a binary
+/// cannot be read or is not one of its platform, if a platform comes twice or if there is
+/// none.
+pub fn export_fmu_binaries(
+    mechanism: &Mechanism,
+    drive: Drive,
+    model_identifier: &str,
+    binaries: &[Binary],
+    output: &Path,
+) -> Result<ModelDescription, ExportError> {
     if !valid_identifier(model_identifier) {
         return Err(ExportError::Identifier(model_identifier.to_string()));
     }
-    let binary = std::fs::read(library).map_err(|source| ExportError::Library {
-        path: library.to_path_buf(),
-        source,
-    })?;
+    if binaries.is_empty() {
+        return Err(ExportError::NoBinary);
+    }
+    let mut packed: Vec<(String, Vec<u8>)> = Vec::new();
+    for (i, binary) in binaries.iter().enumerate() {
+        if binaries[..i].iter().any(|b| b.platform == binary.platform) {
+            return Err(ExportError::DuplicatePlatform(binary.platform));
+        }
+        let bytes = std::fs::read(&binary.path).map_err(|source| ExportError::Library {
+            path: binary.path.clone(),
+            source,
+        })?;
+        match Platform::of_binary(&bytes) {
+            Ok(p) if p == binary.platform => {}
+            Ok(p) => {
+                return Err(ExportError::WrongPlatform {
+                    path: binary.path.clone(),
+                    platform: binary.platform,
+                    found: format!("a binary for {p}"),
+                });
+            }
+            Err(found) => {
+                return Err(ExportError::WrongPlatform {
+                    path: binary.path.clone(),
+                    platform: binary.platform,
+                    found,
+                });
+            }
+        }
+        packed.push((binary.platform.archive_path(model_identifier), bytes));
+    }
     let md = description(mechanism, drive, model_identifier);
     let write_error = |e: &dyn std::fmt::Display| ExportError::Write {
         path: output.to_path_buf(),
@@ -88,7 +157,6 @@ pub fn export_fmu(
             "modelDescription.xml".into(),
             model_description_xml(&md).into_bytes(),
         ),
-        (format!("binaries/linux64/{model_identifier}.so"), binary),
         (
             format!("resources/{MECHANISM_FILE}"),
             mechanism.to_json().into_bytes(),
@@ -98,6 +166,8 @@ pub fn export_fmu(
             documentation(mechanism, &md, benchmark).into_bytes(),
         ),
     ];
+    let binary_names: Vec<String> = packed.iter().map(|(name, _)| name.clone()).collect();
+    entries.splice(1..1, packed);
     if benchmark {
         entries.push((
             "documentation/benchmark_stress.png".into(),
@@ -105,7 +175,7 @@ pub fn export_fmu(
         ));
     }
     for (name, bytes) in entries {
-        let opts = if name.ends_with(".so") {
+        let opts = if binary_names.contains(&name) {
             options.unix_permissions(0o755)
         } else {
             options

@@ -6,6 +6,7 @@
 //! description it derives from it.
 
 pub mod export;
+pub mod platform;
 pub mod slave;
 pub mod variables;
 
