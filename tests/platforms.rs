@@ -219,6 +219,20 @@ fn wrong_or_missing_binaries_are_refused() {
         "is not a binary for win64: it is neither an ELF nor a PE file",
     );
     refused(
+        &[
+            "export",
+            "--platform",
+            "win64",
+            "--binary",
+            &format!("win64={}", win.display()),
+            "--binary",
+            &format!("win64={}", win.display()),
+            "-o",
+            out,
+        ],
+        "--binary win64 is given twice",
+    );
+    refused(
         &["export", "--platform", "darwin64", "-o", out],
         "unknown platform 'darwin64': expected one of linux64, win64, aarch64-linux",
     );

@@ -206,6 +206,11 @@ fn export_binaries(
     if library.is_some() && given.iter().any(|b| b.platform == Platform::Linux64) {
         return Err("--library and --binary linux64=FILE both give the linux64 binary".into());
     }
+    for (i, b) in given.iter().enumerate() {
+        if given[..i].iter().any(|a| a.platform == b.platform) {
+            return Err(format!("--binary {} is given twice", b.platform));
+        }
+    }
     let platforms = platforms.unwrap_or_else(|| {
         let mut p = vec![Platform::Linux64];
         p.extend(given.iter().map(|b| b.platform));
@@ -224,11 +229,12 @@ fn export_binaries(
             Platform::Linux64 => library.clone().or_else(export::default_library_path),
             _ => export::default_binary_path(platform),
         }
-        .ok_or_else(|| {
-            format!(
+        .ok_or_else(|| match platform {
+            Platform::Linux64 => "cannot find libked_fmu.so beside ked: build with `cargo build --release` or pass --library".to_string(),
+            _ => format!(
                 "no {platform} binary: pass --binary {platform}=FILE (built by `cargo build --release --lib --target {}`; scripts/export-all-platforms.sh builds every platform)",
                 platform.target_triple()
-            )
+            ),
         })?;
         binaries.push(export::Binary { platform, path });
     }

@@ -1,9 +1,9 @@
 //! The platforms an FMU ships binaries for, and the check that a binary is one of them.
 //!
-//! FMI 2.0.4 (section 2.1.9) names the folders under `binaries/`: `linux64` (x86-64 Linux,
-//! `<modelIdentifier>.so`), `win64` (x86-64 Windows, `<modelIdentifier>.dll`) and, for the
-//! platforms it does not list, `<arch>-<os>` as in FMI 3.0: `aarch64-linux` for 64-bit Arm
-//! Linux. A binary is recognised by its header: an ELF64 little-endian shared object with
+//! The folders under `binaries/`: FMI 2.0's `linux64` (x86-64 Linux, `<modelIdentifier>.so`)
+//! and `win64` (x86-64 Windows, `<modelIdentifier>.dll`), and for 64-bit Arm Linux, which FMI
+//! 2.0's names do not cover, `aarch64-linux` (FMI 3.0's `<arch>-<os>` tuple, as FMI 2.0.4
+//! uses it). A binary is recognised by its header: an ELF64 little-endian shared object with
 //! `e_machine` 62 (x86-64) or 183 (AArch64), or a PE image with the DLL flag and machine
 //! 0x8664 (x86-64), so that a Windows DLL cannot be packed as a Linux one or the reverse.
 
@@ -40,7 +40,7 @@ impl Platform {
     /// Every platform, in the order the FMU lists them.
     pub const ALL: [Platform; 3] = [Platform::Linux64, Platform::Win64, Platform::Aarch64Linux];
 
-    /// The folder under `binaries/` (FMI 2.0.4 section 2.1.9).
+    /// The folder under `binaries/`.
     pub fn folder(self) -> &'static str {
         match self {
             Platform::Linux64 => "linux64",
