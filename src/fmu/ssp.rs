@@ -34,7 +34,7 @@ use crate::fmi2::xml::format_real;
 use crate::mechanism::Mechanism;
 
 use super::Drive;
-use super::export::{ExportError, export_fmu};
+use super::export::{Binary, ExportError, export_fmu_binaries};
 use super::terminals::{attribute, declaration};
 
 /// Name of the system structure description at the package's root.
@@ -327,7 +327,7 @@ pub fn export_ssp(
     mechanism: &Mechanism,
     drive: Drive,
     model_identifier: &str,
-    library: &Path,
+    binaries: &[Binary],
     output: &Path,
 ) -> Result<ModelDescription, SspError> {
     let output_name = output
@@ -337,7 +337,7 @@ pub fn export_ssp(
         "ked-ssp-{}-{output_name}-{model_identifier}.fmu",
         std::process::id()
     ));
-    let exported = export_fmu(mechanism, drive, model_identifier, library, &temporary);
+    let exported = export_fmu_binaries(mechanism, drive, model_identifier, binaries, &temporary);
     let fmu = exported.and_then(|md| {
         std::fs::read(&temporary)
             .map(|bytes| (md, bytes))
