@@ -78,3 +78,11 @@ PY
 
 echo "== Exudyn cross-check of the README (scripts/compare-exudyn.sh --check)" >&2
 scripts/compare-exudyn.sh --check
+
+# The linux64 binary with the glibc 2.17 baseline (cargo zigbuild): its glibc symbol versions,
+# its debug info and its outputs against the normal build's (about 200 CPU-seconds cold). The
+# cross builds of win64 and aarch64-linux build the standard library too (about 13 more
+# CPU-minutes cold): KED_TEST_PLATFORMS=linux64,win64,aarch64-linux runs them here as well
+# (README, "Platforms").
+echo "== platform build and checks (scripts/export-all-platforms.sh --platform ${KED_TEST_PLATFORMS:-linux64})" >&2
+scripts/export-all-platforms.sh --platform "${KED_TEST_PLATFORMS:-linux64}" --strict
