@@ -92,13 +92,13 @@ pub const NODE_NATURAL_COORDINATES: [f64; NODE_COUNT] = [-1.0, 0.0, 1.0];
 pub const REDUCED_SHEAR_POINT: f64 = GAUSS_2[1].0;
 
 /// 2-point Gauss-Legendre rule on [-1, 1]: (abscissa [-], weight [-]); exact for cubics.
-const GAUSS_2: [(f64, f64); 2] = [
+pub(crate) const GAUSS_2: [(f64, f64); 2] = [
     (-0.577_350_269_189_625_8, 1.0),
     (0.577_350_269_189_625_8, 1.0),
 ];
 
 /// 3-point Gauss-Legendre rule on [-1, 1]: (abscissa [-], weight [-]); exact for quintics.
-const GAUSS_3: [(f64, f64); 3] = [
+pub(crate) const GAUSS_3: [(f64, f64); 3] = [
     (-0.774_596_669_241_483_4, 5.0 / 9.0),
     (0.0, 8.0 / 9.0),
     (0.774_596_669_241_483_4, 5.0 / 9.0),

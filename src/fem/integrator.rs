@@ -361,7 +361,20 @@ impl Integrator {
                 }
             }
         }
-        // Update the state: rhs holds x1.
+        // rhs holds x1.
+        self.finish_step(model, load, [c0, c1, c2, c3, c4, c5], state);
+        Ok(())
+    }
+
+    /// Completes a step whose end displacement x1 is in `rhs`: the Newmark relations for v1
+    /// and a1 with the step's `coefficients`, and (generalized-alpha) the end's balance.
+    fn finish_step(
+        &mut self,
+        model: &ElasticLinkage,
+        load: &[f64],
+        [c0, c1, c2, c3, c4, c5]: [f64; 6],
+        state: &mut ElasticState,
+    ) {
         let state_x = &mut state.displacement;
         let state_v = &mut state.velocity;
         let state_a = &mut state.acceleration;
@@ -373,11 +386,10 @@ impl Integrator {
             state_v[i] = v1;
             state_a[i] = a1;
         }
-        if af != 0.0 {
+        if self.alpha_f != 0.0 {
             self.balance(model, load, &state.displacement, &state.velocity);
             state.balance.copy_from_slice(&self.rhs);
         }
-        Ok(())
     }
 
     /// A step of the exact level: Newton's method on the nonlinear balance
@@ -478,18 +490,8 @@ impl Integrator {
                 correction,
             });
         }
-        for i in 0..n {
-            let dx = self.previous[i] - state.displacement[i];
-            let a1 = c0 * dx - c2 * state.velocity[i] - c3 * state.acceleration[i];
-            let v1 = c1 * dx - c4 * state.velocity[i] - c5 * state.acceleration[i];
-            state.displacement[i] = self.previous[i];
-            state.velocity[i] = v1;
-            state.acceleration[i] = a1;
-        }
-        if af != 0.0 {
-            self.balance(model, load, &state.displacement, &state.velocity);
-            state.balance.copy_from_slice(&self.rhs);
-        }
+        self.rhs.copy_from_slice(&self.previous);
+        self.finish_step(model, load, [c0, c1, c2, c3, c4, c5], state);
         Ok(())
     }
 

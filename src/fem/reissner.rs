@@ -41,22 +41,9 @@
 //! beta integral B^T D e' dx, D = diag(EA, kGA, EI), dissipating beta integral e'^T D e' dx.
 
 use super::element::{
-    BeamProperties, ElementMatrix, ElementVector, NODE_COUNT, ShearIntegration,
+    BeamProperties, ElementMatrix, ElementVector, GAUSS_2, GAUSS_3, NODE_COUNT, ShearIntegration,
     shape_derivatives_x, shape_functions,
 };
-
-/// 2-point Gauss-Legendre rule on [-1, 1]: (abscissa [-], weight [-]).
-const GAUSS_2: [(f64, f64); 2] = [
-    (-0.577_350_269_189_625_8, 1.0),
-    (0.577_350_269_189_625_8, 1.0),
-];
-
-/// 3-point Gauss-Legendre rule on [-1, 1].
-const GAUSS_3: [(f64, f64); 3] = [
-    (-0.774_596_669_241_483_4, 5.0 / 9.0),
-    (0.0, 8.0 / 9.0),
-    (0.774_596_669_241_483_4, 5.0 / 9.0),
-];
 
 /// Exact section strains at a point of the element.
 #[derive(Debug, Clone, Copy, PartialEq)]
