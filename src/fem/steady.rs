@@ -379,14 +379,15 @@ fn exact_periodic_state(
         let mut scratch = vec![0.0; dim];
         let mut pz = vec![0.0; dim];
         let mut r = vec![0.0; dim];
-        let inner = |marches: usize, tolerance: f64| PeriodicOptions {
-            tolerance,
-            max_marches: marches + options.max_marches,
+        // The inner solves share the marches' budget (all marches, exact and linearized).
+        let inner = PeriodicOptions {
+            tolerance: EXACT_INNER_TOLERANCE,
+            max_marches: options.max_marches,
         };
-        // The stiffened state carries no foreshortening (the axial shortening of a bent beam):
-        // started from it, the exact model would ring axially. The iteration starts instead
-        // from one exact revolution marched from the exact quasi-static deflection at the
-        // period's start, moving along with the motion.
+        // The start: one exact revolution marched from the exact quasi-static deflection at
+        // the period's start, moving along with the motion (a linear level's periodic state
+        // carries no foreshortening, the axial shortening of a bent beam: started from it, the
+        // exact model rings axially and its first Newton steps may fail).
         let n = map.n;
         let steps = map.motions.len();
         map.model.set_level(ModelLevel::Exact);
@@ -444,12 +445,7 @@ fn exact_periodic_state(
             // Newton: (I - P'(z)) delta = P(z) - z, P' by directional differences.
             map.linearization = Some((z.clone(), pz.clone()));
             let mut delta = vec![0.0; dim];
-            let solved = gmres(
-                map,
-                &r,
-                &mut delta,
-                inner(map.marches, EXACT_INNER_TOLERANCE),
-            );
+            let solved = gmres(map, &r, &mut delta, inner);
             map.linearization = None;
             solved?;
             for (zi, d) in z.iter_mut().zip(&delta) {
