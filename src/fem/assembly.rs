@@ -1154,15 +1154,8 @@ impl ElasticLinkage {
         let w = |d: usize| self.rigid_velocity[d] + if d < self.free { v[d] } else { 0.0 };
         let mut power = 0.0;
         if self.options.exact() {
-            let mut totals = ExactTotals::default();
-            let no_rate = self.damping.beta == 0.0;
             for (e, el) in self.elements.iter().enumerate() {
-                // The elastic force alone: no damping rate.
-                let f = if no_rate {
-                    self.exact_element_force(e, x, None, &mut totals)
-                } else {
-                    self.exact_elastic_element_force(e, x)
-                };
+                let f = self.exact_elastic_element_force(e, x);
                 power += el
                     .dofs
                     .iter()
@@ -1256,10 +1249,7 @@ impl ElasticLinkage {
                 // The exact strain energy is a function of the total configuration: no
                 // derivative along the mode at fixed delta, no damping force along it.
                 let mut totals = ExactTotals::default();
-                let f = self.exact_elastic_element_force(e, x);
-                if beta != 0.0 {
-                    self.exact_element_force(e, x, Some(v), &mut totals);
-                }
+                let (f, _) = self.exact_element_forces(e, x, Some(v), &mut totals);
                 let ve = gather(v, &el.dofs);
                 let we = ElementVector::from_fn(|i, _| w(el.dofs[i]));
                 if gravity {

@@ -54,16 +54,16 @@ impl ElasticLinkage {
         }
     }
 
-    /// Elastic plus stiffness-proportional damping force of element `e` at displacement `x`
-    /// and velocity `v` (free dofs) in the element's dofs [N, N m]; the totals are added to
-    /// `totals`.
-    pub(super) fn exact_element_force(
+    /// Elastic force and stiffness-proportional damping force (zero without `v` or damping)
+    /// of element `e` at displacement `x` and velocity `v` (free dofs), each in the element's
+    /// dofs [N, N m], from one evaluation of the kernel; the totals are added to `totals`.
+    pub(super) fn exact_element_forces(
         &self,
         e: usize,
         x: &[f64],
         v: Option<&[f64]>,
         totals: &mut ExactTotals,
-    ) -> ElementVector {
+    ) -> (ElementVector, ElementVector) {
         let el = &self.elements[e];
         let beam = &self.beams[el.beam];
         let beta = self.damping.beta;
@@ -77,23 +77,33 @@ impl ElasticLinkage {
         );
         totals.strain_energy += response.strain_energy;
         totals.dissipation += response.dissipation;
-        self.exact_to_dofs(el, &(response.force + response.damping_force))
+        let damping = if rate.is_some() {
+            self.exact_to_dofs(el, &response.damping_force)
+        } else {
+            ElementVector::zeros()
+        };
+        (self.exact_to_dofs(el, &response.force), damping)
+    }
+
+    /// Elastic plus stiffness-proportional damping force of element `e` at displacement `x`
+    /// and velocity `v` (free dofs) in the element's dofs [N, N m]; the totals are added to
+    /// `totals`.
+    pub(super) fn exact_element_force(
+        &self,
+        e: usize,
+        x: &[f64],
+        v: Option<&[f64]>,
+        totals: &mut ExactTotals,
+    ) -> ElementVector {
+        let (elastic, damping) = self.exact_element_forces(e, x, v, totals);
+        elastic + damping
     }
 
     /// Elastic force of element `e` alone (no damping) at displacement `x` (free dofs) in the
     /// element's dofs [N, N m].
     pub(super) fn exact_elastic_element_force(&self, e: usize, x: &[f64]) -> ElementVector {
-        let el = &self.elements[e];
-        let beam = &self.beams[el.beam];
-        let (local, _) = self.exact_local(el, x, None);
-        let response = reissner::evaluate(
-            &beam.properties,
-            beam.element_length,
-            self.options.shear_integration,
-            &local,
-            None,
-        );
-        self.exact_to_dofs(el, &response.force)
+        self.exact_element_forces(e, x, None, &mut ExactTotals::default())
+            .0
     }
 
     /// `out` (all dofs, free then constrained) = f(x) + f_d(x, v): the exact elastic force and
