@@ -338,6 +338,16 @@ pub struct ElasticLinkage {
     static_solution: Vec<f64>,
 }
 
+impl ElementData {
+    /// The element's row (0..9) of the all-dof id `dof`, which it must touch.
+    fn row_of(&self, dof: usize) -> usize {
+        self.dofs
+            .iter()
+            .position(|&d| d == dof)
+            .expect("element touches dof")
+    }
+}
+
 /// Per node (sin, cos) of the angle `axis` turned back by each node's basis `bases`.
 fn node_angles([c, s]: [f64; 2], bases: &[[f64; 2]; 3]) -> [(f64, f64); 3] {
     bases.map(|[cg, sg]| (s * cg - c * sg, c * cg + s * sg))
@@ -999,11 +1009,7 @@ impl ElasticLinkage {
             for &e in &self.constrained_elements[dof - self.free] {
                 let el = &self.elements[e];
                 let m = &self.masses[el.matrix];
-                let row = el
-                    .dofs
-                    .iter()
-                    .position(|&d| d == dof)
-                    .expect("element touches dof");
+                let row = el.row_of(dof);
                 for (j, &d) in el.dofs.iter().enumerate() {
                     if d < self.free {
                         r += m[(row, j)] * (a[d] + alpha * v[d]);
@@ -1017,11 +1023,7 @@ impl ElasticLinkage {
             let el = &self.elements[e];
             let k = self.stiffness_of(e);
             let m = &self.masses[el.matrix];
-            let row = el
-                .dofs
-                .iter()
-                .position(|&d| d == dof)
-                .expect("element touches dof");
+            let row = el.row_of(dof);
             for (j, &d) in el.dofs.iter().enumerate() {
                 if d < self.free {
                     r += m[(row, j)] * (a[d] + alpha * v[d]) + k[(row, j)] * (x[d] + beta * v[d]);

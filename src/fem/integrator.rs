@@ -459,13 +459,12 @@ impl Integrator {
             }
             self.matrix.solve_in_place(&mut self.rhs);
             let last = correction;
-            correction = self.rhs.iter().fold(0.0f64, |m, x| {
-                if x.is_finite() {
-                    m.max(x.abs())
-                } else {
-                    f64::NAN
-                }
-            });
+            // max drops a NaN: a non-finite entry makes the correction NaN explicitly.
+            correction = if self.rhs.iter().all(|x| x.is_finite()) {
+                self.rhs.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+            } else {
+                f64::NAN
+            };
             refresh = refresh || correction > EXACT_REFRESH_CONTRACTION * last;
             for (x, r) in self.previous.iter_mut().zip(&self.rhs) {
                 *x -= r;

@@ -255,7 +255,12 @@ impl ElasticLinkage {
             self.assemble_exact_tangent(0.0, 1.0, x, matrix);
             matrix.factor()?;
             matrix.solve_in_place(&mut r);
-            correction = r.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+            // max drops a NaN: a non-finite entry makes the correction NaN explicitly.
+            correction = if r.iter().all(|d| d.is_finite()) {
+                r.iter().fold(0.0f64, |m, d| m.max(d.abs()))
+            } else {
+                f64::NAN
+            };
             for (xi, d) in x.iter_mut().zip(&r) {
                 *xi += d;
             }
