@@ -2,7 +2,8 @@
 # Independent cross-check of ked with the general-purpose flexible multibody code Exudyn: marches
 # a mechanism description (default: the benchmark four-bar) to its periodic steady state and
 # compares the probes' stresses, the crank torque and the wall time with `ked steady`. Installs
-# Exudyn into .venv-compare (pinned in requirements-compare.txt). Arguments go to
+# Exudyn and fmpy into .venv-compare (pinned in requirements-compare.txt; fmpy for
+# scripts/bench_exudyn.py and compare_exudyn.py --energy-split). Arguments go to
 # scripts/compare_exudyn.py, e.g.
 #   scripts/compare-exudyn.sh --elements-per-link 16 --exudyn-factor 4 --ked-geometric-stiffening
 #   scripts/compare-exudyn.sh --mechanism examples/slider_crank.json --elements-per-link 8
@@ -14,14 +15,14 @@
 # below, and fails when a figure the README states for them differs from this run by more than
 # half a unit of its last printed digit (the four-bar: peak stresses and their difference,
 # Exudyn's step count, the pointwise, RMS and torque differences of the text; the examples: peak
-# stresses, RMS stress gaps, torque gaps). Wall times are not checked. Those figures were made
-# with the Exudyn samples labelled one time step late; the check reproduces them so
-# (--exudyn-lag-one-step, see compare_exudyn.py), other runs sample at the right time.
+# stresses, RMS stress gaps, torque gaps). Wall times are not checked.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ ! -x .venv-compare/bin/python ]; then
     python3 -m venv .venv-compare
-    .venv-compare/bin/pip install --quiet -r requirements-compare.txt
+fi
+if ! .venv-compare/bin/python -c "import exudyn, fmpy" 2>/dev/null; then
+    .venv-compare/bin/python -m pip install --quiet -r requirements-compare.txt
 fi
 cargo build --release --quiet --bin ked
 # Configurations of the examples' table checked by --check (ked elements per link, Exudyn
@@ -34,16 +35,16 @@ if [ "${1:-}" = "--check" ]; then
     status=0
     py=.venv-compare/bin/python
     $py scripts/compare_exudyn.py --self-test || status=1
-    $py scripts/compare_exudyn.py --check-readme README.md --exudyn-lag-one-step \
+    $py scripts/compare_exudyn.py --check-readme README.md \
         --elements-per-link 8 -o "$out/linear.csv" || status=1
-    $py scripts/compare_exudyn.py --check-readme README.md --exudyn-lag-one-step \
+    $py scripts/compare_exudyn.py --check-readme README.md \
         --elements-per-link 16 --exudyn-factor 4 --ked-geometric-stiffening \
         -o "$out/stiffening.csv" || status=1
     for example in examples/*.json; do
         for config in "${CHECK_EXAMPLES[@]}"; do
             read -r n factor flags <<<"$config"
             # shellcheck disable=SC2086
-            $py scripts/compare_exudyn.py --check-readme README.md --exudyn-lag-one-step \
+            $py scripts/compare_exudyn.py --check-readme README.md \
                 --mechanism "$example" \
                 --elements-per-link "$n" --exudyn-factor "$factor" ${flags:-} \
                 -o "$out/$(basename "$example" .json)-$n.csv" || status=1

@@ -66,10 +66,10 @@ Modelling notes
 - Crank torque: the Lagrange multiplier of the crank rotation constraint, negated: the torque
   applied by the driver to the crank, counter-clockwise positive (ked's `crank_torque_Nm`).
 - Sampling: Exudyn's pre-step user function is called with the time t_(n+1) of the coming step
-  and the state of t_n; each sample is labelled with t_n (--exudyn-lag-one-step: with t_(n+1),
-  one step late, as the README's tables of the linear and stiffened models were made; the lag
-  is a phase shift of 360/steps-per-rev degrees, worth 2.3 MPa of RMS gap at the four-bar's
-  rocker at 1080 steps per revolution).
+  and the state of t_n; each sample is labelled with t_n. (Labelled with t_(n+1), one step late,
+  as the README's tables of the linear and stiffened models first were, the samples lag by
+  360/steps-per-rev degrees, worth 2.3 MPa of RMS gap at the four-bar's rocker at 1080 steps
+  per revolution.)
 - Crank speed: --speed-rpm, else the `--speed-rpm X` of the description's own run command in its
   `description` text (the examples state their design speed there), else 600 rpm.
 
@@ -78,6 +78,11 @@ Usage examples:
     python scripts/compare_exudyn.py --mechanism examples/slider_crank.json --elements-per-link 8
     python scripts/compare_exudyn.py --elements-per-link 16 --exudyn-factor 4 --beta 1.5e-4 \
         --ked-level exact -o out/compare_exudyn_exact.csv
+    # Exudyn's mesh error: ked's curves against Exudyn's at 64 and 128 elements extrapolated
+    python scripts/compare_exudyn.py --richardson out/compare_exudyn_exact.csv \
+        out/compare_exudyn_exact.csv out/exudyn128.csv   # the last from --exudyn-factor 8 --no-ked
+    # the crank torque of each ked level split by energy flow (FMU through fmpy, no Exudyn)
+    python scripts/compare_exudyn.py --energy-split --elements-per-link 16 --beta 1.5e-4
 """
 import argparse
 import json
@@ -624,14 +629,11 @@ def simulate_once(desc, elements_of, rpm, args, absolute_tolerance):
     # Exudyn calls the pre-step function with the time t_(n+1) of the step it is about to
     # compute while the state is still that of t_n (checked: the drive node's rotation there is
     # the prescribed crank angle at t - h to the last digit), so the state sampled at t is the
-    # one of step round(t / h) - 1. --exudyn-lag-one-step labels it with t instead (one step,
-    # 1/3 degree at 1080 steps per revolution, late), as the figures of the README's tables of
-    # the linear and stiffened models were made.
-    lag = 0 if args.exudyn_lag_one_step else 1
+    # one of step round(t / h) - 1.
 
     def record(mbs, t):
-        """Samples the state of step round(t / h) - lag (called before each step)."""
-        k = int(round(t / h)) - lag - ramp_steps
+        """Samples the state of step round(t / h) - 1 (called before each step)."""
+        k = int(round(t / h)) - 1 - ramp_steps
         if k < 0:
             return True
         i = k % n
@@ -1063,6 +1065,123 @@ def example_measured(probes, metrics):
     return measured
 
 
+# --- Where the torque gap lies -----------------------------------------------------------------
+GAP_COLUMNS = ("rocker_midspan_stress_Pa", "coupler_midspan_stress_Pa", "crank_torque_Nm")
+
+
+def read_curves(path, who):
+    """The four-bar's curves of `who` ('ked' or 'exudyn') in a CSV of this script, or the plain
+    `ked steady` columns when `who` is 'ked' and the CSV has no ked_ prefix."""
+    data = np.genfromtxt(path, delimiter=",", names=True)
+    names = data.dtype.names
+    prefix = f"{who}_" if f"{who}_{GAP_COLUMNS[0]}" in names else ""
+    if prefix == "" and who != "ked":
+        raise SystemExit(f"{path} has no Exudyn columns")
+    return {c: np.asarray(data[prefix + c]) for c in GAP_COLUMNS}
+
+
+def print_gaps(label, a, b):
+    rms = [math.sqrt(float(np.mean((a[c] - b[c]) ** 2))) for c in GAP_COLUMNS]
+    worst = float(np.max(np.abs(a[GAP_COLUMNS[2]] - b[GAP_COLUMNS[2]])))
+    print(f"{label}: RMS gap rocker {rms[0] / 1e6:.3f} MPa, coupler {rms[1] / 1e6:.3f} MPa, "
+          f"torque {rms[2]:.3f} N m (max {worst:.2f} N m)")
+
+
+def richardson(ked_csv, coarse_csv, fine_csv, ratio=2.0, order=2.0):
+    """The benchmark's stress and torque curves of Exudyn at two meshes (the CSVs of two runs
+    of this script, the fine mesh `ratio` times the coarse one) extrapolated to a converged mesh
+    (error ~ h^order, Exudyn's 2-node elements: order 2) and compared with ked's curves."""
+    ked = read_curves(ked_csv, "ked")
+    coarse, fine = read_curves(coarse_csv, "exudyn"), read_curves(fine_csv, "exudyn")
+    factor = 1.0 / (ratio**order - 1.0)
+    limit = {c: fine[c] + (fine[c] - coarse[c]) * factor for c in GAP_COLUMNS}
+    print_gaps("ked against Exudyn, coarse mesh", ked, coarse)
+    print_gaps("ked against Exudyn, fine mesh", ked, fine)
+    print_gaps("Exudyn, coarse against fine mesh", coarse, fine)
+    print_gaps("ked against Exudyn extrapolated", ked, limit)
+    gap = ked[GAP_COLUMNS[2]] - fine[GAP_COLUMNS[2]]
+    change = (fine[GAP_COLUMNS[2]] - coarse[GAP_COLUMNS[2]]) * factor
+    print(f"torque: correlation of ked - Exudyn (fine) with Exudyn's own remaining error "
+          f"(its coarse-to-fine change / {1.0 / factor:g}): {np.corrcoef(gap, change)[0, 1]:.4f}; "
+          f"mean torque ked {np.mean(ked[GAP_COLUMNS[2]]):.3f}, Exudyn coarse "
+          f"{np.mean(coarse[GAP_COLUMNS[2]]):.3f}, fine {np.mean(fine[GAP_COLUMNS[2]]):.3f}, "
+          f"extrapolated {np.mean(limit[GAP_COLUMNS[2]]):.3f} N m")
+
+
+def energy_split(ked_bin, elements, beta, rpm, steps_per_rev):
+    """Per model level: the crank torque of the benchmark's periodic steady state split by where
+    the driver's power goes, tau omega = dT/dt + dU/dt + D (kinetic and strain energy, the
+    dissipation rate; the angle-driven FMU's energy outputs through fmpy at every step of one
+    revolution, central differences), the rest being what the level's torque leaves out of its
+    own energy books; prints each part's RMS difference to the exact level [N m]."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    omega = rpm * 2.0 * math.pi / 60.0
+    n = steps_per_rev
+    h = 2.0 * math.pi / omega / n
+    names = ["crank.torque", "energy.kinetic", "energy.strain", "energy.damping_work",
+             "energy.driver_work"]
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "FourBarKED.fmu")
+        subprocess.run([ked_bin, "export", "-o", path], check=True, capture_output=True)
+        md = read_model_description(path)
+        unzipped = extract(path, unzipdir=os.path.join(tmp, "fmu"))
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        parts = {}
+        for level, number in (("exact", 2), ("stiffened", 1), ("linear", 0)):
+            fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName=level)
+            fmu.instantiate()
+            fmu.setupExperiment(startTime=0.0)
+            fmu.setInteger([vr["mesh.elements_per_link"], vr["model.level"]], [elements, number])
+            fmu.setReal([vr["solver.max_step"]], [h * (1.0 + 1e-9)])
+            if beta is not None:
+                fmu.setReal([vr["damping.beta"]], [beta])
+            fmu.setBoolean([vr["init.steady_state"]], [True])
+            fmu.enterInitializationMode()
+            fmu.setReal([vr["crank.angle"], vr["crank.speed"], vr["crank.acceleration"]],
+                        [0.0, omega, 0.0])
+            fmu.exitInitializationMode()
+            rows = []
+            for k in range(n + 1):
+                rows.append(fmu.getReal([vr[x] for x in names]))
+                if k < n:  # the inputs carry the constant speed on from the start
+                    fmu.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+            fmu.terminate()
+            fmu.freeInstance()
+            a = np.array(rows)
+            torque, kinetic, strain, damping, driver = (a[:, j] for j in range(5))
+
+            def rate(x):  # periodic central difference over the revolution, per crank speed
+                return (np.roll(x[:n], -1) - np.roll(x[:n], 1)) / (2.0 * h * omega)
+
+            # The damping work is cumulative: central differences of it, ends one-sided.
+            dw = np.empty(n)
+            dw[1:] = (damping[2:] - damping[:-2]) / (2.0 * h * omega)
+            dw[0] = (damping[1] - damping[0]) / (h * omega)
+            split = {"torque": torque[:n], "kinetic": rate(kinetic), "strain": rate(strain),
+                     "dissipation": dw}
+            split["left out"] = split["torque"] - split["kinetic"] - split["strain"] - dw
+            parts[level] = split
+            print(f"{level}: mean torque {np.mean(torque[:n]):.3f} N m; per revolution driver work "
+                  f"{driver[n] - driver[0]:.2f} J, dissipated {damping[n] - damping[0]:.2f} J; "
+                  f"left out of the books RMS "
+                  f"{math.sqrt(float(np.mean(split['left out'] ** 2))):.3f} N m", flush=True)
+    print("| level - exact | torque | kinetic dT/dt / omega | strain dU/dt / omega | "
+          "dissipation D / omega (mean) | left out of the books (mean) |")
+    print("|---|---|---|---|---|---|")
+    for level in ("linear", "stiffened"):
+        cells = []
+        for part in ("torque", "kinetic", "strain", "dissipation", "left out"):
+            d = parts[level][part] - parts["exact"][part]
+            cell = f"{math.sqrt(float(np.mean(d**2))):.1f}"
+            if part in ("dissipation", "left out"):
+                cell += f" ({np.mean(d):+.2f})"
+            cells.append(cell)
+        print(f"| {level} | " + " | ".join(cells) + " |")
+
+
 def main():
     parser = argparse.ArgumentParser(
         description="Cross-check of a ked mechanism description with Exudyn: march to the "
@@ -1113,11 +1232,6 @@ def main():
                         help="ked's time integrator (default: ked's, Newmark's average acceleration); "
                              "generalized-alpha runs with --spectral-radius as ked's --rho-inf, "
                              "Exudyn's integrator")
-    parser.add_argument("--exudyn-lag-one-step", action="store_true",
-                        help="label each Exudyn sample with the time of the step after it (one step "
-                             "late), as the figures of the README's tables of the linear and "
-                             "stiffened models were made (compare-exudyn.sh --check reproduces "
-                             "them so)")
     parser.add_argument("--no-ked", action="store_true", help="do not run ked")
     parser.add_argument("--check-readme", metavar="README",
                         help="fail (exit code 1) when the figures of this configuration differ "
@@ -1129,9 +1243,27 @@ def main():
     parser.add_argument("--self-test", action="store_true",
                         help="run the builder's self-test (welded bodies against beam theory and "
                              "against the links-only model) and exit")
+    parser.add_argument("--energy-split", action="store_true",
+                        help="no Exudyn run: split the benchmark's crank torque of each ked level "
+                             "by energy flow (kinetic, strain, dissipation, left out of the books) "
+                             "through the FMU and fmpy, at --elements-per-link (default 16), "
+                             "--beta, --speed-rpm and --steps-per-rev, and exit")
+    parser.add_argument("--richardson", nargs=3, metavar=("KED.csv", "COARSE.csv", "FINE.csv"),
+                        help="no run: ked's benchmark curves (a CSV of this script or of `ked "
+                             "steady`) against Exudyn's of two runs of this script (FINE with "
+                             "twice COARSE's elements) extrapolated to a converged mesh (error "
+                             "~ h^2), and exit")
     parser.add_argument("-o", "--output", default="out/compare_exudyn.csv",
                         help="CSV output (default: out/compare_exudyn.csv)")
     args = parser.parse_args()
+    if args.richardson:
+        richardson(*args.richardson)
+        return
+    if args.energy_split:
+        ked_bin = os.environ.get("KED_BIN", os.path.join(REPOSITORY, "target", "release", "ked"))
+        energy_split(ked_bin, args.elements_per_link or 16, args.beta, args.speed_rpm or 600.0,
+                     args.steps_per_rev)
+        return
     if args.self_test:
         failures = self_test()
         sys.exit(f"self-test: {failures} failure(s)" if failures else 0)
