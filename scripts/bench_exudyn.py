@@ -20,7 +20,8 @@ hardly affected by other processes competing for the cores), then in wall time.
   time steps (k sub-steps inside the FMU): the difference to k = 1 is fmpy's cost per call.
 - Exudyn: the model of scripts/compare_exudyn.py (ObjectBeamGeometricallyExact2D, 2-node
   elements; the crank rotation prescribed through Python offset user functions; sparse linear
-  solver, generalized-alpha with spectral radius 0.9, the same Newton tolerances), without the
+  solver, generalized-alpha with spectral radius 0.9, the same Newton tolerances, Exudyn's
+  default modified Newton, which keeps the Jacobian while the iteration contracts), without the
   pre-step sampling function, solution file or sensors. Timed: mbs.SolveDynamic (the march,
   including its own start: initial accelerations and the first factorization); not timed:
   building the items and mbs.Assemble (one-off). Exudyn's mesh per ked element count N:
