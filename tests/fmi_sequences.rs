@@ -925,13 +925,13 @@ impl<'a> Sequence<'a> {
         } else {
             (var.vr, var.settable & st.bit() != 0)
         };
-        // mesh.elements_per_link takes 1..=512, model.level 0 (linear) and 1 (stiffened) in
-        // both drives (2, exact, only in the angle drive: left out of the sequences).
+        // mesh.elements_per_link takes 1..=512, model.level 0 (linear), 1 (stiffened) and 2
+        // (exact) in both drives.
         let level = var.name == "model.level";
-        let range = if level { 0..=1 } else { 1..=512 };
+        let range = if level { 0..=2 } else { 1..=512 };
         let value = match (valid, level) {
             (true, false) => *self.rng.pick(&[1, 1, 1, 2]),
-            (true, true) => *self.rng.pick(&[0, 0, 1]),
+            (true, true) => *self.rng.pick(&[0, 0, 1, 2]),
             (false, false) => *self.rng.pick(&[0, -1, 513, i32::MAX, i32::MIN, 1, 2]),
             (false, true) => *self.rng.pick(&[-1, 3, i32::MAX, i32::MIN, 0, 1]),
         };

@@ -801,23 +801,3 @@ fn the_exact_level_starts_from_rest_and_crawls() {
     let gap = ((runs[1] - runs[0]) / runs[0]).abs();
     assert!(gap < 1e-3, "{runs:?}: {gap:e}");
 }
-
-/// The torque-driven model refuses the exact level, naming it.
-#[test]
-fn the_torque_drive_refuses_the_exact_level() {
-    let result = ked_fmu::sim::TorqueDrivenSimulation::new(
-        benchmark(1, BETA),
-        ModelOptions {
-            level: ModelLevel::Exact,
-            ..Default::default()
-        },
-    );
-    let Err(error) = result else {
-        panic!("the torque drive accepted the exact level")
-    };
-    let error = error.to_string();
-    assert!(
-        error.contains("'exact'") && error.contains("torque"),
-        "{error}"
-    );
-}

@@ -36,7 +36,7 @@ const CORRECTION_TOLERANCE: f64 = 1e-9;
 const EXACT_STEP_ITERATIONS: usize = 30;
 /// Relative size of the last Newton correction of an exact step (against the largest
 /// displacement) at which it is converged.
-const EXACT_STEP_TOLERANCE: f64 = 1e-10;
+pub(crate) const EXACT_STEP_TOLERANCE: f64 = 1e-10;
 /// Displacement [in lengths of the longest beam] below which an exact Newton correction is
 /// round-off (it stalls at about machine precision times the element lengths).
 pub(crate) const ROUND_OFF_LENGTHS: f64 = 1e-4;

@@ -717,7 +717,7 @@ pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
         Some(Start::Integer(DEFAULT_LEVEL.number())),
         None,
         None,
-        "Model level: 0 linear (the seed's KED equation), 1 stiffened (plus the geometric stiffness of the kineto-static axial forces), 2 exact (geometrically exact beams; angle-driven model only)".into(),
+        "Model level: 0 linear (the seed's KED equation), 1 stiffened (plus the geometric stiffness of the kineto-static axial forces), 2 exact (geometrically exact beams)".into(),
         Binding::ModelLevel,
     );
     b.add(

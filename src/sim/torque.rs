@@ -60,17 +60,48 @@
 //! displacements into the rigid kinematics (the configuration is the rigid one), and
 //! gyroscopic/centrifugal terms of the elastic motion (absent in the global-coordinate
 //! formulation). The input torque is held constant over each step.
+//!
+//! # The exact level
+//!
+//! At level `exact` the internal forces are those of the geometrically exact beams at the
+//! total configuration R0(theta) + delta ([`crate::fem::assembly`]'s `exact`): f(x) + f_d(x, v)
+//! on all dofs, the objective damping acting on the strain rates. The strain energy is a
+//! function of the total configuration, so its derivative in theta at fixed delta is
+//! q . f over all dofs (no separate dU/dtheta), and the crank's equation is the projection
+//! of the balance of all dofs on q, which is the angle drive's crank torque (the reaction at
+//! the prescribed rotation) once the elastic rows hold:
+//!
+//! ```text
+//! M_ff delta'' + (M q)_f theta'' + alpha M_ff delta' + (f + f_d)_f = (P - M a0)_f
+//! (M q)_f . delta'' + (q^T M q) theta'' + alpha (M q)_f . delta' + q . (f + f_d) = tau + q^T (P - M a0)
+//! ```
+//!
+//! The step is the same Newton iteration on (u, phi) with the exact residual; the elastic
+//! block of the Jacobian is the angle drive's exact iteration matrix
+//! (c0 + c1 alpha) M + (1 + c1 beta) K_T(x) (the damping's tangent taken as beta K_T; K_T(0) =
+//! K(theta) where K_T(x) is not positive definite), the crank row
+//! (c0 + c1 alpha) (M q)_f + (1 + c1 beta) (K_T q)_f (K_T symmetric: the gradient of q . f in
+//! delta), the column shift along the mode c0 (M q)_f - A q_f with the same A, and the rest of
+//! the angle's column by the forward difference as above. The elastic correction converges
+//! by the angle drive's exact rule (1e-10 of the largest displacement, floored at 1e-4 of
+//! the longest beam for the exact kernel's round-off), the angle by [`ANGLE_TOLERANCE`]; the
+//! limits, the halvings and the errors are the other levels'. The quasi-static start takes
+//! the exact static response. Driver work = kinetic + strain energy change + damping work
+//! holds for these equations in continuous time (q theta' + delta' is the total nodal
+//! velocity); the discrete books close at second order in the step.
 
 // The step kernels index several vectors of the same length in lockstep.
 #![allow(clippy::needless_range_loop)]
 
 use super::core::Core;
 use super::{
-    AngleDrivenSimulation, Drive, DriveInputs, ModelLevel, ModelOptions, Simulation,
-    SimulationError, Start, check_crank_motion, check_finite, substeps,
+    AngleDrivenSimulation, Drive, DriveInputs, ModelOptions, Simulation, SimulationError, Start,
+    check_crank_motion, check_finite, substeps,
 };
 use crate::fem::assembly::FemError;
-use crate::fem::integrator::{ElasticState, newmark_coefficients};
+use crate::fem::integrator::{
+    EXACT_STEP_TOLERANCE, ElasticState, ROUND_OFF_LENGTHS, newmark_coefficients,
+};
 use crate::fem::skyline::SkylineMatrix;
 use crate::motion::{CrankMotion, LinkMotion};
 
@@ -140,6 +171,19 @@ pub struct TorqueDrive {
     gradient: Vec<f64>,
     work: Vec<f64>,
     work2: Vec<f64>,
+    /// The exact level's buffers on all dofs: the internal (elastic plus damping) forces
+    /// [N, N m], the rigid-body mode's free part (zero on the constrained dofs), and the
+    /// tangent stiffness times q and times that free part [N, N m per rad].
+    exact: ExactBuffers,
+}
+
+/// The exact level's buffers on all dofs (empty at the other levels).
+#[derive(Debug, Clone, Default)]
+struct ExactBuffers {
+    forces: Vec<f64>,
+    mode: Vec<f64>,
+    tangent_q: Vec<f64>,
+    tangent_mode: Vec<f64>,
 }
 
 fn scaled(unit: &[LinkMotion], speed: f64, acceleration: f64, out: &mut [LinkMotion]) {
@@ -215,13 +259,6 @@ impl Drive for TorqueDrive {
 
     fn new(core: &Core) -> Result<Self, SimulationError> {
         let fem = &core.fem;
-        if fem.options().exact() {
-            return Err(SimulationError::LevelUnavailable {
-                level: ModelLevel::Exact,
-                drive: Self::NAME,
-                reason: "the torque drive couples the crank to the linear (or stiffened) elastic equations; use level 'stiffened'",
-            });
-        }
         let n = fem.free_dofs();
         let total = fem.total_dofs();
         let links = core.motions.len();
@@ -251,6 +288,16 @@ impl Drive for TorqueDrive {
             gradient: vec![0.0; n],
             work: vec![0.0; n],
             work2: vec![0.0; n],
+            exact: if fem.options().exact() {
+                ExactBuffers {
+                    forces: vec![0.0; total],
+                    mode: vec![0.0; total],
+                    tangent_q: vec![0.0; total],
+                    tangent_mode: vec![0.0; total],
+                }
+            } else {
+                ExactBuffers::default()
+            },
         })
     }
 
@@ -381,6 +428,9 @@ impl Simulation<TorqueDrive> {
     /// Solves the augmented mass system for (delta'', theta'') at the current configuration
     /// (configured with theta'' = 0) and elastic displacement/velocity; returns theta''.
     fn consistent_accelerations(&mut self) -> Result<f64, SimulationError> {
+        if self.core.fem.options().exact() {
+            return Ok(self.exact_consistent_accelerations());
+        }
         let n = self.core.fem.free_dofs();
         let d = self.core.fem.damping();
         // Elastic rows: F0 - C v - K x.
@@ -484,9 +534,16 @@ impl Simulation<TorqueDrive> {
             speed,
             acceleration: theta2,
         })?;
-        self.core
-            .fem
-            .kineto_static(&mut self.core.state.displacement)?;
+        if self.core.fem.options().exact() {
+            // The exact level's static response to those loads.
+            self.core
+                .fem
+                .static_response(&mut self.core.state.displacement)?;
+        } else {
+            self.core
+                .fem
+                .kineto_static(&mut self.core.state.displacement)?;
+        }
         self.start_with(angle, speed, torque)
     }
 
@@ -603,6 +660,9 @@ impl Simulation<TorqueDrive> {
     /// elastic displacement and of the crank angle over the step. Returns whether it
     /// converged; if not, the state is back at the step's start.
     fn newton_step(&mut self, h: f64, torque: f64) -> Result<bool, SimulationError> {
+        if self.core.fem.options().exact() {
+            return self.exact_newton_step(h, torque);
+        }
         let n = self.core.fem.free_dofs();
         // Average acceleration (beta = 1/4, gamma = 1/2).
         let coefficients = newmark_coefficients(0.25, 0.5, h);
@@ -856,5 +916,256 @@ impl Simulation<TorqueDrive> {
             self.step(h, torque + torque_rate * h * k as f64)?;
         }
         Ok(())
+    }
+}
+
+/// The exact level ([`ModelOptions::level`] `exact`): the same unknowns, Newmark relations,
+/// block elimination along the rigid-body mode, step halving and limits as the other levels
+/// (module doc), on the geometrically exact balance of the total configuration R0 + delta.
+impl Simulation<TorqueDrive> {
+    /// The exact level's equations at the configured crank motion (angle, speed, no
+    /// acceleration) for the elastic iterate in the core's state, the crank acceleration
+    /// `theta2` [rad/s^2] and the input torque `torque` [N m]: the elastic rows
+    /// M (a + alpha v) + theta'' (M q)_f + f(x) + f_d(x, v) - (P - M a0)_f [N, N m] into the
+    /// drive's `residual` (or `column` if `perturbed`), f + f_d the exact elastic and objective
+    /// damping forces on all dofs into the exact buffers; returns the crank row, the
+    /// projection of the balance of all dofs on the rigid-body mode q,
+    /// (M q)_f . (a + alpha v) + q^T M q theta'' + q . (f + f_d) - tau - q . (P - M a0) [N m].
+    fn exact_residual(&mut self, theta2: f64, torque: f64, perturbed: bool) -> f64 {
+        let n = self.core.fem.free_dofs();
+        let fem = &self.core.fem;
+        let drive = &mut self.drive;
+        let d = fem.damping();
+        let s = &self.core.state;
+        let (x, v, a) = (&s.displacement, &s.velocity, &s.acceleration);
+        let out = if perturbed {
+            &mut drive.column
+        } else {
+            &mut drive.residual
+        };
+        for i in 0..n {
+            drive.work[i] = a[i] + d.alpha * v[i];
+        }
+        let inertia = dot(&drive.mq[..n], &drive.work);
+        fem.mass_times(&drive.work, out);
+        fem.exact_forces(x, Some(v), &mut drive.exact.forces);
+        let load = fem.load();
+        for i in 0..n {
+            out[i] += drive.exact.forces[i] + theta2 * drive.mq[i] - load[i];
+        }
+        inertia + dot(&drive.q, &drive.mq) * theta2 + dot(&drive.q, &drive.exact.forces)
+            - torque
+            - dot(&drive.q, fem.load_all())
+    }
+
+    /// The exact level's Jacobian blocks at the iterate in the core's state (Newmark
+    /// coefficients `c0`, `c1`): the elastic block A = (c0 + c1 alpha) M + (1 + c1 beta) K_T(x)
+    /// factored into the drive's `matrix` (the damping's tangent taken as beta K_T, as in the
+    /// angle drive's exact step; where K_T(x) is not positive definite, K_T(0) = K(theta)),
+    /// the crank row's gradient in u, (c0 + c1 alpha) (M q)_f + (1 + c1 beta) (K_T q)_f, into
+    /// `row`, and the column shift of the change of unknowns along the rigid-body mode,
+    /// c0 (M q)_f - A q_f, into `shift`; returns its crank entry c0 q^T M q - row . q_f, or
+    /// `None` if no tangent factors.
+    fn exact_jacobian(&mut self, c0: f64, c1: f64) -> Option<f64> {
+        let n = self.core.fem.free_dofs();
+        let fem = &self.core.fem;
+        let drive = &mut self.drive;
+        let d = fem.damping();
+        let (mass, stiffness) = (c0 + c1 * d.alpha, 1.0 + c1 * d.beta);
+        drive.work.copy_from_slice(&self.core.state.displacement);
+        fem.assemble_exact_tangent(mass, stiffness, &drive.work, &mut drive.matrix);
+        if drive.matrix.factor().is_err() {
+            drive.work.iter_mut().for_each(|x| *x = 0.0);
+            fem.assemble_exact_tangent(mass, stiffness, &drive.work, &mut drive.matrix);
+            drive.matrix.factor().ok()?;
+        }
+        let e = &mut drive.exact;
+        e.mode[..n].copy_from_slice(&drive.q[..n]);
+        e.mode[n..].iter_mut().for_each(|m| *m = 0.0);
+        fem.exact_tangent_times_all(
+            &drive.work,
+            [&drive.q, &e.mode],
+            [&mut e.tangent_q, &mut e.tangent_mode],
+        );
+        drive.mode.copy_from_slice(&drive.q[..n]);
+        for i in 0..n {
+            drive.row[i] = mass * drive.mq[i] + stiffness * e.tangent_q[i];
+            drive.work2[i] = mass * drive.mode[i];
+        }
+        fem.mass_times(&drive.work2, &mut drive.shift);
+        for i in 0..n {
+            drive.shift[i] = c0 * drive.mq[i] - drive.shift[i] - stiffness * e.tangent_mode[i];
+        }
+        Some(c0 * dot(&drive.q, &drive.mq) - dot(&drive.row, &drive.mode))
+    }
+
+    /// Attempts one step of `h` [s] at the exact level: Newton's method on (u, phi) as
+    /// [`Simulation::newton_step`], with the exact residual and tangent and the exact step's
+    /// convergence rule for the elastic correction (relative 1e-10 of the largest
+    /// displacement, or of the round-off floor of the exact kernel). Returns whether it
+    /// converged; if not (no convergence in [`MAX_ITERATIONS`], an iterate turning the crank
+    /// by more than [`MAX_ANGLE_PER_STEP`], a non-finite correction, no tangent), the state is
+    /// back at the step's start.
+    fn exact_newton_step(&mut self, h: f64, torque: f64) -> Result<bool, SimulationError> {
+        let n = self.core.fem.free_dofs();
+        let coefficients = newmark_coefficients(0.25, 0.5, h);
+        let [c0, c1, c2, c3, c4, c5] = coefficients;
+        let start = self.core.crank;
+        let mut start_state = std::mem::take(&mut self.drive.start_buffer);
+        copy_state(&self.core.state, &mut start_state);
+        self.drive.torque = torque;
+        let theta_a = c2 * start.speed + c3 * start.acceleration;
+        let theta_v = c4 * start.speed + c5 * start.acceleration;
+        let mut phi = h * start.speed + 0.5 * h * h * start.acceleration;
+        for i in 0..n {
+            self.drive.increment[i] =
+                h * start_state.velocity[i] + 0.5 * h * h * start_state.acceleration[i];
+        }
+        // The elastic correction's floor: the exact kernel's round-off.
+        let floor = ROUND_OFF_LENGTHS * self.core.fem.length_scale();
+        let start_size = start_state
+            .displacement
+            .iter()
+            .fold(floor, |m, x| m.max(x.abs()));
+        let mut converged = false;
+        let mut refresh = true;
+        let mut schur = 0.0;
+        let mut last_change = f64::INFINITY;
+        let mut iterations = 0;
+        let mut configured: Option<f64> = None;
+        while iterations < MAX_ITERATIONS {
+            iterations += 1;
+            let theta = start.angle + phi;
+            phi = theta - start.angle;
+            let crank = CrankMotion {
+                angle: theta,
+                speed: c1 * phi - theta_v,
+                acceleration: 0.0,
+            };
+            configured = None;
+            if self.configure(crank).is_err() {
+                break;
+            }
+            configured = Some(theta);
+            self.set_iterate(&start_state, &coefficients);
+            let r = self.exact_residual(c0 * phi - theta_a, torque, false);
+            if refresh {
+                let Some(shift_tt) = self.exact_jacobian(c0, c1) else {
+                    break;
+                };
+                // The rest of the phi column by a forward difference at the same theta''.
+                let perturbed = theta + ANGLE_PERTURBATION;
+                let e = perturbed - theta;
+                let crank_e = CrankMotion {
+                    angle: perturbed,
+                    speed: c1 * (phi + e) - theta_v,
+                    acceleration: 0.0,
+                };
+                configured = None;
+                if self.configure(crank_e).is_err() {
+                    break;
+                }
+                let r_e = self.exact_residual(c0 * phi - theta_a, torque, true);
+                let drive = &mut self.drive;
+                for i in 0..n {
+                    drive.column[i] = (drive.column[i] - drive.residual[i]) / e + drive.shift[i];
+                }
+                let j_tt = (r_e - r) / e + shift_tt;
+                drive.matrix.solve_in_place(&mut drive.column);
+                schur = j_tt - dot(&drive.row, &drive.column);
+                if !(schur.is_finite() && schur > 0.0) {
+                    break;
+                }
+                for i in 0..n {
+                    drive.column[i] += drive.mode[i];
+                }
+            }
+            self.drive.rhs.copy_from_slice(&self.drive.residual);
+            self.drive.matrix.solve_in_place(&mut self.drive.rhs);
+            let d_phi = -(r - dot(&self.drive.row, &self.drive.rhs)) / schur;
+            // A non-finite entry anywhere fails the attempt (f64::max would drop a NaN).
+            let mut finite = d_phi.is_finite();
+            let mut change = 0.0f64;
+            let mut size = start_size;
+            for i in 0..n {
+                let du = -self.drive.rhs[i] - self.drive.column[i] * d_phi;
+                finite &= du.is_finite();
+                self.drive.increment[i] += du;
+                change = change.max(du.abs());
+                size = size.max((start_state.displacement[i] + self.drive.increment[i]).abs());
+            }
+            phi += d_phi;
+            if !(finite && phi.is_finite()) || phi.abs() > MAX_ANGLE_PER_STEP {
+                break;
+            }
+            let angle_scale = (start.angle + phi).abs().max(1.0);
+            let tolerance = EXACT_STEP_TOLERANCE * size;
+            if d_phi.abs() <= ANGLE_TOLERANCE * angle_scale && change <= tolerance {
+                converged = true;
+                break;
+            }
+            let measure = (d_phi.abs() / angle_scale / ANGLE_TOLERANCE).max(change / tolerance);
+            refresh = measure > REFRESH_CONTRACTION * last_change;
+            last_change = measure;
+        }
+        self.drive.iterations += iterations;
+        if !converged {
+            copy_state(&start_state, &mut self.core.state);
+            self.drive.start_buffer = start_state;
+            self.configure(start)?;
+            return Ok(false);
+        }
+        let theta = start.angle + phi;
+        let phi = theta - start.angle;
+        self.set_iterate(&start_state, &coefficients);
+        let mut crank = CrankMotion {
+            angle: theta,
+            speed: c1 * phi - theta_v,
+            acceleration: c0 * phi - theta_a,
+        };
+        match configured {
+            // As at the other levels: the step ends at the last iterate's angle.
+            Some(configured) => {
+                crank.angle = configured;
+                self.drive.set_crank_rates(&mut self.core, crank)?;
+            }
+            None => self.configure(crank)?,
+        }
+        self.book_step(h)?;
+        self.drive.start_buffer = start_state;
+        Ok(true)
+    }
+
+    /// The exact level's augmented mass system for (delta'', theta'') at the current
+    /// configuration (configured with theta'' = 0) and elastic displacement/velocity:
+    /// M_ff delta'' + (M q)_f theta'' = (P - M a0)_f - alpha M v - (f + f_d)_f and
+    /// (M q)_f . delta'' + q^T M q theta'' = tau + q . (P - M a0) - alpha (M q)_f . v
+    /// - q . (f + f_d); sets delta'' and returns theta'' [rad/s^2].
+    fn exact_consistent_accelerations(&mut self) -> f64 {
+        let n = self.core.fem.free_dofs();
+        let fem = &self.core.fem;
+        let drive = &mut self.drive;
+        let d = fem.damping();
+        let (x, v) = (&self.core.state.displacement, &self.core.state.velocity);
+        fem.exact_forces(x, Some(v), &mut drive.exact.forces);
+        fem.mass_times(v, &mut drive.work);
+        let load = fem.load();
+        for i in 0..n {
+            drive.rhs[i] = load[i] - drive.exact.forces[i] - d.alpha * drive.work[i];
+        }
+        let mq_f = &drive.mq[..n];
+        let s = drive.torque + dot(&drive.q, fem.load_all())
+            - dot(&drive.q, &drive.exact.forces)
+            - d.alpha * dot(mq_f, v);
+        let m_qq = dot(&drive.q, &drive.mq);
+        drive.border.copy_from_slice(mq_f);
+        drive.mass_factor.solve_in_place(&mut drive.rhs);
+        drive.mass_factor.solve_in_place(&mut drive.border);
+        let schur = m_qq - dot(mq_f, &drive.border);
+        let theta2 = (s - dot(mq_f, &drive.rhs)) / schur;
+        for i in 0..n {
+            self.core.state.acceleration[i] = drive.rhs[i] - theta2 * drive.border[i];
+        }
+        theta2
     }
 }

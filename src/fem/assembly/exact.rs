@@ -181,6 +181,41 @@ impl ElasticLinkage {
         }
     }
 
+    /// `y[k] = K_T(x) z[k]` over all dofs (free then constrained) for the two vectors `z[k]`
+    /// (all dofs) [N, N m per m or rad], K_T the exact tangent stiffness (material and
+    /// geometric) at displacement `x` (free dofs), from one evaluation of each element's
+    /// tangent: the torque drive's coupling of the crank angle to the elastic dofs.
+    pub fn exact_tangent_times_all(&self, x: &[f64], z: [&[f64]; 2], y: [&mut [f64]; 2]) {
+        let [y0, y1] = y;
+        y0.iter_mut().for_each(|v| *v = 0.0);
+        y1.iter_mut().for_each(|v| *v = 0.0);
+        let mut k = ElementMatrix::zeros();
+        for el in &self.elements {
+            let beam = &self.beams[el.beam];
+            let (local, _) = self.exact_local(el, x, None);
+            let kt = reissner::tangent(
+                &beam.properties,
+                beam.element_length,
+                self.options.shear_integration,
+                &local,
+            );
+            let [c, s] = self.beam_axis[el.beam];
+            match &el.bases {
+                None => element::to_global_symmetric(&kt, (s, c), &mut k),
+                Some(bases) => {
+                    element::to_global_symmetric_per_node(&kt, node_angles([c, s], bases), &mut k)
+                }
+            }
+            for (zk, yk) in [(z[0], &mut *y0), (z[1], &mut *y1)] {
+                let ze = ElementVector::from_fn(|i, _| zk[el.dofs[i]]);
+                let ye = k * ze;
+                for (i, &d) in el.dofs.iter().enumerate() {
+                    yk[d] += ye[i];
+                }
+            }
+        }
+    }
+
     /// Axial strain, shear strain and curvature of the exact model at natural coordinate `r`
     /// of element `element` for displacement `x` (free dofs).
     pub fn exact_strains(&self, element: usize, x: &[f64], r: f64) -> reissner::ExactStrains {
