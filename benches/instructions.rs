@@ -5,9 +5,10 @@
 //! set-up cost).
 //!
 //! Usage: `instructions DRIVE STEPS [ELEMENTS [MECHANISM SPEED]]` with DRIVE `angle`,
-//! `angle-stiffened`, `angle-exact` (the angle drive at model level stiffened or exact) or
-//! `torque`; MECHANISM a description (JSON file) to run instead of the benchmark, at the crank
-//! speed SPEED [rad/s] (1/1080 revolution per step), e.g. `examples/slider_crank.json 150`.
+//! `angle-stiffened`, `angle-exact` (the angle drive at model level stiffened or exact),
+//! `torque` or `torque-exact` (the torque drive at level linear or exact); MECHANISM a
+//! description (JSON file) to run instead of the benchmark, at the crank speed SPEED [rad/s]
+//! (1/1080 revolution per step), e.g. `examples/slider_crank.json 150`.
 
 use std::hint::black_box;
 
@@ -65,7 +66,7 @@ fn main() {
             }
             println!("torque {:.9e}", sim.crank_torque());
         }
-        "torque" => {
+        "torque" | "torque-exact" => {
             // The torque drive's motor rotor (as the torque FMU adds it), 1 kg m^2.
             let mut mechanism =
                 ked_fmu::fmu::variant_mechanism(&mechanism, ked_fmu::fmu::Drive::Torque);
@@ -76,6 +77,12 @@ fn main() {
             {
                 rotor.inertia = 1.0;
             }
+            let level = if drive == "torque" {
+                ModelLevel::Linear
+            } else {
+                ModelLevel::Exact
+            };
+            let options = ModelOptions { level, ..options };
             let mut sim = TorqueDrivenSimulation::new(mechanism, options).expect("benchmark model");
             sim.start_quasi_static(0.0, speed, 0.0).expect("start");
             for _ in 0..steps {
@@ -83,6 +90,8 @@ fn main() {
             }
             println!("speed {:.9e}", sim.crank().speed);
         }
-        other => panic!("unknown drive {other}: angle or torque"),
+        other => panic!(
+            "unknown drive {other}: angle, angle-stiffened, angle-exact, torque or torque-exact"
+        ),
     }
 }
