@@ -212,3 +212,35 @@ def test_rejects_a_non_finite_torque(unzipped, bad, text):
         s.fmu.doStep(0.0, H)
         assert s.error_messages() == messages
         assert s.get(["crank.speed"])[0] > OMEGA
+
+
+def test_runs_at_the_exact_level_with_closed_energy_books(unzipped):
+    """model.level = 2 (exact) in the torque-driven FMU: from the quasi-static start at
+    600 rpm with drive.inertia = 0.025 kg m2 under 50 N m for 0.1 s in 1 ms communication
+    steps, the driver's work equals the change of kinetic plus strain energy plus the
+    damping's work (measured -0.035 J of 390.6 J at level 2, -0.098 J at level 0), and the
+    crank turns nearly as at level 0 (7.815 against 7.792 rad: the levels differ in the
+    deformation's effect on the crank, 0.3 % here)."""
+    directory, md_torque = unzipped
+    names = ["crank.angle", "energy.kinetic", "energy.strain", "energy.driver_work",
+             "energy.damping_work"]
+    angles = {}
+    for level in (0, 2):
+        s = Slave(directory, md_torque)
+        s.set({"crank.speed0": OMEGA, "drive.inertia": DRIVE_INERTIA, "model.level": level})
+        s.fmu.setupExperiment(startTime=0.0)
+        s.fmu.enterInitializationMode()
+        s.fmu.exitInitializationMode()
+        s.set({"crank.torque": 50.0})
+        start = s.get(names)
+        for k in range(100):
+            s.fmu.doStep(k * H, H)
+        angle, kinetic, strain, driver, damping = s.get(names)
+        assert s.error_messages() == []
+        residual = driver - (kinetic - start[1] + strain - start[2] + damping)
+        assert driver == pytest.approx(390.0, rel=0.01)
+        assert abs(residual) < 1e-3 * driver, (level, residual)
+        angles[level] = angle
+        s.free()
+    assert angles[2] == pytest.approx(angles[0], rel=0.01)
+    assert angles[2] != angles[0]
