@@ -438,6 +438,33 @@ impl LoadTable {
         };
         ([at(&self.force_x), at(&self.force_y)], at(&self.moment))
     }
+
+    /// d/d(crank angle) of [`LoadTable::value`] at `crank_angle` [rad]: the slope of the
+    /// interval [`LoadTable::value`] interpolates in (at a table angle the interval that
+    /// starts there, the right derivative), (dF_x, dF_y) [N/rad] and d moment [N m/rad].
+    pub fn slope(&self, crank_angle: f64) -> ([f64; 2], f64) {
+        let angles = &self.crank_angle_deg;
+        let first = angles[0];
+        let phase = (crank_angle.rem_euclid(std::f64::consts::TAU).to_degrees() - first)
+            .rem_euclid(360.0)
+            + first;
+        let k = angles.partition_point(|&a| a <= phase).saturating_sub(1);
+        let n = angles.len();
+        let (next, next_angle) = if k + 1 < n {
+            (k + 1, angles[k + 1])
+        } else {
+            (0, first + 360.0)
+        };
+        let span = (next_angle - angles[k]).to_radians();
+        let at = |column: &[f64]| {
+            if column.is_empty() || span <= 0.0 {
+                0.0
+            } else {
+                (column[next] - column[k]) / span
+            }
+        };
+        ([at(&self.force_x), at(&self.force_y)], at(&self.moment))
+    }
 }
 
 /// A point on a link whose deflection and stresses are output.

@@ -7,11 +7,12 @@
 //!   outputs bit for bit; the step itself is the same whether outputs were read or not, and a
 //!   saved state carries the answered outputs;
 //! - every dependent output/input pair of `ModelStructure/Outputs` against central finite
-//!   differences of the outputs through fmi2SetReal/fmi2GetReal, and every output declared
-//!   independent of an input does not move with it; a seed over several inputs is J dv;
+//!   differences of the outputs through fmi2SetReal/fmi2GetReal (the crank angle's of fourth
+//!   order, at the three model levels), and every output declared independent of an input
+//!   does not move with it; a seed over several inputs is J dv;
 //! - bad input: unknown value references, wrong causality, zero counts with null arrays,
-//!   null arrays, non-finite seeds, the crank angle (not provided), initialization mode and
-//!   before it; each a clear fmi2Error, the instance usable where the standard says so.
+//!   null arrays, non-finite seeds, initialization mode and before it; each a clear
+//!   fmi2Error, the instance usable where the standard says so.
 #![cfg(not(all(target_vendor = "apple", target_arch = "aarch64")))]
 #![allow(unsafe_code)]
 
@@ -34,6 +35,10 @@ struct Case {
     text: String,
     md: ModelDescription,
     drive: Drive,
+    /// `model.level` (0 linear, 1 stiffened, 2 exact).
+    level: i32,
+    /// The load tables' angles [rad] (the loads' kinks in the crank angle).
+    table_angles: Vec<f64>,
 }
 
 fn case(name: &'static str, file: Option<&str>, drive: Drive) -> Case {
@@ -46,12 +51,24 @@ fn case(name: &'static str, file: Option<&str>, drive: Drive) -> Case {
     };
     let mechanism = Mechanism::from_json(&text).expect("valid");
     let md = export::description(&mechanism, drive, "Derivatives");
+    let table_angles = mechanism
+        .loads
+        .iter()
+        .filter_map(|l| l.table.as_ref())
+        .flat_map(|t| t.crank_angle_deg.iter().map(|a| a.to_radians()))
+        .collect();
     Case {
         name,
         text,
         md,
         drive,
+        level: 0,
+        table_angles,
     }
+}
+
+fn at_level(level: i32, case: Case) -> Case {
+    Case { level, ..case }
 }
 
 fn cases() -> Vec<Case> {
@@ -70,6 +87,24 @@ fn cases() -> Vec<Case> {
         ),
         case("six-bar angle", Some("six_bar.json"), Drive::Angle),
         case("six-bar torque", Some("six_bar.json"), Drive::Torque),
+        at_level(1, case("benchmark angle stiffened", None, Drive::Angle)),
+        at_level(2, case("benchmark angle exact", None, Drive::Angle)),
+        at_level(
+            1,
+            case(
+                "slider-crank gas angle stiffened",
+                Some("slider_crank_gas.json"),
+                Drive::Angle,
+            ),
+        ),
+        at_level(
+            2,
+            case(
+                "slider-crank gas angle exact",
+                Some("slider_crank_gas.json"),
+                Drive::Angle,
+            ),
+        ),
     ]
 }
 
@@ -108,8 +143,7 @@ impl Case {
                 reals.push((self.vr("crank.torque"), 20.0));
             }
         }
-        let (session, status) =
-            Session::of_description(c"derivatives", &self.text, &self.md, &reals);
+        let (session, status) = self.initialized(&reals);
         assert_eq!(status, OK, "{}: {:?}", self.name, session.recorder.errors());
         for k in 0..10 {
             if self.drive == Drive::Angle {
@@ -140,6 +174,49 @@ impl Case {
         }
         session.recorder.take();
         session
+    }
+}
+
+impl Case {
+    /// [`Session::of_description`] with `model.level` set to the case's level.
+    fn initialized(&self, reals: &[(u32, f64)]) -> (Session, i32) {
+        if self.level == 0 {
+            return Session::of_description(c"derivatives", &self.text, &self.md, reals);
+        }
+        let (_dir, uri) = common::resources_with("derivatives level", &self.text);
+        let (session, messages) = Session::try_new(
+            c"derivatives",
+            common::CO_SIMULATION,
+            &self.md.guid,
+            Some(&uri),
+        );
+        let session = session.unwrap_or_else(|| panic!("{messages:?}"));
+        let level = common::vr_in(&self.md, "model.level", VariableType::Integer);
+        let (vrs, values): (Vec<u32>, Vec<f64>) = reals.iter().copied().unzip();
+        // SAFETY: a live component.
+        let status = unsafe {
+            assert_eq!(
+                (fmi().setup_experiment)(session.c, 1, 1e-6, 0.0, 1, common::STOP),
+                OK
+            );
+            assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
+            assert_eq!(session.set_integer(level, self.level), OK);
+            assert_eq!(session.set_reals(&vrs, &values), OK);
+            (fmi().exit_initialization_mode)(session.c)
+        };
+        (session, status)
+    }
+
+    /// The distance of `angle` [rad] from the nearest load table angle (infinite without
+    /// tables) [rad].
+    fn distance_to_table_angle(&self, angle: f64) -> f64 {
+        self.table_angles
+            .iter()
+            .map(|a| {
+                let d = (angle - a).rem_euclid(std::f64::consts::TAU);
+                d.min(std::f64::consts::TAU - d)
+            })
+            .fold(f64::INFINITY, f64::min)
     }
 }
 
@@ -199,6 +276,39 @@ fn differences(session: &Session, outputs: &[u32], vr: u32, value: f64, h: f64) 
     (d, scale)
 }
 
+/// Fourth-order central differences of `outputs` in the crank angle `vr` (value `value`,
+/// step `h`), the input set back: (m2 - 8 m1 + 8 p1 - p2) / (12 h), truncation error
+/// h^4 f^(5) / 30.
+fn angle_differences(
+    session: &Session,
+    outputs: &[u32],
+    vr: u32,
+    value: f64,
+    h: f64,
+) -> (Vec<f64>, f64) {
+    let at = |v: f64| {
+        assert_eq!(
+            session.set_reals(&[vr], &[v]),
+            OK,
+            "{:?}",
+            session.recorder.errors()
+        );
+        session.reals(outputs)
+    };
+    let (p1, m1, p2, m2) = (
+        at(value + h),
+        at(value - h),
+        at(value + 2.0 * h),
+        at(value - 2.0 * h),
+    );
+    assert_eq!(session.set_reals(&[vr], &[value]), OK);
+    let scale = p2.iter().chain(&m2).fold(0.0f64, |m, v| m.max(v.abs()));
+    let d = (0..p1.len())
+        .map(|i| (m2[i] - 8.0 * m1[i] + 8.0 * p1[i] - p2[i]) / (12.0 * h))
+        .collect();
+    (d, scale)
+}
+
 /// Every dependent output/input pair against central differences, every independent pair
 /// unmoved, and a two-input seed equal to J dv.
 #[test]
@@ -217,14 +327,7 @@ fn directional_derivatives_match_central_differences_for_every_dependent_pair() 
                 .collect();
             let value = session.reals(&[known])[0];
             if name.ends_with(".angle") {
-                // Declared (the configuration moves every position) but not provided.
-                // On a session of its own: the error moves an instance to the error state.
-                assert!(depends.iter().any(|d| *d));
-                let other = case.session();
-                let (status, error) = derivative(&other, &outputs, &[known], &[1.0])
-                    .expect_err("the crank angle is not provided");
-                assert_eq!(status, ERROR);
-                assert!(error.contains("crank angle are not provided"), "{error}");
+                pairs += check_angle_column(&case, &session, &outputs, known, &depends);
                 continue;
             }
             let exact = derivative(&session, &outputs, &[known], &[1.0])
@@ -277,11 +380,72 @@ fn directional_derivatives_match_central_differences_for_every_dependent_pair() 
             }
         }
     }
-    // Benchmark: torque + 8 reactions + kinetic energy in speed and acceleration, the
-    // torque drive's acceleration and reactions in the torque; the examples' sliders and
-    // loads on top.
-    assert!(pairs > 60, "{pairs} pairs checked");
+    // Benchmark: torque + 8 reactions + kinetic energy in speed and acceleration, every
+    // output but the works and the dof count in the angle, the torque drive's acceleration
+    // and reactions in the torque; the examples' sliders and loads on top; the angle again at
+    // the stiffened and exact levels (506 pairs).
+    assert!(pairs > 500, "{pairs} pairs checked");
     eprintln!("{pairs} dependent output/input pairs checked");
+}
+
+/// The crank angle's column against fourth-order central differences of the outputs through
+/// fmi2SetReal/fmi2GetReal (the load tables moving with the angle: a step that keeps every
+/// table angle at least 3 steps away); the number of dependent pairs checked.
+fn check_angle_column(
+    case: &Case,
+    session: &Session,
+    outputs: &[u32],
+    known: u32,
+    depends: &[bool],
+) -> usize {
+    assert!(depends.iter().any(|d| *d), "{}", case.name);
+    let value = session.reals(&[known])[0];
+    let values = session.reals(outputs);
+    let exact = derivative(session, outputs, &[known], &[1.0])
+        .unwrap_or_else(|e| panic!("{}: crank angle: {e:?}", case.name));
+    let h = 1e-3f64.min(case.distance_to_table_angle(value) / 3.0);
+    let (fd, scale) = angle_differences(session, outputs, known, value, h);
+    let mut pairs = 0;
+    let mut worst = (0.0f64, String::new());
+    for (i, &o) in outputs.iter().enumerate() {
+        let what = format!("{}: d {} / d crank.angle", case.name, case.name_of(o));
+        if depends[i] {
+            pairs += 1;
+            // The differences' own error: h^4 f^(5) / 30 of the configuration's harmonics
+            // and the positions' loop-closure tolerance (1e-12 of the links) over h, both
+            // relative to the output's size per radian.
+            let size = exact[i].abs().max(values[i].abs());
+            let error = (exact[i] - fd[i]).abs();
+            if error > worst.0 * size {
+                worst = (error / size, what.clone());
+            }
+            assert!(
+                error <= 1e-7 * size + 1e-13 * scale / h,
+                "{what}: {} against differences {} (h {h})",
+                exact[i],
+                fd[i]
+            );
+        } else {
+            assert_eq!(exact[i], 0.0, "{what}");
+            assert!(
+                fd[i].abs() <= 1e-12 * scale / h,
+                "{what}: declared independent but moves: {}",
+                fd[i]
+            );
+        }
+    }
+    eprintln!(
+        "{}: crank angle, {pairs} pairs, h {h:.1e}: largest difference {:.1e} of the output's size ({})",
+        case.name, worst.0, worst.1
+    );
+    // Setting the angle back gives the same outputs, bit for bit.
+    assert_eq!(
+        bits(&session.reals(outputs)),
+        bits(&values),
+        "{}",
+        case.name
+    );
+    pairs
 }
 
 fn bits(values: &[f64]) -> Vec<u64> {
@@ -398,12 +562,6 @@ fn bad_input_is_refused_with_a_clear_error() {
         "vKnown_ref: variable crank.torque",
     );
     refused(&[torque], &[acceleration], &[f64::NAN], "dvKnown = NaN");
-    refused(
-        &[torque],
-        &[case.vr("crank.angle")],
-        &[1.0],
-        "crank angle are not provided",
-    );
     // Zero counts with null arrays, null arrays with counts.
     for (n_unknown, n_known, null_unknowns, fragment) in [
         (0, 1, true, "nUnknown = 0"),

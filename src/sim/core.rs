@@ -334,6 +334,16 @@ impl Core {
         self.loads.iter().map(|l| l.value(angle)).collect()
     }
 
+    /// Every load's derivative with respect to the crank angle at crank angle `angle` [rad]
+    /// (its table's slope, [`crate::mechanism::LoadTable::slope`]): force [N/rad], moment
+    /// [N m/rad]; zero for a load without a table.
+    pub(super) fn load_slopes_at(&self, angle: f64) -> Vec<([f64; 2], f64)> {
+        self.loads
+            .iter()
+            .map(|l| l.table.as_ref().map_or(([0.0; 2], 0.0), |t| t.slope(angle)))
+            .collect()
+    }
+
     /// Number of sliders (mechanism order).
     pub fn slider_count(&self) -> usize {
         self.sliders.len()

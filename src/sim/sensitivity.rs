@@ -43,25 +43,47 @@
 //! form).
 //!
 //! The crank angle is different: it enters through the kinematics (the link angles, the
-//! rigid-body mode q(theta), a0(theta) and their derivatives), K(theta) = T K0 T^T and the
-//! load tables, which are not polynomials. Its exact derivative needs the kinematics' third
-//! derivatives (the link jerks at unit speed, for d a0/dtheta) and element-level dK/dtheta,
-//! neither of which the kinematics and the elastic model provide yet; it is refused with
-//! [`SensitivityError::AngleNotProvided`] rather than approximated by differences.
+//! rigid-body mode q(theta), a0(theta) and their derivatives), K(theta) = T K0 T^T (and at
+//! the stiffened level K_G's axial forces, at the exact level the internal forces at
+//! R0(theta) + delta) and the load tables, which are not polynomials. Its column is the
+//! derivative at fixed elastic displacement and velocity (global coordinates, as for the
+//! other columns) of the outputs of the state answering the angle, in two parts:
+//!
+//! - the loads held at their values at theta, a Richardson-extrapolated central difference
+//!   of the code's own answered outputs: the Lagrange derivative at 0 through the points
+//!   0, +-h/4, +-h/2, +-h (the same as extrapolating the central differences of steps h,
+//!   h/2 and h/4 twice), exact for polynomials of degree 6, so its truncation error is of
+//!   order h^6 f^(7). The step ([`angle_step`]) balances that against the outputs' own
+//!   round-off over h: h = [`ANGLE_STEP`] = 0.02 rad at the levels linear and stiffened,
+//!   [`EXACT_ANGLE_STEP`] = 0.04 rad at the exact level, whose internal forces are
+//!   differences of the total positions R0 + delta and carry about 1e-12 of the reactions'
+//!   size. Measured on the benchmark four-bar and the slider-crank with its gas table, each
+//!   output against its own size per radian (max(|d/dtheta|, |output|)): linear and
+//!   stiffened within 1e-9 of the same at h/2 and 3e-9 of fourth-order central differences
+//!   at 1e-3 rad (the differences' own error), exact within 4e-8 of h/2 and 2e-7 of the
+//!   differences (their round-off over their step); tested. The positions come from
+//!   Newton's method to the loop-closure tolerance
+//!   ([`crate::kinematics::RESIDUAL_TOLERANCE`]), so a much smaller step would not be more
+//!   accurate. Where a point cannot be assembled (close to a dead point) the step is
+//!   halved, at most four times;
+//! - the load tables' slope at theta (piecewise linear: the interval's, the right derivative
+//!   at a table angle) times the loads' columns, which are exact (above): the tables'
+//!   kinks would otherwise spoil the differences.
+//!
+//! Analytic derivatives (the link jerks for d a0/dtheta, dK/dtheta per element from
+//! dT/dtheta, K_G's and the exact level's internal forces along) would need the same chain
+//! through every level's formulas; the difference of the code's own formulas follows each of
+//! them as it is and is the documented approximation of this column.
 
 use super::{
     DriveInputs, DrivenSimulation, MAX_CRANK_ACCELERATION, MAX_CRANK_SPEED, SimulationError,
 };
-use crate::fem::assembly::FemError;
+use crate::fem::assembly::{FemError, ModelLevel};
 use crate::motion::CrankMotion;
 
 /// Errors of the sensitivity computations.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SensitivityError {
-    #[error(
-        "partial derivatives with respect to the crank angle are not provided: the outputs depend on it through the kinematics and K(theta), whose exact derivatives (the link jerks, dK/dtheta per element) the model does not compute yet"
-    )]
-    AngleNotProvided,
     #[error("the {drive} drive has no input {known}")]
     WrongDrive { known: String, drive: &'static str },
     #[error(transparent)]
@@ -103,6 +125,23 @@ impl std::fmt::Display for Known {
         }
     }
 }
+
+/// Largest step of the crank angle's extrapolated differences [rad] (module doc), levels
+/// linear and stiffened.
+pub const ANGLE_STEP: f64 = 0.02;
+/// The same at the exact level [rad], whose outputs carry more round-off (module doc).
+pub const EXACT_ANGLE_STEP: f64 = 0.04;
+
+/// The crank angle's step at `level` [rad].
+pub fn angle_step(level: ModelLevel) -> f64 {
+    if level == ModelLevel::Exact {
+        EXACT_ANGLE_STEP
+    } else {
+        ANGLE_STEP
+    }
+}
+/// Most halvings of [`ANGLE_STEP`] where a point cannot be assembled.
+const ANGLE_STEP_HALVINGS: usize = 4;
 
 /// Evaluation points (offsets from the input's value) and the weights of the exact
 /// derivative at offset 0 of a polynomial through them.
@@ -176,7 +215,26 @@ fn answered_at(
 ) -> Result<Box<dyn DrivenSimulation>, SensitivityError> {
     let mut inputs = *inputs;
     match known {
-        Known::CrankAngle => return Err(SensitivityError::AngleNotProvided),
+        Known::CrankAngle => {
+            // The loads held at their values at the communication point's angle: the
+            // run-time parts take up the change of the tables.
+            let core = sim.core();
+            let here = core.loads_at(inputs.crank.angle);
+            inputs.crank.angle += offset;
+            let there = core.loads_at(inputs.crank.angle);
+            let mut copy = sim.clone_box();
+            for (index, (a, b)) in here.iter().zip(&there).enumerate() {
+                if a != b {
+                    let (force, moment) = core.load_input(index);
+                    copy.set_load_input(
+                        index,
+                        [force[0] + (a.0[0] - b.0[0]), force[1] + (a.0[1] - b.0[1])],
+                        moment + (a.1 - b.1),
+                    )?;
+                }
+            }
+            return Ok(copy.settled(&inputs)?);
+        }
         Known::CrankSpeed => inputs.crank.speed += offset,
         Known::CrankAcceleration => inputs.crank.acceleration += offset,
         Known::Torque => inputs.torque += offset,
@@ -235,12 +293,26 @@ pub fn partial_derivatives(
 ) -> Result<Vec<f64>, SensitivityError> {
     check_known(sim, known)?;
     let value = value_of(sim, inputs, known);
+    if known == Known::CrankAngle {
+        return angle_derivatives(sim, inputs, outputs);
+    }
     let stencil = match known {
-        Known::CrankAngle => return Err(SensitivityError::AngleNotProvided),
+        Known::CrankAngle => unreachable!("the crank angle is differentiated above"),
         Known::CrankSpeed => stencil(value, 4, MAX_CRANK_SPEED),
         Known::CrankAcceleration => stencil(value, 1, MAX_CRANK_ACCELERATION),
         Known::Torque | Known::Load { .. } => stencil(value, 1, f64::MAX),
     };
+    combine(sim, inputs, known, &stencil, outputs)
+}
+
+/// `partial_derivatives` of `stencil`'s points: sum of weight * outputs at each offset.
+fn combine(
+    sim: &dyn DrivenSimulation,
+    inputs: &DriveInputs,
+    known: Known,
+    stencil: &Stencil,
+    outputs: &dyn Fn(&dyn DrivenSimulation) -> Vec<f64>,
+) -> Result<Vec<f64>, SensitivityError> {
     let mut result: Vec<f64> = Vec::new();
     for (&offset, &weight) in stencil.offsets.iter().zip(&stencil.weights) {
         if weight == 0.0 {
@@ -252,6 +324,75 @@ pub fn partial_derivatives(
         }
         for (r, v) in result.iter_mut().zip(&values) {
             *r += weight * v;
+        }
+    }
+    Ok(result)
+}
+
+/// The crank angle's points for step `h` [rad] at angle `angle`: 0, +-h/4, +-h/2, +-h as
+/// represented, and the Lagrange derivative weights at 0 (exact to degree 6); the weight at 0
+/// is 0 exactly where the represented points are symmetric.
+fn angle_stencil(angle: f64, h: f64) -> Stencil {
+    let offsets: Vec<f64> = [-1.0, -0.5, -0.25, 0.0, 0.25, 0.5, 1.0]
+        .iter()
+        .map(|k| (angle + k * h) - angle)
+        .collect();
+    let mut weights = lagrange_derivative_weights(&offsets);
+    let n = offsets.len();
+    if (0..n).all(|i| offsets[i] == -offsets[n - 1 - i]) {
+        // Antisymmetric: the centre's weight is a sum that cancels, and its round-off would
+        // cost one evaluation.
+        weights[n / 2] = 0.0;
+        for i in 0..n / 2 {
+            let w = 0.5 * (weights[n - 1 - i] - weights[i]);
+            weights[i] = -w;
+            weights[n - 1 - i] = w;
+        }
+    }
+    Stencil { offsets, weights }
+}
+
+/// The crank angle's column (module doc): the extrapolated difference with the loads held,
+/// the step halved where a point cannot be assembled, plus the load tables' slopes times the
+/// loads' exact columns.
+fn angle_derivatives(
+    sim: &dyn DrivenSimulation,
+    inputs: &DriveInputs,
+    outputs: &dyn Fn(&dyn DrivenSimulation) -> Vec<f64>,
+) -> Result<Vec<f64>, SensitivityError> {
+    let angle = inputs.crank.angle;
+    let largest = angle_step(sim.core().options().level);
+    let mut h = largest;
+    let mut result = loop {
+        match combine(
+            sim,
+            inputs,
+            Known::CrankAngle,
+            &angle_stencil(angle, h),
+            outputs,
+        ) {
+            Ok(result) => break result,
+            Err(SensitivityError::Simulation(SimulationError::Kinematics(_)))
+                if h > largest / (1u32 << ANGLE_STEP_HALVINGS) as f64 =>
+            {
+                h *= 0.5
+            }
+            Err(e) => return Err(e),
+        }
+    };
+    for (index, (force, moment)) in sim.core().load_slopes_at(angle).into_iter().enumerate() {
+        for (component, slope) in [force[0], force[1], moment].into_iter().enumerate() {
+            if slope == 0.0 {
+                continue;
+            }
+            let column =
+                partial_derivatives(sim, inputs, Known::Load { index, component }, outputs)?;
+            if result.is_empty() {
+                result = vec![0.0; column.len()];
+            }
+            for (r, c) in result.iter_mut().zip(&column) {
+                *r += slope * c;
+            }
         }
     }
     Ok(result)
@@ -335,6 +476,22 @@ mod tests {
         assert!(st.offsets.iter().all(|o| *o <= 0.0));
         let st = stencil(-1e8, 1, 1e8);
         assert!(st.offsets[1] > 0.0);
+        // The crank angle's points: exact to degree 6, at a small and a large angle (whose
+        // points are rounded: the centre then weighs in).
+        let p =
+            |t: f64| 1.0 + t - 0.5 * t * t + t.powi(3) / 6.0 - 2.0 * t.powi(5) + 3.0 * t.powi(6);
+        for angle in [0.3, 1e5] {
+            let st = angle_stencil(angle, ANGLE_STEP);
+            assert_eq!(st.offsets.len(), 7);
+            let d: f64 = st
+                .offsets
+                .iter()
+                .zip(&st.weights)
+                .map(|(o, w)| w * p(*o))
+                .sum();
+            assert!((d - 1.0).abs() < 1e-12, "{angle}: {d}");
+        }
+        assert_eq!(angle_stencil(0.0, ANGLE_STEP).weights[3], 0.0);
     }
 
     fn angle_run(beta: f64, level: ModelLevel) -> (AngleDrivenSimulation, DriveInputs) {
@@ -484,9 +641,226 @@ mod tests {
                 }
             }
         }
-        assert_eq!(
-            partial_derivatives(&sim, &inputs, Known::CrankAngle, &torque_and_reactions),
-            Err(SensitivityError::AngleNotProvided)
+    }
+
+    /// Torque, crank acceleration, kinetic energy, reactions, strain energy, every probe's
+    /// deflection, stress, axial and shear force, every slider's position, speed and
+    /// acceleration.
+    fn many_outputs(s: &dyn DrivenSimulation) -> Vec<f64> {
+        let c = s.core();
+        let mut out = torque_and_reactions(s);
+        out.push(c.strain_energy());
+        for p in 0..c.probe_count() {
+            let r = c.probe(p);
+            out.extend([r.deflection, r.stress, r.axial_force, r.shear_force]);
+        }
+        for k in 0..c.slider_count() {
+            out.extend([
+                c.slider_position(k),
+                c.slider_speed(k),
+                c.slider_acceleration(k),
+            ]);
+        }
+        out
+    }
+
+    fn slider_gas_run(level: ModelLevel, angle: f64) -> (AngleDrivenSimulation, DriveInputs) {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/examples/slider_crank_gas.json"
+        ))
+        .unwrap();
+        let mechanism = Mechanism::from_json(&text).unwrap();
+        let options = ModelOptions {
+            level,
+            ..Default::default()
+        };
+        let mut sim = AngleDrivenSimulation::new(mechanism, options).unwrap();
+        let inputs = DriveInputs {
+            crank: CrankMotion {
+                angle,
+                speed: SPEED,
+                acceleration: 0.0,
+            },
+            ..Default::default()
+        };
+        sim.start(&inputs, Start::QuasiStatic).unwrap();
+        sim.advance_with(2e-3, &inputs, 1e-4).unwrap();
+        let inputs = DriveInputs {
+            crank: CrankMotion {
+                acceleration: 40.0,
+                ..sim.crank()
+            },
+            ..inputs
+        };
+        (sim, inputs)
+    }
+
+    /// Central difference of fourth order at step `h` of the answered outputs in the angle,
+    /// the tables moving with it (no table angle within 2 h).
+    fn angle_differences(sim: &dyn DrivenSimulation, inputs: &DriveInputs, h: f64) -> Vec<f64> {
+        let at = |offset: f64| {
+            let mut moved = *inputs;
+            moved.crank.angle += offset;
+            many_outputs(sim.settled(&moved).unwrap().as_ref())
+        };
+        let (p1, m1, p2, m2) = (at(h), at(-h), at(2.0 * h), at(-2.0 * h));
+        (0..p1.len())
+            .map(|i| (m2[i] - 8.0 * m1[i] + 8.0 * p1[i] - p2[i]) / (12.0 * h))
+            .collect()
+    }
+
+    /// The largest of |a_i - b_i| / size_i, size_i = max(|a_i|, |output_i|) (the output's own
+    /// size per radian: some outputs hardly move with the angle), and its index.
+    fn worst(a: &[f64], b: &[f64], outputs: &[f64]) -> (f64, usize) {
+        (0..a.len()).fold((0.0, 0), |(w, k), i| {
+            let size = a[i].abs().max(outputs[i].abs()).max(1e-300);
+            let e = (a[i] - b[i]).abs() / size;
+            if e > w { (e, i) } else { (w, k) }
+        })
+    }
+
+    fn extrapolated(sim: &dyn DrivenSimulation, inputs: &DriveInputs, h: f64) -> Vec<f64> {
+        let st = angle_stencil(inputs.crank.angle, h);
+        combine(sim, inputs, Known::CrankAngle, &st, &many_outputs).unwrap()
+    }
+
+    /// The crank angle's column at the three levels, on the benchmark four-bar (damped) and
+    /// the slider-crank with its gas-force table (no table angle within the differences'
+    /// reach): the loads' held part the same at half the step to 1e-8 of each output's size
+    /// (measured at most 3.4e-9, the strain energy's; the exact level 1e-7, measured 3.8e-8
+    /// on a slider-crank reaction), and the column equal to fourth-order central differences
+    /// at 1e-3 rad of the answered outputs, the tables moving with the angle, to 1e-8
+    /// (measured at most 3.3e-9: the differences' own error; the exact level 1e-6, measured
+    /// 1.9e-7, its round-off over the step).
+    #[test]
+    fn angle_column_converges_and_matches_differences() {
+        for level in [ModelLevel::Linear, ModelLevel::Stiffened, ModelLevel::Exact] {
+            let (sim, inputs) = angle_run(2e-4, level);
+            check_angle_column(&sim, &inputs, &format!("benchmark {level}"));
+            let (sim, inputs) = slider_gas_run(level, 0.625);
+            let phase = inputs.crank.angle.to_degrees().rem_euclid(2.0);
+            assert!(phase > 0.5 && phase < 1.5, "{phase}");
+            check_angle_column(&sim, &inputs, &format!("slider-crank {level}"));
+        }
+    }
+
+    fn check_angle_column(sim: &dyn DrivenSimulation, inputs: &DriveInputs, what: &str) {
+        let d = partial_derivatives(sim, inputs, Known::CrankAngle, &many_outputs).unwrap();
+        let values = many_outputs(sim.settled(inputs).unwrap().as_ref());
+        // The loads held: without tables the column itself.
+        let h = angle_step(sim.core().options().level);
+        let held = extrapolated(sim, inputs, h);
+        if sim
+            .core()
+            .mechanism()
+            .loads
+            .iter()
+            .all(|l| l.table.is_none())
+        {
+            assert_eq!(d, held);
+        }
+        let (step, i) = worst(&held, &extrapolated(sim, inputs, 0.5 * h), &values);
+        let (differences, j) = worst(&d, &angle_differences(sim, inputs, 1e-3), &values);
+        eprintln!(
+            "{what}: half step {step:.1e} (output {i}), differences {differences:.1e} (output {j})"
         );
+        // The exact level's outputs carry a round-off of about 1e-12 of the reactions'
+        // size (its internal forces are differences of the positions R0 + delta), which
+        // the differences divide by their step.
+        let exact = sim.core().options().level == ModelLevel::Exact;
+        let (step_bound, differences_bound) = if exact { (1e-7, 1e-6) } else { (1e-8, 1e-8) };
+        assert!(step < step_bound, "{what}: {step:e} at output {i}");
+        assert!(
+            differences < differences_bound,
+            "{what}: {differences:e} at output {j}"
+        );
+        // The torque's column is not small: the configuration matters.
+        assert!(
+            d[0].abs() > 1e-3 * values[0].abs(),
+            "{what}: {} {}",
+            d[0],
+            values[0]
+        );
+    }
+
+    /// At a table angle the column is the right derivative: continuous from the right, and
+    /// from the left it differs by the jump of the tables' slope times the loads' columns.
+    #[test]
+    fn angle_column_takes_the_tables_right_slope() {
+        let (sim, inputs) = slider_gas_run(ModelLevel::Linear, 0.625);
+        let at = |angle: f64| {
+            let mut moved = inputs;
+            moved.crank.angle = angle;
+            partial_derivatives(&sim, &moved, Known::CrankAngle, &many_outputs).unwrap()
+        };
+        let kink = 36f64.to_radians();
+        let (right, left, here) = (at(kink + 1e-9), at(kink - 1e-9), at(kink));
+        let table = sim.core().mechanism().loads[0].table.clone().unwrap();
+        let (jump_force, jump_moment) = {
+            let (r, m_r) = table.slope(kink + 1e-9);
+            let (l, m_l) = table.slope(kink - 1e-9);
+            ([l[0] - r[0], l[1] - r[1]], m_l - m_r)
+        };
+        assert_eq!(table.slope(kink), table.slope(kink + 1e-9));
+        assert!(jump_force[0] != 0.0 || jump_force[1] != 0.0);
+        let mut expected = right.clone();
+        for (component, jump) in [jump_force[0], jump_force[1], jump_moment]
+            .into_iter()
+            .enumerate()
+        {
+            if jump == 0.0 {
+                continue;
+            }
+            let mut moved = inputs;
+            moved.crank.angle = kink;
+            let column = partial_derivatives(
+                &sim,
+                &moved,
+                Known::Load {
+                    index: 0,
+                    component,
+                },
+                &many_outputs,
+            )
+            .unwrap();
+            for (e, c) in expected.iter_mut().zip(&column) {
+                *e += jump * c;
+            }
+        }
+        let values = many_outputs(sim.settled(&inputs).unwrap().as_ref());
+        let (e, i) = worst(&here, &right, &values);
+        assert!(e < 1e-7, "right: {e:e} at {i}");
+        let (e, i) = worst(&left, &expected, &values);
+        assert!(e < 1e-7, "left: {e:e} at {i}");
+    }
+
+    /// The tables' slope is the interval's, per radian, and periodic.
+    #[test]
+    fn load_table_slope_is_the_intervals() {
+        let table = crate::mechanism::LoadTable {
+            crank_angle_deg: vec![10.0, 100.0, 250.0],
+            force_x: vec![1.0, 4.0, -2.0],
+            force_y: vec![],
+            moment: vec![0.0, 0.0, 6.0],
+        };
+        let deg = 1f64.to_radians();
+        for (angle, fx, m) in [
+            (50.0, 3.0 / 90.0, 0.0),
+            (100.0, -6.0 / 150.0, 6.0 / 150.0),
+            (300.0, 3.0 / 120.0, -6.0 / 120.0),
+            (5.0, 3.0 / 120.0, -6.0 / 120.0),
+            (50.0 + 720.0, 3.0 / 90.0, 0.0),
+            (50.0 - 360.0, 3.0 / 90.0, 0.0),
+        ] {
+            let (f, moment) = table.slope(angle * deg);
+            assert!((f[0] * deg - fx).abs() < 1e-14, "{angle}: {f:?}");
+            assert_eq!(f[1], 0.0);
+            assert!((moment * deg - m).abs() < 1e-14, "{angle}: {moment}");
+            // Within the interval: the values' difference quotient.
+            let (a, _) = table.value(angle * deg + 1e-3);
+            let (b, _) = table.value(angle * deg + 2e-3);
+            assert!(((b[0] - a[0]) / 1e-3 - f[0]).abs() < 1e-9 * f[0].abs().max(1.0));
+        }
     }
 }

@@ -1,9 +1,9 @@
 """Direct feedthrough and directional derivatives through fmpy (``FMU2Slave.
 getDirectionalDerivative``) on both FMUs: fmpy reads the ModelStructure dependencies, every
-declared output/input pair of the angle-driven FMU's crank speed and acceleration and of the
-torque-driven FMU's torque agrees with central differences of the outputs through
-setReal/getReal at the communication point, and the crank angle's derivative is refused with a
-clear message.
+declared output/input pair of the angle-driven FMU's crank angle, speed and acceleration and of
+the torque-driven FMU's torque agrees with central differences of the outputs through
+setReal/getReal at the communication point (the crank angle's of fourth order), at the three
+model levels for the crank angle, and bad calls are refused with a clear message.
 
 FMUs from the environment: ``KED_FMU`` (angle-driven) and ``KED_FMU_TORQUE`` (torque-driven).
 """
@@ -68,19 +68,29 @@ def check_pairs(inst, known_names, h_rel=1e-3):
     for known in known_names:
         vr = inst.vr(known)
         value = inst.fmu.getReal([vr])[0]
+        values = np.array(inst.fmu.getReal(out_vrs))
         exact = np.array(inst.fmu.getDirectionalDerivative(out_vrs, [vr], [1.0]))
         h = h_rel * max(abs(value), 1.0)
-        inst.fmu.setReal([vr], [value + h])
-        plus = np.array(inst.fmu.getReal(out_vrs))
-        inst.fmu.setReal([vr], [value - h])
-        minus = np.array(inst.fmu.getReal(out_vrs))
+
+        def at(v):
+            inst.fmu.setReal([vr], [v])
+            return np.array(inst.fmu.getReal(out_vrs))
+
+        plus, minus = at(value + h), at(value - h)
+        angle = known == "crank.angle"
+        if angle:
+            # Not polynomial in the angle: fourth order, h^4 f^(5) / 30.
+            plus2, minus2 = at(value + 2 * h), at(value - 2 * h)
+            fd = (minus2 - 8 * minus + 8 * plus - plus2) / (12 * h)
+        else:
+            fd = (plus - minus) / (2 * h)
         inst.fmu.setReal([vr], [value])
-        fd = (plus - minus) / (2 * h)
         scale = max(np.max(np.abs(plus)), np.max(np.abs(minus))) / h
         for i, name in enumerate(outputs):
             if known in deps[name]:
                 checked += 1
-                assert abs(exact[i] - fd[i]) <= 1e-6 * abs(exact[i]) + 1e-12 * scale, (
+                size = max(abs(exact[i]), abs(values[i])) if angle else abs(exact[i])
+                assert abs(exact[i] - fd[i]) <= 1e-6 * size + 1e-12 * scale, (
                     f"d {name} / d {known}: {exact[i]} against {fd[i]}")
             else:
                 assert exact[i] == 0.0 and abs(fd[i]) <= 1e-12 * scale, (name, known)
@@ -103,6 +113,9 @@ def test_angle_fmu_derivatives_match_differences(tmp_path):
         assert deps["energy.driver_work"] == []
         # The torque and the 8 reactions of the 4 joints in both, the kinetic energy in speed.
         assert check_pairs(inst, ["crank.speed", "crank.acceleration"]) == 2 * 9 + 1
+        # The crank angle: every Real output but the works and the dof count.
+        angle_dependent = [n for n, d in deps.items() if "crank.angle" in d]
+        assert check_pairs(inst, ["crank.angle"]) == len(angle_dependent) > 20
         # d torque / d acceleration: the effective inertia, positive.
         inertia = inst.fmu.getDirectionalDerivative([inst.vr("crank.torque")],
                                                     [inst.vr("crank.acceleration")], [1.0])[0]
@@ -111,18 +124,34 @@ def test_angle_fmu_derivatives_match_differences(tmp_path):
         inst.fmu.freeInstance()
 
 
-def test_angle_derivative_is_refused_clearly(tmp_path):
+@pytest.mark.parametrize("level", [0, 1, 2])
+def test_angle_column_at_every_level(tmp_path, level):
+    inst = Instance(FMU_ANGLE, tmp_path)
+    try:
+        inst.fmu.setupExperiment(startTime=0.0)
+        inst.fmu.enterInitializationMode()
+        inst.fmu.setInteger([inst.vr("model.level")], [level])
+        inst.fmu.setReal([inst.vr("crank.speed")], [OMEGA])
+        inst.fmu.exitInitializationMode()
+        for _ in range(5):
+            inst.step(1e-3)
+        inst.fmu.setReal([inst.vr("crank.acceleration")], [-40.0])
+        assert check_pairs(inst, ["crank.angle"]) > 20
+        # The seed scales the column: J dv.
+        torque = inst.vr("crank.torque")
+        d = inst.fmu.getDirectionalDerivative([torque], [inst.vr("crank.angle")], [2.0])[0]
+        d1 = inst.fmu.getDirectionalDerivative([torque], [inst.vr("crank.angle")], [1.0])[0]
+        assert d == pytest.approx(2.0 * d1, rel=1e-15)
+    finally:
+        inst.fmu.freeInstance()
+
+
+def test_bad_calls_are_refused_clearly(tmp_path):
     inst = Instance(FMU_ANGLE, tmp_path)
     try:
         inst.initialize({"crank.speed": OMEGA})
         inst.step(1e-3)
-        with pytest.raises(Exception):
-            inst.fmu.getDirectionalDerivative([inst.vr("crank.torque")],
-                                              [inst.vr("crank.angle")], [1.0])
-        assert any("crank angle are not provided" in m for m in inst.errors()), inst.errors()
         # Wrong causality: a parameter as the known.
-        inst.fmu.reset()
-        inst.initialize({"crank.speed": OMEGA})
         with pytest.raises(Exception):
             inst.fmu.getDirectionalDerivative([inst.vr("crank.torque")],
                                               [inst.vr("crank.length")], [1.0])

@@ -442,9 +442,7 @@ def test_null_state(fresh):
 @pytest.mark.parametrize("call, function, fragment", [
     (lambda s: s.fmu.getRealOutputDerivatives([3], [1]), "fmi2GetRealOutputDerivatives",
      'maxOutputDerivativeOrder="0"'),
-    (lambda s: s.fmu.getDirectionalDerivative([3], [0], [1.0]), "fmi2GetDirectionalDerivative",
-     "partial derivatives with respect to the crank angle are not provided"),
-], ids=["output derivatives", "directional derivatives in the crank angle"])
+], ids=["output derivatives"])
 def test_capabilities_the_fmu_does_not_have(fresh, call, function, fragment):
     s = fresh()
     assert_error(s, lambda: call(s), function, fragment)
