@@ -404,7 +404,28 @@ fn check_angle_column(
     let exact = derivative(session, outputs, &[known], &[1.0])
         .unwrap_or_else(|e| panic!("{}: crank angle: {e:?}", case.name));
     let h = 1e-3f64.min(case.distance_to_table_angle(value) / 3.0);
-    let (fd, scale) = angle_differences(session, outputs, known, value, h);
+    let (mut fd, scale) = angle_differences(session, outputs, known, value, h);
+    // |stress| of the larger fibre: the differences of that fibre's stress with its sign
+    // (the output has a kink where the fibres cross; the derivative is the larger one's).
+    for (i, &o) in outputs.iter().enumerate() {
+        if let Some(probe) = case.name_of(o).strip_suffix(".stress_max_abs") {
+            let fibre = |side: &str| {
+                let name = format!("{probe}.stress_{side}_y");
+                outputs
+                    .iter()
+                    .position(|&v| case.name_of(v) == name)
+                    .unwrap()
+            };
+            let (minus, plus) = (fibre("minus"), fibre("plus"));
+            let k = if values[minus].abs() >= values[plus].abs() {
+                minus
+            } else {
+                plus
+            };
+            assert_eq!(values[i], values[k].abs(), "{}", case.name_of(o));
+            fd[i] = values[k].signum() * fd[k];
+        }
+    }
     let mut pairs = 0;
     let mut worst = (0.0f64, String::new());
     for (i, &o) in outputs.iter().enumerate() {

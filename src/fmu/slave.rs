@@ -738,6 +738,29 @@ impl Slave for KedSlave {
         }
         out.iter_mut().for_each(|o| *o = 0.0);
         let state = self.inputs();
+        // |stress| of the larger fibre is not smooth where the fibres' magnitudes cross or a
+        // stress crosses zero: its derivative is the one of the fibre larger at the answered
+        // state, with that fibre's sign (ties: the -y fibre, a positive sign).
+        let mut fibres = vec![None; outputs.len()];
+        if outputs
+            .iter()
+            .any(|(b, _)| matches!(b, Binding::ProbeStressMaxAbs(_)))
+        {
+            let answered = engine.settled(&state).map_err(|e| {
+                SlaveError::error(format!("directional derivative at the answered state: {e}"))
+            })?;
+            for ((binding, _), fibre) in outputs.iter().zip(fibres.iter_mut()) {
+                if let Binding::ProbeStressMaxAbs(i) = *binding {
+                    let p = answered.core().probe(i);
+                    let (minus, value) = if p.stress_minus_y.abs() >= p.stress_plus_y.abs() {
+                        (true, p.stress_minus_y)
+                    } else {
+                        (false, p.stress_plus_y)
+                    };
+                    *fibre = Some((i, minus, if value >= 0.0 { 1.0 } else { -1.0 }));
+                }
+            }
+        }
         for (&(vr, binding, known), &dv) in inputs.iter().zip(seed) {
             if dv == 0.0 {
                 continue;
@@ -752,7 +775,17 @@ impl Slave for KedSlave {
             let evaluate = |s: &dyn DrivenSimulation| -> Vec<f64> {
                 dependent
                     .iter()
-                    .map(|&i| engine_output(drive, outputs[i].0, s).unwrap_or(0.0))
+                    .map(|&i| match fibres[i] {
+                        Some((probe, minus, sign)) => {
+                            let p = s.core().probe(probe);
+                            sign * if minus {
+                                p.stress_minus_y
+                            } else {
+                                p.stress_plus_y
+                            }
+                        }
+                        None => engine_output(drive, outputs[i].0, s).unwrap_or(0.0),
+                    })
                     .collect()
             };
             let derivatives =

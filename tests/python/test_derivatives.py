@@ -85,6 +85,15 @@ def check_pairs(inst, known_names, h_rel=1e-3):
         else:
             fd = (plus - minus) / (2 * h)
         inst.fmu.setReal([vr], [value])
+        if angle:
+            # |stress| of the larger fibre has kinks where the fibres cross: its derivative
+            # is the larger fibre's with its sign.
+            for i, name in enumerate(outputs):
+                if name.endswith(".stress_max_abs"):
+                    probe = name[: -len(".stress_max_abs")]
+                    fibres = [outputs.index(f"{probe}.stress_{s}_y") for s in ("minus", "plus")]
+                    k = max(fibres, key=lambda j: abs(values[j]))
+                    fd[i] = np.sign(values[k]) * fd[k]
         scale = max(np.max(np.abs(plus)), np.max(np.abs(minus))) / h
         for i, name in enumerate(outputs):
             if known in deps[name]:
