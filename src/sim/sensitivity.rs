@@ -65,7 +65,10 @@
 //!   Newton's method to the loop-closure tolerance
 //!   ([`crate::kinematics::RESIDUAL_TOLERANCE`]), so a much smaller step would not be more
 //!   accurate. Where a point cannot be assembled (close to a dead point) the step is
-//!   halved, at most four times;
+//!   halved, at most four times, until every point can, and then quartered (the points
+//!   within a quarter of the way to the dead point, where the outputs are singular: measured
+//!   within 6e-7 of differences 0.015 rad before the dead point of a slider-crank, where
+//!   the full step is 4e-3 off; tested);
 //! - the load tables' slope at theta (piecewise linear: the interval's, the right derivative
 //!   at a table angle) times the loads' columns, which are exact (above): the tables'
 //!   kinks would otherwise spoil the differences.
@@ -371,7 +374,19 @@ fn angle_derivatives(
             &angle_stencil(angle, h),
             outputs,
         ) {
-            Ok(result) => break result,
+            Ok(result) if h == largest => break result,
+            // A point at most 2 h away could not be assembled: the outputs are singular there
+            // (a dead point), and the extrapolation's error grows with (h / distance)^6, so
+            // the points keep within a quarter of the way to it.
+            Ok(_) => {
+                break combine(
+                    sim,
+                    inputs,
+                    Known::CrankAngle,
+                    &angle_stencil(angle, 0.25 * h),
+                    outputs,
+                )?;
+            }
             Err(SensitivityError::Simulation(SimulationError::Kinematics(_)))
                 if h > largest / (1u32 << ANGLE_STEP_HALVINGS) as f64 =>
             {
@@ -833,6 +848,43 @@ mod tests {
         assert!(e < 1e-7, "right: {e:e} at {i}");
         let (e, i) = worst(&left, &expected, &values);
         assert!(e < 1e-7, "left: {e:e} at {i}");
+    }
+
+    /// Close to a dead point the points beyond it cannot be assembled: the step is halved and
+    /// the column still follows the differences (a slider-crank whose rod cannot reach its
+    /// offset guide below sin(theta) = -2/3, 0.015 rad before that angle).
+    #[test]
+    fn angle_column_halves_its_step_before_a_dead_point() {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/examples/slider_crank.json"
+        ))
+        .unwrap();
+        let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        // Crank 0.15 m, rod 0.3 m, guide 0.2 m above the pivot.
+        value["sliders"][0]["point"] = serde_json::json!([0.0, 0.2]);
+        value["joints"][2]["guess"] = serde_json::json!([0.37, 0.2]);
+        let mechanism = Mechanism::from_json(&value.to_string()).unwrap();
+        let limit = std::f64::consts::PI + (2.0f64 / 3.0).asin();
+        let mut sim = AngleDrivenSimulation::new(mechanism, ModelOptions::default()).unwrap();
+        let inputs = DriveInputs {
+            crank: CrankMotion {
+                angle: limit - 0.015,
+                speed: 10.0,
+                acceleration: 0.0,
+            },
+            ..Default::default()
+        };
+        sim.start(&inputs, Start::QuasiStatic).unwrap();
+        // The full step reaches past the dead point.
+        let full = angle_stencil(inputs.crank.angle, ANGLE_STEP);
+        assert!(combine(&sim, &inputs, Known::CrankAngle, &full, &many_outputs).is_err());
+        let d = partial_derivatives(&sim, &inputs, Known::CrankAngle, &many_outputs).unwrap();
+        let values = many_outputs(sim.settled(&inputs).unwrap().as_ref());
+        let fd = angle_differences(&sim, &inputs, 1e-4);
+        let (e, i) = worst(&d, &fd, &values);
+        eprintln!("before the dead point: {e:.1e} (output {i})");
+        assert!(e < 1e-5, "{e:e} at output {i}");
     }
 
     /// The tables' slope is the interval's, per radian, and periodic.
