@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{a2216f2b-c18f-6f41-b445-f2edf631b238}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by an input torque on the crank (outputs: crank angle, speed, acceleration). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{a1d0fca6-b4db-4762-aa73-03bfdfaec717}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by an input torque on the crank (outputs: crank angle, speed, acceleration). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FourBarKED_Torque" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -206,8 +206,8 @@
       <Real unit="kg.m2" min="0.0" max="1000000.0" start="0.0"/>
     </ScalarVariable>
     <!-- 38 -->
-    <ScalarVariable name="mesh.elements_per_link" valueReference="37" description="Number of 3-node isoparametric Timoshenko elements on every link (1: the seed&apos;s 18-dof model for the four-bar)" causality="parameter" variability="fixed" initial="exact">
-      <Integer min="1" max="512" start="1"/>
+    <ScalarVariable name="mesh.elements_per_link" valueReference="37" description="Number of 3-node isoparametric Timoshenko elements on every link and beam (12 in the FMUs `ked export` builds: peak stresses within 1 % of the mesh-converged ones; 1 with model.level = 0: the seed&apos;s 18-dof model of the four-bar)" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="1" max="512" start="12"/>
     </ScalarVariable>
     <!-- 39 -->
     <ScalarVariable name="damping.alpha" valueReference="38" description="Rayleigh mass-proportional damping coefficient: C = alpha M + beta K" causality="parameter" variability="tunable" initial="exact">
@@ -231,7 +231,7 @@
     </ScalarVariable>
     <!-- 44 -->
     <ScalarVariable name="model.level" valueReference="43" description="Model level: 0 linear (the seed&apos;s KED equation), 1 stiffened (plus the geometric stiffness of the kineto-static axial forces), 2 exact (geometrically exact beams; angle-driven model only)" causality="parameter" variability="fixed" initial="exact">
-      <Integer start="0"/>
+      <Integer start="1"/>
     </ScalarVariable>
     <!-- 45 -->
     <ScalarVariable name="init.steady_state" valueReference="44" description="Start in the periodic steady state of the angle-driven model at crank.speed0 (true) or quasi-statically: kineto-static deflection of the rigid motion, no elastic velocity (false)" causality="parameter" variability="fixed" initial="exact">

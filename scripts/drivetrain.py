@@ -273,6 +273,11 @@ _LOG = None
 _NAMES = itertools.count()
 _UNZIPPED: dict[str, tuple] = {}
 
+# Parameters set on every FMU instance before the run's own: the seed's 18-dof model (one
+# element per link, level linear), which the README's figures of this script are of and which
+# keeps the study fast; {} runs the FMUs' defaults (the converged mesh, level stiffened).
+FMU_PARAMETERS = {"mesh.elements_per_link": 1, "model.level": 0}
+
 
 def use_log(log):
     """Use an existing log collector (an object with `.callbacks` and `.messages(name)`)."""
@@ -330,10 +335,11 @@ class Fmu:
             raise FmuError(f"{what}: {exc} -- FMU log: {log}") from exc
 
     def initialize(self, values):
-        """setupExperiment at t = 0, `values` set in initialization mode (typed by name)."""
+        """setupExperiment at t = 0, FMU_PARAMETERS and `values` set in initialization mode
+        (typed by name)."""
         self.call("setupExperiment", self.fmu.setupExperiment, None, 0.0)
         self.call("enterInitializationMode", self.fmu.enterInitializationMode)
-        for name, value in values.items():
+        for name, value in {**FMU_PARAMETERS, **values}.items():
             var = self.vars[name]
             setter, cast = {"Real": (self.fmu.setReal, float),
                             "Boolean": (self.fmu.setBoolean, bool),

@@ -42,6 +42,15 @@ pub const FOUR_BAR_JSON: &str = include_str!("../resources/fourbar.json");
 /// Largest number of elements per link accepted (keeps a typo from allocating gigabytes).
 pub const MAX_ELEMENTS_PER_LINK: usize = 512;
 
+/// Elements on every link and beam of the default mesh, the one the command line (`ked`
+/// without `--elements-per-link`) and the FMUs it exports use: with it the peak stresses of
+/// every shipped example (the benchmark and `examples/*.json` at their design speeds, levels
+/// linear and stiffened) lie within 1 % of their mesh-converged values
+/// (`scripts/mesh_convergence.py` prints the table; README, "Defaults"). The Rust API keeps
+/// what a description says: [`Mechanism::four_bar_benchmark`] is the seed's one element per
+/// link; [`Mechanism::with_default_mesh`] applies this rule.
+pub const DEFAULT_ELEMENTS_PER_LINK: usize = 12;
+
 /// A description that cannot be used, with the field and the value that is wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MechanismError {
@@ -562,9 +571,27 @@ impl Mechanism {
         serde_json::to_string_pretty(self).expect("a mechanism always serializes")
     }
 
-    /// The Nath & Ghosh four-bar of the seed paper (one element per link: 18 dofs).
+    /// The Nath & Ghosh four-bar of the seed paper, as the paper meshes it: one element per
+    /// link, 18 dofs (the paper's reproduction; its peak rocker stress, 206 MPa at 600 rpm, is
+    /// not mesh-converged: [`Mechanism::with_default_mesh`] gives the mesh of the command
+    /// line's and the exported FMU's defaults).
     pub fn four_bar_benchmark() -> Self {
         Self::from_json(FOUR_BAR_JSON).expect("the built-in mechanism is valid")
+    }
+
+    /// This description with the default mesh: [`DEFAULT_ELEMENTS_PER_LINK`] elements on
+    /// every link and beam.
+    pub fn with_default_mesh(mut self) -> Self {
+        self.set_elements_per_link(DEFAULT_ELEMENTS_PER_LINK);
+        self
+    }
+
+    /// The same mechanism whatever its mesh: equal descriptions but for the element counts.
+    pub fn same_but_mesh(&self, other: &Mechanism) -> bool {
+        let (mut a, mut b) = (self.clone(), other.clone());
+        a.set_elements_per_link(1);
+        b.set_elements_per_link(1);
+        a == b
     }
 
     /// Index of the named link.
@@ -1424,6 +1451,29 @@ mod tests {
         assert_eq!(m.inertias[0].inertia, 8.065e-2);
         assert_eq!(m.driver_index(), 0);
         assert_eq!(m.link_joints(2), [3, 2]);
+    }
+
+    #[test]
+    fn the_benchmark_is_the_seed_mesh_and_the_default_mesh_refines_every_beam() {
+        let seed = Mechanism::four_bar_benchmark();
+        assert!(seed.links.iter().all(|l| l.elements == 1));
+        let fine = seed.clone().with_default_mesh();
+        assert!(
+            fine.links
+                .iter()
+                .all(|l| l.elements == DEFAULT_ELEMENTS_PER_LINK)
+        );
+        assert!(fine.same_but_mesh(&seed) && fine != seed);
+        let mut longer = fine.clone();
+        longer.links[1].length *= 2.0;
+        assert!(!longer.same_but_mesh(&seed));
+        let body = with_body(|_| {}).unwrap().with_default_mesh();
+        assert!(
+            body.bodies[0]
+                .beams
+                .iter()
+                .all(|b| b.elements == DEFAULT_ELEMENTS_PER_LINK)
+        );
     }
 
     #[test]

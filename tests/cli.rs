@@ -34,6 +34,17 @@ fn ked(args: &[&str]) -> Output {
         .expect("run ked")
 }
 
+/// The seed's 18-dof model: one element per link, level linear (the defaults are 12 elements
+/// per link at level stiffened: README, "Defaults"); the figures the tests below check are its.
+const SEED: [&str; 4] = ["--elements-per-link", "1", "--level", "linear"];
+
+/// `args` followed by the seed's flags.
+fn seeded<'a>(args: &[&'a str]) -> Vec<&'a str> {
+    let mut all = args.to_vec();
+    all.extend_from_slice(&SEED);
+    all
+}
+
 /// `ked args...`, which must succeed; returns (stdout, stderr).
 fn ked_ok(args: &[&str]) -> (String, String) {
     let output = ked(args);
@@ -207,6 +218,8 @@ fn convergence_table() {
         "1,2",
         "--steps",
         "360,720,1440",
+        "--level",
+        "linear",
     ]);
     let lines: Vec<&str> = out.lines().collect();
     assert!(
@@ -259,7 +272,13 @@ fn convergence_table() {
 #[test]
 fn shapes_positions_and_scale() {
     let run = |scale: &str| {
-        let (out, _) = ked_ok(&["shapes", "--crank-angles", "0,90", "--scale", scale]);
+        let (out, _) = ked_ok(&seeded(&[
+            "shapes",
+            "--crank-angles",
+            "0,90",
+            "--scale",
+            scale,
+        ]));
         let mut lines = out.lines();
         assert_eq!(
             lines.next().unwrap(),
@@ -362,7 +381,14 @@ fn floquet(stderr: &str) -> Vec<(f64, f64, f64)> {
 /// lie inside (|mu| < 1) and the verdict is "asymptotically stable".
 #[test]
 fn floquet_multipliers_undamped_and_damped() {
-    let (_, err) = ked_ok(&["steady", "--beta", "0", "--floquet", "-o", "/dev/null"]);
+    let (_, err) = ked_ok(&seeded(&[
+        "steady",
+        "--beta",
+        "0",
+        "--floquet",
+        "-o",
+        "/dev/null",
+    ]));
     let multipliers = floquet(&err);
     assert_eq!(multipliers.len(), 6, "{err}");
     for &(re, im, modulus) in &multipliers {
@@ -378,7 +404,7 @@ fn floquet_multipliers_undamped_and_damped() {
         "{err}"
     );
 
-    let (_, err) = ked_ok(&["steady", "--floquet", "-o", "/dev/null"]);
+    let (_, err) = ked_ok(&seeded(&["steady", "--floquet", "-o", "/dev/null"]));
     let multipliers = floquet(&err);
     assert!(!multipliers.is_empty());
     for &(re, im, _) in &multipliers {
@@ -403,7 +429,7 @@ fn generalized_alpha_and_rho_inf() {
     let stress = |args: &[&str]| {
         let mut all = vec!["steady"];
         all.extend_from_slice(args);
-        column(&ked_ok(&all).0, "rocker_midspan_stress_Pa")
+        column(&ked_ok(&seeded(&all)).0, "rocker_midspan_stress_Pa")
     };
     let newmark = stress(&[]);
     let explicit_newmark = stress(&["--integrator", "newmark"]);
@@ -640,4 +666,54 @@ fn rho_inf_outside_0_1_is_refused() {
         );
         assert!(output.stdout.is_empty());
     }
+}
+
+/// The defaults (README, "Defaults"): every command meshes every link with 12 elements at
+/// level stiffened (216 dofs for the benchmark); `--described-mesh` keeps the description's
+/// counts (the benchmark's one element per link: 18 dofs); `--geometric-stiffening` is still
+/// `--level stiffened`; `ked export` writes the default mesh as the start value of
+/// `mesh.elements_per_link` and `--elements-per-link` another.
+#[test]
+fn defaults_are_the_default_mesh_at_level_stiffened() {
+    let (default, err) = ked_ok(&["steady"]);
+    assert!(err.contains("216 dofs"), "{err}");
+    let explicit = ked_ok(&[
+        "steady",
+        "--elements-per-link",
+        "12",
+        "--level",
+        "stiffened",
+    ])
+    .0;
+    assert_eq!(default, explicit);
+    let synonym = ked_ok(&["steady", "--geometric-stiffening"]).0;
+    assert_eq!(default, synonym);
+    let (described, err) = ked_ok(&["steady", "--described-mesh", "--level", "linear"]);
+    assert!(err.contains("18 dofs"), "{err}");
+    assert_eq!(described, ked_ok(&seeded(&["steady"])).0);
+    let err = ked_fails(
+        &["steady", "--described-mesh", "--elements-per-link", "2"],
+        2,
+    );
+    assert!(err.contains("--described-mesh"), "{err}");
+
+    let dir = scratch("default mesh");
+    let start = |args: &[&str]| {
+        let fmu = dir.join("default.fmu");
+        let mut all = vec!["export", "-o", fmu.to_str().unwrap()];
+        all.extend_from_slice(args);
+        ked_ok(&all);
+        let file = std::fs::File::open(&fmu).unwrap();
+        let mut zip = zip::ZipArchive::new(file).unwrap();
+        let mut xml = String::new();
+        std::io::Read::read_to_string(&mut zip.by_name("modelDescription.xml").unwrap(), &mut xml)
+            .unwrap();
+        let at = xml.find("name=\"mesh.elements_per_link\"").unwrap();
+        let tail = &xml[at..];
+        let from = tail.find("start=\"").unwrap() + 7;
+        tail[from..from + tail[from..].find('"').unwrap()].to_owned()
+    };
+    assert_eq!(start(&[]), "12");
+    assert_eq!(start(&["--elements-per-link", "3"]), "3");
+    assert_eq!(start(&["--described-mesh"]), "1");
 }

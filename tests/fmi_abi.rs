@@ -352,7 +352,12 @@ fn outputs_are_the_engines() {
     let through_abi = run(&session, 0, 100);
 
     let mechanism = Mechanism::four_bar_benchmark();
-    let mut sim = AngleDrivenSimulation::new(mechanism, ModelOptions::default()).unwrap();
+    // The FMU's default level.
+    let options = ModelOptions {
+        level: ked_fmu::fmu::variables::DEFAULT_LEVEL,
+        ..Default::default()
+    };
+    let mut sim = AngleDrivenSimulation::new(mechanism, options).unwrap();
     let crank = |t: f64| CrankMotion {
         angle: OMEGA * t,
         speed: OMEGA,

@@ -172,6 +172,8 @@ fn full_session() {
     assert_eq!(real_start("crank.speed0"), 0.0);
     let angle0 = real_start("crank.angle0");
     let session = Session::new(c"torque1");
+    // The energy account below closes for the linear level (README, "Model levels").
+    common::set_seed_level(&session, description());
     assert_eq!(
         session.set_reals(&[v.inertia, v.speed0], &[INERTIA, SPEED0]),
         OK

@@ -165,7 +165,15 @@ fn the_new_outputs_of_the_angle_driven_fmu_are_the_engines() {
         60,
     );
     let mechanism = Mechanism::four_bar_benchmark();
-    let mut sim = AngleDrivenSimulation::new(mechanism, ModelOptions::default()).unwrap();
+    let mut sim = AngleDrivenSimulation::new(
+        mechanism,
+        ModelOptions {
+            // The FMU's default level.
+            level: ked_fmu::fmu::variables::DEFAULT_LEVEL,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let start = DriveInputs {
         crank: CrankMotion {
             angle: 0.0,
@@ -199,7 +207,15 @@ fn the_new_outputs_of_the_torque_driven_fmu_are_the_engines() {
         .find(|i| i.name == "drive")
         .unwrap()
         .inertia = INERTIA;
-    let mut sim = TorqueDrivenSimulation::new(mechanism, ModelOptions::default()).unwrap();
+    let mut sim = TorqueDrivenSimulation::new(
+        mechanism,
+        ModelOptions {
+            // The FMU's default level.
+            level: ked_fmu::fmu::variables::DEFAULT_LEVEL,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     // The torque drive's crank inputs are its start (the slave passes them once).
     let start = DriveInputs {
         crank: CrankMotion {

@@ -89,7 +89,15 @@ fn a_moved_body_point_gives_the_engines_outputs() {
         .unwrap();
     g.local[1] = G_Y;
     let g_joint = m.joint_index("G").unwrap();
-    let mut sim = AngleDrivenSimulation::new(m, ModelOptions::default()).unwrap();
+    let mut sim = AngleDrivenSimulation::new(
+        m,
+        ModelOptions {
+            // The FMU's default level.
+            level: ked_fmu::fmu::variables::DEFAULT_LEVEL,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let crank = CrankMotion {
         angle: 0.0,
         speed: SPEED,

@@ -75,7 +75,15 @@ fn load_inputs_and_slider_outputs_are_the_engines() {
 
     // The engine, the way the slave drives it.
     let (m, _) = mechanism();
-    let mut sim = AngleDrivenSimulation::new(m, ModelOptions::default()).unwrap();
+    let mut sim = AngleDrivenSimulation::new(
+        m,
+        ModelOptions {
+            // The FMU's default level.
+            level: ked_fmu::fmu::variables::DEFAULT_LEVEL,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     sim.set_load_input(0, [GAS_X, 0.0], 0.0).unwrap();
     let crank = CrankMotion {
         angle: 0.0,

@@ -1,5 +1,5 @@
 //! The committed `modelDescription/FourBarKED.xml` is what the variable table generates for
-//! the built-in mechanism, and the table obeys the standard's rules. To refresh the committed
+//! the built-in mechanism with the default mesh (what `ked export` packages), and the table obeys the standard's rules. To refresh the committed
 //! file after a deliberate change: `KED_BLESS=1 cargo test --test model_description`.
 
 use ked_fmu::fmi2::xml::{check_description, model_description_xml};
@@ -14,7 +14,8 @@ fn committed_path(identifier: &str) -> std::path::PathBuf {
 
 #[test]
 fn committed_model_descriptions_are_up_to_date() {
-    let mechanism = Mechanism::four_bar_benchmark();
+    // What `ked export` packages: the benchmark with the default mesh.
+    let mechanism = Mechanism::four_bar_benchmark().with_default_mesh();
     for drive in Drive::ALL {
         let identifier = drive.model_identifier();
         let md = export::description(&mechanism, drive, identifier);

@@ -45,6 +45,8 @@ fn initializing(name: &CStr, drive: Drive) -> Session {
     let (session, messages) =
         Session::try_new(name, CO_SIMULATION, &description(drive).guid, Some(&uri));
     let session = session.unwrap_or_else(|| panic!("instantiation failed: {messages:?}"));
+    // The limits probed here are the linear level's (the seed's).
+    common::set_seed_level(&session, &description(drive));
     // SAFETY: a live component.
     unsafe {
         assert_eq!(
@@ -446,6 +448,8 @@ fn long_run(steps: usize, max_step: f64) -> LongRun {
         assert_eq!((fmi().setup_experiment)(session.c, 0, 0.0, 0.0, 0, 0.0), OK);
         assert_eq!((fmi().enter_initialization_mode)(session.c), OK);
     }
+    // fmi2Reset brought the start values back: the seed's level again.
+    common::set_seed_level(&session, &md);
     assert_eq!(
         session.set_boolean(boolean_vr(Drive::Angle, "init.steady_state"), true),
         OK

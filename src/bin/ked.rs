@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use ked_fmu::fem::integrator::IntegratorKind;
 use ked_fmu::fmu::platform::{Platform, UnknownPlatform};
+use ked_fmu::fmu::variables::DEFAULT_LEVEL;
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::{Damping, Mechanism};
 use ked_fmu::motion::CrankMotion;
@@ -41,15 +42,41 @@ struct ModelArgs {
     /// Mechanism description (JSON); default: the built-in Nath & Ghosh four-bar.
     #[arg(long, value_name = "FILE")]
     mechanism: Option<PathBuf>,
-    /// Number of 3-node elements on every link (default: as in the description, 1).
-    #[arg(long, value_name = "N")]
-    elements_per_link: Option<usize>,
-    /// Model level (default: linear).
+    #[command(flatten)]
+    mesh: MeshArgs,
+    /// Model level (default: stiffened; the seed's model: --level linear --elements-per-link 1).
     #[arg(long, value_enum)]
     level: Option<LevelArg>,
     /// Same as --level stiffened.
     #[arg(long, conflicts_with = "level")]
     geometric_stiffening: bool,
+}
+
+/// The mesh: the default rule, a uniform count, or the description's own counts.
+#[derive(clap::Args, Clone, Default)]
+struct MeshArgs {
+    #[arg(long, value_name = "N", help = format!(
+        "Number of 3-node elements on every link and beam [default: {}, the default mesh: peak \
+         stresses within 1 % of the mesh-converged ones; 1 with --level linear: the seed's \
+         18-dof model of the four-bar]",
+        ked_fmu::mechanism::DEFAULT_ELEMENTS_PER_LINK
+    ))]
+    elements_per_link: Option<usize>,
+    /// Keep the element counts the description gives each link and beam.
+    #[arg(long, conflicts_with = "elements_per_link")]
+    described_mesh: bool,
+}
+
+impl MeshArgs {
+    /// `mechanism` meshed as asked.
+    fn apply(&self, mechanism: &mut Mechanism) {
+        if !self.described_mesh {
+            mechanism.set_elements_per_link(
+                self.elements_per_link
+                    .unwrap_or(ked_fmu::mechanism::DEFAULT_ELEMENTS_PER_LINK),
+            );
+        }
+    }
 }
 
 impl ModelArgs {
@@ -64,7 +91,7 @@ fn level_of(level: Option<LevelArg>, geometric_stiffening: bool) -> ModelLevel {
         (Some(LevelArg::Linear), _) => ModelLevel::Linear,
         (Some(LevelArg::Stiffened), _) | (None, true) => ModelLevel::Stiffened,
         (Some(LevelArg::Exact), _) => ModelLevel::Exact,
-        (None, false) => ModelLevel::Linear,
+        (None, false) => DEFAULT_LEVEL,
     }
 }
 
@@ -145,7 +172,7 @@ enum Command {
         /// Steps per revolution, comma-separated (multiples of 360).
         #[arg(long, value_delimiter = ',', default_value = "360,720,1440,2880")]
         steps: Vec<usize>,
-        /// Model level (default: linear).
+        /// Model level (default: stiffened).
         #[arg(long, value_enum)]
         level: Option<LevelArg>,
         /// Same as --level stiffened.
@@ -181,6 +208,9 @@ enum Command {
         /// Mechanism description (JSON); default: the built-in Nath & Ghosh four-bar.
         #[arg(long, value_name = "FILE")]
         mechanism: Option<PathBuf>,
+        // The mesh the FMU starts with (its parameter mesh.elements_per_link).
+        #[command(flatten)]
+        mesh: MeshArgs,
         /// Which FMU: driven by the crank angle or by a torque on the crank.
         #[arg(long, value_enum, default_value = "angle")]
         drive: DriveArg,
@@ -295,10 +325,8 @@ fn load(args: &ModelArgs) -> Result<Mechanism, String> {
         }
         None => Mechanism::four_bar_benchmark(),
     };
-    if let Some(n) = args.elements_per_link {
-        mechanism.set_elements_per_link(n);
-        mechanism.validate().map_err(|e| e.to_string())?;
-    }
+    args.mesh.apply(&mut mechanism);
+    mechanism.validate().map_err(|e| e.to_string())?;
     Ok(mechanism)
 }
 
@@ -324,6 +352,7 @@ fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
         Command::Export {
             mechanism,
+            mesh,
             drive,
             model_identifier,
             library,
@@ -334,7 +363,7 @@ fn run(cli: Cli) -> Result<(), String> {
         } => {
             let mechanism = load(&ModelArgs {
                 mechanism,
-                elements_per_link: None,
+                mesh,
                 level: None,
                 geometric_stiffening: false,
             })?;

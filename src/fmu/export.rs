@@ -152,7 +152,7 @@ pub fn export_fmu_binaries(
     let options = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated)
         .unix_permissions(0o644);
-    let benchmark = *mechanism == Mechanism::four_bar_benchmark();
+    let benchmark = mechanism.same_but_mesh(&Mechanism::four_bar_benchmark());
     let mut entries: Vec<(String, Vec<u8>)> = vec![
         (
             "modelDescription.xml".into(),

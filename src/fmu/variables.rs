@@ -82,8 +82,10 @@ pub enum Binding {
 /// Default largest integration sub-step [s].
 pub const DEFAULT_MAX_STEP: f64 = 1e-4;
 
-/// Default model level (`model.level`).
-pub const DEFAULT_LEVEL: ModelLevel = ModelLevel::Linear;
+/// Default model level (`model.level`): stiffened, the level of the defaults that a user can
+/// trust (with the default mesh, [`crate::mechanism::DEFAULT_ELEMENTS_PER_LINK`]; the seed's
+/// 18-dof model is `model.level = 0`, `mesh.elements_per_link = 1`).
+pub const DEFAULT_LEVEL: ModelLevel = ModelLevel::Stiffened;
 
 impl Binding {
     /// The range declared in `modelDescription.xml` (`min`, `max`, inclusive): the
@@ -667,7 +669,7 @@ pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
         Some(Start::Integer(mechanism.links[0].elements as i32)),
         None,
         None,
-        "Number of 3-node isoparametric Timoshenko elements on every link (1: the seed's 18-dof model for the four-bar)".into(),
+        format!("Number of 3-node isoparametric Timoshenko elements on every link and beam ({} in the FMUs `ked export` builds: peak stresses within 1 % of the mesh-converged ones; 1 with model.level = 0: the seed's 18-dof model of the four-bar)", crate::mechanism::DEFAULT_ELEMENTS_PER_LINK),
         Binding::ElementsPerLink,
     );
     b.add(

@@ -195,6 +195,14 @@ pub fn vr_in(description: &ModelDescription, name: &str, variable_type: Variable
     variable.value_reference
 }
 
+/// Sets `model.level` to 0 (linear), the seed's level (the FMUs' default is stiffened: README,
+/// "Defaults"), for the tests whose figures are the linear model's (its energy account closes,
+/// its stability limits).
+pub fn set_seed_level(session: &Session, description: &ModelDescription) {
+    let vr = vr_in(description, "model.level", VariableType::Integer);
+    assert_eq!(session.set_integer(vr, 0), OK, "model.level = 0");
+}
+
 /// The Real start value of the variable `name` in `description`.
 pub fn real_start_in(description: &ModelDescription, name: &str) -> f64 {
     let variable = description

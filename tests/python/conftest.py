@@ -56,6 +56,22 @@ E0 = 70.3e9
 G0 = 27.12e9
 BETA0 = 1.4e-4
 
+# The seed's 18-dof model: one element per link, level linear. The FMU's and `ked`'s defaults
+# are the converged mesh at level stiffened (test_defaults.py checks them); every other test
+# runs the seed set, which its reference figures (206.45 MPa ...) are of and which keeps the
+# suite fast: `Slave.initialize`, `steady_start_run` and `Engine.steady` apply it unless a test
+# sets the variable (the flag) itself, and the direct fmpy and `ked` calls pass it.
+SEED = {"mesh.elements_per_link": 1, "model.level": 0}
+SEED_FLAGS = ["--elements-per-link", "1", "--level", "linear"]
+
+
+def seeded(start_values=None, mesh=True) -> dict:
+    """`start_values` over the seed set (for fmpy's simulate_fmu); mesh=False: its level
+    only (an FMU exported with the description's own mesh, `ked export --described-mesh`)."""
+    seed = SEED if mesh else {"model.level": SEED["model.level"]}
+    return {**seed, **(start_values or {})}
+
+
 # Outputs recorded by most tests.
 OUTPUTS = [
     "crank.torque",
@@ -143,8 +159,11 @@ class Slave:
     """
 
     def __init__(self, unzipdir, md, name=None, guid=None, logging_on=False,
-                 library_dir=None, instantiate=True):
+                 library_dir=None, instantiate=True, seed=True):
         self.md = md
+        # The seed set applies at initialize() to what the test has not set (seed=False: the
+        # FMU's own defaults).
+        self.seed = dict(SEED) if seed else {}
         self.name = name or unique_name()
         self.vars = {v.name: v for v in md.modelVariables}
         self.unzipdir = str(unzipdir)
@@ -172,6 +191,7 @@ class Slave:
 
     def set(self, values: dict) -> None:
         for name, value in values.items():
+            self.seed.pop(name, None)
             var = self.vars[name]
             if var.type == "Real":
                 self.fmu.setReal([var.valueReference], [float(value)])
@@ -200,6 +220,7 @@ class Slave:
         mode, exitInitializationMode."""
         self.fmu.setupExperiment(startTime=start_time)
         self.fmu.enterInitializationMode()
+        params = {**self.seed, **(params or {})}
         if params:
             self.set(params)
         if speed:
@@ -340,7 +361,13 @@ class Engine:
             path.write_text(text)
         return path
 
-    def steady(self, mechanism: dict | None = None, **options) -> Steady:
+    def steady(self, mechanism: dict | None = None, seed=True, **options) -> Steady:
+        """`ked steady` with `options` as flags, over the seed's flags unless seed=False."""
+        if seed:
+            if "elements_per_link" not in options and "described_mesh" not in options:
+                options["elements_per_link"] = 1
+            if "level" not in options and "geometric_stiffening" not in options:
+                options["level"] = "linear"
         args = []
         if mechanism is not None:
             args += ["--mechanism", self.write_mechanism(mechanism)]
@@ -406,15 +433,17 @@ def engine(ked_bin, tmp_path_factory) -> Engine:
 
 @pytest.fixture(scope="session")
 def steady(engine) -> Steady:
-    """`ked steady` of the benchmark with the default parameters."""
+    """`ked steady` of the benchmark with the seed set (206.45 MPa)."""
     return engine.steady()
 
 
-def steady_start_run(unzipdir, md, params=None, omega=OMEGA, revolutions=1, outputs=OUTPUTS):
-    """One constant-speed run started in the periodic steady state, 1-degree steps."""
+def steady_start_run(unzipdir, md, params=None, omega=OMEGA, revolutions=1, outputs=OUTPUTS,
+                     seed=True):
+    """One constant-speed run started in the periodic steady state, 1-degree steps (the seed
+    set unless seed=False or `params` set its variables)."""
     params = dict(params or {})
     params["init.steady_state"] = True
     period = 2.0 * math.pi / omega
-    with Slave(unzipdir, md) as s:
+    with Slave(unzipdir, md, seed=seed) as s:
         s.initialize(params, speed=omega)
         return s.run_constant_speed([period / 360.0] * (360 * revolutions), omega, outputs)

@@ -39,7 +39,7 @@ def simulate(fmu_path, revolutions, start_values=None):
     stop = revolutions * PERIOD
     return simulate_fmu(str(fmu_path), start_time=0.0, stop_time=stop,
                         output_interval=DEGREE_STEP, input=crank_signals(stop),
-                        output=OUTPUTS, start_values=start_values or {})
+                        output=OUTPUTS, start_values=seeded(start_values))
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from conftest import REPO, run_ked
+from conftest import REPO, run_ked, seeded
 
 # The crank speed each example is meant for [rad/s].
 SPEEDS = {
@@ -41,10 +41,14 @@ def example(request, tmp_path_factory):
     fmus = {}
     for drive in ("angle", "torque"):
         fmus[drive] = folder / f"{drive}.fmu"
-        run_ked("export", "--mechanism", path, "--drive", drive, "-o", fmus[drive])
+        # The description's own mesh, level linear (the seed set's level; the FMU's
+        # model.level is set at instantiation).
+        run_ked("export", "--mechanism", path, "--described-mesh", "--drive", drive, "-o",
+                fmus[drive])
     rpm = SPEEDS[name] * 30 / math.pi
     steady = folder / "steady.csv"
-    run_ked("steady", "--mechanism", path, "--speed-rpm", rpm, "-o", steady)
+    run_ked("steady", "--mechanism", path, "--described-mesh", "--level", "linear",
+            "--speed-rpm", rpm, "-o", steady)
     table = np.genfromtxt(steady, delimiter=",", names=True)
     return name, json.loads(path.read_text()), fmus, table
 
@@ -71,7 +75,8 @@ def test_the_angle_driven_fmu_in_its_steady_state_matches_ked_steady(example):
     result = simulate_fmu(str(fmus["angle"]), stop_time=period, output_interval=period / 360,
                           input=signals, output=outputs,
                           start_values={"init.steady_state": True, "crank.speed": speed,
-                                        "solver.max_step": period / 1080})
+                                        "solver.max_step": period / 1080,
+                                        **seeded(mesh=False)})
     assert len(result) == 361
     columns = ["crank_torque_Nm"] + [f"{p.replace('.', '_')}_stress_Pa" for p in probes]
     for output, column in zip(outputs, columns):
@@ -95,7 +100,8 @@ def test_the_torque_driven_fmu_runs_at_the_design_speed(example):
     result = simulate_fmu(str(fmus["torque"]), stop_time=period / 4,
                           output_interval=period / 360, input=signals,
                           output=["crank.speed", "crank.angle"],
-                          start_values={"crank.speed0": speed, "drive.inertia": 10.0})
+                          start_values={"crank.speed0": speed, "drive.inertia": 10.0,
+                                        **seeded(mesh=False)})
     assert np.all(np.isfinite(result["crank.speed"])), name
     assert np.all(np.isfinite(result["crank.angle"])), name
     # A heavy rotor: the speed moves by a few percent at most over a quarter revolution.
@@ -107,7 +113,8 @@ def test_a_welded_body_point_is_a_parameter_that_moves_the_joint(tmp_path):
     """The ternary plate's corner G is the parameter pair rocker.G.x/y (the plate's frame:
     D at the origin, C on the x axis); at rest G sits where the plate's frame puts it."""
     path = tmp_path / "ternary.fmu"
-    run_ked("export", "--mechanism", REPO / "examples" / "six_bar_ternary.json", "-o", path)
+    run_ked("export", "--mechanism", REPO / "examples" / "six_bar_ternary.json",
+            "--described-mesh", "-o", path)
     names = {v.name: v for v in read_model_description(str(path)).modelVariables}
     assert names["rocker.G.y"].causality == "parameter"
     assert names["rocker.G.y"].unit == "m"
@@ -115,7 +122,7 @@ def test_a_welded_body_point_is_a_parameter_that_moves_the_joint(tmp_path):
     joints = [f"joint.{j}.{axis}" for j in "DCG" for axis in "xy"]
     for y in (-0.3, -0.35):
         result = simulate_fmu(str(path), stop_time=1e-3, output_interval=1e-3,
-                              start_values={"rocker.G.y": y, "crank.speed": 0.0},
+                              start_values=seeded({"rocker.G.y": y, "crank.speed": 0.0}, mesh=False),
                               output=joints)
         d, c, g = (np.array([result[f"joint.{j}.x"][0], result[f"joint.{j}.y"][0]])
                    for j in "DCG")

@@ -9,7 +9,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from conftest import FMU_PATH, OMEGA, REPO, run_ked
+from conftest import FMU_PATH, OMEGA, REPO, run_ked, seeded
 
 TORQUE_FMU = Path(os.environ.get("KED_FMU_TORQUE", REPO / "out" / "FourBarKED_Torque.fmu"))
 
@@ -35,7 +35,7 @@ def test_renamed_fmu_loads_and_matches_the_default(tmp_path, drive, default, out
                            dtype=[("time", float), ("crank.torque", float)])
         start = {"drive.inertia": 0.025}
     results = [simulate_fmu(str(path), stop_time=0.05, output_interval=1e-3, input=signals,
-                            output=outputs, start_values=start)
+                            output=outputs, start_values=seeded(start))
                for path in (renamed, default)]
     for name in outputs:
         assert np.array_equal(results[0][name], results[1][name]), name

@@ -52,7 +52,8 @@ def test_fmpy_validate_cli(fmu_path):
 
 
 def test_fmpy_simulate_cli_at_rest(fmu_path, tmp_path):
-    """Inputs left at their start values: the linkage rests in its assembled position."""
+    """Inputs and parameters left at their start values (the defaults): the linkage rests in its
+    assembled position."""
     out = tmp_path / "rest.csv"
     proc = run_fmpy("simulate", fmu_path, "--stop-time", "0.05", "--output-file", out)
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -60,7 +61,8 @@ def test_fmpy_simulate_cli_at_rest(fmu_path, tmp_path):
     assert len(table) == 51  # default step 1 ms
     assert np.all(table["crank.torque"] == 0.0)
     assert np.all(table["rocker.midspan.stress"] == 0.0)
-    assert np.all(table["mesh.dofs"] == 18)
+    # The default mesh, 12 elements per link (the seed's one element per link: 18 dofs).
+    assert np.all(table["mesh.dofs"] == 216)
     # The assembled position at crank angle 0: B = (0.3048, 0), C = (0.81915, 0.75602).
     assert np.allclose(table["joint.B.x"], 0.3048, rtol=0, atol=1e-12)
     assert np.allclose(table["joint.C.x"], 0.81915, rtol=0, atol=1e-9)
@@ -105,7 +107,9 @@ def test_model_description(md, fmu_path, engine):
     assert by_name["mesh.dofs"].type == "Integer" and by_name["mesh.dofs"].causality == "output"
     assert by_name["mesh.elements_per_link"].type == "Integer"
     assert by_name["model.level"].type == "Integer" and by_name["model.level"].variability == "fixed"
-    assert int(by_name["model.level"].start) == 0
+    # The defaults a user gets (README, "Defaults"): level stiffened, 12 elements per link.
+    assert int(by_name["model.level"].start) == 1
+    assert int(by_name["mesh.elements_per_link"].start) == 12
     for name in ("init.steady_state",):
         assert by_name[name].type == "Boolean" and by_name[name].variability == "fixed"
     for name in ("damping.alpha", "damping.beta"):

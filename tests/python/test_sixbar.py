@@ -11,7 +11,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from conftest import FMU_PATH, REPO, run_ked
+from conftest import FMU_PATH, REPO, run_ked, seeded
 
 PROBE_OUTPUTS = ["deflection", "stress", "bending_moment", "axial_force", "shear_force",
                  "stress_minus_y", "stress_plus_y", "stress_max_abs"]
@@ -41,7 +41,8 @@ def fmus(tmp_path_factory):
     paths = {}
     for drive in ("angle", "torque"):
         paths[drive] = folder / f"sixbar_{drive}.fmu"
-        run_ked("export", "--mechanism", description, "--drive", drive, "-o", paths[drive])
+        run_ked("export", "--mechanism", description, "--described-mesh", "--drive", drive,
+                "-o", paths[drive])
     return paths
 
 
@@ -74,7 +75,7 @@ def test_the_angle_driven_six_bar_simulates(fmus):
     outputs = ["crank.torque", "ce.midspan.stress_max_abs", "joint.F.reaction.x",
                "joint.F.reaction.y", "joint.E.y", "joint.E.reaction.y"]
     result = simulate_fmu(str(fmus["angle"]), stop_time=0.2, output_interval=1e-3,
-                          input=signals, output=outputs)
+                          input=signals, output=outputs, start_values=seeded(mesh=False))
     for name in outputs:
         assert np.all(np.isfinite(result[name])), name
     assert abs(result["joint.E.y"][0] - 0.879) < 1e-2
@@ -90,7 +91,7 @@ def test_the_torque_driven_six_bar_simulates(fmus):
     result = simulate_fmu(str(fmus["torque"]), stop_time=0.1, output_interval=1e-3,
                           input=signals, output=["crank.speed", "joint.D.reaction.y",
                                                  "fe.quarter.shear_force"],
-                          start_values={"drive.inertia": 0.05, "crank.speed0": SPEED})
+                          start_values=seeded({"drive.inertia": 0.05, "crank.speed0": SPEED}, mesh=False))
     assert np.all(np.isfinite(result["crank.speed"]))
     # The torque accelerates the mechanism.
     assert result["crank.speed"][-1] > SPEED
@@ -107,7 +108,7 @@ def test_at_rest_the_ground_pivots_carry_the_weight(fmus):
     gravity = -9.81
     outputs = [f"joint.{j}.reaction.{axis}" for j in ["A", "D", "F"] for axis in "xy"]
     result = simulate_fmu(str(fmus["angle"]), stop_time=0.01, output_interval=1e-3,
-                          start_values={"gravity.y": gravity, "crank.speed": 0.0},
+                          start_values=seeded({"gravity.y": gravity, "crank.speed": 0.0}, mesh=False),
                           output=outputs)
     x = sum(result[f"joint.{j}.reaction.x"] for j in ["A", "D", "F"])
     y = sum(result[f"joint.{j}.reaction.y"] for j in ["A", "D", "F"])

@@ -101,7 +101,7 @@ def test_deserialize_in_a_second_instance(unzipdir, md, saved, initialized):
         assert np.array_equal(advance(other, 200), saved["after"])
 
 
-# Parameters of an instance other than the saving one's (the saving one has the defaults)
+# Parameters of an instance other than the saving one's (the saving one has the seed set)
 OTHER_PARAMETERS = {
     "material.E": 2 * E0,
     "damping.beta": 0.0,

@@ -60,6 +60,10 @@ def study_toml(fmu_path) -> str:
 name = "small"
 fmu = "{fmu_path}"
 
+[fixed]
+"mesh.elements_per_link" = 1
+"model.level" = 0
+
 [parameters."crank.speed"]
 values = {SPEEDS_RPM!r}
 unit = "rpm"

@@ -11,7 +11,7 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from conftest import LOG, FMICallException, Slave
+from conftest import LOG, SEED, FMICallException, Slave, seeded
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FMU = os.environ.get("KED_FMU_TORQUE", str(ROOT / "out" / "FourBarKED_Torque.fmu"))
@@ -36,6 +36,9 @@ def slave(unzipped, name="torque"):
     s = FMU2Slave(guid=md.guid, unzipDirectory=directory,
                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
     s.instantiate()
+    # The seed set (conftest.SEED).
+    by_name = {v.name: v.valueReference for v in md.modelVariables}
+    s.setInteger([by_name[n] for n in SEED], list(SEED.values()))
     return s, md
 
 
@@ -58,8 +61,9 @@ def test_constant_torque_accelerates_and_flywheel_slows_it():
     # 0.2 s is lower with a heavier flywheel (larger generalized inertia).
     signals = np.array([(0.0, 50.0), (0.2, 50.0)], dtype=[("time", float), ("crank.torque", float)])
     light = simulate_fmu(FMU, stop_time=0.2, output_interval=1e-3, input=signals,
-                         start_values={"flywheel.inertia": 0.01})
-    heavy = simulate_fmu(FMU, stop_time=0.2, output_interval=1e-3, input=signals)
+                         start_values=seeded({"flywheel.inertia": 0.01}))
+    heavy = simulate_fmu(FMU, stop_time=0.2, output_interval=1e-3, input=signals,
+                         start_values=seeded())
     assert light["crank.angle"][-1] > 0.0 and heavy["crank.angle"][-1] > 0.0
     assert light["crank.speed"][-1] > heavy["crank.speed"][-1] > 0.0
 
@@ -156,7 +160,8 @@ def test_a_torque_release_with_no_drive_inertia_runs_and_coasts(unzipped):
     directory, md_torque = unzipped
     for inertia in (0.0, DRIVE_INERTIA):
         s = Slave(directory, md_torque)
-        s.set({"crank.speed0": OMEGA, "init.steady_state": True, "drive.inertia": inertia})
+        s.set({**SEED, "crank.speed0": OMEGA, "init.steady_state": True,
+               "drive.inertia": inertia})
         s.fmu.setupExperiment(startTime=0.0)
         s.fmu.enterInitializationMode()
         s.fmu.exitInitializationMode()
@@ -193,7 +198,7 @@ def test_rejects_a_non_finite_torque(unzipped, bad, text):
     step runs with the last valid torque."""
     directory, md = unzipped
     with Slave(directory, md) as s:
-        s.set({"crank.speed0": OMEGA, "drive.inertia": DRIVE_INERTIA})
+        s.set({**SEED, "crank.speed0": OMEGA, "drive.inertia": DRIVE_INERTIA})
         s.fmu.setupExperiment(startTime=0.0)
         s.fmu.enterInitializationMode()
         s.fmu.exitInitializationMode()
