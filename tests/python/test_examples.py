@@ -122,7 +122,8 @@ def test_a_welded_body_point_is_a_parameter_that_moves_the_joint(tmp_path):
     joints = [f"joint.{j}.{axis}" for j in "DCG" for axis in "xy"]
     for y in (-0.3, -0.35):
         result = simulate_fmu(str(path), stop_time=1e-3, output_interval=1e-3,
-                              start_values=seeded({"rocker.G.y": y, "crank.speed": 0.0}, mesh=False),
+                              start_values=seeded({"rocker.G.y": y, "crank.speed": 0.0},
+                                                  mesh=False),
                               output=joints)
         d, c, g = (np.array([result[f"joint.{j}.x"][0], result[f"joint.{j}.y"][0]])
                    for j in "DCG")

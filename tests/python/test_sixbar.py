@@ -91,7 +91,8 @@ def test_the_torque_driven_six_bar_simulates(fmus):
     result = simulate_fmu(str(fmus["torque"]), stop_time=0.1, output_interval=1e-3,
                           input=signals, output=["crank.speed", "joint.D.reaction.y",
                                                  "fe.quarter.shear_force"],
-                          start_values=seeded({"drive.inertia": 0.05, "crank.speed0": SPEED}, mesh=False))
+                          start_values=seeded({"drive.inertia": 0.05, "crank.speed0": SPEED},
+                                              mesh=False))
     assert np.all(np.isfinite(result["crank.speed"]))
     # The torque accelerates the mechanism.
     assert result["crank.speed"][-1] > SPEED
@@ -108,7 +109,8 @@ def test_at_rest_the_ground_pivots_carry_the_weight(fmus):
     gravity = -9.81
     outputs = [f"joint.{j}.reaction.{axis}" for j in ["A", "D", "F"] for axis in "xy"]
     result = simulate_fmu(str(fmus["angle"]), stop_time=0.01, output_interval=1e-3,
-                          start_values=seeded({"gravity.y": gravity, "crank.speed": 0.0}, mesh=False),
+                          start_values=seeded({"gravity.y": gravity, "crank.speed": 0.0},
+                                              mesh=False),
                           output=outputs)
     x = sum(result[f"joint.{j}.reaction.x"] for j in ["A", "D", "F"])
     y = sum(result[f"joint.{j}.reaction.y"] for j in ["A", "D", "F"])
