@@ -275,8 +275,10 @@ _UNZIPPED: dict[str, tuple] = {}
 
 # Parameters set on every FMU instance before the run's own: the seed's 18-dof model (one
 # element per link, level linear), which the README's figures of this script are of and which
-# keeps the study fast; {} runs the FMUs' defaults (the converged mesh, level stiffened).
+# keeps the study fast; {} runs the FMUs' defaults (the converged mesh, level stiffened). The
+# FMUs export_fmus packages keep their description's own mesh instead (level linear only).
 FMU_PARAMETERS = {"mesh.elements_per_link": 1, "model.level": 0}
+_DESCRIBED_MESH: set[str] = set()
 
 
 def use_log(log):
@@ -312,6 +314,9 @@ class Fmu:
             unzipdir = extract(path, tmp)
             _UNZIPPED[path] = (md, unzipdir)
         md, unzipdir = _UNZIPPED[path]
+        self.parameters = dict(FMU_PARAMETERS)
+        if path in _DESCRIBED_MESH:
+            self.parameters.pop("mesh.elements_per_link", None)
         self.md = md
         self.vars = {v.name: v for v in md.modelVariables}
         self.name = f"{prefix}-{next(_NAMES)}"
@@ -339,7 +344,7 @@ class Fmu:
         (typed by name)."""
         self.call("setupExperiment", self.fmu.setupExperiment, None, 0.0)
         self.call("enterInitializationMode", self.fmu.enterInitializationMode)
-        for name, value in {**FMU_PARAMETERS, **values}.items():
+        for name, value in {**self.parameters, **values}.items():
             var = self.vars[name]
             setter, cast = {"Real": (self.fmu.setReal, float),
                             "Boolean": (self.fmu.setBoolean, bool),
@@ -483,15 +488,17 @@ def probes(fmu_path):
 
 def export_fmus(mechanism, folder, ked=None):
     """Both FMUs of the mechanism description `mechanism` (JSON file), packaged with
-    `ked export --mechanism ... [--drive torque]` into `folder`: (angle FMU, torque FMU)."""
+    `ked export --mechanism ... --described-mesh [--drive torque]` into `folder`: (angle FMU,
+    torque FMU), with the description's own element counts."""
     ked = Path(ked) if ked else REPO / "target" / "release" / "ked"
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     stem = Path(mechanism).stem
     angle, torque = folder / f"{stem}.fmu", folder / f"{stem}_Torque.fmu"
     for path, drive in [(angle, []), (torque, ["--drive", "torque"])]:
-        subprocess.run([str(ked), "export", "--mechanism", str(mechanism), *drive, "-o",
-                        str(path)], check=True, capture_output=True, text=True)
+        subprocess.run([str(ked), "export", "--mechanism", str(mechanism), "--described-mesh",
+                        *drive, "-o", str(path)], check=True, capture_output=True, text=True)
+        _DESCRIBED_MESH.add(str(path.resolve()))
     return str(angle), str(torque)
 
 

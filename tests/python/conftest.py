@@ -161,9 +161,10 @@ class Slave:
     def __init__(self, unzipdir, md, name=None, guid=None, logging_on=False,
                  library_dir=None, instantiate=True, seed=True):
         self.md = md
-        # The seed set applies at initialize() to what the test has not set (seed=False: the
-        # FMU's own defaults).
+        # The seed set applies at every initialize() (after an fmi2Reset too) to what the test
+        # has not set itself (seed=False: the FMU's own defaults).
         self.seed = dict(SEED) if seed else {}
+        self.set_by_test = set()
         self.name = name or unique_name()
         self.vars = {v.name: v for v in md.modelVariables}
         self.unzipdir = str(unzipdir)
@@ -190,8 +191,11 @@ class Slave:
         return self.vars[name].valueReference
 
     def set(self, values: dict) -> None:
+        self.set_by_test.update(values)
+        self._set(values)
+
+    def _set(self, values: dict) -> None:
         for name, value in values.items():
-            self.seed.pop(name, None)
             var = self.vars[name]
             if var.type == "Real":
                 self.fmu.setReal([var.valueReference], [float(value)])
@@ -215,14 +219,21 @@ class Slave:
 
     # life cycle -----------------------------------------------------------------------
 
+    def reset(self):
+        """fmi2Reset: every variable back at its start value, nothing the test set holds (the
+        next initialize() applies the seed set again)."""
+        self.fmu.reset()
+        self.set_by_test.clear()
+
     def initialize(self, params=None, speed=0.0, start_time=0.0):
         """setupExperiment, set the parameters and the initial crank speed in initialization
         mode, exitInitializationMode."""
         self.fmu.setupExperiment(startTime=start_time)
         self.fmu.enterInitializationMode()
-        params = {**self.seed, **(params or {})}
+        seed = {k: v for k, v in self.seed.items() if k not in self.set_by_test}
+        params = {**seed, **(params or {})}
         if params:
-            self.set(params)
+            self._set(params)
         if speed:
             self.set({"crank.speed": speed})
         self.fmu.exitInitializationMode()

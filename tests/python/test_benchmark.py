@@ -16,6 +16,7 @@ from conftest import (
     Slave,
     deviation,
     revolution_deviations,
+    seeded,
     steady_start_run,
 )
 

@@ -259,13 +259,14 @@ def sc_fmus(tmp_path_factory):
 @pytest.fixture(scope="module")
 def sc_steady(tmp_path_factory):
     """`ked steady` of the slider-crank at 150 rad/s: 360 rows, one per crank degree."""
-    from conftest import SEED_FLAGS, run_ked
+    from conftest import run_ked
 
     out = tmp_path_factory.mktemp("slider-crank-steady") / "steady.csv"
-    # The script's FMUs run the seed set (drivetrain.FMU_PARAMETERS): the same flags here.
-    assert dt.FMU_PARAMETERS == {"mesh.elements_per_link": 1, "model.level": 0}
-    run_ked("steady", "--mechanism", SLIDER_CRANK, *SEED_FLAGS, "--speed-rpm", SC_OMEGA * RPM,
-            "-o", out)
+    # The script's FMUs of a description run its own mesh at level linear
+    # (drivetrain.export_fmus, FMU_PARAMETERS): the same here.
+    assert dt.FMU_PARAMETERS["model.level"] == 0
+    run_ked("steady", "--mechanism", SLIDER_CRANK, "--described-mesh", "--level", "linear",
+            "--speed-rpm", SC_OMEGA * RPM, "-o", out)
     table = np.genfromtxt(out, delimiter=",", names=True)
     assert len(table) == 360
     return table

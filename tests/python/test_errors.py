@@ -40,7 +40,7 @@ def assert_survives(s):
     """After the error: getters still answer, fmi2Reset returns the instance to its start,
     and it initializes and steps again like a new one."""
     assert len(s.fmu.getReal(list(range(24)))) == 24
-    s.fmu.reset()
+    s.reset()
     s.initialize(speed=OMEGA)
     for _ in range(10):
         s.step(2.5e-4, OMEGA * s.t, OMEGA)

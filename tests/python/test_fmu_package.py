@@ -69,9 +69,11 @@ def test_fmpy_simulate_cli_at_rest(fmu_path, tmp_path):
     assert np.allclose(table["joint.C.y"], 0.7560234371367068, rtol=0, atol=1e-9)
 
 
-def test_fmpy_simulate_cli_with_input_file(fmu_path, tmp_path, steady):
-    """`fmpy simulate --input-file` at 600 rpm for 2.1 s: the last revolution is the
-    periodic steady state of `ked steady` (measured: 1e-8 of the peak stress)."""
+def test_fmpy_simulate_cli_with_input_file(fmu_path, tmp_path, engine):
+    """`fmpy simulate --input-file` at 600 rpm for 2.1 s, every parameter at its default (12
+    elements per link, level stiffened): the last revolution is the periodic steady state of
+    `ked steady` at its defaults, the same model, within 0.5 % of the peak stress."""
+    steady = engine.steady(seed=False)
     inputs = tmp_path / "crank.csv"
     stop = 21 * PERIOD
     with open(inputs, "w", newline="") as f:
@@ -123,6 +125,10 @@ def test_model_description(md, fmu_path, engine):
         mechanism = json.loads(z.read("resources/mechanism.json"))
         names = set(z.namelist())
     assert md.guid in html
-    assert mechanism == engine.default_mechanism
+    # `ked mechanism`, the built-in description (one element per link), with the default mesh.
+    expected = engine.mechanism()
+    for link in expected["links"]:
+        link["elements"] = 12
+    assert mechanism == expected
     assert "binaries/linux64/FourBarKED.so" in names
     assert math.isclose(float(md.defaultExperiment.stepSize), 1e-3)
