@@ -10,7 +10,8 @@
 #   benchmark.csv    fmpy time history (units in the header)
 #   benchmark.png    rocker midspan stress over crank angle (FMU vs steady state)
 # Ends with the headline figures: the peak rocker-midspan stress of the FMU, of the engine and
-# of the seed's model. About 40 s here after the build (20 revolutions through fmpy).
+# of the seed's model. About 10 s here after the build (8.8 s measured; 20 revolutions
+# through fmpy at the defaults: 1.5 s).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
