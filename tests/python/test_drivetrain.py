@@ -262,7 +262,11 @@ def sc_steady(tmp_path_factory):
     from conftest import run_ked
 
     out = tmp_path_factory.mktemp("slider-crank-steady") / "steady.csv"
-    run_ked("steady", "--mechanism", SLIDER_CRANK, "--speed-rpm", SC_OMEGA * RPM, "-o", out)
+    # The script's FMUs of a description run its own mesh at level linear
+    # (drivetrain.export_fmus, FMU_PARAMETERS): the same here.
+    assert dt.FMU_PARAMETERS["model.level"] == 0
+    run_ked("steady", "--mechanism", SLIDER_CRANK, "--described-mesh", "--level", "linear",
+            "--speed-rpm", SC_OMEGA * RPM, "-o", out)
     table = np.genfromtxt(out, delimiter=",", names=True)
     assert len(table) == 360
     return table

@@ -52,7 +52,8 @@ def test_fmpy_validate_cli(fmu_path):
 
 
 def test_fmpy_simulate_cli_at_rest(fmu_path, tmp_path):
-    """Inputs left at their start values: the linkage rests in its assembled position."""
+    """Inputs and parameters left at their start values (the defaults): the linkage rests in its
+    assembled position."""
     out = tmp_path / "rest.csv"
     proc = run_fmpy("simulate", fmu_path, "--stop-time", "0.05", "--output-file", out)
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -60,16 +61,19 @@ def test_fmpy_simulate_cli_at_rest(fmu_path, tmp_path):
     assert len(table) == 51  # default step 1 ms
     assert np.all(table["crank.torque"] == 0.0)
     assert np.all(table["rocker.midspan.stress"] == 0.0)
-    assert np.all(table["mesh.dofs"] == 18)
+    # The default mesh, 12 elements per link (the seed's one element per link: 18 dofs).
+    assert np.all(table["mesh.dofs"] == 216)
     # The assembled position at crank angle 0: B = (0.3048, 0), C = (0.81915, 0.75602).
     assert np.allclose(table["joint.B.x"], 0.3048, rtol=0, atol=1e-12)
     assert np.allclose(table["joint.C.x"], 0.81915, rtol=0, atol=1e-9)
     assert np.allclose(table["joint.C.y"], 0.7560234371367068, rtol=0, atol=1e-9)
 
 
-def test_fmpy_simulate_cli_with_input_file(fmu_path, tmp_path, steady):
-    """`fmpy simulate --input-file` at 600 rpm for 2.1 s: the last revolution is the
-    periodic steady state of `ked steady` (measured: 1e-8 of the peak stress)."""
+def test_fmpy_simulate_cli_with_input_file(fmu_path, tmp_path, engine):
+    """`fmpy simulate --input-file` at 600 rpm for 2.1 s, every parameter at its default (12
+    elements per link, level stiffened): the last revolution is the periodic steady state of
+    `ked steady` at its defaults, the same model, within 0.5 % of the peak stress."""
+    steady = engine.steady(seed=False)
     inputs = tmp_path / "crank.csv"
     stop = 21 * PERIOD
     with open(inputs, "w", newline="") as f:
@@ -105,7 +109,9 @@ def test_model_description(md, fmu_path, engine):
     assert by_name["mesh.dofs"].type == "Integer" and by_name["mesh.dofs"].causality == "output"
     assert by_name["mesh.elements_per_link"].type == "Integer"
     assert by_name["model.level"].type == "Integer" and by_name["model.level"].variability == "fixed"
-    assert int(by_name["model.level"].start) == 0
+    # The defaults a user gets (README, "Defaults"): level stiffened, 12 elements per link.
+    assert int(by_name["model.level"].start) == 1
+    assert int(by_name["mesh.elements_per_link"].start) == 12
     for name in ("init.steady_state",):
         assert by_name[name].type == "Boolean" and by_name[name].variability == "fixed"
     for name in ("damping.alpha", "damping.beta"):
@@ -119,6 +125,10 @@ def test_model_description(md, fmu_path, engine):
         mechanism = json.loads(z.read("resources/mechanism.json"))
         names = set(z.namelist())
     assert md.guid in html
-    assert mechanism == engine.default_mechanism
+    # `ked mechanism`, the built-in description (one element per link), with the default mesh.
+    expected = engine.mechanism()
+    for link in expected["links"]:
+        link["elements"] = 12
+    assert mechanism == expected
     assert "binaries/linux64/FourBarKED.so" in names
     assert math.isclose(float(md.defaultExperiment.stepSize), 1e-3)
