@@ -15,7 +15,9 @@
 //! In the KED model both effects come out of the method itself: the elastic dofs are global,
 //! so M d2(delta) is the true inertial acceleration and the turning stiffness T K0 T^T brings
 //! the softening; the stiffened model's K_G of the kineto-static axial force
-//! m Omega^2 (L^2 - x^2) / 2 brings Southwell's stiffening.
+//! m Omega^2 (L^2 - x^2) / 2 brings Southwell's stiffening, and the exact model's tangent about
+//! its own stretched state (the geometric part of the axial force the centrifugal load
+//! stretches it with) the same.
 //!
 //! The beam starts in the steady rotating state under a tip moment (a moment is the same in
 //! the rotating frame), the moment is released, and the tip's transverse deflection in the
@@ -56,6 +58,16 @@ fn spinning_beam() -> Mechanism {
 /// The first in-plane bending frequency in the rotating frame at nondimensional speed
 /// `lambda`, nondimensional.
 fn rotating_frequency(lambda: f64, geometric_stiffening: bool) -> f64 {
+    let level = if geometric_stiffening {
+        ModelLevel::Stiffened
+    } else {
+        ModelLevel::Linear
+    };
+    frequency_at_level(lambda, level)
+}
+
+/// [`rotating_frequency`] of the model at `level`.
+fn frequency_at_level(lambda: f64, level: ModelLevel) -> f64 {
     let scale = frequency_scale();
     let speed = lambda * scale;
     let m = spinning_beam();
@@ -63,11 +75,7 @@ fn rotating_frequency(lambda: f64, geometric_stiffening: bool) -> f64 {
     let mut sim = AngleDrivenSimulation::new(
         m,
         ModelOptions {
-            level: if geometric_stiffening {
-                ModelLevel::Stiffened
-            } else {
-                ModelLevel::Linear
-            },
+            level,
             ..Default::default()
         },
     )
@@ -137,4 +145,20 @@ fn the_linear_model_has_the_in_plane_softening_alone() {
     let w = rotating_frequency(1.0, false);
     let expected = (3.5160f64.powi(2) - 1.0).sqrt();
     assert!((w - expected).abs() < 2e-3 * expected, "{w} vs {expected}");
+}
+
+#[test]
+fn the_exact_model_has_southwells_stiffening_less_the_in_plane_softening() {
+    // The exact beam carries the centrifugal axial force as its own stretch (the quasi-static
+    // start is the exact static solution under the centrifugal load) and its tangent holds
+    // that force's geometric stiffness: about the steady rotating state it rings at the
+    // stiffened model's frequency, lambda = 1: w_c = 3.5432.
+    let w = frequency_at_level(1.0, ModelLevel::Exact);
+    let expected = (3.6816f64.powi(2) - 1.0).sqrt();
+    assert!((w - expected).abs() < 2e-3 * expected, "{w} vs {expected}");
+    let stiffened = rotating_frequency(1.0, true);
+    assert!(
+        (w - stiffened).abs() < 1e-3 * stiffened,
+        "{w} vs {stiffened} (stiffened)"
+    );
 }

@@ -34,9 +34,18 @@ const CORRECTION_TOLERANCE: f64 = 1e-9;
 
 /// Newton iterations of a step of the exact level before it fails.
 const EXACT_STEP_ITERATIONS: usize = 30;
-/// Relative size of the last Newton correction of an exact step (against the largest
-/// displacement) at which it is converged.
+/// Relative size of the error of an exact step's iterate (against the largest displacement)
+/// at which it is converged: the last Newton correction, or, once the iteration contracts
+/// steadily, the error that remains after it (see [`EXACT_STEADY_CONTRACTION`]).
 const EXACT_STEP_TOLERANCE: f64 = 1e-10;
+/// Contraction (last correction over the one before) below which an exact step's Newton
+/// iteration counts as converging steadily: the iterate's remaining error is then estimated
+/// by the next correction, theta / (1 - theta) times the last (theta the contraction). The
+/// iteration with the predictor's tangent contracts linearly by about 1e-3 per iteration at
+/// 1080 steps per revolution (the objective damping's co-rotation term and the predictor's
+/// distance from the solution are not in the tangent), which this estimate saves the last
+/// iteration of.
+const EXACT_STEADY_CONTRACTION: f64 = 0.1;
 /// Displacement [in lengths of the longest beam] below which an exact Newton correction is
 /// round-off (it stalls at about machine precision times the element lengths).
 pub(crate) const ROUND_OFF_LENGTHS: f64 = 1e-4;
@@ -191,6 +200,12 @@ impl Integrator {
     /// (x, v, a) alone.
     pub fn uses_balance(&self) -> bool {
         self.alpha_f != 0.0
+    }
+
+    /// Whether the scheme damps the highest frequencies (generalized-alpha with a spectral
+    /// radius at infinity below 1; Newmark's average acceleration does not).
+    fn damps_infinite_frequency(&self) -> bool {
+        matches!(self.kind, IntegratorKind::GeneralizedAlpha { spectral_radius } if spectral_radius < 1.0)
     }
 
     /// Whether the acceleration after a step satisfies the equation of motion at the step's
@@ -396,7 +411,16 @@ impl Integrator {
     /// M [(1-am) a1 + am a0] + (1-af) [alpha M v1 + f(x1) + f_d(x1, v1) - F1] - af B0 = 0
     /// (B0 the balance of the step's start, a1 and v1 from x1 by the Newmark relations), with
     /// the tangent (1-am) c0 M + (1-af) [c1 alpha M + (1 + c1 beta) K_T] at the predictor
-    /// x0 + h v0 + h^2/2 a0 factored once (the damping's tangent taken as beta K_T).
+    /// x0 + h v0 (see below) factored once (the damping's tangent taken as beta K_T).
+    ///
+    /// Without numerical dissipation (Newmark's average acceleration, spectral radius 1 at
+    /// infinity) the predictor leaves out the Taylor term h^2/2 a0: such a scheme keeps an
+    /// acceleration that alternates from step to step on the stiff, heavily damped dofs (its
+    /// amplification of a stiff damped mode tends to -1), which that term would carry into
+    /// the predictor (on the four-bar at 8 elements per link, a section rotation's
+    /// acceleration of +-1.8e5 rad/s^2 put the predictor 2 % of the largest displacement off,
+    /// against 0.03 % without it). Generalized-alpha with a spectral radius below 1 damps
+    /// that alternation, and its predictor is x0 + h v0 + h^2/2 a0.
     fn exact_step(
         &mut self,
         model: &ElasticLinkage,
@@ -411,13 +435,15 @@ impl Integrator {
         let stiffness_coefficient = (1.0 - af) * (1.0 + c1 * d.beta);
         let n = state.len();
         // previous: the iterate x1; work2: v1; work: the mass part; rhs: the residual.
+        let taylor = if self.damps_infinite_frequency() {
+            1.0
+        } else {
+            0.0
+        };
         for i in 0..n {
-            let (x, v, a) = (
-                state.displacement[i],
-                state.velocity[i],
-                state.acceleration[i],
-            );
-            self.previous[i] = x + h * v + 0.5 * h * h * a;
+            self.previous[i] = state.displacement[i]
+                + h * state.velocity[i]
+                + taylor * 0.5 * h * h * state.acceleration[i];
         }
         self.factor_exact_tangent(model, mass_coefficient, stiffness_coefficient, true)?;
         let scale = state
@@ -477,7 +503,14 @@ impl Integrator {
                 .iter()
                 .fold(scale, |m, x| m.max(x.abs()))
                 .max(ROUND_OFF_LENGTHS * model.length_scale());
-            if correction <= EXACT_STEP_TOLERANCE * size {
+            // (No contraction is known after the first correction: last is infinite.)
+            let contraction = correction / last;
+            let remaining = if last.is_finite() && contraction <= EXACT_STEADY_CONTRACTION {
+                correction * contraction / (1.0 - contraction)
+            } else {
+                correction
+            };
+            if remaining <= EXACT_STEP_TOLERANCE * size {
                 converged = true;
                 break;
             }

@@ -13,6 +13,15 @@
 //! stiffness at the start of the period), in which the map of an undamped frozen structure is
 //! orthogonal: the Krylov methods then see a well-conditioned operator.
 //!
+//! The exact level's period map P is nonlinear. Its fixed point z = P(z) is found by
+//! Anderson's method (type II, mixing 1): each iterate is one march, and the differences of
+//! the iterates' residuals f = P(z) - z and images, dF and dG, are the map's secant pairs:
+//! z_k+1 = P(z_k) - dG gamma with gamma the least-squares solution of dF gamma = f_k (energy
+//! norm). On an affine map this is GMRES on (I - Phi) z = g (Walker & Ni 2011) with no march
+//! spent on products alone: half the marches of Newton-Krylov shooting (GMRES on the
+//! linearized map by directional differences, kept as [`ExactShooting::NewtonKrylov`] and as
+//! the fallback).
+//!
 //! The eigenvalues of Phi are the Floquet multipliers: the system is parametrically stable
 //! when all have modulus below 1. [`floquet_multipliers`] finds the largest ones with
 //! Arnoldi's method on Phi, grown until their Ritz residuals are small.
@@ -32,6 +41,9 @@ pub struct PeriodicOptions {
     pub tolerance: f64,
     /// Maximum number of monodromy products (marches).
     pub max_marches: usize,
+    /// The method for the exact level's nonlinear period map (the other levels' map is
+    /// affine and solved by GMRES).
+    pub exact_shooting: ExactShooting,
 }
 
 impl Default for PeriodicOptions {
@@ -39,8 +51,24 @@ impl Default for PeriodicOptions {
         PeriodicOptions {
             tolerance: 1e-8,
             max_marches: 400,
+            exact_shooting: ExactShooting::default(),
         }
     }
+}
+
+/// How the exact level's periodic state z = P(z) is solved for (both from one march from the
+/// exact quasi-static deflection).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ExactShooting {
+    /// Anderson's method on the fixed point: one march per iterate, the secant pairs of the
+    /// iterates standing in for the Jacobian (10 marches on the four-bar at 8 elements per
+    /// link); Newton-Krylov from the best iterate should it not converge in
+    /// [`ANDERSON_MARCHES`] marches.
+    #[default]
+    Anderson,
+    /// Newton-Krylov: GMRES on the linearized map, each product a march by a directional
+    /// difference (20 marches on the four-bar at 8 elements per link).
+    NewtonKrylov,
 }
 
 /// Result of [`periodic_steady_state`].
@@ -355,18 +383,15 @@ pub fn periodic_loaded_steady_state(
     })
 }
 
-/// Outer iterations of the exact level's shooting before it fails.
+/// Outer iterations of the exact level's Newton-Krylov shooting before it fails.
 const EXACT_SHOOTING_ITERATIONS: usize = 40;
 
-/// Relative residual of the inner (linearized) solves of the exact level's shooting.
+/// Relative residual of the inner (linearized) solves of the exact level's Newton-Krylov
+/// shooting.
 const EXACT_INNER_TOLERANCE: f64 = 1e-2;
 
-/// The periodic state of the exact level: Newton-Krylov shooting on the nonlinear period
-/// map P, z <- z + (I - P'(z))^-1 (P(z) - z), each correction solved by GMRES (to
-/// [`EXACT_INNER_TOLERANCE`]) with the products P'(z) w by directional differences, one march
-/// of the exact model each. It starts from one march from the exact quasi-static deflection
-/// at the period's start (moving along with the motion); a corrected state the exact model
-/// cannot march from is replaced by the last march's end (one plain march). Returns the
+/// The periodic state of the exact level by `options.exact_shooting` from the exact
+/// quasi-static deflection at the period's start (moving along with the motion). Returns the
 /// reduced state and the relative residual ||P(z) - z|| / ||P(z)|| (energy norm).
 fn exact_periodic_state(
     map: &mut PeriodMap<'_>,
@@ -376,88 +401,257 @@ fn exact_periodic_state(
     let mut z = vec![0.0; dim];
     let mut residual = f64::INFINITY;
     let result = (|| {
-        let mut scratch = vec![0.0; dim];
-        let mut pz = vec![0.0; dim];
-        let mut r = vec![0.0; dim];
-        // The inner solves share the marches' budget (all marches, exact and linearized).
-        let inner = PeriodicOptions {
-            tolerance: EXACT_INNER_TOLERANCE,
-            max_marches: options.max_marches,
-        };
-        // The start: one exact revolution marched from the exact quasi-static deflection at
-        // the period's start, moving along with the motion (a linear level's periodic state
-        // carries no foreshortening, the axial shortening of a bent beam: started from it, the
-        // exact model rings axially and its first Newton steps may fail).
-        let n = map.n;
-        let steps = map.motions.len();
-        map.model.set_level(ModelLevel::Exact);
-        z.iter_mut().for_each(|x| *x = 0.0);
-        let mut ahead = vec![0.0; n];
-        let mut behind = vec![0.0; n];
-        for (k, out) in [(1 % steps, &mut ahead), (steps - 1, &mut behind)] {
-            configure_step(map.model, map.motions, map.point_loads, k)?;
-            map.model.static_response(out)?;
+        exact_start(map, &mut z)?;
+        if options.exact_shooting == ExactShooting::NewtonKrylov {
+            // One plain march first: a state on a trajectory of the exact model.
+            map.apply(&z.clone(), &mut z, true)?;
+            return newton_krylov(map, &mut z, options, &mut residual);
         }
-        configure_step(map.model, map.motions, map.point_loads, 0)?;
-        map.model.static_response(&mut z[..n])?;
-        // The velocity with which the quasi-static deflection moves along with the motion.
-        let span = if steps > 1 {
-            2.0 * map.h
-        } else {
-            f64::INFINITY
-        };
-        for ((v, a), b) in z[n..2 * n].iter_mut().zip(&ahead).zip(&behind) {
-            *v = (a - b) / span;
+        let mut best = anderson(map, &mut z, options, &mut residual)?;
+        if residual <= options.tolerance {
+            return Ok(());
         }
-        map.apply(&z.clone(), &mut z, true)?;
-        // The end of the last march, a state on a trajectory of the exact model.
-        let mut reached: Option<Vec<f64>> = None;
-        for _ in 0..EXACT_SHOOTING_ITERATIONS {
-            map.model.set_level(ModelLevel::Exact);
-            if let Err(e) = map.apply(&z, &mut pz, true) {
-                // A corrected state the exact model cannot march from (the linear correction
-                // put in axial strains the exact model rings with): one plain march instead,
-                // from the last march's end.
-                match reached.take() {
-                    Some(end) => {
-                        z.copy_from_slice(&end);
-                        continue;
-                    }
-                    None => return Err(e.into()),
-                }
-            }
-            reached = Some(pz.clone());
-            for i in 0..dim {
-                r[i] = pz[i] - z[i];
-            }
-            let scale = map.norm(&pz, &mut scratch);
-            residual = if scale > 0.0 {
-                map.norm(&r, &mut scratch) / scale
-            } else {
-                0.0
-            };
-            if !residual.is_finite() || map.marches >= options.max_marches {
-                break;
-            }
-            if residual <= options.tolerance {
-                return Ok(());
-            }
-            // Newton: (I - P'(z)) delta = P(z) - z, P' by directional differences.
-            map.linearization = Some((z.clone(), pz.clone()));
-            let mut delta = vec![0.0; dim];
-            let solved = gmres(map, &r, &mut delta, inner);
-            map.linearization = None;
-            solved?;
-            for (zi, d) in z.iter_mut().zip(&delta) {
-                *zi += d;
-            }
-        }
-        Err(SteadyStateError::NotConverged {
-            residual,
-            marches: map.marches,
-        })
+        std::mem::swap(&mut z, &mut best);
+        newton_krylov(map, &mut z, options, &mut residual)
     })();
     (result.map(|()| z), residual)
+}
+
+/// The start of the exact level's shooting into `z`: the exact quasi-static deflection at
+/// the period's start, moving along with the motion (a linear level's periodic state carries
+/// no foreshortening, the axial shortening of a bent beam: started from it, the exact model
+/// rings axially and its first Newton steps may fail).
+fn exact_start(map: &mut PeriodMap<'_>, z: &mut [f64]) -> Result<(), SteadyStateError> {
+    let n = map.n;
+    let steps = map.motions.len();
+    map.model.set_level(ModelLevel::Exact);
+    z.iter_mut().for_each(|x| *x = 0.0);
+    let mut ahead = vec![0.0; n];
+    let mut behind = vec![0.0; n];
+    for (k, out) in [(1 % steps, &mut ahead), (steps - 1, &mut behind)] {
+        configure_step(map.model, map.motions, map.point_loads, k)?;
+        map.model.static_response(out)?;
+    }
+    configure_step(map.model, map.motions, map.point_loads, 0)?;
+    map.model.static_response(&mut z[..n])?;
+    // The velocity with which the quasi-static deflection moves along with the motion.
+    let span = if steps > 1 {
+        2.0 * map.h
+    } else {
+        f64::INFINITY
+    };
+    for ((v, a), b) in z[n..2 * n].iter_mut().zip(&ahead).zip(&behind) {
+        *v = (a - b) / span;
+    }
+    Ok(())
+}
+
+/// Most secant pairs Anderson's method keeps.
+const ANDERSON_MEMORY: usize = 12;
+
+/// Marches of Anderson's method before the shooting turns to Newton-Krylov.
+pub const ANDERSON_MARCHES: usize = 40;
+
+/// Anderson's method (Walker & Ni 2011, mixing 1) on the fixed point z = P(z) of the exact
+/// period map, from `z`: each iterate is one march, z_k+1 = P(z_k) - dG gamma with gamma
+/// minimizing ||f_k - dF gamma|| (energy norm; f = P(z) - z, dF and dG the differences of
+/// the last [`ANDERSON_MEMORY`] residuals and images). On an affine map this is GMRES on
+/// (I - Phi) z = g with the marches of the residuals as its products: the secant pairs are
+/// the Jacobian's action on the steps taken, at no march of their own. Leaves in `z` the
+/// last iterate and returns the one with the smallest residual (`residual`).
+fn anderson(
+    map: &mut PeriodMap<'_>,
+    z: &mut [f64],
+    options: PeriodicOptions,
+    residual: &mut f64,
+) -> Result<Vec<f64>, SteadyStateError> {
+    let dim = map.dim();
+    let mut scratch = vec![0.0; dim];
+    let mut g = vec![0.0; dim];
+    let mut f = vec![0.0; dim];
+    let mut previous: Option<(Vec<f64>, Vec<f64>)> = None;
+    // Secant pairs (dF, dG), oldest first.
+    let mut pairs: std::collections::VecDeque<(Vec<f64>, Vec<f64>)> = Default::default();
+    let mut best = z.to_vec();
+    let budget = options.max_marches.min(map.marches + ANDERSON_MARCHES);
+    loop {
+        map.model.set_level(ModelLevel::Exact);
+        if let Err(e) = map.apply(z, &mut g, true) {
+            // A mixed state the exact model cannot march from (axial strains it rings with):
+            // the last image instead, a state on a trajectory, with the memory cleared.
+            match previous.take() {
+                Some((_, last_g)) if map.marches < budget => {
+                    z.copy_from_slice(&last_g);
+                    pairs.clear();
+                    continue;
+                }
+                _ => return Err(e.into()),
+            }
+        }
+        for i in 0..dim {
+            f[i] = g[i] - z[i];
+        }
+        let scale = map.norm(&g, &mut scratch);
+        let r = if scale > 0.0 {
+            map.norm(&f, &mut scratch) / scale
+        } else {
+            0.0
+        };
+        if !r.is_finite() {
+            break;
+        }
+        if r < *residual {
+            *residual = r;
+            best.copy_from_slice(z);
+        }
+        if r <= options.tolerance || map.marches >= budget {
+            break;
+        }
+        if let Some((last_f, last_g)) = previous.take() {
+            let df: Vec<f64> = f.iter().zip(&last_f).map(|(a, b)| a - b).collect();
+            let dg: Vec<f64> = g.iter().zip(&last_g).map(|(a, b)| a - b).collect();
+            if pairs.len() == ANDERSON_MEMORY {
+                pairs.pop_front();
+            }
+            pairs.push_back((df, dg));
+        }
+        let gamma = secant_coefficients(map, &pairs, &f);
+        previous = Some((f.clone(), g.clone()));
+        z.copy_from_slice(&g);
+        for (c, (_, dg)) in gamma.iter().zip(&pairs) {
+            for (zi, d) in z.iter_mut().zip(dg) {
+                *zi -= c * d;
+            }
+        }
+    }
+    Ok(best)
+}
+
+/// Relative size (against its own norm) below which a secant column's component new to
+/// the others is dropped from Anderson's least-squares problem (its coefficient 0).
+const SECANT_INDEPENDENCE: f64 = 1e-8;
+
+/// The coefficients gamma minimizing ||f - sum gamma_j dF_j|| (energy norm), by modified
+/// Gram-Schmidt (twice) on the columns, newest first; a column nearly dependent on the
+/// newer ones gets a zero coefficient.
+fn secant_coefficients(
+    map: &PeriodMap<'_>,
+    pairs: &std::collections::VecDeque<(Vec<f64>, Vec<f64>)>,
+    f: &[f64],
+) -> Vec<f64> {
+    let m = pairs.len();
+    let dim = f.len();
+    let mut gamma = vec![0.0; m];
+    // Q (W-orthonormal) with W Q, R (column j of R in r[j]) over the kept columns.
+    let mut q: Vec<Vec<f64>> = Vec::new();
+    let mut wq: Vec<Vec<f64>> = Vec::new();
+    let mut kept: Vec<usize> = Vec::new();
+    let mut r: Vec<Vec<f64>> = Vec::new();
+    let mut scratch = vec![0.0; dim];
+    for j in (0..m).rev() {
+        let mut w = pairs[j].0.clone();
+        let size = map.norm(&w, &mut scratch);
+        if size.is_nan() || size <= 0.0 {
+            continue;
+        }
+        let mut column = vec![0.0; q.len() + 1];
+        orthogonalize(&mut w, &q, &wq, &mut column);
+        let rest = map.norm(&w, &mut scratch);
+        if rest <= SECANT_INDEPENDENCE * size {
+            continue;
+        }
+        column[q.len()] = rest;
+        w.iter_mut().for_each(|x| *x /= rest);
+        let mut weighted = vec![0.0; dim];
+        map.weight(&w, &mut weighted);
+        q.push(w);
+        wq.push(weighted);
+        kept.push(j);
+        r.push(column);
+    }
+    // R y = Q^T W f, back substitution (R upper triangular, column k in r[k]).
+    let k = q.len();
+    let mut y: Vec<f64> = wq.iter().map(|wqi| dot(f, wqi)).collect();
+    for i in (0..k).rev() {
+        y[i] /= r[i][i];
+        for row in 0..i {
+            let d = r[i][row] * y[i];
+            y[row] -= d;
+        }
+    }
+    for (i, &j) in kept.iter().enumerate() {
+        gamma[j] = y[i];
+    }
+    gamma
+}
+
+/// Newton-Krylov shooting on the exact period map from `z`:
+/// z <- z + (I - P'(z))^-1 (P(z) - z), each correction solved by GMRES (to
+/// [`EXACT_INNER_TOLERANCE`]) with the products P'(z) w by directional differences, one march
+/// of the exact model each; a corrected state the exact model cannot march from is replaced
+/// by the last march's end (one plain march). Sets `residual` to ||P(z) - z|| / ||P(z)||
+/// (energy norm) of the last iterate.
+fn newton_krylov(
+    map: &mut PeriodMap<'_>,
+    z: &mut [f64],
+    options: PeriodicOptions,
+    residual: &mut f64,
+) -> Result<(), SteadyStateError> {
+    let dim = map.dim();
+    let mut scratch = vec![0.0; dim];
+    let mut pz = vec![0.0; dim];
+    let mut r = vec![0.0; dim];
+    // The inner solves share the marches' budget (all marches, exact and linearized).
+    let inner = PeriodicOptions {
+        tolerance: EXACT_INNER_TOLERANCE,
+        ..options
+    };
+    // The end of the last march, a state on a trajectory of the exact model.
+    let mut reached: Option<Vec<f64>> = None;
+    for _ in 0..EXACT_SHOOTING_ITERATIONS {
+        map.model.set_level(ModelLevel::Exact);
+        if let Err(e) = map.apply(z, &mut pz, true) {
+            // A corrected state the exact model cannot march from (the linear correction
+            // put in axial strains the exact model rings with): one plain march instead,
+            // from the last march's end.
+            match reached.take() {
+                Some(end) => {
+                    z.copy_from_slice(&end);
+                    continue;
+                }
+                None => return Err(e.into()),
+            }
+        }
+        reached = Some(pz.clone());
+        for i in 0..dim {
+            r[i] = pz[i] - z[i];
+        }
+        let scale = map.norm(&pz, &mut scratch);
+        *residual = if scale > 0.0 {
+            map.norm(&r, &mut scratch) / scale
+        } else {
+            0.0
+        };
+        if !residual.is_finite() || map.marches >= options.max_marches {
+            break;
+        }
+        if *residual <= options.tolerance {
+            return Ok(());
+        }
+        // Newton: (I - P'(z)) delta = P(z) - z, P' by directional differences.
+        map.linearization = Some((z.to_vec(), pz.clone()));
+        let mut delta = vec![0.0; dim];
+        let solved = gmres(map, &r, &mut delta, inner);
+        map.linearization = None;
+        solved?;
+        for (zi, d) in z.iter_mut().zip(&delta) {
+            *zi += d;
+        }
+    }
+    Err(SteadyStateError::NotConverged {
+        residual: *residual,
+        marches: map.marches,
+    })
 }
 
 /// Restarted GMRES on (I - Phi) z = g in the energy norm; returns the relative residual
