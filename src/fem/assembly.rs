@@ -891,10 +891,12 @@ impl ElasticLinkage {
                 &self.global_element(&self.static_solution, el),
                 (axis[1], axis[0]),
             );
-            let ea = beam.properties.axial_stiffness;
-            let n0 = ea * element::strains(beam.element_length, &local, -1.0).axial_strain;
-            let n1 = ea * element::strains(beam.element_length, &local, 1.0).axial_strain;
-            let kg = element::geometric_stiffness_local(beam.element_length, [n0, n1]);
+            let kg = element::consistent_geometric_stiffness(
+                &beam.properties,
+                beam.element_length,
+                self.options.shear_integration,
+                &local,
+            );
             let [c, s] = axis;
             match &el.bases {
                 None => element::to_global_symmetric(
@@ -910,6 +912,28 @@ impl ElasticLinkage {
             }
         }
         Ok(())
+    }
+
+    /// The element's rigid rotation mode rho (in its dofs' bases): a unit rotation of the
+    /// beam about its first node, (-sin phi x_i, cos phi x_i, 1) at node i, x_i its distance
+    /// along the beam [m, m, rad per rad]. The stiffened level's K + K_G does not annihilate it
+    /// (the kineto-static section forces turn with the element): its pulls along the
+    /// rigid-body mode are -r (J x + rho)^T f for an element force f.
+    fn rotation_mode(&self, el: &ElementData) -> ElementVector {
+        let [c, s] = self.beam_axis[el.beam];
+        let half = 0.5 * self.beams[el.beam].element_length;
+        let mode = ElementVector::from_fn(|i, _| {
+            let x = half * (i / 3) as f64;
+            match i % 3 {
+                0 => -s * x,
+                1 => c * x,
+                _ => 1.0,
+            }
+        });
+        match &el.bases {
+            None => mode,
+            Some(bases) => to_node_bases(&mode, bases),
+        }
     }
 
     fn stiffness_of(&self, element: usize) -> &ElementMatrix {
@@ -1174,15 +1198,17 @@ impl ElasticLinkage {
         power
     }
 
-    /// Strain energy 1/2 x^T K x (without the geometric stiffness) [J].
+    /// Strain energy 1/2 x^T K x [J] (level stiffened: 1/2 x^T (K + K_G) x, the second-order
+    /// expansion of the exact strain energy about the rigid configuration under the
+    /// kineto-static section forces).
     pub fn strain_energy(&self, x: &[f64]) -> f64 {
         if self.options.exact() {
             return self.exact_strain_energy(x);
         }
         let mut energy = 0.0;
-        for el in &self.elements {
+        for (e, el) in self.elements.iter().enumerate() {
             let xe = gather(x, &el.dofs);
-            energy += 0.5 * xe.dot(&(self.elastic_stiffness[el.matrix] * xe));
+            energy += 0.5 * xe.dot(&(self.stiffness_of(e) * xe));
         }
         energy
     }
@@ -1273,15 +1299,17 @@ impl ElasticLinkage {
             let rate = body_rates[el.body];
             let kx = k * xe;
             let jx = objective::turned(&xe);
+            // The pull direction J x (+ rho at level stiffened, whose K_G does not annihilate
+            // the rigid rotation): d/dphi of 1/2 w^T K0 w with w = T^T x is
+            // (dT^T/dphi x)^T K0 T^T x = -(J x)^T K x (T commutes with the quarter turn J).
+            let stiffened = self.options.geometric_stiffening();
+            let pull = if stiffened && rate != 0.0 {
+                jx + self.rotation_mode(el)
+            } else {
+                jx
+            };
             if rate != 0.0 {
-                // d/dphi of 1/2 w^T K0 w with w = T^T x: (dT^T/dphi x)^T K0 T^T x
-                // = -(J x)^T K_elastic x (T commutes with the quarter turn J).
-                let elastic_kx = if self.options.geometric_stiffening() {
-                    self.elastic_stiffness[el.matrix] * xe
-                } else {
-                    kx
-                };
-                mode_derivative -= rate * jx.dot(&elastic_kx);
+                mode_derivative -= rate * pull.dot(&kx);
             }
             if gravity {
                 for (i, &d) in el.dofs.iter().enumerate() {
@@ -1297,7 +1325,7 @@ impl ElasticLinkage {
                 let k_strain_rate = k * strain_rate;
                 dissipation += beta * strain_rate.dot(&k_strain_rate);
                 if rate != 0.0 {
-                    mode_force -= rate * jx.dot(&k_strain_rate);
+                    mode_force -= rate * pull.dot(&k_strain_rate);
                 }
             }
             power += we.dot(&kx);

@@ -275,6 +275,152 @@ pub fn geometric_stiffness_local(length: f64, axial_force: [f64; 2]) -> ElementM
     stiffness
 }
 
+/// The cubic part of the Reissner strain energy of an element expanded about its rigid
+/// configuration, at the local dofs `d` [m, rad] (see the module docs, "Second-order
+/// expansion"): its value U3(d) [J], its gradient g(d) [N, N m] and its Hessian H(d) [N/m, N,
+/// N m by dof pair], with the axial term on the 2-point Gauss rule and the shear term on the
+/// rule `shear`, as the linear and the exact elements integrate them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CubicEnergy {
+    /// U3(d) [J].
+    pub energy: f64,
+    /// Gradient dU3/dd [N, N, N m per node].
+    pub gradient: ElementVector,
+    /// Hessian d2U3/dd2 [N/m, N, N m by dof pair]: the consistent geometric stiffness of the
+    /// section forces of `d` plus the coupling of the axial and shear strains to the slopes.
+    pub hessian: ElementMatrix,
+    /// The geometric part of the Hessian, integral of N1 d2 eps2 + Q1 d2 gamma2 [N/m, N, N m].
+    pub geometric: ElementMatrix,
+}
+
+/// [`CubicEnergy`] of an element of properties `p` and length `length` [m] at the local dofs
+/// `d` [m, rad].
+pub fn cubic_energy(
+    p: &BeamProperties,
+    length: f64,
+    shear: ShearIntegration,
+    d: &ElementVector,
+) -> CubicEnergy {
+    let jacobian = 0.5 * length;
+    let mut out = CubicEnergy {
+        energy: 0.0,
+        gradient: ElementVector::zeros(),
+        hessian: ElementMatrix::zeros(),
+        geometric: ElementMatrix::zeros(),
+    };
+    // Rows of u', v', psi at a point and their values for d.
+    let rows = |r: f64| {
+        let n = shape_functions(r);
+        let dn = shape_derivatives_x(r, length);
+        let (mut bu, mut bv, mut bp) = (
+            ElementVector::zeros(),
+            ElementVector::zeros(),
+            ElementVector::zeros(),
+        );
+        for i in 0..NODE_COUNT {
+            bu[3 * i] = dn[i];
+            bv[3 * i + 1] = dn[i];
+            bp[3 * i + 2] = n[i];
+        }
+        let values = [bu.dot(d), bv.dot(d), bp.dot(d)];
+        (bu, bv, bp, values)
+    };
+    for &(r, weight) in &GAUSS_2 {
+        // eps1 = u', eps2 = psi v' - psi^2 / 2.
+        let (bu, bv, bp, [du, dv, psi]) = rows(r);
+        let w = weight * jacobian * p.axial_stiffness;
+        let eps2 = psi * dv - 0.5 * psi * psi;
+        let grad2 = bv * psi + bp * (dv - psi);
+        out.energy += w * du * eps2;
+        out.gradient += (bu * eps2 + grad2 * du) * w;
+        out.hessian.ger(w, &bu, &grad2, 1.0);
+        out.hessian.ger(w, &grad2, &bu, 1.0);
+        out.hessian.ger(w * du, &bv, &bp, 1.0);
+        out.hessian.ger(w * du, &bp, &bv, 1.0);
+        out.hessian.ger(-w * du, &bp, &bp, 1.0);
+        out.geometric.ger(w * du, &bv, &bp, 1.0);
+        out.geometric.ger(w * du, &bp, &bv, 1.0);
+        out.geometric.ger(-w * du, &bp, &bp, 1.0);
+    }
+    let rule: &[(f64, f64)] = match shear {
+        ShearIntegration::Reduced => &GAUSS_2,
+        ShearIntegration::Full => &GAUSS_3,
+    };
+    for &(r, weight) in rule {
+        // gamma1 = v' - psi, gamma2 = -psi u'.
+        let (bu, bv, bp, [du, dv, psi]) = rows(r);
+        let w = weight * jacobian * p.shear_stiffness;
+        let gamma1 = dv - psi;
+        let gamma2 = -psi * du;
+        let b1 = bv - bp;
+        let grad2 = -(bp * du + bu * psi);
+        out.energy += w * gamma1 * gamma2;
+        out.gradient += (b1 * gamma2 + grad2 * gamma1) * w;
+        out.hessian.ger(w, &b1, &grad2, 1.0);
+        out.hessian.ger(w, &grad2, &b1, 1.0);
+        out.hessian.ger(-w * gamma1, &bu, &bp, 1.0);
+        out.hessian.ger(-w * gamma1, &bp, &bu, 1.0);
+        out.geometric.ger(-w * gamma1, &bu, &bp, 1.0);
+        out.geometric.ger(-w * gamma1, &bp, &bu, 1.0);
+    }
+    out
+}
+
+/// Consistent geometric stiffness [N/m, N, N m by dof pair] in the element's local frame: the
+/// second variation of the exact strains at the rigid configuration under the section forces
+/// of the local dofs `d` [m, rad] (N = EA u', Q = kGA (v' - psi)),
+///
+/// ```text
+/// K_G = integral N (G_v G_psi^T + G_psi G_v^T - G_psi G_psi^T) - Q (G_u G_psi^T + G_psi G_u^T) dx
+/// ```
+///
+/// (G_u, G_v, G_psi the rows of u', v' and psi): the geometric part of the Hessian of
+/// [`cubic_energy`], with the axial term on the 2-point rule and the shear term on `shear`'s.
+/// Its energy 1/2 d^T K_G d = integral N (v'^2 - (v' - psi)^2) / 2 - Q psi u' dx.
+pub fn consistent_geometric_stiffness(
+    p: &BeamProperties,
+    length: f64,
+    shear: ShearIntegration,
+    d: &ElementVector,
+) -> ElementMatrix {
+    let jacobian = 0.5 * length;
+    let mut k = ElementMatrix::zeros();
+    for &(r, weight) in &GAUSS_2 {
+        let n = shape_functions(r);
+        let dn = shape_derivatives_x(r, length);
+        let du: f64 = (0..NODE_COUNT).map(|i| dn[i] * d[3 * i]).sum();
+        let force = weight * jacobian * p.axial_stiffness * du;
+        for i in 0..NODE_COUNT {
+            for j in 0..NODE_COUNT {
+                let vp = force * dn[i] * n[j];
+                k[(3 * i + 1, 3 * j + 2)] += vp;
+                k[(3 * j + 2, 3 * i + 1)] += vp;
+                k[(3 * i + 2, 3 * j + 2)] -= force * n[i] * n[j];
+            }
+        }
+    }
+    let rule: &[(f64, f64)] = match shear {
+        ShearIntegration::Reduced => &GAUSS_2,
+        ShearIntegration::Full => &GAUSS_3,
+    };
+    for &(r, weight) in rule {
+        let n = shape_functions(r);
+        let dn = shape_derivatives_x(r, length);
+        let gamma: f64 = (0..NODE_COUNT)
+            .map(|i| dn[i] * d[3 * i + 1] - n[i] * d[3 * i + 2])
+            .sum();
+        let force = weight * jacobian * p.shear_stiffness * gamma;
+        for i in 0..NODE_COUNT {
+            for j in 0..NODE_COUNT {
+                let up = force * dn[i] * n[j];
+                k[(3 * i, 3 * j + 2)] -= up;
+                k[(3 * j + 2, 3 * i)] -= up;
+            }
+        }
+    }
+    k
+}
+
 /// Transformation T_m [-] from local to global dofs of an element whose local x axis makes the
 /// angle `angle` [rad] with the global X axis: block-diagonal with [[c, -s, 0], [s, c, 0],
 /// [0, 0, 1]] per node (c = cos, s = sin), so that d_global = T_m d_local.
@@ -1275,5 +1421,93 @@ mod tests {
             relative_error(critical, engesser) < 2e-5,
             "{critical} vs {engesser}"
         );
+    }
+
+    /// The cubic energy is the third-order term of the exact (Reissner) strain energy about
+    /// the rigid configuration, U(t d) = t^2 U2 + t^3 U3 + O(t^4), with its gradient and
+    /// Hessian those of U3 (central differences; U3 is a cubic, so they are exact but for
+    /// round-off).
+    #[test]
+    fn the_cubic_energy_is_the_third_order_term_of_the_exact_strain_energy() {
+        let p = BeamProperties {
+            axial_stiffness: 2.1e8,
+            bending_stiffness: 1.2e3,
+            shear_stiffness: 7.0e7,
+            mass_per_length: 8.0,
+            rotary_inertia_per_length: 1e-4,
+        };
+        let length = 0.4;
+        let d = ElementVector::from_column_slice(&[
+            1.0e-3, -2.0e-3, 3.0e-3, -0.5e-3, 4.0e-3, -1.0e-3, 2.0e-3, 1.0e-3, 2.5e-3,
+        ]);
+        for shear in [ShearIntegration::Reduced, ShearIntegration::Full] {
+            let k0 = local_stiffness(&p, length, shear);
+            let cubic = cubic_energy(&p, length, shear, &d);
+            let exact = |t: f64| {
+                crate::fem::reissner::evaluate(&p, length, shear, &(d * t), None).strain_energy
+            };
+            let u2 = 0.5 * d.dot(&(k0 * d));
+            // U(t) - t^2 U2 = t^3 U3 + t^4 U4: Richardson on t and t/2.
+            let (t, th) = (1e-2, 5e-3);
+            let c = |t: f64| (exact(t) - t * t * u2) / (t * t * t);
+            let u3 = 2.0 * c(th) - c(t);
+            assert!(
+                (u3 - cubic.energy).abs() < 1e-5 * cubic.energy.abs(),
+                "{shear:?}: {u3} vs {}",
+                cubic.energy
+            );
+            let step = 1e-6;
+            for i in 0..ELEMENT_DOFS {
+                let mut e = ElementVector::zeros();
+                e[i] = step;
+                let plus = cubic_energy(&p, length, shear, &(d + e));
+                let minus = cubic_energy(&p, length, shear, &(d - e));
+                let g = (plus.energy - minus.energy) / (2.0 * step);
+                let scale = cubic.gradient.amax();
+                assert!(
+                    (g - cubic.gradient[i]).abs() < 1e-6 * scale,
+                    "{shear:?} gradient {i}: {g} vs {}",
+                    cubic.gradient[i]
+                );
+                let h = (plus.gradient - minus.gradient) / (2.0 * step);
+                let hscale = cubic.hessian.amax();
+                for j in 0..ELEMENT_DOFS {
+                    assert!(
+                        (h[j] - cubic.hessian[(j, i)]).abs() < 1e-6 * hscale,
+                        "{shear:?} hessian ({j}, {i}): {} vs {}",
+                        h[j],
+                        cubic.hessian[(j, i)]
+                    );
+                }
+            }
+        }
+    }
+
+    /// The consistent geometric stiffness is the geometric part (N1 d2 eps2 + Q1 d2 gamma2) of
+    /// the cubic energy's Hessian, term by term.
+    #[test]
+    fn the_consistent_geometric_stiffness_is_the_geometric_part_of_the_cubic_hessian() {
+        let p = BeamProperties {
+            axial_stiffness: 2.1e8,
+            bending_stiffness: 1.2e3,
+            shear_stiffness: 7.0e7,
+            mass_per_length: 8.0,
+            rotary_inertia_per_length: 1e-4,
+        };
+        let length = 0.4;
+        let d = ElementVector::from_column_slice(&[
+            1.0e-3, -2.0e-3, 3.0e-3, -0.5e-3, 4.0e-3, -1.0e-3, 2.0e-3, 1.0e-3, 2.5e-3,
+        ]);
+        for shear in [ShearIntegration::Reduced, ShearIntegration::Full] {
+            let kg = consistent_geometric_stiffness(&p, length, shear, &d);
+            let cubic = cubic_energy(&p, length, shear, &d);
+            let scale = cubic.geometric.amax();
+            assert!(scale > 0.0);
+            assert!(
+                (kg - cubic.geometric).amax() < 1e-12 * scale,
+                "{shear:?}: {}",
+                (kg - cubic.geometric).amax()
+            );
+        }
     }
 }

@@ -72,14 +72,31 @@ impl ElasticLinkage {
     /// d phi_i / d theta of body i (its angular velocity per unit generalized speed).
     /// K = T K0 T^T depends on the beams' rigid angles; with T' = dT/dphi,
     /// 1/2 x^T K' x = (T'^T x)^T K0 (T^T x), and per node T'^T x = (v_local, -u_local, 0).
-    /// This is the generalized force that the strain energy exerts along the mode (the
-    /// geometric stiffness is left out, like in the strain energy).
+    /// This is the generalized force that the strain energy exerts along the mode. At level
+    /// stiffened it is -r (J x + rho)^T (K + K_G) x per element, rho the element's rigid
+    /// rotation: K_G does not annihilate rho, and this pull makes the driver's work the
+    /// change of 1/2 x^T (K + K_G) x (up to K_G's own rate) plus the kinetic energy and the
+    /// dissipation.
     pub fn strain_energy_mode_derivative(&self, x: &[f64], body_rates: &[f64]) -> f64 {
         if self.options.exact() {
             // The exact strain energy depends on the total configuration only.
             return 0.0;
         }
         let mut total = 0.0;
+        if self.options.geometric_stiffening() {
+            // -r (J x + rho)^T (K + K_G) x: the kineto-static section forces of K_G turn
+            // with the element (see `rotation_mode`).
+            for (e, el) in self.elements.iter().enumerate() {
+                let rate = body_rates[el.body];
+                if rate == 0.0 {
+                    continue;
+                }
+                let xe = super::gather(x, &el.dofs);
+                let pull = objective::turned(&xe) + self.rotation_mode(el);
+                total -= rate * pull.dot(&(self.stiffness_of(e) * xe));
+            }
+            return total;
+        }
         for el in &self.elements {
             let rate = body_rates[el.body];
             if rate == 0.0 {
@@ -121,11 +138,26 @@ impl ElasticLinkage {
             }
             let xe = super::gather(x, &el.dofs);
             let jx = objective::turned(&xe);
-            let k = &self.elastic_stiffness[el.matrix];
+            let stiffened = self.options.geometric_stiffening();
+            let k = if stiffened {
+                self.stiffness_of(e)
+            } else {
+                &self.elastic_stiffness[el.matrix]
+            };
             let mut ge = (objective::turned(&(k * xe)) - k * jx) * rate;
+            // Level stiffened: -r (J x + rho)^T K x has the gradient r (J K x - K J x - K rho),
+            // the damping's -beta r (J x + rho)^T K s the gradient
+            // beta r J K (v - 2 omega J x - omega rho).
+            let rho = if stiffened {
+                let rho = self.rotation_mode(el);
+                ge -= k * rho * rate;
+                rho
+            } else {
+                ElementVector::zeros()
+            };
             if beta != 0.0 {
                 let omega = self.body_motion[el.body].angular_velocity;
-                let rate_of_strain = super::gather(v, &el.dofs) - jx * (2.0 * omega);
+                let rate_of_strain = super::gather(v, &el.dofs) - jx * (2.0 * omega) - rho * omega;
                 ge += objective::turned(&(self.stiffness_of(e) * rate_of_strain)) * (beta * rate);
             }
             for (i, &d) in el.dofs.iter().enumerate() {

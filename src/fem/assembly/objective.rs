@@ -106,7 +106,13 @@ impl ElasticLinkage {
             let omega = self.body_motion[el.body].angular_velocity;
             let jx = turned(&gather(x, &el.dofs));
             let strain_rate = gather(v, &el.dofs) - jx * omega;
-            total -= rate * jx.dot(&(self.stiffness_of(e) * strain_rate));
+            // Level stiffened: along J x + rho (see `ElasticLinkage::rotation_mode`).
+            let pull = if self.options.geometric_stiffening() {
+                jx + self.rotation_mode(el)
+            } else {
+                jx
+            };
+            total -= rate * pull.dot(&(self.stiffness_of(e) * strain_rate));
         }
         beta * total
     }
@@ -125,7 +131,11 @@ impl ElasticLinkage {
             if rate == 0.0 {
                 continue;
             }
-            let ge = self.stiffness_of(e) * turned(&gather(x, &el.dofs)) * (-beta * rate);
+            let mut pull = turned(&gather(x, &el.dofs));
+            if self.options.geometric_stiffening() {
+                pull += self.rotation_mode(el);
+            }
+            let ge = self.stiffness_of(e) * pull * (-beta * rate);
             for (i, &d) in el.dofs.iter().enumerate() {
                 if d < self.free {
                     out[d] += ge[i];
