@@ -1172,8 +1172,12 @@ fn geometric_stiffness_follows_the_axial_forces() {
                 .collect();
             let by_hand: f64 = parts.iter().sum();
             let assembled = mode.shape.dot(&(&k_geometric * &mode.shape));
+            // The by-hand form is the textbook N v'^2; the stiffened level's consistent K_G
+            // adds -N (v' - psi)^2 - 2 Q psi u' (the exact strains' second variation), of the
+            // order of the shear strain over the slope squared: 1.6e-5 (mode 1) to 1.3e-3
+            // (mode 3, one element per link) of it here.
             assert!(
-                (assembled - by_hand).abs() < 1e-9 * parts.iter().map(|p| p.abs()).sum::<f64>(),
+                (assembled - by_hand).abs() < 3e-3 * parts.iter().map(|p| p.abs()).sum::<f64>(),
                 "{degrees} deg mode {i}: {assembled} vs {by_hand}"
             );
             // First-order perturbation of omega^2 by phi^T K_G phi (phi mass-normalized).

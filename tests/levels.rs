@@ -326,10 +326,11 @@ fn a_slender_column_buckles_at_eulers_load_with_the_stiffened_and_exact_levels()
 
 #[test]
 fn a_stocky_column_buckles_at_engessers_load() {
-    // 1 m, 50 mm x 50 mm: P_e / kGA = 1.6e-3. The stiffened level's K_G acts on the slope
-    // dv/dx of the centre line (N v'^2 / 2 in the energy), which with Timoshenko shear gives
-    // Engesser's P = P_e / (1 + P_e / kGA) exactly in the limit of the mesh. The exact beam
-    // adds its axial shortening, P_e / EA = 5.1e-4: within that of Engesser.
+    // 1 m, 50 mm x 50 mm: P_e / kGA = 1.6e-3. The stiffened level's consistent K_G has the
+    // energy N (v'^2 - gamma^2) / 2 (gamma = v' - psi), the exact strains' second variation:
+    // with Timoshenko shear, P = P_e / (1 + P_e / (kGA - N)), Engesser's load
+    // P_e / (1 + P_e / kGA) to (P_e / kGA)^2 = 2.6e-6 (6.7e-6 measured at 8 elements). The
+    // exact beam adds its axial shortening, P_e / EA = 5.1e-4: within that of Engesser.
     let (l, h): (f64, f64) = (1.0, 0.05);
     let properties = steel(h, h);
     let euler = PI * PI * properties.bending_stiffness / (4.0 * l * l);
@@ -693,12 +694,7 @@ fn energy_run(level: ModelLevel, steps: usize, periodic: bool) -> EnergyRun {
 
 #[test]
 fn linear_and_exact_energy_books_close_at_second_order_in_the_step() {
-    // The stiffened level's books do not close and are left out here: over a periodic
-    // revolution its driver supplies 28.1 J (360 steps), 28.3 J (720) more than the damping
-    // dissipates (60.9 J), the ledger's own balance being -0.82 J at either step. Most of it
-    // is the power of K_G delta on the rigid-body velocity, d(R0)^T K_G delta (K d(R0) = 0,
-    // K_G d(R0) != 0): 30.5 J over the revolution; at E x 1000 the two agree to 3e-4
-    // (2.025e-2 J), first order in the compliance like the strain energy itself.
+    // The stiffened level: `the_stiffened_energy_books_close_at_second_order_in_the_step`.
     for level in [ModelLevel::Linear, ModelLevel::Exact] {
         for periodic in [true, false] {
             let runs: Vec<EnergyRun> = [360, 720]
@@ -760,6 +756,64 @@ fn linear_and_exact_energy_books_close_at_second_order_in_the_step() {
                 );
             }
         }
+    }
+}
+
+#[test]
+fn the_stiffened_energy_books_close_at_second_order_in_the_step() {
+    // Level stiffened: the strain energy 1/2 x^T (K + K_G) x, the pulls along the rigid-body
+    // mode with K_G's turn of the kineto-static forces (J x + rho). The ledger (driver =
+    // kinetic + elastic work + damping) closes at O(h^2); against the strain energy itself it
+    // also books the work of K_G's own rate, integral of 1/2 x^T dK_G/dt x, which the
+    // kineto-static forces' change with the crank angle does on the deflection and no force
+    // of the model supplies.
+    let steps = [360, 720, 1440];
+    for periodic in [true, false] {
+        let runs: Vec<EnergyRun> = steps
+            .iter()
+            .map(|&n| energy_run(ModelLevel::Stiffened, n, periodic))
+            .collect();
+        for (r, n) in runs.iter().zip(steps) {
+            eprintln!(
+                "stiffened, {} revolution, {n} steps: driver {:.4} J, damping {:.4} J, dE_kin {:.4e} J, dU {:.4e} J, residual {:.4e} J (ledger: elastic work {:.4e} J, residual {:.4e} J)",
+                if periodic { "periodic" } else { "first" },
+                r.driver,
+                r.damping,
+                r.kinetic_change,
+                r.strain_change,
+                r.residual(),
+                r.elastic,
+                r.ledger_residual()
+            );
+        }
+        let ledger: Vec<f64> = runs.iter().map(EnergyRun::ledger_residual).collect();
+        for pair in ledger.windows(2) {
+            let ratio = pair[0] / pair[1];
+            assert!(
+                (3.3..5.5).contains(&ratio),
+                "ledger ratio {ratio}: {ledger:?}"
+            );
+        }
+        assert!(
+            ledger[2].abs() < 1e-4 * runs[2].driver.abs().max(runs[2].damping),
+            "{ledger:?}"
+        );
+        // Against the strain energy: the ledger's residual plus the work of K_G's rate, which
+        // converges with the step (at second order) to a limit of its own: -1.44 J of the
+        // 60.7 J dissipated over the periodic revolution (-1.698, -1.492, -1.444 J at 360,
+        // 720, 1440 steps; the textbook K_G's books were off by +28 J).
+        let true_residual: Vec<f64> = runs.iter().map(EnergyRun::residual).collect();
+        let ratio = (true_residual[0] - true_residual[1]) / (true_residual[1] - true_residual[2]);
+        eprintln!("residual change ratio {ratio}");
+        // The first revolution from the quasi-static start: -0.716, -0.724, -0.726 J of a
+        // driver work of 214 J (ratio 3.1).
+        assert!((2.5..6.0).contains(&ratio), "{ratio}: {true_residual:?}");
+        let bound = if periodic {
+            3e-2 * runs[2].damping
+        } else {
+            5e-3 * runs[2].driver
+        };
+        assert!(true_residual[2].abs() < bound, "{true_residual:?}");
     }
 }
 

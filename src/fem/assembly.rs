@@ -13,6 +13,16 @@
 //! translation basis (the identity but at guide nodes, so ordinary elements share their
 //! beam's matrices). Node by node, B^T T = R(phi - gamma_i): a guide node only changes the
 //! angle its node block turns by.
+//!
+//! Level `stiffened`: K_e = B^T T (K0 + K_G(d_ks)) T^T B with the consistent geometric
+//! stiffness of [`crate::fem::element::consistent_geometric_stiffness`] at the kineto-static
+//! deflection d_ks (K d_ks = P - M d2(R0) at the configuration), strain energy
+//! U = 1/2 x^T (K + K_G) x. Since K_G does not annihilate an element's rigid rotation rho
+//! (`ElasticLinkage::rotation_mode`), the pulls of an element force f along the rigid-body
+//! mode are -r (J x + rho)^T f (r the body's rate per unit generalized speed; J x alone at
+//! the linear level, where rho^T K = 0): with them the driver's work is the change of kinetic
+//! plus strain energy plus the dissipation, up to the work of K_G's own rate,
+//! integral of 1/2 x^T dK_G/dt x dt.
 
 mod coupling;
 mod dof_map;
@@ -80,7 +90,8 @@ pub enum ModelLevel {
     /// The seed's KED equation: K(theta) delta, K = T K0 T^T about the rigid configuration.
     #[default]
     Linear,
-    /// The linear model plus the geometric stiffness K_G of the kineto-static axial forces.
+    /// The linear model plus the consistent geometric stiffness K_G of the kineto-static
+    /// axial and shear forces (the second-order expansion of the exact strain energy).
     Stiffened,
     /// Geometrically exact (Reissner) beams at the total configuration R0 + delta, solved by
     /// Newton's method at every step ([`crate::fem::reissner`]).

@@ -48,6 +48,36 @@
 //! ([`ShearIntegration::Reduced`], the default) removes the locking without spurious
 //! zero-energy modes.
 //!
+//! # Second-order expansion (level `stiffened`)
+//!
+//! The exact (Reissner) strains of [`crate::fem::reissner`] in the element's rigid frame,
+//! expanded in the local dofs d about the rigid configuration, are eps = eps1 + eps2 + ...,
+//! gamma = gamma1 + gamma2 + ..., kappa = psi' with
+//!
+//! ```text
+//! eps1 = u',   eps2 = psi v' - psi^2 / 2 = (v'^2 - (v' - psi)^2) / 2,
+//! gamma1 = v' - psi,   gamma2 = -psi u',
+//! ```
+//!
+//! so the strain energy is U = U2 + U3 + O(d^4) with U2 = 1/2 d^T K0 d and the cubic term
+//! U3 = integral EA eps1 eps2 + kGA gamma1 gamma2 dx ([`cubic_energy`]: U3, its gradient and
+//! Hessian). Its Hessian holds the geometric stiffness of the section forces N = EA eps1,
+//! Q = kGA gamma1 of d,
+//!
+//! ```text
+//! K_G = integral N d2(eps2) + Q d2(gamma2) dx
+//!     = integral N (G_v G_psi^T + G_psi G_v^T - G_psi G_psi^T) - Q (G_u G_psi^T + G_psi G_u^T) dx
+//! ```
+//!
+//! ([`consistent_geometric_stiffness`]; G_u, G_v, G_psi the rows of u', v', psi), i.e. the
+//! energy N (v'^2 - (v' - psi)^2) / 2 - Q psi u': the textbook K_G above (N v'^2 / 2) less
+//! N (v' - psi)^2 / 2 and the shear force's term, which is the exact tangent at the stressed
+//! rigid configuration. The stiffened level takes N and Q of the kineto-static deflection
+//! (linear statics at the configuration, loads included), so its equations stay linear.
+//! Neither K_G annihilates a rigid rotation rho of the element: rho^T K_G d = integral
+//! N v' - Q u' dx, the moment of the section forces turning with the element, which the
+//! stiffened level carries in the crank torque ([`crate::fem::assembly`]).
+//!
 //! # Frames
 //!
 //! The element's rigid angle `t` [rad] is measured from the global X axis to the local `x`
