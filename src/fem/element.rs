@@ -414,18 +414,18 @@ pub fn consistent_geometric_stiffness(
     d: &ElementVector,
 ) -> ElementMatrix {
     let jacobian = 0.5 * length;
-    let mut k = ElementMatrix::zeros();
+    // a_ij = integral N N_i' N_j, b_ij = integral N N_i N_j, c_ij = integral Q N_i' N_j.
+    let (mut a, mut b, mut c) = ([[0.0; 3]; 3], [[0.0; 3]; 3], [[0.0; 3]; 3]);
     for &(r, weight) in &GAUSS_2 {
         let n = shape_functions(r);
         let dn = shape_derivatives_x(r, length);
-        let du: f64 = (0..NODE_COUNT).map(|i| dn[i] * d[3 * i]).sum();
+        let du = dn[0] * d[0] + dn[1] * d[3] + dn[2] * d[6];
         let force = weight * jacobian * p.axial_stiffness * du;
         for i in 0..NODE_COUNT {
+            let (fd, fn_) = (force * dn[i], force * n[i]);
             for j in 0..NODE_COUNT {
-                let vp = force * dn[i] * n[j];
-                k[(3 * i + 1, 3 * j + 2)] += vp;
-                k[(3 * j + 2, 3 * i + 1)] += vp;
-                k[(3 * i + 2, 3 * j + 2)] -= force * n[i] * n[j];
+                a[i][j] += fd * n[j];
+                b[i][j] += fn_ * n[j];
             }
         }
     }
@@ -436,16 +436,24 @@ pub fn consistent_geometric_stiffness(
     for &(r, weight) in rule {
         let n = shape_functions(r);
         let dn = shape_derivatives_x(r, length);
-        let gamma: f64 = (0..NODE_COUNT)
-            .map(|i| dn[i] * d[3 * i + 1] - n[i] * d[3 * i + 2])
-            .sum();
+        let gamma =
+            dn[0] * d[1] + dn[1] * d[4] + dn[2] * d[7] - (n[0] * d[2] + n[1] * d[5] + n[2] * d[8]);
         let force = weight * jacobian * p.shear_stiffness * gamma;
         for i in 0..NODE_COUNT {
+            let fd = force * dn[i];
             for j in 0..NODE_COUNT {
-                let up = force * dn[i] * n[j];
-                k[(3 * i, 3 * j + 2)] -= up;
-                k[(3 * j + 2, 3 * i)] -= up;
+                c[i][j] += fd * n[j];
             }
+        }
+    }
+    let mut k = ElementMatrix::zeros();
+    for i in 0..NODE_COUNT {
+        for j in 0..NODE_COUNT {
+            k[(3 * i + 1, 3 * j + 2)] = a[i][j];
+            k[(3 * j + 2, 3 * i + 1)] = a[i][j];
+            k[(3 * i, 3 * j + 2)] = -c[i][j];
+            k[(3 * j + 2, 3 * i)] = -c[i][j];
+            k[(3 * i + 2, 3 * j + 2)] = -b[i][j];
         }
     }
     k

@@ -423,6 +423,7 @@ impl Simulation<TorqueDrive> {
                 .fem
                 .strain_energy_mode_derivative(x, &self.core.rates)
             - self.core.fem.damping_mode_force(x, v, &self.core.rates)
+            + d.beta * self.core.fem.corotation_mode_force(x, &self.core.rates)
             - d.alpha * dot(mq_f, v)
             - dot(kq_f, x)
             - d.beta * dot(kq_f, v);
@@ -830,6 +831,7 @@ impl Simulation<TorqueDrive> {
             + d.beta * dot(kq, v)
             + fem.strain_energy_mode_derivative(x, &self.core.rates)
             + fem.damping_mode_force(x, v, &self.core.rates)
+            - d.beta * fem.corotation_mode_force(x, &self.core.rates)
             - torque
             - dot(&drive.q, fem.load_all())
     }

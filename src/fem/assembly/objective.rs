@@ -117,6 +117,28 @@ impl ElasticLinkage {
         beta * total
     }
 
+    /// The co-rotation part of the objective damping force along the rigid-body mode at level
+    /// stiffened, sum over elements of (d phi_e/d theta) omega_e rho_e^T K_e J x_e [N m per
+    /// unit beta and generalized coordinate] (zero at the other levels, where rho^T K = 0):
+    /// q^T of the damping force beta K (v - Omega x) is beta ((K q)_f . v minus this), which
+    /// the torque drive's crank equation needs whole.
+    pub fn corotation_mode_force(&self, x: &[f64], body_rates: &[f64]) -> f64 {
+        if !self.options.geometric_stiffening() {
+            return 0.0;
+        }
+        let mut total = 0.0;
+        for (e, el) in self.elements.iter().enumerate() {
+            let rate = body_rates[el.body];
+            let omega = self.body_motion[el.body].angular_velocity;
+            if rate == 0.0 || omega == 0.0 {
+                continue;
+            }
+            let kjx = self.stiffness_of(e) * turned(&gather(x, &el.dofs));
+            total += rate * omega * self.rotation_mode(el).dot(&kjx);
+        }
+        total
+    }
+
     /// Gradient of [`ElasticLinkage::damping_mode_force`] with respect to the elastic
     /// velocity `v` at displacement `x`, into `out` (free dofs) [N m s per m or rad]:
     /// -beta sum over elements of (d phi_e/d theta) K_e J x_e.
