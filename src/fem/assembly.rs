@@ -898,28 +898,38 @@ impl ElasticLinkage {
         for (e, el) in self.elements.iter().enumerate() {
             let beam = &self.beams[el.beam];
             let axis = self.beam_axis[el.beam];
+            let [c, s] = axis;
             let local = element::to_local_dofs_rotated(
                 &self.global_element(&self.static_solution, el),
-                (axis[1], axis[0]),
+                (s, c),
             );
-            let kg = element::consistent_geometric_stiffness(
-                &beam.properties,
-                beam.element_length,
-                self.options.shear_integration,
-                &local,
-            );
-            let [c, s] = axis;
             match &el.bases {
-                None => element::to_global_symmetric(
-                    &(beam.local_stiffness + kg),
-                    (s, c),
-                    &mut self.element_stiffness[e],
-                ),
-                Some(bases) => element::to_global_symmetric_per_node(
-                    &(beam.local_stiffness + kg),
-                    node_angles(axis, bases),
-                    &mut self.element_stiffness[e],
-                ),
+                None => {
+                    // The beam's turned K plus K_G turned (no full rotation per element).
+                    let out = &mut self.element_stiffness[e];
+                    *out = self.elastic_stiffness[el.matrix];
+                    element::add_consistent_geometric_stiffness_global(
+                        &beam.properties,
+                        beam.element_length,
+                        self.options.shear_integration,
+                        &local,
+                        (s, c),
+                        out,
+                    );
+                }
+                Some(bases) => {
+                    let kg = element::consistent_geometric_stiffness(
+                        &beam.properties,
+                        beam.element_length,
+                        self.options.shear_integration,
+                        &local,
+                    );
+                    element::to_global_symmetric_per_node(
+                        &(beam.local_stiffness + kg),
+                        node_angles(axis, bases),
+                        &mut self.element_stiffness[e],
+                    );
+                }
             }
         }
         Ok(())

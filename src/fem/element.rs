@@ -413,6 +413,56 @@ pub fn consistent_geometric_stiffness(
     shear: ShearIntegration,
     d: &ElementVector,
 ) -> ElementMatrix {
+    let (a, b, c) = geometric_integrals(p, length, shear, d);
+    let mut k = ElementMatrix::zeros();
+    for i in 0..NODE_COUNT {
+        for j in 0..NODE_COUNT {
+            k[(3 * i + 1, 3 * j + 2)] = a[i][j];
+            k[(3 * j + 2, 3 * i + 1)] = a[i][j];
+            k[(3 * i, 3 * j + 2)] = -c[i][j];
+            k[(3 * j + 2, 3 * i)] = -c[i][j];
+            k[(3 * i + 2, 3 * j + 2)] = -b[i][j];
+        }
+    }
+    k
+}
+
+/// Adds [`consistent_geometric_stiffness`] turned to the global frame, T_m K_G T_m^T, to `out`
+/// for an element at the rigid angle of `(sin, cos)`: K_G couples only the translations to
+/// the rotations and the rotations among themselves, so per node pair the turn is two rows.
+pub fn add_consistent_geometric_stiffness_global(
+    p: &BeamProperties,
+    length: f64,
+    shear: ShearIntegration,
+    d: &ElementVector,
+    (s, c): (f64, f64),
+    out: &mut ElementMatrix,
+) {
+    let (a, b, q) = geometric_integrals(p, length, shear, d);
+    for i in 0..NODE_COUNT {
+        for j in 0..NODE_COUNT {
+            // Local (u_i, psi_j) = -q_ij, (v_i, psi_j) = a_ij; global rows X = c u - s v,
+            // Y = s u + c v.
+            let x = -c * q[i][j] - s * a[i][j];
+            let y = -s * q[i][j] + c * a[i][j];
+            out[(3 * i, 3 * j + 2)] += x;
+            out[(3 * j + 2, 3 * i)] += x;
+            out[(3 * i + 1, 3 * j + 2)] += y;
+            out[(3 * j + 2, 3 * i + 1)] += y;
+            out[(3 * i + 2, 3 * j + 2)] -= b[i][j];
+        }
+    }
+}
+
+/// The integrals a_ij = integral N N_i' N_j, b_ij = integral N N_i N_j and
+/// c_ij = integral Q N_i' N_j [N, N m, N] of the consistent geometric stiffness.
+#[allow(clippy::type_complexity)]
+fn geometric_integrals(
+    p: &BeamProperties,
+    length: f64,
+    shear: ShearIntegration,
+    d: &ElementVector,
+) -> ([[f64; 3]; 3], [[f64; 3]; 3], [[f64; 3]; 3]) {
     let jacobian = 0.5 * length;
     // a_ij = integral N N_i' N_j, b_ij = integral N N_i N_j, c_ij = integral Q N_i' N_j.
     let (mut a, mut b, mut c) = ([[0.0; 3]; 3], [[0.0; 3]; 3], [[0.0; 3]; 3]);
@@ -446,17 +496,7 @@ pub fn consistent_geometric_stiffness(
             }
         }
     }
-    let mut k = ElementMatrix::zeros();
-    for i in 0..NODE_COUNT {
-        for j in 0..NODE_COUNT {
-            k[(3 * i + 1, 3 * j + 2)] = a[i][j];
-            k[(3 * j + 2, 3 * i + 1)] = a[i][j];
-            k[(3 * i, 3 * j + 2)] = -c[i][j];
-            k[(3 * j + 2, 3 * i)] = -c[i][j];
-            k[(3 * i + 2, 3 * j + 2)] = -b[i][j];
-        }
-    }
-    k
+    (a, b, c)
 }
 
 /// Transformation T_m [-] from local to global dofs of an element whose local x axis makes the
@@ -1538,6 +1578,23 @@ mod tests {
         ]);
         for shear in [ShearIntegration::Reduced, ShearIntegration::Full] {
             let kg = consistent_geometric_stiffness(&p, length, shear, &d);
+            // Its global form added in place equals the full rotation T K_G T^T.
+            for angle in [0.3, -2.2] {
+                let mut added = ElementMatrix::from_element(1.0);
+                add_consistent_geometric_stiffness_global(
+                    &p,
+                    length,
+                    shear,
+                    &d,
+                    f64::sin_cos(angle),
+                    &mut added,
+                );
+                let turned = to_global(&kg, angle).add_scalar(1.0);
+                assert!(
+                    (added - turned).amax() < 1e-12 * kg.amax(),
+                    "{shear:?} at {angle}"
+                );
+            }
             let cubic = cubic_energy(&p, length, shear, &d);
             let scale = cubic.geometric.amax();
             assert!(scale > 0.0);
