@@ -13,6 +13,16 @@
 //! translation basis (the identity but at guide nodes, so ordinary elements share their
 //! beam's matrices). Node by node, B^T T = R(phi - gamma_i): a guide node only changes the
 //! angle its node block turns by.
+//!
+//! Level `stiffened`: K_e = B^T T (K0 + K_G(d_ks)) T^T B with the consistent geometric
+//! stiffness of [`crate::fem::element::consistent_geometric_stiffness`] at the kineto-static
+//! deflection d_ks (K d_ks = P - M d2(R0) at the configuration), strain energy
+//! U = 1/2 x^T (K + K_G) x. Since K_G does not annihilate an element's rigid rotation rho
+//! (`ElasticLinkage::rotation_mode`), the pulls of an element force f along the rigid-body
+//! mode are -r (J x + rho)^T f (r the body's rate per unit generalized speed; J x alone at
+//! the linear level, where rho^T K = 0): with them the driver's work is the change of kinetic
+//! plus strain energy plus the dissipation, up to the work of K_G's own rate,
+//! integral of 1/2 x^T dK_G/dt x dt.
 
 mod coupling;
 mod dof_map;
@@ -80,7 +90,8 @@ pub enum ModelLevel {
     /// The seed's KED equation: K(theta) delta, K = T K0 T^T about the rigid configuration.
     #[default]
     Linear,
-    /// The linear model plus the geometric stiffness K_G of the kineto-static axial forces.
+    /// The linear model plus the consistent geometric stiffness K_G of the kineto-static
+    /// axial and shear forces (the second-order expansion of the exact strain energy).
     Stiffened,
     /// Geometrically exact (Reissner) beams at the total configuration R0 + delta, solved by
     /// Newton's method at every step ([`crate::fem::reissner`]).
@@ -887,29 +898,63 @@ impl ElasticLinkage {
         for (e, el) in self.elements.iter().enumerate() {
             let beam = &self.beams[el.beam];
             let axis = self.beam_axis[el.beam];
+            let [c, s] = axis;
             let local = element::to_local_dofs_rotated(
                 &self.global_element(&self.static_solution, el),
-                (axis[1], axis[0]),
+                (s, c),
             );
-            let ea = beam.properties.axial_stiffness;
-            let n0 = ea * element::strains(beam.element_length, &local, -1.0).axial_strain;
-            let n1 = ea * element::strains(beam.element_length, &local, 1.0).axial_strain;
-            let kg = element::geometric_stiffness_local(beam.element_length, [n0, n1]);
-            let [c, s] = axis;
             match &el.bases {
-                None => element::to_global_symmetric(
-                    &(beam.local_stiffness + kg),
-                    (s, c),
-                    &mut self.element_stiffness[e],
-                ),
-                Some(bases) => element::to_global_symmetric_per_node(
-                    &(beam.local_stiffness + kg),
-                    node_angles(axis, bases),
-                    &mut self.element_stiffness[e],
-                ),
+                None => {
+                    // The beam's turned K plus K_G turned (no full rotation per element).
+                    let out = &mut self.element_stiffness[e];
+                    *out = self.elastic_stiffness[el.matrix];
+                    element::add_consistent_geometric_stiffness_global(
+                        &beam.properties,
+                        beam.element_length,
+                        self.options.shear_integration,
+                        &local,
+                        (s, c),
+                        out,
+                    );
+                }
+                Some(bases) => {
+                    let kg = element::consistent_geometric_stiffness(
+                        &beam.properties,
+                        beam.element_length,
+                        self.options.shear_integration,
+                        &local,
+                    );
+                    element::to_global_symmetric_per_node(
+                        &(beam.local_stiffness + kg),
+                        node_angles(axis, bases),
+                        &mut self.element_stiffness[e],
+                    );
+                }
             }
         }
         Ok(())
+    }
+
+    /// The element's rigid rotation mode rho (in its dofs' bases): a unit rotation of the
+    /// beam about its first node, (-sin phi x_i, cos phi x_i, 1) at node i, x_i its distance
+    /// along the beam [m, m, rad per rad]. The stiffened level's K + K_G does not annihilate it
+    /// (the kineto-static section forces turn with the element): its pulls along the
+    /// rigid-body mode are -r (J x + rho)^T f for an element force f.
+    fn rotation_mode(&self, el: &ElementData) -> ElementVector {
+        let [c, s] = self.beam_axis[el.beam];
+        let half = 0.5 * self.beams[el.beam].element_length;
+        let mode = ElementVector::from_fn(|i, _| {
+            let x = half * (i / 3) as f64;
+            match i % 3 {
+                0 => -s * x,
+                1 => c * x,
+                _ => 1.0,
+            }
+        });
+        match &el.bases {
+            None => mode,
+            Some(bases) => to_node_bases(&mode, bases),
+        }
     }
 
     fn stiffness_of(&self, element: usize) -> &ElementMatrix {
@@ -1174,15 +1219,17 @@ impl ElasticLinkage {
         power
     }
 
-    /// Strain energy 1/2 x^T K x (without the geometric stiffness) [J].
+    /// Strain energy 1/2 x^T K x [J] (level stiffened: 1/2 x^T (K + K_G) x, the second-order
+    /// expansion of the exact strain energy about the rigid configuration under the
+    /// kineto-static section forces).
     pub fn strain_energy(&self, x: &[f64]) -> f64 {
         if self.options.exact() {
             return self.exact_strain_energy(x);
         }
         let mut energy = 0.0;
-        for el in &self.elements {
+        for (e, el) in self.elements.iter().enumerate() {
             let xe = gather(x, &el.dofs);
-            energy += 0.5 * xe.dot(&(self.elastic_stiffness[el.matrix] * xe));
+            energy += 0.5 * xe.dot(&(self.stiffness_of(e) * xe));
         }
         energy
     }
@@ -1273,15 +1320,17 @@ impl ElasticLinkage {
             let rate = body_rates[el.body];
             let kx = k * xe;
             let jx = objective::turned(&xe);
+            // The pull direction J x (+ rho at level stiffened, whose K_G does not annihilate
+            // the rigid rotation): d/dphi of 1/2 w^T K0 w with w = T^T x is
+            // (dT^T/dphi x)^T K0 T^T x = -(J x)^T K x (T commutes with the quarter turn J).
+            let stiffened = self.options.geometric_stiffening();
+            let pull = if stiffened && rate != 0.0 {
+                jx + self.rotation_mode(el)
+            } else {
+                jx
+            };
             if rate != 0.0 {
-                // d/dphi of 1/2 w^T K0 w with w = T^T x: (dT^T/dphi x)^T K0 T^T x
-                // = -(J x)^T K_elastic x (T commutes with the quarter turn J).
-                let elastic_kx = if self.options.geometric_stiffening() {
-                    self.elastic_stiffness[el.matrix] * xe
-                } else {
-                    kx
-                };
-                mode_derivative -= rate * jx.dot(&elastic_kx);
+                mode_derivative -= rate * pull.dot(&kx);
             }
             if gravity {
                 for (i, &d) in el.dofs.iter().enumerate() {
@@ -1297,7 +1346,7 @@ impl ElasticLinkage {
                 let k_strain_rate = k * strain_rate;
                 dissipation += beta * strain_rate.dot(&k_strain_rate);
                 if rate != 0.0 {
-                    mode_force -= rate * jx.dot(&k_strain_rate);
+                    mode_force -= rate * pull.dot(&k_strain_rate);
                 }
             }
             power += we.dot(&kx);
