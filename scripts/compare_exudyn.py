@@ -718,6 +718,9 @@ def run_ked(ked_bin, mechanism, elements, rpm, beta, level, columns, steps_per_r
             cmd += ["--mechanism", mechanism]
         if elements is not None:
             cmd += ["--elements-per-link", str(elements)]
+        else:
+            # Each link's own count, as the Exudyn model is built (ked's default is its rule).
+            cmd += ["--described-mesh"]
         if beta is not None:
             cmd += ["--beta", repr(beta)]
         cmd += ["--level", level, "--steps-per-rev", str(steps_per_rev)]

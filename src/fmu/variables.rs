@@ -195,6 +195,9 @@ impl Binding {
             Binding::JointReactionX(_)
             | Binding::JointReactionY(_)
             | Binding::SliderAcceleration(_) => all,
+            // 1/2 x^T (K + K_G) x: at level `stiffened` K_G carries the kineto-static section
+            // forces of the crank's speed and acceleration and of the loads.
+            Binding::StrainEnergy => all,
             Binding::ProbeDeflection(_)
             | Binding::ProbeStress(_)
             | Binding::ProbeBendingMoment(_)
@@ -205,8 +208,7 @@ impl Binding {
             | Binding::ProbeStressMaxAbs(_)
             | Binding::JointX(_)
             | Binding::JointY(_)
-            | Binding::SliderPosition(_)
-            | Binding::StrainEnergy => {
+            | Binding::SliderPosition(_) => {
                 if angle {
                     configuration
                 } else {

@@ -116,12 +116,6 @@ pub enum SimulationError {
     UnknownProbe(String),
     #[error("state data is invalid: {0}")]
     InvalidState(String),
-    #[error("model level '{level}' is not available for the {drive}-driven model: {reason}")]
-    LevelUnavailable {
-        level: ModelLevel,
-        drive: &'static str,
-        reason: &'static str,
-    },
 }
 
 /// Options of the simulation beyond the mechanism description.
