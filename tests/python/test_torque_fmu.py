@@ -232,7 +232,8 @@ def test_runs_at_the_exact_level_with_closed_energy_books(unzipped):
     angles = {}
     for level in (0, 2):
         s = Slave(directory, md_torque)
-        s.set({"crank.speed0": OMEGA, "drive.inertia": DRIVE_INERTIA, "model.level": level})
+        s.set({"crank.speed0": OMEGA, "drive.inertia": DRIVE_INERTIA, "model.level": level,
+               "mesh.elements_per_link": 1})
         s.fmu.setupExperiment(startTime=0.0)
         s.fmu.enterInitializationMode()
         s.fmu.exitInitializationMode()
