@@ -241,7 +241,10 @@ finite elements: every link is a chain of 3-node quadratic isoparametric Timoshe
 elements whose elastic dofs (u, v, psi) are measured in global coordinates. The mass matrix is
 constant; the stiffness is K = T K0 T<sup>T</sup> with the links' rigid angles; the load is
 P &minus; M d<sup>2</sup>R<sub>0</sub> from the rigid-body kinematics;
-C = alpha M + beta K (Rayleigh). Optional geometric stiffening from the kineto-static axial forces.
+C = alpha M + beta K (Rayleigh). Three model levels (<code>model.level</code>, start value in
+the table below): 0 linear (the equation above), 1 stiffened (plus the geometric stiffness of
+the kineto-static section forces), 2 exact (geometrically exact beams, Newton at every step).
+Elements per link: <code>mesh.elements_per_link</code> (1 at level 0 is the paper's 18-dof model).
 Time integration: Newmark average acceleration in sub-steps no longer than <code>solver.max_step</code>.</p>
 <p>Links: {links}.</p>
 <h2>Conventions</h2>
