@@ -687,8 +687,6 @@ impl Simulation<TorqueDrive> {
         let mut schur = 0.0;
         let mut last_change = f64::INFINITY;
         let mut iterations = 0;
-        // The last iterate's crank angle and its increment, while the configuration is the
-        // iterate's (not the perturbed one of a fresh Jacobian).
         // The last iterate's crank angle while the configuration is the iterate's (not the
         // perturbed one of a fresh Jacobian).
         let mut configured: Option<f64> = None;
@@ -755,49 +753,31 @@ impl Simulation<TorqueDrive> {
                     drive.shift[i] = c0 * drive.mq[i] - drive.shift[i] - drive.work2[i];
                 }
                 let shift_tt = c0 * dot(&drive.q, &drive.mq) - dot(&drive.row, &drive.mode);
-                // The rest of the phi column by a forward difference at the same theta''
-                // (configuration and speed move together).
-                let perturbed = theta + ANGLE_PERTURBATION;
-                let e = perturbed - theta;
-                let crank_e = CrankMotion {
-                    angle: perturbed,
-                    speed: c1 * (phi + e) - theta_v,
-                    acceleration: 0.0,
-                };
                 configured = None;
-                if self.configure(crank_e).is_err() {
+                let rates = [c0, c1, theta_a, theta_v];
+                let Some(s) = self.angle_column(theta, phi, rates, torque, r, shift_tt, false)
+                else {
                     break;
-                }
-                let r_e = self.residual(c0 * phi - theta_a, torque, true);
-                let drive = &mut self.drive;
-                for i in 0..n {
-                    drive.column[i] = (drive.column[i] - drive.residual[i]) / e + drive.shift[i];
-                }
-                let j_tt = (r_e - r) / e + shift_tt;
-                drive.matrix.solve_in_place(&mut drive.column);
-                schur = j_tt - dot(&drive.row, &drive.column);
-                if !(schur.is_finite() && schur > 0.0) {
-                    break;
-                }
-                // Back to du: the column of d_phi is A^-1 (shifted column) + q_f.
-                for i in 0..n {
-                    drive.column[i] += drive.mode[i];
-                }
+                };
+                schur = s;
             }
             // Block elimination: z = A^-1 r_x, d_phi = -(r - row . z) / S, du = -z - w d_phi.
             self.drive.rhs.copy_from_slice(&self.drive.residual);
             self.drive.matrix.solve_in_place(&mut self.drive.rhs);
             let d_phi = -(r - dot(&self.drive.row, &self.drive.rhs)) / schur;
+            // A non-finite entry anywhere fails the attempt (f64::max would drop a NaN).
+            let mut finite = d_phi.is_finite();
             let mut change = 0.0f64;
             let mut size = 0.0f64;
             for i in 0..n {
                 let du = -self.drive.rhs[i] - self.drive.column[i] * d_phi;
+                finite &= du.is_finite();
                 self.drive.increment[i] += du;
                 change = change.max(du.abs());
                 size = size.max((start_state.displacement[i] + self.drive.increment[i]).abs());
             }
             phi += d_phi;
-            if !(phi.is_finite() && change.is_finite()) || phi.abs() > MAX_ANGLE_PER_STEP {
+            if !(finite && phi.is_finite()) || phi.abs() > MAX_ANGLE_PER_STEP {
                 break;
             }
             // A change below DISPLACEMENT_FLOOR of the longest link is converged too.
@@ -815,15 +795,41 @@ impl Simulation<TorqueDrive> {
             last_change = measure;
         }
         self.drive.iterations += iterations;
-        if !converged {
+        self.end_step(
+            h,
+            start,
+            start_state,
+            phi,
+            &coefficients,
+            converged.then_some(configured),
+        )
+    }
+
+    /// Ends a step of either level's Newton iteration: without convergence (`outcome` None)
+    /// back to the step's start (`start`, `start_state`) and Ok(false); converged, with the
+    /// crank angle increment `phi` [rad] and the last iterate's configured angle (if the
+    /// configuration is still the iterate's), the step's state, crank rates and books, Ok(true).
+    fn end_step(
+        &mut self,
+        h: f64,
+        start: CrankMotion,
+        start_state: ElasticState,
+        phi: f64,
+        coefficients: &[f64; 6],
+        outcome: Option<Option<f64>>,
+    ) -> Result<bool, SimulationError> {
+        let Some(configured) = outcome else {
             copy_state(&start_state, &mut self.core.state);
             self.drive.start_buffer = start_state;
             self.configure(start)?;
             return Ok(false);
-        }
+        };
+        let [c0, c1, c2, c3, c4, c5] = *coefficients;
+        let theta_a = c2 * start.speed + c3 * start.acceleration;
+        let theta_v = c4 * start.speed + c5 * start.acceleration;
         let theta = start.angle + phi;
         let phi = theta - start.angle;
-        self.set_iterate(&start_state, &coefficients);
+        self.set_iterate(&start_state, coefficients);
         let mut crank = CrankMotion {
             angle: theta,
             speed: c1 * phi - theta_v,
@@ -843,6 +849,56 @@ impl Simulation<TorqueDrive> {
         self.book_step(h)?;
         self.drive.start_buffer = start_state;
         Ok(true)
+    }
+
+    /// The rest of the Jacobian's phi column, by a forward difference in the crank angle at the
+    /// same theta'' (configuration and speed move together; `rates` = [c0, c1, theta_a,
+    /// theta_v] of the step, `phi` the iterate's angle increment [rad]), eliminated against the
+    /// factored elastic block: leaves the column of d_phi, A^-1 (shifted column) + q_f, in the
+    /// drive's `column` and returns the Schur complement S [N m/rad] (`r` the crank row at the
+    /// iterate [N m], `shift_tt` the analytic part of its phi-derivative); None if the
+    /// perturbed configuration cannot be assembled or S is not positive.
+    #[allow(clippy::too_many_arguments)]
+    fn angle_column(
+        &mut self,
+        theta: f64,
+        phi: f64,
+        rates: [f64; 4],
+        torque: f64,
+        r: f64,
+        shift_tt: f64,
+        exact: bool,
+    ) -> Option<f64> {
+        let [c0, c1, theta_a, theta_v] = rates;
+        let n = self.core.fem.free_dofs();
+        let perturbed = theta + ANGLE_PERTURBATION;
+        let e = perturbed - theta;
+        let crank_e = CrankMotion {
+            angle: perturbed,
+            speed: c1 * (phi + e) - theta_v,
+            acceleration: 0.0,
+        };
+        self.configure(crank_e).ok()?;
+        let r_e = if exact {
+            self.exact_residual(c0 * phi - theta_a, torque, true)
+        } else {
+            self.residual(c0 * phi - theta_a, torque, true)
+        };
+        let drive = &mut self.drive;
+        for i in 0..n {
+            drive.column[i] = (drive.column[i] - drive.residual[i]) / e + drive.shift[i];
+        }
+        let j_tt = (r_e - r) / e + shift_tt;
+        drive.matrix.solve_in_place(&mut drive.column);
+        let schur = j_tt - dot(&drive.row, &drive.column);
+        if !(schur.is_finite() && schur > 0.0) {
+            return None;
+        }
+        // Back to du: the column of d_phi is A^-1 (shifted column) + q_f.
+        for i in 0..n {
+            drive.column[i] += drive.mode[i];
+        }
+        Some(schur)
     }
 
     /// The step's equations at the configured crank motion (angle, speed, no acceleration)
@@ -1055,32 +1111,13 @@ impl Simulation<TorqueDrive> {
                 let Some(shift_tt) = self.exact_jacobian(c0, c1) else {
                     break;
                 };
-                // The rest of the phi column by a forward difference at the same theta''.
-                let perturbed = theta + ANGLE_PERTURBATION;
-                let e = perturbed - theta;
-                let crank_e = CrankMotion {
-                    angle: perturbed,
-                    speed: c1 * (phi + e) - theta_v,
-                    acceleration: 0.0,
-                };
                 configured = None;
-                if self.configure(crank_e).is_err() {
+                let rates = [c0, c1, theta_a, theta_v];
+                let Some(s) = self.angle_column(theta, phi, rates, torque, r, shift_tt, true)
+                else {
                     break;
-                }
-                let r_e = self.exact_residual(c0 * phi - theta_a, torque, true);
-                let drive = &mut self.drive;
-                for i in 0..n {
-                    drive.column[i] = (drive.column[i] - drive.residual[i]) / e + drive.shift[i];
-                }
-                let j_tt = (r_e - r) / e + shift_tt;
-                drive.matrix.solve_in_place(&mut drive.column);
-                schur = j_tt - dot(&drive.row, &drive.column);
-                if !(schur.is_finite() && schur > 0.0) {
-                    break;
-                }
-                for i in 0..n {
-                    drive.column[i] += drive.mode[i];
-                }
+                };
+                schur = s;
             }
             self.drive.rhs.copy_from_slice(&self.drive.residual);
             self.drive.matrix.solve_in_place(&mut self.drive.rhs);
@@ -1111,31 +1148,14 @@ impl Simulation<TorqueDrive> {
             last_change = measure;
         }
         self.drive.iterations += iterations;
-        if !converged {
-            copy_state(&start_state, &mut self.core.state);
-            self.drive.start_buffer = start_state;
-            self.configure(start)?;
-            return Ok(false);
-        }
-        let theta = start.angle + phi;
-        let phi = theta - start.angle;
-        self.set_iterate(&start_state, &coefficients);
-        let mut crank = CrankMotion {
-            angle: theta,
-            speed: c1 * phi - theta_v,
-            acceleration: c0 * phi - theta_a,
-        };
-        match configured {
-            // As at the other levels: the step ends at the last iterate's angle.
-            Some(configured) => {
-                crank.angle = configured;
-                self.drive.set_crank_rates(&mut self.core, crank)?;
-            }
-            None => self.configure(crank)?,
-        }
-        self.book_step(h)?;
-        self.drive.start_buffer = start_state;
-        Ok(true)
+        self.end_step(
+            h,
+            start,
+            start_state,
+            phi,
+            &coefficients,
+            converged.then_some(configured),
+        )
     }
 
     /// The exact level's augmented mass system for (delta'', theta'') at the current
