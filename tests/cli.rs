@@ -700,7 +700,8 @@ fn defaults_are_the_default_mesh_at_level_stiffened() {
     let dir = scratch("default mesh");
     let start = |args: &[&str]| {
         let fmu = dir.join("default.fmu");
-        let mut all = vec!["export", "-o", fmu.to_str().unwrap()];
+        let lib = library();
+        let mut all = vec!["export", "--library", &lib, "-o", fmu.to_str().unwrap()];
         all.extend_from_slice(args);
         ked_ok(&all);
         let file = std::fs::File::open(&fmu).unwrap();
