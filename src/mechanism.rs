@@ -417,21 +417,27 @@ pub struct LoadTable {
 }
 
 impl LoadTable {
-    /// (F_x, F_y) [N] and moment [N m] at crank angle `crank_angle` [rad] (any size).
-    pub fn value(&self, crank_angle: f64) -> ([f64; 2], f64) {
+    /// The table interval `crank_angle` [rad] (any size) falls in: its phase in the table's
+    /// degrees (from the first angle on), the interval's first row k, its last row (0 for
+    /// the wrap from the last angle to the first + 360) and that row's angle [deg].
+    fn interval(&self, crank_angle: f64) -> (f64, usize, usize, f64) {
         let angles = &self.crank_angle_deg;
         let first = angles[0];
         let phase = (crank_angle.rem_euclid(std::f64::consts::TAU).to_degrees() - first)
             .rem_euclid(360.0)
             + first;
-        // The interval [angles[k], angles[k + 1]] (k + 1 = n: the wrap to first + 360).
         let k = angles.partition_point(|&a| a <= phase).saturating_sub(1);
-        let n = angles.len();
-        let (next, next_angle) = if k + 1 < n {
-            (k + 1, angles[k + 1])
+        if k + 1 < angles.len() {
+            (phase, k, k + 1, angles[k + 1])
         } else {
-            (0, first + 360.0)
-        };
+            (phase, k, 0, first + 360.0)
+        }
+    }
+
+    /// (F_x, F_y) [N] and moment [N m] at crank angle `crank_angle` [rad] (any size).
+    pub fn value(&self, crank_angle: f64) -> ([f64; 2], f64) {
+        let (phase, k, next, next_angle) = self.interval(crank_angle);
+        let angles = &self.crank_angle_deg;
         let span = next_angle - angles[k];
         let t = if span > 0.0 {
             ((phase - angles[k]) / span).clamp(0.0, 1.0)
@@ -452,19 +458,8 @@ impl LoadTable {
     /// interval [`LoadTable::value`] interpolates in (at a table angle the interval that
     /// starts there, the right derivative), (dF_x, dF_y) [N/rad] and d moment [N m/rad].
     pub fn slope(&self, crank_angle: f64) -> ([f64; 2], f64) {
-        let angles = &self.crank_angle_deg;
-        let first = angles[0];
-        let phase = (crank_angle.rem_euclid(std::f64::consts::TAU).to_degrees() - first)
-            .rem_euclid(360.0)
-            + first;
-        let k = angles.partition_point(|&a| a <= phase).saturating_sub(1);
-        let n = angles.len();
-        let (next, next_angle) = if k + 1 < n {
-            (k + 1, angles[k + 1])
-        } else {
-            (0, first + 360.0)
-        };
-        let span = (next_angle - angles[k]).to_radians();
+        let (_, k, next, next_angle) = self.interval(crank_angle);
+        let span = (next_angle - self.crank_angle_deg[k]).to_radians();
         let at = |column: &[f64]| {
             if column.is_empty() || span <= 0.0 {
                 0.0

@@ -24,6 +24,26 @@ pub struct ExactTotals {
 }
 
 impl ElasticLinkage {
+    /// The exact tangent stiffness (material and geometric) of element `el` at displacement `x`
+    /// (free dofs), turned to global dofs, into `k` [N/m, N, N m].
+    fn exact_element_tangent(&self, el: &ElementData, x: &[f64], k: &mut ElementMatrix) {
+        let beam = &self.beams[el.beam];
+        let (local, _) = self.exact_local(el, x, None);
+        let kt = reissner::tangent(
+            &beam.properties,
+            beam.element_length,
+            self.options.shear_integration,
+            &local,
+        );
+        let [c, s] = self.beam_axis[el.beam];
+        match &el.bases {
+            None => element::to_global_symmetric(&kt, (s, c), k),
+            Some(bases) => {
+                element::to_global_symmetric_per_node(&kt, node_angles([c, s], bases), k)
+            }
+        }
+    }
+
     /// Local dofs of element `el` (displacements from the rigid positions in the beam's rigid
     /// frame [m], rotations [rad]) and, with `v`, their objective local rates.
     fn exact_local(
@@ -162,21 +182,7 @@ impl ElasticLinkage {
         }
         let mut k = ElementMatrix::zeros();
         for el in &self.elements {
-            let beam = &self.beams[el.beam];
-            let (local, _) = self.exact_local(el, x, None);
-            let kt = reissner::tangent(
-                &beam.properties,
-                beam.element_length,
-                self.options.shear_integration,
-                &local,
-            );
-            let [c, s] = self.beam_axis[el.beam];
-            match &el.bases {
-                None => element::to_global_symmetric(&kt, (s, c), &mut k),
-                Some(bases) => {
-                    element::to_global_symmetric_per_node(&kt, node_angles([c, s], bases), &mut k)
-                }
-            }
+            self.exact_element_tangent(el, x, &mut k);
             scatter(values, &el.slots, &k, stiffness_coefficient);
         }
     }
@@ -191,21 +197,7 @@ impl ElasticLinkage {
         y1.iter_mut().for_each(|v| *v = 0.0);
         let mut k = ElementMatrix::zeros();
         for el in &self.elements {
-            let beam = &self.beams[el.beam];
-            let (local, _) = self.exact_local(el, x, None);
-            let kt = reissner::tangent(
-                &beam.properties,
-                beam.element_length,
-                self.options.shear_integration,
-                &local,
-            );
-            let [c, s] = self.beam_axis[el.beam];
-            match &el.bases {
-                None => element::to_global_symmetric(&kt, (s, c), &mut k),
-                Some(bases) => {
-                    element::to_global_symmetric_per_node(&kt, node_angles([c, s], bases), &mut k)
-                }
-            }
+            self.exact_element_tangent(el, x, &mut k);
             for (zk, yk) in [(z[0], &mut *y0), (z[1], &mut *y1)] {
                 let ze = ElementVector::from_fn(|i, _| zk[el.dofs[i]]);
                 let ye = k * ze;
