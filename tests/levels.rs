@@ -812,28 +812,48 @@ fn the_stiffened_torque_drive_books_close_at_second_order_in_the_step() {
     assert!(limit.abs() < 0.06 * runs[2].1, "limit {limit} J: {runs:?}");
 }
 
-/// The exact level starts from rest and at crawling speeds (deflections of a few micrometres,
-/// where a Newton correction stalls at round-off), and its start from rest under a crank
-/// acceleration follows the linear level's to the relative size of the deformation.
-#[test]
-fn the_exact_level_starts_from_rest_and_crawls() {
-    let m = benchmark(1, BETA);
-    let mut runs = Vec::new();
-    for level in [ModelLevel::Linear, ModelLevel::Exact] {
+/// The largest gap between `level`'s crank torque and the linear level's over 0.2 s from the
+/// quasi-static rest under the crank acceleration `acceleration` [rad/s^2], with steps `h`
+/// [s], and the linear torque's largest magnitude [N m].
+fn start_from_rest_gap(m: &Mechanism, level: ModelLevel, acceleration: f64, h: f64) -> (f64, f64) {
+    let torques = |level| {
         let mut sim = simulation(m.clone(), level);
         sim.start_quasi_static(CrankMotion::default())
             .expect("at rest");
-        sim.advance(
-            0.2,
-            CrankMotion {
-                angle: 0.0,
-                speed: 0.0,
-                acceleration: 10.0,
-            },
-            1e-3,
-        )
-        .expect("from rest under 10 rad/s^2");
-        runs.push(sim.crank_torque());
+        let steps = (0.2 / h).round() as usize;
+        (1..=steps)
+            .map(|k| {
+                let t = h * k as f64;
+                sim.step(
+                    h,
+                    CrankMotion {
+                        angle: 0.5 * acceleration * t * t,
+                        speed: acceleration * t,
+                        acceleration,
+                    },
+                )
+                .expect("from rest");
+                sim.crank_torque()
+            })
+            .collect::<Vec<_>>()
+    };
+    let (linear, other) = (torques(ModelLevel::Linear), torques(level));
+    let gap = linear
+        .iter()
+        .zip(&other)
+        .fold(0.0_f64, |g, (a, b)| g.max((a - b).abs()));
+    (gap, peak(linear.into_iter()))
+}
+
+/// The exact level starts from rest and at crawling speeds (deflections of a few micrometres,
+/// where a Newton correction stalls at round-off); started from rest under a crank
+/// acceleration, its torque and the stiffened level's differ from the linear level's at
+/// second order in the deformation: the gap grows with the square of the acceleration (the
+/// deformation's size) and does not depend on the step.
+#[test]
+fn the_exact_level_starts_from_rest_and_crawls() {
+    let m = benchmark(1, BETA);
+    for level in [ModelLevel::Linear, ModelLevel::Exact] {
         let mut crawl = simulation(m.clone(), level);
         crawl
             .start_quasi_static(CrankMotion {
@@ -842,11 +862,27 @@ fn the_exact_level_starts_from_rest_and_crawls() {
                 acceleration: 0.0,
             })
             .expect("quasi-static start at 0.1 rad/s");
+        crawl
+            .advance(
+                0.1,
+                CrankMotion {
+                    angle: 0.3,
+                    speed: 0.1,
+                    acceleration: 0.0,
+                },
+                1e-3,
+            )
+            .expect("crawls at 0.1 rad/s");
     }
-    // Tiny deformations (strains of a few 1e-6): the two levels' torques agree to 2.7e-4
-    // here (at 1 and 100 rad/s^2, or 1e-4 s steps, to better than 1e-6). That is more than
-    // the deformation's relative size: the start transient's vibration differs between the
-    // levels at this step size, a difference not yet explained (noted for the team).
-    let gap = ((runs[1] - runs[0]) / runs[0]).abs();
-    assert!(gap < 1e-3, "{runs:?}: {gap:e}");
+    for level in [ModelLevel::Stiffened, ModelLevel::Exact] {
+        let (small, _) = start_from_rest_gap(&m, level, 1.0, 1e-3);
+        let (large, torque) = start_from_rest_gap(&m, level, 10.0, 1e-3);
+        let (finer, _) = start_from_rest_gap(&m, level, 10.0, 5e-4);
+        // Measured (exact): 2.14e-5 and 2.04e-3 N m (ratio 95), 2.08e-3 at half the step, of
+        // a torque of 4.13 N m (stiffened: 5.0e-6, 4.8e-4, 5.0e-4 N m).
+        let ratio = large / small;
+        assert!((70.0..130.0).contains(&ratio), "{level}: {small:e} {large:e}");
+        assert!(((finer - large) / large).abs() < 0.1, "{level}: {large:e} {finer:e}");
+        assert!(large / torque < 1e-3, "{level}: {large:e} of {torque:e}");
+    }
 }
