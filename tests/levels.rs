@@ -881,8 +881,14 @@ fn the_exact_level_starts_from_rest_and_crawls() {
         // Measured (exact): 2.14e-5 and 2.04e-3 N m (ratio 95), 2.08e-3 at half the step, of
         // a torque of 4.13 N m (stiffened: 5.0e-6, 4.8e-4, 5.0e-4 N m).
         let ratio = large / small;
-        assert!((70.0..130.0).contains(&ratio), "{level}: {small:e} {large:e}");
-        assert!(((finer - large) / large).abs() < 0.1, "{level}: {large:e} {finer:e}");
+        assert!(
+            (70.0..130.0).contains(&ratio),
+            "{level}: {small:e} {large:e}"
+        );
+        assert!(
+            ((finer - large) / large).abs() < 0.1,
+            "{level}: {large:e} {finer:e}"
+        );
         assert!(large / torque < 1e-3, "{level}: {large:e} of {torque:e}");
     }
 }

@@ -24,6 +24,7 @@
 //! plus strain energy plus the dissipation, up to the work of K_G's own rate,
 //! integral of 1/2 x^T dK_G/dt x dt.
 
+mod condensed;
 mod coupling;
 mod dof_map;
 mod exact;
@@ -347,6 +348,9 @@ pub struct ElasticLinkage {
     load: Vec<f64>,
     static_matrix: SkylineMatrix,
     static_solution: Vec<f64>,
+    /// The beams' interiors condensed for the kineto-static solve (`None`: the assembled
+    /// solve).
+    condensation: Option<condensed::Condensation>,
 }
 
 impl ElementData {
@@ -669,11 +673,13 @@ impl ElasticLinkage {
             load: vec![0.0; total],
             static_matrix: template,
             static_solution: vec![0.0; free],
+            condensation: None,
         };
         for b in 0..model.beams.len() {
             model.elastic_stiffness[b] = model.beams[b].local_stiffness;
         }
         model.assemble_mass();
+        model.condensation = condensed::Condensation::new(&model);
         Ok(model)
     }
 
@@ -840,6 +846,9 @@ impl ElasticLinkage {
     /// Kineto-static solution K d = P - M d2(R0) at the current configuration (without
     /// geometric stiffness) into `out` (free dofs) [m, rad].
     pub fn kineto_static(&mut self, out: &mut [f64]) -> Result<(), FemError> {
+        if let Some(condensation) = &mut self.condensation {
+            return Ok(condensation.solve(&self.beam_axis, &self.load, out)?);
+        }
         out.copy_from_slice(&self.load[..self.free]);
         self.stiffness_solve(out)
     }

@@ -1,0 +1,403 @@
+//! The kineto-static solve K(theta) d = P - M d2(R0) by static condensation of each beam's
+//! interior nodes.
+//!
+//! All elements of a beam turn with one rigid angle, so in the beam's own frame its stiffness
+//! is constant: K_b = T_b K0_b T_b^T. Its interior nodes (free, in the global basis and
+//! touched by no other beam) are condensed once, at construction, in that frame:
+//!
+//! ```text
+//! [K_II K_IB] [d_I]   [f_I]      Phi = K_II^-1 K_IB,   S = K_BB - K_IB^T Phi,
+//! [K_BI K_BB] [d_B] = [f_B],     S d_B = f_B - Phi^T f_I,   d_I = K_II^-1 f_I - Phi d_B,
+//! ```
+//!
+//! so that a configuration only turns the loads and the condensed matrices S (one 3 x 3 block
+//! rotation per boundary node) and factors the small system of the boundary dofs (the
+//! joints' nodes); the beams' interiors cost a banded solve each with their factorization
+//! of construction. The result is K(theta)^-1 f to round-off (tested against the assembled
+//! solve), at a fraction of the assembled matrix's factorization per configuration: this is
+//! the stiffened level's kineto-static solve of every step.
+
+use super::ElasticLinkage;
+use crate::fem::skyline::{SkylineError, SkylineMatrix, SkylinePattern};
+
+/// The condensation of one beam's interior nodes.
+#[derive(Debug, Clone)]
+struct BeamCondensation {
+    beam: usize,
+    /// All-dof ids (u, v, psi) of the interior nodes, node after node (free, global basis).
+    interior: Vec<usize>,
+    /// All-dof ids (u, v, psi) of the boundary nodes, node after node (any may be
+    /// constrained).
+    boundary: Vec<usize>,
+    /// Translation basis (cos, sin) of each boundary node; `[1, 0]` for the global one.
+    bases: Vec<[f64; 2]>,
+    /// K_II in the beam's frame, factored.
+    interior_stiffness: SkylineMatrix,
+    /// Phi = K_II^-1 K_IB, column-major (interior rows, boundary columns).
+    influence: Vec<f64>,
+    /// S = K_BB - K_IB^T Phi in the beam's frame, column-major.
+    condensed: Vec<f64>,
+    /// Each boundary dof's index in the boundary system (`None` if constrained).
+    reduced_dofs: Vec<Option<usize>>,
+    /// Interior loads, then displacements K_II^-1 f_I, in the beam's frame.
+    work: Vec<f64>,
+    /// (sin, cos) of each boundary node's turn from its basis to the beam's frame.
+    turns: Vec<(f64, f64)>,
+    /// Boundary loads, then displacements (one node after the other).
+    boundary_work: Vec<f64>,
+    /// S turned into the boundary nodes' bases, R S R^T.
+    turned: Vec<f64>,
+}
+
+/// The static condensation of every beam's interior nodes of a model.
+#[derive(Debug, Clone)]
+pub(super) struct Condensation {
+    beams: Vec<BeamCondensation>,
+    /// Index in the boundary system of each free dof; `usize::MAX` for interior dofs.
+    reduced_index: Vec<usize>,
+    /// The boundary system S(theta) d_B = g.
+    reduced: SkylineMatrix,
+    rhs: Vec<f64>,
+}
+
+/// Marks a dof touched by more than one beam.
+const SHARED: usize = usize::MAX;
+
+impl Condensation {
+    /// The condensation of `model`'s beams (the elastic stiffness of its construction); `None`
+    /// if some beam's interior is not positive definite (the assembled solve is used then).
+    pub(super) fn new(model: &ElasticLinkage) -> Option<Self> {
+        let free = model.free;
+        let mut owner = vec![None; model.rigid_velocity.len()];
+        for el in &model.elements {
+            for &d in &el.dofs {
+                owner[d] = match owner[d] {
+                    None => Some(el.beam),
+                    Some(b) if b == el.beam => Some(b),
+                    Some(_) => Some(SHARED),
+                };
+            }
+        }
+        let mut reduced_index = vec![0; free];
+        let mut beams = Vec::with_capacity(model.beams.len());
+        for (b, beam) in model.beams.iter().enumerate() {
+            let nodes = &model.node_dofs[b];
+            let last = nodes.len() - 1;
+            let is_interior = |k: usize| {
+                let n = &nodes[k];
+                let dofs = [n.translations[0], n.translations[1], n.rotation];
+                k != 0
+                    && k != last
+                    && n.basis.is_none()
+                    && dofs.iter().all(|&d| d < free && owner[d] == Some(b))
+            };
+            // Position of each node's dofs in the interior (Ok) or boundary (Err) list.
+            let mut place = Vec::with_capacity(nodes.len());
+            let (mut interior, mut boundary, mut bases) = (Vec::new(), Vec::new(), Vec::new());
+            for (k, n) in nodes.iter().enumerate() {
+                let dofs = [n.translations[0], n.translations[1], n.rotation];
+                if is_interior(k) {
+                    place.push(Ok(interior.len()));
+                    interior.extend(dofs);
+                } else {
+                    place.push(Err(boundary.len()));
+                    boundary.extend(dofs);
+                    bases.push(n.basis.unwrap_or([1.0, 0.0]));
+                }
+            }
+            for &d in &interior {
+                reduced_index[d] = usize::MAX;
+            }
+            let (ni, nb) = (interior.len(), boundary.len());
+            // The beam's matrix in its frame, dense over (interior, boundary) positions.
+            let index = |k: usize, j: usize| match place[k] {
+                Ok(p) => p + j,
+                Err(p) => ni + p + j,
+            };
+            let size = ni + nb;
+            let mut dense = vec![0.0; size * size];
+            let k0 = &beam.local_stiffness;
+            let element_index =
+                |e: usize| -> [usize; 9] { std::array::from_fn(|i| index(2 * e + i / 3, i % 3)) };
+            for e in 0..beam.elements {
+                let idx = element_index(e);
+                for (i, &r) in idx.iter().enumerate() {
+                    for (j, &c) in idx.iter().enumerate() {
+                        dense[r + c * size] += k0[(i, j)];
+                    }
+                }
+            }
+            let groups: Vec<Vec<usize>> = (0..beam.elements)
+                .map(|e| element_index(e).into_iter().filter(|&i| i < ni).collect())
+                .collect();
+            let mut interior_stiffness = SkylineMatrix::new(SkylinePattern::from_groups(
+                ni,
+                groups.iter().map(|g| g.as_slice()),
+            ));
+            // K_II from the dense sums, over its profile.
+            for c in 0..ni {
+                let first = interior_stiffness.pattern().first_row(c);
+                for r in first..=c {
+                    let value = dense[r + c * size];
+                    if value != 0.0 {
+                        interior_stiffness.add(r, c, value).ok()?;
+                    }
+                }
+            }
+            if ni > 0 && interior_stiffness.factor().is_err() {
+                return None;
+            }
+            let mut influence = vec![0.0; ni * nb];
+            for j in 0..nb {
+                let column = &mut influence[j * ni..(j + 1) * ni];
+                for (i, v) in column.iter_mut().enumerate() {
+                    *v = dense[i + (ni + j) * size];
+                }
+                if ni > 0 {
+                    interior_stiffness.solve_in_place(column);
+                }
+            }
+            let mut condensed = vec![0.0; nb * nb];
+            for j in 0..nb {
+                for i in 0..nb {
+                    let coupling: f64 = (0..ni)
+                        .map(|r| dense[r + (ni + i) * size] * influence[r + j * ni])
+                        .sum();
+                    condensed[i + j * nb] = dense[(ni + i) + (ni + j) * size] - coupling;
+                }
+            }
+            beams.push(BeamCondensation {
+                beam: b,
+                interior,
+                boundary,
+                bases,
+                interior_stiffness,
+                influence,
+                condensed,
+                reduced_dofs: Vec::new(),
+                work: vec![0.0; ni],
+                turns: vec![(0.0, 1.0); nb / 3],
+                boundary_work: vec![0.0; nb],
+                turned: vec![0.0; nb * nb],
+            });
+        }
+        let mut reduced = 0;
+        for r in reduced_index.iter_mut() {
+            if *r != usize::MAX {
+                *r = reduced;
+                reduced += 1;
+            }
+        }
+        for c in &mut beams {
+            c.reduced_dofs = c
+                .boundary
+                .iter()
+                .map(|&d| (d < free).then(|| reduced_index[d]))
+                .collect();
+        }
+        let groups: Vec<Vec<usize>> = beams
+            .iter()
+            .map(|c| c.reduced_dofs.iter().flatten().copied().collect())
+            .collect();
+        let pattern = SkylinePattern::from_groups(reduced, groups.iter().map(|g| g.as_slice()));
+        Some(Condensation {
+            beams,
+            reduced_index,
+            reduced: SkylineMatrix::new(pattern),
+            rhs: vec![0.0; reduced],
+        })
+    }
+
+    /// Solves K(theta) d = f for the free dofs (`f` on all dofs, the constrained ones
+    /// ignored) into `out`, with the beams at the angles (cos, sin) `beam_axis`.
+    pub(super) fn solve(
+        &mut self,
+        beam_axis: &[[f64; 2]],
+        f: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SkylineError> {
+        self.reduced.set_zero();
+        for (d, &r) in self.reduced_index.iter().enumerate() {
+            if r != usize::MAX {
+                self.rhs[r] = f[d];
+            }
+        }
+        for c in &mut self.beams {
+            let [cb, sb] = beam_axis[c.beam];
+            let (ni, nb) = (c.interior.len(), c.boundary.len());
+            // The interior loads in the beam's frame.
+            for (node, dofs) in c.interior.chunks_exact(3).enumerate() {
+                let (x, y) = (f[dofs[0]], f[dofs[1]]);
+                c.work[3 * node] = cb * x + sb * y;
+                c.work[3 * node + 1] = -sb * x + cb * y;
+                c.work[3 * node + 2] = f[dofs[2]];
+            }
+            for (turn, &[cg, sg]) in c.turns.iter_mut().zip(&c.bases) {
+                *turn = (sb * cg - cb * sg, cb * cg + sb * sg);
+            }
+            // -Phi^T f_I, turned into each boundary node's basis, on the boundary loads.
+            for (j, g) in c.boundary_work.iter_mut().enumerate() {
+                let column = &c.influence[j * ni..(j + 1) * ni];
+                *g = -column.iter().zip(&c.work).map(|(a, b)| a * b).sum::<f64>();
+            }
+            for (node, &(s, co)) in c.turns.iter().enumerate() {
+                let g = &c.boundary_work[3 * node..3 * node + 3];
+                let turned = [co * g[0] - s * g[1], s * g[0] + co * g[1], g[2]];
+                for (value, r) in turned.into_iter().zip(&c.reduced_dofs[3 * node..]) {
+                    if let Some(r) = *r {
+                        self.rhs[r] += value;
+                    }
+                }
+            }
+            if ni > 0 {
+                c.interior_stiffness.solve_in_place(&mut c.work);
+            }
+            turn_blocks(&c.turns, &c.condensed, nb, &mut c.turned);
+            self.reduced.add_element_matrix(&c.reduced_dofs, &c.turned);
+        }
+        if !self.rhs.is_empty() {
+            self.reduced.factor()?;
+            self.reduced.solve_in_place(&mut self.rhs);
+        }
+        for (d, &r) in self.reduced_index.iter().enumerate() {
+            if r != usize::MAX {
+                out[d] = self.rhs[r];
+            }
+        }
+        for c in &mut self.beams {
+            let [cb, sb] = beam_axis[c.beam];
+            let ni = c.interior.len();
+            // The boundary displacements in the beam's frame.
+            for (node, &(s, co)) in c.turns.iter().enumerate() {
+                let value = |j: usize| c.reduced_dofs[3 * node + j].map_or(0.0, |r| self.rhs[r]);
+                let (x, y) = (value(0), value(1));
+                c.boundary_work[3 * node] = co * x + s * y;
+                c.boundary_work[3 * node + 1] = -s * x + co * y;
+                c.boundary_work[3 * node + 2] = value(2);
+            }
+            for (j, &u) in c.boundary_work.iter().enumerate() {
+                if u != 0.0 {
+                    let column = &c.influence[j * ni..(j + 1) * ni];
+                    for (w, p) in c.work.iter_mut().zip(column) {
+                        *w -= p * u;
+                    }
+                }
+            }
+            for (node, dofs) in c.interior.chunks_exact(3).enumerate() {
+                let (u, v) = (c.work[3 * node], c.work[3 * node + 1]);
+                out[dofs[0]] = cb * u - sb * v;
+                out[dofs[1]] = sb * u + cb * v;
+                out[dofs[2]] = c.work[3 * node + 2];
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `out = R a R^T` for the symmetric column-major `n x n` matrix `a`, R block-diagonal with
+/// the rotation [[c, -s, 0], [s, c, 0], [0, 0, 1]] of `turns[k]` = (s, c) on node k's dofs.
+fn turn_blocks(turns: &[(f64, f64)], a: &[f64], n: usize, out: &mut [f64]) {
+    for (p, &(sp, cp)) in turns.iter().enumerate() {
+        for (q, &(sq, cq)) in turns.iter().enumerate().skip(p) {
+            let (r, c) = (3 * p, 3 * q);
+            // Rows of R_p A_pq, then its columns times R_q^T.
+            let mut rows = [[0.0; 3]; 3];
+            for j in 0..3 {
+                let column = &a[r + (c + j) * n..r + (c + j) * n + 3];
+                rows[0][j] = cp * column[0] - sp * column[1];
+                rows[1][j] = sp * column[0] + cp * column[1];
+                rows[2][j] = column[2];
+            }
+            for (i, row) in rows.iter().enumerate() {
+                let turned = [cq * row[0] - sq * row[1], sq * row[0] + cq * row[1], row[2]];
+                for (j, value) in turned.into_iter().enumerate() {
+                    out[(r + i) + (c + j) * n] = value;
+                    out[(c + j) + (r + i) * n] = value;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::fem::Mesh;
+    use crate::fem::assembly::{ElasticLinkage, FemOptions, ModelLevel};
+    use crate::kinematics::Kinematics;
+    use crate::mechanism::Mechanism;
+    use crate::motion::{CrankMotion, LinkMotion};
+
+    const EXAMPLES: [(&str, &str); 6] = [
+        (
+            "four_bar_loaded",
+            include_str!("../../../examples/four_bar_loaded.json"),
+        ),
+        ("six_bar", include_str!("../../../examples/six_bar.json")),
+        (
+            "six_bar_ternary",
+            include_str!("../../../examples/six_bar_ternary.json"),
+        ),
+        (
+            "slider_crank",
+            include_str!("../../../examples/slider_crank.json"),
+        ),
+        (
+            "slider_crank_gas",
+            include_str!("../../../examples/slider_crank_gas.json"),
+        ),
+        ("benchmark", ""),
+    ];
+
+    /// The condensed kineto-static solution equals the assembled K(theta)^-1 f to round-off
+    /// on every example (pins, welded plates, sliders on guides, point loads, flywheels), at
+    /// one and at several elements per link and at crank angles all round.
+    #[test]
+    fn the_condensed_kineto_static_solution_is_the_assembled_one() {
+        for (name, text) in EXAMPLES {
+            for elements in [1, 3, 12] {
+                let mut m = if text.is_empty() {
+                    Mechanism::four_bar_benchmark()
+                } else {
+                    Mechanism::from_json(text).expect("example")
+                };
+                m.set_elements_per_link(elements);
+                let mesh = Mesh::from_mechanism(&m);
+                let options = FemOptions {
+                    level: ModelLevel::Stiffened,
+                    ..Default::default()
+                };
+                let mut fem = ElasticLinkage::new(&mesh, options).expect("model");
+                assert!(fem.condensation.is_some(), "{name}: condensed");
+                let mut kinematics = Kinematics::new(m.linkage()).expect("kinematics");
+                let mut motions = vec![LinkMotion::default(); mesh.bodies.len()];
+                for load in 0..mesh.loads.len() {
+                    fem.set_point_load(load, [1.0e3, -2.0e3], 50.0);
+                }
+                for k in 0..12 {
+                    let crank = CrankMotion {
+                        angle: 0.3 + k as f64 * std::f64::consts::TAU / 12.0,
+                        speed: 60.0,
+                        acceleration: 400.0,
+                    };
+                    kinematics.solve(&crank, &mut motions).expect("assembles");
+                    fem.set_configuration(&motions).expect("configuration");
+                    let mut condensed = vec![0.0; fem.free_dofs()];
+                    fem.kineto_static(&mut condensed).expect("condensed solve");
+                    let mut assembled = fem.load().to_vec();
+                    fem.stiffness_solve(&mut assembled)
+                        .expect("assembled solve");
+                    let size = assembled.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
+                    let gap = condensed
+                        .iter()
+                        .zip(&assembled)
+                        .fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()));
+                    assert!(size > 0.0, "{name}");
+                    assert!(
+                        gap <= 1e-10 * size,
+                        "{name}, {elements} el., step {k}: {gap:e} of {size:e}"
+                    );
+                }
+            }
+        }
+    }
+}
