@@ -1058,6 +1058,32 @@ fn generalized_alpha_is_newmark_at_rho_one_and_second_order_close_below() {
     assert!((ratio - 4.0).abs() < 0.3, "{differences:?}");
 }
 
+/// Generalized-alpha without (or with hardly any) numerical dissipation on a refined mesh:
+/// its spurious root decays by rho_inf per step, so the period map keeps a cluster of
+/// eigenvalues near rho_inf^N in the acceleration (undetermined at rho_inf = 1); the periodic
+/// state is then found on (x, v) with the acceleration consistent at the period's start
+/// (it did not converge in 400 marches before), and at rho_inf = 1 it is Newmark's.
+#[test]
+fn generalized_alpha_near_rho_one_reaches_the_periodic_state_on_a_refined_mesh() {
+    let m = benchmark(beta(BETA), 4);
+    let steps = 360;
+    let newmark = periodic_rocker_stress(&m, IntegratorKind::Newmark, steps);
+    let stress_peak = peak(newmark.iter().copied());
+    for rho in [1.0, 0.9999] {
+        let other = periodic_rocker_stress(
+            &m,
+            IntegratorKind::GeneralizedAlpha {
+                spectral_radius: rho,
+            },
+            steps,
+        );
+        let gap = peak(newmark.iter().zip(&other).map(|(a, b)| a - b)) / stress_peak;
+        eprintln!("rho_inf {rho}: |Newmark - generalized-alpha| / peak stress {gap:.2e}");
+        // Measured: 4.5e-10 (rho 1), 4.2e-10 (rho 0.9999).
+        assert!(gap < 2e-9, "rho_inf {rho}: {gap:e}");
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // 7. Convergence
 // ---------------------------------------------------------------------------------------------

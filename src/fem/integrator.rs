@@ -208,6 +208,18 @@ impl Integrator {
         matches!(self.kind, IntegratorKind::GeneralizedAlpha { spectral_radius } if spectral_radius < 1.0)
     }
 
+    /// Modulus of the scheme's spurious root over `steps` steps: rho^steps for
+    /// generalized-alpha with the spectral radius at infinity rho, 0 for Newmark (no spurious
+    /// root: its acceleration is consistent).
+    pub fn spurious_decay(&self, steps: usize) -> f64 {
+        match self.kind {
+            IntegratorKind::GeneralizedAlpha { spectral_radius } => spectral_radius
+                .clamp(0.0, 1.0)
+                .powi(i32::try_from(steps).unwrap_or(i32::MAX)),
+            _ => 0.0,
+        }
+    }
+
     /// Whether the acceleration after a step satisfies the equation of motion at the step's
     /// end (Newmark: am = af = 0), so that (x, v) alone determine the state.
     pub fn acceleration_is_consistent(&self) -> bool {

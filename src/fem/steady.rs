@@ -285,6 +285,17 @@ fn orthogonalize(w: &mut [f64], basis: &[Vec<f64>], weighted: &[Vec<f64>], colum
     }
 }
 
+/// Decay of generalized-alpha's spurious root over a period above which the periodic state's
+/// acceleration is taken consistent with the equation of motion at the period's start (the
+/// state reduced to (x, v), as for Newmark). The spurious root's modulus per step is the
+/// spectral radius at infinity rho; over the N steps of a period the period map keeps a
+/// cluster of eigenvalues near rho^N in the acceleration, a numerical component that GMRES
+/// resolves slowly as rho^N nears 1 (rho = 0.9999 at 1080 steps: 0.90, not converged after
+/// 400 marches) and that is undetermined at rho = 1 (the scheme, with alpha_m = alpha_f =
+/// 1/2, then marches the displacements of Newmark's average acceleration: the reduced periodic
+/// state equals Newmark's to 4e-10 of the peak stress, tested).
+const WEAK_SPURIOUS_DECAY: f64 = 0.5;
+
 fn period_map<'a>(
     model: &'a mut ElasticLinkage,
     integrator: &'a mut Integrator,
@@ -296,7 +307,9 @@ fn period_map<'a>(
     configure_step(model, motions, point_loads, 0)?;
     let mut stiffness = model.mass().clone();
     model.assemble_elastic_stiffness(&mut stiffness);
-    let blocks = if integrator.acceleration_is_consistent() {
+    let blocks = if integrator.acceleration_is_consistent()
+        || integrator.spurious_decay(motions.len()) > WEAK_SPURIOUS_DECAY
+    {
         2
     } else {
         3
