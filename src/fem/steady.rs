@@ -90,7 +90,7 @@ pub enum SteadyStateError {
     #[error("no motions given for the period")]
     NoMotion,
     #[error(
-        "the periodic state did not converge: residual {residual:e} after {marches} marches (the system may be undamped near a resonance or parametrically unstable)"
+        "the periodic state did not converge: residual {residual:e} after {marches} marches (the system may be undamped near a resonance or parametrically unstable; on a fine mesh Newmark's average acceleration leaves the stiff, heavily damped modes with multipliers near 1, which slows the shooting: generalized-alpha, whose spectral radius below 1 damps them, converges in a few marches)"
     )]
     NotConverged { residual: f64, marches: usize },
 }
