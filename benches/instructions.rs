@@ -6,7 +6,8 @@
 //!
 //! Usage: `instructions DRIVE STEPS [ELEMENTS [MECHANISM SPEED]]` with DRIVE `angle`,
 //! `angle-stiffened`, `angle-exact` (the angle drive at model level stiffened or exact),
-//! `torque` or `torque-exact` (the torque drive at level linear or exact); MECHANISM a
+//! `torque`, `torque-stiffened` or `torque-exact` (the torque drive at level linear,
+//! stiffened or exact); MECHANISM a
 //! description (JSON file) to run instead of the benchmark, at the crank speed SPEED [rad/s]
 //! (1/1080 revolution per step), e.g. `examples/slider_crank.json 150`.
 
@@ -66,7 +67,7 @@ fn main() {
             }
             println!("torque {:.9e}", sim.crank_torque());
         }
-        "torque" | "torque-exact" => {
+        "torque" | "torque-stiffened" | "torque-exact" => {
             // The torque drive's motor rotor (as the torque FMU adds it), 1 kg m^2.
             let mut mechanism =
                 ked_fmu::fmu::variant_mechanism(&mechanism, ked_fmu::fmu::Drive::Torque);
@@ -77,10 +78,10 @@ fn main() {
             {
                 rotor.inertia = 1.0;
             }
-            let level = if drive == "torque" {
-                ModelLevel::Linear
-            } else {
-                ModelLevel::Exact
+            let level = match drive {
+                "torque" => ModelLevel::Linear,
+                "torque-stiffened" => ModelLevel::Stiffened,
+                _ => ModelLevel::Exact,
             };
             let options = ModelOptions { level, ..options };
             let mut sim = TorqueDrivenSimulation::new(mechanism, options).expect("benchmark model");
@@ -91,7 +92,7 @@ fn main() {
             println!("speed {:.9e}", sim.crank().speed);
         }
         other => panic!(
-            "unknown drive {other}: angle, angle-stiffened, angle-exact, torque or torque-exact"
+            "unknown drive {other}: angle, angle-stiffened, angle-exact, torque, torque-stiffened or torque-exact"
         ),
     }
 }

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Instructions per time step of the 18-dof benchmark in both drives (the angle drive at the
-# three model levels, the torque drive at levels linear and exact), counted by callgrind
+# three model levels, the torque drive at the three levels too), counted by callgrind
 # (repeatable on a noisy machine, unlike timings). Runs benches/instructions.rs with 200 and
 # 1200 steps and prints the difference per step.
 # Usage: scripts/count-instructions.sh [ELEMENTS_PER_LINK]   (needs valgrind)
@@ -21,7 +21,7 @@ count() {
   awk '/^summary:/ {print $2}' "$out"
   rm -f "$out"
 }
-for drive in angle angle-stiffened angle-exact torque torque-exact; do
+for drive in angle angle-stiffened angle-exact torque torque-stiffened torque-exact; do
   a=$(count "$drive" 200)
   b=$(count "$drive" 1200)
   echo "$drive drive, $elements element(s) per link: $(( (b - a) / 1000 )) instructions per step"
