@@ -332,10 +332,18 @@ fn directional_derivatives_match_central_differences_for_every_dependent_pair() 
             }
             let exact = derivative(&session, &outputs, &[known], &[1.0])
                 .unwrap_or_else(|e| panic!("{}: {name}: {e:?}", case.name));
-            // The outputs are polynomials of degree <= 3 of the input at fixed state: central
-            // differences have a truncation error of h^2 f'''/6, at h = 1e-3 of the input
-            // below the round-off.
-            let h = 1e-3 * value.abs().max(1.0);
+            // The outputs are polynomials of degree <= 3 of the crank speed at fixed state:
+            // central differences have a truncation error of h^2 f'''/6, at h = 1e-3 of the
+            // speed below the round-off. They are affine in the other inputs (crank
+            // acceleration, torque, loads), where central differences are exact but for the
+            // outputs' round-off over h: h is then at least 1 in SI units (the torque drive
+            // without a rotor has a crank acceleration of 1.9e9 rad/s^2 in these states,
+            // whose round-off over 0.025 N was 1e-4 of d crank.acceleration / d gas.force.x).
+            let h = if name.ends_with("crank.speed") {
+                1e-3 * value.abs().max(1.0)
+            } else {
+                (1e-3 * value.abs()).max(1.0)
+            };
             let (fd, scale) = differences(&session, &outputs, known, value, h);
             for (i, &o) in outputs.iter().enumerate() {
                 let what = format!("{}: d {} / d {name}", case.name, case.name_of(o));

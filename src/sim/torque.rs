@@ -50,6 +50,20 @@
 //! more than [`MAX_ANGLE_PER_STEP`], [`MAX_ITERATIONS`] spent) is retried as two half steps,
 //! down to 2^-[`MAX_STEP_HALVINGS`] of the step.
 //!
+//! The iteration starts from the predictor theta0 + h omega0 + h^2/2 theta''0 and, with a rotor
+//! on the crank (its effective inertia with the elastic dofs free at least
+//! [`SMOOTH_CRANK_SHARE`] of its rigid inertia), x0 + h v0 without the Taylor term h^2/2 a0:
+//! average acceleration, not L-stable, keeps an acceleration that alternates from step to step
+//! on the stiff, heavily damped dofs, which that term would carry into the predictor (the
+//! exact angle drive's step does the same). Without a rotor the crank's own acceleration
+//! alternates with the root section's (below), the elastic dofs compensating it, and the
+//! predictor keeps both Taylor terms: dropping them, or the elastic one alone, from the states
+//! of a sudden release of the torque found the wrong solutions (energy from nowhere) or took
+//! three times the iterations. Measured on the benchmark at 12 elements per link (600 rpm, 1080
+//! steps per revolution, a torque step of 50 N m) with a 1 kg m^2 rotor, iterations per step
+//! 4.0 / 4.0 / 4.5 at the levels linear / stiffened / exact (6.4 / 6.4 / 15.1 with the Taylor
+//! term).
+//!
 //! With no rotor inertia the root section's mode is very stiff (the crank's bending over the
 //! root section's inertia) and strongly damped by the beta damping; average acceleration is
 //! not L-stable, so after a sudden change of torque that mode rings at the step's Nyquist
@@ -131,6 +145,11 @@ const ANGLE_PERTURBATION: f64 = 1e-8;
 /// below this fraction of the previous one.
 const REFRESH_CONTRACTION: f64 = 0.1;
 
+/// Share of the crank's rigid inertia q^T M q above which its effective inertia with the
+/// elastic dofs free marks a rotor on the crank (module docs, the predictor): 0.5 to 1 with
+/// a rotor of 1 kg m^2 on the benchmark, 1e-8 without.
+pub const SMOOTH_CRANK_SHARE: f64 = 1e-2;
+
 /// The torque drive: the input torque and the data of the augmented system.
 #[derive(Debug, Clone)]
 pub struct TorqueDrive {
@@ -138,6 +157,10 @@ pub struct TorqueDrive {
     torque: f64,
     /// Newton iterations the last step needed (all its sub-steps and attempts).
     iterations: usize,
+    /// Whether the crank's effective inertia with the elastic dofs free is at least
+    /// [`SMOOTH_CRANK_SHARE`] of its rigid inertia q^T M q (a rotor on the crank), as of the
+    /// last consistent accelerations: the step's predictor (module docs).
+    smooth_crank: bool,
     /// Sub-steps the last step was completed in.
     substeps: usize,
     matrix: SkylineMatrix,
@@ -267,6 +290,7 @@ impl Drive for TorqueDrive {
         Ok(TorqueDrive {
             torque: 0.0,
             iterations: 0,
+            smooth_crank: false,
             substeps: 0,
             matrix: fem.mass().clone(),
             mass_factor,
@@ -484,6 +508,7 @@ impl Simulation<TorqueDrive> {
             .mass_factor
             .solve_in_place(&mut self.drive.border);
         let schur = m_qq - dot(mq_f, &self.drive.border);
+        self.drive.smooth_crank = schur >= SMOOTH_CRANK_SHARE * m_qq;
         let theta2 = (s - dot(mq_f, &self.drive.rhs)) / schur;
         for i in 0..n {
             self.core.state.acceleration[i] = self.drive.rhs[i] - theta2 * self.drive.border[i];
@@ -676,11 +701,16 @@ impl Simulation<TorqueDrive> {
         // theta'' = c0 phi - theta_a and theta' = c1 phi - theta_v.
         let theta_a = c2 * start.speed + c3 * start.acceleration;
         let theta_v = c4 * start.speed + c5 * start.acceleration;
-        // Predictor: constant accelerations.
+        // Predictor (module docs).
         let mut phi = h * start.speed + 0.5 * h * h * start.acceleration;
+        let taylor = if self.drive.smooth_crank {
+            0.0
+        } else {
+            0.5 * h * h
+        };
         for i in 0..n {
             self.drive.increment[i] =
-                h * start_state.velocity[i] + 0.5 * h * h * start_state.acceleration[i];
+                h * start_state.velocity[i] + taylor * start_state.acceleration[i];
         }
         let mut converged = false;
         let mut refresh = true;
@@ -1074,10 +1104,16 @@ impl Simulation<TorqueDrive> {
         self.drive.torque = torque;
         let theta_a = c2 * start.speed + c3 * start.acceleration;
         let theta_v = c4 * start.speed + c5 * start.acceleration;
+        // Predictor (module docs).
         let mut phi = h * start.speed + 0.5 * h * h * start.acceleration;
+        let taylor = if self.drive.smooth_crank {
+            0.0
+        } else {
+            0.5 * h * h
+        };
         for i in 0..n {
             self.drive.increment[i] =
-                h * start_state.velocity[i] + 0.5 * h * h * start_state.acceleration[i];
+                h * start_state.velocity[i] + taylor * start_state.acceleration[i];
         }
         // The elastic correction's floor: the exact kernel's round-off.
         let floor = ROUND_OFF_LENGTHS * self.core.fem.length_scale();
@@ -1184,6 +1220,7 @@ impl Simulation<TorqueDrive> {
         drive.mass_factor.solve_in_place(&mut drive.rhs);
         drive.mass_factor.solve_in_place(&mut drive.border);
         let schur = m_qq - dot(mq_f, &drive.border);
+        drive.smooth_crank = schur >= SMOOTH_CRANK_SHARE * m_qq;
         let theta2 = (s - dot(mq_f, &drive.rhs)) / schur;
         for i in 0..n {
             self.core.state.acceleration[i] = drive.rhs[i] - theta2 * drive.border[i];
