@@ -109,61 +109,52 @@ impl Condensation {
                 reduced_index[d] = usize::MAX;
             }
             let (ni, nb) = (interior.len(), boundary.len());
-            // The beam's matrix in its frame, dense over (interior, boundary) positions.
-            let index = |k: usize, j: usize| match place[k] {
-                Ok(p) => p + j,
-                Err(p) => ni + p + j,
+            // Each element dof's place: Ok(interior index) or Err(boundary index).
+            let element_places = |e: usize| -> [Result<usize, usize>; 9] {
+                std::array::from_fn(|i| match place[2 * e + i / 3] {
+                    Ok(p) => Ok(p + i % 3),
+                    Err(p) => Err(p + i % 3),
+                })
             };
-            let size = ni + nb;
-            let mut dense = vec![0.0; size * size];
             let k0 = &beam.local_stiffness;
-            let element_index =
-                |e: usize| -> [usize; 9] { std::array::from_fn(|i| index(2 * e + i / 3, i % 3)) };
-            for e in 0..beam.elements {
-                let idx = element_index(e);
-                for (i, &r) in idx.iter().enumerate() {
-                    for (j, &c) in idx.iter().enumerate() {
-                        dense[r + c * size] += k0[(i, j)];
-                    }
-                }
-            }
             let groups: Vec<Vec<usize>> = (0..beam.elements)
-                .map(|e| element_index(e).into_iter().filter(|&i| i < ni).collect())
+                .map(|e| element_places(e).into_iter().flatten().collect())
                 .collect();
             let mut interior_stiffness = SkylineMatrix::new(SkylinePattern::from_groups(
                 ni,
                 groups.iter().map(|g| g.as_slice()),
             ));
-            // K_II from the dense sums, over its profile.
-            for c in 0..ni {
-                let first = interior_stiffness.pattern().first_row(c);
-                for r in first..=c {
-                    let value = dense[r + c * size];
-                    if value != 0.0 {
-                        interior_stiffness.add(r, c, value).ok()?;
+            // K_IB (interior rows, boundary columns) and K_BB, column-major.
+            let mut coupling = vec![0.0; ni * nb];
+            let mut condensed = vec![0.0; nb * nb];
+            for e in 0..beam.elements {
+                let places = element_places(e);
+                let interior_dofs: Vec<Option<usize>> = places.iter().map(|p| p.ok()).collect();
+                interior_stiffness.add_element(&interior_dofs, |i, j| k0[(i, j)]);
+                for (j, pj) in places.iter().enumerate() {
+                    let Err(c) = *pj else { continue };
+                    for (i, pi) in places.iter().enumerate() {
+                        match *pi {
+                            Ok(r) => coupling[r + c * ni] += k0[(i, j)],
+                            Err(r) => condensed[r + c * nb] += k0[(i, j)],
+                        }
                     }
                 }
             }
             if ni > 0 && interior_stiffness.factor().is_err() {
                 return None;
             }
-            let mut influence = vec![0.0; ni * nb];
-            for j in 0..nb {
-                let column = &mut influence[j * ni..(j + 1) * ni];
-                for (i, v) in column.iter_mut().enumerate() {
-                    *v = dense[i + (ni + j) * size];
-                }
-                if ni > 0 {
-                    interior_stiffness.solve_in_place(column);
-                }
+            // Phi = K_II^-1 K_IB, then S = K_BB - K_IB^T Phi.
+            let mut influence = coupling.clone();
+            if ni > 0 {
+                interior_stiffness.solve_many_in_place(&mut influence, nb);
             }
-            let mut condensed = vec![0.0; nb * nb];
             for j in 0..nb {
                 for i in 0..nb {
-                    let coupling: f64 = (0..ni)
-                        .map(|r| dense[r + (ni + i) * size] * influence[r + j * ni])
-                        .sum();
-                    condensed[i + j * nb] = dense[(ni + i) + (ni + j) * size] - coupling;
+                    let column = &coupling[i * ni..(i + 1) * ni];
+                    let phi = &influence[j * ni..(j + 1) * ni];
+                    condensed[i + j * nb] -=
+                        column.iter().zip(phi).map(|(a, b)| a * b).sum::<f64>();
                 }
             }
             beams.push(BeamCondensation {
