@@ -6,7 +6,7 @@ use ked_fmu::kinematics::four_bar_closed_form;
 use ked_fmu::mechanism::{Damping, Mechanism};
 use ked_fmu::motion::CrankMotion;
 use ked_fmu::sim::TorqueDrivenSimulation;
-use ked_fmu::sim::{AngleDrivenSimulation, ModelOptions};
+use ked_fmu::sim::{AngleDrivenSimulation, ModelLevel, ModelOptions};
 
 const OMEGA: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
 
@@ -474,5 +474,47 @@ fn tiny_start_speeds_step_like_rest() {
             crank.angle
         );
         assert!(sim.crank_torque().is_finite() && sim.probe(0).stress.is_finite());
+    }
+}
+
+/// With a rotor on the crank the step's predictor leaves out the elastic dofs' Taylor term
+/// (`src/sim/torque.rs`, module docs): the benchmark at 4 elements per link with a 1 kg m^2
+/// rotor, 600 rpm, 1080 steps per revolution and a torque step of 50 N m takes about 4
+/// Newton iterations per step at every level (measured 3.96 / 3.91 / 4.34 at the levels
+/// linear / stiffened / exact; 5.21 / 5.20 / 7.17 with the Taylor term).
+#[test]
+fn with_a_rotor_a_step_takes_about_four_newton_iterations() {
+    for (level, bound) in [
+        (ModelLevel::Linear, 4.5),
+        (ModelLevel::Stiffened, 4.5),
+        (ModelLevel::Exact, 5.0),
+    ] {
+        let mut m = Mechanism::four_bar_benchmark();
+        m.set_elements_per_link(4);
+        let mut m = ked_fmu::fmu::variant_mechanism(&m, ked_fmu::fmu::Drive::Torque);
+        m.inertias
+            .iter_mut()
+            .find(|i| i.name == ked_fmu::fmu::DRIVE_INERTIA)
+            .expect("the torque variant has a drive inertia")
+            .inertia = 1.0;
+        let mut sim = TorqueDrivenSimulation::new(
+            m,
+            ModelOptions {
+                level,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        sim.start_quasi_static(0.0, OMEGA, 0.0).unwrap();
+        let h = std::f64::consts::TAU / OMEGA / 1080.0;
+        let steps = 200;
+        let mut iterations = 0;
+        for k in 0..steps {
+            sim.step(h, if k > 20 { 50.0 } else { 0.0 }).unwrap();
+            iterations += sim.last_iterations();
+        }
+        let mean = iterations as f64 / steps as f64;
+        eprintln!("{level}: {mean:.2} Newton iterations per step");
+        assert!(mean <= bound, "{level}: {mean} iterations per step");
     }
 }
