@@ -256,6 +256,21 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 impl TorqueDrive {
+    /// The step's predictor (module docs): the crank angle increment [rad] returned, the
+    /// elastic increment into `increment`, from the step's start `start`, `start_state`.
+    fn predict(&mut self, h: f64, start: CrankMotion, start_state: &ElasticState) -> f64 {
+        let taylor = if self.smooth_crank { 0.0 } else { 0.5 * h * h };
+        for ((u, v), a) in self
+            .increment
+            .iter_mut()
+            .zip(&start_state.velocity)
+            .zip(&start_state.acceleration)
+        {
+            *u = h * v + taylor * a;
+        }
+        h * start.speed + 0.5 * h * h * start.acceleration
+    }
+
     /// The crank's speed and acceleration changed at the configured angle: the link motions
     /// and the fem's configuration (its loads P - M d2R0) follow; the kinematics at unit
     /// speed, q, M q, K q and the loads of the angle stay as they are.
@@ -702,16 +717,7 @@ impl Simulation<TorqueDrive> {
         let theta_a = c2 * start.speed + c3 * start.acceleration;
         let theta_v = c4 * start.speed + c5 * start.acceleration;
         // Predictor (module docs).
-        let mut phi = h * start.speed + 0.5 * h * h * start.acceleration;
-        let taylor = if self.drive.smooth_crank {
-            0.0
-        } else {
-            0.5 * h * h
-        };
-        for i in 0..n {
-            self.drive.increment[i] =
-                h * start_state.velocity[i] + taylor * start_state.acceleration[i];
-        }
+        let mut phi = self.drive.predict(h, start, &start_state);
         let mut converged = false;
         let mut refresh = true;
         let mut schur = 0.0;
@@ -1105,16 +1111,7 @@ impl Simulation<TorqueDrive> {
         let theta_a = c2 * start.speed + c3 * start.acceleration;
         let theta_v = c4 * start.speed + c5 * start.acceleration;
         // Predictor (module docs).
-        let mut phi = h * start.speed + 0.5 * h * h * start.acceleration;
-        let taylor = if self.drive.smooth_crank {
-            0.0
-        } else {
-            0.5 * h * h
-        };
-        for i in 0..n {
-            self.drive.increment[i] =
-                h * start_state.velocity[i] + taylor * start_state.acceleration[i];
-        }
+        let mut phi = self.drive.predict(h, start, &start_state);
         // The elastic correction's floor: the exact kernel's round-off.
         let floor = ROUND_OFF_LENGTHS * self.core.fem.length_scale();
         let start_size = start_state
