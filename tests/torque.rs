@@ -489,14 +489,8 @@ fn with_a_rotor_a_step_takes_about_four_newton_iterations() {
         (ModelLevel::Stiffened, 4.5),
         (ModelLevel::Exact, 5.0),
     ] {
-        let mut m = Mechanism::four_bar_benchmark();
+        let mut m = with_drive_inertia(1.0);
         m.set_elements_per_link(4);
-        let mut m = ked_fmu::fmu::variant_mechanism(&m, ked_fmu::fmu::Drive::Torque);
-        m.inertias
-            .iter_mut()
-            .find(|i| i.name == ked_fmu::fmu::DRIVE_INERTIA)
-            .expect("the torque variant has a drive inertia")
-            .inertia = 1.0;
         let mut sim = TorqueDrivenSimulation::new(
             m,
             ModelOptions {
