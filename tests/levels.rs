@@ -698,11 +698,11 @@ fn linear_and_exact_energy_books_close_at_second_order_in_the_step() {
 #[test]
 fn the_stiffened_energy_books_close_at_second_order_in_the_step() {
     // Level stiffened: the strain energy 1/2 x^T (K + K_G) x, the pulls along the rigid-body
-    // mode with K_G's turn of the kineto-static forces (J x + rho). The ledger (driver =
-    // kinetic + elastic work + damping) closes at O(h^2); against the strain energy itself it
-    // also books the work of K_G's own rate, integral of 1/2 x^T dK_G/dt x, which the
-    // kineto-static forces' change with the crank angle does on the deflection and no force
-    // of the model supplies.
+    // mode with K_G's turn of the kineto-static forces (J x + rho) and the change of those
+    // forces with the crank angle (`stiffening_rate`: the link jerks). The ledger (driver =
+    // kinetic + elastic work + damping) closes at O(h^2), and so do the books against the
+    // strain energy itself: without the forces' rate they converged to -1.44 J (the work of
+    // K_G's own rate, which no force of the model supplied).
     let steps = [360, 720, 1440];
     for periodic in [true, false] {
         let runs: Vec<EnergyRun> = steps
@@ -734,20 +734,19 @@ fn the_stiffened_energy_books_close_at_second_order_in_the_step() {
             ledger[2].abs() < 1e-4 * runs[2].driver.abs().max(runs[2].damping),
             "{ledger:?}"
         );
-        // Against the strain energy: the ledger's residual plus the work of K_G's rate, which
-        // converges with the step (at second order) to a limit of its own: -1.44 J of the
-        // 60.7 J dissipated over the periodic revolution (-1.698, -1.492, -1.444 J at 360,
-        // 720, 1440 steps; the textbook K_G's books were off by +28 J).
+        // Against the strain energy: -0.293, -0.0705, -0.0175 J of the 60.7 J dissipated over
+        // the periodic revolution at 360, 720, 1440 steps (ratios 4.15, 4.04; it was -1.698,
+        // -1.492, -1.444 J without the forces' rate); over the first revolution from the
+        // quasi-static start 8.2e-3, 2.6e-3, 6.9e-4 J of a driver work of 215 J (3.1, 3.8).
         let true_residual: Vec<f64> = runs.iter().map(EnergyRun::residual).collect();
-        let ratio = (true_residual[0] - true_residual[1]) / (true_residual[1] - true_residual[2]);
-        eprintln!("residual change ratio {ratio}");
-        // The first revolution from the quasi-static start: -0.716, -0.724, -0.726 J of a
-        // driver work of 214 J (ratio 3.1).
-        assert!((2.5..6.0).contains(&ratio), "{ratio}: {true_residual:?}");
+        for pair in true_residual.windows(2) {
+            let ratio = pair[0] / pair[1];
+            assert!((2.8..5.5).contains(&ratio), "{ratio}: {true_residual:?}");
+        }
         let bound = if periodic {
-            3e-2 * runs[2].damping
+            5e-4 * runs[2].damping
         } else {
-            5e-3 * runs[2].driver
+            1e-5 * runs[2].driver
         };
         assert!(true_residual[2].abs() < bound, "{true_residual:?}");
     }
@@ -759,10 +758,13 @@ fn the_stiffened_torque_drive_books_close_at_second_order_in_the_step() {
     // the quasi-static start at 600 rpm): its crank equation carries K_G's turn with the
     // elements (rho) in the elastic and the damping pulls (`corotation_mode_force`). The
     // linear level's ledger closes at O(h^2) (-7.97, -2.00, -0.50 J at h = 2e-4, 1e-4,
-    // 5e-5 s); the stiffened level's residual converges at O(h^2) too (-7.24, -1.43, 0.02 J:
-    // changes in the ratio 4.0) but to +0.51 J of the 11.3 J dissipated: within a step the
-    // Newton iteration configures K_G at zero crank acceleration and the step ends with K_G
-    // of the actual one (`set_crank_rates`), which the crank equation's K q does not follow.
+    // 5e-5 s); the stiffened level's residual converges at O(h^2) too (-7.42, -1.61, -0.15 J:
+    // changes in the ratio 4.0) but to +0.33 J of the 11.3 J dissipated (+0.51 J without the
+    // kineto-static forces' angle rate): K_G depends on the crank speed and acceleration,
+    // which change here and are not coordinates (the work of 1/2 x^T dK_G/domega alpha x has
+    // no generalized force), and within a step the Newton iteration configures K_G at zero
+    // crank acceleration and the step ends with K_G of the actual one (`set_crank_rates`),
+    // which the crank equation's K q does not follow.
     let ledger = |h: f64, level: ModelLevel| {
         let mut m =
             ked_fmu::fmu::variant_mechanism(&benchmark(1, BETA), ked_fmu::fmu::Drive::Torque);
@@ -809,7 +811,7 @@ fn the_stiffened_torque_drive_books_close_at_second_order_in_the_step() {
     let ratio = (runs[0].0 - runs[1].0) / (runs[1].0 - runs[2].0);
     assert!((3.5..4.5).contains(&ratio), "ratio {ratio}: {runs:?}");
     let limit = runs[2].0 - (runs[1].0 - runs[2].0) / 3.0;
-    assert!(limit.abs() < 0.06 * runs[2].1, "limit {limit} J: {runs:?}");
+    assert!(limit.abs() < 0.04 * runs[2].1, "limit {limit} J: {runs:?}");
 }
 
 /// The largest gap between `level`'s crank torque and the linear level's over 0.2 s from the

@@ -364,49 +364,67 @@ fn a_crank_with_no_rotor_inertia_runs_under_any_torque() {
 }
 
 /// The crank row's gradient of the pulls (strain energy and damping) in the elastic
-/// displacement, which Newton's Jacobian uses, against central differences.
+/// displacement, which Newton's Jacobian uses, against central differences: linear, and
+/// stiffened with the kineto-static forces' angle rate.
 #[test]
 fn pull_gradient_matches_finite_differences() {
     use ked_fmu::fem::Mesh;
-    use ked_fmu::fem::assembly::{ElasticLinkage, FemOptions};
+    use ked_fmu::fem::assembly::{ElasticLinkage, FemOptions, ModelLevel};
     use ked_fmu::kinematics::Kinematics;
     use ked_fmu::motion::LinkMotion;
     let mechanism = Mechanism::four_bar_benchmark();
-    let mut kinematics = Kinematics::new(mechanism.linkage()).unwrap();
-    let mut fem =
-        ElasticLinkage::new(&Mesh::from_mechanism(&mechanism), FemOptions::default()).unwrap();
-    let mut motions = vec![LinkMotion::default(); 3];
-    let crank = CrankMotion {
-        angle: 0.7,
-        speed: OMEGA,
-        acceleration: 0.0,
-    };
-    kinematics.solve(&crank, &mut motions).unwrap();
-    fem.set_configuration(&motions).unwrap();
-    let rates: Vec<f64> = motions.iter().map(|m| m.angular_velocity / OMEGA).collect();
-    let n = fem.free_dofs();
-    let mut x = vec![0.0; n];
-    fem.kineto_static(&mut x).unwrap();
-    let v: Vec<f64> = (0..n).map(|i| 0.3 * (i as f64 * 0.9).cos()).collect();
-    let pull = |x: &[f64]| {
-        fem.strain_energy_mode_derivative(x, &rates) + fem.damping_mode_force(x, &v, &rates)
-    };
-    let mut gradient = vec![0.0; n];
-    fem.mode_force_displacement_gradient(&x, &v, &rates, &mut gradient);
-    let scale = gradient.iter().fold(0.0f64, |m, g| m.max(g.abs()));
-    assert!(scale > 1e3, "gradient {scale}");
-    for i in 0..n {
-        let e = 1e-7;
-        let mut up = x.clone();
-        up[i] += e;
-        let mut down = x.clone();
-        down[i] -= e;
-        let numeric = (pull(&up) - pull(&down)) / (2.0 * e);
-        assert!(
-            (gradient[i] - numeric).abs() < 1e-6 * scale,
-            "dof {i}: analytic {}, finite difference {numeric}",
-            gradient[i]
-        );
+    for level in [ModelLevel::Linear, ModelLevel::Stiffened] {
+        let mut kinematics = Kinematics::new(mechanism.linkage()).unwrap();
+        let options = FemOptions {
+            level,
+            ..FemOptions::default()
+        };
+        let mut fem = ElasticLinkage::new(&Mesh::from_mechanism(&mechanism), options).unwrap();
+        let mut motions = vec![LinkMotion::default(); 3];
+        let crank = CrankMotion {
+            angle: 0.7,
+            speed: OMEGA,
+            acceleration: 300.0,
+        };
+        kinematics.solve(&crank, &mut motions).unwrap();
+        fem.set_configuration(&motions).unwrap();
+        let mut motion_rates = vec![LinkMotion::default(); 3];
+        kinematics
+            .angle_derivatives(&crank, &mut motion_rates)
+            .unwrap();
+        fem.set_geometric_stiffness_rate(&motion_rates, &[])
+            .unwrap();
+        let rates: Vec<f64> = motion_rates.iter().map(|m| m.angle).collect();
+        let n = fem.free_dofs();
+        let mut x = vec![0.0; n];
+        fem.kineto_static(&mut x).unwrap();
+        let v: Vec<f64> = (0..n).map(|i| 0.3 * (i as f64 * 0.9).cos()).collect();
+        let pull = |x: &[f64]| {
+            fem.strain_energy_mode_derivative(x, &rates) + fem.damping_mode_force(x, &v, &rates)
+        };
+        let rate_part = fem.geometric_rate_derivative(&x);
+        if level == ModelLevel::Stiffened {
+            assert!(rate_part.abs() > 1e-3 * pull(&x).abs(), "{rate_part}");
+        } else {
+            assert_eq!(rate_part, 0.0);
+        }
+        let mut gradient = vec![0.0; n];
+        fem.mode_force_displacement_gradient(&x, &v, &rates, &mut gradient);
+        let scale = gradient.iter().fold(0.0f64, |m, g| m.max(g.abs()));
+        assert!(scale > 1e3, "gradient {scale}");
+        for i in 0..n {
+            let e = 1e-7;
+            let mut up = x.clone();
+            up[i] += e;
+            let mut down = x.clone();
+            down[i] -= e;
+            let numeric = (pull(&up) - pull(&down)) / (2.0 * e);
+            assert!(
+                (gradient[i] - numeric).abs() < 1e-6 * scale,
+                "{level}, dof {i}: analytic {}, finite difference {numeric}",
+                gradient[i]
+            );
+        }
     }
 }
 

@@ -30,6 +30,7 @@ mod dof_map;
 mod exact;
 mod objective;
 mod reactions;
+mod stiffening_rate;
 
 use nalgebra::SMatrix;
 
@@ -348,6 +349,17 @@ pub struct ElasticLinkage {
     load: Vec<f64>,
     static_matrix: SkylineMatrix,
     static_solution: Vec<f64>,
+    /// Angle rate of the kineto-static solution d(d_ks)/dtheta (free dofs) [m/rad, rad/rad]
+    /// ([`ElasticLinkage::set_geometric_stiffness_rate`]).
+    static_solution_rate: Vec<f64>,
+    /// Angle rate of each element's kineto-static local displacement [m/rad, rad/rad].
+    geometric_rate: Vec<ElementVector>,
+    /// Whether `geometric_rate` belongs to the current configuration.
+    geometric_rate_set: bool,
+    /// Angle rate of the rigid accelerations on all dofs [m/s^2/rad, rad/s^2/rad].
+    rigid_acceleration_rate: Vec<f64>,
+    /// Right-hand side of the rate's solve (all dofs).
+    rate_work: Vec<f64>,
     /// The beams' interiors condensed for the kineto-static solve (`None`: the assembled
     /// solve).
     condensation: Option<condensed::Condensation>,
@@ -673,11 +685,17 @@ impl ElasticLinkage {
             load: vec![0.0; total],
             static_matrix: template,
             static_solution: vec![0.0; free],
+            static_solution_rate: vec![0.0; free],
+            geometric_rate: Vec::new(),
+            geometric_rate_set: false,
+            rigid_acceleration_rate: Vec::new(),
+            rate_work: Vec::new(),
             condensation: None,
         };
         for b in 0..model.beams.len() {
             model.elastic_stiffness[b] = model.beams[b].local_stiffness;
         }
+        model.geometric_rate = vec![ElementVector::zeros(); model.elements.len()];
         model.assemble_mass();
         model.condensation = condensed::Condensation::new(&model);
         Ok(model)
@@ -765,6 +783,7 @@ impl ElasticLinkage {
             });
         }
         self.body_motion.copy_from_slice(motions);
+        self.clear_geometric_stiffness_rate();
         for (axis, m) in self.body_axis.iter_mut().zip(motions) {
             let (s, c) = m.angle.sin_cos();
             *axis = [c, s];
@@ -1340,6 +1359,9 @@ impl ElasticLinkage {
             };
             if rate != 0.0 {
                 mode_derivative -= rate * pull.dot(&kx);
+            }
+            if let Some((energy, _)) = self.geometric_rate_terms(e, x) {
+                mode_derivative += energy;
             }
             if gravity {
                 for (i, &d) in el.dofs.iter().enumerate() {

@@ -19,7 +19,8 @@
 //! through O with unit normal n.
 //!
 //! Curvature terms: the driver's -g_theta_theta = -R(theta) e, the distance's
-//! -|d'|^2 / L; the linear kinds have none.
+//! -|d'|^2 / L; the linear kinds have none. Third-derivative (jerk) terms: the driver's
+//! -J R(theta) e, the distance's -3 (d' . d'') / L.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -151,6 +152,13 @@ impl Driver {
         rhs[0] = -r[0];
         rhs[1] = -r[1];
     }
+
+    /// -g_theta_theta_theta = -d3(R(theta) e)/dtheta3 = -J R(theta) e.
+    pub(super) fn jerk_rhs(&self, direction: (f64, f64), rhs: &mut DVector<f64>) {
+        let r = self.rotated(direction);
+        rhs[0] = r[1];
+        rhs[1] = -r[0];
+    }
 }
 
 /// Keeps the distance between two points of one body (a binary link, or the first two joints
@@ -194,6 +202,18 @@ impl Distance {
         let v1 = self.ends[1].rate(tangent);
         let (dx, dy) = (v1[0] - v0[0], v1[1] - v0[1]);
         -(dx * dx + dy * dy) / self.length
+    }
+
+    /// The third derivative's right-hand side -3 (d' . d'') / L, from the path tangent q' and
+    /// curvature q'' (g''' = (3 d' . d'' + d . d''') / L).
+    #[inline]
+    pub(super) fn jerk(&self, tangent: &DVector<f64>, curvature: &DVector<f64>) -> f64 {
+        let difference = |v: &DVector<f64>| {
+            let (a, b) = (self.ends[0].rate(v), self.ends[1].rate(v));
+            [b[0] - a[0], b[1] - a[1]]
+        };
+        let (d1, d2) = (difference(tangent), difference(curvature));
+        -3.0 * (d1[0] * d2[0] + d1[1] * d2[1]) / self.length
     }
 }
 

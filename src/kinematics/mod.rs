@@ -212,6 +212,9 @@ fn mobility_hint(mobility: i64) -> &'static str {
 /// Why a linkage was rejected or could not be moved.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum KinematicsError {
+    /// The path derivatives were asked for before a configuration was solved.
+    #[error("the path derivatives are not known: no configuration has been solved yet")]
+    NoPath,
     /// `Linkage::driver` is not a link index.
     #[error("the driven link index {index} is out of range: the linkage has {links} links")]
     UnknownDriver { index: usize, links: usize },
@@ -372,6 +375,8 @@ pub struct Kinematics {
     tangent: DVector<f64>,
     /// d2q/dtheta2 at q [m/rad^2] (valid when `path_valid`).
     curvature: DVector<f64>,
+    /// d3q/dtheta3 at q [m/rad^3] (valid when `path_valid`).
+    jerk: DVector<f64>,
     /// Whether `tangent` and `curvature` belong to the current q: the next sub-step is then
     /// predicted to second order without a factorization.
     path_valid: bool,
@@ -434,6 +439,7 @@ impl Kinematics {
             qdd: DVector::zeros(n),
             tangent: DVector::zeros(n),
             curvature: DVector::zeros(n),
+            jerk: DVector::zeros(n),
             path_valid: false,
             angles: vec![0.0; nbodies],
             angles_trial: vec![0.0; nbodies],
@@ -561,6 +567,96 @@ impl Kinematics {
     /// Current joint accelerations [m/s^2] from the last solve (index = joint index).
     pub fn joint_accelerations(&self) -> &[[f64; 2]] {
         &self.accelerations
+    }
+
+    /// The derivatives with respect to the crank angle of every body's motion of the last
+    /// [`Kinematics::solve`], at the crank speed and acceleration of `crank` held fixed:
+    /// `out[i]` receives, field by field, d/dtheta of body i's [`LinkMotion`] [m/rad, m/s/rad,
+    /// m/s^2/rad, rad/rad, rad/s/rad, rad/s^2/rad]. With the path derivatives p', p'', p''' of a
+    /// joint (d^k p / d theta^k, unit crank speed), its velocity omega p' and acceleration
+    /// omega^2 p'' + alpha p' have the angle derivatives omega p'' and omega^2 p''' + alpha p'';
+    /// the same for a body's angle phi, with phi' = (d x d') / D, phi'' = (d x d'') / D -
+    /// (d x d') D' / D^2 and phi''' = (d x d''' + d' x d'') / D - 2 (d x d'') D' / D^2 -
+    /// (d x d') D'' / D^2 + 2 (d x d') D'^2 / D^3 (d the joint difference, D = |d|^2), and
+    /// for a rigid body's frame origin O = P_0 - rho, rho = R(phi) r_0. The third derivatives
+    /// solve J q''' = -(3 g_qq(q', q'') + g_theta_theta_theta) ([`constraints`]): the link
+    /// jerks. Errors: [`KinematicsError::NoPath`] before the first solve,
+    /// [`KinematicsError::MotionCount`] for a wrong length of `out`.
+    pub fn angle_derivatives(
+        &self,
+        crank: &CrankMotion,
+        out: &mut [LinkMotion],
+    ) -> Result<(), KinematicsError> {
+        if out.len() != self.topo.frames.len() {
+            return Err(KinematicsError::MotionCount {
+                expected: self.topo.frames.len(),
+                found: out.len(),
+            });
+        }
+        if !self.path_valid {
+            return Err(KinematicsError::NoPath);
+        }
+        let (w, a) = (crank.speed, crank.acceleration);
+        let joint = |v: &DVector<f64>, j: usize| match self.topo.columns[j] {
+            Some(c) => [v[c], v[c + 1]],
+            None => [0.0, 0.0],
+        };
+        let cross = |a: [f64; 2], b: [f64; 2]| a[0] * b[1] - a[1] * b[0];
+        let dot = |a: [f64; 2], b: [f64; 2]| a[0] * b[0] + a[1] * b[1];
+        let paths = [&self.tangent, &self.curvature, &self.jerk];
+        for (i, (frame, out)) in self.topo.frames.iter().zip(out.iter_mut()).enumerate() {
+            let [j0, j1] = frame.joints;
+            // Path derivatives of the first joint and of the joint difference d.
+            let mut origin = paths.map(|v| joint(v, j0));
+            let (p0, p1) = (self.positions[j0], self.positions[j1]);
+            let d = [p1[0] - p0[0], p1[1] - p0[1]];
+            let [d1, d2, d3] = paths.map(|v| {
+                let (a, b) = (joint(v, j0), joint(v, j1));
+                [b[0] - a[0], b[1] - a[1]]
+            });
+            let phi = if i == self.topo.driver_frame {
+                [1.0, 0.0, 0.0]
+            } else {
+                let dd = dot(d, d);
+                let (e1, e2) = (2.0 * dot(d, d1), 2.0 * (dot(d1, d1) + dot(d, d2)));
+                let (c1, c2) = (cross(d, d1), cross(d, d2));
+                [
+                    c1 / dd,
+                    c2 / dd - c1 * e1 / (dd * dd),
+                    (cross(d, d3) + cross(d1, d2)) / dd - (2.0 * c2 * e1 + c1 * e2) / (dd * dd)
+                        + 2.0 * c1 * e1 * e1 / (dd * dd * dd),
+                ]
+            };
+            let r0 = frame.first;
+            if r0 != [0.0, 0.0] {
+                // rho = R(phi) r_0 turns with the body: rho' = phi' J rho, rho'' = phi'' J rho
+                // - phi'^2 rho, rho''' = (phi''' - phi'^3) J rho - 3 phi' phi'' rho.
+                let norm = d[0].hypot(d[1]);
+                let u = [d[0] / norm, d[1] / norm];
+                let [co, so] = frame.offset_direction;
+                let (c, s) = (u[0] * co + u[1] * so, u[1] * co - u[0] * so);
+                let rho = [c * r0[0] - s * r0[1], s * r0[0] + c * r0[1]];
+                let j_rho = [-rho[1], rho[0]];
+                let [f1, f2, f3] = phi;
+                let turn = [f1, f2, f3 - f1 * f1 * f1];
+                let along = [0.0, -f1 * f1, -3.0 * f1 * f2];
+                for k in 0..3 {
+                    for axis in 0..2 {
+                        origin[k][axis] -= turn[k] * j_rho[axis] + along[k] * rho[axis];
+                    }
+                }
+            }
+            let [o1, o2, o3] = origin;
+            *out = LinkMotion {
+                origin: o1,
+                origin_velocity: [w * o2[0], w * o2[1]],
+                origin_acceleration: [w * w * o3[0] + a * o2[0], w * w * o3[1] + a * o2[1]],
+                angle: phi[0],
+                angular_velocity: w * phi[1],
+                angular_acceleration: w * w * phi[2] + a * phi[1],
+            };
+        }
+        Ok(())
     }
 
     /// The current configuration, to save and restore the assembly branch bit-exactly: the
@@ -920,7 +1016,7 @@ impl Kinematics {
                 condition,
             });
         }
-        // Path derivatives dq/dtheta and d2q/dtheta2 (unit crank speed), then
+        // Path derivatives dq/dtheta, d2q/dtheta2 and d3q/dtheta3 (unit crank speed), then
         // qdot = omega q' and qddot = omega^2 q'' + alpha q'.
         let direction = crank.angle.sin_cos();
         self.topo.crank_tangent(direction, &mut self.tangent);
@@ -928,6 +1024,9 @@ impl Kinematics {
         self.topo
             .curvature_rhs(&self.tangent, direction, &mut self.curvature);
         lu_solve(&self.work.jac, &self.work.pivots, &mut self.curvature);
+        self.topo
+            .jerk_rhs(&self.tangent, &self.curvature, direction, &mut self.jerk);
+        lu_solve(&self.work.jac, &self.work.pivots, &mut self.jerk);
         let (w, a) = (crank.speed, crank.acceleration);
         for i in 0..self.topo.unknowns {
             self.qd[i] = w * self.tangent[i];

@@ -429,4 +429,20 @@ impl Topology {
             rhs[2 + k] = d.curvature(tangent);
         }
     }
+
+    /// Fills `rhs` with the right-hand side of J d3q/dtheta3 from the path tangent q',
+    /// curvature q'' and theta's (sin, cos).
+    pub(super) fn jerk_rhs(
+        &self,
+        tangent: &DVector<f64>,
+        curvature: &DVector<f64>,
+        direction: (f64, f64),
+        rhs: &mut DVector<f64>,
+    ) {
+        rhs.fill(0.0);
+        self.driver.jerk_rhs(direction, rhs);
+        for (k, d) in self.distances.iter().enumerate() {
+            rhs[2 + k] = d.jerk(tangent, curvature);
+        }
+    }
 }

@@ -89,6 +89,7 @@ impl Drive for PrescribedAngle {
         core.kinematics.solve(&crank, &mut core.motions)?;
         core.apply_loads(crank.angle);
         core.fem.set_configuration(&core.motions)?;
+        core.set_stiffening_rate(&crank)?;
         core.crank = crank;
         update_rates(core)
     }
@@ -238,6 +239,7 @@ impl Simulation<PrescribedAngle> {
             }
             core.apply_loads(crank.angle);
             core.fem.set_configuration(&core.motions)?;
+            core.set_stiffening_rate(&crank)?;
             let span = angles[0] - angles[1];
             for ((v, a), b) in core.state.velocity.iter_mut().zip(&ahead).zip(&behind) {
                 *v = crank.speed * (a - b) / span;

@@ -24,6 +24,12 @@ pub struct Core {
     /// d phi / d theta of every link at the current configuration (angular velocity per unit
     /// crank speed) [-].
     pub(super) rates: Vec<f64>,
+    /// d/dtheta of every link's motion at the current configuration's crank speed and
+    /// acceleration (level stiffened only; [`Core::set_stiffening_rate`]).
+    motion_rates: Vec<LinkMotion>,
+    /// The load tables' slopes the stiffening rate takes instead of those at the crank angle
+    /// ([`Core::hold_load_slopes`]).
+    held_load_slopes: Option<Vec<([f64; 2], f64)>>,
     pub(super) crank: CrankMotion,
     pub(super) time: f64,
     ledger: Ledger,
@@ -174,6 +180,8 @@ impl Core {
             state: ElasticState::zeros(n),
             motions: vec![LinkMotion::default(); bodies],
             rates: vec![0.0; bodies],
+            motion_rates: vec![LinkMotion::default(); bodies],
+            held_load_slopes: None,
             time: 0.0,
             ledger: Ledger::default(),
             probes,
@@ -332,6 +340,37 @@ impl Core {
     /// loads.
     pub(super) fn loads_at(&self, angle: f64) -> Vec<([f64; 2], f64)> {
         self.loads.iter().map(|l| l.value(angle)).collect()
+    }
+
+    /// At level stiffened, after the elastic model's configuration at `crank` (the kinematics
+    /// solved at its angle): gives it the angle rate of its kineto-static section forces, from
+    /// the bodies' motion derivatives (the link jerks) and the load tables' slopes
+    /// ([`ElasticLinkage::set_geometric_stiffness_rate`]). Nothing at the other levels.
+    pub(super) fn set_stiffening_rate(
+        &mut self,
+        crank: &CrankMotion,
+    ) -> Result<(), SimulationError> {
+        let options = self.fem.options();
+        if !options.geometric_stiffening() || options.exact() {
+            return Ok(());
+        }
+        self.kinematics
+            .angle_derivatives(crank, &mut self.motion_rates)?;
+        let slopes = match &self.held_load_slopes {
+            Some(held) => held.clone(),
+            None => self.load_slopes_at(crank.angle),
+        };
+        self.fem
+            .set_geometric_stiffness_rate(&self.motion_rates, &slopes)?;
+        Ok(())
+    }
+
+    /// Holds the load tables' slopes that the stiffening rate takes at every configuration
+    /// (`Some`), or gives it back those at each crank angle (`None`): the crank angle's
+    /// partial derivative with the loads held at the communication point's values holds their
+    /// slopes too ([`super::sensitivity`]).
+    pub(super) fn hold_load_slopes(&mut self, slopes: Option<Vec<([f64; 2], f64)>>) {
+        self.held_load_slopes = slopes;
     }
 
     /// Every load's derivative with respect to the crank angle at crank angle `angle` [rad]

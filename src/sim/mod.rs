@@ -483,6 +483,8 @@ pub trait DrivenSimulation: Send {
         force: [f64; 2],
         moment: f64,
     ) -> Result<(), SimulationError>;
+    /// Holds the load tables' slopes of the stiffening rate ([`Core::hold_load_slopes`]).
+    fn hold_load_slopes(&mut self, slopes: Option<Vec<([f64; 2], f64)>>);
     /// A boxed copy.
     fn clone_box(&self) -> Box<dyn DrivenSimulation>;
     /// A copy whose accelerations answer `inputs` at the current elastic displacement and
@@ -537,6 +539,10 @@ impl<D: Drive> DrivenSimulation for Simulation<D> {
         moment: f64,
     ) -> Result<(), SimulationError> {
         Simulation::set_load_input(self, index, force, moment)
+    }
+
+    fn hold_load_slopes(&mut self, slopes: Option<Vec<([f64; 2], f64)>>) {
+        self.core.hold_load_slopes(slopes);
     }
 
     fn clone_box(&self) -> Box<dyn DrivenSimulation> {

@@ -49,7 +49,8 @@
 //! derivative at fixed elastic displacement and velocity (global coordinates, as for the
 //! other columns) of the outputs of the state answering the angle, in two parts:
 //!
-//! - the loads held at their values at theta, a Richardson-extrapolated central difference
+//! - the loads held at their values at theta (and, for the stiffened level's rate of the
+//!   kineto-static forces, their tables' slopes), a Richardson-extrapolated central difference
 //!   of the code's own answered outputs: the Lagrange derivative at 0 through the points
 //!   0, +-h/4, +-h/2, +-h (the same as extrapolating the central differences of steps h,
 //!   h/2 and h/4 twice), exact for polynomials of degree 6, so its truncation error is of
@@ -223,9 +224,14 @@ fn answered_at(
             // run-time parts take up the change of the tables.
             let core = sim.core();
             let here = core.loads_at(inputs.crank.angle);
+            let slopes = core.load_slopes_at(inputs.crank.angle);
             inputs.crank.angle += offset;
             let there = core.loads_at(inputs.crank.angle);
             let mut copy = sim.clone_box();
+            // Their slopes too (level stiffened's rate of the kineto-static forces).
+            if !slopes.is_empty() {
+                copy.hold_load_slopes(Some(slopes));
+            }
             for (index, (a, b)) in here.iter().zip(&there).enumerate() {
                 if a != b {
                     let (force, moment) = core.load_input(index);

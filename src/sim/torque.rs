@@ -287,6 +287,7 @@ impl TorqueDrive {
             &mut core.motions,
         );
         core.fem.set_configuration(&core.motions)?;
+        core.set_stiffening_rate(&crank)?;
         core.crank = crank;
         Ok(())
     }
@@ -356,6 +357,7 @@ impl Drive for TorqueDrive {
         );
         core.apply_loads(crank.angle);
         core.fem.set_configuration(&core.motions)?;
+        core.set_stiffening_rate(&crank)?;
         core.fem.rigid_velocities(&self.unit, &mut self.q);
         for (r, u) in core.rates.iter_mut().zip(&self.unit) {
             *r = u.angular_velocity;

@@ -311,14 +311,15 @@ fn turn_blocks(turns: &[(f64, f64)], a: &[f64], n: usize, out: &mut [f64]) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use crate::fem::Mesh;
     use crate::fem::assembly::{ElasticLinkage, FemOptions, ModelLevel};
     use crate::kinematics::Kinematics;
     use crate::mechanism::Mechanism;
     use crate::motion::{CrankMotion, LinkMotion};
 
-    const EXAMPLES: [(&str, &str); 6] = [
+    /// Every shipped example's description (the benchmark's empty).
+    pub(in crate::fem::assembly) const EXAMPLES: [(&str, &str); 6] = [
         (
             "four_bar_loaded",
             include_str!("../../../examples/four_bar_loaded.json"),
@@ -339,6 +340,15 @@ mod tests {
         ("benchmark", ""),
     ];
 
+    /// The example of description `text` (the benchmark for an empty one).
+    pub(in crate::fem::assembly) fn example(text: &str) -> Mechanism {
+        if text.is_empty() {
+            Mechanism::four_bar_benchmark()
+        } else {
+            Mechanism::from_json(text).expect("example")
+        }
+    }
+
     /// The condensed kineto-static solution equals the assembled K(theta)^-1 f to round-off
     /// on every example (pins, welded plates, sliders on guides, point loads, flywheels), at
     /// one and at several elements per link and at crank angles all round.
@@ -346,11 +356,7 @@ mod tests {
     fn the_condensed_kineto_static_solution_is_the_assembled_one() {
         for (name, text) in EXAMPLES {
             for elements in [1, 3, 12] {
-                let mut m = if text.is_empty() {
-                    Mechanism::four_bar_benchmark()
-                } else {
-                    Mechanism::from_json(text).expect("example")
-                };
+                let mut m = example(text);
                 m.set_elements_per_link(elements);
                 let mesh = Mesh::from_mechanism(&m);
                 let options = FemOptions {

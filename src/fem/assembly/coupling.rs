@@ -95,7 +95,8 @@ impl ElasticLinkage {
                 let pull = objective::turned(&xe) + self.rotation_mode(el);
                 total -= rate * pull.dot(&(self.stiffness_of(e) * xe));
             }
-            return total;
+            // The change of the kineto-static section forces (`stiffening_rate`).
+            return total + self.geometric_rate_derivative(x);
         }
         for el in &self.elements {
             let rate = body_rates[el.body];
@@ -133,6 +134,13 @@ impl ElasticLinkage {
         let beta = self.damping.beta;
         for (e, el) in self.elements.iter().enumerate() {
             let rate = body_rates[el.body];
+            if let Some((_, gradient)) = self.geometric_rate_terms(e, x) {
+                for (i, &d) in el.dofs.iter().enumerate() {
+                    if d < self.free {
+                        out[d] += gradient[i];
+                    }
+                }
+            }
             if rate == 0.0 {
                 continue;
             }

@@ -1,0 +1,321 @@
+//! The angle rate of the stiffened level's geometric stiffness.
+//!
+//! At level `stiffened` the strain energy is U = 1/2 x^T (K + K_G) x with K_G built from the
+//! kineto-static deflection d_ks(theta), K(theta) d_ks = P - M d2(R0). Its derivative along the
+//! crank angle at fixed x has, besides the turn of every element with its body (the pulls
+//! -r (J x + rho)^T (K + K_G) x of [`ElasticLinkage::strain_energy_mode_derivative`]), the
+//! change of the kineto-static section forces themselves:
+//!
+//! ```text
+//! dU/dtheta (forces) = 1/2 sum_e w_e^T K_G0(d'_e) w_e,   w_e = T_e^T x_e,
+//! d'_e = d/dtheta (T_e^T d_ks,e) = T_e^T (d_ks,e' - r_e J d_ks,e),
+//! K(theta) d_ks' = dP/dtheta - M d(d2R0)/dtheta - (dK/dtheta) d_ks,
+//! (dK_e/dtheta) y = r_e (J K_e y - K_e J y),
+//! ```
+//!
+//! (K_G0 is linear in the local displacement it is built from; r_e the element's body rate per
+//! radian of crank, J the quarter turn of the nodal translations, which commutes with a
+//! node's basis turn). d(d2R0)/dtheta at the crank speed and acceleration held is the rigid
+//! nodal accelerations' angle derivative, from the bodies' motion derivatives of
+//! [`crate::kinematics::Kinematics::angle_derivatives`] (the link jerks); dP/dtheta that of
+//! the load tables. Without this term the driver's work misses the work of K_G's own rate,
+//! integral of 1/2 x^T dK_G/dt x dt, and the energy books of the stiffened level do not close.
+//!
+//! The speed and the crank acceleration are inputs, not coordinates: K_G's dependence on them
+//! (through the centripetal and tangential inertia loads) has no generalized force, and where
+//! they change (a torque drive, a speed ramp) the work of 1/2 x^T (dK_G/domega alpha +
+//! dK_G/dalpha dalpha/dt) x stays outside the books.
+
+use super::{ElasticLinkage, FemError, RigidSource, gather, objective};
+use crate::fem::element::{self, ElementVector};
+use crate::motion::LinkMotion;
+
+/// The angle derivative, at the crank speed and acceleration held, of the acceleration along
+/// the global unit vector `d` of the body point `point` [m] (body frame): with
+/// a = a_O + alpha J r - omega^2 r and r = R(phi) p turning with the body (dr/dtheta =
+/// phi' J r), da/dtheta = a_O' + (alpha' - omega^2 phi') J r - (alpha phi' + 2 omega omega') r.
+fn point_acceleration_rate(
+    m: &LinkMotion,
+    rate: &LinkMotion,
+    [c, s]: [f64; 2],
+    point: [f64; 2],
+    d: [f64; 2],
+) -> f64 {
+    let r = [c * point[0] - s * point[1], s * point[0] + c * point[1]];
+    let turned = [-r[1], r[0]];
+    let (w, al) = (m.angular_velocity, m.angular_acceleration);
+    let along_turned = rate.angular_acceleration - w * w * rate.angle;
+    let along_r = al * rate.angle + 2.0 * w * rate.angular_velocity;
+    (0..2)
+        .map(|i| d[i] * (rate.origin_acceleration[i] + along_turned * turned[i] - along_r * r[i]))
+        .sum()
+}
+
+impl ElasticLinkage {
+    /// Sets the angle derivative of the kineto-static section forces at the current
+    /// configuration (module doc) from the bodies' motion derivatives `motion_rates`
+    /// ([`crate::kinematics::Kinematics::angle_derivatives`] at the configuration's crank
+    /// speed and acceleration) and the point loads' derivatives `load_rates` (force [N/rad],
+    /// moment [N m/rad] per point load, or empty for none). Does nothing but at level
+    /// stiffened; [`ElasticLinkage::set_configuration`] clears it (the term is then zero).
+    pub fn set_geometric_stiffness_rate(
+        &mut self,
+        motion_rates: &[LinkMotion],
+        load_rates: &[([f64; 2], f64)],
+    ) -> Result<(), FemError> {
+        if !self.options.geometric_stiffening() || self.options.exact() {
+            return Ok(());
+        }
+        if motion_rates.len() != self.bodies {
+            return Err(FemError::WrongBodyCount {
+                expected: self.bodies,
+                got: motion_rates.len(),
+            });
+        }
+        // dP/dtheta - M d(d2R0)/dtheta - (dK/dtheta) d_ks on all dofs.
+        let mut rhs = std::mem::take(&mut self.rate_work);
+        rhs.clear();
+        rhs.resize(self.load.len(), 0.0);
+        let mut acceleration_rate = std::mem::take(&mut self.rigid_acceleration_rate);
+        acceleration_rate.clear();
+        acceleration_rate.extend(self.rigid.iter().map(|source| match *source {
+            RigidSource::Translation { body, s, axis } => {
+                let mut point = [0.0; 2];
+                let mut direction = [0.0; 2];
+                point[0] = s;
+                direction[axis] = 1.0;
+                point_acceleration_rate(
+                    &self.body_motion[body],
+                    &motion_rates[body],
+                    self.body_axis[body],
+                    point,
+                    direction,
+                )
+            }
+            RigidSource::Point {
+                body,
+                point,
+                direction,
+            } => point_acceleration_rate(
+                &self.body_motion[body],
+                &motion_rates[body],
+                self.body_axis[body],
+                point,
+                direction,
+            ),
+            RigidSource::Rotation { body } => motion_rates[body].angular_acceleration,
+        }));
+        for el in &self.elements {
+            let acc = ElementVector::from_fn(|i, _| acceleration_rate[el.dofs[i]]);
+            let mut f = -(self.masses[el.matrix] * acc);
+            let rate = motion_rates[el.body].angle;
+            if rate != 0.0 {
+                let k = &self.elastic_stiffness[el.matrix];
+                let xe = gather(&self.static_solution, &el.dofs);
+                f -= (objective::turned(&(k * xe)) - k * objective::turned(&xe)) * rate;
+            }
+            for (i, &d) in el.dofs.iter().enumerate() {
+                rhs[d] += f[i];
+            }
+        }
+        for i in &self.inertias {
+            rhs[i.rotation] -= i.inertia * acceleration_rate[i.rotation];
+            for &t in &i.translations {
+                rhs[t] -= i.mass * acceleration_rate[t];
+            }
+        }
+        for (p, &(force, moment)) in self.point_loads.iter().zip(load_rates) {
+            if force == [0.0, 0.0] && moment == 0.0 {
+                continue;
+            }
+            let mut nodal = p.clone();
+            nodal.set(&self.elements, force, moment);
+            for (f, &d) in nodal.nodal.iter().zip(&self.elements[p.element].dofs) {
+                rhs[d] += f;
+            }
+        }
+        self.rigid_acceleration_rate = acceleration_rate;
+        let mut solution = std::mem::take(&mut self.static_solution_rate);
+        solution.resize(self.free, 0.0);
+        let result = match &mut self.condensation {
+            Some(condensation) => condensation
+                .solve(&self.beam_axis, &rhs, &mut solution)
+                .map_err(FemError::from),
+            None => {
+                solution.copy_from_slice(&rhs[..self.free]);
+                self.stiffness_solve(&mut solution)
+            }
+        };
+        self.rate_work = rhs;
+        if let Err(e) = result {
+            self.static_solution_rate = solution;
+            return Err(e);
+        }
+        // The local rate of each element's kineto-static displacement.
+        for (e, el) in self.elements.iter().enumerate() {
+            let rate = motion_rates[el.body].angle;
+            let moving = self.global_element(&solution, el)
+                - objective::turned(&self.global_element(&self.static_solution, el)) * rate;
+            let [c, s] = self.beam_axis[el.beam];
+            self.geometric_rate[e] = element::to_local_dofs_rotated(&moving, (s, c));
+        }
+        self.static_solution_rate = solution;
+        self.geometric_rate_set = true;
+        Ok(())
+    }
+
+    /// Clears the angle rate of the geometric stiffness (a new configuration).
+    pub(super) fn clear_geometric_stiffness_rate(&mut self) {
+        if self.geometric_rate_set {
+            self.geometric_rate
+                .iter_mut()
+                .for_each(|d| *d = ElementVector::zeros());
+            self.geometric_rate_set = false;
+        }
+    }
+
+    /// Element `e`'s share of the strain energy's angle derivative through its section
+    /// forces, 1/2 w^T K_G0(d') w with w the element's local displacement of `x` (free
+    /// dofs), and its gradient K_G(d') x_e in the element's dof bases [J per rad, N or N m
+    /// per rad]; `None` where the rate is not set.
+    pub(super) fn geometric_rate_terms(&self, e: usize, x: &[f64]) -> Option<(f64, ElementVector)> {
+        if !self.geometric_rate_set {
+            return None;
+        }
+        let el = &self.elements[e];
+        let beam = &self.beams[el.beam];
+        let [c, s] = self.beam_axis[el.beam];
+        let kg = element::consistent_geometric_stiffness(
+            &beam.properties,
+            beam.element_length,
+            self.options.shear_integration,
+            &self.geometric_rate[e],
+        );
+        let w = element::to_local_dofs_rotated(&self.global_element(x, el), (s, c));
+        let force = kg * w;
+        // Back to the global basis (T K_G0 w), then to the element's node bases.
+        let global = element::to_local_dofs_rotated(&force, (-s, c));
+        let gradient = match &el.bases {
+            None => global,
+            Some(bases) => super::to_node_bases(&global, bases),
+        };
+        Some((0.5 * w.dot(&force), gradient))
+    }
+
+    /// The strain energy's angle derivative through the kineto-static section forces at `x`
+    /// (free dofs; module doc) [J per rad]; 0 where the rate is not set.
+    pub fn geometric_rate_derivative(&self, x: &[f64]) -> f64 {
+        (0..self.elements.len())
+            .filter_map(|e| self.geometric_rate_terms(e, x))
+            .map(|(energy, _)| energy)
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::condensed::tests::{EXAMPLES, example};
+    use crate::fem::Mesh;
+    use crate::fem::assembly::{ElasticLinkage, FemOptions, ModelLevel};
+    use crate::fem::element::{self, ElementVector};
+    use crate::kinematics::Kinematics;
+    use crate::motion::{CrankMotion, LinkMotion};
+
+    /// Each element's local kineto-static displacement T^T d_ks at the model's configuration.
+    fn local_kineto_static(fem: &ElasticLinkage) -> Vec<ElementVector> {
+        fem.elements
+            .iter()
+            .map(|el| {
+                let [c, s] = fem.beam_axis[el.beam];
+                element::to_local_dofs_rotated(
+                    &fem.global_element(&fem.static_solution, el),
+                    (s, c),
+                )
+            })
+            .collect()
+    }
+
+    /// The angle rate of every element's local kineto-static displacement equals its
+    /// fourth-order central differences (h = 1e-3 rad, the crank speed and acceleration held)
+    /// on every example (pins, welded plates, sliders on guides, point loads with a table
+    /// slope, flywheels), at 1 and 3 elements per link and crank angles all round: measured
+    /// within 1.2e-10 of the largest rate.
+    #[test]
+    fn the_kineto_static_forces_rate_is_their_angle_derivative() {
+        let h = 1e-3;
+        for (name, text) in EXAMPLES {
+            for elements in [1, 3] {
+                let mut m = example(text);
+                m.set_elements_per_link(elements);
+                let mesh = Mesh::from_mechanism(&m);
+                let options = FemOptions {
+                    level: ModelLevel::Stiffened,
+                    ..Default::default()
+                };
+                let mut fem = ElasticLinkage::new(&mesh, options).expect("model");
+                let mut kinematics = Kinematics::new(m.linkage()).expect("kinematics");
+                let bodies = mesh.bodies.len();
+                let mut motions = vec![LinkMotion::default(); bodies];
+                let mut rates = vec![LinkMotion::default(); bodies];
+                // A load force that changes with the angle: 1e3 N/rad along x.
+                let loads = mesh.loads.len();
+                let load_at = |angle: f64| ([1.0e3 + 1.0e3 * angle, -2.0e3], 50.0);
+                let load_rates = vec![([1.0e3, 0.0], 0.0); loads];
+                let mut worst: f64 = 0.0;
+                for k in 0..8 {
+                    let crank = CrankMotion {
+                        angle: 0.3 + k as f64 * std::f64::consts::TAU / 8.0,
+                        speed: 60.0,
+                        acceleration: 400.0,
+                    };
+                    let at = |kinematics: &Kinematics, fem: &ElasticLinkage, angle: f64| {
+                        let (mut kin, mut model) = (kinematics.clone(), fem.clone());
+                        let mut motions = vec![LinkMotion::default(); bodies];
+                        kin.solve(&CrankMotion { angle, ..crank }, &mut motions)
+                            .expect("assembles");
+                        for l in 0..loads {
+                            let (force, moment) = load_at(angle);
+                            model.set_point_load(l, force, moment);
+                        }
+                        model.set_configuration(&motions).expect("configuration");
+                        local_kineto_static(&model)
+                    };
+                    kinematics.solve(&crank, &mut motions).expect("assembles");
+                    let shifted: Vec<Vec<ElementVector>> = [-2.0, -1.0, 1.0, 2.0]
+                        .iter()
+                        .map(|s| at(&kinematics, &fem, crank.angle + s * h))
+                        .collect();
+                    for l in 0..loads {
+                        let (force, moment) = load_at(crank.angle);
+                        fem.set_point_load(l, force, moment);
+                    }
+                    fem.set_configuration(&motions).expect("configuration");
+                    kinematics
+                        .angle_derivatives(&crank, &mut rates)
+                        .expect("path");
+                    fem.set_geometric_stiffness_rate(&rates, &load_rates)
+                        .expect("rate");
+                    let size = fem
+                        .geometric_rate
+                        .iter()
+                        .fold(0.0_f64, |a, d| a.max(d.amax()));
+                    assert!(size > 0.0, "{name}");
+                    for (e, analytic) in fem.geometric_rate.iter().enumerate() {
+                        let difference = (shifted[0][e] - shifted[1][e] * 8.0
+                            + shifted[2][e] * 8.0
+                            - shifted[3][e])
+                            / (12.0 * h);
+                        let gap = (analytic - difference).amax() / size;
+                        worst = worst.max(gap);
+                        assert!(
+                            gap < 1e-9,
+                            "{name}, {elements} el., angle {:.3}, element {e}: {gap:e}",
+                            crank.angle
+                        );
+                    }
+                }
+                eprintln!("{name}, {elements} el./link: largest gap {worst:.1e}");
+            }
+        }
+    }
+}
