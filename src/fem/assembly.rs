@@ -20,9 +20,11 @@
 //! U = 1/2 x^T (K + K_G) x. Since K_G does not annihilate an element's rigid rotation rho
 //! (`ElasticLinkage::rotation_mode`), the pulls of an element force f along the rigid-body
 //! mode are -r (J x + rho)^T f (r the body's rate per unit generalized speed; J x alone at
-//! the linear level, where rho^T K = 0): with them the driver's work is the change of kinetic
-//! plus strain energy plus the dissipation, up to the work of K_G's own rate,
-//! integral of 1/2 x^T dK_G/dt x dt.
+//! the linear level, where rho^T K = 0), and the change of the kineto-static section forces
+//! with the crank angle adds 1/2 w^T K_G0(d_ks') w per element ([`stiffening_rate`], from the
+//! link jerks): with them the driver's work is the change of kinetic plus strain energy plus
+//! the dissipation (at a constant crank speed; K_G's dependence on the speed and the crank
+//! acceleration has no generalized force).
 
 mod condensed;
 mod coupling;
@@ -251,6 +253,8 @@ struct PointLoadData {
     weights: [f64; 3],
     /// The load's nodal forces in the element's dof order and the nodes' bases [N, N m].
     nodal: ElementVector,
+    /// The load: force (global) [N] and moment [N m].
+    value: ([f64; 2], f64),
 }
 
 /// Outputs at a point of a beam.
@@ -360,6 +364,10 @@ pub struct ElasticLinkage {
     rigid_acceleration_rate: Vec<f64>,
     /// Right-hand side of the rate's solve (all dofs).
     rate_work: Vec<f64>,
+    /// Each beam's rigid-field coefficients of the rate's condensed solve.
+    rate_fields: Vec<[f64; condensed::FIELDS]>,
+    /// Each point load's coefficients of the rate's condensed solve.
+    rate_point_loads: Vec<[f64; 3]>,
     /// The beams' interiors condensed for the kineto-static solve (`None`: the assembled
     /// solve).
     condensation: Option<condensed::Condensation>,
@@ -628,6 +636,7 @@ impl ElasticLinkage {
                 element: beam.first_element + e,
                 weights: element::shape_functions(r),
                 nodal: ElementVector::zeros(),
+                value: ([0.0; 2], 0.0),
             };
             data.set(&elements, load.force, load.moment);
             point_loads.push(data);
@@ -690,6 +699,8 @@ impl ElasticLinkage {
             geometric_rate_set: false,
             rigid_acceleration_rate: Vec::new(),
             rate_work: Vec::new(),
+            rate_fields: Vec::new(),
+            rate_point_loads: Vec::new(),
             condensation: None,
         };
         for b in 0..model.beams.len() {
@@ -1440,6 +1451,7 @@ impl ElasticLinkage {
 impl PointLoadData {
     /// Sets the nodal forces of the force (global) [N] and moment [N m].
     fn set(&mut self, elements: &[ElementData], force: [f64; 2], moment: f64) {
+        self.value = (force, moment);
         let bases = &elements[self.element].bases;
         for (n, &weight) in self.weights.iter().enumerate() {
             let [c, s] = bases.map_or([1.0, 0.0], |b| b[n]);

@@ -499,6 +499,53 @@ fn geometric_integrals(
     (a, b, c)
 }
 
+/// The quadratic form of [`consistent_geometric_stiffness`] of the local dofs `d` at the local
+/// dofs `w`, without the matrix: 1/2 w^T K_G(d) w = integral N (v' psi - psi^2 / 2) -
+/// integral Q u' psi [J] (N, Q the section forces of `d`; u', v', psi of `w`) and its gradient
+/// K_G(d) w [N, N, N m per node].
+pub fn geometric_energy(
+    p: &BeamProperties,
+    length: f64,
+    shear: ShearIntegration,
+    d: &ElementVector,
+    w: &ElementVector,
+) -> (f64, ElementVector) {
+    let jacobian = 0.5 * length;
+    let mut energy = 0.0;
+    let mut gradient = ElementVector::zeros();
+    let field = |values: &[f64; 3], x: &ElementVector, offset: usize| {
+        values[0] * x[offset] + values[1] * x[3 + offset] + values[2] * x[6 + offset]
+    };
+    for &(r, weight) in &GAUSS_2 {
+        let n = shape_functions(r);
+        let dn = shape_derivatives_x(r, length);
+        let force = weight * jacobian * p.axial_stiffness * field(&dn, d, 0);
+        let (slope, psi) = (field(&dn, w, 1), field(&n, w, 2));
+        energy += force * (slope * psi - 0.5 * psi * psi);
+        for i in 0..NODE_COUNT {
+            gradient[3 * i + 1] += force * dn[i] * psi;
+            gradient[3 * i + 2] += force * (slope - psi) * n[i];
+        }
+    }
+    let rule: &[(f64, f64)] = match shear {
+        ShearIntegration::Reduced => &GAUSS_2,
+        ShearIntegration::Full => &GAUSS_3,
+    };
+    for &(r, weight) in rule {
+        let n = shape_functions(r);
+        let dn = shape_derivatives_x(r, length);
+        let gamma = field(&dn, d, 1) - field(&n, d, 2);
+        let force = weight * jacobian * p.shear_stiffness * gamma;
+        let (stretch, psi) = (field(&dn, w, 0), field(&n, w, 2));
+        energy -= force * stretch * psi;
+        for i in 0..NODE_COUNT {
+            gradient[3 * i] -= force * dn[i] * psi;
+            gradient[3 * i + 2] -= force * stretch * n[i];
+        }
+    }
+    (energy, gradient)
+}
+
 /// Transformation T_m [-] from local to global dofs of an element whose local x axis makes the
 /// angle `angle` [rad] with the global X axis: block-diagonal with [[c, -s, 0], [s, c, 0],
 /// [0, 0, 1]] per node (c = cos, s = sin), so that d_global = T_m d_local.
@@ -1562,7 +1609,8 @@ mod tests {
     }
 
     /// The consistent geometric stiffness is the geometric part (N1 d2 eps2 + Q1 d2 gamma2) of
-    /// the cubic energy's Hessian, term by term.
+    /// the cubic energy's Hessian, term by term; its global form and its quadratic form
+    /// ([`geometric_energy`]) are its own.
     #[test]
     fn the_consistent_geometric_stiffness_is_the_geometric_part_of_the_cubic_hessian() {
         let p = BeamProperties {
@@ -1595,6 +1643,12 @@ mod tests {
                     "{shear:?} at {angle}"
                 );
             }
+            // Its quadratic form and gradient without the matrix.
+            let w = ElementVector::from_fn(|i, _| (0.7 * i as f64).sin() * 1e-3);
+            let (energy, gradient) = geometric_energy(&p, length, shear, &d, &w);
+            let kw = kg * w;
+            assert!((energy - 0.5 * w.dot(&kw)).abs() < 1e-12 * kw.amax() * w.amax());
+            assert!((gradient - kw).amax() < 1e-12 * kw.amax(), "{shear:?}");
             let cubic = cubic_energy(&p, length, shear, &d);
             let scale = cubic.geometric.amax();
             assert!(scale > 0.0);

@@ -18,6 +18,7 @@
 //! the stiffened level's kineto-static solve of every step.
 
 use super::ElasticLinkage;
+use crate::fem::element::ElementVector;
 use crate::fem::skyline::{SkylineError, SkylineMatrix, SkylinePattern};
 
 /// The condensation of one beam's interior nodes.
@@ -47,6 +48,79 @@ struct BeamCondensation {
     boundary_work: Vec<f64>,
     /// S turned into the boundary nodes' bases, R S R^T.
     turned: Vec<f64>,
+    /// The beam's first element and element count.
+    elements: std::ops::Range<usize>,
+    /// Each beam node's first dof in the interior (Ok) or boundary (Err) list.
+    places: Vec<Result<usize, usize>>,
+    /// Responses to the interior loads M0 phi_k of the beam frame's unit rigid fields
+    /// ([`FIELDS`]).
+    fields: Response,
+    /// (point load, response to its unit force along the beam's x and y and unit moment) of
+    /// every point load with a share on interior nodes.
+    point_loads: Vec<(usize, Response)>,
+    /// Phi^T f_I of the last solve, in the beam's frame.
+    condensed_load: Vec<f64>,
+    /// Boundary loads, then displacements, of the angle rate's solve.
+    boundary_rate: Vec<f64>,
+    /// S d_B + Phi^T f_I of the angle rate's solve.
+    rate_scratch: Vec<f64>,
+}
+
+/// The unit rigid fields of a beam's frame, node by node at distance xi from its start:
+/// (1, 0, 0), (0, 1, 0), (xi, 0, 0), (0, xi, 0), (0, 0, 1). A rigid body's acceleration field
+/// (and its angle rate) on the beam's nodes is a combination of them.
+pub(super) const FIELDS: usize = 5;
+
+/// The condensed response to interior loads h_k (column-major, one column per load):
+/// K_II^-1 h_k (interior) and Phi^T h_k (boundary), in the beam's frame.
+#[derive(Debug, Clone)]
+struct Response {
+    interior: Vec<f64>,
+    boundary: Vec<f64>,
+}
+
+impl Response {
+    /// The response to the interior loads `h` (`ni` rows, column-major).
+    fn new(
+        mut h: Vec<f64>,
+        interior_stiffness: &SkylineMatrix,
+        influence: &[f64],
+        ni: usize,
+        nb: usize,
+    ) -> Self {
+        let count = h.len().checked_div(ni).unwrap_or(0);
+        let mut boundary = vec![0.0; nb * count];
+        for k in 0..count {
+            let column = &h[k * ni..(k + 1) * ni];
+            for j in 0..nb {
+                let phi = &influence[j * ni..(j + 1) * ni];
+                boundary[j + k * nb] = phi.iter().zip(column).map(|(a, b)| a * b).sum();
+            }
+        }
+        if ni > 0 {
+            interior_stiffness.solve_many_in_place(&mut h, count);
+        }
+        Response {
+            interior: h,
+            boundary,
+        }
+    }
+}
+
+/// What the angle rate of the kineto-static solution takes, per beam in its frame
+/// ([`Condensation::solve_rate`]).
+pub(super) struct RateLoads<'a> {
+    /// Each beam's body rate d phi / d theta [-].
+    pub(super) beam_rates: &'a [f64],
+    /// Each beam's coefficients of [`FIELDS`] in G = d f/d theta - r J f on its interior
+    /// nodes [N/rad per unit field].
+    pub(super) fields: &'a [[f64; FIELDS]],
+    /// Each point load's force (beam frame) and moment of G [N/rad, N m/rad].
+    pub(super) point_loads: &'a [[f64; 3]],
+    /// d f / d theta on all dofs (only the boundary dofs are read) [N/rad, N m/rad].
+    pub(super) boundary_rate: &'a [f64],
+    /// The kineto-static solution of the configuration (free dofs) [m, rad].
+    pub(super) displacement: &'a [f64],
 }
 
 /// The static condensation of every beam's interior nodes of a model.
@@ -157,6 +231,68 @@ impl Condensation {
                         column.iter().zip(phi).map(|(a, b)| a * b).sum::<f64>();
                 }
             }
+            // The unit rigid fields' interior loads: the beam's mass (and lumped inertias on
+            // interior nodes) times the field.
+            let half = 0.5 * beam.element_length;
+            let field = |k: usize, node: usize, dof: usize| -> f64 {
+                let xi = half * node as f64;
+                match (k, dof) {
+                    (0, 0) | (1, 1) | (4, 2) => 1.0,
+                    (2, 0) | (3, 1) => xi,
+                    _ => 0.0,
+                }
+            };
+            let mut loads = vec![0.0; ni * FIELDS];
+            let mass = &model.masses[b];
+            for e in 0..beam.elements {
+                let places = element_places(e);
+                for (k, column) in loads.chunks_exact_mut(ni.max(1)).enumerate().take(FIELDS) {
+                    let phi = ElementVector::from_fn(|i, _| field(k, 2 * e + i / 3, i % 3));
+                    let h = mass * phi;
+                    for (i, p) in places.iter().enumerate() {
+                        if let Ok(r) = *p {
+                            column[r] += h[i];
+                        }
+                    }
+                }
+            }
+            for inertia in &model.inertias {
+                for (node, p) in place.iter().enumerate() {
+                    let Ok(r) = *p else { continue };
+                    if interior[r + 2] != inertia.rotation {
+                        continue;
+                    }
+                    for (k, column) in loads.chunks_exact_mut(ni).enumerate() {
+                        for dof in 0..2 {
+                            column[r + dof] += inertia.mass * field(k, node, dof);
+                        }
+                        column[r + 2] += inertia.inertia * field(k, node, 2);
+                    }
+                }
+            }
+            let fields = Response::new(loads, &interior_stiffness, &influence, ni, nb);
+            let mut point_loads = Vec::new();
+            for (index, load) in model.point_loads.iter().enumerate() {
+                let el = &model.elements[load.element];
+                if el.beam != b {
+                    continue;
+                }
+                let e = load.element - beam.first_element;
+                let mut h = vec![0.0; 3 * ni];
+                let mut inside = false;
+                for (n, &weight) in load.weights.iter().enumerate() {
+                    if let Ok(r) = place[2 * e + n] {
+                        inside = true;
+                        for j in 0..3 {
+                            h[r + j + j * ni] = weight;
+                        }
+                    }
+                }
+                if inside {
+                    let response = Response::new(h, &interior_stiffness, &influence, ni, nb);
+                    point_loads.push((index, response));
+                }
+            }
             beams.push(BeamCondensation {
                 beam: b,
                 interior,
@@ -170,6 +306,13 @@ impl Condensation {
                 turns: vec![(0.0, 1.0); nb / 3],
                 boundary_work: vec![0.0; nb],
                 turned: vec![0.0; nb * nb],
+                elements: beam.first_element..beam.first_element + beam.elements,
+                places: place,
+                fields,
+                point_loads,
+                condensed_load: vec![0.0; nb],
+                boundary_rate: vec![0.0; nb],
+                rate_scratch: vec![0.0; nb],
             });
         }
         let mut reduced = 0;
@@ -227,9 +370,15 @@ impl Condensation {
                 *turn = (sb * cg - cb * sg, cb * cg + sb * sg);
             }
             // -Phi^T f_I, turned into each boundary node's basis, on the boundary loads.
-            for (j, g) in c.boundary_work.iter_mut().enumerate() {
+            for ((j, g), kept) in c
+                .boundary_work
+                .iter_mut()
+                .enumerate()
+                .zip(&mut c.condensed_load)
+            {
                 let column = &c.influence[j * ni..(j + 1) * ni];
-                *g = -column.iter().zip(&c.work).map(|(a, b)| a * b).sum::<f64>();
+                *kept = column.iter().zip(&c.work).map(|(a, b)| a * b).sum::<f64>();
+                *g = -*kept;
             }
             for (node, &(s, co)) in c.turns.iter().enumerate() {
                 let g = &c.boundary_work[3 * node..3 * node + 3];
@@ -282,6 +431,153 @@ impl Condensation {
             }
         }
         Ok(())
+    }
+
+    /// The elements with a node on some beam's boundary (the rows of d f / d theta that
+    /// [`Condensation::solve_rate`] reads come from them and the lumped inertias alone).
+    pub(super) fn boundary_elements(&self) -> impl Iterator<Item = usize> + '_ {
+        self.beams.iter().flat_map(|c| {
+            c.elements.clone().filter(move |&e| {
+                let k = 2 * (e - c.elements.start);
+                c.places[k..k + 3].iter().any(|p| p.is_err())
+            })
+        })
+    }
+
+    /// The angle rate of the kineto-static solution of the last [`Condensation::solve`] (the
+    /// same configuration: its factorization is used again), as every element's local rate
+    /// d/dtheta (T^T d_ks) [m/rad, rad/rad] into `out` (element order).
+    ///
+    /// With r a beam's body rate and J the quarter turn of the translations, the rate y of
+    /// a beam's local displacement (global basis: y = d_ks' - r J d_ks on its nodes) solves
+    /// K_II y_I + K_IB y_B = G_I, G = f' - r J f (the interior equilibrium K_b d_ks = f
+    /// differentiated), so y_I = K_II^-1 G_I - Phi y_B; the joints' rates solve the
+    /// factored boundary system S d_B' = f_B' - sum over beams of
+    /// [Phi^T G_I + r (J S - S J) d_B + r J Phi^T f_I]. A rigid body's acceleration field and
+    /// its rate are combinations of [`FIELDS`] (the mass commutes with J), so G_I is a
+    /// combination of the responses condensed at construction: no interior solve.
+    pub(super) fn solve_rate(&mut self, loads: &RateLoads, out: &mut [ElementVector]) {
+        let free = self.reduced_index.len();
+        for (d, &r) in self.reduced_index.iter().enumerate() {
+            if r != usize::MAX {
+                self.rhs[r] = loads.boundary_rate[d];
+            }
+        }
+        for c in &mut self.beams {
+            let nb = c.boundary.len();
+            let rate = loads.beam_rates[c.beam];
+            // d_B in the beam's frame (kept in boundary_work for the second pass).
+            for (node, &(s, co)) in c.turns.iter().enumerate() {
+                let dofs = &c.boundary[3 * node..3 * node + 3];
+                let [x, y, psi] = [0, 1, 2].map(|j| {
+                    if dofs[j] < free {
+                        loads.displacement[dofs[j]]
+                    } else {
+                        0.0
+                    }
+                });
+                c.boundary_work[3 * node] = co * x + s * y;
+                c.boundary_work[3 * node + 1] = -s * x + co * y;
+                c.boundary_work[3 * node + 2] = psi;
+            }
+            // g = Phi^T G_I + r (J (S d_B + Phi^T f_I) - S J d_B) in the beam's frame.
+            let g = &mut c.boundary_rate;
+            g.iter_mut().for_each(|v| *v = 0.0);
+            for (k, &a) in loads.fields[c.beam].iter().enumerate() {
+                if a != 0.0 {
+                    axpy(g, a, &c.fields.boundary[k * nb..(k + 1) * nb]);
+                }
+            }
+            for (index, response) in &c.point_loads {
+                for (k, &a) in loads.point_loads[*index].iter().enumerate() {
+                    if a != 0.0 {
+                        axpy(g, a, &response.boundary[k * nb..(k + 1) * nb]);
+                    }
+                }
+            }
+            if rate != 0.0 {
+                let sd = &mut c.rate_scratch;
+                sd.copy_from_slice(&c.condensed_load);
+                for node in 0..nb / 3 {
+                    let (x, y) = (c.boundary_work[3 * node], c.boundary_work[3 * node + 1]);
+                    let column = |j: usize| &c.condensed[j * nb..(j + 1) * nb];
+                    // S d_B, and -S J d_B with J d_B = (-y, x, 0) on the node.
+                    axpy(sd, x, column(3 * node));
+                    axpy(sd, y, column(3 * node + 1));
+                    axpy(sd, c.boundary_work[3 * node + 2], column(3 * node + 2));
+                    axpy(g, rate * y, column(3 * node));
+                    axpy(g, -rate * x, column(3 * node + 1));
+                }
+                for node in 0..nb / 3 {
+                    g[3 * node] -= rate * sd[3 * node + 1];
+                    g[3 * node + 1] += rate * sd[3 * node];
+                }
+            }
+            for (node, &(s, co)) in c.turns.iter().enumerate() {
+                let g = &c.boundary_rate[3 * node..3 * node + 3];
+                let values = [co * g[0] - s * g[1], s * g[0] + co * g[1], g[2]];
+                for (value, r) in values.into_iter().zip(&c.reduced_dofs[3 * node..]) {
+                    if let Some(r) = *r {
+                        self.rhs[r] -= value;
+                    }
+                }
+            }
+        }
+        if !self.rhs.is_empty() {
+            self.reduced.solve_in_place(&mut self.rhs);
+        }
+        for c in &mut self.beams {
+            let ni = c.interior.len();
+            let rate = loads.beam_rates[c.beam];
+            // y_B = d_B' - r J d_B in the beam's frame.
+            for (node, &(s, co)) in c.turns.iter().enumerate() {
+                let [x, y, psi] =
+                    [0, 1, 2].map(|j| c.reduced_dofs[3 * node + j].map_or(0.0, |r| self.rhs[r]));
+                let (dx, dy) = (c.boundary_work[3 * node], c.boundary_work[3 * node + 1]);
+                c.boundary_rate[3 * node] = co * x + s * y + rate * dy;
+                c.boundary_rate[3 * node + 1] = -s * x + co * y - rate * dx;
+                c.boundary_rate[3 * node + 2] = psi;
+            }
+            // y_I = the condensed responses' sum - Phi y_B.
+            let y = &mut c.work;
+            y.iter_mut().for_each(|w| *w = 0.0);
+            for (k, &a) in loads.fields[c.beam].iter().enumerate() {
+                if a != 0.0 {
+                    axpy(y, a, &c.fields.interior[k * ni..(k + 1) * ni]);
+                }
+            }
+            for (index, response) in &c.point_loads {
+                for (k, &a) in loads.point_loads[*index].iter().enumerate() {
+                    if a != 0.0 {
+                        axpy(y, a, &response.interior[k * ni..(k + 1) * ni]);
+                    }
+                }
+            }
+            for (j, &u) in c.boundary_rate.iter().enumerate() {
+                if u != 0.0 {
+                    axpy(y, -u, &c.influence[j * ni..(j + 1) * ni]);
+                }
+            }
+            for e in c.elements.clone() {
+                let k = 2 * (e - c.elements.start);
+                let rate = &mut out[e];
+                for (n, place) in c.places[k..k + 3].iter().enumerate() {
+                    let values = match *place {
+                        Ok(r) => &c.work[r..r + 3],
+                        Err(r) => &c.boundary_rate[r..r + 3],
+                    };
+                    rate.as_mut_slice()[3 * n..3 * n + 3].copy_from_slice(values);
+                }
+            }
+        }
+    }
+}
+
+/// `y += a x` over the shorter of the two.
+#[inline]
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (y, x) in y.iter_mut().zip(x) {
+        *y += a * x;
     }
 }
 

@@ -74,9 +74,10 @@ impl ElasticLinkage {
     /// 1/2 x^T K' x = (T'^T x)^T K0 (T^T x), and per node T'^T x = (v_local, -u_local, 0).
     /// This is the generalized force that the strain energy exerts along the mode. At level
     /// stiffened it is -r (J x + rho)^T (K + K_G) x per element, rho the element's rigid
-    /// rotation: K_G does not annihilate rho, and this pull makes the driver's work the
-    /// change of 1/2 x^T (K + K_G) x (up to K_G's own rate) plus the kinetic energy and the
-    /// dissipation.
+    /// rotation (K_G does not annihilate rho), plus the change of the kineto-static section
+    /// forces with the angle, [`ElasticLinkage::geometric_rate_derivative`] (once
+    /// [`ElasticLinkage::set_geometric_stiffness_rate`] has set it): with them the driver's
+    /// work is the change of 1/2 x^T (K + K_G) x plus the kinetic energy and the dissipation.
     pub fn strain_energy_mode_derivative(&self, x: &[f64], body_rates: &[f64]) -> f64 {
         if self.options.exact() {
             // The exact strain energy depends on the total configuration only.
@@ -122,7 +123,8 @@ impl ElasticLinkage {
     /// Per element, with J the quarter turn of the nodal translations (J^T = -J) and
     /// r = d phi / d theta: dU/dtheta = -r (J x)^T K x has the gradient r (J K x - K J x)
     /// (K without the geometric stiffness), and dD/dtheta' = -beta r (J x)^T K (v - omega J x)
-    /// the gradient beta r J K (v - 2 omega J x).
+    /// the gradient beta r J K (v - 2 omega J x); at level stiffened the forces' rate
+    /// 1/2 w^T K_G0(d_ks') w adds K_G(d_ks') x.
     pub fn mode_force_displacement_gradient(
         &self,
         x: &[f64],

@@ -26,7 +26,7 @@
 //! they change (a torque drive, a speed ramp) the work of 1/2 x^T (dK_G/domega alpha +
 //! dK_G/dalpha dalpha/dt) x stays outside the books.
 
-use super::{ElasticLinkage, FemError, RigidSource, gather, objective};
+use super::{ElasticLinkage, FemError, RigidSource, condensed, gather, objective, point_rates};
 use crate::fem::element::{self, ElementVector};
 use crate::motion::LinkMotion;
 
@@ -72,23 +72,17 @@ impl ElasticLinkage {
                 got: motion_rates.len(),
             });
         }
-        // dP/dtheta - M d(d2R0)/dtheta - (dK/dtheta) d_ks on all dofs.
-        let mut rhs = std::mem::take(&mut self.rate_work);
-        rhs.clear();
-        rhs.resize(self.load.len(), 0.0);
         let mut acceleration_rate = std::mem::take(&mut self.rigid_acceleration_rate);
         acceleration_rate.clear();
         acceleration_rate.extend(self.rigid.iter().map(|source| match *source {
             RigidSource::Translation { body, s, axis } => {
-                let mut point = [0.0; 2];
                 let mut direction = [0.0; 2];
-                point[0] = s;
                 direction[axis] = 1.0;
                 point_acceleration_rate(
                     &self.body_motion[body],
                     &motion_rates[body],
                     self.body_axis[body],
-                    point,
+                    [s, 0.0],
                     direction,
                 )
             }
@@ -105,23 +99,38 @@ impl ElasticLinkage {
             ),
             RigidSource::Rotation { body } => motion_rates[body].angular_acceleration,
         }));
-        for el in &self.elements {
+        self.rigid_acceleration_rate = acceleration_rate;
+        let result = if self.condensation.is_some() {
+            self.condensed_rate(motion_rates, load_rates);
+            Ok(())
+        } else {
+            self.assembled_rate(motion_rates, load_rates)
+        };
+        self.geometric_rate_set = result.is_ok();
+        result
+    }
+
+    /// d f / d theta = dP/dtheta - M d(d2R0)/dtheta into `out` (all dofs), over the elements
+    /// `elements` only (all rows of each), the lumped inertias and the point loads' rates.
+    fn load_rate(
+        &self,
+        elements: impl Iterator<Item = usize>,
+        load_rates: &[([f64; 2], f64)],
+        out: &mut [f64],
+    ) {
+        let acceleration_rate = &self.rigid_acceleration_rate;
+        for e in elements {
+            let el = &self.elements[e];
             let acc = ElementVector::from_fn(|i, _| acceleration_rate[el.dofs[i]]);
-            let mut f = -(self.masses[el.matrix] * acc);
-            let rate = motion_rates[el.body].angle;
-            if rate != 0.0 {
-                let k = &self.elastic_stiffness[el.matrix];
-                let xe = gather(&self.static_solution, &el.dofs);
-                f -= (objective::turned(&(k * xe)) - k * objective::turned(&xe)) * rate;
-            }
+            let f = self.masses[el.matrix] * acc;
             for (i, &d) in el.dofs.iter().enumerate() {
-                rhs[d] += f[i];
+                out[d] -= f[i];
             }
         }
         for i in &self.inertias {
-            rhs[i.rotation] -= i.inertia * acceleration_rate[i.rotation];
+            out[i.rotation] -= i.inertia * acceleration_rate[i.rotation];
             for &t in &i.translations {
-                rhs[t] -= i.mass * acceleration_rate[t];
+                out[t] -= i.mass * acceleration_rate[t];
             }
         }
         for (p, &(force, moment)) in self.point_loads.iter().zip(load_rates) {
@@ -131,37 +140,118 @@ impl ElasticLinkage {
             let mut nodal = p.clone();
             nodal.set(&self.elements, force, moment);
             for (f, &d) in nodal.nodal.iter().zip(&self.elements[p.element].dofs) {
-                rhs[d] += f;
+                out[d] += f;
             }
         }
-        self.rigid_acceleration_rate = acceleration_rate;
-        let mut solution = std::mem::take(&mut self.static_solution_rate);
-        solution.resize(self.free, 0.0);
-        let result = match &mut self.condensation {
-            Some(condensation) => condensation
-                .solve(&self.beam_axis, &rhs, &mut solution)
-                .map_err(FemError::from),
-            None => {
-                solution.copy_from_slice(&rhs[..self.free]);
-                self.stiffness_solve(&mut solution)
-            }
-        };
+    }
+
+    /// The rate by the beams' condensation ([`condensed::Condensation::solve_rate`]): the
+    /// boundary rows of d f / d theta, and per beam the coefficients of G = f' - r J f in its
+    /// frame's rigid fields and of its point loads.
+    fn condensed_rate(&mut self, motion_rates: &[LinkMotion], load_rates: &[([f64; 2], f64)]) {
+        let mut rhs = std::mem::take(&mut self.rate_work);
+        rhs.clear();
+        rhs.resize(self.load.len(), 0.0);
+        let condensation = self.condensation.take().expect("condensed");
+        self.load_rate(condensation.boundary_elements(), load_rates, &mut rhs);
+        let g = self.gravity;
+        let local = |[c, s]: [f64; 2], v: [f64; 2]| [c * v[0] + s * v[1], -s * v[0] + c * v[1]];
+        self.rate_fields.clear();
+        for (b, beam) in self.beams.iter().enumerate() {
+            let (m, rate) = (&self.body_motion[beam.body], &motion_rates[beam.body]);
+            let axis = self.body_axis[beam.body];
+            let along = |i: usize| {
+                let mut d = [0.0; 2];
+                d[i] = 1.0;
+                (
+                    point_rates(m, axis, beam.start, d).1,
+                    point_acceleration_rate(m, rate, axis, beam.start, d),
+                )
+            };
+            let ([ax, ay], [rx, ry]) = {
+                let (x, y) = (along(0), along(1));
+                ([x.0, y.0], [x.1, y.1])
+            };
+            let r = rate.angle;
+            // -(a_S' - r J a_S) - r J g, then in the beam's frame.
+            let v = [-(rx + r * ay) + r * g[1], -(ry - r * ax) - r * g[0]];
+            let [u, w] = local(self.beam_axis[b], v);
+            let alpha_rate = rate.angular_acceleration;
+            let speed_rate = 2.0 * m.angular_velocity * rate.angular_velocity;
+            self.rate_fields
+                .push([u, w, speed_rate, -alpha_rate, -alpha_rate]);
+        }
+        self.rate_point_loads.clear();
+        for (index, p) in self.point_loads.iter().enumerate() {
+            let el = &self.elements[p.element];
+            let r = motion_rates[el.body].angle;
+            let ((fx, fy), moment_rate) = match load_rates.get(index) {
+                Some(&([fx, fy], m)) => ((fx, fy), m),
+                None => ((0.0, 0.0), 0.0),
+            };
+            let ([px, py], _) = p.value;
+            let [u, w] = local(self.beam_axis[el.beam], [fx + r * py, fy - r * px]);
+            self.rate_point_loads.push([u, w, moment_rate]);
+        }
+        let beam_rates: Vec<f64> = self
+            .beams
+            .iter()
+            .map(|beam| motion_rates[beam.body].angle)
+            .collect();
+        let mut condensation = condensation;
+        condensation.solve_rate(
+            &condensed::RateLoads {
+                beam_rates: &beam_rates,
+                fields: &self.rate_fields,
+                point_loads: &self.rate_point_loads,
+                boundary_rate: &rhs,
+                displacement: &self.static_solution,
+            },
+            &mut self.geometric_rate,
+        );
+        self.condensation = Some(condensation);
         self.rate_work = rhs;
-        if let Err(e) = result {
-            self.static_solution_rate = solution;
-            return Err(e);
-        }
-        // The local rate of each element's kineto-static displacement.
-        for (e, el) in self.elements.iter().enumerate() {
+    }
+
+    /// The rate by the assembled solve K d_ks' = f' - K' d_ks (a model without a
+    /// condensation).
+    fn assembled_rate(
+        &mut self,
+        motion_rates: &[LinkMotion],
+        load_rates: &[([f64; 2], f64)],
+    ) -> Result<(), FemError> {
+        let mut rhs = std::mem::take(&mut self.rate_work);
+        rhs.clear();
+        rhs.resize(self.load.len(), 0.0);
+        self.load_rate(0..self.elements.len(), load_rates, &mut rhs);
+        for el in &self.elements {
             let rate = motion_rates[el.body].angle;
-            let moving = self.global_element(&solution, el)
-                - objective::turned(&self.global_element(&self.static_solution, el)) * rate;
-            let [c, s] = self.beam_axis[el.beam];
-            self.geometric_rate[e] = element::to_local_dofs_rotated(&moving, (s, c));
+            if rate != 0.0 {
+                let k = &self.elastic_stiffness[el.matrix];
+                let xe = gather(&self.static_solution, &el.dofs);
+                let f = (objective::turned(&(k * xe)) - k * objective::turned(&xe)) * rate;
+                for (i, &d) in el.dofs.iter().enumerate() {
+                    rhs[d] -= f[i];
+                }
+            }
+        }
+        let mut solution = std::mem::take(&mut self.static_solution_rate);
+        solution.clear();
+        solution.extend_from_slice(&rhs[..self.free]);
+        let result = self.stiffness_solve(&mut solution);
+        self.rate_work = rhs;
+        if result.is_ok() {
+            // The local rate of each element's kineto-static displacement.
+            for (e, el) in self.elements.iter().enumerate() {
+                let rate = motion_rates[el.body].angle;
+                let moving = self.global_element(&solution, el)
+                    - objective::turned(&self.global_element(&self.static_solution, el)) * rate;
+                let [c, s] = self.beam_axis[el.beam];
+                self.geometric_rate[e] = element::to_local_dofs_rotated(&moving, (s, c));
+            }
         }
         self.static_solution_rate = solution;
-        self.geometric_rate_set = true;
-        Ok(())
+        result
     }
 
     /// Clears the angle rate of the geometric stiffness (a new configuration).
@@ -185,21 +275,21 @@ impl ElasticLinkage {
         let el = &self.elements[e];
         let beam = &self.beams[el.beam];
         let [c, s] = self.beam_axis[el.beam];
-        let kg = element::consistent_geometric_stiffness(
+        let w = element::to_local_dofs_rotated(&self.global_element(x, el), (s, c));
+        let (energy, force) = element::geometric_energy(
             &beam.properties,
             beam.element_length,
             self.options.shear_integration,
             &self.geometric_rate[e],
+            &w,
         );
-        let w = element::to_local_dofs_rotated(&self.global_element(x, el), (s, c));
-        let force = kg * w;
         // Back to the global basis (T K_G0 w), then to the element's node bases.
         let global = element::to_local_dofs_rotated(&force, (-s, c));
         let gradient = match &el.bases {
             None => global,
             Some(bases) => super::to_node_bases(&global, bases),
         };
-        Some((0.5 * w.dot(&force), gradient))
+        Some((energy, gradient))
     }
 
     /// The strain energy's angle derivative through the kineto-static section forces at `x`
@@ -239,7 +329,8 @@ mod tests {
     /// fourth-order central differences (h = 1e-3 rad, the crank speed and acceleration held)
     /// on every example (pins, welded plates, sliders on guides, point loads with a table
     /// slope, flywheels), at 1 and 3 elements per link and crank angles all round: measured
-    /// within 1.2e-10 of the largest rate.
+    /// within 1.2e-10 of the largest rate; the assembled solve's rate (the fallback without a
+    /// condensation) equal to the condensed one.
     #[test]
     fn the_kineto_static_forces_rate_is_their_angle_derivative() {
         let h = 1e-3;
@@ -295,6 +386,15 @@ mod tests {
                         .expect("path");
                     fem.set_geometric_stiffness_rate(&rates, &load_rates)
                         .expect("rate");
+                    // The assembled solve's rate (a model without a condensation) is the same.
+                    let mut assembled = fem.clone();
+                    assembled.condensation = None;
+                    assembled
+                        .set_configuration(&motions)
+                        .expect("configuration");
+                    assembled
+                        .set_geometric_stiffness_rate(&rates, &load_rates)
+                        .expect("rate");
                     let size = fem
                         .geometric_rate
                         .iter()
@@ -306,6 +406,8 @@ mod tests {
                             - shifted[3][e])
                             / (12.0 * h);
                         let gap = (analytic - difference).amax() / size;
+                        let solves = (analytic - assembled.geometric_rate[e]).amax() / size;
+                        assert!(solves < 1e-9, "{name}, element {e}: assembled {solves:e}");
                         worst = worst.max(gap);
                         assert!(
                             gap < 1e-9,
