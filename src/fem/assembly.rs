@@ -364,10 +364,11 @@ pub struct ElasticLinkage {
     rigid_acceleration_rate: Vec<f64>,
     /// Right-hand side of the rate's solve (all dofs).
     rate_work: Vec<f64>,
-    /// Each beam's rigid-field coefficients of the rate's condensed solve.
-    rate_fields: Vec<[f64; condensed::FIELDS]>,
-    /// Each point load's coefficients of the rate's condensed solve.
-    rate_point_loads: Vec<[f64; 3]>,
+    /// Each beam's rigid-field coefficients of a condensed solve's interior loads.
+    field_coefficients: Vec<[f64; condensed::FIELDS]>,
+    /// Each point load's coefficients (force along its beam's x and y, moment) of a
+    /// condensed solve's interior loads.
+    point_load_coefficients: Vec<[f64; 3]>,
     /// The beams' interiors condensed for the kineto-static solve (`None`: the assembled
     /// solve).
     condensation: Option<condensed::Condensation>,
@@ -408,6 +409,11 @@ fn from_node_bases(f: &ElementVector, bases: &[[f64; 2]; 3]) -> ElementVector {
         out[3 * n + 1] = s * x + c * y;
     }
     out
+}
+
+/// The global vector `v` in the frame of a beam at (cos, sin) `axis`.
+fn beam_frame([c, s]: [f64; 2], v: [f64; 2]) -> [f64; 2] {
+    [c * v[0] + s * v[1], -s * v[0] + c * v[1]]
 }
 
 fn positive(field: String, value: f64) -> Result<(), FemError> {
@@ -699,8 +705,8 @@ impl ElasticLinkage {
             geometric_rate_set: false,
             rigid_acceleration_rate: Vec::new(),
             rate_work: Vec::new(),
-            rate_fields: Vec::new(),
-            rate_point_loads: Vec::new(),
+            field_coefficients: Vec::new(),
+            point_load_coefficients: Vec::new(),
             condensation: None,
         };
         for b in 0..model.beams.len() {
@@ -876,11 +882,47 @@ impl ElasticLinkage {
     /// Kineto-static solution K d = P - M d2(R0) at the current configuration (without
     /// geometric stiffness) into `out` (free dofs) [m, rad].
     pub fn kineto_static(&mut self, out: &mut [f64]) -> Result<(), FemError> {
+        if self.condensation.is_some() {
+            self.interior_load_coefficients();
+        }
         if let Some(condensation) = &mut self.condensation {
-            return Ok(condensation.solve(&self.beam_axis, &self.load, out)?);
+            return Ok(condensation.solve(
+                &self.beam_axis,
+                &self.load,
+                &self.field_coefficients,
+                &self.point_load_coefficients,
+                out,
+            )?);
         }
         out.copy_from_slice(&self.load[..self.free]);
         self.stiffness_solve(out)
+    }
+
+    /// The loads P - M d2(R0) of the configuration on the beams' interiors as coefficients
+    /// of the condensation's responses: each beam's rigid field M (g - a) with
+    /// a(xi) = a_S + xi (alpha J e - omega^2 e) in its frame, each point load's force in its
+    /// beam's frame and its moment.
+    fn interior_load_coefficients(&mut self) {
+        self.field_coefficients.clear();
+        for (b, beam) in self.beams.iter().enumerate() {
+            let m = &self.body_motion[beam.body];
+            let axis = self.body_axis[beam.body];
+            let along = |i: usize| {
+                let mut d = [0.0; 2];
+                d[i] = 1.0;
+                self.gravity[i] - point_rates(m, axis, beam.start, d).1
+            };
+            let [u, w] = beam_frame(self.beam_axis[b], [along(0), along(1)]);
+            let (omega, alpha) = (m.angular_velocity, m.angular_acceleration);
+            self.field_coefficients
+                .push([u, w, omega * omega, -alpha, -alpha]);
+        }
+        self.point_load_coefficients.clear();
+        for p in &self.point_loads {
+            let (force, moment) = p.value;
+            let [u, w] = beam_frame(self.beam_axis[self.elements[p.element].beam], force);
+            self.point_load_coefficients.push([u, w, moment]);
+        }
     }
 
     /// Static response [K(theta) + K_G] d = P - M d2(R0) of the system the integrators march

@@ -12,10 +12,15 @@
 //!
 //! so that a configuration only turns the loads and the condensed matrices S (one 3 x 3 block
 //! rotation per boundary node) and factors the small system of the boundary dofs (the
-//! joints' nodes); the beams' interiors cost a banded solve each with their factorization
-//! of construction. The result is K(theta)^-1 f to round-off (tested against the assembled
-//! solve), at a fraction of the assembled matrix's factorization per configuration: this is
-//! the stiffened level's kineto-static solve of every step.
+//! joints' nodes). The interior loads of a configuration, P - M d2(R0), are the beam's mass
+//! times a rigid body's acceleration field (gravity included) plus the point loads, and a
+//! rigid field on a beam's nodes is a combination of five unit fields of its frame
+//! ([`FIELDS`]): their responses K_II^-1 f_I and Phi^T f_I, and those of each point load, are
+//! condensed at construction, so a configuration needs no interior solve. The result is
+//! K(theta)^-1 f to round-off (tested against the assembled solve), at a fraction of the
+//! assembled matrix's factorization per configuration: this is the stiffened level's
+//! kineto-static solve of every step, and with the same responses the solve of its angle
+//! rate ([`Condensation::solve_rate`]).
 
 use super::ElasticLinkage;
 use crate::fem::element::ElementVector;
@@ -32,15 +37,13 @@ struct BeamCondensation {
     boundary: Vec<usize>,
     /// Translation basis (cos, sin) of each boundary node; `[1, 0]` for the global one.
     bases: Vec<[f64; 2]>,
-    /// K_II in the beam's frame, factored.
-    interior_stiffness: SkylineMatrix,
     /// Phi = K_II^-1 K_IB, column-major (interior rows, boundary columns).
     influence: Vec<f64>,
     /// S = K_BB - K_IB^T Phi in the beam's frame, column-major.
     condensed: Vec<f64>,
     /// Each boundary dof's index in the boundary system (`None` if constrained).
     reduced_dofs: Vec<Option<usize>>,
-    /// Interior loads, then displacements K_II^-1 f_I, in the beam's frame.
+    /// Interior displacements K_II^-1 f_I, then d_I, in the beam's frame.
     work: Vec<f64>,
     /// (sin, cos) of each boundary node's turn from its basis to the beam's frame.
     turns: Vec<(f64, f64)>,
@@ -298,7 +301,6 @@ impl Condensation {
                 interior,
                 boundary,
                 bases,
-                interior_stiffness,
                 influence,
                 condensed,
                 reduced_dofs: Vec::new(),
@@ -342,12 +344,18 @@ impl Condensation {
         })
     }
 
-    /// Solves K(theta) d = f for the free dofs (`f` on all dofs, the constrained ones
-    /// ignored) into `out`, with the beams at the angles (cos, sin) `beam_axis`.
+    /// Solves K(theta) d = f for the free dofs into `out`, with the beams at the angles
+    /// (cos, sin) `beam_axis`: `f` (all dofs) is read on the boundary dofs, the interior loads
+    /// are given as combinations of the condensed responses (`fields`: each beam's
+    /// coefficients of [`FIELDS`]; `point_loads`: each point load's force along its beam's x
+    /// and y and its moment), which the loads P - M d2(R0) of a configuration are: no
+    /// interior solve.
     pub(super) fn solve(
         &mut self,
         beam_axis: &[[f64; 2]],
         f: &[f64],
+        fields: &[[f64; FIELDS]],
+        point_loads: &[[f64; 3]],
         out: &mut [f64],
     ) -> Result<(), SkylineError> {
         self.reduced.set_zero();
@@ -359,38 +367,36 @@ impl Condensation {
         for c in &mut self.beams {
             let [cb, sb] = beam_axis[c.beam];
             let (ni, nb) = (c.interior.len(), c.boundary.len());
-            // The interior loads in the beam's frame.
-            for (node, dofs) in c.interior.chunks_exact(3).enumerate() {
-                let (x, y) = (f[dofs[0]], f[dofs[1]]);
-                c.work[3 * node] = cb * x + sb * y;
-                c.work[3 * node + 1] = -sb * x + cb * y;
-                c.work[3 * node + 2] = f[dofs[2]];
-            }
             for (turn, &[cg, sg]) in c.turns.iter_mut().zip(&c.bases) {
                 *turn = (sb * cg - cb * sg, cb * cg + sb * sg);
             }
-            // -Phi^T f_I, turned into each boundary node's basis, on the boundary loads.
-            for ((j, g), kept) in c
-                .boundary_work
-                .iter_mut()
-                .enumerate()
-                .zip(&mut c.condensed_load)
-            {
-                let column = &c.influence[j * ni..(j + 1) * ni];
-                *kept = column.iter().zip(&c.work).map(|(a, b)| a * b).sum::<f64>();
-                *g = -*kept;
+            // Phi^T f_I and K_II^-1 f_I from the condensed responses.
+            let (g, y) = (&mut c.condensed_load, &mut c.work);
+            g.iter_mut().for_each(|v| *v = 0.0);
+            y.iter_mut().for_each(|v| *v = 0.0);
+            let mut add = |a: f64, response: &Response, k: usize| {
+                if a != 0.0 {
+                    axpy(g, a, &response.boundary[k * nb..(k + 1) * nb]);
+                    axpy(y, a, &response.interior[k * ni..(k + 1) * ni]);
+                }
+            };
+            for (k, &a) in fields[c.beam].iter().enumerate() {
+                add(a, &c.fields, k);
             }
+            for (index, response) in &c.point_loads {
+                for (k, &a) in point_loads[*index].iter().enumerate() {
+                    add(a, response, k);
+                }
+            }
+            // -Phi^T f_I, turned into each boundary node's basis, on the boundary loads.
             for (node, &(s, co)) in c.turns.iter().enumerate() {
-                let g = &c.boundary_work[3 * node..3 * node + 3];
+                let g = &c.condensed_load[3 * node..3 * node + 3];
                 let turned = [co * g[0] - s * g[1], s * g[0] + co * g[1], g[2]];
                 for (value, r) in turned.into_iter().zip(&c.reduced_dofs[3 * node..]) {
                     if let Some(r) = *r {
-                        self.rhs[r] += value;
+                        self.rhs[r] -= value;
                     }
                 }
-            }
-            if ni > 0 {
-                c.interior_stiffness.solve_in_place(&mut c.work);
             }
             turn_blocks(&c.turns, &c.condensed, nb, &mut c.turned);
             self.reduced.add_element_matrix(&c.reduced_dofs, &c.turned);

@@ -26,7 +26,9 @@
 //! they change (a torque drive, a speed ramp) the work of 1/2 x^T (dK_G/domega alpha +
 //! dK_G/dalpha dalpha/dt) x stays outside the books.
 
-use super::{ElasticLinkage, FemError, RigidSource, condensed, gather, objective, point_rates};
+use super::{
+    ElasticLinkage, FemError, RigidSource, beam_frame, condensed, gather, objective, point_rates,
+};
 use crate::fem::element::{self, ElementVector};
 use crate::motion::LinkMotion;
 
@@ -155,8 +157,7 @@ impl ElasticLinkage {
         let condensation = self.condensation.take().expect("condensed");
         self.load_rate(condensation.boundary_elements(), load_rates, &mut rhs);
         let g = self.gravity;
-        let local = |[c, s]: [f64; 2], v: [f64; 2]| [c * v[0] + s * v[1], -s * v[0] + c * v[1]];
-        self.rate_fields.clear();
+        self.field_coefficients.clear();
         for (b, beam) in self.beams.iter().enumerate() {
             let (m, rate) = (&self.body_motion[beam.body], &motion_rates[beam.body]);
             let axis = self.body_axis[beam.body];
@@ -175,13 +176,13 @@ impl ElasticLinkage {
             let r = rate.angle;
             // -(a_S' - r J a_S) - r J g, then in the beam's frame.
             let v = [-(rx + r * ay) + r * g[1], -(ry - r * ax) - r * g[0]];
-            let [u, w] = local(self.beam_axis[b], v);
+            let [u, w] = beam_frame(self.beam_axis[b], v);
             let alpha_rate = rate.angular_acceleration;
             let speed_rate = 2.0 * m.angular_velocity * rate.angular_velocity;
-            self.rate_fields
+            self.field_coefficients
                 .push([u, w, speed_rate, -alpha_rate, -alpha_rate]);
         }
-        self.rate_point_loads.clear();
+        self.point_load_coefficients.clear();
         for (index, p) in self.point_loads.iter().enumerate() {
             let el = &self.elements[p.element];
             let r = motion_rates[el.body].angle;
@@ -190,8 +191,8 @@ impl ElasticLinkage {
                 None => ((0.0, 0.0), 0.0),
             };
             let ([px, py], _) = p.value;
-            let [u, w] = local(self.beam_axis[el.beam], [fx + r * py, fy - r * px]);
-            self.rate_point_loads.push([u, w, moment_rate]);
+            let [u, w] = beam_frame(self.beam_axis[el.beam], [fx + r * py, fy - r * px]);
+            self.point_load_coefficients.push([u, w, moment_rate]);
         }
         let beam_rates: Vec<f64> = self
             .beams
@@ -202,8 +203,8 @@ impl ElasticLinkage {
         condensation.solve_rate(
             &condensed::RateLoads {
                 beam_rates: &beam_rates,
-                fields: &self.rate_fields,
-                point_loads: &self.rate_point_loads,
+                fields: &self.field_coefficients,
+                point_loads: &self.point_load_coefficients,
                 boundary_rate: &rhs,
                 displacement: &self.static_solution,
             },
