@@ -389,10 +389,14 @@ fn pull_gradient_matches_finite_differences() {
         kinematics.solve(&crank, &mut motions).unwrap();
         fem.set_configuration(&motions).unwrap();
         let mut motion_rates = vec![LinkMotion::default(); 3];
+        let at_speed = CrankMotion {
+            acceleration: 0.0,
+            ..crank
+        };
         kinematics
-            .angle_derivatives(&crank, &mut motion_rates)
+            .angle_derivatives(&at_speed, &mut motion_rates)
             .unwrap();
-        fem.set_geometric_stiffness_rate(&motion_rates, &[])
+        fem.set_geometric_stiffness_rate(&motion_rates, crank.acceleration, &[])
             .unwrap();
         let rates: Vec<f64> = motion_rates.iter().map(|m| m.angle).collect();
         let n = fem.free_dofs();

@@ -364,6 +364,10 @@ pub struct ElasticLinkage {
     rigid_acceleration_rate: Vec<f64>,
     /// Right-hand side of the rate's solve (all dofs).
     rate_work: Vec<f64>,
+    /// The bodies' motions without the crank acceleration's share (the rate's).
+    rate_motions: Vec<LinkMotion>,
+    /// The kineto-static solution without the crank acceleration's share (free dofs).
+    rate_displacement: Vec<f64>,
     /// Each beam's rigid-field coefficients of a condensed solve's interior loads.
     field_coefficients: Vec<[f64; condensed::FIELDS]>,
     /// Each point load's coefficients (force along its beam's x and y, moment) of a
@@ -705,6 +709,8 @@ impl ElasticLinkage {
             geometric_rate_set: false,
             rigid_acceleration_rate: Vec::new(),
             rate_work: Vec::new(),
+            rate_motions: Vec::new(),
+            rate_displacement: Vec::new(),
             field_coefficients: Vec::new(),
             point_load_coefficients: Vec::new(),
             condensation: None,
@@ -883,7 +889,7 @@ impl ElasticLinkage {
     /// geometric stiffness) into `out` (free dofs) [m, rad].
     pub fn kineto_static(&mut self, out: &mut [f64]) -> Result<(), FemError> {
         if self.condensation.is_some() {
-            self.interior_load_coefficients();
+            self.interior_load_coefficients(false);
         }
         if let Some(condensation) = &mut self.condensation {
             return Ok(condensation.solve(
@@ -902,10 +908,16 @@ impl ElasticLinkage {
     /// of the condensation's responses: each beam's rigid field M (g - a) with
     /// a(xi) = a_S + xi (alpha J e - omega^2 e) in its frame, each point load's force in its
     /// beam's frame and its moment.
-    fn interior_load_coefficients(&mut self) {
+    /// With `without_acceleration`, of the motions without the crank acceleration's share
+    /// (`rate_motions`, [`ElasticLinkage::set_geometric_stiffness_rate`]).
+    fn interior_load_coefficients(&mut self, without_acceleration: bool) {
         self.field_coefficients.clear();
         for (b, beam) in self.beams.iter().enumerate() {
-            let m = &self.body_motion[beam.body];
+            let m = if without_acceleration {
+                &self.rate_motions[beam.body]
+            } else {
+                &self.body_motion[beam.body]
+            };
             let axis = self.body_axis[beam.body];
             let along = |i: usize| {
                 let mut d = [0.0; 2];

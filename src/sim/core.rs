@@ -354,14 +354,18 @@ impl Core {
         if !options.geometric_stiffening() || options.exact() {
             return Ok(());
         }
+        let at_speed = CrankMotion {
+            acceleration: 0.0,
+            ..*crank
+        };
         self.kinematics
-            .angle_derivatives(crank, &mut self.motion_rates)?;
+            .angle_derivatives(&at_speed, &mut self.motion_rates)?;
         let slopes = match &self.held_load_slopes {
             Some(held) => held.clone(),
             None => self.load_slopes_at(crank.angle),
         };
         self.fem
-            .set_geometric_stiffness_rate(&self.motion_rates, &slopes)?;
+            .set_geometric_stiffness_rate(&self.motion_rates, crank.acceleration, &slopes)?;
         Ok(())
     }
 

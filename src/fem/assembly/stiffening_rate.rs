@@ -22,9 +22,15 @@
 //! integral of 1/2 x^T dK_G/dt x dt, and the energy books of the stiffened level do not close.
 //!
 //! The speed and the crank acceleration are inputs, not coordinates: K_G's dependence on them
-//! (through the centripetal and tangential inertia loads) has no generalized force, and where
-//! they change (a torque drive, a speed ramp) the work of 1/2 x^T (dK_G/domega alpha +
-//! dK_G/dalpha dalpha/dt) x stays outside the books.
+//! (through the centripetal and tangential inertia loads) has no generalized force, and the
+//! rate is taken at the crank speed held and without the crank acceleration's share of the
+//! kineto-static loads (d_ks of K d_ks = P - M (d2R0 - alpha q), the motions' accelerations
+//! less alpha times the tangent), as the torque drive's Newton iteration configures K_G: the
+//! torque's derivative with respect to the crank acceleration then carries no term of the
+//! rate (with it, the benchmark's would be -2.4e-5 kg m^2 at 12 elements per link against an
+//! effective inertia of 2.9e-7). At a constant crank speed nothing is left out; where the
+//! speed or the acceleration change (a torque drive, a speed ramp) the work of
+//! 1/2 x^T (dK_G/domega alpha + dK_G/dalpha dalpha/dt) x stays outside the books.
 
 use super::{
     ElasticLinkage, FemError, RigidSource, beam_frame, condensed, gather, objective, point_rates,
@@ -55,14 +61,17 @@ fn point_acceleration_rate(
 
 impl ElasticLinkage {
     /// Sets the angle derivative of the kineto-static section forces at the current
-    /// configuration (module doc) from the bodies' motion derivatives `motion_rates`
+    /// configuration (module doc), without the crank acceleration's share (module doc), from
+    /// the bodies' motion derivatives `motion_rates`
     /// ([`crate::kinematics::Kinematics::angle_derivatives`] at the configuration's crank
-    /// speed and acceleration) and the point loads' derivatives `load_rates` (force [N/rad],
-    /// moment [N m/rad] per point load, or empty for none). Does nothing but at level
+    /// speed and zero crank acceleration), the configuration's crank acceleration
+    /// `crank_acceleration` [rad/s^2] and the point loads' derivatives `load_rates` (force
+    /// [N/rad], moment [N m/rad] per point load, or empty for none). Does nothing but at level
     /// stiffened; [`ElasticLinkage::set_configuration`] clears it (the term is then zero).
     pub fn set_geometric_stiffness_rate(
         &mut self,
         motion_rates: &[LinkMotion],
+        crank_acceleration: f64,
         load_rates: &[([f64; 2], f64)],
     ) -> Result<(), FemError> {
         if !self.options.geometric_stiffening() || self.options.exact() {
@@ -74,6 +83,30 @@ impl ElasticLinkage {
                 got: motion_rates.len(),
             });
         }
+        // The motions without the crank acceleration's share alpha q (q = the tangent, whose
+        // body fields are the motion derivatives' positions and angles).
+        let alpha = crank_acceleration;
+        let mut motions = std::mem::take(&mut self.rate_motions);
+        motions.clear();
+        motions.extend(self.body_motion.iter().zip(motion_rates).map(|(m, rate)| {
+            let mut m = *m;
+            for axis in 0..2 {
+                m.origin_acceleration[axis] -= alpha * rate.origin[axis];
+            }
+            m.angular_acceleration -= alpha * rate.angle;
+            m
+        }));
+        self.rate_motions = motions;
+        let result = if alpha != 0.0 {
+            self.kineto_static_without_acceleration(motion_rates, alpha)
+        } else {
+            self.rate_displacement.clone_from(&self.static_solution);
+            Ok(())
+        };
+        if let Err(e) = result {
+            self.geometric_rate_set = false;
+            return Err(e);
+        }
         let mut acceleration_rate = std::mem::take(&mut self.rigid_acceleration_rate);
         acceleration_rate.clear();
         acceleration_rate.extend(self.rigid.iter().map(|source| match *source {
@@ -81,7 +114,7 @@ impl ElasticLinkage {
                 let mut direction = [0.0; 2];
                 direction[axis] = 1.0;
                 point_acceleration_rate(
-                    &self.body_motion[body],
+                    &self.rate_motions[body],
                     &motion_rates[body],
                     self.body_axis[body],
                     [s, 0.0],
@@ -93,7 +126,7 @@ impl ElasticLinkage {
                 point,
                 direction,
             } => point_acceleration_rate(
-                &self.body_motion[body],
+                &self.rate_motions[body],
                 &motion_rates[body],
                 self.body_axis[body],
                 point,
@@ -159,7 +192,7 @@ impl ElasticLinkage {
         let g = self.gravity;
         self.field_coefficients.clear();
         for (b, beam) in self.beams.iter().enumerate() {
-            let (m, rate) = (&self.body_motion[beam.body], &motion_rates[beam.body]);
+            let (m, rate) = (&self.rate_motions[beam.body], &motion_rates[beam.body]);
             let axis = self.body_axis[beam.body];
             let along = |i: usize| {
                 let mut d = [0.0; 2];
@@ -206,7 +239,7 @@ impl ElasticLinkage {
                 fields: &self.field_coefficients,
                 point_loads: &self.point_load_coefficients,
                 boundary_rate: &rhs,
-                displacement: &self.static_solution,
+                displacement: &self.rate_displacement,
             },
             &mut self.geometric_rate,
         );
@@ -229,7 +262,7 @@ impl ElasticLinkage {
             let rate = motion_rates[el.body].angle;
             if rate != 0.0 {
                 let k = &self.elastic_stiffness[el.matrix];
-                let xe = gather(&self.static_solution, &el.dofs);
+                let xe = gather(&self.rate_displacement, &el.dofs);
                 let f = (objective::turned(&(k * xe)) - k * objective::turned(&xe)) * rate;
                 for (i, &d) in el.dofs.iter().enumerate() {
                     rhs[d] -= f[i];
@@ -246,12 +279,61 @@ impl ElasticLinkage {
             for (e, el) in self.elements.iter().enumerate() {
                 let rate = motion_rates[el.body].angle;
                 let moving = self.global_element(&solution, el)
-                    - objective::turned(&self.global_element(&self.static_solution, el)) * rate;
+                    - objective::turned(&self.global_element(&self.rate_displacement, el)) * rate;
                 let [c, s] = self.beam_axis[el.beam];
                 self.geometric_rate[e] = element::to_local_dofs_rotated(&moving, (s, c));
             }
         }
         self.static_solution_rate = solution;
+        result
+    }
+
+    /// The kineto-static solution without the crank acceleration's share into
+    /// `rate_displacement`: K d = f + alpha M q (q the rigid-body mode, from the motion
+    /// derivatives' positions and angles), by the condensation with the interior loads of the
+    /// motions without it (`rate_motions`), or by the assembled solve.
+    fn kineto_static_without_acceleration(
+        &mut self,
+        motion_rates: &[LinkMotion],
+        alpha: f64,
+    ) -> Result<(), FemError> {
+        let unit: Vec<LinkMotion> = self
+            .body_motion
+            .iter()
+            .zip(motion_rates)
+            .map(|(m, rate)| LinkMotion {
+                origin_velocity: rate.origin,
+                angular_velocity: rate.angle,
+                ..*m
+            })
+            .collect();
+        let total = self.load.len();
+        let mut q = vec![0.0; total];
+        let mut f = vec![0.0; total];
+        self.rigid_velocities(&unit, &mut q);
+        self.mass_times_all(&q, &mut f);
+        for (f, load) in f.iter_mut().zip(&self.load) {
+            *f = load + alpha * *f;
+        }
+        let mut out = std::mem::take(&mut self.rate_displacement);
+        out.resize(self.free, 0.0);
+        let result = if self.condensation.is_some() {
+            self.interior_load_coefficients(true);
+            let condensation = self.condensation.as_mut().expect("condensed");
+            condensation
+                .solve(
+                    &self.beam_axis,
+                    &f,
+                    &self.field_coefficients,
+                    &self.point_load_coefficients,
+                    &mut out,
+                )
+                .map_err(FemError::from)
+        } else {
+            out.copy_from_slice(&f[..self.free]);
+            self.stiffness_solve(&mut out)
+        };
+        self.rate_displacement = out;
         result
     }
 
@@ -327,7 +409,8 @@ mod tests {
     }
 
     /// The angle rate of every element's local kineto-static displacement equals its
-    /// fourth-order central differences (h = 1e-3 rad, the crank speed and acceleration held)
+    /// fourth-order central differences (h = 1e-3 rad, the crank speed held, no crank
+    /// acceleration; the model configured with one)
     /// on every example (pins, welded plates, sliders on guides, point loads with a table
     /// slope, flywheels), at 1 and 3 elements per link and crank angles all round: measured
     /// within 1.2e-10 of the largest rate; the assembled solve's rate (the fallback without a
@@ -360,11 +443,17 @@ mod tests {
                         speed: 60.0,
                         acceleration: 400.0,
                     };
+                    // The differences at the speed held and no crank acceleration: the rate
+                    // leaves out the crank acceleration's share.
                     let at = |kinematics: &Kinematics, fem: &ElasticLinkage, angle: f64| {
                         let (mut kin, mut model) = (kinematics.clone(), fem.clone());
                         let mut motions = vec![LinkMotion::default(); bodies];
-                        kin.solve(&CrankMotion { angle, ..crank }, &mut motions)
-                            .expect("assembles");
+                        let moved = CrankMotion {
+                            angle,
+                            acceleration: 0.0,
+                            ..crank
+                        };
+                        kin.solve(&moved, &mut motions).expect("assembles");
                         for l in 0..loads {
                             let (force, moment) = load_at(angle);
                             model.set_point_load(l, force, moment);
@@ -382,10 +471,14 @@ mod tests {
                         fem.set_point_load(l, force, moment);
                     }
                     fem.set_configuration(&motions).expect("configuration");
+                    let at_speed = CrankMotion {
+                        acceleration: 0.0,
+                        ..crank
+                    };
                     kinematics
-                        .angle_derivatives(&crank, &mut rates)
+                        .angle_derivatives(&at_speed, &mut rates)
                         .expect("path");
-                    fem.set_geometric_stiffness_rate(&rates, &load_rates)
+                    fem.set_geometric_stiffness_rate(&rates, crank.acceleration, &load_rates)
                         .expect("rate");
                     // The assembled solve's rate (a model without a condensation) is the same.
                     let mut assembled = fem.clone();
@@ -394,7 +487,7 @@ mod tests {
                         .set_configuration(&motions)
                         .expect("configuration");
                     assembled
-                        .set_geometric_stiffness_rate(&rates, &load_rates)
+                        .set_geometric_stiffness_rate(&rates, crank.acceleration, &load_rates)
                         .expect("rate");
                     let size = fem
                         .geometric_rate
