@@ -231,10 +231,7 @@ pub fn local_stiffness(p: &BeamProperties, length: f64, shear: ShearIntegration)
         }
     }
 
-    let rule: &[(f64, f64)] = match shear {
-        ShearIntegration::Reduced => &GAUSS_2,
-        ShearIntegration::Full => &GAUSS_3,
-    };
+    let rule = shear_rule(shear);
     for &(r, weight) in rule {
         let n = shape_functions(r);
         let dn_dx = shape_derivatives_x(r, length);
@@ -276,6 +273,14 @@ pub fn mass(p: &BeamProperties, length: f64) -> ElementMatrix {
         }
     }
     mass
+}
+
+/// The Gauss rule of the shear terms [(point, weight)].
+fn shear_rule(shear: ShearIntegration) -> &'static [(f64, f64)] {
+    match shear {
+        ShearIntegration::Reduced => &GAUSS_2,
+        ShearIntegration::Full => &GAUSS_3,
+    }
 }
 
 /// Geometric stiffness [N/m] in the element's local frame of an element of length `length` [m]:
@@ -372,10 +377,7 @@ pub fn cubic_energy(
         out.geometric.ger(w * du, &bp, &bv, 1.0);
         out.geometric.ger(-w * du, &bp, &bp, 1.0);
     }
-    let rule: &[(f64, f64)] = match shear {
-        ShearIntegration::Reduced => &GAUSS_2,
-        ShearIntegration::Full => &GAUSS_3,
-    };
+    let rule = shear_rule(shear);
     for &(r, weight) in rule {
         // gamma1 = v' - psi, gamma2 = -psi u'.
         let (bu, bv, bp, [du, dv, psi]) = rows(r);
@@ -479,10 +481,7 @@ fn geometric_integrals(
             }
         }
     }
-    let rule: &[(f64, f64)] = match shear {
-        ShearIntegration::Reduced => &GAUSS_2,
-        ShearIntegration::Full => &GAUSS_3,
-    };
+    let rule = shear_rule(shear);
     for &(r, weight) in rule {
         let n = shape_functions(r);
         let dn = shape_derivatives_x(r, length);
@@ -527,10 +526,7 @@ pub fn geometric_energy(
             gradient[3 * i + 2] += force * (slope - psi) * n[i];
         }
     }
-    let rule: &[(f64, f64)] = match shear {
-        ShearIntegration::Reduced => &GAUSS_2,
-        ShearIntegration::Full => &GAUSS_3,
-    };
+    let rule = shear_rule(shear);
     for &(r, weight) in rule {
         let n = shape_functions(r);
         let dn = shape_derivatives_x(r, length);

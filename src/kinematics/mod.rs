@@ -335,6 +335,17 @@ pub enum KinematicsError {
 }
 
 /// `raw` shifted by a multiple of 2 pi to lie within pi of `previous` [rad].
+/// rho = R(angle) r_0 of a rigid body's frame (its origin is P_0 - rho) from the difference `d`
+/// of its first two joints: R(angle) = R(angle(d)) R(-offset) [m].
+fn frame_offset(frame: &topology::Frame, d: [f64; 2]) -> [f64; 2] {
+    let r0 = frame.first;
+    let norm = d[0].hypot(d[1]);
+    let u = [d[0] / norm, d[1] / norm];
+    let [co, so] = frame.offset_direction;
+    let (c, s) = (u[0] * co + u[1] * so, u[1] * co - u[0] * so);
+    [c * r0[0] - s * r0[1], s * r0[0] + c * r0[1]]
+}
+
 fn unwrap_angle(raw: f64, previous: f64) -> f64 {
     raw + TAU * ((previous - raw) / TAU).round()
 }
@@ -631,11 +642,7 @@ impl Kinematics {
             if r0 != [0.0, 0.0] {
                 // rho = R(phi) r_0 turns with the body: rho' = phi' J rho, rho'' = phi'' J rho
                 // - phi'^2 rho, rho''' = (phi''' - phi'^3) J rho - 3 phi' phi'' rho.
-                let norm = d[0].hypot(d[1]);
-                let u = [d[0] / norm, d[1] / norm];
-                let [co, so] = frame.offset_direction;
-                let (c, s) = (u[0] * co + u[1] * so, u[1] * co - u[0] * so);
-                let rho = [c * r0[0] - s * r0[1], s * r0[0] + c * r0[1]];
+                let rho = frame_offset(frame, d);
                 let j_rho = [-rho[1], rho[0]];
                 let [f1, f2, f3] = phi;
                 let turn = [f1, f2, f3 - f1 * f1 * f1];
@@ -1080,11 +1087,7 @@ impl Kinematics {
             if r0 != [0.0, 0.0] {
                 // The frame origin O = P_0 - rho, rho = R(angle) r_0: its direction from the
                 // joints, R(angle) = R(angle(d)) R(-offset).
-                let norm = d[0].hypot(d[1]);
-                let u = [d[0] / norm, d[1] / norm];
-                let [co, so] = frame.offset_direction;
-                let (c, s) = (u[0] * co + u[1] * so, u[1] * co - u[0] * so);
-                let rho = [c * r0[0] - s * r0[1], s * r0[0] + c * r0[1]];
+                let rho = frame_offset(frame, d);
                 let (w, a) = (out.angular_velocity, out.angular_acceleration);
                 out.origin[0] -= rho[0];
                 out.origin[1] -= rho[1];

@@ -651,6 +651,24 @@ pub(super) mod tests {
         }
     }
 
+    /// The mesh, the stiffened model and the kinematics of the example of description `text`
+    /// at `elements` elements per link.
+    pub(in crate::fem::assembly) fn stiffened_model(
+        text: &str,
+        elements: usize,
+    ) -> (Mesh, ElasticLinkage, Kinematics) {
+        let mut m = example(text);
+        m.set_elements_per_link(elements);
+        let mesh = Mesh::from_mechanism(&m);
+        let options = FemOptions {
+            level: ModelLevel::Stiffened,
+            ..Default::default()
+        };
+        let fem = ElasticLinkage::new(&mesh, options).expect("model");
+        let kinematics = Kinematics::new(m.linkage()).expect("kinematics");
+        (mesh, fem, kinematics)
+    }
+
     /// The condensed kineto-static solution equals the assembled K(theta)^-1 f to round-off
     /// on every example (pins, welded plates, sliders on guides, point loads, flywheels), at
     /// one and at several elements per link and at crank angles all round.
@@ -658,16 +676,8 @@ pub(super) mod tests {
     fn the_condensed_kineto_static_solution_is_the_assembled_one() {
         for (name, text) in EXAMPLES {
             for elements in [1, 3, 12] {
-                let mut m = example(text);
-                m.set_elements_per_link(elements);
-                let mesh = Mesh::from_mechanism(&m);
-                let options = FemOptions {
-                    level: ModelLevel::Stiffened,
-                    ..Default::default()
-                };
-                let mut fem = ElasticLinkage::new(&mesh, options).expect("model");
+                let (mesh, mut fem, mut kinematics) = stiffened_model(text, elements);
                 assert!(fem.condensation.is_some(), "{name}: condensed");
-                let mut kinematics = Kinematics::new(m.linkage()).expect("kinematics");
                 let mut motions = vec![LinkMotion::default(); mesh.bodies.len()];
                 for load in 0..mesh.loads.len() {
                     fem.set_point_load(load, [1.0e3, -2.0e3], 50.0);

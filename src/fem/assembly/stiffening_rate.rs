@@ -387,9 +387,8 @@ impl ElasticLinkage {
 
 #[cfg(test)]
 mod tests {
-    use super::super::condensed::tests::{EXAMPLES, example};
-    use crate::fem::Mesh;
-    use crate::fem::assembly::{ElasticLinkage, FemOptions, ModelLevel};
+    use super::super::condensed::tests::{EXAMPLES, stiffened_model};
+    use crate::fem::assembly::ElasticLinkage;
     use crate::fem::element::{self, ElementVector};
     use crate::kinematics::Kinematics;
     use crate::motion::{CrankMotion, LinkMotion};
@@ -420,15 +419,7 @@ mod tests {
         let h = 1e-3;
         for (name, text) in EXAMPLES {
             for elements in [1, 3] {
-                let mut m = example(text);
-                m.set_elements_per_link(elements);
-                let mesh = Mesh::from_mechanism(&m);
-                let options = FemOptions {
-                    level: ModelLevel::Stiffened,
-                    ..Default::default()
-                };
-                let mut fem = ElasticLinkage::new(&mesh, options).expect("model");
-                let mut kinematics = Kinematics::new(m.linkage()).expect("kinematics");
+                let (mesh, mut fem, mut kinematics) = stiffened_model(text, elements);
                 let bodies = mesh.bodies.len();
                 let mut motions = vec![LinkMotion::default(); bodies];
                 let mut rates = vec![LinkMotion::default(); bodies];
