@@ -360,6 +360,8 @@ pub struct ElasticLinkage {
     geometric_rate: Vec<ElementVector>,
     /// Whether `geometric_rate` belongs to the current configuration.
     geometric_rate_set: bool,
+    /// Whether `geometric_rate` holds a rate (of the last configuration it was set at).
+    geometric_rate_known: bool,
     /// Angle rate of the rigid accelerations on all dofs [m/s^2/rad, rad/s^2/rad].
     rigid_acceleration_rate: Vec<f64>,
     /// Right-hand side of the rate's solve (all dofs).
@@ -707,6 +709,7 @@ impl ElasticLinkage {
             static_solution_rate: vec![0.0; free],
             geometric_rate: Vec::new(),
             geometric_rate_set: false,
+            geometric_rate_known: false,
             rigid_acceleration_rate: Vec::new(),
             rate_work: Vec::new(),
             rate_motions: Vec::new(),

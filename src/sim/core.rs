@@ -30,6 +30,11 @@ pub struct Core {
     /// The load tables' slopes the stiffening rate takes instead of those at the crank angle
     /// ([`Core::hold_load_slopes`]).
     held_load_slopes: Option<Vec<([f64; 2], f64)>>,
+    /// (crank angle, crank speed, loads' version) the elastic model's stiffening rate was last
+    /// set at ([`Core::set_stiffening_rate`]).
+    stiffening_rate_at: Option<(u64, u64, u64)>,
+    /// Counts the changes of the loads given to the elastic model and of the held slopes.
+    loads_version: u64,
     pub(super) crank: CrankMotion,
     pub(super) time: f64,
     ledger: Ledger,
@@ -182,6 +187,8 @@ impl Core {
             rates: vec![0.0; bodies],
             motion_rates: vec![LinkMotion::default(); bodies],
             held_load_slopes: None,
+            stiffening_rate_at: None,
+            loads_version: 0,
             time: 0.0,
             ledger: Ledger::default(),
             probes,
@@ -332,6 +339,7 @@ impl Core {
             if value != load.applied {
                 load.applied = value;
                 self.fem.set_point_load(i, value.0, value.1);
+                self.loads_version += 1;
             }
         }
     }
@@ -354,6 +362,17 @@ impl Core {
         if !options.geometric_stiffening() || options.exact() {
             return Ok(());
         }
+        // A configuration at the angle, speed and loads of the last rate (a new crank
+        // acceleration alone) keeps it: the rate has no crank acceleration's share.
+        let key = (
+            crank.angle.to_bits(),
+            crank.speed.to_bits(),
+            self.loads_version,
+        );
+        if self.stiffening_rate_at == Some(key) && self.fem.keep_geometric_stiffness_rate() {
+            return Ok(());
+        }
+        self.stiffening_rate_at = None;
         let at_speed = CrankMotion {
             acceleration: 0.0,
             ..*crank
@@ -366,6 +385,7 @@ impl Core {
         };
         self.fem
             .set_geometric_stiffness_rate(&self.motion_rates, crank.acceleration, &slopes)?;
+        self.stiffening_rate_at = Some(key);
         Ok(())
     }
 
@@ -375,6 +395,7 @@ impl Core {
     /// slopes too ([`super::sensitivity`]).
     pub(super) fn hold_load_slopes(&mut self, slopes: Option<Vec<([f64; 2], f64)>>) {
         self.held_load_slopes = slopes;
+        self.loads_version += 1;
     }
 
     /// Every load's derivative with respect to the crank angle at crank angle `angle` [rad]
@@ -609,6 +630,8 @@ impl Core {
         }
         self.kinematics
             .set_configuration(saved.branch_angle, &saved.positions)?;
+        // The saved branch: the next configuration's rate is its own.
+        self.stiffening_rate_at = None;
         Ok(CrankMotion {
             angle: saved.crank[0],
             speed: saved.crank[1],

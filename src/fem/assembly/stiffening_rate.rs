@@ -105,6 +105,7 @@ impl ElasticLinkage {
         };
         if let Err(e) = result {
             self.geometric_rate_set = false;
+            self.geometric_rate_known = false;
             return Err(e);
         }
         let mut acceleration_rate = std::mem::take(&mut self.rigid_acceleration_rate);
@@ -142,6 +143,7 @@ impl ElasticLinkage {
             self.assembled_rate(motion_rates, load_rates)
         };
         self.geometric_rate_set = result.is_ok();
+        self.geometric_rate_known = result.is_ok();
         result
     }
 
@@ -337,14 +339,20 @@ impl ElasticLinkage {
         result
     }
 
-    /// Clears the angle rate of the geometric stiffness (a new configuration).
+    /// Marks the angle rate of the geometric stiffness as not the configuration's (a new
+    /// configuration; its values stay for [`ElasticLinkage::keep_geometric_stiffness_rate`]).
     pub(super) fn clear_geometric_stiffness_rate(&mut self) {
-        if self.geometric_rate_set {
-            self.geometric_rate
-                .iter_mut()
-                .for_each(|d| *d = ElementVector::zeros());
-            self.geometric_rate_set = false;
-        }
+        self.geometric_rate_set = false;
+    }
+
+    /// Takes the angle rate last set as the current configuration's again: for a
+    /// configuration at the same crank angle and speed, loads and load slopes as the one it
+    /// was set at (the rate has no crank acceleration's share, so a configuration that only
+    /// changes the crank acceleration keeps it). Returns false (and keeps none) if no rate
+    /// has been set.
+    pub fn keep_geometric_stiffness_rate(&mut self) -> bool {
+        self.geometric_rate_set = self.geometric_rate_known;
+        self.geometric_rate_known
     }
 
     /// Element `e`'s share of the strain energy's angle derivative through its section
