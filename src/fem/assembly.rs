@@ -370,6 +370,12 @@ pub struct ElasticLinkage {
     rate_motions: Vec<LinkMotion>,
     /// The kineto-static solution without the crank acceleration's share (free dofs).
     rate_displacement: Vec<f64>,
+    /// The bodies' motions at unit crank speed of the rate's solve.
+    rate_motions_unit: Vec<LinkMotion>,
+    /// The rigid-body mode q on all dofs of the rate's solve.
+    rate_mode: Vec<f64>,
+    /// Each beam's body rate d phi / d theta of the rate's solve.
+    beam_rates: Vec<f64>,
     /// Each beam's rigid-field coefficients of a condensed solve's interior loads.
     field_coefficients: Vec<[f64; condensed::FIELDS]>,
     /// Each point load's coefficients (force along its beam's x and y, moment) of a
@@ -714,6 +720,9 @@ impl ElasticLinkage {
             rate_work: Vec::new(),
             rate_motions: Vec::new(),
             rate_displacement: Vec::new(),
+            rate_motions_unit: Vec::new(),
+            rate_mode: Vec::new(),
+            beam_rates: Vec::new(),
             field_coefficients: Vec::new(),
             point_load_coefficients: Vec::new(),
             condensation: None,

@@ -35,6 +35,8 @@ pub struct Core {
     stiffening_rate_at: Option<(u64, u64, u64)>,
     /// Counts the changes of the loads given to the elastic model and of the held slopes.
     loads_version: u64,
+    /// The load slopes of the last stiffening rate (a buffer).
+    rate_slopes: Vec<([f64; 2], f64)>,
     pub(super) crank: CrankMotion,
     pub(super) time: f64,
     ledger: Ledger,
@@ -68,6 +70,14 @@ struct LoadParts {
 }
 
 impl LoadParts {
+    /// Its table's slope at crank angle `angle` [rad] (force [N/rad], moment [N m/rad]; zero
+    /// without a table).
+    fn slope(&self, angle: f64) -> ([f64; 2], f64) {
+        self.table
+            .as_ref()
+            .map_or(([0.0; 2], 0.0), |t| t.slope(angle))
+    }
+
     /// The total force [N] and moment [N m] at crank angle `angle` [rad].
     fn value(&self, angle: f64) -> ([f64; 2], f64) {
         let (mut force, mut moment) = self.constant;
@@ -189,6 +199,7 @@ impl Core {
             held_load_slopes: None,
             stiffening_rate_at: None,
             loads_version: 0,
+            rate_slopes: Vec::new(),
             time: 0.0,
             ledger: Ledger::default(),
             probes,
@@ -379,12 +390,17 @@ impl Core {
         };
         self.kinematics
             .angle_derivatives(&at_speed, &mut self.motion_rates)?;
-        let slopes = match &self.held_load_slopes {
-            Some(held) => held.clone(),
-            None => self.load_slopes_at(crank.angle),
-        };
-        self.fem
-            .set_geometric_stiffness_rate(&self.motion_rates, crank.acceleration, &slopes)?;
+        let mut slopes = std::mem::take(&mut self.rate_slopes);
+        slopes.clear();
+        match &self.held_load_slopes {
+            Some(held) => slopes.extend_from_slice(held),
+            None => slopes.extend(self.loads.iter().map(|l| l.slope(crank.angle))),
+        }
+        let result =
+            self.fem
+                .set_geometric_stiffness_rate(&self.motion_rates, crank.acceleration, &slopes);
+        self.rate_slopes = slopes;
+        result?;
         self.stiffening_rate_at = Some(key);
         Ok(())
     }
@@ -402,10 +418,7 @@ impl Core {
     /// (its table's slope, [`crate::mechanism::LoadTable::slope`]): force [N/rad], moment
     /// [N m/rad]; zero for a load without a table.
     pub(super) fn load_slopes_at(&self, angle: f64) -> Vec<([f64; 2], f64)> {
-        self.loads
-            .iter()
-            .map(|l| l.table.as_ref().map_or(([0.0; 2], 0.0), |t| t.slope(angle)))
-            .collect()
+        self.loads.iter().map(|l| l.slope(angle)).collect()
     }
 
     /// Number of sliders (mechanism order).

@@ -229,11 +229,9 @@ impl ElasticLinkage {
             let [u, w] = beam_frame(self.beam_axis[el.beam], [fx + r * py, fy - r * px]);
             self.point_load_coefficients.push([u, w, moment_rate]);
         }
-        let beam_rates: Vec<f64> = self
-            .beams
-            .iter()
-            .map(|beam| motion_rates[beam.body].angle)
-            .collect();
+        let mut beam_rates = std::mem::take(&mut self.beam_rates);
+        beam_rates.clear();
+        beam_rates.extend(self.beams.iter().map(|beam| motion_rates[beam.body].angle));
         let mut condensation = condensation;
         condensation.solve_rate(
             &condensed::RateLoads {
@@ -247,6 +245,7 @@ impl ElasticLinkage {
         );
         self.condensation = Some(condensation);
         self.rate_work = rhs;
+        self.beam_rates = beam_rates;
     }
 
     /// The rate by the assembled solve K d_ks' = f' - K' d_ks (a model without a
@@ -299,24 +298,33 @@ impl ElasticLinkage {
         motion_rates: &[LinkMotion],
         alpha: f64,
     ) -> Result<(), FemError> {
-        let unit: Vec<LinkMotion> = self
-            .body_motion
-            .iter()
-            .zip(motion_rates)
-            .map(|(m, rate)| LinkMotion {
-                origin_velocity: rate.origin,
-                angular_velocity: rate.angle,
-                ..*m
-            })
-            .collect();
+        // The rigid-body mode from the motions at unit speed (scratch: the rate's buffers).
+        let mut unit = std::mem::take(&mut self.rate_motions_unit);
+        unit.clear();
+        unit.extend(
+            self.body_motion
+                .iter()
+                .zip(motion_rates)
+                .map(|(m, rate)| LinkMotion {
+                    origin_velocity: rate.origin,
+                    angular_velocity: rate.angle,
+                    ..*m
+                }),
+        );
         let total = self.load.len();
-        let mut q = vec![0.0; total];
-        let mut f = vec![0.0; total];
+        let (mut q, mut f) = (
+            std::mem::take(&mut self.rate_mode),
+            std::mem::take(&mut self.rate_work),
+        );
+        q.resize(total, 0.0);
+        f.resize(total, 0.0);
         self.rigid_velocities(&unit, &mut q);
         self.mass_times_all(&q, &mut f);
         for (f, load) in f.iter_mut().zip(&self.load) {
             *f = load + alpha * *f;
         }
+        self.rate_motions_unit = unit;
+        self.rate_mode = q;
         let mut out = std::mem::take(&mut self.rate_displacement);
         out.resize(self.free, 0.0);
         let result = if self.condensation.is_some() {
@@ -336,6 +344,7 @@ impl ElasticLinkage {
             self.stiffness_solve(&mut out)
         };
         self.rate_displacement = out;
+        self.rate_work = f;
         result
     }
 
