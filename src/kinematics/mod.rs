@@ -334,7 +334,6 @@ pub enum KinematicsError {
     ConfigurationAngle { link: String, angle: f64 },
 }
 
-/// `raw` shifted by a multiple of 2 pi to lie within pi of `previous` [rad].
 /// rho = R(angle) r_0 of a rigid body's frame (its origin is P_0 - rho) from the difference `d`
 /// of its first two joints: R(angle) = R(angle(d)) R(-offset) [m].
 fn frame_offset(frame: &topology::Frame, d: [f64; 2]) -> [f64; 2] {
@@ -346,6 +345,7 @@ fn frame_offset(frame: &topology::Frame, d: [f64; 2]) -> [f64; 2] {
     [c * r0[0] - s * r0[1], s * r0[0] + c * r0[1]]
 }
 
+/// `raw` shifted by a multiple of 2 pi to lie within pi of `previous` [rad].
 fn unwrap_angle(raw: f64, previous: f64) -> f64 {
     raw + TAU * ((previous - raw) / TAU).round()
 }

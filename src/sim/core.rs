@@ -24,8 +24,8 @@ pub struct Core {
     /// d phi / d theta of every link at the current configuration (angular velocity per unit
     /// crank speed) [-].
     pub(super) rates: Vec<f64>,
-    /// d/dtheta of every link's motion at the current configuration's crank speed and
-    /// acceleration (level stiffened only; [`Core::set_stiffening_rate`]).
+    /// d/dtheta of every link's motion at the current configuration's crank speed and no
+    /// crank acceleration (level stiffened only; [`Core::set_stiffening_rate`]).
     motion_rates: Vec<LinkMotion>,
     /// The load tables' slopes the stiffening rate takes instead of those at the crank angle
     /// ([`Core::hold_load_slopes`]).
