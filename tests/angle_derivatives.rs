@@ -48,6 +48,7 @@ fn angle_derivatives_of_the_motions_equal_their_differences() {
     let h = 1e-3;
     for (name, mechanism) in mechanisms() {
         let mut kinematics = Kinematics::new(mechanism.linkage()).unwrap();
+        kinematics.compute_jerks(true);
         let bodies = kinematics.body_count();
         let mut worst: f64 = 0.0;
         for k in 0..12 {

@@ -375,6 +375,7 @@ fn pull_gradient_matches_finite_differences() {
     let mechanism = Mechanism::four_bar_benchmark();
     for level in [ModelLevel::Linear, ModelLevel::Stiffened] {
         let mut kinematics = Kinematics::new(mechanism.linkage()).unwrap();
+        kinematics.compute_jerks(true);
         let options = FemOptions {
             level,
             ..FemOptions::default()

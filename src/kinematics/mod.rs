@@ -212,8 +212,11 @@ fn mobility_hint(mobility: i64) -> &'static str {
 /// Why a linkage was rejected or could not be moved.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum KinematicsError {
-    /// The path derivatives were asked for before a configuration was solved.
-    #[error("the path derivatives are not known: no configuration has been solved yet")]
+    /// The path derivatives were asked for before a configuration was solved (with the jerks
+    /// asked for).
+    #[error(
+        "the path derivatives are not known: no configuration has been solved with the jerks yet"
+    )]
     NoPath,
     /// `Linkage::driver` is not a link index.
     #[error("the driven link index {index} is out of range: the linkage has {links} links")]
@@ -386,8 +389,11 @@ pub struct Kinematics {
     tangent: DVector<f64>,
     /// d2q/dtheta2 at q [m/rad^2] (valid when `path_valid`).
     curvature: DVector<f64>,
-    /// d3q/dtheta3 at q [m/rad^3] (valid when `path_valid`).
+    /// d3q/dtheta3 at q [m/rad^3] (valid when `path_valid` and `jerks`).
     jerk: DVector<f64>,
+    /// Whether every solve also computes the third path derivatives
+    /// ([`Kinematics::compute_jerks`]).
+    jerks: bool,
     /// Whether `tangent` and `curvature` belong to the current q: the next sub-step is then
     /// predicted to second order without a factorization.
     path_valid: bool,
@@ -451,6 +457,7 @@ impl Kinematics {
             tangent: DVector::zeros(n),
             curvature: DVector::zeros(n),
             jerk: DVector::zeros(n),
+            jerks: false,
             path_valid: false,
             angles: vec![0.0; nbodies],
             angles_trial: vec![0.0; nbodies],
@@ -580,6 +587,15 @@ impl Kinematics {
         &self.accelerations
     }
 
+    /// Whether the solves from now on also compute the third path derivatives (the link jerks
+    /// of [`Kinematics::angle_derivatives`]; one more solve with the factored Jacobian).
+    pub fn compute_jerks(&mut self, on: bool) {
+        if on != self.jerks {
+            self.jerks = on;
+            self.path_valid = false;
+        }
+    }
+
     /// The derivatives with respect to the crank angle of every body's motion of the last
     /// [`Kinematics::solve`], at the crank speed and acceleration of `crank` held fixed:
     /// `out[i]` receives, field by field, d/dtheta of body i's [`LinkMotion`] [m/rad, m/s/rad,
@@ -591,7 +607,8 @@ impl Kinematics {
     /// (d x d') D'' / D^2 + 2 (d x d') D'^2 / D^3 (d the joint difference, D = |d|^2), and
     /// for a rigid body's frame origin O = P_0 - rho, rho = R(phi) r_0. The third derivatives
     /// solve J q''' = -(3 g_qq(q', q'') + g_theta_theta_theta) ([`constraints`]): the link
-    /// jerks. Errors: [`KinematicsError::NoPath`] before the first solve,
+    /// jerks, which the solves compute once [`Kinematics::compute_jerks`] asked for them.
+    /// Errors: [`KinematicsError::NoPath`] before the first solve or without the jerks,
     /// [`KinematicsError::MotionCount`] for a wrong length of `out`.
     pub fn angle_derivatives(
         &self,
@@ -604,7 +621,7 @@ impl Kinematics {
                 found: out.len(),
             });
         }
-        if !self.path_valid {
+        if !(self.path_valid && self.jerks) {
             return Err(KinematicsError::NoPath);
         }
         let (w, a) = (crank.speed, crank.acceleration);
@@ -1031,9 +1048,11 @@ impl Kinematics {
         self.topo
             .curvature_rhs(&self.tangent, direction, &mut self.curvature);
         lu_solve(&self.work.jac, &self.work.pivots, &mut self.curvature);
-        self.topo
-            .jerk_rhs(&self.tangent, &self.curvature, direction, &mut self.jerk);
-        lu_solve(&self.work.jac, &self.work.pivots, &mut self.jerk);
+        if self.jerks {
+            self.topo
+                .jerk_rhs(&self.tangent, &self.curvature, direction, &mut self.jerk);
+            lu_solve(&self.work.jac, &self.work.pivots, &mut self.jerk);
+        }
         let (w, a) = (crank.speed, crank.acceleration);
         for i in 0..self.topo.unknowns {
             self.qd[i] = w * self.tangent[i];

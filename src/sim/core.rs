@@ -120,7 +120,9 @@ impl Core {
         options: ModelOptions,
     ) -> Result<Self, SimulationError> {
         mechanism.validate()?;
-        let kinematics = Kinematics::new(mechanism.linkage())?;
+        let mut kinematics = Kinematics::new(mechanism.linkage())?;
+        // The stiffened level's rate of the kineto-static forces needs the link jerks.
+        kinematics.compute_jerks(options.level == crate::fem::assembly::ModelLevel::Stiffened);
         let mesh = crate::fem::Mesh::from_mechanism(&mechanism);
         let fem = ElasticLinkage::new(
             &mesh,

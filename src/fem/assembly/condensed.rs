@@ -665,7 +665,8 @@ pub(super) mod tests {
             ..Default::default()
         };
         let fem = ElasticLinkage::new(&mesh, options).expect("model");
-        let kinematics = Kinematics::new(m.linkage()).expect("kinematics");
+        let mut kinematics = Kinematics::new(m.linkage()).expect("kinematics");
+        kinematics.compute_jerks(true);
         (mesh, fem, kinematics)
     }
 
