@@ -1437,7 +1437,7 @@ impl ElasticLinkage {
             if rate != 0.0 {
                 mode_derivative -= rate * pull.dot(&kx);
             }
-            if let Some((energy, _)) = self.geometric_rate_terms(e, x) {
+            if let Some(energy) = self.geometric_rate_energy(e, x) {
                 mode_derivative += energy;
             }
             if gravity {

@@ -509,9 +509,35 @@ pub fn geometric_energy(
     d: &ElementVector,
     w: &ElementVector,
 ) -> (f64, ElementVector) {
+    let mut gradient = ElementVector::zeros();
+    let energy = geometric_quadrature(p, length, shear, d, w, Some(&mut gradient));
+    (energy, gradient)
+}
+
+/// The quadratic form of [`geometric_energy`] alone [J] (no gradient).
+pub fn geometric_energy_value(
+    p: &BeamProperties,
+    length: f64,
+    shear: ShearIntegration,
+    d: &ElementVector,
+    w: &ElementVector,
+) -> f64 {
+    geometric_quadrature(p, length, shear, d, w, None)
+}
+
+/// [`geometric_energy`]'s quadrature: the energy, and the gradient added into `gradient` if
+/// given.
+#[inline]
+fn geometric_quadrature(
+    p: &BeamProperties,
+    length: f64,
+    shear: ShearIntegration,
+    d: &ElementVector,
+    w: &ElementVector,
+    mut gradient: Option<&mut ElementVector>,
+) -> f64 {
     let jacobian = 0.5 * length;
     let mut energy = 0.0;
-    let mut gradient = ElementVector::zeros();
     let field = |values: &[f64; 3], x: &ElementVector, offset: usize| {
         values[0] * x[offset] + values[1] * x[3 + offset] + values[2] * x[6 + offset]
     };
@@ -521,25 +547,28 @@ pub fn geometric_energy(
         let force = weight * jacobian * p.axial_stiffness * field(&dn, d, 0);
         let (slope, psi) = (field(&dn, w, 1), field(&n, w, 2));
         energy += force * (slope * psi - 0.5 * psi * psi);
-        for i in 0..NODE_COUNT {
-            gradient[3 * i + 1] += force * dn[i] * psi;
-            gradient[3 * i + 2] += force * (slope - psi) * n[i];
+        if let Some(gradient) = gradient.as_deref_mut() {
+            for i in 0..NODE_COUNT {
+                gradient[3 * i + 1] += force * dn[i] * psi;
+                gradient[3 * i + 2] += force * (slope - psi) * n[i];
+            }
         }
     }
-    let rule = shear_rule(shear);
-    for &(r, weight) in rule {
+    for &(r, weight) in shear_rule(shear) {
         let n = shape_functions(r);
         let dn = shape_derivatives_x(r, length);
         let gamma = field(&dn, d, 1) - field(&n, d, 2);
         let force = weight * jacobian * p.shear_stiffness * gamma;
         let (stretch, psi) = (field(&dn, w, 0), field(&n, w, 2));
         energy -= force * stretch * psi;
-        for i in 0..NODE_COUNT {
-            gradient[3 * i] -= force * dn[i] * psi;
-            gradient[3 * i + 2] -= force * stretch * n[i];
+        if let Some(gradient) = gradient.as_deref_mut() {
+            for i in 0..NODE_COUNT {
+                gradient[3 * i] -= force * dn[i] * psi;
+                gradient[3 * i + 2] -= force * stretch * n[i];
+            }
         }
     }
-    (energy, gradient)
+    energy
 }
 
 /// Transformation T_m [-] from local to global dofs of an element whose local x axis makes the

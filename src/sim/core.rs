@@ -33,6 +33,9 @@ pub struct Core {
     /// (crank angle, crank speed, loads' version) the elastic model's stiffening rate was last
     /// set at ([`Core::set_stiffening_rate`]).
     stiffening_rate_at: Option<(u64, u64, u64)>,
+    /// Whether configurations keep the stiffening rate last set, whatever their angle
+    /// ([`Core::hold_stiffening_rate`]).
+    stiffening_rate_held: bool,
     /// Counts the changes of the loads given to the elastic model and of the held slopes.
     loads_version: u64,
     /// The load slopes of the last stiffening rate (a buffer).
@@ -200,6 +203,7 @@ impl Core {
             motion_rates: vec![LinkMotion::default(); bodies],
             held_load_slopes: None,
             stiffening_rate_at: None,
+            stiffening_rate_held: false,
             loads_version: 0,
             rate_slopes: Vec::new(),
             time: 0.0,
@@ -382,7 +386,10 @@ impl Core {
             crank.speed.to_bits(),
             self.loads_version,
         );
-        if self.stiffening_rate_at == Some(key) && self.fem.keep_geometric_stiffness_rate() {
+        let held = self.stiffening_rate_held && self.stiffening_rate_at.is_some();
+        if (held || self.stiffening_rate_at == Some(key))
+            && self.fem.keep_geometric_stiffness_rate()
+        {
             return Ok(());
         }
         self.stiffening_rate_at = None;
@@ -405,6 +412,14 @@ impl Core {
         result?;
         self.stiffening_rate_at = Some(key);
         Ok(())
+    }
+
+    /// Makes the configurations that follow keep the stiffening rate last set (`true`),
+    /// whatever their crank angle, speed and loads, or gives each its own again (`false`):
+    /// for the torque drive's approximate Jacobian (a difference in the crank angle that
+    /// leaves out the rate's own change, a second derivative of the strain energy).
+    pub(super) fn hold_stiffening_rate(&mut self, held: bool) {
+        self.stiffening_rate_held = held;
     }
 
     /// Holds the load tables' slopes that the stiffening rate takes at every configuration

@@ -916,7 +916,12 @@ impl Simulation<TorqueDrive> {
             speed: c1 * (phi + e) - theta_v,
             acceleration: 0.0,
         };
-        self.configure(crank_e).ok()?;
+        // The stiffening rate of the iterate's angle (its own change over the difference is
+        // a second derivative of the strain energy, left out of the Jacobian).
+        self.core.hold_stiffening_rate(true);
+        let configured = self.configure(crank_e);
+        self.core.hold_stiffening_rate(false);
+        configured.ok()?;
         let r_e = if exact {
             self.exact_residual(c0 * phi - theta_a, torque, true)
         } else {

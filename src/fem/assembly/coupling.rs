@@ -136,7 +136,7 @@ impl ElasticLinkage {
         let beta = self.damping.beta;
         for (e, el) in self.elements.iter().enumerate() {
             let rate = body_rates[el.body];
-            if let Some((_, gradient)) = self.geometric_rate_terms(e, x) {
+            if let Some(gradient) = self.geometric_rate_gradient(e, x) {
                 for (i, &d) in el.dofs.iter().enumerate() {
                     if d < self.free {
                         out[d] += gradient[i];

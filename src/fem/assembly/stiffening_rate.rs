@@ -364,19 +364,43 @@ impl ElasticLinkage {
         self.geometric_rate_known
     }
 
-    /// Element `e`'s share of the strain energy's angle derivative through its section
-    /// forces, 1/2 w^T K_G0(d') w with w the element's local displacement of `x` (free
-    /// dofs), and its gradient K_G(d') x_e in the element's dof bases [J per rad, N or N m
-    /// per rad]; `None` where the rate is not set.
-    pub(super) fn geometric_rate_terms(&self, e: usize, x: &[f64]) -> Option<(f64, ElementVector)> {
+    /// Element `e`'s local displacement w = T^T x_e of `x` (free dofs) [m, rad], `None` where
+    /// the rate is not set.
+    fn rate_local_displacement(&self, e: usize, x: &[f64]) -> Option<ElementVector> {
         if !self.geometric_rate_set {
             return None;
         }
         let el = &self.elements[e];
+        let [c, s] = self.beam_axis[el.beam];
+        Some(element::to_local_dofs_rotated(
+            &self.global_element(x, el),
+            (s, c),
+        ))
+    }
+
+    /// Element `e`'s share of the strain energy's angle derivative through its section
+    /// forces, 1/2 w^T K_G0(d') w with w the element's local displacement of `x` (free
+    /// dofs) [J per rad]; `None` where the rate is not set.
+    pub(super) fn geometric_rate_energy(&self, e: usize, x: &[f64]) -> Option<f64> {
+        let w = self.rate_local_displacement(e, x)?;
+        let beam = &self.beams[self.elements[e].beam];
+        Some(element::geometric_energy_value(
+            &beam.properties,
+            beam.element_length,
+            self.options.shear_integration,
+            &self.geometric_rate[e],
+            &w,
+        ))
+    }
+
+    /// The gradient of [`ElasticLinkage::geometric_rate_energy`] in `x`, K_G(d') x_e in the
+    /// element's dof bases [N or N m per rad]; `None` where the rate is not set.
+    pub(super) fn geometric_rate_gradient(&self, e: usize, x: &[f64]) -> Option<ElementVector> {
+        let w = self.rate_local_displacement(e, x)?;
+        let el = &self.elements[e];
         let beam = &self.beams[el.beam];
         let [c, s] = self.beam_axis[el.beam];
-        let w = element::to_local_dofs_rotated(&self.global_element(x, el), (s, c));
-        let (energy, force) = element::geometric_energy(
+        let (_, force) = element::geometric_energy(
             &beam.properties,
             beam.element_length,
             self.options.shear_integration,
@@ -385,19 +409,17 @@ impl ElasticLinkage {
         );
         // Back to the global basis (T K_G0 w), then to the element's node bases.
         let global = element::to_local_dofs_rotated(&force, (-s, c));
-        let gradient = match &el.bases {
+        Some(match &el.bases {
             None => global,
             Some(bases) => super::to_node_bases(&global, bases),
-        };
-        Some((energy, gradient))
+        })
     }
 
     /// The strain energy's angle derivative through the kineto-static section forces at `x`
     /// (free dofs; module doc) [J per rad]; 0 where the rate is not set.
     pub fn geometric_rate_derivative(&self, x: &[f64]) -> f64 {
         (0..self.elements.len())
-            .filter_map(|e| self.geometric_rate_terms(e, x))
-            .map(|(energy, _)| energy)
+            .filter_map(|e| self.geometric_rate_energy(e, x))
             .sum()
     }
 }
