@@ -135,6 +135,8 @@ pub(super) struct Condensation {
     /// The boundary system S(theta) d_B = g.
     reduced: SkylineMatrix,
     rhs: Vec<f64>,
+    /// The beams' axes (cos, sin) `reduced` was last factored at (empty: not factored).
+    factored_at: Vec<[f64; 2]>,
 }
 
 /// Marks a dof touched by more than one beam.
@@ -341,6 +343,7 @@ impl Condensation {
             reduced_index,
             reduced: SkylineMatrix::new(pattern),
             rhs: vec![0.0; reduced],
+            factored_at: Vec::new(),
         })
     }
 
@@ -358,7 +361,16 @@ impl Condensation {
         point_loads: &[[f64; 3]],
         out: &mut [f64],
     ) -> Result<(), SkylineError> {
-        self.reduced.set_zero();
+        // The boundary system of the beams' axes of the last solve is factored already.
+        let same_axes =
+            self.factored_at.len() == beam_axis.len()
+                && self.factored_at.iter().zip(beam_axis).all(|(a, b)| {
+                    a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits()
+                });
+        if !same_axes {
+            self.factored_at.clear();
+            self.reduced.set_zero();
+        }
         for (d, &r) in self.reduced_index.iter().enumerate() {
             if r != usize::MAX {
                 self.rhs[r] = f[d];
@@ -398,11 +410,16 @@ impl Condensation {
                     }
                 }
             }
-            turn_blocks(&c.turns, &c.condensed, nb, &mut c.turned);
-            self.reduced.add_element_matrix(&c.reduced_dofs, &c.turned);
+            if !same_axes {
+                turn_blocks(&c.turns, &c.condensed, nb, &mut c.turned);
+                self.reduced.add_element_matrix(&c.reduced_dofs, &c.turned);
+            }
         }
         if !self.rhs.is_empty() {
-            self.reduced.factor()?;
+            if !same_axes {
+                self.reduced.factor()?;
+                self.factored_at.extend_from_slice(beam_axis);
+            }
             self.reduced.solve_in_place(&mut self.rhs);
         }
         for (d, &r) in self.reduced_index.iter().enumerate() {

@@ -17,18 +17,29 @@ impl ElasticLinkage {
     /// angles and velocity fields are read): with the motions of a unit generalized speed
     /// this is the rigid mode q = dR0/dtheta [m/rad, rad/rad].
     pub fn rigid_velocities(&self, motions: &[LinkMotion], out: &mut [f64]) {
+        // A body at its configured angle (the usual case) has its axis cached.
+        let axis = |body: usize| {
+            let angle = motions[body].angle;
+            if angle.to_bits() == self.body_motion[body].angle.to_bits() {
+                self.body_axis[body]
+            } else {
+                let (s, c) = angle.sin_cos();
+                [c, s]
+            }
+        };
         for (o, source) in out.iter_mut().zip(&self.rigid) {
             *o = match *source {
-                RigidSource::Translation { body, s, axis } => motions[body].point_velocity(s)[axis],
+                RigidSource::Translation { body, s, axis: a } => {
+                    let m = &motions[body];
+                    let [c, sn] = axis(body);
+                    let n = [-sn, c];
+                    m.origin_velocity[a] + m.angular_velocity * s * n[a]
+                }
                 RigidSource::Point {
                     body,
                     point,
                     direction,
-                } => {
-                    let m = &motions[body];
-                    let (s, c) = m.angle.sin_cos();
-                    point_rates(m, [c, s], point, direction).0
-                }
+                } => point_rates(&motions[body], axis(body), point, direction).0,
                 RigidSource::Rotation { body } => motions[body].angular_velocity,
             };
         }
