@@ -756,15 +756,13 @@ fn the_stiffened_energy_books_close_at_second_order_in_the_step() {
 fn the_stiffened_torque_drive_books_close_at_second_order_in_the_step() {
     // The torque drive (benchmark with a 1 kg m2 rotor, damped, no input torque, 0.1 s from
     // the quasi-static start at 600 rpm): its crank equation carries K_G's turn with the
-    // elements (rho) in the elastic and the damping pulls (`corotation_mode_force`). The
-    // linear level's ledger closes at O(h^2) (-7.97, -2.00, -0.50 J at h = 2e-4, 1e-4,
-    // 5e-5 s); the stiffened level's residual converges at O(h^2) too (-7.25, -1.44, 0.02 J:
-    // changes in the ratio 4.0) but to +0.51 J of the 11.3 J dissipated: within a step the
-    // Newton iteration configures K_G at zero crank acceleration and the step ends with K_G
-    // of the actual one (`set_crank_rates`), which the crank equation's K q does not follow.
-    // The kineto-static forces' angle rate in the crank equation (2 N m here) is taken
-    // without the crank acceleration's share, as Newton configures it, and leaves the
-    // ledger as it was (with that share: +0.33 J).
+    // elements (rho) in the elastic and the damping pulls (`corotation_mode_force`) and the
+    // kineto-static forces' angle rate (2 N m here). The linear level's ledger closes at
+    // O(h^2) (-7.97, -2.00, -0.50 J at h = 2e-4, 1e-4, 5e-5 s); so does the stiffened
+    // level's: -7.754, -1.941, -0.4853 J (ratios 3.99, 4.00), extrapolated -3.4e-5 J of the
+    // 11.3 J dissipated. Its K_G is that of the crank angle, speed and loads, without the
+    // crank acceleration's share, at every configuration (Newton's iterates and the step's
+    // end alike); with that share at the step's end the limit was +0.51 J.
     let ledger = |h: f64, level: ModelLevel| {
         let mut m =
             ked_fmu::fmu::variant_mechanism(&benchmark(1, BETA), ked_fmu::fmu::Drive::Torque);
@@ -811,7 +809,7 @@ fn the_stiffened_torque_drive_books_close_at_second_order_in_the_step() {
     let ratio = (runs[0].0 - runs[1].0) / (runs[1].0 - runs[2].0);
     assert!((3.5..4.5).contains(&ratio), "ratio {ratio}: {runs:?}");
     let limit = runs[2].0 - (runs[1].0 - runs[2].0) / 3.0;
-    assert!(limit.abs() < 0.06 * runs[2].1, "limit {limit} J: {runs:?}");
+    assert!(limit.abs() < 1e-3 * runs[2].1, "limit {limit} J: {runs:?}");
 }
 
 /// The largest gap between `level`'s crank torque and the linear level's over 0.2 s from the
@@ -849,9 +847,10 @@ fn start_from_rest_gap(m: &Mechanism, level: ModelLevel, acceleration: f64, h: f
 
 /// The exact level starts from rest and at crawling speeds (deflections of a few micrometres,
 /// where a Newton correction stalls at round-off); started from rest under a crank
-/// acceleration, its torque and the stiffened level's differ from the linear level's at
-/// second order in the deformation: the gap grows with the square of the acceleration (the
-/// deformation's size) and does not depend on the step.
+/// acceleration, its torque differs from the linear level's at second order in the
+/// deformation: the gap grows with the square of the acceleration (the deformation's size)
+/// and does not depend on the step; the stiffened level's (K_G of the speed, zero at rest)
+/// grows with about its cube.
 #[test]
 fn the_exact_level_starts_from_rest_and_crawls() {
     let m = benchmark(1, BETA);
@@ -880,13 +879,19 @@ fn the_exact_level_starts_from_rest_and_crawls() {
         let (small, _) = start_from_rest_gap(&m, level, 1.0, 1e-3);
         let (large, torque) = start_from_rest_gap(&m, level, 10.0, 1e-3);
         let (finer, _) = start_from_rest_gap(&m, level, 10.0, 5e-4);
+        eprintln!("{level}: {small:e} {large:e} {finer:e} of {torque:e}");
         // Measured (exact): 2.14e-5 and 2.04e-3 N m (ratio 95), 2.08e-3 at half the step, of
-        // a torque of 4.13 N m (stiffened: 5.0e-6, 4.8e-4, 5.0e-4 N m).
+        // a torque of 4.13 N m. The stiffened level's K_G is that of the speed and the loads
+        // (no crank acceleration's share: zero at rest), about omega^2 = (alpha t)^2, so its
+        // gap is of third order: 1.08e-7, 8.02e-5 (ratio 743; 6.03e-2 at 100 rad/s^2, ratio
+        // 752 again), 8.38e-5 N m at half the step.
         let ratio = large / small;
-        assert!(
-            (70.0..130.0).contains(&ratio),
-            "{level}: {small:e} {large:e}"
-        );
+        let order = if level == ModelLevel::Exact {
+            70.0..130.0
+        } else {
+            500.0..1100.0
+        };
+        assert!(order.contains(&ratio), "{level}: {small:e} {large:e}");
         assert!(
             ((finer - large) / large).abs() < 0.1,
             "{level}: {large:e} {finer:e}"

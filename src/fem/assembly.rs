@@ -353,11 +353,16 @@ pub struct ElasticLinkage {
     load: Vec<f64>,
     static_matrix: SkylineMatrix,
     static_solution: Vec<f64>,
+    /// Whether `static_solution` (K_G's) is without the crank acceleration's share
+    /// ([`ElasticLinkage::set_configuration_at_speed`]).
+    static_without_acceleration: bool,
     /// Angle rate of the kineto-static solution d(d_ks)/dtheta (free dofs) [m/rad, rad/rad]
     /// ([`ElasticLinkage::set_geometric_stiffness_rate`]).
     static_solution_rate: Vec<f64>,
     /// Angle rate of each element's kineto-static local displacement [m/rad, rad/rad].
     geometric_rate: Vec<ElementVector>,
+    /// Section forces of each element's `geometric_rate` (the quadratic forms' coefficients).
+    geometric_rate_forces: Vec<element::GeometricForces>,
     /// Whether `geometric_rate` belongs to the current configuration.
     geometric_rate_set: bool,
     /// Whether `geometric_rate` holds a rate (of the last configuration it was set at).
@@ -712,8 +717,10 @@ impl ElasticLinkage {
             load: vec![0.0; total],
             static_matrix: template,
             static_solution: vec![0.0; free],
+            static_without_acceleration: false,
             static_solution_rate: vec![0.0; free],
             geometric_rate: Vec::new(),
+            geometric_rate_forces: Vec::new(),
             geometric_rate_set: false,
             geometric_rate_known: false,
             rigid_acceleration_rate: Vec::new(),
@@ -811,10 +818,35 @@ impl ElasticLinkage {
     /// P - M d2(R0), and (with geometric stiffening) the kineto-static axial forces and their
     /// geometric stiffness.
     pub fn set_configuration(&mut self, motions: &[LinkMotion]) -> Result<(), FemError> {
+        self.set_configuration_at_speed(motions, &[], 0.0)
+    }
+
+    /// [`ElasticLinkage::set_configuration`] with the geometric stiffness's kineto-static
+    /// loads taken without the crank acceleration's share alpha q (the stiffened level's
+    /// K_G of the crank angle, the speed and the loads; [`stiffening_rate`]'s module doc):
+    /// `motion_rates` the bodies' motion derivatives with respect to the crank angle
+    /// ([`crate::kinematics::Kinematics::angle_derivatives`]: their positions' and angles'
+    /// derivatives are q's body fields), `crank_acceleration` alpha [rad/s^2] of `motions`.
+    /// With alpha = 0 (or no geometric stiffness) the rates are not read.
+    pub fn set_configuration_at_speed(
+        &mut self,
+        motions: &[LinkMotion],
+        motion_rates: &[LinkMotion],
+        crank_acceleration: f64,
+    ) -> Result<(), FemError> {
         if motions.len() != self.bodies {
             return Err(FemError::WrongBodyCount {
                 expected: self.bodies,
                 got: motions.len(),
+            });
+        }
+        let without_acceleration = self.options.geometric_stiffening()
+            && !self.options.exact()
+            && crank_acceleration != 0.0;
+        if without_acceleration && motion_rates.len() != self.bodies {
+            return Err(FemError::WrongBodyCount {
+                expected: self.bodies,
+                got: motion_rates.len(),
             });
         }
         self.body_motion.copy_from_slice(motions);
@@ -891,7 +923,14 @@ impl ElasticLinkage {
                 self.load[d] += f;
             }
         }
+        self.static_without_acceleration = false;
         if self.options.geometric_stiffening() {
+            if without_acceleration {
+                self.set_rate_motions(motion_rates, crank_acceleration);
+                self.kineto_static_without_acceleration(motion_rates, crank_acceleration)?;
+                self.static_solution.clone_from(&self.rate_displacement);
+                self.static_without_acceleration = true;
+            }
             self.update_geometric_stiffness()?;
         }
         Ok(())
@@ -995,11 +1034,15 @@ impl ElasticLinkage {
         }
     }
 
+    /// K + K_G of every element from the kineto-static solution (solved here, unless the
+    /// configuration's solution without the crank acceleration's share is in place).
     fn update_geometric_stiffness(&mut self) -> Result<(), FemError> {
-        let mut d = std::mem::take(&mut self.static_solution);
-        let result = self.kineto_static(&mut d);
-        self.static_solution = d;
-        result?;
+        if !self.static_without_acceleration {
+            let mut d = std::mem::take(&mut self.static_solution);
+            let result = self.kineto_static(&mut d);
+            self.static_solution = d;
+            result?;
+        }
         for (e, el) in self.elements.iter().enumerate() {
             let beam = &self.beams[el.beam];
             let axis = self.beam_axis[el.beam];

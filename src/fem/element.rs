@@ -514,17 +514,6 @@ pub fn geometric_energy(
     (energy, gradient)
 }
 
-/// The quadratic form of [`geometric_energy`] alone [J] (no gradient).
-pub fn geometric_energy_value(
-    p: &BeamProperties,
-    length: f64,
-    shear: ShearIntegration,
-    d: &ElementVector,
-    w: &ElementVector,
-) -> f64 {
-    geometric_quadrature(p, length, shear, d, w, None)
-}
-
 /// [`geometric_energy`]'s quadrature: the energy, and the gradient added into `gradient` if
 /// given.
 #[inline]
@@ -534,17 +523,63 @@ fn geometric_quadrature(
     shear: ShearIntegration,
     d: &ElementVector,
     w: &ElementVector,
+    gradient: Option<&mut ElementVector>,
+) -> f64 {
+    let forces = geometric_forces(p, length, shear, d);
+    geometric_energy_of(&forces, length, shear, w, gradient)
+}
+
+/// The section forces of the local dofs `d` at the quadrature points of the geometric
+/// stiffness's quadratic form, each times its point's weight and the Jacobian: the axial
+/// force N at the two Gauss points [N m], the shear force Q at the shear rule's points
+/// [N m] (unused entries 0). [`geometric_energy_of`] evaluates the form with them: a
+/// displacement's section forces that serve many quadratic forms are computed once.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GeometricForces {
+    axial: [f64; 2],
+    shear: [f64; 3],
+}
+
+/// [`GeometricForces`] of the local dofs `d` [m, m, rad per node].
+pub fn geometric_forces(
+    p: &BeamProperties,
+    length: f64,
+    shear: ShearIntegration,
+    d: &ElementVector,
+) -> GeometricForces {
+    let jacobian = 0.5 * length;
+    let mut forces = GeometricForces::default();
+    for (f, &(r, weight)) in forces.axial.iter_mut().zip(&GAUSS_2) {
+        let dn = shape_derivatives_x(r, length);
+        *f = weight * jacobian * p.axial_stiffness * (dn[0] * d[0] + dn[1] * d[3] + dn[2] * d[6]);
+    }
+    for (f, &(r, weight)) in forces.shear.iter_mut().zip(shear_rule(shear)) {
+        let n = shape_functions(r);
+        let dn = shape_derivatives_x(r, length);
+        let gamma =
+            dn[0] * d[1] + dn[1] * d[4] + dn[2] * d[7] - (n[0] * d[2] + n[1] * d[5] + n[2] * d[8]);
+        *f = weight * jacobian * p.shear_stiffness * gamma;
+    }
+    forces
+}
+
+/// [`geometric_energy`] of the section forces `forces` (of the same `length` [m] and
+/// `shear` rule) at the local dofs `w`: the energy [J], and the gradient [N, N, N m per node]
+/// added into `gradient` if given.
+pub fn geometric_energy_of(
+    forces: &GeometricForces,
+    length: f64,
+    shear: ShearIntegration,
+    w: &ElementVector,
     mut gradient: Option<&mut ElementVector>,
 ) -> f64 {
-    let jacobian = 0.5 * length;
     let mut energy = 0.0;
     let field = |values: &[f64; 3], x: &ElementVector, offset: usize| {
         values[0] * x[offset] + values[1] * x[3 + offset] + values[2] * x[6 + offset]
     };
-    for &(r, weight) in &GAUSS_2 {
+    for (&force, &(r, _)) in forces.axial.iter().zip(&GAUSS_2) {
         let n = shape_functions(r);
         let dn = shape_derivatives_x(r, length);
-        let force = weight * jacobian * p.axial_stiffness * field(&dn, d, 0);
         let (slope, psi) = (field(&dn, w, 1), field(&n, w, 2));
         energy += force * (slope * psi - 0.5 * psi * psi);
         if let Some(gradient) = gradient.as_deref_mut() {
@@ -554,11 +589,9 @@ fn geometric_quadrature(
             }
         }
     }
-    for &(r, weight) in shear_rule(shear) {
+    for (&force, &(r, _)) in forces.shear.iter().zip(shear_rule(shear)) {
         let n = shape_functions(r);
         let dn = shape_derivatives_x(r, length);
-        let gamma = field(&dn, d, 1) - field(&n, d, 2);
-        let force = weight * jacobian * p.shear_stiffness * gamma;
         let (stretch, psi) = (field(&dn, w, 0), field(&n, w, 2));
         energy -= force * stretch * psi;
         if let Some(gradient) = gradient.as_deref_mut() {

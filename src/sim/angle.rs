@@ -88,8 +88,7 @@ impl Drive for PrescribedAngle {
     fn configure(&mut self, core: &mut Core, crank: CrankMotion) -> Result<(), SimulationError> {
         core.kinematics.solve(&crank, &mut core.motions)?;
         core.apply_loads(crank.angle);
-        core.fem.set_configuration(&core.motions)?;
-        core.set_stiffening_rate(&crank)?;
+        core.configure_elastic(&crank)?;
         core.crank = crank;
         update_rates(core)
     }
@@ -226,20 +225,34 @@ impl Simulation<PrescribedAngle> {
             let step = 1e-5;
             let mut kinematics = core.kinematics.clone();
             let mut motions = core.motions.clone();
+            let mut rates = vec![LinkMotion::default(); motions.len()];
             let mut ahead = vec![0.0; n];
             let mut behind = vec![0.0; n];
             // The angles as represented: at a large crank angle the +-step is rounded, and
             // the difference of the two representable angles is exact.
             let angles = [crank.angle + step, crank.angle - step];
+            let options = core.fem.options();
+            let stiffened = options.geometric_stiffening() && !options.exact();
             for (angle, out) in [(angles[0], &mut ahead), (angles[1], &mut behind)] {
-                kinematics.solve(&CrankMotion { angle, ..crank }, &mut motions)?;
+                let there = CrankMotion { angle, ..crank };
+                kinematics.solve(&there, &mut motions)?;
                 core.apply_loads(angle);
-                core.fem.set_configuration(&motions)?;
+                if stiffened && crank.acceleration != 0.0 {
+                    // K_G without the crank acceleration's share, as `configure_elastic`'s.
+                    let at_speed = CrankMotion {
+                        acceleration: 0.0,
+                        ..there
+                    };
+                    kinematics.angle_derivatives(&at_speed, &mut rates)?;
+                    core.fem
+                        .set_configuration_at_speed(&motions, &rates, crank.acceleration)?;
+                } else {
+                    core.fem.set_configuration(&motions)?;
+                }
                 core.fem.static_response(out)?;
             }
             core.apply_loads(crank.angle);
-            core.fem.set_configuration(&core.motions)?;
-            core.set_stiffening_rate(&crank)?;
+            core.configure_elastic(&crank)?;
             let span = angles[0] - angles[1];
             for ((v, a), b) in core.state.velocity.iter_mut().zip(&ahead).zip(&behind) {
                 *v = crank.speed * (a - b) / span;

@@ -33,6 +33,8 @@ pub struct Core {
     /// (crank angle, crank speed, loads' version) the elastic model's stiffening rate was last
     /// set at ([`Core::set_stiffening_rate`]).
     stiffening_rate_at: Option<(u64, u64, u64)>,
+    /// (crank angle, crank speed) of `motion_rates`.
+    motion_rates_at: Option<(u64, u64)>,
     /// Whether configurations keep the stiffening rate last set, whatever their angle
     /// ([`Core::hold_stiffening_rate`]).
     stiffening_rate_held: bool,
@@ -203,6 +205,7 @@ impl Core {
             motion_rates: vec![LinkMotion::default(); bodies],
             held_load_slopes: None,
             stiffening_rate_at: None,
+            motion_rates_at: None,
             stiffening_rate_held: false,
             loads_version: 0,
             rate_slopes: Vec::new(),
@@ -367,6 +370,44 @@ impl Core {
         self.loads.iter().map(|l| l.value(angle)).collect()
     }
 
+    /// Configures the elastic model at the link motions `self.motions` of `crank` (the
+    /// kinematics solved at its angle) and, at level stiffened, gives it the angle rate of its
+    /// kineto-static section forces ([`Core::set_stiffening_rate`]); its K_G is that of the
+    /// kineto-static loads without the crank acceleration's share
+    /// ([`ElasticLinkage::set_configuration_at_speed`]), as the rate's.
+    pub(super) fn configure_elastic(&mut self, crank: &CrankMotion) -> Result<(), SimulationError> {
+        let options = self.fem.options();
+        if !options.geometric_stiffening() || options.exact() || crank.acceleration == 0.0 {
+            self.fem.set_configuration(&self.motions)?;
+        } else {
+            self.update_motion_rates(crank)?;
+            self.fem.set_configuration_at_speed(
+                &self.motions,
+                &self.motion_rates,
+                crank.acceleration,
+            )?;
+        }
+        self.set_stiffening_rate(crank)
+    }
+
+    /// The bodies' motion derivatives at `crank`'s angle and speed (no crank acceleration)
+    /// into `motion_rates`, unless they are those already.
+    fn update_motion_rates(&mut self, crank: &CrankMotion) -> Result<(), SimulationError> {
+        let key = (crank.angle.to_bits(), crank.speed.to_bits());
+        if self.motion_rates_at == Some(key) {
+            return Ok(());
+        }
+        self.motion_rates_at = None;
+        let at_speed = CrankMotion {
+            acceleration: 0.0,
+            ..*crank
+        };
+        self.kinematics
+            .angle_derivatives(&at_speed, &mut self.motion_rates)?;
+        self.motion_rates_at = Some(key);
+        Ok(())
+    }
+
     /// At level stiffened, after the elastic model's configuration at `crank` (the kinematics
     /// solved at its angle): gives it the angle rate of its kineto-static section forces, from
     /// the bodies' motion derivatives (the link jerks) and the load tables' slopes
@@ -393,12 +434,7 @@ impl Core {
             return Ok(());
         }
         self.stiffening_rate_at = None;
-        let at_speed = CrankMotion {
-            acceleration: 0.0,
-            ..*crank
-        };
-        self.kinematics
-            .angle_derivatives(&at_speed, &mut self.motion_rates)?;
+        self.update_motion_rates(crank)?;
         let mut slopes = std::mem::take(&mut self.rate_slopes);
         slopes.clear();
         match &self.held_load_slopes {
@@ -662,6 +698,7 @@ impl Core {
             .set_configuration(saved.branch_angle, &saved.positions)?;
         // The saved branch: the next configuration's rate is its own.
         self.stiffening_rate_at = None;
+        self.motion_rates_at = None;
         Ok(CrankMotion {
             angle: saved.crank[0],
             speed: saved.crank[1],

@@ -553,11 +553,13 @@ mod tests {
     }
 
     /// d torque / d alpha is the static condensation of the mass matrix on the rigid-body
-    /// mode, with and without damping.
+    /// mode, with and without damping, at every level (the stiffened level's K_G has no crank
+    /// acceleration's share).
     #[test]
     fn torque_over_crank_acceleration_is_the_effective_inertia() {
-        for beta in [0.0, 2e-4] {
-            let (sim, inputs) = angle_run(beta, ModelLevel::Linear);
+        let levels = [ModelLevel::Linear, ModelLevel::Stiffened, ModelLevel::Exact];
+        for (beta, level) in [0.0, 2e-4].into_iter().flat_map(|b| levels.map(|l| (b, l))) {
+            let (sim, inputs) = angle_run(beta, level);
             let d = partial_derivatives(
                 &sim,
                 &inputs,
@@ -571,7 +573,7 @@ mod tests {
             // is a small remainder of the rigid q^T M q, and both sides carry its round-off.
             assert!(
                 (d[0] - inertia).abs() <= 1e-7 * inertia,
-                "beta {beta}: {} against {inertia}",
+                "{level}, beta {beta}: {} against {inertia}",
                 d[0]
             );
         }

@@ -286,8 +286,7 @@ impl TorqueDrive {
             crank.acceleration,
             &mut core.motions,
         );
-        core.fem.set_configuration(&core.motions)?;
-        core.set_stiffening_rate(&crank)?;
+        core.configure_elastic(&crank)?;
         core.crank = crank;
         Ok(())
     }
@@ -356,8 +355,7 @@ impl Drive for TorqueDrive {
             &mut core.motions,
         );
         core.apply_loads(crank.angle);
-        core.fem.set_configuration(&core.motions)?;
-        core.set_stiffening_rate(&crank)?;
+        core.configure_elastic(&crank)?;
         core.fem.rigid_velocities(&self.unit, &mut self.q);
         for (r, u) in core.rates.iter_mut().zip(&self.unit) {
             *r = u.angular_velocity;

@@ -21,16 +21,19 @@
 //! the load tables. Without this term the driver's work misses the work of K_G's own rate,
 //! integral of 1/2 x^T dK_G/dt x dt, and the energy books of the stiffened level do not close.
 //!
-//! The speed and the crank acceleration are inputs, not coordinates: K_G's dependence on them
-//! (through the centripetal and tangential inertia loads) has no generalized force, and the
-//! rate is taken at the crank speed held and without the crank acceleration's share of the
-//! kineto-static loads (d_ks of K d_ks = P - M (d2R0 - alpha q), the motions' accelerations
-//! less alpha times the tangent), as the torque drive's Newton iteration configures K_G: the
-//! torque's derivative with respect to the crank acceleration then carries no term of the
-//! rate (with it, the benchmark's would be -2.4e-5 kg m^2 at 12 elements per link against an
-//! effective inertia of 2.9e-7). At a constant crank speed nothing is left out; where the
-//! speed or the acceleration change (a torque drive, a speed ramp) the work of
-//! 1/2 x^T (dK_G/domega alpha + dK_G/dalpha dalpha/dt) x stays outside the books.
+//! The speed and the crank acceleration are inputs, not coordinates. The simulations build
+//! K_G itself without the crank acceleration's share of the kineto-static loads
+//! ([`ElasticLinkage::set_configuration_at_speed`]: d_ks of K d_ks = P - M (d2R0 - alpha q),
+//! the motions' accelerations less alpha times the tangent), a K_G of the crank angle, the
+//! speed and the loads, and the rate here is taken the same way at the speed held: the torque
+//! drive's Newton iteration, whose unknown the crank acceleration is, and the step's end then
+//! have one K_G, and the torque's derivative with respect to the crank acceleration is the
+//! effective inertia at this level too (with the share in K_G and its rate the benchmark's
+//! was 1.5e-4 kg m^2 at 12 elements per link, with the share in the rate alone -2.4e-5,
+//! against an effective inertia of 2.9e-7). At a constant crank speed nothing is left out;
+//! where the speed changes (a torque drive, a speed ramp) the work of
+//! 1/2 x^T dK_G/domega x alpha stays outside the books (K_G's dependence on the speed has no
+//! generalized force).
 
 use super::{
     ElasticLinkage, FemError, RigidSource, beam_frame, condensed, gather, objective, point_rates,
@@ -83,21 +86,9 @@ impl ElasticLinkage {
                 got: motion_rates.len(),
             });
         }
-        // The motions without the crank acceleration's share alpha q (q = the tangent, whose
-        // body fields are the motion derivatives' positions and angles).
         let alpha = crank_acceleration;
-        let mut motions = std::mem::take(&mut self.rate_motions);
-        motions.clear();
-        motions.extend(self.body_motion.iter().zip(motion_rates).map(|(m, rate)| {
-            let mut m = *m;
-            for axis in 0..2 {
-                m.origin_acceleration[axis] -= alpha * rate.origin[axis];
-            }
-            m.angular_acceleration -= alpha * rate.angle;
-            m
-        }));
-        self.rate_motions = motions;
-        let result = if alpha != 0.0 {
+        self.set_rate_motions(motion_rates, alpha);
+        let result = if alpha != 0.0 && !self.static_without_acceleration {
             self.kineto_static_without_acceleration(motion_rates, alpha)
         } else {
             self.rate_displacement.clone_from(&self.static_solution);
@@ -142,9 +133,45 @@ impl ElasticLinkage {
         } else {
             self.assembled_rate(motion_rates, load_rates)
         };
+        if result.is_ok() {
+            let mut forces = std::mem::take(&mut self.geometric_rate_forces);
+            forces.clear();
+            forces.extend(
+                self.elements
+                    .iter()
+                    .zip(&self.geometric_rate)
+                    .map(|(el, rate)| {
+                        let beam = &self.beams[el.beam];
+                        element::geometric_forces(
+                            &beam.properties,
+                            beam.element_length,
+                            self.options.shear_integration,
+                            rate,
+                        )
+                    }),
+            );
+            self.geometric_rate_forces = forces;
+        }
         self.geometric_rate_set = result.is_ok();
         self.geometric_rate_known = result.is_ok();
         result
+    }
+
+    /// The bodies' motions without the crank acceleration's share alpha q into
+    /// `rate_motions` (q = the tangent, whose body fields are the motion derivatives'
+    /// positions and angles `motion_rates`).
+    pub(super) fn set_rate_motions(&mut self, motion_rates: &[LinkMotion], alpha: f64) {
+        let mut motions = std::mem::take(&mut self.rate_motions);
+        motions.clear();
+        motions.extend(self.body_motion.iter().zip(motion_rates).map(|(m, rate)| {
+            let mut m = *m;
+            for axis in 0..2 {
+                m.origin_acceleration[axis] -= alpha * rate.origin[axis];
+            }
+            m.angular_acceleration -= alpha * rate.angle;
+            m
+        }));
+        self.rate_motions = motions;
     }
 
     /// d f / d theta = dP/dtheta - M d(d2R0)/dtheta into `out` (all dofs), over the elements
@@ -293,7 +320,7 @@ impl ElasticLinkage {
     /// `rate_displacement`: K d = f + alpha M q (q the rigid-body mode, from the motion
     /// derivatives' positions and angles), by the condensation with the interior loads of the
     /// motions without it (`rate_motions`), or by the assembled solve.
-    fn kineto_static_without_acceleration(
+    pub(super) fn kineto_static_without_acceleration(
         &mut self,
         motion_rates: &[LinkMotion],
         alpha: f64,
@@ -384,12 +411,12 @@ impl ElasticLinkage {
     pub(super) fn geometric_rate_energy(&self, e: usize, x: &[f64]) -> Option<f64> {
         let w = self.rate_local_displacement(e, x)?;
         let beam = &self.beams[self.elements[e].beam];
-        Some(element::geometric_energy_value(
-            &beam.properties,
+        Some(element::geometric_energy_of(
+            &self.geometric_rate_forces[e],
             beam.element_length,
             self.options.shear_integration,
-            &self.geometric_rate[e],
             &w,
+            None,
         ))
     }
 
@@ -400,12 +427,13 @@ impl ElasticLinkage {
         let el = &self.elements[e];
         let beam = &self.beams[el.beam];
         let [c, s] = self.beam_axis[el.beam];
-        let (_, force) = element::geometric_energy(
-            &beam.properties,
+        let mut force = ElementVector::zeros();
+        element::geometric_energy_of(
+            &self.geometric_rate_forces[e],
             beam.element_length,
             self.options.shear_integration,
-            &self.geometric_rate[e],
             &w,
+            Some(&mut force),
         );
         // Back to the global basis (T K_G0 w), then to the element's node bases.
         let global = element::to_local_dofs_rotated(&force, (-s, c));
