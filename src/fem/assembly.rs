@@ -347,6 +347,13 @@ pub struct ElasticLinkage {
     /// Elastic stiffness T K0 T^T by `ElementData::matrix`.
     elastic_stiffness: Vec<ElementMatrix>,
     element_stiffness: Vec<ElementMatrix>,
+    /// Whether configurations keep the geometric stiffness (global) of the last one
+    /// ([`ElasticLinkage::hold_geometric_stiffness`]).
+    geometric_stiffness_held: bool,
+    /// Whether `element_stiffness` holds a K_G (a configuration at level stiffened was set).
+    geometric_stiffness_known: bool,
+    /// The held K_G of each element (global, its dofs' bases).
+    held_geometric: Vec<ElementMatrix>,
     rigid_velocity: Vec<f64>,
     rigid_acceleration: Vec<f64>,
     /// P - M d2(R0) on all dofs [N, N m].
@@ -677,6 +684,9 @@ impl ElasticLinkage {
         let mut model = ElasticLinkage {
             bodies: mesh.bodies.len(),
             elastic_stiffness: vec![ElementMatrix::zeros(); matrices],
+            geometric_stiffness_held: false,
+            geometric_stiffness_known: false,
+            held_geometric: Vec::new(),
             element_stiffness: if options.geometric_stiffening() {
                 vec![ElementMatrix::zeros(); elements.len()]
             } else {
@@ -793,6 +803,7 @@ impl ElasticLinkage {
     /// next [`ElasticLinkage::set_configuration`].
     pub fn set_level(&mut self, level: ModelLevel) {
         self.options.level = level;
+        self.geometric_stiffness_known = false;
         if level == ModelLevel::Stiffened && self.element_stiffness.len() != self.elements.len() {
             self.element_stiffness = vec![ElementMatrix::zeros(); self.elements.len()];
         }
@@ -848,6 +859,22 @@ impl ElasticLinkage {
                 expected: self.bodies,
                 got: motion_rates.len(),
             });
+        }
+        let hold = self.geometric_stiffness_held
+            && self.geometric_stiffness_known
+            && self.options.geometric_stiffening()
+            && !self.options.exact();
+        if hold {
+            // K_G of the last configuration, in the global basis (the element's dofs' bases).
+            let mut held = std::mem::take(&mut self.held_geometric);
+            held.clear();
+            held.extend(
+                self.elements
+                    .iter()
+                    .zip(&self.element_stiffness)
+                    .map(|(el, k)| k - self.elastic_stiffness[el.matrix]),
+            );
+            self.held_geometric = held;
         }
         self.body_motion.copy_from_slice(motions);
         self.clear_geometric_stiffness_rate();
@@ -923,7 +950,19 @@ impl ElasticLinkage {
                 self.load[d] += f;
             }
         }
+        if hold {
+            for ((out, el), kg) in self
+                .element_stiffness
+                .iter_mut()
+                .zip(&self.elements)
+                .zip(&self.held_geometric)
+            {
+                *out = self.elastic_stiffness[el.matrix] + kg;
+            }
+            return Ok(());
+        }
         self.static_without_acceleration = false;
+        self.geometric_stiffness_known = false;
         if self.options.geometric_stiffening() {
             if without_acceleration {
                 self.set_rate_motions(motion_rates, crank_acceleration);
@@ -932,8 +971,18 @@ impl ElasticLinkage {
                 self.static_without_acceleration = true;
             }
             self.update_geometric_stiffness()?;
+            self.geometric_stiffness_known = true;
         }
         Ok(())
+    }
+
+    /// Makes the configurations that follow keep the geometric stiffness of the last one
+    /// (`true`: K_G as it was in the global basis, the kineto-static solution as it was), or
+    /// build each its own again (`false`): for the torque drive's approximate Jacobian, a
+    /// difference in the crank angle that leaves out K_G's own change. Nothing before a
+    /// configuration at level stiffened.
+    pub fn hold_geometric_stiffness(&mut self, held: bool) {
+        self.geometric_stiffness_held = held;
     }
 
     /// Kineto-static solution K d = P - M d2(R0) at the current configuration (without

@@ -506,13 +506,9 @@ impl Simulation<TorqueDrive> {
         let kq_f = &self.drive.kq[..n];
         let x = &self.core.state.displacement;
         let v = &self.core.state.velocity;
-        let s = self.drive.torque + dot(&self.drive.q, self.core.fem.load_all())
-            - self
-                .core
-                .fem
-                .strain_energy_mode_derivative(x, &self.core.rates)
-            - self.core.fem.damping_mode_force(x, v, &self.core.rates)
-            + d.beta * self.core.fem.corotation_mode_force(x, &self.core.rates)
+        let [strain, damping, corotation] = self.core.fem.mode_forces(x, v, &self.core.rates);
+        let s = self.drive.torque + dot(&self.drive.q, self.core.fem.load_all()) - strain - damping
+            + d.beta * corotation
             - d.alpha * dot(mq_f, v)
             - dot(kq_f, x)
             - d.beta * dot(kq_f, v);
@@ -914,10 +910,13 @@ impl Simulation<TorqueDrive> {
             speed: c1 * (phi + e) - theta_v,
             acceleration: 0.0,
         };
-        // The stiffening rate of the iterate's angle (its own change over the difference is
-        // a second derivative of the strain energy, left out of the Jacobian).
+        // K_G and the stiffening rate of the iterate's angle: their own changes over the
+        // difference (K_G's a few percent of K's turn, the rate's a second derivative of the
+        // strain energy) are left out of the Jacobian, which only steers the iteration.
         self.core.hold_stiffening_rate(true);
+        self.core.fem.hold_geometric_stiffness(true);
         let configured = self.configure(crank_e);
+        self.core.fem.hold_geometric_stiffness(false);
         self.core.hold_stiffening_rate(false);
         configured.ok()?;
         let r_e = if exact {
@@ -982,13 +981,14 @@ impl Simulation<TorqueDrive> {
             out[i] += kx[i] + theta2 * drive.mq[i] - load[i];
         }
         let kq = &drive.kq[..n];
+        let [strain, damping, corotation] = fem.mode_forces(x, v, &self.core.rates);
         inertia
             + dot(&drive.q, &drive.mq) * theta2
             + dot(kq, x)
             + d.beta * dot(kq, v)
-            + fem.strain_energy_mode_derivative(x, &self.core.rates)
-            + fem.damping_mode_force(x, v, &self.core.rates)
-            - d.beta * fem.corotation_mode_force(x, &self.core.rates)
+            + strain
+            + damping
+            - d.beta * corotation
             - torque
             - dot(&drive.q, fem.load_all())
     }

@@ -17,6 +17,19 @@ impl ElasticLinkage {
     /// angles and velocity fields are read): with the motions of a unit generalized speed
     /// this is the rigid mode q = dR0/dtheta [m/rad, rad/rad].
     pub fn rigid_velocities(&self, motions: &[LinkMotion], out: &mut [f64]) {
+        for (o, source) in out.iter_mut().zip(&self.rigid) {
+            *o = self.rigid_velocity(source, motions);
+        }
+    }
+
+    /// Dof `id`'s rigid velocity for the bodies' motions `motions` ([`Self::rigid_velocities`]).
+    pub(super) fn rigid_velocity_of(&self, id: usize, motions: &[LinkMotion]) -> f64 {
+        self.rigid_velocity(&self.rigid[id], motions)
+    }
+
+    /// The rigid velocity of a dof of rigid source `source` for the bodies' motions `motions`.
+    #[inline(always)]
+    fn rigid_velocity(&self, source: &RigidSource, motions: &[LinkMotion]) -> f64 {
         // A body at its configured angle (the usual case) has its axis cached.
         let axis = |body: usize| {
             let angle = motions[body].angle;
@@ -27,21 +40,19 @@ impl ElasticLinkage {
                 [c, s]
             }
         };
-        for (o, source) in out.iter_mut().zip(&self.rigid) {
-            *o = match *source {
-                RigidSource::Translation { body, s, axis: a } => {
-                    let m = &motions[body];
-                    let [c, sn] = axis(body);
-                    let n = [-sn, c];
-                    m.origin_velocity[a] + m.angular_velocity * s * n[a]
-                }
-                RigidSource::Point {
-                    body,
-                    point,
-                    direction,
-                } => point_rates(&motions[body], axis(body), point, direction).0,
-                RigidSource::Rotation { body } => motions[body].angular_velocity,
-            };
+        match *source {
+            RigidSource::Translation { body, s, axis: a } => {
+                let m = &motions[body];
+                let [c, sn] = axis(body);
+                let n = [-sn, c];
+                m.origin_velocity[a] + m.angular_velocity * s * n[a]
+            }
+            RigidSource::Point {
+                body,
+                point,
+                direction,
+            } => point_rates(&motions[body], axis(body), point, direction).0,
+            RigidSource::Rotation { body } => motions[body].angular_velocity,
         }
     }
 
@@ -126,6 +137,53 @@ impl ElasticLinkage {
             total += rate * turned.dot(&(link.local_stiffness * local));
         }
         total
+    }
+
+    /// The three pulls along the rigid-body mode of the crank equation at `x`, `v`:
+    /// [[`ElasticLinkage::strain_energy_mode_derivative`],
+    /// [`ElasticLinkage::damping_mode_force`], [`ElasticLinkage::corotation_mode_force`]],
+    /// the same values; at level stiffened in one pass over the elements (each element's
+    /// displacement, pull direction and stiffness read once).
+    pub fn mode_forces(&self, x: &[f64], v: &[f64], body_rates: &[f64]) -> [f64; 3] {
+        if !self.options.geometric_stiffening() || self.options.exact() {
+            return [
+                self.strain_energy_mode_derivative(x, body_rates),
+                self.damping_mode_force(x, v, body_rates),
+                self.corotation_mode_force(x, body_rates),
+            ];
+        }
+        let beta = self.damping.beta;
+        let (mut strain, mut damping, mut corotation) = (0.0, 0.0, 0.0);
+        // The kineto-static forces' rate (`stiffening_rate`), element after element.
+        let mut forces_rate = 0.0;
+        for (e, el) in self.elements.iter().enumerate() {
+            let rate = body_rates[el.body];
+            let xe = super::gather(x, &el.dofs);
+            if let Some(energy) = self.geometric_rate_energy_of(e, &xe) {
+                forces_rate += energy;
+            }
+            if rate == 0.0 {
+                continue;
+            }
+            let k = self.stiffness_of(e);
+            let jx = objective::turned(&xe);
+            let rho = self.rotation_mode(el);
+            let pull = jx + rho;
+            strain -= rate * pull.dot(&(k * xe));
+            if beta != 0.0 {
+                let omega = self.body_motion[el.body].angular_velocity;
+                let strain_rate = super::gather(v, &el.dofs) - jx * omega;
+                damping -= rate * pull.dot(&(k * strain_rate));
+                if omega != 0.0 {
+                    corotation += rate * omega * rho.dot(&(k * jx));
+                }
+            }
+        }
+        [
+            strain + forces_rate,
+            if beta == 0.0 { 0.0 } else { beta * damping },
+            corotation,
+        ]
     }
 
     /// Gradient with respect to the elastic displacement `x` (at fixed velocity `v`) of the

@@ -345,8 +345,32 @@ impl ElasticLinkage {
         );
         q.resize(total, 0.0);
         f.resize(total, 0.0);
-        self.rigid_velocities(&unit, &mut q);
-        self.mass_times_all(&q, &mut f);
+        match &self.condensation {
+            // The condensed solve reads the loads on the joints' dofs only: M q from the
+            // elements touching them and the lumped inertias.
+            Some(condensation) => {
+                f.iter_mut().for_each(|v| *v = 0.0);
+                for e in condensation.boundary_elements() {
+                    let el = &self.elements[e];
+                    let qe =
+                        ElementVector::from_fn(|i, _| self.rigid_velocity_of(el.dofs[i], &unit));
+                    let ye = self.masses[el.matrix] * qe;
+                    for (i, &d) in el.dofs.iter().enumerate() {
+                        f[d] += ye[i];
+                    }
+                }
+                for i in &self.inertias {
+                    f[i.rotation] += i.inertia * self.rigid_velocity_of(i.rotation, &unit);
+                    for &t in &i.translations {
+                        f[t] += i.mass * self.rigid_velocity_of(t, &unit);
+                    }
+                }
+            }
+            None => {
+                self.rigid_velocities(&unit, &mut q);
+                self.mass_times_all(&q, &mut f);
+            }
+        }
         for (f, load) in f.iter_mut().zip(&self.load) {
             *f = load + alpha * *f;
         }
@@ -410,14 +434,35 @@ impl ElasticLinkage {
     /// dofs) [J per rad]; `None` where the rate is not set.
     pub(super) fn geometric_rate_energy(&self, e: usize, x: &[f64]) -> Option<f64> {
         let w = self.rate_local_displacement(e, x)?;
+        Some(self.geometric_rate_energy_local(e, &w))
+    }
+
+    /// [`ElasticLinkage::geometric_rate_energy`] of element `e` at its displacement `xe`
+    /// (gathered: its dofs' bases); `None` where the rate is not set.
+    pub(super) fn geometric_rate_energy_of(&self, e: usize, xe: &ElementVector) -> Option<f64> {
+        if !self.geometric_rate_set {
+            return None;
+        }
+        let el = &self.elements[e];
+        let global = match &el.bases {
+            None => *xe,
+            Some(bases) => super::from_node_bases(xe, bases),
+        };
+        let [c, s] = self.beam_axis[el.beam];
+        let w = element::to_local_dofs_rotated(&global, (s, c));
+        Some(self.geometric_rate_energy_local(e, &w))
+    }
+
+    /// Element `e`'s rate energy at its local displacement `w`.
+    fn geometric_rate_energy_local(&self, e: usize, w: &ElementVector) -> f64 {
         let beam = &self.beams[self.elements[e].beam];
-        Some(element::geometric_energy_of(
+        element::geometric_energy_of(
             &self.geometric_rate_forces[e],
             beam.element_length,
             self.options.shear_integration,
-            &w,
+            w,
             None,
-        ))
+        )
     }
 
     /// The gradient of [`ElasticLinkage::geometric_rate_energy`] in `x`, K_G(d') x_e in the
