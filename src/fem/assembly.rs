@@ -1529,7 +1529,7 @@ impl ElasticLinkage {
             if rate != 0.0 {
                 mode_derivative -= rate * pull.dot(&kx);
             }
-            if let Some(energy) = self.geometric_rate_energy(e, x) {
+            if let Some(energy) = self.geometric_rate_energy_of(e, &xe) {
                 mode_derivative += energy;
             }
             if gravity {

@@ -510,23 +510,9 @@ pub fn geometric_energy(
     w: &ElementVector,
 ) -> (f64, ElementVector) {
     let mut gradient = ElementVector::zeros();
-    let energy = geometric_quadrature(p, length, shear, d, w, Some(&mut gradient));
-    (energy, gradient)
-}
-
-/// [`geometric_energy`]'s quadrature: the energy, and the gradient added into `gradient` if
-/// given.
-#[inline]
-fn geometric_quadrature(
-    p: &BeamProperties,
-    length: f64,
-    shear: ShearIntegration,
-    d: &ElementVector,
-    w: &ElementVector,
-    gradient: Option<&mut ElementVector>,
-) -> f64 {
     let forces = geometric_forces(p, length, shear, d);
-    geometric_energy_of(&forces, length, shear, w, gradient)
+    let energy = geometric_energy_of(&forces, length, shear, w, Some(&mut gradient));
+    (energy, gradient)
 }
 
 /// The section forces of the local dofs `d` at the quadrature points of the geometric
