@@ -1840,6 +1840,109 @@ mod tests {
                     "term {k} (geometric stiffening {geometric_stiffening}): {one_pass} vs {separate}"
                 );
             }
+            // The crank equation's pulls in one pass are the three functions' values, with
+            // and (stiffened) without the forces' angle rate.
+            let mut cases = vec![false];
+            if geometric_stiffening {
+                cases.push(true);
+            }
+            for with_rate in cases {
+                if with_rate {
+                    let rate = LinkMotion {
+                        origin: [0.2, -0.1],
+                        angle: 0.4,
+                        origin_velocity: [3.0, 1.0],
+                        angular_velocity: -2.0,
+                        origin_acceleration: [50.0, -20.0],
+                        angular_acceleration: 70.0,
+                    };
+                    let motion_rates = vec![rate; motions.len()];
+                    fem.set_geometric_stiffness_rate(&motion_rates, 0.0, &[])
+                        .unwrap();
+                    assert!(fem.geometric_rate_derivative(&x).abs() > 0.0);
+                }
+                let [strain, damping, corotation] = fem.mode_forces(&x, &v, &rates);
+                let separate = [
+                    fem.strain_energy_mode_derivative(&x, &rates),
+                    fem.damping_mode_force(&x, &v, &rates),
+                    fem.corotation_mode_force(&x, &rates),
+                ];
+                assert_eq!(
+                    [strain, damping, corotation],
+                    separate,
+                    "geometric stiffening {geometric_stiffening}, rate {with_rate}"
+                );
+            }
         }
+    }
+
+    /// Motions of the benchmark mesh's three bodies at angle offset `turn` [rad] and crank
+    /// acceleration share `alpha` [rad/s^2] (arbitrary, consistent enough for the tests).
+    fn test_motions(turn: f64, alpha: f64) -> Vec<LinkMotion> {
+        [(0.3, 62.8), (1.1, -20.0), (2.0, 35.0)]
+            .iter()
+            .map(|&(angle, angular_velocity)| LinkMotion {
+                angle: angle + turn,
+                angular_velocity,
+                angular_acceleration: 100.0 + alpha,
+                origin_velocity: [0.5 * angle, -1.0],
+                origin_acceleration: [30.0 + alpha, 10.0 * angle],
+                ..Default::default()
+            })
+            .collect()
+    }
+
+    /// A configuration at the beams' axes of the last one (new accelerations only) solves
+    /// with the factorization kept, to the bits of a model configured there afresh; a held
+    /// K_G is the last configuration's in the global basis, and a configuration after the
+    /// hold builds its own again.
+    #[test]
+    fn same_axes_reuse_the_factorization_and_a_held_geometric_stiffness_is_the_last() {
+        let options = FemOptions {
+            level: ModelLevel::Stiffened,
+            ..Default::default()
+        };
+        let mut fem = ElasticLinkage::new(&benchmark_mesh(3), options).unwrap();
+        assert!(fem.condensation.is_some());
+        let fresh = fem.clone();
+        let n = fem.free_dofs();
+        let mut direct = vec![0.0; n];
+        let mut again = fresh.clone();
+        again.set_configuration(&test_motions(0.0, 500.0)).unwrap();
+        again.kineto_static(&mut direct).unwrap();
+        assert!(direct.iter().any(|&d| d != 0.0));
+        // Before: the same axes (kept), other axes (factored again).
+        for before in [0.0, 0.3] {
+            let mut model = fresh.clone();
+            model.set_configuration(&test_motions(0.0, 0.0)).unwrap();
+            model.set_configuration(&test_motions(before, 0.0)).unwrap();
+            model.set_configuration(&test_motions(0.0, 500.0)).unwrap();
+            let mut solved = vec![0.0; n];
+            model.kineto_static(&mut solved).unwrap();
+            assert_eq!(solved, direct, "configured at {before} rad before");
+        }
+        fem.set_configuration(&test_motions(0.0, 500.0)).unwrap();
+        // The hold: K_G of the last configuration turned with nothing, at a new angle.
+        let last: Vec<ElementMatrix> = fem
+            .elements
+            .iter()
+            .zip(&fem.element_stiffness)
+            .map(|(el, k)| k - fem.elastic_stiffness[el.matrix])
+            .collect();
+        assert!(last.iter().any(|kg| kg.amax() > 0.0));
+        fem.hold_geometric_stiffness(true);
+        fem.set_configuration(&test_motions(0.05, 0.0)).unwrap();
+        fem.hold_geometric_stiffness(false);
+        for ((el, k), kg) in fem.elements.iter().zip(&fem.element_stiffness).zip(&last) {
+            assert_eq!(*k, fem.elastic_stiffness[el.matrix] + kg);
+        }
+        fem.set_configuration(&test_motions(0.05, 0.0)).unwrap();
+        let mut own = fresh.clone();
+        own.set_configuration(&test_motions(0.05, 0.0)).unwrap();
+        assert_eq!(fem.element_stiffness, own.element_stiffness);
+        assert_ne!(
+            fem.element_stiffness[0] - fem.elastic_stiffness[fem.elements[0].matrix],
+            last[0]
+        );
     }
 }
