@@ -845,20 +845,12 @@ impl ElasticLinkage {
         motion_rates: &[LinkMotion],
         crank_acceleration: f64,
     ) -> Result<(), FemError> {
-        if motions.len() != self.bodies {
-            return Err(FemError::WrongBodyCount {
-                expected: self.bodies,
-                got: motions.len(),
-            });
-        }
+        self.check_body_count(motions)?;
         let without_acceleration = self.options.geometric_stiffening()
             && !self.options.exact()
             && crank_acceleration != 0.0;
-        if without_acceleration && motion_rates.len() != self.bodies {
-            return Err(FemError::WrongBodyCount {
-                expected: self.bodies,
-                got: motion_rates.len(),
-            });
+        if without_acceleration {
+            self.check_body_count(motion_rates)?;
         }
         let hold = self.geometric_stiffness_held
             && self.geometric_stiffness_known
@@ -974,6 +966,18 @@ impl ElasticLinkage {
             self.geometric_stiffness_known = true;
         }
         Ok(())
+    }
+
+    /// One motion (or motion derivative) per body in `motions`, or the error naming the count.
+    fn check_body_count(&self, motions: &[LinkMotion]) -> Result<(), FemError> {
+        if motions.len() == self.bodies {
+            Ok(())
+        } else {
+            Err(FemError::WrongBodyCount {
+                expected: self.bodies,
+                got: motions.len(),
+            })
+        }
     }
 
     /// Makes the configurations that follow keep the geometric stiffness of the last one

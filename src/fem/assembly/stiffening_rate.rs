@@ -80,12 +80,7 @@ impl ElasticLinkage {
         if !self.options.geometric_stiffening() || self.options.exact() {
             return Ok(());
         }
-        if motion_rates.len() != self.bodies {
-            return Err(FemError::WrongBodyCount {
-                expected: self.bodies,
-                got: motion_rates.len(),
-            });
-        }
+        self.check_body_count(motion_rates)?;
         let alpha = crank_acceleration;
         self.set_rate_motions(motion_rates, alpha);
         let result = if alpha != 0.0 && !self.static_without_acceleration {
