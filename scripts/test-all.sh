@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs every test: the Rust unit tests once in the debug profile (so that the debug_assert!s
 # run), Rust unit and integration tests in the release profile (for speed), then builds the
-# FMUs and runs the Python tests that drive them through fmpy, then the Exudyn cross-check of
+# FMUs and the rust-fmi importer check and runs the Python tests that drive them through fmpy
+# (and libcosim and rust-fmi), then the Exudyn cross-check of
 # the README's figures (scripts/compare-exudyn.sh --check, about 4 minutes here: every example
 # in two configurations). Fails on the first failure, and when fewer tests ran than were
 # collected less the declared skips (pytest: none collected, or all skipped, also fail; Rust:
@@ -34,11 +35,13 @@ cargo build --release --locked
 target/release/ked export -o out/FourBarKED.fmu
 target/release/ked export --drive torque -o out/FourBarKED_Torque.fmu
 python=$(scripts/setup-venv.sh | tail -n 1)
+echo "== building the rust-fmi importer check (scripts/rust-fmi-driver.sh)" >&2
+rust_fmi=$(scripts/rust-fmi-driver.sh | tail -n 1)
 echo "== Python tests (pytest tests/python)" >&2
 rm -f out/pytest.xml
 set +e
 KED_FMU="$root/out/FourBarKED.fmu" KED_FMU_TORQUE="$root/out/FourBarKED_Torque.fmu" \
-  KED_BIN="$root/target/release/ked" \
+  KED_BIN="$root/target/release/ked" KED_RUST_FMI="$rust_fmi" \
   "$python" -m pytest -q -rs --junitxml=out/pytest.xml tests/python
 status=$?
 set -e
