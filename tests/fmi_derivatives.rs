@@ -249,8 +249,16 @@ fn derivative(
 }
 
 /// Central differences of `outputs` in the input `vr` (value `value`, step `h`) through
-/// fmi2SetReal / fmi2GetReal at the communication point; the input is set back.
-fn differences(session: &Session, outputs: &[u32], vr: u32, value: f64, h: f64) -> (Vec<f64>, f64) {
+/// fmi2SetReal / fmi2GetReal at the communication point, and each output's size over h
+/// (max(|f(value + h)|, |f(value - h)|) / h: the scale of its round-off over the step); the
+/// input is set back.
+fn differences(
+    session: &Session,
+    outputs: &[u32],
+    vr: u32,
+    value: f64,
+    h: f64,
+) -> (Vec<f64>, Vec<f64>) {
     let at = |v: f64| {
         assert_eq!(
             session.set_reals(&[vr], &[v]),
@@ -262,12 +270,11 @@ fn differences(session: &Session, outputs: &[u32], vr: u32, value: f64, h: f64) 
     };
     let (plus, minus) = (at(value + h), at(value - h));
     assert_eq!(session.set_reals(&[vr], &[value]), OK);
-    // The outputs' terms are of the size of the largest: their round-off over 2 h.
     let scale = plus
         .iter()
-        .chain(&minus)
-        .fold(0.0f64, |m, v| m.max(v.abs()))
-        / h;
+        .zip(&minus)
+        .map(|(p, m)| p.abs().max(m.abs()) / h)
+        .collect();
     let d = plus
         .iter()
         .zip(&minus)
@@ -278,14 +285,14 @@ fn differences(session: &Session, outputs: &[u32], vr: u32, value: f64, h: f64) 
 
 /// Fourth-order central differences of `outputs` in the crank angle `vr` (value `value`,
 /// step `h`), the input set back: (m2 - 8 m1 + 8 p1 - p2) / (12 h), truncation error
-/// h^4 f^(5) / 30.
+/// h^4 f^(5) / 30; and each output's size at the outer points, max(|f(value +- 2 h)|).
 fn angle_differences(
     session: &Session,
     outputs: &[u32],
     vr: u32,
     value: f64,
     h: f64,
-) -> (Vec<f64>, f64) {
+) -> (Vec<f64>, Vec<f64>) {
     let at = |v: f64| {
         assert_eq!(
             session.set_reals(&[vr], &[v]),
@@ -302,7 +309,11 @@ fn angle_differences(
         at(value - 2.0 * h),
     );
     assert_eq!(session.set_reals(&[vr], &[value]), OK);
-    let scale = p2.iter().chain(&m2).fold(0.0f64, |m, v| m.max(v.abs()));
+    let scale = p2
+        .iter()
+        .zip(&m2)
+        .map(|(p, m)| p.abs().max(m.abs()))
+        .collect();
     let d = (0..p1.len())
         .map(|i| (m2[i] - 8.0 * m1[i] + 8.0 * p1[i] - p2[i]) / (12.0 * h))
         .collect();
@@ -314,6 +325,9 @@ fn angle_differences(
 #[test]
 fn directional_derivatives_match_central_differences_for_every_dependent_pair() {
     let mut pairs = 0;
+    // The largest (|exact - differences| - 1e-6 |exact|) / (output size / h) of the
+    // polynomial inputs' columns, and its pair.
+    let mut worst = (0.0f64, String::new());
     for case in cases() {
         let session = case.session();
         let outputs = case.outputs();
@@ -349,8 +363,17 @@ fn directional_derivatives_match_central_differences_for_every_dependent_pair() 
                 let what = format!("{}: d {} / d {name}", case.name, case.name_of(o));
                 if depends[i] {
                     pairs += 1;
+                    // Each output against its own size over h: an output in metres is held
+                    // to its own round-off, not to the stresses' (measured at most 1.7e-11:
+                    // a reaction of the torque drive whose terms, the gas force and the
+                    // crank's inertia loads, exceed it, where the derivative is nearly 0).
+                    let error = (exact[i] - fd[i]).abs();
+                    let excess = (error - 1e-6 * exact[i].abs()) / scale[i];
+                    if excess > worst.0 {
+                        worst = (excess, what.clone());
+                    }
                     assert!(
-                        (exact[i] - fd[i]).abs() <= 1e-6 * exact[i].abs() + 1e-12 * scale,
+                        error <= 1e-6 * exact[i].abs() + 1e-10 * scale[i],
                         "{what}: {} against differences {}",
                         exact[i],
                         fd[i]
@@ -358,7 +381,7 @@ fn directional_derivatives_match_central_differences_for_every_dependent_pair() 
                 } else {
                     assert_eq!(exact[i], 0.0, "{what}");
                     assert!(
-                        fd[i].abs() <= 1e-12 * scale,
+                        fd[i].abs() <= 1e-12 * scale[i],
                         "{what}: declared independent but moves: {}",
                         fd[i]
                     );
@@ -393,7 +416,11 @@ fn directional_derivatives_match_central_differences_for_every_dependent_pair() 
     // and reactions in the torque; the examples' sliders and loads on top; the angle again at
     // the stiffened and exact levels (506 pairs).
     assert!(pairs > 500, "{pairs} pairs checked");
-    eprintln!("{pairs} dependent output/input pairs checked");
+    eprintln!(
+        "{pairs} dependent output/input pairs checked; speed, acceleration, torque and loads: \
+         largest excess {:.1e} of the output's size over the step ({})",
+        worst.0, worst.1
+    );
 }
 
 /// The crank angle's column against fourth-order central differences of the outputs through
@@ -436,6 +463,11 @@ fn check_angle_column(
     }
     let mut pairs = 0;
     let mut worst = (0.0f64, String::new());
+    // Measured at most 5.8e-9 of the output's size at the levels linear and stiffened (a
+    // six-bar shear force) and 5.6e-7 at the exact level (a slider-crank reaction: its
+    // internal forces are differences of the total positions, with a round-off of 1e-12 of
+    // the largest reaction, here 5 times this one, over h).
+    let relative = if case.level == 2 { 2e-6 } else { 2e-8 };
     for (i, &o) in outputs.iter().enumerate() {
         let what = format!("{}: d {} / d crank.angle", case.name, case.name_of(o));
         if depends[i] {
@@ -449,7 +481,7 @@ fn check_angle_column(
                 worst = (error / size, what.clone());
             }
             assert!(
-                error <= 1e-7 * size + 1e-13 * scale / h,
+                error <= relative * size + 1e-13 * scale[i] / h,
                 "{what}: {} against differences {} (h {h})",
                 exact[i],
                 fd[i]
@@ -457,7 +489,7 @@ fn check_angle_column(
         } else {
             assert_eq!(exact[i], 0.0, "{what}");
             assert!(
-                fd[i].abs() <= 1e-12 * scale / h,
+                fd[i].abs() <= 1e-12 * scale[i] / h,
                 "{what}: declared independent but moves: {}",
                 fd[i]
             );

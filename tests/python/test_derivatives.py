@@ -60,7 +60,11 @@ def dependencies(md):
     return {u.variable.name: [d.name for d in (u.dependencies or [])] for u in md.outputs}
 
 
-def check_pairs(inst, known_names, h_rel=1e-3):
+def check_pairs(inst, known_names, h_rel=1e-3, level=1):
+    """Every output's column in each of `known_names` against central differences through
+    setReal/getReal (fourth order in the crank angle); `level` the instance's model.level.
+    The number of dependent pairs checked."""
+    relative = 2e-6 if level == 2 else 2e-8
     deps = dependencies(inst.md)
     outputs = [n for n in deps if inst.vars[n].type == "Real"]
     out_vrs = [inst.vr(n) for n in outputs]
@@ -94,15 +98,24 @@ def check_pairs(inst, known_names, h_rel=1e-3):
                     fibres = [outputs.index(f"{probe}.stress_{s}_y") for s in ("minus", "plus")]
                     k = max(fibres, key=lambda j: abs(values[j]))
                     fd[i] = np.sign(values[k]) * fd[k]
-        scale = max(np.max(np.abs(plus)), np.max(np.abs(minus))) / h
+        # Each output's own size over the step: the scale of its round-off (an output in
+        # metres is held to its own, not to the stresses').
+        scale = np.maximum(np.abs(plus), np.abs(minus)) / h
         for i, name in enumerate(outputs):
             if known in deps[name]:
                 checked += 1
-                size = max(abs(exact[i]), abs(values[i])) if angle else abs(exact[i])
-                assert abs(exact[i] - fd[i]) <= 1e-6 * size + 1e-12 * scale, (
+                if angle:
+                    # The extrapolated column against fourth-order differences: within 2e-8
+                    # of the output's size per radian (2e-6 at the exact level, whose
+                    # internal forces carry more round-off), as tests/fmi_derivatives.rs.
+                    size = max(abs(exact[i]), abs(values[i]))
+                    bound = relative * size + 1e-13 * scale[i]
+                else:
+                    bound = 1e-6 * abs(exact[i]) + 1e-10 * scale[i]
+                assert abs(exact[i] - fd[i]) <= bound, (
                     f"d {name} / d {known}: {exact[i]} against {fd[i]}")
             else:
-                assert exact[i] == 0.0 and abs(fd[i]) <= 1e-12 * scale, (name, known)
+                assert exact[i] == 0.0 and abs(fd[i]) <= 1e-12 * scale[i], (name, known)
     return checked
 
 
@@ -147,7 +160,7 @@ def test_angle_column_at_every_level(tmp_path, level):
         for _ in range(5):
             inst.step(1e-3)
         inst.fmu.setReal([inst.vr("crank.acceleration")], [-40.0])
-        assert check_pairs(inst, ["crank.angle"]) > 20
+        assert check_pairs(inst, ["crank.angle"], level=level) > 20
         # The seed scales the column: J dv.
         torque = inst.vr("crank.torque")
         d = inst.fmu.getDirectionalDerivative([torque], [inst.vr("crank.angle")], [2.0])[0]
