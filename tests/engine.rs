@@ -1022,7 +1022,8 @@ fn steps_with_objective_damping_solve_the_unsplit_newmark_equation() {
         eprintln!("{steps_per_rev} steps/rev: largest |x1 - x1_unsplit| / max |x1| = {worst:.2e}");
         // Two solves at 1080 steps (4e-9), three at 180 (1.3e-8): far below the truncation
         // error, (omega h)^2 / 12 = 3e-6 for the crank's first harmonic at 1080 steps.
-        assert!(worst < 3e-8, "{steps_per_rev} steps/rev: {worst:e}");
+        let bound = if steps_per_rev >= 1080 { 1e-8 } else { 3e-8 };
+        assert!(worst < bound, "{steps_per_rev} steps/rev: {worst:e}");
     }
 }
 

@@ -106,7 +106,7 @@ fn anderson_gives_the_newton_krylov_periodic_state_in_half_the_marches() {
         "{}",
         anderson.marches
     );
-    assert!(x < 2e-8 && v < 2e-8, "{x} {v}");
+    assert!(x < 1e-8 && v < 1e-8, "{x} {v}");
 }
 
 #[test]
@@ -138,5 +138,5 @@ fn the_exact_periodic_state_comes_back_after_a_march() {
         solution.residual
     );
     // 7.2e-10 and 2.3e-9.
-    assert!(x < 2e-8 && v < 2e-8, "{x} {v}");
+    assert!(x < 1e-8 && v < 1e-8, "{x} {v}");
 }

@@ -107,16 +107,17 @@ def test_simulate_fmu_settles_on_ked_steady(benchmark, steady):
 
 def test_simulate_fmu_steady_state_start(fmu_path, steady):
     """init.steady_state=True with crank.speed = omega: the first revolution is already the
-    steady state (measured deviation 1.3e-4: the FMU's own steady state uses 1000 steps
-    per revolution, `ked steady` 1080)."""
+    steady state (measured deviation 1.3e-4 of the peak stress, the torque's 1.6e-4 of its
+    peak: the FMU's own steady state uses 1000 steps per revolution, `ked steady` 1080)."""
     result = simulate(fmu_path, 1, {"init.steady_state": True, "crank.speed": OMEGA})
     t = result["time"]
     devs = revolution_deviations(t, result["rocker.midspan.stress"], steady)
     assert len(devs) == 1
     assert devs[0] < TOLERANCE
-    assert devs[0] < 1e-3
+    # Measured 1.28e-4 (stress) and 1.62e-4 (torque): the discretizations' difference.
+    assert devs[0] < 3e-4
     angle = np.degrees(OMEGA * t[:-1])
-    assert deviation(result["crank.torque"][:-1], angle, steady, "crank.torque") < 1e-3
+    assert deviation(result["crank.torque"][:-1], angle, steady, "crank.torque") < 4e-4
 
 
 def test_fmu2slave_stepping_matches_simulate_fmu(stepped, benchmark):

@@ -33,26 +33,28 @@ def test_both_fmus_declare_the_default_mesh_and_level(path):
 
 def test_the_default_fmu_gives_the_converged_rocker_stress(unzipdir, md, fine):
     """Nothing set but the periodic start at 600 rpm: the peak rocker-midspan stress over
-    the first revolution within 1 % of the 32-element one (measured 0.2 %)."""
+    the first revolution within 1 % of the 32-element one (the defaults' rule), measured
+    0.2 %: held to 0.5 %, so that a regression of the default mesh's accuracy shows."""
     _, values = steady_start_run(unzipdir, md, outputs=["rocker.midspan.stress"], seed=False)
     peak = np.max(np.abs(values[:, 0]))
-    assert peak == pytest.approx(fine.peak(), rel=0.01)
+    assert peak == pytest.approx(fine.peak(), rel=0.005)
     assert 3.2e8 < peak < 3.3e8
 
 
 def test_the_command_line_defaults_are_the_default_mesh_at_level_stiffened(engine, fine):
     """`ked steady` without flags equals `--elements-per-link 12 --level stiffened`, and its
-    peak rocker stress is within 1 % of the 32-element one."""
+    peak rocker stress is within 1 % of the 32-element one (measured 0.2 %, held to 0.5 %)."""
     default = engine.steady(seed=False)
     explicit = engine.steady(seed=False, elements_per_link=DEFAULT_ELEMENTS, level="stiffened")
     assert np.array_equal(default.table, explicit.table)
-    assert default.peak() == pytest.approx(fine.peak(), rel=0.01)
+    assert default.peak() == pytest.approx(fine.peak(), rel=0.005)
 
 
-def test_the_seed_set_reproduces_the_paper(engine, unzipdir, md):
+def test_the_seed_set_keeps_its_peak_stress(engine, unzipdir, md):
     """`ked steady --elements-per-link 1 --level linear`: 206.455 MPa (1080 steps per
-    revolution); the FMU with mesh.elements_per_link = 1, model.level = 0 gives it within
-    0.1 % (its own 1000 steps per revolution at solver.max_step = 1e-4 s)."""
+    revolution; a regression value of the paper's 18-dof model, whose paper prints no
+    number); the FMU with mesh.elements_per_link = 1, model.level = 0 gives it within 0.1 %
+    (its own 1000 steps per revolution at solver.max_step = 1e-4 s)."""
     seed = engine.steady(elements_per_link=1, level="linear")
     assert seed.peak() == pytest.approx(206.455e6, abs=0.005e6)
     _, values = steady_start_run(unzipdir, md, SEED, omega=OMEGA,

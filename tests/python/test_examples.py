@@ -86,8 +86,8 @@ def test_the_angle_driven_fmu_in_its_steady_state_matches_ked_steady(example):
         span = np.ptp(reference)
         gap = np.max(np.abs(fmu - reference))
         # The same periodic state of the same discrete model (1080 steps per revolution):
-        # equal to the shooting residual.
-        assert gap < 1e-7 * span, (name, output, gap, span)
+        # equal to the shooting residual (measured at most 2.4e-10 of the span).
+        assert gap < 1e-9 * span, (name, output, gap, span)
 
 
 def test_the_torque_driven_fmu_runs_at_the_design_speed(example):
