@@ -43,6 +43,19 @@ def no_flywheel(mech):
     mech["inertias"][0]["inertia"] = 0.0
 
 
+def setter(path, value):
+    """An edit that sets mech[path[0]][path[1]]... = value (a name picks a list entry)."""
+    def edit(mech):
+        node = mech
+        for key in path[:-1]:
+            if isinstance(key, str) and isinstance(node, list):
+                node = next(item for item in node if item["name"] == key)
+            else:
+                node = node[key]
+        node[path[-1]] = value
+    return edit
+
+
 # (id, FMU parameters, crank speed [rpm], `ked steady` mechanism edit and options,
 #  peak |rocker midspan stress| of `ked steady` [MPa] as measured)
 CASES = [
@@ -60,6 +73,19 @@ CASES = [
     ("gravity", {"gravity.y": -9.81}, 600, set_gravity, {}, 206.60),
     ("crank 0.25 m", {"crank.length": 0.25}, 600, short_crank, {}, 119.46),
     ("300 rpm", {}, 300, None, {"speed_rpm": 300}, 30.415),
+    ("section width 30 mm", {"section.width": 0.03}, 600,
+     setter(["sections", 0, "width"], 0.03), {}, 198.47),
+    ("section height 30 mm", {"section.height": 0.03}, 600,
+     setter(["sections", 0, "height"], 0.03), {}, 153.24),
+    ("density 2000", {"material.rho": 2000.0}, 600,
+     setter(["materials", 0, "density"], 2000.0), {}, 194.53),
+    ("rocker 0.8 m", {"rocker.length": 0.8}, 600, setter(["links", "rocker", "length"], 0.8),
+     {}, 221.43),
+    ("coupler 0.95 m", {"coupler.length": 0.95}, 600,
+     setter(["links", "coupler", "length"], 0.95), {}, 267.93),
+    ("ground 0.95 m", {"ground.length": 0.95}, 600, setter(["joints", "D", "ground"], [0.95, 0.0]),
+     {}, 182.17),
+    ("gravity x", {"gravity.x": 9.81}, 600, setter(["gravity"], [9.81, 0.0]), {}, 206.66),
 ]
 
 
@@ -114,6 +140,34 @@ def test_stiffer_links_deflect_less_and_approach_kineto_static(unzipdir, md, kin
     gap1000, deflection1000 = gap_and_deflection(STIFF)
     assert gap1000 < 1e-5
     assert deflection1000 == pytest.approx(7.07e-6, rel=0.01)
+
+
+def test_the_rigid_limit_stress_scales_as_the_section_and_the_density_say(unzipdir, md):
+    """Kineto-static (E, G x1000 and x10000) without the flywheel, every load is a link's
+    inertia, proportional to its mass rho w h: the bending moments scale with rho w h and the
+    section modulus is w h^2 / 6, so the peak rocker stress is independent of the width, goes
+    as 1/h and as rho (the flywheel's moment at D, which does not scale with the section, would
+    add a 1/(w h^2) part). The width's ratio holds to round-off (the natural frequencies do not
+    move with w); h and rho move them, and the remaining dynamic amplification goes as 1/E:
+    measured 4.5e-5 (h x1.25) and -1.24e-4 (rho x2) at x1000, ten times smaller at x10000."""
+    def ratios(factor):
+        stiff = {"material.E": E0 * factor, "material.G": G0 * factor, "flywheel.inertia": 0.0}
+
+        def peak(params):
+            _, values = steady_start_run(unzipdir, md, {**stiff, **params})
+            return np.max(np.abs(values[:, STRESS]))
+
+        base = peak({})
+        return np.array([peak({"section.width": 1.25 * 0.0254}) / base - 1,
+                         1.25 * peak({"section.height": 1.25 * 0.0254}) / base - 1,
+                         peak({"material.rho": 2 * 2796.0}) / (2 * base) - 1])
+
+    at_1e3, at_1e4 = ratios(1e3), ratios(1e4)
+    assert abs(at_1e3[0]) < 1e-10 and abs(at_1e4[0]) < 1e-10
+    assert np.all(np.abs(at_1e3[1:]) < 3e-4)
+    assert np.all(np.abs(at_1e4[1:]) < 3e-5)
+    # First order in 1/E: ten times smaller at ten times the stiffness.
+    assert np.all((at_1e3[1:] / at_1e4[1:] > 8) & (at_1e3[1:] / at_1e4[1:] < 12))
 
 
 def test_more_damping_decays_the_transient_faster(unzipdir, md, engine):
