@@ -99,11 +99,12 @@ fn an_l_shaped_welded_crank_at_rest_deflects_as_frame_theory_says() {
             "{elements} el.: {v} vs {dy}"
         );
         // The tip rotation, from the bending moment's slope at the tip beam's end: the probe
-        // gives the clamp moment M = a F_y - b F_x, the statics of the whole frame.
+        // gives the clamp moment M = a F_y - b F_x, the statics of the whole frame, with its
+        // sign (M = EI psi': a cantilever along +x under an upward tip load curves upwards).
         let clamp = sim.probe(0);
         let moment = A * fy - B * fx;
         assert!(
-            (clamp.bending_moment.abs() - moment.abs()).abs() < 1e-9 * moment.abs(),
+            (clamp.bending_moment - moment).abs() < 1e-9 * moment.abs(),
             "{} vs {moment}",
             clamp.bending_moment
         );

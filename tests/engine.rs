@@ -1093,7 +1093,7 @@ fn generalized_alpha_near_rho_one_reaches_the_periodic_state_on_a_refined_mesh()
 fn peak_rocker_stress_converges_with_the_mesh() {
     let steps = 360;
     let mut peaks = Vec::new();
-    for n in [1, 2, 4, 8] {
+    for n in [1, 2, 4, 8, 16] {
         let stress =
             periodic_rocker_stress(&benchmark(beta(BETA), n), IntegratorKind::Newmark, steps);
         peaks.push((n, peak(stress.iter().copied())));
@@ -1102,14 +1102,17 @@ fn peak_rocker_stress_converges_with_the_mesh() {
     for (n, p) in &peaks {
         eprintln!("| {n} | {:.4} |", p / 1e6);
     }
-    // Halving the elements: 314.34, 302.83, 298.80 MPa, differences shrink by 2.9 (pre-
-    // asymptotic; about 3.6 and 3.9 with 16 and 32 elements).
-    let d1 = peaks[1].1 - peaks[2].1;
-    let d2 = peaks[2].1 - peaks[3].1;
-    let ratio = d1 / d2;
+    // Halving the elements: the differences of the peaks shrink towards 4 (second order: the
+    // stress is the curvature of quadratic elements) from below, pre-asymptotic on the
+    // coarse meshes.
+    let d: Vec<f64> = peaks.windows(2).skip(1).map(|w| w[0].1 - w[1].1).collect();
+    let ratios = [d[0] / d[1], d[1] / d[2]];
+    eprintln!("ratios of the successive differences: {ratios:?}");
+    assert!(d.iter().all(|d| *d > 0.0), "{peaks:?}");
+    assert!((2.6..3.3).contains(&ratios[0]), "{ratios:?}");
     assert!(
-        d1 > 0.0 && d2 > 0.0 && (2.6..4.2).contains(&ratio),
-        "{peaks:?}"
+        (3.3..4.3).contains(&ratios[1]) && ratios[1] > ratios[0],
+        "{ratios:?}"
     );
     // One element per link (the paper's mesh) is 30 % below the refined meshes.
     assert!(peaks[0].1 < 0.72 * peaks[3].1, "{peaks:?}");

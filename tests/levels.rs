@@ -739,10 +739,17 @@ fn the_stiffened_energy_books_close_at_second_order_in_the_step() {
         // -1.492, -1.444 J without the forces' rate); over the first revolution from the
         // quasi-static start 8.2e-3, 2.6e-3, 6.9e-4 J of a driver work of 215 J (3.1, 3.8).
         let true_residual: Vec<f64> = runs.iter().map(EnergyRun::residual).collect();
-        for pair in true_residual.windows(2) {
-            let ratio = pair[0] / pair[1];
-            assert!((2.8..5.5).contains(&ratio), "{ratio}: {true_residual:?}");
-        }
+        let ratios: Vec<f64> = true_residual.windows(2).map(|p| p[0] / p[1]).collect();
+        // Second order: 4 per halving, reached from below from the quasi-static start.
+        let (first, last) = if periodic {
+            (3.7..4.5, 3.7..4.5)
+        } else {
+            (2.8..4.5, 3.5..4.5)
+        };
+        assert!(
+            first.contains(&ratios[0]) && last.contains(&ratios[1]),
+            "{ratios:?}: {true_residual:?}"
+        );
         let bound = if periodic {
             5e-4 * runs[2].damping
         } else {
