@@ -1389,3 +1389,91 @@ fn floquet_analysis_leaves_the_running_simulation_untouched() {
         assert_eq!(bits(&sim), bits(&twin), "step {k}");
     }
 }
+
+/// A step far shorter than the sub-steps (a master's tiny communication step) leaves the run
+/// where it was: the state moves by h times its velocity, and the following steps go on as a
+/// run whose step there was longer by h (Newmark's update would divide the displacement's
+/// round-off by h^2: after a 1e-12 s step the rocker's stress grew to ten times its size).
+/// At every level, with Newmark and generalized-alpha (whose balance the state carries).
+#[test]
+fn a_tiny_step_leaves_the_run_where_it_was() {
+    let levels = [ModelLevel::Linear, ModelLevel::Stiffened, ModelLevel::Exact];
+    for (level, integrator) in levels.into_iter().flat_map(|l| {
+        [
+            IntegratorKind::Newmark,
+            IntegratorKind::GeneralizedAlpha {
+                spectral_radius: 0.9,
+            },
+        ]
+        .map(|i| (l, i))
+    }) {
+        let m = benchmark(beta(BETA), 4);
+        let rocker = probe_index(&m, "rocker.midspan");
+        // 200 steps of 1e-4 s from the periodic state; at the 100th a tiny step first (split)
+        // or the step longer by it.
+        let run = |tiny: f64, split: bool| {
+            let options = ModelOptions {
+                level,
+                integrator,
+                ..Default::default()
+            };
+            let mut sim = AngleDrivenSimulation::new(m.clone(), options).expect("valid model");
+            sim.start_periodic(0.0, OMEGA, 1000).expect("periodic");
+            let h = 1e-4;
+            let mut t = 0.0;
+            let mut stresses = Vec::new();
+            for k in 0..200 {
+                let mut step = h;
+                if k == 100 {
+                    if split {
+                        let before = sim.state().clone();
+                        t += tiny;
+                        sim.step(tiny, steady(OMEGA)(OMEGA * t)).expect("tiny step");
+                        let after = sim.state();
+                        let scale = before
+                            .displacement
+                            .iter()
+                            .fold(0.0f64, |m, x| m.max(x.abs()));
+                        for i in 0..after.displacement.len() {
+                            let moved = after.displacement[i] - before.displacement[i];
+                            let expected = tiny * before.velocity[i];
+                            assert!(
+                                (moved - expected).abs() <= 1e-9 * scale + 1e-3 * expected.abs(),
+                                "{level} {integrator:?} h {tiny:e}, dof {i}: {moved:e} against {expected:e}"
+                            );
+                        }
+                    } else {
+                        step += tiny;
+                    }
+                }
+                t += step;
+                sim.step(step, steady(OMEGA)(OMEGA * t)).expect("step");
+                stresses.push(sim.probe(rocker).stress);
+            }
+            stresses
+        };
+        for tiny in [1e-8, 1e-12, 1e-17] {
+            let (split, longer) = (run(tiny, true), run(tiny, false));
+            let peak = peak(longer.iter().copied());
+            let gap = split
+                .iter()
+                .zip(&longer)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            // Generalized-alpha's acceleration is its scheme's, not the equation of
+            // motion's, to the scheme's error: the tiny step restarts it from the equation of
+            // motion, as a start does (measured 1.8e-6 of the peak at most; Newmark 5.2e-9).
+            let bound = match integrator {
+                IntegratorKind::Newmark => 3e-8,
+                IntegratorKind::GeneralizedAlpha { .. } => 1e-5,
+            };
+            eprintln!(
+                "{level} {integrator:?} h {tiny:e}: gap {:.1e} of the peak",
+                gap / peak
+            );
+            assert!(
+                gap <= bound * peak,
+                "{level} {integrator:?} h {tiny:e}: gap {gap:e} of a peak {peak:e}"
+            );
+        }
+    }
+}

@@ -32,6 +32,12 @@ const MAX_CORRECTION_SOLVES: usize = 6;
 /// of three solves by about 1e-9 relative, the torque by about 3e-8.
 const CORRECTION_TOLERANCE: f64 = 1e-9;
 
+/// Steps shorter than this [s] are taken by [`Integrator::tiny_step`] instead of Newmark's
+/// (or generalized-alpha's) update, whose acceleration divides the displacement's round-off
+/// by h^2: at 1e-7 s that is about 1e-16 x 4e14 of the displacement per s^2 (a thousandth of
+/// a m/s^2 for the benchmark's centimetres), and it grows a hundredfold per decade below.
+pub const TINY_STEP: f64 = 1e-7;
+
 /// Newton iterations of a step of the exact level before it fails.
 const EXACT_STEP_ITERATIONS: usize = 30;
 /// Relative size of the error of an exact step's iterate (against the largest displacement)
@@ -308,6 +314,9 @@ impl Integrator {
         h: f64,
         state: &mut ElasticState,
     ) -> Result<(), FemError> {
+        if h < TINY_STEP {
+            return self.tiny_step(model, load, h, state);
+        }
         if model.options().exact() {
             return self.exact_step(model, load, h, state);
         }
@@ -391,6 +400,48 @@ impl Integrator {
         // rhs holds x1.
         self.finish_step(model, load, [c0, c1, c2, c3, c4, c5], state);
         Ok(())
+    }
+
+    /// A step shorter than [`TINY_STEP`]: semi-implicit Euler on the balance at the step's
+    /// end configuration linearized about the start, v1 = v0 + h a, x1 = x0 + h v1 with
+    ///
+    /// ```text
+    /// [(1 + h alpha) M + (h beta + h^2) K] a = B(x0, v0) - h K v0,  B = F - C v - K x,
+    /// ```
+    ///
+    /// then the acceleration from the equation of motion at (x1, v1) ([`Integrator::initialize`];
+    /// the exact level's forces in B and there, its linear K in the matrix, which only keeps
+    /// the stiff modes stable). Newmark's relations divide the displacement's round-off by
+    /// h^2 (a1 = 4 (x1 - x0) / h^2 - ...): a step of 1e-12 s left the state 10 times the
+    /// stresses' size off. Here every term is of the size of the forces; the step is first
+    /// order, its error of the order of h^2 times the accelerations' rate, far below the
+    /// round-off Newmark's update would leave at these steps.
+    fn tiny_step(
+        &mut self,
+        model: &ElasticLinkage,
+        load: &[f64],
+        h: f64,
+        state: &mut ElasticState,
+    ) -> Result<(), FemError> {
+        let d = model.damping();
+        self.balance(model, load, &state.displacement, &state.velocity);
+        model.stiffness_times(&state.velocity, &mut self.work);
+        for (r, w) in self.rhs.iter_mut().zip(&self.work) {
+            *r -= h * w;
+        }
+        model.assemble(1.0 + h * d.alpha, h * d.beta + h * h, &mut self.matrix);
+        self.matrix.factor()?;
+        self.matrix.solve_in_place(&mut self.rhs);
+        for ((x, v), a) in state
+            .displacement
+            .iter_mut()
+            .zip(state.velocity.iter_mut())
+            .zip(&self.rhs)
+        {
+            *v += h * a;
+            *x += h * *v;
+        }
+        self.initialize(model, load, state)
     }
 
     /// Completes a step whose end displacement x1 is in `rhs`: the Newmark relations for v1
