@@ -679,7 +679,8 @@ fn marching_from_the_quasi_static_start_converges_to_the_periodic_state() {
 // ---------------------------------------------------------------------------------------------
 
 /// Eigenvalues of the Newmark monodromy matrix over one revolution, built column by column
-/// in modal coordinates (q_i, dq_i/dt / omega_i) of the start configuration.
+/// in modal coordinates (q_i, dq_i/dt / omega_i) of the start configuration, the acceleration
+/// from the equation of motion at the start (undamped: the march keeps it so).
 fn dense_multipliers(m: &Mechanism, steps: usize) -> Vec<Complex<f64>> {
     let motions = revolution_motions(m, steps);
     let h = TAU / OMEGA / steps as f64;
@@ -725,11 +726,63 @@ fn dense_multipliers(m: &Mechanism, steps: usize) -> Vec<Complex<f64>> {
     values
 }
 
+/// The same over the march's whole state (x, v, a), in modal coordinates
+/// (q_i, dq_i/dt / omega_i, d2q_i/dt2 / omega_i^2): with stiffness-proportional damping the
+/// step's co-rotation term is corrected a fixed number of times, so the march's acceleration
+/// is its own state, not the equation of motion's.
+fn dense_march_multipliers(m: &Mechanism, steps: usize) -> Vec<Complex<f64>> {
+    let motions = revolution_motions(m, steps);
+    let h = TAU / OMEGA / steps as f64;
+    let mut fem = ElasticLinkage::new(&Mesh::from_mechanism(m), FemOptions::default()).unwrap();
+    fem.set_configuration(&motions[0]).unwrap();
+    let modes = modes_with_omega(&fem);
+    let (mass, _) = fem.dense_matrices();
+    let mut integrator = Integrator::new(&fem, IntegratorKind::Newmark);
+    let n = fem.free_dofs();
+    let zero = vec![0.0; n];
+    let mut monodromy = DMatrix::<f64>::zeros(3 * n, 3 * n);
+    for j in 0..3 * n {
+        let mut state = ElasticState::zeros(n);
+        let (mode, w) = &modes[j % n];
+        let target = match j / n {
+            0 => &mut state.displacement,
+            1 => &mut state.velocity,
+            _ => &mut state.acceleration,
+        };
+        let scale = w.powi((j / n) as i32);
+        for (t, phi) in target.iter_mut().zip(mode.shape.iter()) {
+            *t = scale * phi;
+        }
+        fem.set_configuration(&motions[0]).unwrap();
+        integrator.update_balance(&fem, &zero, &mut state);
+        march_period(
+            &mut fem,
+            &mut integrator,
+            &motions,
+            h,
+            &mut state,
+            false,
+            &zero,
+        )
+        .unwrap();
+        let parts = [&state.displacement, &state.velocity, &state.acceleration];
+        for (block, part) in parts.iter().enumerate() {
+            let m_part = &mass * DVector::from_column_slice(part);
+            for (i, (mode, w)) in modes.iter().enumerate() {
+                monodromy[(block * n + i, j)] = mode.shape.dot(&m_part) / w.powi(block as i32);
+            }
+        }
+    }
+    let mut values: Vec<Complex<f64>> = monodromy.complex_eigenvalues().iter().copied().collect();
+    values.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
+    values
+}
+
 #[test]
 fn floquet_multipliers_match_the_dense_monodromy() {
     let steps = 180;
     let m = benchmark(beta(BETA), 1);
-    let dense = dense_multipliers(&m, steps);
+    let dense = dense_march_multipliers(&m, steps);
     let mut sim = simulation(m, IntegratorKind::Newmark);
     let arnoldi = sim.floquet_multipliers(OMEGA, steps, 6).unwrap();
     eprintln!(
@@ -1020,9 +1073,10 @@ fn steps_with_objective_damping_solve_the_unsplit_newmark_equation() {
             worst = worst.max((&x1 - &exact).amax() / exact.amax());
         }
         eprintln!("{steps_per_rev} steps/rev: largest |x1 - x1_unsplit| / max |x1| = {worst:.2e}");
-        // Two solves at 1080 steps (4e-9), three at 180 (1.3e-8): far below the truncation
-        // error, (omega h)^2 / 12 = 3e-6 for the crank's first harmonic at 1080 steps.
-        let bound = if steps_per_rev >= 1080 { 1e-8 } else { 3e-8 };
+        // Three solves at 1080 steps (8.2e-12), four at 180 (1.2e-10): far below the
+        // truncation error, (omega h)^2 / 12 = 3e-6 for the crank's first harmonic at 1080
+        // steps.
+        let bound = if steps_per_rev >= 1080 { 3e-11 } else { 4e-10 };
         assert!(worst < bound, "{steps_per_rev} steps/rev: {worst:e}");
     }
 }

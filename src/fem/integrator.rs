@@ -23,13 +23,11 @@ use super::skyline::SkylineMatrix;
 /// the right-hand side (the first from a Taylor predictor of x1, the others corrections).
 const MIN_CORRECTION_SOLVES: usize = 2;
 const MAX_CORRECTION_SOLVES: usize = 6;
-/// Estimated relative error of x1 at which the corrections stop. The estimate below is
-/// optimistic by a factor of about 25 on the benchmark; what counts is the measured error of
-/// x1 against a dense solve of the unsplit step (tests/engine.rs): 4e-9 at 1080 steps per
-/// revolution (two solves), 1.3e-8 at 180 (three), far below Newmark's own truncation
-/// error (relative (omega h)^2 / 12 with omega the response's frequency, 3e-6 for the
-/// crank's first harmonic at 1080 steps). The periodic stresses then differ from those
-/// of three solves by about 1e-9 relative, the torque by about 3e-8.
+/// Estimated relative error of x1 at which the corrections stop. What counts is the measured
+/// error of x1 against a dense solve of the unsplit step (tests/engine.rs): 8.2e-12 at 1080
+/// steps per revolution (three solves), 1.2e-10 at 180 (four), far below Newmark's own
+/// truncation error (relative (omega h)^2 / 12 with omega the response's frequency, 3e-6
+/// for the crank's first harmonic at 1080 steps).
 const CORRECTION_TOLERANCE: f64 = 1e-9;
 
 /// Steps shorter than this [s] are taken by [`Integrator::tiny_step`] instead of Newmark's
@@ -61,11 +59,18 @@ const EXACT_REFRESH_CONTRACTION: f64 = 0.25;
 
 /// Number of solves of a step: each contracts the error by about
 /// rho = (1-af) beta max|omega| / stiffness coefficient (G against the stiff part of the
-/// effective matrix) from the predictor's error of about (max|omega| h)^2 relative. The
-/// count depends on the step, the damping and the configuration but not on the state, so the
-/// step map stays exactly linear (affine) in the state.
+/// effective matrix) from the predictor's error, taken as max|omega| h relative. On the
+/// smooth response the Taylor predictor is off by far less, (max|omega| h)^3; but Newmark's
+/// average acceleration keeps an acceleration that alternates from step to step on the stiff,
+/// heavily damped dofs, which the predictor's h^2/2 a0 carries: there it is off by the order of
+/// their own displacement, and a residual left there made the march unstable in a stiff mode
+/// (the slider-crank at 8 elements per link and 1080 steps per revolution with the former
+/// estimate (max|omega| h)^2, two solves: a disturbance grew by 2.3 % per revolution, seen
+/// only after 80 revolutions; with three 0.9966 per revolution, as with six). The count
+/// depends on the step, the damping and the configuration but not on the state, so the step
+/// map stays exactly linear (affine) in the state.
 fn correction_solves(rho: f64, omega_h: f64) -> usize {
-    let mut error = omega_h * omega_h;
+    let mut error = omega_h;
     for k in 1..=MAX_CORRECTION_SOLVES {
         error *= rho;
         if k >= MIN_CORRECTION_SOLVES && error <= CORRECTION_TOLERANCE {

@@ -296,19 +296,23 @@ fn orthogonalize(w: &mut [f64], basis: &[Vec<f64>], weighted: &[Vec<f64>], colum
 /// state equals Newmark's to 4e-10 of the peak stress, tested).
 const WEAK_SPURIOUS_DECAY: f64 = 0.5;
 
+/// `full_state`: the map on (x, v, a) whatever the scheme (the Floquet multipliers of the
+/// march itself; see [`floquet_loaded_multipliers`]).
 fn period_map<'a>(
     model: &'a mut ElasticLinkage,
     integrator: &'a mut Integrator,
     motions: &'a [Vec<LinkMotion>],
     point_loads: &'a PeriodPointLoads,
     h: f64,
+    full_state: bool,
 ) -> Result<PeriodMap<'a>, FemError> {
     let n = model.free_dofs();
     configure_step(model, motions, point_loads, 0)?;
     let mut stiffness = model.mass().clone();
     model.assemble_elastic_stiffness(&mut stiffness);
-    let blocks = if integrator.acceleration_is_consistent()
-        || integrator.spurious_decay(motions.len()) > WEAK_SPURIOUS_DECAY
+    let blocks = if !full_state
+        && (integrator.acceleration_is_consistent()
+            || integrator.spurious_decay(motions.len()) > WEAK_SPURIOUS_DECAY)
     {
         2
     } else {
@@ -358,7 +362,7 @@ pub fn periodic_loaded_steady_state(
     if motions.is_empty() {
         return Err(SteadyStateError::NoMotion);
     }
-    let mut map = period_map(model, integrator, motions, point_loads, h)?;
+    let mut map = period_map(model, integrator, motions, point_loads, h, false)?;
     if map.model.options().exact() {
         let (z, residual) = exact_periodic_state(&mut map, options);
         map.model.set_level(ModelLevel::Exact);
@@ -824,7 +828,14 @@ fn floquet_of_level(
     h: f64,
     count: usize,
 ) -> Result<Vec<Complex<f64>>, FemError> {
-    let mut map = period_map(model, integrator, motions, point_loads, h)?;
+    // With stiffness-proportional damping the step's objective co-rotation term is corrected a
+    // fixed number of times, so its end acceleration satisfies the equation of motion only to
+    // that residual, which is largest on the stiff dofs: a map that restarts every period from
+    // the consistent acceleration is not the march's (on the slider-crank at 12 elements per
+    // link its multipliers reached |mu| = 109 where a march of 240 revolutions decayed by
+    // 0.9966 per revolution). The full state (x, v, a) is the march's own.
+    let full_state = model.damping().beta != 0.0;
+    let mut map = period_map(model, integrator, motions, point_loads, h, full_state)?;
     let dim = map.dim();
     let wanted = count.min(dim);
     if wanted == 0 {
