@@ -586,6 +586,7 @@ fn bad_input_is_refused_with_a_clear_error() {
     let case = case("benchmark angle", None, Drive::Angle);
     let torque = case.vr("crank.torque");
     let acceleration = case.vr("crank.acceleration");
+    let angle = case.vr("crank.angle");
     let length = case.vr("crank.length");
     let refused = |unknowns: &[u32], knowns: &[u32], seed: &[f64], fragment: &str| {
         let session = case.session();
@@ -623,6 +624,13 @@ fn bad_input_is_refused_with_a_clear_error() {
         "vKnown_ref: variable crank.torque",
     );
     refused(&[torque], &[acceleration], &[f64::NAN], "dvKnown = NaN");
+    // A seed whose product overflows (the derivatives themselves are finite).
+    refused(
+        &[torque],
+        &[angle],
+        &[1e308],
+        "the directional derivative of crank.torque overflows (inf)",
+    );
     // Zero counts with null arrays, null arrays with counts.
     for (n_unknown, n_known, null_unknowns, fragment) in [
         (0, 1, true, "nUnknown = 0"),

@@ -112,6 +112,42 @@ fn parameters_and_inputs_beyond_their_range_are_refused_with_the_bound() {
         status,
         "crank.speed0 = 2e4 is invalid: its magnitude must be at most 1e4 rad/s",
     );
+    // Crank angles beyond 1e7 rad, whose last digits no longer resolve the configuration:
+    // the torque drive's start and the angle drive's input (its start value and, after
+    // initialization, at a communication point).
+    let session = initializing(c"angle0 range", Drive::Torque);
+    let status = session.set_reals(&[vr(Drive::Torque, "crank.angle0")], &[-2e9]);
+    assert_error(
+        &session,
+        status,
+        "crank.angle0 = -2e9 is invalid: its magnitude must be at most 1e7 rad",
+    );
+    let session = initializing(c"angle range", Drive::Angle);
+    let angle = vr(Drive::Angle, "crank.angle");
+    let status = session.set_reals(&[angle], &[6.28e12]);
+    assert_error(
+        &session,
+        status,
+        "crank.angle = 6.28e12 is invalid: its magnitude must be at most 1e7 rad",
+    );
+    // A length within range but so short that the element stiffness overflows: refused at
+    // the end of initialization, naming the beam and its length.
+    let session = initializing(c"short crank", Drive::Angle);
+    assert_eq!(
+        session.set_reals(&[vr(Drive::Angle, "crank.length")], &[1e-300]),
+        OK
+    );
+    let status = exit_initialization(&session);
+    assert_error(
+        &session,
+        status,
+        "beams[crank].length = 1e-300 is invalid: too short for its section and elements",
+    );
+    let session = initializing(c"angle range running", Drive::Angle);
+    assert_eq!(exit_initialization(&session), OK);
+    assert_eq!(session.step(0.0, 1e-3), OK);
+    let status = session.set_reals(&[angle], &[2.0 * std::f64::consts::PI * 1e12]);
+    assert_error(&session, status, "its magnitude must be at most 1e7 rad");
 }
 
 /// At a very slow crank the periodic start's steps per revolution are capped (its work is

@@ -553,6 +553,16 @@ impl ElasticLinkage {
             } else {
                 Some([beam.direction[0] / length, beam.direction[1] / length])
             };
+            let local_stiffness =
+                element::local_stiffness(&properties, le, options.shear_integration);
+            if local_stiffness.iter().any(|k| !k.is_finite()) {
+                // e.g. a link of 1e-300 m: EI / le^3 overflows.
+                return Err(FemError::InvalidMesh {
+                    field: format!("beams[{}].length", beam.name),
+                    value: beam.length,
+                    reason: "too short for its section and elements: the element stiffness overflows",
+                });
+            }
             beams.push(BeamData {
                 name: beam.name.clone(),
                 body: beam.body,
@@ -564,11 +574,7 @@ impl ElasticLinkage {
                 youngs_modulus: beam.youngs_modulus,
                 outer_fibre: beam.outer_fibre,
                 properties,
-                local_stiffness: element::local_stiffness(
-                    &properties,
-                    le,
-                    options.shear_integration,
-                ),
+                local_stiffness,
                 ends: [map.nodes[i][0], map.nodes[i][2 * ne]],
             });
         }

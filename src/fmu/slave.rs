@@ -438,6 +438,19 @@ impl Slave for KedSlave {
                 self.name(vr)
             )));
         }
+        // The angle drive's crank angle input (the torque drive's crank angle is an output,
+        // free to grow, and declares no range).
+        if binding == Binding::CrankAngle
+            && self.drive == Drive::Angle
+            && value.abs() > crate::sim::MAX_CRANK_ANGLE
+        {
+            return Err(SlaveError::error(format!(
+                "{} = {value:e} is invalid: its magnitude must be at most {:e} rad (beyond, the \
+                 angle's last digits no longer resolve the configuration)",
+                self.name(vr),
+                crate::sim::MAX_CRANK_ANGLE
+            )));
+        }
         match binding {
             Binding::CrankTorque if self.drive == Drive::Torque => {
                 if !value.is_finite() {
@@ -800,6 +813,15 @@ impl Slave for KedSlave {
             for (&i, d) in dependent.iter().zip(derivatives) {
                 out[i] += d * dv;
             }
+        }
+        // A seed so large that J dv overflows (every partial derivative is finite).
+        if let Some(i) = out.iter().position(|v| !v.is_finite()) {
+            return Err(SlaveError::error(format!(
+                "the directional derivative of {} overflows ({}) for the seed given: a smaller \
+                 seed gives J dv, which is linear in it",
+                self.name(unknowns[i]),
+                out[i]
+            )));
         }
         Ok(())
     }

@@ -105,6 +105,7 @@ impl Binding {
         let min = match self {
             Binding::GravityX
             | Binding::GravityY
+            | Binding::CrankAngle0
             | Binding::CrankSpeed
             | Binding::CrankSpeed0
             | Binding::CrankAcceleration
@@ -120,7 +121,7 @@ impl Binding {
     /// The largest magnitude a settable Real accepts, with its unit: physically meaningful
     /// ranges far beyond any machine (lengths to 1 km; moduli to 1e16 Pa, which leaves room for
     /// a practically rigid link of 10,000 times steel's; densities to 1e5 kg/m3, gravity to
-    /// 1e4 m/s2, crank speeds to 1e4 rad/s), inside which every output of the model stays a
+    /// 1e4 m/s2, crank speeds to 1e4 rad/s, the torque start angle to 1e7 rad), inside which every output of the model stays a
     /// finite number.
     pub fn magnitude_bound(self) -> Option<(f64, &'static str)> {
         Some(match self {
@@ -133,6 +134,7 @@ impl Binding {
             Binding::DampingBeta => (1.0, "s"),
             Binding::GravityX | Binding::GravityY => (1e4, "m/s2"),
             Binding::MaxStep => (1.0, "s"),
+            Binding::CrankAngle0 => (crate::sim::MAX_CRANK_ANGLE, "rad"),
             Binding::CrankSpeed | Binding::CrankSpeed0 => (crate::sim::MAX_CRANK_SPEED, "rad/s"),
             Binding::CrankAcceleration => (crate::sim::MAX_CRANK_ACCELERATION, "rad/s2"),
             Binding::CrankTorque => (1e9, "N.m"),

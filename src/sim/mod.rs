@@ -589,8 +589,16 @@ pub const MAX_CRANK_SPEED: f64 = 1e4;
 /// Largest crank acceleration the simulation accepts [rad/s^2].
 pub const MAX_CRANK_ACCELERATION: f64 = 1e8;
 
-/// The crank speed and acceleration named `names` (angle, speed, acceleration) must be finite
-/// and within [`MAX_CRANK_SPEED`] and [`MAX_CRANK_ACCELERATION`]; the angle finite.
+/// Largest magnitude of a crank angle input [rad] (1.6 million revolutions, 44 hours at 600
+/// rpm): its unit in the last place there is 1.9e-9 rad. Larger angles lose digits of the
+/// configuration (at 6e12 rad the angle drive's torque was 0.25 % off) and the torque drive's
+/// Newton iteration, whose angle tolerance is relative to the angle, stops earlier: from
+/// angle0 = 2 pi 1e5 its crank acceleration was 3e-5 (relative) off the run from 0 (2.7e-7
+/// from 2 pi 1e3), and from 5e8 rad its steps failed.
+pub const MAX_CRANK_ANGLE: f64 = 1e7;
+
+/// The crank angle, speed and acceleration named `names` must be finite and within
+/// [`MAX_CRANK_ANGLE`], [`MAX_CRANK_SPEED`] and [`MAX_CRANK_ACCELERATION`].
 pub(crate) fn check_crank_motion(
     names: [&'static str; 3],
     crank: &CrankMotion,
@@ -601,6 +609,7 @@ pub(crate) fn check_crank_motion(
         (names[2], crank.acceleration),
     ])?;
     for (name, value, bound, unit) in [
+        (names[0], crank.angle, MAX_CRANK_ANGLE, "rad"),
         (names[1], crank.speed, MAX_CRANK_SPEED, "rad/s"),
         (
             names[2],
