@@ -1919,8 +1919,8 @@ fn a_state_restores_its_parameters_bit_for_bit() {
     }
 }
 
-/// A state taken with inputs set that the model cannot start from (crank angle 1e300 rad,
-/// acceleration -1e8 rad/s2: accepted by fmi2SetReal, the next step's to refuse) restores
+/// A state taken with inputs set that the model cannot start from (crank angle 1e7 rad,
+/// acceleration -1e8 rad/s2, both at their bounds: accepted by fmi2SetReal) restores
 /// after fmi2Reset too, as it does before: the restore rebuilt the model and computed a start
 /// from the saved inputs, which failed ("the solution diverges at t = 0 s"), before setting
 /// the saved state that replaces that start.
@@ -1931,13 +1931,13 @@ fn a_state_with_inputs_the_model_cannot_start_from_restores_after_a_reset() {
     let vr = |name: &str| common::vr_in(&md, name, VariableType::Real);
     bits(&session, &md, 2);
     let inputs = [vr("crank.angle"), vr("crank.acceleration")];
-    assert_eq!(session.set_reals(&inputs, &[1e300, -1e8]), OK);
+    assert_eq!(session.set_reals(&inputs, &[1e7, -1e8]), OK);
     let state = session.get_state();
     // SAFETY: a live component.
     assert_eq!(unsafe { (fmi().reset)(session.c) }, OK);
     let status = session.set_state(state);
     assert_eq!(status, OK, "{:?}", session.recorder.errors());
-    assert_eq!(session.reals(&inputs), [1e300, -1e8]);
+    assert_eq!(session.reals(&inputs), [1e7, -1e8]);
     assert!((session.time() - 2e-3).abs() < 1e-15);
     session.free_state(state);
 }
