@@ -679,9 +679,13 @@ fn marching_from_the_quasi_static_start_converges_to_the_periodic_state() {
 // ---------------------------------------------------------------------------------------------
 
 /// Eigenvalues of the Newmark monodromy matrix over one revolution, built column by column
-/// in modal coordinates (q_i, dq_i/dt / omega_i) of the start configuration, the acceleration
-/// from the equation of motion at the start (undamped: the march keeps it so).
-fn dense_multipliers(m: &Mechanism, steps: usize) -> Vec<Complex<f64>> {
+/// in modal coordinates of the start configuration: over (q_i, dq_i/dt / omega_i) with the
+/// acceleration from the equation of motion at the start (undamped: the march keeps it so),
+/// or (`full_state`) over the march's whole state (q_i, dq_i/dt / omega_i, d2q_i/dt2 /
+/// omega_i^2): with stiffness-proportional damping the step's co-rotation term is corrected a
+/// fixed number of times, so the march's acceleration is its own state, not the equation of
+/// motion's.
+fn dense_multipliers(m: &Mechanism, steps: usize, full_state: bool) -> Vec<Complex<f64>> {
     let motions = revolution_motions(m, steps);
     let h = TAU / OMEGA / steps as f64;
     let mut fem = ElasticLinkage::new(&Mesh::from_mechanism(m), FemOptions::default()).unwrap();
@@ -690,58 +694,10 @@ fn dense_multipliers(m: &Mechanism, steps: usize) -> Vec<Complex<f64>> {
     let (mass, _) = fem.dense_matrices();
     let mut integrator = Integrator::new(&fem, IntegratorKind::Newmark);
     let n = fem.free_dofs();
+    let blocks = if full_state { 3 } else { 2 };
     let zero = vec![0.0; n];
-    let mut monodromy = DMatrix::<f64>::zeros(2 * n, 2 * n);
-    for j in 0..2 * n {
-        let mut state = ElasticState::zeros(n);
-        let (mode, w) = &modes[j % n];
-        if j < n {
-            state.displacement.copy_from_slice(mode.shape.as_slice());
-        } else {
-            for (v, phi) in state.velocity.iter_mut().zip(mode.shape.iter()) {
-                *v = w * phi;
-            }
-        }
-        fem.set_configuration(&motions[0]).unwrap();
-        integrator.initialize(&fem, &zero, &mut state).unwrap();
-        march_period(
-            &mut fem,
-            &mut integrator,
-            &motions,
-            h,
-            &mut state,
-            false,
-            &zero,
-        )
-        .unwrap();
-        let mx = &mass * DVector::from_column_slice(&state.displacement);
-        let mv = &mass * DVector::from_column_slice(&state.velocity);
-        for (i, (mode, w)) in modes.iter().enumerate() {
-            monodromy[(i, j)] = mode.shape.dot(&mx);
-            monodromy[(n + i, j)] = mode.shape.dot(&mv) / w;
-        }
-    }
-    let mut values: Vec<Complex<f64>> = monodromy.complex_eigenvalues().iter().copied().collect();
-    values.sort_by(|a, b| b.norm().total_cmp(&a.norm()));
-    values
-}
-
-/// The same over the march's whole state (x, v, a), in modal coordinates
-/// (q_i, dq_i/dt / omega_i, d2q_i/dt2 / omega_i^2): with stiffness-proportional damping the
-/// step's co-rotation term is corrected a fixed number of times, so the march's acceleration
-/// is its own state, not the equation of motion's.
-fn dense_march_multipliers(m: &Mechanism, steps: usize) -> Vec<Complex<f64>> {
-    let motions = revolution_motions(m, steps);
-    let h = TAU / OMEGA / steps as f64;
-    let mut fem = ElasticLinkage::new(&Mesh::from_mechanism(m), FemOptions::default()).unwrap();
-    fem.set_configuration(&motions[0]).unwrap();
-    let modes = modes_with_omega(&fem);
-    let (mass, _) = fem.dense_matrices();
-    let mut integrator = Integrator::new(&fem, IntegratorKind::Newmark);
-    let n = fem.free_dofs();
-    let zero = vec![0.0; n];
-    let mut monodromy = DMatrix::<f64>::zeros(3 * n, 3 * n);
-    for j in 0..3 * n {
+    let mut monodromy = DMatrix::<f64>::zeros(blocks * n, blocks * n);
+    for j in 0..blocks * n {
         let mut state = ElasticState::zeros(n);
         let (mode, w) = &modes[j % n];
         let target = match j / n {
@@ -754,7 +710,11 @@ fn dense_march_multipliers(m: &Mechanism, steps: usize) -> Vec<Complex<f64>> {
             *t = scale * phi;
         }
         fem.set_configuration(&motions[0]).unwrap();
-        integrator.update_balance(&fem, &zero, &mut state);
+        if full_state {
+            integrator.update_balance(&fem, &zero, &mut state);
+        } else {
+            integrator.initialize(&fem, &zero, &mut state).unwrap();
+        }
         march_period(
             &mut fem,
             &mut integrator,
@@ -766,7 +726,7 @@ fn dense_march_multipliers(m: &Mechanism, steps: usize) -> Vec<Complex<f64>> {
         )
         .unwrap();
         let parts = [&state.displacement, &state.velocity, &state.acceleration];
-        for (block, part) in parts.iter().enumerate() {
+        for (block, part) in parts.iter().enumerate().take(blocks) {
             let m_part = &mass * DVector::from_column_slice(part);
             for (i, (mode, w)) in modes.iter().enumerate() {
                 monodromy[(block * n + i, j)] = mode.shape.dot(&m_part) / w.powi(block as i32);
@@ -782,7 +742,7 @@ fn dense_march_multipliers(m: &Mechanism, steps: usize) -> Vec<Complex<f64>> {
 fn floquet_multipliers_match_the_dense_monodromy() {
     let steps = 180;
     let m = benchmark(beta(BETA), 1);
-    let dense = dense_march_multipliers(&m, steps);
+    let dense = dense_multipliers(&m, steps, true);
     let mut sim = simulation(m, IntegratorKind::Newmark);
     let arnoldi = sim.floquet_multipliers(OMEGA, steps, 6).unwrap();
     eprintln!(
@@ -806,7 +766,7 @@ fn floquet_multipliers_match_the_dense_monodromy() {
 fn undamped_multipliers_lie_on_the_unit_circle_in_reciprocal_pairs() {
     let steps = 180;
     let m = benchmark(undamped(), 1);
-    let dense = dense_multipliers(&m, steps);
+    let dense = dense_multipliers(&m, steps, false);
     let moduli: Vec<f64> = dense.iter().map(|v| v.norm()).collect();
     eprintln!(
         "undamped: dense |mu| - 1 from {:.2e} to {:.2e}",
