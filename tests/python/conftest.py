@@ -346,6 +346,17 @@ def revolution_deviations(times, values, steady: Steady, output="rocker.midspan.
 # --------------------------------------------------------------------------------------
 
 
+def readme_table(header: str) -> list[list[str]]:
+    """The cells of each row of the README's Markdown table whose header line is `header`."""
+    lines = (REPO / "README.md").read_text().splitlines()
+    rows = []
+    for line in lines[lines.index(header) + 2:]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip("|").split("|")])
+    return rows
+
+
 def run_ked(*args, check=True, **kwargs):
     return subprocess.run([str(KED_BIN), *map(str, args)], capture_output=True, text=True,
                           check=check, timeout=120, **kwargs)

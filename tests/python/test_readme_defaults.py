@@ -12,7 +12,7 @@ import re
 import numpy as np
 import pytest
 
-from conftest import REPO, run_ked
+from conftest import REPO, readme_table, run_ked
 
 HEADER = ("| example (rpm), probe | level | 1 el. | 8 el. | 10 el. | **12 el.** | 16 el. | "
           "converged [MPa] |")
@@ -57,19 +57,7 @@ def workdir(tmp_path_factory):
     return str(tmp_path_factory.mktemp("defaults"))
 
 
-def table_rows():
-    lines = (REPO / "README.md").read_text().splitlines()
-    start = lines.index(HEADER) + 2
-    rows = []
-    for line in lines[start:]:
-        if not line.startswith("|"):
-            break
-        cells = [c.strip() for c in line.strip("|").split("|")]
-        rows.append(cells)
-    return rows
-
-
-ROWS = table_rows()
+ROWS = readme_table(HEADER)
 
 
 def percent(cell: str) -> tuple[float, str]:

@@ -11,7 +11,7 @@ import re
 import numpy as np
 import pytest
 
-from conftest import REPO, run_ked
+from conftest import REPO, readme_table, run_ked
 
 HEADER = "| mechanism, elements per link | probe | linear | stiffened | exact |"
 LEVELS = ["linear", "stiffened", "exact"]
@@ -19,13 +19,8 @@ LEVELS = ["linear", "stiffened", "exact"]
 
 def table_rows():
     """(mechanism, rpm, elements, probes, {level: [printed values as strings]}) per row."""
-    lines = (REPO / "README.md").read_text().splitlines()
-    start = lines.index(HEADER) + 2
     rows = []
-    for line in lines[start:]:
-        if not line.startswith("|"):
-            break
-        cells = [c.strip() for c in line.strip("|").split("|")]
+    for cells in readme_table(HEADER):
         where, probes = cells[0], cells[1]
         match = re.fullmatch(r"`?([\w-]+)`?, ([\d.]+) rpm, (\d+)", where)
         assert match, where
