@@ -535,3 +535,66 @@ fn with_a_rotor_a_step_takes_about_four_newton_iterations() {
         assert!(mean <= bound, "{level}: {mean} iterations per step");
     }
 }
+
+/// A step far shorter than the sub-steps leaves the torque-driven run where it was: the crank
+/// angle moves by h times its speed and the following steps go on as a run whose step there
+/// was longer by h (the Newton iteration's tolerance divided by h^2 in the Newmark relations
+/// moved the crank speed by 1 % after a 1e-9 s step). With and without a rotor, at every
+/// level.
+#[test]
+fn a_tiny_step_leaves_the_torque_driven_run_where_it_was() {
+    for (inertia, level) in [0.0, 1.0].into_iter().flat_map(|i| {
+        [ModelLevel::Linear, ModelLevel::Stiffened, ModelLevel::Exact].map(|l| (i, l))
+    }) {
+        let m = with_drive_inertia(inertia);
+        let run = |tiny: f64, split: bool| {
+            let options = ModelOptions {
+                level,
+                ..Default::default()
+            };
+            let mut sim = TorqueDrivenSimulation::new(m.clone(), options).expect("valid");
+            sim.start_quasi_static(0.3, OMEGA, 20.0).expect("start");
+            let h = 1e-4;
+            let mut speeds = Vec::new();
+            for k in 0..100 {
+                let mut step = h;
+                if k == 50 {
+                    if split {
+                        let before = sim.crank();
+                        sim.step(tiny, 20.0).expect("tiny step");
+                        let after = sim.crank();
+                        let moved = after.angle - before.angle;
+                        assert!(
+                            (moved - tiny * before.speed).abs()
+                                <= 1e-3 * tiny * before.speed.abs() + 1e-15,
+                            "{inertia} {level}: {moved:e} against {:e}",
+                            tiny * before.speed
+                        );
+                    } else {
+                        step += tiny;
+                    }
+                }
+                sim.step(step, 20.0).expect("step");
+                speeds.push(sim.crank().speed);
+            }
+            speeds
+        };
+        for tiny in [1e-9, 1e-12, 1e-17] {
+            let (split, longer) = (run(tiny, true), run(tiny, false));
+            let gap = split
+                .iter()
+                .zip(&longer)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            eprintln!("rotor {inertia}, {level}, h {tiny:e}: speed gap {gap:.1e} rad/s");
+            // Without a rotor the crank's root rings at the step's Nyquist frequency with
+            // accelerations of the order of 1e7 rad/s^2 (module docs of the torque drive): the
+            // two runs, shifted by h against each other, differ by that times h (measured
+            // 1.9e7 h rad/s at most); with a rotor by 2.5e-9 rad/s at most.
+            let bound = 1e-7 * OMEGA + if inertia == 0.0 { 5e7 * tiny } else { 0.0 };
+            assert!(
+                gap <= bound,
+                "rotor {inertia}, {level}, h {tiny:e}: {gap:e}"
+            );
+        }
+    }
+}

@@ -421,7 +421,7 @@ impl Integrator {
     /// stresses' size off. Here every term is of the size of the forces; the step is first
     /// order, its error of the order of h^2 times the accelerations' rate, far below the
     /// round-off Newmark's update would leave at these steps.
-    fn tiny_step(
+    pub(crate) fn tiny_step(
         &mut self,
         model: &ElasticLinkage,
         load: &[f64],

@@ -114,7 +114,8 @@ use super::{
 };
 use crate::fem::assembly::FemError;
 use crate::fem::integrator::{
-    EXACT_STEP_TOLERANCE, ElasticState, ROUND_OFF_LENGTHS, newmark_coefficients,
+    EXACT_STEP_TOLERANCE, ElasticState, Integrator, IntegratorKind, ROUND_OFF_LENGTHS, TINY_STEP,
+    newmark_coefficients,
 };
 use crate::fem::skyline::SkylineMatrix;
 use crate::motion::{CrankMotion, LinkMotion};
@@ -656,7 +657,46 @@ impl Simulation<TorqueDrive> {
         }
         self.drive.iterations = 0;
         self.drive.substeps = 0;
+        if h < TINY_STEP {
+            return self.tiny_step(h, torque);
+        }
         self.step_or_halve(h, torque, 0)
+    }
+
+    /// A step shorter than [`TINY_STEP`]: the crank moves by its Taylor polynomial
+    /// (theta0 + h omega0 + h^2/2 theta0'', omega0 + h theta0''), the elastic state by the
+    /// integrator's semi-implicit Euler step at that motion
+    /// ([`crate::fem::integrator::Integrator::tiny_step`]), and the crank and elastic
+    /// accelerations then solve the augmented mass system there under `torque`. The Newton
+    /// iteration's increments are converged to 1e-9 of the largest displacement and 1e-12
+    /// rad, which the Newmark relations divide by h^2: a 1e-9 s step moved the crank speed by
+    /// 1 %, a 1e-12 s step left the state far off. The crank's explicit update is stable for
+    /// steps this short (its root mode, at about 6e5 rad/s at the defaults without a rotor,
+    /// needs h omega < 2; the elastic stiffness and damping are implicit).
+    fn tiny_step(&mut self, h: f64, torque: f64) -> Result<(), SimulationError> {
+        let start = self.core.crank;
+        self.drive.torque = torque;
+        let crank = CrankMotion {
+            angle: start.angle + h * start.speed + 0.5 * h * h * start.acceleration,
+            speed: start.speed + h * start.acceleration,
+            acceleration: start.acceleration,
+        };
+        self.configure(crank)?;
+        let core = &mut self.core;
+        let mut integrator = Integrator::new(&core.fem, IntegratorKind::Newmark);
+        integrator.tiny_step(&core.fem, core.fem.load(), h, &mut core.state)?;
+        let crank = CrankMotion {
+            acceleration: 0.0,
+            ..crank
+        };
+        self.configure(crank)?;
+        let theta2 = self.consistent_accelerations()?;
+        self.configure(CrankMotion {
+            acceleration: theta2,
+            ..crank
+        })?;
+        self.drive.substeps = 1;
+        self.book_step(h)
     }
 
     /// A step of `h` [s], or two of `h / 2` if it does not converge (`depth` halvings so far).
