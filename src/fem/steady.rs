@@ -831,9 +831,10 @@ fn floquet_of_level(
     // With stiffness-proportional damping the step's objective co-rotation term is corrected a
     // fixed number of times, so its end acceleration satisfies the equation of motion only to
     // that residual, which is largest on the stiff dofs: a map that restarts every period from
-    // the consistent acceleration is not the march's (on the slider-crank at 12 elements per
-    // link its multipliers reached |mu| = 109 where a march of 240 revolutions decayed by
-    // 0.9966 per revolution). The full state (x, v, a) is the march's own.
+    // the consistent acceleration is not the march's (on the slider-crank at 8 and 12
+    // elements per link its largest multipliers were 1.0003 and 1.0077, 47 and 109 with one
+    // correction less, where a march of 240 revolutions from a random state decayed by 0.9966
+    // per revolution at 8). The full state (x, v, a) is the march's own.
     let full_state = model.damping().beta != 0.0;
     let mut map = period_map(model, integrator, motions, point_loads, h, full_state)?;
     let dim = map.dim();

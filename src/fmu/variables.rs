@@ -121,8 +121,8 @@ impl Binding {
     /// The largest magnitude a settable Real accepts, with its unit: physically meaningful
     /// ranges far beyond any machine (lengths to 1 km; moduli to 1e16 Pa, which leaves room for
     /// a practically rigid link of 10,000 times steel's; densities to 1e5 kg/m3, gravity to
-    /// 1e4 m/s2, crank speeds to 1e4 rad/s, the torque start angle to 1e7 rad), inside which every output of the model stays a
-    /// finite number.
+    /// 1e4 m/s2, crank speeds to 1e4 rad/s, the torque drive's start angle to 1e7 rad),
+    /// inside which every output of the model stays a finite number.
     pub fn magnitude_bound(self) -> Option<(f64, &'static str)> {
         Some(match self {
             Binding::LinkLength(_) | Binding::GroundLength | Binding::BodyPoint(..) => (1e3, "m"),
