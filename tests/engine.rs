@@ -1407,7 +1407,7 @@ fn floquet_analysis_leaves_the_running_simulation_untouched() {
 /// A step far shorter than the sub-steps (a master's tiny communication step) leaves the run
 /// where it was: the state moves by h times its velocity, and the following steps go on as a
 /// run whose step there was longer by h (Newmark's update would divide the displacement's
-/// round-off by h^2: after a 1e-12 s step the rocker's stress grew to ten times its size).
+/// round-off by h^2: after a 1e-12 s step the rocker's stress grew to 13 times its size).
 /// At every level, with Newmark and generalized-alpha (whose balance the state carries).
 #[test]
 fn a_tiny_step_leaves_the_run_where_it_was() {

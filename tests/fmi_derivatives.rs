@@ -248,6 +248,17 @@ fn derivative(
     }
 }
 
+/// `outputs` with the input `vr` set to `v` (fmi2SetReal, then fmi2GetReal).
+fn outputs_at(session: &Session, outputs: &[u32], vr: u32, v: f64) -> Vec<f64> {
+    assert_eq!(
+        session.set_reals(&[vr], &[v]),
+        OK,
+        "{:?}",
+        session.recorder.errors()
+    );
+    session.reals(outputs)
+}
+
 /// Central differences of `outputs` in the input `vr` (value `value`, step `h`) through
 /// fmi2SetReal / fmi2GetReal at the communication point, and each output's size over h
 /// (max(|f(value + h)|, |f(value - h)|) / h: the scale of its round-off over the step); the
@@ -259,15 +270,7 @@ fn differences(
     value: f64,
     h: f64,
 ) -> (Vec<f64>, Vec<f64>) {
-    let at = |v: f64| {
-        assert_eq!(
-            session.set_reals(&[vr], &[v]),
-            OK,
-            "{:?}",
-            session.recorder.errors()
-        );
-        session.reals(outputs)
-    };
+    let at = |v: f64| outputs_at(session, outputs, vr, v);
     let (plus, minus) = (at(value + h), at(value - h));
     assert_eq!(session.set_reals(&[vr], &[value]), OK);
     let scale = plus
@@ -293,15 +296,7 @@ fn angle_differences(
     value: f64,
     h: f64,
 ) -> (Vec<f64>, Vec<f64>) {
-    let at = |v: f64| {
-        assert_eq!(
-            session.set_reals(&[vr], &[v]),
-            OK,
-            "{:?}",
-            session.recorder.errors()
-        );
-        session.reals(outputs)
-    };
+    let at = |v: f64| outputs_at(session, outputs, vr, v);
     let (p1, m1, p2, m2) = (
         at(value + h),
         at(value - h),

@@ -32,8 +32,8 @@ const CORRECTION_TOLERANCE: f64 = 1e-9;
 
 /// Steps shorter than this [s] are taken by [`Integrator::tiny_step`] instead of Newmark's
 /// (or generalized-alpha's) update, whose acceleration divides the displacement's round-off
-/// by h^2: at 1e-7 s that is about 1e-16 x 4e14 of the displacement per s^2 (a thousandth of
-/// a m/s^2 for the benchmark's centimetres), and it grows a hundredfold per decade below.
+/// by h^2: at 1e-7 s that is about 1e-16 x 4e14 = 0.04 of the displacement per s^2, and it
+/// grows a hundredfold per decade below.
 pub const TINY_STEP: f64 = 1e-7;
 
 /// Newton iterations of a step of the exact level before it fails.
@@ -417,8 +417,8 @@ impl Integrator {
     /// then the acceleration from the equation of motion at (x1, v1) ([`Integrator::initialize`];
     /// the exact level's forces in B and there, its linear K in the matrix, which only keeps
     /// the stiff modes stable). Newmark's relations divide the displacement's round-off by
-    /// h^2 (a1 = 4 (x1 - x0) / h^2 - ...): a step of 1e-12 s left the state 10 times the
-    /// stresses' size off. Here every term is of the size of the forces; the step is first
+    /// h^2 (a1 = 4 (x1 - x0) / h^2 - ...): a step of 1e-12 s left the rocker stress at 13
+    /// times its size. Here every term is of the size of the forces; the step is first
     /// order, its error of the order of h^2 times the accelerations' rate, far below the
     /// round-off Newmark's update would leave at these steps.
     pub(crate) fn tiny_step(

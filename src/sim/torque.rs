@@ -670,9 +670,10 @@ impl Simulation<TorqueDrive> {
     /// accelerations then solve the augmented mass system there under `torque`. The Newton
     /// iteration's increments are converged to 1e-9 of the largest displacement and 1e-12
     /// rad, which the Newmark relations divide by h^2: a 1e-9 s step moved the crank speed by
-    /// 1 %, a 1e-12 s step left the state far off. The crank's explicit update is stable for
-    /// steps this short (its root mode, at about 6e5 rad/s at the defaults without a rotor,
-    /// needs h omega < 2; the elastic stiffness and damping are implicit).
+    /// 1 %, a 1e-12 s step left the state far off. The crank's update is explicit, the elastic
+    /// stiffness and damping implicit: without a rotor too the run goes on as one whose step
+    /// was longer by h, apart from a shift of the root's ringing linear in h (measured 1.9e7 h
+    /// rad/s, `tests/torque.rs`).
     fn tiny_step(&mut self, h: f64, torque: f64) -> Result<(), SimulationError> {
         let start = self.core.crank;
         self.drive.torque = torque;
