@@ -231,7 +231,8 @@ fn the_new_outputs_of_the_torque_driven_fmu_are_the_engines() {
 }
 
 /// The variables that were there before keep their value references: the new ones follow
-/// `mesh.dofs`, the last of the older table.
+/// `mesh.dofs`, the last of the older table, and the angle drive's integrator parameters
+/// follow the outputs.
 #[test]
 fn older_value_references_stay() {
     for drive in Drive::ALL {
@@ -243,7 +244,17 @@ fn older_value_references_stay() {
         let dofs = common::vr_in(&md, "mesh.dofs", VariableType::Integer);
         let first_new = real(&md, "rocker.midspan.shear_force");
         assert_eq!(first_new, dofs + 1);
-        assert_eq!(md.variables.last().unwrap().name, "joint.D.reaction.y");
+        let newest: Vec<&str> = md
+            .variables
+            .iter()
+            .skip_while(|v| v.name != "joint.D.reaction.y")
+            .map(|v| v.name.as_str())
+            .collect();
+        let expected: &[&str] = match drive {
+            Drive::Angle => &["joint.D.reaction.y", "solver.integrator", "solver.rho_inf"],
+            Drive::Torque => &["joint.D.reaction.y"],
+        };
+        assert_eq!(newest, expected);
         // The angle-driven table's older references, as the committed XML of the branch point
         // gave them.
         if drive == Drive::Angle {

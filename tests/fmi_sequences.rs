@@ -926,15 +926,19 @@ impl<'a> Sequence<'a> {
             (var.vr, var.settable & st.bit() != 0)
         };
         // mesh.elements_per_link takes 1..=512, model.level 0 (linear), 1 (stiffened) and 2
-        // (exact) in both drives.
-        let level = var.name == "model.level";
-        let range = if level { 0..=2 } else { 1..=512 };
-        let value = match (valid, level) {
-            (true, false) => *self.rng.pick(&[1, 1, 1, 2]),
-            (true, true) => *self.rng.pick(&[0, 0, 1, 2]),
-            (false, false) => *self.rng.pick(&[0, -1, 513, i32::MAX, i32::MIN, 1, 2]),
-            (false, true) => *self.rng.pick(&[-1, 3, i32::MAX, i32::MIN, 0, 1]),
-        };
+        // (exact) in both drives, solver.integrator (angle drive) 0 (Newmark) and 1
+        // (generalized-alpha).
+        let (range, good, bad): (std::ops::RangeInclusive<i32>, &[i32], &[i32]) =
+            match var.name.as_str() {
+                "model.level" => (0..=2, &[0, 0, 1, 2], &[-1, 3, i32::MAX, i32::MIN, 0, 1]),
+                "solver.integrator" => (0..=1, &[0, 0, 1], &[-1, 2, i32::MAX, i32::MIN, 0, 1]),
+                _ => (
+                    1..=512,
+                    &[1, 1, 1, 2],
+                    &[0, -1, 513, i32::MAX, i32::MIN, 1, 2],
+                ),
+            };
+        let value = *self.rng.pick(if valid { good } else { bad });
         let expect = if !settable || !range.contains(&value) {
             Expect::Is(ERROR)
         } else {

@@ -215,7 +215,7 @@ impl Integrator {
 
     /// Whether the scheme damps the highest frequencies (generalized-alpha with a spectral
     /// radius at infinity below 1; Newmark's average acceleration does not).
-    fn damps_infinite_frequency(&self) -> bool {
+    pub fn damps_infinite_frequency(&self) -> bool {
         matches!(self.kind, IntegratorKind::GeneralizedAlpha { spectral_radius } if spectral_radius < 1.0)
     }
 

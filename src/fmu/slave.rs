@@ -20,7 +20,10 @@ use crate::sim::{
 use std::cell::RefCell;
 
 use super::Drive;
-use super::variables::{Binding, DEFAULT_LEVEL, DEFAULT_MAX_STEP, VariableTable};
+use super::variables::{
+    Binding, DEFAULT_LEVEL, DEFAULT_MAX_STEP, DEFAULT_SPECTRAL_RADIUS, VariableTable,
+};
+use crate::fem::IntegratorKind;
 
 /// The running simulation of the slave's drive.
 type Engine = Box<dyn DrivenSimulation>;
@@ -31,6 +34,23 @@ struct Settings {
     max_step: f64,
     level: ModelLevel,
     steady_state: bool,
+    /// solver.integrator: generalized-alpha (true) or Newmark (false), angle drive.
+    generalized_alpha: bool,
+    /// solver.rho_inf: generalized-alpha's spectral radius at infinite frequency [1].
+    spectral_radius: f64,
+}
+
+impl Settings {
+    /// The time integrator the settings name.
+    fn integrator(&self) -> IntegratorKind {
+        if self.generalized_alpha {
+            IntegratorKind::GeneralizedAlpha {
+                spectral_radius: self.spectral_radius,
+            }
+        } else {
+            IntegratorKind::Newmark
+        }
+    }
 }
 
 impl Default for Settings {
@@ -39,6 +59,8 @@ impl Default for Settings {
             max_step: DEFAULT_MAX_STEP,
             level: DEFAULT_LEVEL,
             steady_state: false,
+            generalized_alpha: false,
+            spectral_radius: DEFAULT_SPECTRAL_RADIUS,
         }
     }
 }
@@ -94,7 +116,7 @@ fn apply_load_inputs(
 /// Record kind of the slave's snapshot ([`crate::codec`]).
 const SNAPSHOT_KIND: &codec::Kind = b"KEDSLV";
 /// Its format version.
-const SNAPSHOT_VERSION: u16 = 6;
+const SNAPSHOT_VERSION: u16 = 7;
 
 /// The slave's snapshot: the parameters (the mechanism as JSON and the settings), the inputs
 /// and, once initialized, the simulation's own state record.
@@ -120,6 +142,9 @@ struct SlaveRecord {
     /// Crank (or torque) and load inputs set since the last step ([`KedSlave`]).
     answer_crank: bool,
     answer_loads: bool,
+    /// solver.integrator (0 Newmark, 1 generalized-alpha) and solver.rho_inf [1].
+    integrator: i32,
+    spectral_radius: f64,
     /// The simulation's state record, once initialized (last: the engine's vectors end the
     /// record).
     simulation: Option<Vec<u8>>,
@@ -329,6 +354,7 @@ impl KedSlave {
             })?;
         let options = ModelOptions {
             level: self.settings.level,
+            integrator: self.settings.integrator(),
             ..Default::default()
         };
         let mut engine: Engine = match self.drive {
@@ -405,6 +431,7 @@ impl Slave for KedSlave {
             Binding::GravityX => m.gravity[0],
             Binding::GravityY => m.gravity[1],
             Binding::MaxStep => self.settings.max_step,
+            Binding::SpectralRadius => self.settings.spectral_radius,
             Binding::CrankAngle0 => self.crank.angle,
             Binding::CrankSpeed0 => self.crank.speed,
             Binding::CrankTorque if torque_drive => self.torque,
@@ -545,6 +572,10 @@ impl Slave for KedSlave {
                 self.mechanism.gravity[axis] = value;
             }
             Binding::MaxStep => self.settings.max_step = self.positive(vr, value)?,
+            Binding::SpectralRadius => {
+                // Within the declared [0, 1] (the magnitude bound above); not NaN.
+                self.settings.spectral_radius = self.non_negative(vr, value)?
+            }
             Binding::LoadInput(i, k) => {
                 if !value.is_finite() {
                     return Err(SlaveError::error(format!(
@@ -574,6 +605,7 @@ impl Slave for KedSlave {
         match self.binding(vr)? {
             Binding::ElementsPerLink => Ok(self.mechanism.links[0].elements as i32),
             Binding::ModelLevel => Ok(self.settings.level.number()),
+            Binding::Integrator => Ok(i32::from(self.settings.generalized_alpha)),
             Binding::DofCount => self.output(|s| s.core().dof_count() as i32),
             _ => Err(SlaveError::error(format!(
                 "{} is not an Integer",
@@ -602,6 +634,18 @@ impl Slave for KedSlave {
                         "model.level = {value} is invalid: must be 0 (linear), 1 (stiffened) or 2 (exact)"
                     ))
                 })?;
+                Ok(())
+            }
+            Binding::Integrator => {
+                self.settings.generalized_alpha = match value {
+                    0 => false,
+                    1 => true,
+                    _ => {
+                        return Err(SlaveError::error(format!(
+                            "solver.integrator = {value} is invalid: must be 0 (Newmark) or 1 (generalized-alpha)"
+                        )));
+                    }
+                };
                 Ok(())
             }
             _ => Err(SlaveError::error(format!(
@@ -908,6 +952,8 @@ impl Slave for KedSlave {
             load_inputs: self.load_inputs.clone(),
             answer_crank: self.answer_crank,
             answer_loads: self.answer_loads,
+            integrator: i32::from(self.settings.generalized_alpha),
+            spectral_radius: self.settings.spectral_radius,
             simulation: self.simulation.as_ref().map(|sim| sim.snapshot()),
         };
         codec::encode(SNAPSHOT_KIND, SNAPSHOT_VERSION, &record)
@@ -943,9 +989,18 @@ impl Slave for KedSlave {
             level: ModelLevel::from_number(record.level.into())
                 .ok_or_else(|| bad("corrupted model.level"))?,
             steady_state: record.steady_state,
+            generalized_alpha: match record.integrator {
+                0 => false,
+                1 => true,
+                _ => return Err(bad("corrupted solver.integrator")),
+            },
+            spectral_radius: record.spectral_radius,
         };
         if !(settings.max_step.is_finite() && settings.max_step > 0.0) {
             return Err(bad("corrupted solver.max_step"));
+        }
+        if !(0.0..=1.0).contains(&settings.spectral_radius) {
+            return Err(bad("corrupted solver.rho_inf"));
         }
         let inputs = [
             record.crank[0],

@@ -43,6 +43,10 @@ pub enum Binding {
     GravityY,
     MaxStep,
     ModelLevel,
+    /// Time integrator (angle drive): 0 Newmark, 1 generalized-alpha.
+    Integrator,
+    /// Generalized-alpha's spectral radius at infinite frequency [1].
+    SpectralRadius,
     SteadyStateInit,
     CrankAngle,
     CrankSpeed,
@@ -87,6 +91,10 @@ pub const DEFAULT_MAX_STEP: f64 = 1e-4;
 /// 18-dof model is `model.level = 0`, `mesh.elements_per_link = 1`).
 pub const DEFAULT_LEVEL: ModelLevel = ModelLevel::Stiffened;
 
+/// Default spectral radius at infinite frequency of generalized-alpha (`solver.rho_inf`), as
+/// the CLI's `--rho-inf` [1].
+pub const DEFAULT_SPECTRAL_RADIUS: f64 = 0.9;
+
 impl Binding {
     /// The range declared in `modelDescription.xml` (`min`, `max`, inclusive): the
     /// [`Binding::magnitude_bound`] as `max` (and `-max` as `min` for signed quantities), 0 as
@@ -112,7 +120,10 @@ impl Binding {
             | Binding::CrankTorque
             | Binding::LoadInput(..)
             | Binding::BodyPoint(..) => Some(-bound),
-            Binding::Inertia(_) | Binding::DampingAlpha | Binding::DampingBeta => Some(0.0),
+            Binding::Inertia(_)
+            | Binding::DampingAlpha
+            | Binding::DampingBeta
+            | Binding::SpectralRadius => Some(0.0),
             _ => None,
         };
         (min, Some(bound))
@@ -134,6 +145,7 @@ impl Binding {
             Binding::DampingBeta => (1.0, "s"),
             Binding::GravityX | Binding::GravityY => (1e4, "m/s2"),
             Binding::MaxStep => (1.0, "s"),
+            Binding::SpectralRadius => (1.0, "(dimensionless)"),
             Binding::CrankAngle0 => (crate::sim::MAX_CRANK_ANGLE, "rad"),
             Binding::CrankSpeed | Binding::CrankSpeed0 => (crate::sim::MAX_CRANK_SPEED, "rad/s"),
             Binding::CrankAcceleration => (crate::sim::MAX_CRANK_ACCELERATION, "rad/s2"),
@@ -871,6 +883,31 @@ pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
                 );
             }
         }
+    }
+    if drive == Drive::Angle {
+        // The torque drive's Newton iteration is built on Newmark's relations alone.
+        b.add(
+            "solver.integrator".into(),
+            VariableType::Integer,
+            Causality::Parameter,
+            Variability::Fixed,
+            Some(Start::Integer(0)),
+            None,
+            None,
+            "Time integrator: 0 Newmark's average acceleration (no numerical damping), 1 generalized-alpha (damps the modes near the sub-step's Nyquist frequency by solver.rho_inf: for an undamped model, whose stiff modes Newmark leaves undamped)".into(),
+            Binding::Integrator,
+        );
+        b.add(
+            "solver.rho_inf".into(),
+            VariableType::Real,
+            Causality::Parameter,
+            Variability::Fixed,
+            Some(Start::Real(DEFAULT_SPECTRAL_RADIUS)),
+            None,
+            None,
+            "Spectral radius at infinite frequency of generalized-alpha (solver.integrator = 1), between 0 and 1: 1 is Newmark's average acceleration, lower values damp the unresolved modes more".into(),
+            Binding::SpectralRadius,
+        );
     }
     let mut table = VariableTable {
         variables: b.variables,

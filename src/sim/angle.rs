@@ -85,6 +85,12 @@ impl Drive for PrescribedAngle {
         })
     }
 
+    fn undamped_remedy(&self) -> Option<&'static str> {
+        (!self.integrator.damps_infinite_frequency()).then_some(
+            "generalized-alpha with a spectral radius at infinity below 1 damps them (as does any damping)",
+        )
+    }
+
     fn configure(&mut self, core: &mut Core, crank: CrankMotion) -> Result<(), SimulationError> {
         core.kinematics.solve(&crank, &mut core.motions)?;
         core.apply_loads(crank.angle);

@@ -56,6 +56,8 @@ pub struct Core {
     pub(super) longest_link: f64,
     /// Whether this run has warned of a large deflection.
     large_deflection_warned: bool,
+    /// The undamped model's warning was given in this run ([`super::Simulation::set_damping`]).
+    pub(super) undamped_warned: bool,
     /// Warnings not yet taken by the caller.
     pub(super) warnings: Vec<String>,
     /// The free dofs that are nodal translations (the rest are section rotations).
@@ -216,6 +218,7 @@ impl Core {
             loads,
             longest_link,
             large_deflection_warned: false,
+            undamped_warned: false,
             warnings: Vec::new(),
             translations,
         })

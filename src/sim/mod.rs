@@ -172,6 +172,11 @@ pub trait Drive: Clone + std::fmt::Debug + Send + Sized + 'static {
         self.driving_torque(core)
     }
 
+    /// Where the drive's time integrator leaves the stiff modes of an undamped model
+    /// undamped: what damps them instead (for the warning of [`Simulation::set_damping`]);
+    /// `None` where the integrator damps them itself.
+    fn undamped_remedy(&self) -> Option<&'static str>;
+
     /// Starts a run from `inputs` (resets time and energies); returns a description of the
     /// start for the log.
     fn start(
@@ -330,9 +335,32 @@ impl<D: Drive> Simulation<D> {
         self.core.set_load_input(index, force, moment)
     }
 
-    /// Changes the Rayleigh damping during the run.
+    /// Changes the Rayleigh damping during the run (warns once if that leaves the model
+    /// undamped under a scheme that does not damp its stiff modes, [`Drive::undamped_remedy`]).
     pub fn set_damping(&mut self, damping: Damping) {
         self.core.set_damping(damping);
+        self.warn_if_undamped();
+    }
+
+    /// Adds a warning (once per run) where the model has no damping (alpha = beta = 0) and
+    /// the drive's time integrator does not damp the highest frequencies either: the stiff
+    /// modes, which no step resolves, then stay undamped, and with the stiffness turning with
+    /// the links they can grow (a numerical parametric resonance of modes near the step's
+    /// Nyquist frequency: `ked steady --floquet --beta 0` on the slider-crank example at its
+    /// 150 rad/s, 1080 steps per revolution, gives the largest multiplier 10.8 at 4 elements
+    /// per link and 21.6 at 8 under Newmark, none above 1 under generalized-alpha with a
+    /// spectral radius of 0.9; the four-bar's lie on the unit circle under both).
+    fn warn_if_undamped(&mut self) {
+        let damping = self.core.mechanism.damping;
+        if damping.alpha != 0.0 || damping.beta != 0.0 || self.core.undamped_warned {
+            return;
+        }
+        if let Some(remedy) = self.drive.undamped_remedy() {
+            self.core.undamped_warned = true;
+            self.core.warnings.push(format!(
+                "the model is undamped (damping alpha = beta = 0) and Newmark's average acceleration does not damp the stiff modes that no step resolves: with the stiffness turning with the links they can grow from one revolution to the next (a numerical parametric resonance: the undamped slider-crank example at 8 elements per link grows 21.6-fold per revolution at 1080 steps); {remedy}"
+            ));
+        }
     }
 
     /// Starts a run (resets time and energies) and checks its state
@@ -341,6 +369,8 @@ impl<D: Drive> Simulation<D> {
     pub fn start(&mut self, inputs: &DriveInputs, start: Start) -> Result<String, SimulationError> {
         let description = D::start(self, inputs, start)?;
         self.core.check_state()?;
+        self.core.undamped_warned = false;
+        self.warn_if_undamped();
         Ok(description)
     }
 

@@ -296,6 +296,12 @@ impl TorqueDrive {
 impl Drive for TorqueDrive {
     const NAME: &'static str = "torque";
 
+    fn undamped_remedy(&self) -> Option<&'static str> {
+        Some(
+            "the torque drive integrates with Newmark only: a small stiffness-proportional damping (beta) damps them",
+        )
+    }
+
     fn new(core: &Core) -> Result<Self, SimulationError> {
         let fem = &core.fem;
         let n = fem.free_dofs();

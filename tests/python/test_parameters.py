@@ -64,6 +64,10 @@ CASES = [
     ("alpha 5", {"damping.alpha": 5.0}, 600, None, {"alpha": 5.0}, 212.23),
     ("level stiffened", {"model.level": 1}, 600, None, {"level": "stiffened"}, 211.37),
     ("level exact", {"model.level": 2}, 600, None, {"level": "exact"}, 207.96),
+    # rho_inf 0: the most numerical damping, its peak 1.4e-3 above Newmark's (beyond the 1e-3
+    # the case allows, so an integrator the FMU ignored would fail it).
+    ("generalized-alpha", {"solver.integrator": 1, "solver.rho_inf": 0.0}, 600, None,
+     {"integrator": "generalized-alpha", "rho_inf": 0.0}, 206.74),
     ("2 elements per link", {"mesh.elements_per_link": 2}, 600, None,
      {"elements_per_link": 2}, 314.37),
     ("no flywheel", {"flywheel.inertia": 0.0}, 600, no_flywheel, {}, 119.18),
@@ -95,7 +99,10 @@ def test_parameter_matches_engine(unzipdir, md, engine, label, params, rpm, edit
                                   peak_mpa):
     """Started in the periodic steady state, the first revolution is `ked steady` of the
     same change within 0.5 % of the peak stress (measured: at most 2.0e-3, at 300 rpm where
-    the FMU's sub-step is half the engine's; 2.0e-4 or less at 600 rpm)."""
+    the FMU's sub-step is half the engine's; 2.0e-4 or less at 600 rpm, but 6.6e-4 with
+    generalized-alpha at rho_inf 0, whose algorithmic acceleration of the FMU's periodic start
+    at 1000 steps per revolution is not that of the run's 1080: a start transient, 2.5e-4 in
+    the second revolution)."""
     ref = engine.steady(None if edit is None else engine.mechanism(edit), **options)
     assert ref.peak() / 1e6 == pytest.approx(peak_mpa, rel=1e-3)
     omega = rpm * 2 * math.pi / 60
@@ -103,7 +110,7 @@ def test_parameter_matches_engine(unzipdir, md, engine, label, params, rpm, edit
     angle = np.degrees(omega * t[:-1])
     dev = deviation(values[:-1, STRESS], angle, ref)
     assert dev < TOLERANCE
-    assert dev < (2.5e-3 if rpm == 300 else 3e-4)
+    assert dev < (2.5e-3 if rpm == 300 else 1e-3 if "solver.integrator" in params else 3e-4)
     torque_dev = np.max(np.abs(values[:-1, TORQUE] - ref.at("crank.torque", angle)))
     assert torque_dev < TOLERANCE * ref.amplitude("crank.torque")
     coupler = OUTPUTS.index("coupler.midspan.stress")
