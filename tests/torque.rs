@@ -598,3 +598,63 @@ fn a_tiny_step_leaves_the_torque_driven_run_where_it_was() {
         }
     }
 }
+
+/// A run whose crank has turned many revolutions before goes on as one started at the same
+/// configuration near angle 0, apart from the angle's own round-off: the crank rates come from
+/// the step's angle increment itself, not from its rounding to the angle's last place (which
+/// the Newmark rates divide by h and h^2: the crank acceleration was 3.2e-5 of its range off
+/// after 1e5 revolutions, 2.6e-4 after 1e6). Gaps relative to each quantity's range over the
+/// run, against eps |angle0| (measured: angle 2.9, speed 0.3 to 0.7, acceleration 8 to 21
+/// times it after 1e3, 1e5 and 1e6 revolutions).
+#[test]
+fn a_crank_far_into_its_run_steps_as_near_angle_zero() {
+    for level in [ModelLevel::Linear, ModelLevel::Stiffened, ModelLevel::Exact] {
+        far_into_the_run(level);
+    }
+}
+
+fn far_into_the_run(level: ModelLevel) {
+    let revolutions = [0.0, 1e3, 1e5, 1e6];
+    let runs: Vec<Vec<[f64; 3]>> = revolutions
+        .iter()
+        .map(|&turns| {
+            let options = ModelOptions {
+                level,
+                ..Default::default()
+            };
+            let mut sim = TorqueDrivenSimulation::new(with_drive_inertia(1.0), options).unwrap();
+            let angle0 = std::f64::consts::TAU * turns;
+            sim.start_quasi_static(angle0, OMEGA, 0.0).unwrap();
+            let h = std::f64::consts::TAU / OMEGA / 1080.0;
+            (0..200)
+                .map(|k| {
+                    sim.step(h, if k > 20 { 50.0 } else { 0.0 }).unwrap();
+                    let c = sim.crank();
+                    [c.angle - angle0, c.speed, c.acceleration]
+                })
+                .collect()
+        })
+        .collect();
+    let mut range = [0.0f64; 3];
+    for sample in &runs[0] {
+        for i in 0..3 {
+            range[i] = range[i].max(sample[i].abs());
+        }
+    }
+    for (turns, run) in revolutions.iter().zip(&runs).skip(1) {
+        let mut worst = [0.0f64; 3];
+        for (a, b) in run.iter().zip(&runs[0]) {
+            for i in 0..3 {
+                worst[i] = worst[i].max((a[i] - b[i]).abs() / range[i]);
+            }
+        }
+        let round_off = f64::EPSILON * std::f64::consts::TAU * turns;
+        eprintln!(
+            "{level}, from {turns:e} revolutions: largest gaps (angle, speed, acceleration) {:.2e} {:.2e} {:.2e}, eps angle0 {round_off:.2e}",
+            worst[0], worst[1], worst[2]
+        );
+        for (gap, bound) in worst.iter().zip([10.0, 5.0, 100.0]) {
+            assert!(*gap < bound * round_off, "{level}, {turns:e}: {worst:?}");
+        }
+    }
+}

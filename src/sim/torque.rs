@@ -771,9 +771,11 @@ impl Simulation<TorqueDrive> {
         let mut configured: Option<f64> = None;
         while iterations < MAX_ITERATIONS {
             iterations += 1;
-            // The representable angle and its exact increment.
+            // The configuration at the representable angle; the crank rates of the increment
+            // itself (its rounding to the angle's last place, divided by h and h^2 in the
+            // Newmark rates, moved the crank acceleration by 3.2e-5 of its range after 1e5
+            // revolutions, `tests/torque.rs`).
             let theta = start.angle + phi;
-            phi = theta - start.angle;
             let crank = CrankMotion {
                 angle: theta,
                 speed: c1 * phi - theta_v,
@@ -907,7 +909,6 @@ impl Simulation<TorqueDrive> {
         let theta_a = c2 * start.speed + c3 * start.acceleration;
         let theta_v = c4 * start.speed + c5 * start.acceleration;
         let theta = start.angle + phi;
-        let phi = theta - start.angle;
         self.set_iterate(&start_state, coefficients);
         let mut crank = CrankMotion {
             angle: theta,
@@ -1179,7 +1180,6 @@ impl Simulation<TorqueDrive> {
         while iterations < MAX_ITERATIONS {
             iterations += 1;
             let theta = start.angle + phi;
-            phi = theta - start.angle;
             let crank = CrankMotion {
                 angle: theta,
                 speed: c1 * phi - theta_v,
