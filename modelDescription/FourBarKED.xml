@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{6f018f4d-bc23-2b40-f3c6-56c08eb77aa7}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{234f3c11-5fa9-6ce1-1d89-98faa48a7780}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FourBarKED" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -294,11 +294,15 @@
       <Real unit="N"/>
     </ScalarVariable>
     <!-- 60 -->
-    <ScalarVariable name="solver.integrator" valueReference="59" description="Time integrator: 0 Newmark&apos;s average acceleration (no numerical damping), 1 generalized-alpha (damps the modes near the sub-step&apos;s Nyquist frequency by solver.rho_inf: for an undamped model, whose stiff modes Newmark leaves undamped)" causality="parameter" variability="fixed" initial="exact">
-      <Integer start="0"/>
+    <ScalarVariable name="init.stability_check" valueReference="59" description="With init.steady_state: estimate the periodic state&apos;s largest Floquet multipliers and warn if it is parametrically unstable (true), or skip the estimate (false: for design studies whose cases are known to be stable; at the default mesh a case of the tolerance study then costs 0.43 s instead of 2.2 to 3.2 s)" causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="true"/>
     </ScalarVariable>
     <!-- 61 -->
-    <ScalarVariable name="solver.rho_inf" valueReference="60" description="Spectral radius at infinite frequency of generalized-alpha (solver.integrator = 1), between 0 and 1: 1 is Newmark&apos;s average acceleration, lower values damp the unresolved modes more" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="solver.integrator" valueReference="60" description="Time integrator: 0 Newmark&apos;s average acceleration (no numerical damping), 1 generalized-alpha (damps the modes near the sub-step&apos;s Nyquist frequency by solver.rho_inf: for an undamped model, whose stiff modes Newmark leaves undamped)" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="0"/>
+    </ScalarVariable>
+    <!-- 62 -->
+    <ScalarVariable name="solver.rho_inf" valueReference="61" description="Spectral radius at infinite frequency of generalized-alpha (solver.integrator = 1), between 0 and 1: 1 is Newmark&apos;s average acceleration, lower values damp the unresolved modes more" causality="parameter" variability="fixed" initial="exact">
       <Real min="0.0" max="1.0" start="0.9"/>
     </ScalarVariable>
   </ModelVariables>

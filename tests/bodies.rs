@@ -192,6 +192,7 @@ fn revolution(m: Mechanism, speed: f64) -> Vec<f64> {
         &inputs,
         Start::Periodic {
             steps_per_revolution: steps,
+            check_stability: true,
         },
     )
     .unwrap();

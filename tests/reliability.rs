@@ -324,6 +324,62 @@ fn a_periodic_start_warns_of_a_parametric_instability() {
     );
 }
 
+/// With `init.stability_check = false` the periodic start skips the Floquet estimate: at the
+/// unstable 2900 rpm no instability warning (the other warnings stay), and the same state as
+/// the checked start (the estimate only reads it), in both drives.
+#[test]
+fn a_periodic_start_without_the_stability_check_starts_the_same_state_silently() {
+    let speed = 2900.0 * std::f64::consts::PI / 30.0;
+    for drive in Drive::ALL {
+        let start = |check: bool| {
+            let session = initializing(c"no check", drive);
+            for (name, value) in [("init.steady_state", true), ("init.stability_check", check)] {
+                assert_eq!(session.set_boolean(boolean_vr(drive, name), value), OK);
+            }
+            let speed_name = match drive {
+                Drive::Angle => "crank.speed",
+                Drive::Torque => "crank.speed0",
+            };
+            assert_eq!(session.set_reals(&[vr(drive, speed_name)], &[speed]), OK);
+            let status = exit_initialization(&session);
+            let warnings: Vec<String> = session
+                .recorder
+                .take()
+                .into_iter()
+                .filter(|m| m.status == WARNING)
+                .map(|m| m.text)
+                .collect();
+            let md = description(drive);
+            let vrs: Vec<u32> = md
+                .variables
+                .iter()
+                .filter(|v| {
+                    v.variable_type == VariableType::Real
+                        && v.causality == ked_fmu::fmi2::slave::Causality::Output
+                })
+                .map(|v| v.value_reference)
+                .collect();
+            let values: Vec<u64> = session.reals(&vrs).iter().map(|v| v.to_bits()).collect();
+            (status, warnings, values)
+        };
+        let (status, checked_warnings, checked) = start(true);
+        assert_eq!(status, WARNING, "{drive:?}");
+        let floquet = |w: &String| w.contains("parametrically unstable");
+        assert!(
+            checked_warnings.iter().any(floquet),
+            "{drive:?}: {checked_warnings:?}"
+        );
+        // The others (the deflection of this state passes 10 % of the longest link) stay.
+        let (_, warnings, unchecked) = start(false);
+        let others: Vec<String> = checked_warnings
+            .into_iter()
+            .filter(|w| !floquet(w))
+            .collect();
+        assert_eq!(warnings, others, "{drive:?}");
+        assert_eq!(unchecked, checked, "{drive:?}");
+    }
+}
+
 /// Every declared `max` (and `min`) of a Real parameter or input in the model description is
 /// the bound the FMU enforces: the bound itself is accepted, 0.1 % beyond it refused with the
 /// variable named, for both FMUs.

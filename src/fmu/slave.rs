@@ -38,6 +38,8 @@ struct Settings {
     generalized_alpha: bool,
     /// solver.rho_inf: generalized-alpha's spectral radius at infinite frequency [1].
     spectral_radius: f64,
+    /// init.stability_check: a periodic start estimates its Floquet multipliers.
+    stability_check: bool,
 }
 
 impl Settings {
@@ -61,6 +63,7 @@ impl Default for Settings {
             steady_state: false,
             generalized_alpha: false,
             spectral_radius: DEFAULT_SPECTRAL_RADIUS,
+            stability_check: true,
         }
     }
 }
@@ -145,6 +148,8 @@ struct SlaveRecord {
     /// solver.integrator (0 Newmark, 1 generalized-alpha) and solver.rho_inf [1].
     integrator: i32,
     spectral_radius: f64,
+    /// init.stability_check.
+    stability_check: bool,
     /// The simulation's state record, once initialized (last: the engine's vectors end the
     /// record).
     simulation: Option<Vec<u8>>,
@@ -382,6 +387,7 @@ impl KedSlave {
         let start = if steady {
             Start::Periodic {
                 steps_per_revolution: steps,
+                check_stability: self.settings.stability_check,
             }
         } else {
             Start::QuasiStatic
@@ -658,6 +664,7 @@ impl Slave for KedSlave {
     fn get_boolean(&self, vr: u32) -> Result<bool, SlaveError> {
         match self.binding(vr)? {
             Binding::SteadyStateInit => Ok(self.settings.steady_state),
+            Binding::StabilityCheck => Ok(self.settings.stability_check),
             _ => Err(SlaveError::error(format!(
                 "{} is not a Boolean",
                 self.name(vr)
@@ -670,6 +677,7 @@ impl Slave for KedSlave {
         self.answered.get_mut().take();
         match self.binding(vr)? {
             Binding::SteadyStateInit => self.settings.steady_state = value,
+            Binding::StabilityCheck => self.settings.stability_check = value,
             _ => {
                 return Err(SlaveError::error(format!(
                     "{} (vr {vr}) is not a settable Boolean",
@@ -954,6 +962,7 @@ impl Slave for KedSlave {
             answer_loads: self.answer_loads,
             integrator: i32::from(self.settings.generalized_alpha),
             spectral_radius: self.settings.spectral_radius,
+            stability_check: self.settings.stability_check,
             simulation: self.simulation.as_ref().map(|sim| sim.snapshot()),
         };
         codec::encode(SNAPSHOT_KIND, SNAPSHOT_VERSION, &record)
@@ -995,6 +1004,7 @@ impl Slave for KedSlave {
                 _ => return Err(bad("corrupted solver.integrator")),
             },
             spectral_radius: record.spectral_radius,
+            stability_check: record.stability_check,
         };
         if !(settings.max_step.is_finite() && settings.max_step > 0.0) {
             return Err(bad("corrupted solver.max_step"));

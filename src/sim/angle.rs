@@ -138,9 +138,12 @@ impl Drive for PrescribedAngle {
             }
             Start::Periodic {
                 steps_per_revolution: steps,
+                check_stability,
             } => {
                 let report = sim.start_periodic(crank.angle, crank.speed, steps)?;
-                sim.warn_if_unstable(crank.speed, steps);
+                if check_stability {
+                    sim.warn_if_unstable(crank.speed, steps);
+                }
                 Ok(format!(
                     "initial state: periodic steady state at {:.6} rad/s ({steps} steps per revolution, {} marches, residual {:.1e})",
                     crank.speed, report.marches, report.residual

@@ -145,8 +145,14 @@ pub struct DriveInputs {
 pub enum Start {
     /// The kineto-static deflection of the start motion (see each drive's `start_quasi_static`).
     QuasiStatic,
-    /// The periodic steady state of the start speed, with this many steps per revolution.
-    Periodic { steps_per_revolution: usize },
+    /// The periodic steady state of the start speed, with this many steps per revolution;
+    /// with `check_stability`, its Floquet multipliers are estimated and a parametrically
+    /// unstable state warns (at the FMU's default mesh the estimate costs 4 to 7 times the
+    /// periodic state itself: 64 period maps where the shooting takes about 9).
+    Periodic {
+        steps_per_revolution: usize,
+        check_stability: bool,
+    },
 }
 
 /// The strategy of a drive over the shared [`Core`]: what it prescribes, what it solves for.

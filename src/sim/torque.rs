@@ -394,8 +394,15 @@ impl Drive for TorqueDrive {
             }
             Start::Periodic {
                 steps_per_revolution: steps,
+                check_stability,
             } => {
-                sim.start_periodic(crank.angle, crank.speed, torque, steps)?;
+                sim.start_periodic_checked(
+                    crank.angle,
+                    crank.speed,
+                    torque,
+                    steps,
+                    check_stability,
+                )?;
                 Ok(format!(
                     "initial state: periodic steady state of the angle-driven model at {:.6} rad/s ({steps} steps per revolution), input torque {:.6} N m",
                     crank.speed, torque
@@ -617,13 +624,26 @@ impl Simulation<TorqueDrive> {
     }
 
     /// Starts in the periodic steady state of the angle-driven model at constant speed
-    /// `speed` [rad/s] (`steps` per revolution), under the input torque `torque` [N m].
+    /// `speed` [rad/s] (`steps` per revolution), under the input torque `torque` [N m]; warns
+    /// if that state is parametrically unstable.
     pub fn start_periodic(
         &mut self,
         angle: f64,
         speed: f64,
         torque: f64,
         steps: usize,
+    ) -> Result<(), SimulationError> {
+        self.start_periodic_checked(angle, speed, torque, steps, true)
+    }
+
+    /// [`Simulation::start_periodic`], with the stability estimate only if `check_stability`.
+    fn start_periodic_checked(
+        &mut self,
+        angle: f64,
+        speed: f64,
+        torque: f64,
+        steps: usize,
+        check_stability: bool,
     ) -> Result<(), SimulationError> {
         let mut driven = AngleDrivenSimulation::new(
             self.core.mechanism.clone(),
@@ -634,7 +654,9 @@ impl Simulation<TorqueDrive> {
             },
         )?;
         driven.start_periodic(angle, speed, steps)?;
-        driven.warn_if_unstable(speed, steps);
+        if check_stability {
+            driven.warn_if_unstable(speed, steps);
+        }
         let s = driven.state().clone();
         self.start_from(angle, speed, torque, &s.displacement, &s.velocity)?;
         let warnings = driven.core.take_warnings();
