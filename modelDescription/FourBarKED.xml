@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{234f3c11-5fa9-6ce1-1d89-98faa48a7780}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{a4bad4be-d6a9-d779-7b79-bcb3d707971c}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FourBarKED" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -294,7 +294,7 @@
       <Real unit="N"/>
     </ScalarVariable>
     <!-- 60 -->
-    <ScalarVariable name="init.stability_check" valueReference="59" description="With init.steady_state: estimate the periodic state&apos;s largest Floquet multipliers and warn if it is parametrically unstable (true), or skip the estimate (false: for design studies whose cases are known to be stable; at the default mesh a case of the tolerance study then costs 0.43 s instead of 2.2 to 3.2 s)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="init.stability_check" valueReference="59" description="With init.steady_state: estimate the periodic state&apos;s largest Floquet multipliers and warn if it is parametrically unstable (true), or skip the estimate (false: for design studies whose cases are known to be stable; at the default mesh a case of the tolerance study then costs 0.3 to 0.5 s instead of 1.6 to 2.4 s)" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
     <!-- 61 -->

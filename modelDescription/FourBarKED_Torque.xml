@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{5efd231a-8b1e-55b3-7d82-78095ddef2c6}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by an input torque on the crank (outputs: crank angle, speed, acceleration). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{81fbfe1b-db25-6603-91b8-35850da52cf2}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by an input torque on the crank (outputs: crank angle, speed, acceleration). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FourBarKED_Torque" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -306,7 +306,7 @@
       <Real unit="N"/>
     </ScalarVariable>
     <!-- 63 -->
-    <ScalarVariable name="init.stability_check" valueReference="62" description="With init.steady_state: estimate the periodic state&apos;s largest Floquet multipliers and warn if it is parametrically unstable (true), or skip the estimate (false: for design studies whose cases are known to be stable; at the default mesh a case of the tolerance study then costs 0.43 s instead of 2.2 to 3.2 s)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="init.stability_check" valueReference="62" description="With init.steady_state: estimate the periodic state&apos;s largest Floquet multipliers and warn if it is parametrically unstable (true), or skip the estimate (false: for design studies whose cases are known to be stable; at the default mesh a case of the tolerance study then costs 0.3 to 0.5 s instead of 1.6 to 2.4 s)" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
   </ModelVariables>

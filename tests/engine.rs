@@ -762,6 +762,37 @@ fn floquet_multipliers_match_the_dense_monodromy() {
     assert!(dense[0].norm() < 0.95);
 }
 
+/// The stability decision's estimate ([`ked_fmu::fem::steady::floquet_stability_multipliers`])
+/// takes multipliers clearly inside the unit circle at a Ritz residual of 1e-3: within that of
+/// the dense monodromy's (4 elements per link, 360 steps: |mu| 0.861, 0.816); on the unit
+/// circle (undamped) it converges as the full estimate.
+#[test]
+fn the_stability_estimate_is_the_dense_monodromys_to_its_tolerance() {
+    let steps = 360;
+    let m = benchmark(beta(BETA), 4);
+    let dense = dense_multipliers(&m, steps, true);
+    let mut sim = simulation(m, IntegratorKind::Newmark);
+    let estimate = sim.floquet_stability_multipliers(OMEGA, steps, 2).unwrap();
+    let full = sim.floquet_multipliers(OMEGA, steps, 2).unwrap();
+    eprintln!(
+        "stability estimate |mu| {:.10?}, dense {:.10?}",
+        estimate.iter().map(|v| v.norm()).collect::<Vec<_>>(),
+        dense.iter().take(2).map(|v| v.norm()).collect::<Vec<_>>()
+    );
+    assert_eq!(estimate.len(), 2);
+    // Taken before the full estimate's convergence (measured: the second 2.8e-6 off).
+    assert_ne!(estimate, full);
+    assert!((estimate[0].norm() - dense[0].norm()).abs() < 1e-3);
+    for a in &estimate {
+        assert!(nearest(*a, &dense) < 1e-3, "{a}");
+    }
+    let m = benchmark(undamped(), 1);
+    let mut sim = simulation(m, IntegratorKind::Newmark);
+    let decision = sim.floquet_stability_multipliers(OMEGA, steps, 2).unwrap();
+    let full = sim.floquet_multipliers(OMEGA, steps, 2).unwrap();
+    assert_eq!(decision, full);
+}
+
 #[test]
 fn undamped_multipliers_lie_on_the_unit_circle_in_reciprocal_pairs() {
     let steps = 180;

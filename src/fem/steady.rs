@@ -768,6 +768,15 @@ fn gmres(
 /// value) below which [`floquet_multipliers`] accepts its estimates.
 pub const FLOQUET_TOLERANCE: f64 = 1e-10;
 
+/// The Ritz residual (relative, as [`FLOQUET_TOLERANCE`]) below which
+/// [`floquet_stability_multipliers`] accepts estimates that lie clearly inside the unit
+/// circle, within [`CLEARLY_STABLE`] of it.
+pub const STABILITY_TOLERANCE: f64 = 1e-3;
+
+/// Largest multiplier modulus that [`floquet_stability_multipliers`] takes as clearly stable
+/// at [`STABILITY_TOLERANCE`]: a margin of 0.05 to the unit circle, 50 times the residual.
+pub const CLEARLY_STABLE: f64 = 0.95;
+
 /// Most Arnoldi vectors [`floquet_multipliers`] builds (when the state has more dimensions)
 /// unless `count` asks for more.
 pub const FLOQUET_MAX_KRYLOV: usize = 400;
@@ -794,6 +803,22 @@ pub fn floquet_multipliers(
     floquet_loaded_multipliers(model, integrator, motions, &[], h, count)
 }
 
+/// [`floquet_loaded_multipliers`] for a stability decision: estimates whose residuals are
+/// below [`STABILITY_TOLERANCE`] and which all lie within [`CLEARLY_STABLE`] are accepted
+/// (an error of the order of the residual cannot bring them to the unit circle); the others
+/// converge to [`FLOQUET_TOLERANCE`] as there. At the FMU's defaults (the benchmark at 600
+/// rpm, 216 dofs, |mu| 0.88) 45 Arnoldi vectors instead of 64.
+pub fn floquet_stability_multipliers(
+    model: &mut ElasticLinkage,
+    integrator: &mut Integrator,
+    motions: &[Vec<LinkMotion>],
+    point_loads: &PeriodPointLoads,
+    h: f64,
+    count: usize,
+) -> Result<Vec<Complex<f64>>, FemError> {
+    floquet_at_level(model, integrator, motions, point_loads, h, count, true)
+}
+
 /// [`floquet_multipliers`] with the point loads of every step (they change the monodromy only
 /// through the geometric stiffness).
 pub fn floquet_loaded_multipliers(
@@ -804,6 +829,20 @@ pub fn floquet_loaded_multipliers(
     h: f64,
     count: usize,
 ) -> Result<Vec<Complex<f64>>, FemError> {
+    floquet_at_level(model, integrator, motions, point_loads, h, count, false)
+}
+
+/// The multipliers at the model's level (the exact level's are the stiffened level's);
+/// `decision`: accept clearly stable estimates early ([`floquet_stability_multipliers`]).
+fn floquet_at_level(
+    model: &mut ElasticLinkage,
+    integrator: &mut Integrator,
+    motions: &[Vec<LinkMotion>],
+    point_loads: &PeriodPointLoads,
+    h: f64,
+    count: usize,
+    decision: bool,
+) -> Result<Vec<Complex<f64>>, FemError> {
     if motions.is_empty() {
         return Err(FemError::Eigen("no motions given for the period".into()));
     }
@@ -813,7 +852,7 @@ pub fn floquet_loaded_multipliers(
         // level's (its linearization there).
         model.set_level(ModelLevel::Stiffened);
     }
-    let result = floquet_of_level(model, integrator, motions, point_loads, h, count);
+    let result = floquet_of_level(model, integrator, motions, point_loads, h, count, decision);
     if exact {
         model.set_level(ModelLevel::Exact);
     }
@@ -827,6 +866,7 @@ fn floquet_of_level(
     point_loads: &PeriodPointLoads,
     h: f64,
     count: usize,
+    decision: bool,
 ) -> Result<Vec<Complex<f64>>, FemError> {
     // With stiffness-proportional damping the step's objective co-rotation term is corrected a
     // fixed number of times, so its end acceleration satisfies the equation of motion only to
@@ -891,11 +931,16 @@ fn floquet_of_level(
                 return Ok(values);
             }
             let largest = values[0].norm();
-            let converged = values.len() >= wanted
-                && values[..wanted].iter().all(|&mu| {
-                    next_norm * ritz_vector_last(&square, mu)
-                        <= FLOQUET_TOLERANCE * largest.max(f64::MIN_POSITIVE)
-                });
+            let residuals: Vec<f64> = values[..wanted.min(values.len())]
+                .iter()
+                .map(|&mu| next_norm * ritz_vector_last(&square, mu))
+                .collect();
+            let scale = largest.max(f64::MIN_POSITIVE);
+            let below = |tolerance: f64| {
+                values.len() >= wanted && residuals.iter().all(|&r| r <= tolerance * scale)
+            };
+            let converged = below(FLOQUET_TOLERANCE)
+                || (decision && largest <= CLEARLY_STABLE && below(STABILITY_TOLERANCE));
             if converged {
                 values.truncate(wanted);
                 return Ok(values);

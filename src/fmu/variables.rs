@@ -894,7 +894,7 @@ pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
         Some(Start::Boolean(true)),
         None,
         None,
-        "With init.steady_state: estimate the periodic state's largest Floquet multipliers and warn if it is parametrically unstable (true), or skip the estimate (false: for design studies whose cases are known to be stable; at the default mesh a case of the tolerance study then costs 0.43 s instead of 2.2 to 3.2 s)".into(),
+        "With init.steady_state: estimate the periodic state's largest Floquet multipliers and warn if it is parametrically unstable (true), or skip the estimate (false: for design studies whose cases are known to be stable; at the default mesh a case of the tolerance study then costs 0.3 to 0.5 s instead of 1.6 to 2.4 s)".into(),
         Binding::StabilityCheck,
     );
     if drive == Drive::Angle {

@@ -21,7 +21,8 @@ use crate::fem::integrator::{ElasticState, Integrator};
 use crate::fem::mesh::DRIVEN_ROTATION;
 use crate::fem::modes::{Mode, natural_modes};
 use crate::fem::steady::{
-    PeriodicOptions, floquet_loaded_multipliers, periodic_loaded_steady_state,
+    PeriodicOptions, floquet_loaded_multipliers, floquet_stability_multipliers,
+    periodic_loaded_steady_state,
 };
 use crate::motion::{CrankMotion, LinkMotion};
 
@@ -344,7 +345,7 @@ impl Simulation<PrescribedAngle> {
     /// one revolution to the next and the run will not stay on it. An estimate that cannot be
     /// made is reported too.
     pub fn warn_if_unstable(&mut self, speed: f64, steps: usize) {
-        let warning = match self.floquet_multipliers(speed, steps, 2) {
+        let warning = match self.floquet_estimate(speed, steps, 2, true) {
             Ok(multipliers) => {
                 let largest = multipliers.iter().map(|m| m.norm()).fold(0.0, f64::max);
                 (largest > 1.0 + 1e-6).then(|| {
@@ -369,13 +370,40 @@ impl Simulation<PrescribedAngle> {
         steps: usize,
         count: usize,
     ) -> Result<Vec<Complex<f64>>, SimulationError> {
+        self.floquet_estimate(speed, steps, count, false)
+    }
+
+    /// [`Simulation::floquet_multipliers`] for a stability decision: estimates clearly inside
+    /// the unit circle are taken before they converge ([`floquet_stability_multipliers`]);
+    /// what [`Simulation::warn_if_unstable`] uses.
+    pub fn floquet_stability_multipliers(
+        &mut self,
+        speed: f64,
+        steps: usize,
+        count: usize,
+    ) -> Result<Vec<Complex<f64>>, SimulationError> {
+        self.floquet_estimate(speed, steps, count, true)
+    }
+
+    fn floquet_estimate(
+        &mut self,
+        speed: f64,
+        steps: usize,
+        count: usize,
+        decision: bool,
+    ) -> Result<Vec<Complex<f64>>, SimulationError> {
         check_revolution(speed, steps)?;
         let angle = self.core.crank.angle;
         let (motions, loads) = self.revolution_motions(angle, speed, steps)?;
         let h = 2.0 * std::f64::consts::PI / speed.abs() / steps as f64;
         let mut integrator = self.drive.integrator.clone();
         let mut fem = self.core.fem.clone();
-        Ok(floquet_loaded_multipliers(
+        let estimate = if decision {
+            floquet_stability_multipliers
+        } else {
+            floquet_loaded_multipliers
+        };
+        Ok(estimate(
             &mut fem,
             &mut integrator,
             &motions,

@@ -147,8 +147,8 @@ pub enum Start {
     QuasiStatic,
     /// The periodic steady state of the start speed, with this many steps per revolution;
     /// with `check_stability`, its Floquet multipliers are estimated and a parametrically
-    /// unstable state warns (at the FMU's default mesh the estimate costs 4 to 7 times the
-    /// periodic state itself: 64 period maps where the shooting takes about 9).
+    /// unstable state warns (at the FMU's default mesh the estimate costs about 5 times the
+    /// periodic state itself: 45 period maps where the shooting takes 9).
     Periodic {
         steps_per_revolution: usize,
         check_stability: bool,
