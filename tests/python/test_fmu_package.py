@@ -39,7 +39,7 @@ def test_fmpy_info_cli(fmu_path):
         out = proc.stdout
         assert "Co-Simulation" in out
         assert re.search(r"FMI Version\s+2\.0", out)
-        assert re.search(r"Variables\s+59\b", out)
+        assert re.search(r"Variables\s+62\b", out)
         for name in ("crank.angle", "crank.speed", "crank.acceleration", "crank.torque",
                      "mesh.dofs"):
             assert name in out
@@ -102,7 +102,9 @@ def test_model_description(md, fmu_path, engine):
     assert cs.canHandleVariableCommunicationStepSize
     assert not cs.canBeInstantiatedOnlyOncePerProcess
     by_name = {v.name: v for v in md.modelVariables}
-    assert len(by_name) == 59  # 43 before the outputs for sizing parts (2 probes x 4, 4 joints x 2)
+    # 43 before the outputs for sizing parts (2 probes x 4, 4 joints x 2), then the stability
+    # check and the integrator's two.
+    assert len(by_name) == 62
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
     assert inputs == ["crank.angle", "crank.speed", "crank.acceleration"]
     assert all(float(by_name[n].start) == 0.0 for n in inputs)
@@ -112,13 +114,16 @@ def test_model_description(md, fmu_path, engine):
     # The defaults a user gets (README, "Defaults"): level stiffened, 12 elements per link.
     assert int(by_name["model.level"].start) == 1
     assert int(by_name["mesh.elements_per_link"].start) == 12
-    for name in ("init.steady_state",):
+    for name in ("init.steady_state", "init.stability_check"):
         assert by_name[name].type == "Boolean" and by_name[name].variability == "fixed"
     for name in ("damping.alpha", "damping.beta"):
         assert by_name[name].variability == "tunable"
     assert float(by_name["damping.beta"].start) == 1.4e-4
     assert float(by_name["material.E"].start) == 70.3e9
     assert float(by_name["solver.max_step"].start) == 1e-4
+    assert by_name["init.stability_check"].start == "true"
+    assert by_name["solver.integrator"].type == "Integer" and int(by_name["solver.integrator"].start) == 0
+    assert float(by_name["solver.rho_inf"].start) == 0.9
     # the documentation names the same GUID, and the FMU carries the built-in mechanism
     with zipfile.ZipFile(fmu_path) as z:
         html = z.read("documentation/index.html").decode()
