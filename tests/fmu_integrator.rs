@@ -94,13 +94,7 @@ fn session(integrator: i32) -> (Session, Status, Vec<String>) {
         );
         (fmi().exit_initialization_mode)(session.c)
     };
-    let warnings = session
-        .recorder
-        .take()
-        .into_iter()
-        .filter(|m| m.status == WARNING)
-        .map(|m| m.text)
-        .collect();
+    let warnings = session.recorder.warnings();
     (session, status, warnings)
 }
 

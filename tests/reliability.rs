@@ -65,17 +65,7 @@ fn exit_initialization(session: &Session) -> i32 {
 
 /// Every Real output of the angle-driven FMU.
 fn outputs(session: &Session) -> Vec<f64> {
-    let md = description(Drive::Angle);
-    let vrs: Vec<u32> = md
-        .variables
-        .iter()
-        .filter(|v| {
-            v.variable_type == VariableType::Real
-                && v.causality == ked_fmu::fmi2::slave::Causality::Output
-        })
-        .map(|v| v.value_reference)
-        .collect();
-    session.reals(&vrs)
+    session.reals(&common::real_outputs(&description(Drive::Angle)))
 }
 
 #[test]
@@ -301,13 +291,7 @@ fn a_periodic_start_warns_of_a_parametric_instability() {
             OK
         );
         let status = exit_initialization(&session);
-        let warnings: Vec<String> = session
-            .recorder
-            .take()
-            .into_iter()
-            .filter(|m| m.status == WARNING)
-            .map(|m| m.text)
-            .collect();
+        let warnings = session.recorder.warnings();
         (status, warnings)
     };
     let (status, warnings) = start(600.0);
@@ -342,23 +326,8 @@ fn a_periodic_start_without_the_stability_check_starts_the_same_state_silently()
             };
             assert_eq!(session.set_reals(&[vr(drive, speed_name)], &[speed]), OK);
             let status = exit_initialization(&session);
-            let warnings: Vec<String> = session
-                .recorder
-                .take()
-                .into_iter()
-                .filter(|m| m.status == WARNING)
-                .map(|m| m.text)
-                .collect();
-            let md = description(drive);
-            let vrs: Vec<u32> = md
-                .variables
-                .iter()
-                .filter(|v| {
-                    v.variable_type == VariableType::Real
-                        && v.causality == ked_fmu::fmi2::slave::Causality::Output
-                })
-                .map(|v| v.value_reference)
-                .collect();
+            let warnings = session.recorder.warnings();
+            let vrs = common::real_outputs(&description(drive));
             let values: Vec<u64> = session.reals(&vrs).iter().map(|v| v.to_bits()).collect();
             (status, warnings, values)
         };

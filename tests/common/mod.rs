@@ -323,6 +323,15 @@ impl Recorder {
             .map(|m| m.text)
             .collect()
     }
+
+    /// The texts of the fmi2Warning messages logged since the last take.
+    pub fn warnings(&self) -> Vec<String> {
+        self.take()
+            .into_iter()
+            .filter(|m| m.status == WARNING)
+            .map(|m| m.text)
+            .collect()
+    }
 }
 
 /// See the module documentation of `tests/fmi_abi.rs` for why this has six fixed parameters.
