@@ -374,8 +374,8 @@ fn floquet(stderr: &str) -> Vec<(f64, f64, f64)> {
         .collect()
 }
 
-/// README: "The undamped model (`--beta 0`) is neutrally stable at 600 rpm: all Floquet
-/// multipliers lie on the unit circle (`ked steady --beta 0 --floquet`)". The printed
+/// README: "The undamped four-bar (`--beta 0`) is neutrally stable at 600 rpm: all Floquet
+/// multipliers lie on the unit circle" (the seed's mesh and level here). The printed
 /// multipliers have |mu| = 1 (from their real and imaginary parts, to the 4 printed decimals),
 /// come in complex-conjugate pairs and the verdict is "marginal"; with the default damping all
 /// lie inside (|mu| < 1) and the verdict is "asymptotically stable".

@@ -355,7 +355,7 @@ impl Simulation<PrescribedAngle> {
                 })
             }
             Err(e) => Some(format!(
-                "the stability of the periodic steady state at {speed} rad/s could not be estimated: {e}"
+                "the stability of the periodic steady state at {speed} rad/s could not be estimated: {e} (on a fine mesh Newmark's average acceleration leaves the stiff, heavily damped modes with multipliers near the unit circle, which the estimate cannot separate: generalized-alpha with a spectral radius below 1 damps them, or the estimate can be skipped)"
             )),
         };
         if let Some(warning) = warning {
