@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{a4bad4be-d6a9-d779-7b79-bcb3d707971c}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{8e293c4b-d0c4-0ad7-64f9-0c5906a42e58}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FourBarKED" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -47,6 +47,9 @@
     </Unit>
     <Unit name="J">
       <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="1">
+      <BaseUnit/>
     </Unit>
   </UnitDefinitions>
   <LogCategories>
@@ -303,7 +306,7 @@
     </ScalarVariable>
     <!-- 62 -->
     <ScalarVariable name="solver.rho_inf" valueReference="61" description="Spectral radius at infinite frequency of generalized-alpha (solver.integrator = 1), between 0 and 1: 1 is Newmark&apos;s average acceleration, lower values damp the unresolved modes more" causality="parameter" variability="fixed" initial="exact">
-      <Real min="0.0" max="1.0" start="0.9"/>
+      <Real unit="1" min="0.0" max="1.0" start="0.9"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

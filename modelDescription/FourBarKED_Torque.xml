@@ -48,6 +48,9 @@
     <Unit name="J">
       <BaseUnit kg="1" m="2" s="-2"/>
     </Unit>
+    <Unit name="1">
+      <BaseUnit/>
+    </Unit>
   </UnitDefinitions>
   <LogCategories>
     <Category name="logStatusError" description="Calls that return fmi2Error or fmi2Fatal, with the reason (always logged)"/>

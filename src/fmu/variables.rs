@@ -916,7 +916,7 @@ pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
             Causality::Parameter,
             Variability::Fixed,
             Some(Start::Real(DEFAULT_SPECTRAL_RADIUS)),
-            None,
+            Some("1"),
             None,
             "Spectral radius at infinite frequency of generalized-alpha (solver.integrator = 1), between 0 and 1: 1 is Newmark's average acceleration, lower values damp the unresolved modes more".into(),
             Binding::SpectralRadius,
@@ -1034,6 +1034,8 @@ pub fn unit_definitions() -> Vec<UnitDefinition> {
             },
             &[],
         ),
+        // Dimensionless (solver.rho_inf).
+        unit("1", b(), &[]),
     ]
 }
 
