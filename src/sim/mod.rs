@@ -355,8 +355,8 @@ impl<D: Drive> Simulation<D> {
     /// Nyquist frequency: `ked steady --floquet --beta 0` on the slider-crank example at its
     /// 150 rad/s, 1080 steps per revolution, gives the largest multiplier 10.8 at 4 elements
     /// per link and 21.6 at 8 under Newmark, none above 1 under generalized-alpha with a
-    /// spectral radius of 0.9; the four-bar's lie on the unit circle under Newmark, within 1e-4 inside
-    /// it under generalized-alpha).
+    /// spectral radius of 0.9; the four-bar's lie on the unit circle under Newmark, within
+    /// 1e-4 inside it under generalized-alpha).
     fn warn_if_undamped(&mut self) {
         let damping = self.core.mechanism.damping;
         if damping.alpha != 0.0 || damping.beta != 0.0 || self.core.undamped_warned {
