@@ -13,7 +13,7 @@ use ked_fmu::fmi2::slave::{ModelDescription, VariableType};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::Mechanism;
 use ked_fmu::motion::CrankMotion;
-use ked_fmu::sim::{AngleDrivenSimulation, DriveInputs, ModelOptions, Start};
+use ked_fmu::sim::ModelOptions;
 
 const SPEED: f64 = 10.0 * std::f64::consts::PI;
 const H: f64 = 5e-4;
@@ -89,28 +89,12 @@ fn a_moved_body_point_gives_the_engines_outputs() {
         .unwrap();
     g.local[1] = G_Y;
     let g_joint = m.joint_index("G").unwrap();
-    let mut sim = AngleDrivenSimulation::new(
-        m,
-        ModelOptions {
-            // The FMU's default level.
-            level: ked_fmu::fmu::variables::DEFAULT_LEVEL,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let crank = CrankMotion {
-        angle: 0.0,
-        speed: SPEED,
-        acceleration: 0.0,
+    let options = ModelOptions {
+        // The FMU's default level.
+        level: ked_fmu::fmu::variables::DEFAULT_LEVEL,
+        ..Default::default()
     };
-    sim.start(
-        &DriveInputs {
-            crank,
-            ..Default::default()
-        },
-        Start::QuasiStatic,
-    )
-    .unwrap();
+    let (mut sim, crank) = common::engine_started_at_speed(m, options, SPEED);
     let connector = sim.core().probe_by_name("connector.midspan").is_ok();
     assert!(connector);
     let engine: Vec<Vec<u64>> = (0..20)

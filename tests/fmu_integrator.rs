@@ -17,7 +17,7 @@ use ked_fmu::fmi2::slave::{ModelDescription, VariableType};
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::Mechanism;
 use ked_fmu::motion::CrankMotion;
-use ked_fmu::sim::{AngleDrivenSimulation, DriveInputs, ModelLevel, ModelOptions, Start};
+use ked_fmu::sim::{ModelLevel, ModelOptions};
 
 const SPEED: f64 = 150.0;
 const STEPS_PER_REVOLUTION: usize = 1080;
@@ -238,30 +238,14 @@ fn generalized_alpha_in_the_fmu_is_the_engines_and_a_saved_state_carries_it() {
     let mut mechanism = Mechanism::from_json(&text()).expect("valid");
     mechanism.set_elements_per_link(ELEMENTS as usize);
     mechanism.damping.beta = 0.0;
-    let mut sim = AngleDrivenSimulation::new(
-        mechanism,
-        ModelOptions {
-            level: ModelLevel::Linear,
-            integrator: IntegratorKind::GeneralizedAlpha {
-                spectral_radius: RHO_INF,
-            },
-            ..Default::default()
+    let options = ModelOptions {
+        level: ModelLevel::Linear,
+        integrator: IntegratorKind::GeneralizedAlpha {
+            spectral_radius: RHO_INF,
         },
-    )
-    .unwrap();
-    let crank = CrankMotion {
-        angle: 0.0,
-        speed: SPEED,
-        acceleration: 0.0,
+        ..Default::default()
     };
-    sim.start(
-        &DriveInputs {
-            crank,
-            ..Default::default()
-        },
-        Start::QuasiStatic,
-    )
-    .unwrap();
+    let (mut sim, crank) = common::engine_started_at_speed(mechanism, options, SPEED);
     let h = step_size();
     let engine: Vec<u64> = (0..50)
         .map(|k| {

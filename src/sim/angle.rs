@@ -345,7 +345,7 @@ impl Simulation<PrescribedAngle> {
     /// one revolution to the next and the run will not stay on it. An estimate that cannot be
     /// made is reported too.
     pub fn warn_if_unstable(&mut self, speed: f64, steps: usize) {
-        let warning = match self.floquet_estimate(speed, steps, 2, true) {
+        let warning = match self.floquet_stability_multipliers(speed, steps, 2) {
             Ok(multipliers) => {
                 let largest = multipliers.iter().map(|m| m.norm()).fold(0.0, f64::max);
                 (largest > 1.0 + 1e-6).then(|| {

@@ -613,6 +613,34 @@ pub fn assert_instantiation_fails(
     }
 }
 
+/// The angle-driven engine of `mechanism` at `options`, started as the FMU starts it by
+/// default: quasi-statically at crank angle 0 and constant speed `speed` [rad/s]; with that
+/// start motion, which the runs' steps follow.
+pub fn engine_started_at_speed(
+    mechanism: ked_fmu::mechanism::Mechanism,
+    options: ked_fmu::sim::ModelOptions,
+    speed: f64,
+) -> (
+    ked_fmu::sim::AngleDrivenSimulation,
+    ked_fmu::motion::CrankMotion,
+) {
+    let mut sim = ked_fmu::sim::AngleDrivenSimulation::new(mechanism, options).unwrap();
+    let crank = ked_fmu::motion::CrankMotion {
+        angle: 0.0,
+        speed,
+        acceleration: 0.0,
+    };
+    sim.start(
+        &ked_fmu::sim::DriveInputs {
+            crank,
+            ..Default::default()
+        },
+        ked_fmu::sim::Start::QuasiStatic,
+    )
+    .unwrap();
+    (sim, crank)
+}
+
 /// Every Real output of the model description `description`.
 pub fn real_outputs(description: &ModelDescription) -> Vec<u32> {
     description
