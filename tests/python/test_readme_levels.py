@@ -124,3 +124,56 @@ def test_the_torque_figures_after_the_table_are_ked_steadys(workdir):
     assert abs(np.sqrt(np.mean((s - e) ** 2)) - 89.5) <= 0.05
     assert abs(np.mean(s) - 12.67) <= 0.005
     assert abs(np.mean(e) - 11.24) <= 0.005
+
+
+SPEED_HEADER = "| six-bar speed [rpm] | rocker | output | coupler | connector |"
+
+
+def speed_rows():
+    """(rpm, {probe: (printed linear, stiffened, exact, gap [%])}) per row of the six-bar's
+    table by speed."""
+    header = SPEED_HEADER.strip("|").split("|")
+    probes = [p.strip() for p in header[1:]]
+    rows = []
+    for cells in readme_table(SPEED_HEADER):
+        values = {}
+        for probe, cell in zip(probes, cells[1:], strict=True):
+            match = re.fullmatch(r"([\d.]+) / ([\d.]+) / ([\d.]+) \(([+-][\d.]+) %\)", cell)
+            assert match, cell
+            values[probe] = match.groups()
+        rows.append((float(cells[0]), values))
+    return rows
+
+
+SPEED_ROWS = speed_rows()
+
+
+@pytest.mark.parametrize("row", SPEED_ROWS, ids=[f"{r[0]:g}rpm" for r in SPEED_ROWS])
+def test_the_six_bars_gap_by_speed_is_ked_steadys(row, workdir):
+    """Every cell of the six-bar's table by speed (8 elements per link): the three levels'
+    peaks and the stiffened level's gap to the exact one, to their last printed digit."""
+    rpm, values = row
+    tables = {level: steady("six_bar", rpm, 8, level, workdir) for level in LEVELS}
+    for probe, printed in values.items():
+        peaks = [computed(tables[level], probe) for level in LEVELS]
+        for level, value, figure in zip(LEVELS, peaks, printed[:3], strict=True):
+            assert abs(value - float(figure)) <= tolerance(figure), (rpm, probe, level, value)
+        gap = 100.0 * (peaks[1] / peaks[2] - 1.0)
+        assert abs(gap - float(printed[3])) <= tolerance(printed[3]), (rpm, probe, gap)
+
+
+def test_the_six_bars_gap_stays_small_up_to_200_rpm_only():
+    """"Up to 200 rpm the stiffened level is within 1.5 % of the exact one on every link; at
+    250 rpm and above it is not (the connector ... first)", from the table's printed gaps."""
+    text = " ".join((REPO / "README.md").read_text().split())
+    assert ("Up to 200 rpm the stiffened level is within 1.5 % of the exact one on every link; "
+            "at 250 rpm and above it is not") in text
+    speeds = [rpm for rpm, _ in SPEED_ROWS]
+    assert {150.0, 200.0, 250.0, 300.0, 350.0} <= set(speeds)
+    for rpm, values in SPEED_ROWS:
+        gaps = {probe: abs(float(v[3])) for probe, v in values.items()}
+        if rpm <= 200.0:
+            assert max(gaps.values()) <= 1.5, (rpm, gaps)
+        else:
+            assert max(gaps.values()) > 1.5, (rpm, gaps)
+            assert max(gaps, key=gaps.get) == "connector", (rpm, gaps)
