@@ -419,6 +419,60 @@ fn floquet_multipliers_undamped_and_damped() {
     assert!(!err.contains("Floquet"), "{err}");
 }
 
+/// Long solves report their progress on standard error: a line every 10 marches of one
+/// period, "  periodic steady state: 10 marches (0.062 s)", numbered 10, 20, ... up to the
+/// marches made, with times that do not decrease; a solve of fewer marches (the seed's steady
+/// state, 9) prints none. The exact level's shooting (10 marches on the 18 dofs) and the
+/// Floquet estimate make more.
+#[test]
+fn long_solves_report_their_progress() {
+    for (args, floquet) in [
+        (seeded(&["steady", "--floquet", "-o", "/dev/null"]), true),
+        (
+            vec![
+                "steady",
+                "--elements-per-link",
+                "1",
+                "--level",
+                "exact",
+                "-o",
+                "/dev/null",
+            ],
+            false,
+        ),
+    ] {
+        let (_, err) = ked_ok(&args);
+        let progress = |what: &str| -> Vec<(usize, f64)> {
+            err.lines()
+                .filter_map(|l| l.strip_prefix(&format!("  {what}: ")))
+                .map(|rest| {
+                    let (marches, time) = rest.split_once(" marches (").unwrap();
+                    let time = time.strip_suffix(" s)").unwrap();
+                    (marches.parse().unwrap(), time.parse().unwrap())
+                })
+                .collect()
+        };
+        let summary = err
+            .lines()
+            .find_map(|l| l.strip_prefix("periodic steady state: 18 dofs, "))
+            .unwrap_or_else(|| panic!("no summary in {err}"));
+        let marches: usize = summary.split_once(" marches").unwrap().0.parse().unwrap();
+        let shooting = progress("periodic steady state");
+        assert_eq!(shooting.len(), marches / 10, "{err}");
+        let estimate = progress("Floquet multipliers");
+        assert_eq!(!estimate.is_empty(), floquet, "{err}");
+        for lines in [&shooting, &estimate] {
+            for (k, &(count, _)) in lines.iter().enumerate() {
+                assert_eq!(count, 10 * (k + 1), "{err}");
+            }
+            assert!(lines.windows(2).all(|w| w[0].1 <= w[1].1), "{err}");
+        }
+        if !floquet {
+            assert!(marches >= 10, "{err}");
+        }
+    }
+}
+
 /// `--integrator generalized-alpha`: with rho_inf = 1 (alpha_m = alpha_f = 1/2, gamma = 1/2,
 /// beta = 1/4: no numerical dissipation) the stress of the steady state is the trapezoidal
 /// Newmark's; with rho_inf = 0.5 it damps the highest modes, so it differs, but both are

@@ -4,6 +4,7 @@
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -14,7 +15,7 @@ use ked_fmu::fmu::variables::DEFAULT_LEVEL;
 use ked_fmu::fmu::{Drive, export};
 use ked_fmu::mechanism::{Damping, Mechanism};
 use ked_fmu::motion::CrankMotion;
-use ked_fmu::sim::{AngleDrivenSimulation, ModelLevel, ModelOptions};
+use ked_fmu::sim::{AngleDrivenSimulation, MarchHook, ModelLevel, ModelOptions};
 
 #[derive(Parser)]
 #[command(
@@ -344,6 +345,23 @@ fn column_name(probe: &str) -> String {
     probe.replace(['.', ' ', '-'], "_")
 }
 
+/// Marches of one period between two progress lines of a long solve.
+const PROGRESS_MARCHES: usize = 10;
+
+/// Progress of a long solve on standard error: a line every [`PROGRESS_MARCHES`] marches of
+/// one period, with the time since `started` (a default solve, 9 to 12 marches, prints at
+/// most one).
+fn march_progress(what: &'static str, started: Instant) -> MarchHook {
+    MarchHook(Arc::new(move |marches| {
+        if marches % PROGRESS_MARCHES == 0 {
+            eprintln!(
+                "  {what}: {marches} marches ({:.3} s)",
+                started.elapsed().as_secs_f64()
+            );
+        }
+    }))
+}
+
 fn rpm_to_rad_s(rpm: f64) -> f64 {
     rpm * 2.0 * std::f64::consts::PI / 60.0
 }
@@ -420,6 +438,10 @@ fn run(cli: Cli) -> Result<(), String> {
             .map_err(|e| e.to_string())?;
             let speed = rpm_to_rad_s(speed_rpm);
             let steps = 1080;
+            sim.observe_marches(Some(march_progress(
+                "periodic steady state",
+                Instant::now(),
+            )));
             sim.start_periodic(0.0, speed, steps)
                 .map_err(|e| e.to_string())?;
             let wanted: Vec<i64> = crank_angles
@@ -538,6 +560,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 AngleDrivenSimulation::new(mechanism, options).map_err(|e| e.to_string())?;
             let speed = rpm_to_rad_s(speed_rpm);
             let started = Instant::now();
+            sim.observe_marches(Some(march_progress("periodic steady state", started)));
             let report = sim
                 .start_periodic(0.0, speed, steps_per_rev)
                 .map_err(|e| e.to_string())?;
@@ -550,6 +573,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 started.elapsed().as_secs_f64()
             );
             if floquet {
+                sim.observe_marches(Some(march_progress("Floquet multipliers", Instant::now())));
                 let multipliers = sim
                     .floquet_multipliers(speed, steps_per_rev, 6)
                     .map_err(|e| e.to_string())?;
@@ -623,6 +647,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     )
                     .map_err(|e| e.to_string())?;
                     dofs = sim.dof_count();
+                    sim.observe_marches(Some(march_progress("periodic steady state", started)));
                     sim.start_periodic(0.0, speed, s)
                         .map_err(|e| e.to_string())?;
                     let samples = sim.revolution(speed, s, 1).map_err(|e| e.to_string())?;

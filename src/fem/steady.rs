@@ -33,9 +33,13 @@ use super::integrator::{ElasticState, Integrator};
 use super::skyline::SkylineMatrix;
 use crate::motion::LinkMotion;
 
+/// Told the number of marches made so far after each march of one period (a shooting
+/// solve's or a Floquet estimate's): for progress reports of long runs.
+pub type MarchObserver<'a> = &'a dyn Fn(usize);
+
 /// Options of the shooting solver.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PeriodicOptions {
+#[derive(Clone, Copy)]
+pub struct PeriodicOptions<'a> {
     /// Relative residual ||z - Phi z - g|| / ||g|| (energy norm) at which to stop
     /// (round-off limits what can be reached to about 1e-10 on the larger meshes).
     pub tolerance: f64,
@@ -44,15 +48,29 @@ pub struct PeriodicOptions {
     /// The method for the exact level's nonlinear period map (the other levels' map is
     /// affine and solved by GMRES).
     pub exact_shooting: ExactShooting,
+    /// Told of every march (none by default).
+    pub observer: Option<MarchObserver<'a>>,
 }
 
-impl Default for PeriodicOptions {
+impl Default for PeriodicOptions<'_> {
     fn default() -> Self {
         PeriodicOptions {
             tolerance: 1e-8,
             max_marches: 400,
             exact_shooting: ExactShooting::default(),
+            observer: None,
         }
+    }
+}
+
+impl std::fmt::Debug for PeriodicOptions<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PeriodicOptions")
+            .field("tolerance", &self.tolerance)
+            .field("max_marches", &self.max_marches)
+            .field("exact_shooting", &self.exact_shooting)
+            .field("observer", &self.observer.is_some())
+            .finish()
     }
 }
 
@@ -169,6 +187,8 @@ struct PeriodMap<'a> {
     /// A state z and its image P(z) under the forced period map: the homogeneous map is then
     /// P's linearization at z, by a directional difference (the exact level's Newton-Krylov).
     linearization: Option<(Vec<f64>, Vec<f64>)>,
+    /// Told of every march.
+    observer: Option<MarchObserver<'a>>,
 }
 
 /// Relative size (energy norm, against the state's) of the directional differences of the
@@ -238,6 +258,9 @@ impl PeriodMap<'_> {
             &self.zero,
         )?;
         self.marches += 1;
+        if let Some(observer) = self.observer {
+            observer(self.marches);
+        }
         let n = self.n;
         out[..n].copy_from_slice(&self.state.displacement);
         out[n..2 * n].copy_from_slice(&self.state.velocity);
@@ -305,6 +328,7 @@ fn period_map<'a>(
     point_loads: &'a PeriodPointLoads,
     h: f64,
     full_state: bool,
+    observer: Option<MarchObserver<'a>>,
 ) -> Result<PeriodMap<'a>, FemError> {
     let n = model.free_dofs();
     configure_step(model, motions, point_loads, 0)?;
@@ -331,6 +355,7 @@ fn period_map<'a>(
         zero: vec![0.0; n],
         marches: 0,
         linearization: None,
+        observer,
     })
 }
 
@@ -362,7 +387,15 @@ pub fn periodic_loaded_steady_state(
     if motions.is_empty() {
         return Err(SteadyStateError::NoMotion);
     }
-    let mut map = period_map(model, integrator, motions, point_loads, h, false)?;
+    let mut map = period_map(
+        model,
+        integrator,
+        motions,
+        point_loads,
+        h,
+        false,
+        options.observer,
+    )?;
     if map.model.options().exact() {
         let (z, residual) = exact_periodic_state(&mut map, options);
         map.model.set_level(ModelLevel::Exact);
@@ -800,7 +833,7 @@ pub fn floquet_multipliers(
     h: f64,
     count: usize,
 ) -> Result<Vec<Complex<f64>>, FemError> {
-    floquet_loaded_multipliers(model, integrator, motions, &[], h, count)
+    floquet_loaded_multipliers(model, integrator, motions, &[], h, count, None)
 }
 
 /// [`floquet_loaded_multipliers`] for a stability decision: estimates whose residuals are
@@ -815,8 +848,20 @@ pub fn floquet_stability_multipliers(
     point_loads: &PeriodPointLoads,
     h: f64,
     count: usize,
+    observer: Option<MarchObserver<'_>>,
 ) -> Result<Vec<Complex<f64>>, FemError> {
-    floquet_at_level(model, integrator, motions, point_loads, h, count, true)
+    floquet_at_level(
+        model,
+        integrator,
+        motions,
+        point_loads,
+        h,
+        Estimate {
+            count,
+            decision: true,
+        },
+        observer,
+    )
 }
 
 /// [`floquet_multipliers`] with the point loads of every step (they change the monodromy only
@@ -828,20 +873,39 @@ pub fn floquet_loaded_multipliers(
     point_loads: &PeriodPointLoads,
     h: f64,
     count: usize,
+    observer: Option<MarchObserver<'_>>,
 ) -> Result<Vec<Complex<f64>>, FemError> {
-    floquet_at_level(model, integrator, motions, point_loads, h, count, false)
+    floquet_at_level(
+        model,
+        integrator,
+        motions,
+        point_loads,
+        h,
+        Estimate {
+            count,
+            decision: false,
+        },
+        observer,
+    )
 }
 
-/// The multipliers at the model's level (the exact level's are the stiffened level's);
-/// `decision`: accept clearly stable estimates early ([`floquet_stability_multipliers`]).
+/// What a Floquet estimate is asked for: the `count` largest multipliers; `decision`: accept
+/// clearly stable estimates early ([`floquet_stability_multipliers`]).
+#[derive(Debug, Clone, Copy)]
+struct Estimate {
+    count: usize,
+    decision: bool,
+}
+
+/// The multipliers at the model's level (the exact level's are the stiffened level's).
 fn floquet_at_level(
     model: &mut ElasticLinkage,
     integrator: &mut Integrator,
     motions: &[Vec<LinkMotion>],
     point_loads: &PeriodPointLoads,
     h: f64,
-    count: usize,
-    decision: bool,
+    estimate: Estimate,
+    observer: Option<MarchObserver<'_>>,
 ) -> Result<Vec<Complex<f64>>, FemError> {
     if motions.is_empty() {
         return Err(FemError::Eigen("no motions given for the period".into()));
@@ -852,7 +916,15 @@ fn floquet_at_level(
         // level's (its linearization there).
         model.set_level(ModelLevel::Stiffened);
     }
-    let result = floquet_of_level(model, integrator, motions, point_loads, h, count, decision);
+    let result = floquet_of_level(
+        model,
+        integrator,
+        motions,
+        point_loads,
+        h,
+        estimate,
+        observer,
+    );
     if exact {
         model.set_level(ModelLevel::Exact);
     }
@@ -865,8 +937,8 @@ fn floquet_of_level(
     motions: &[Vec<LinkMotion>],
     point_loads: &PeriodPointLoads,
     h: f64,
-    count: usize,
-    decision: bool,
+    Estimate { count, decision }: Estimate,
+    observer: Option<MarchObserver<'_>>,
 ) -> Result<Vec<Complex<f64>>, FemError> {
     // With stiffness-proportional damping the step's objective co-rotation term is corrected a
     // fixed number of times, so its end acceleration satisfies the equation of motion only to
@@ -876,7 +948,15 @@ fn floquet_of_level(
     // correction less, where a march of 240 revolutions from a random state decayed by 0.9966
     // per revolution at 8). The full state (x, v, a) is the march's own.
     let full_state = model.damping().beta != 0.0;
-    let mut map = period_map(model, integrator, motions, point_loads, h, full_state)?;
+    let mut map = period_map(
+        model,
+        integrator,
+        motions,
+        point_loads,
+        h,
+        full_state,
+        observer,
+    )?;
     let dim = map.dim();
     let wanted = count.min(dim);
     if wanted == 0 {

@@ -9,6 +9,8 @@
 //! the crank (K turns with the links) and the objective damping's pull, which makes the
 //! driver's work equal the change of kinetic plus strain energy plus the damping work.
 
+use std::sync::Arc;
+
 use nalgebra::Complex;
 
 use super::core::Core;
@@ -21,7 +23,7 @@ use crate::fem::integrator::{ElasticState, Integrator};
 use crate::fem::mesh::DRIVEN_ROTATION;
 use crate::fem::modes::{Mode, natural_modes};
 use crate::fem::steady::{
-    PeriodicOptions, floquet_loaded_multipliers, floquet_stability_multipliers,
+    MarchObserver, PeriodicOptions, floquet_loaded_multipliers, floquet_stability_multipliers,
     periodic_loaded_steady_state,
 };
 use crate::motion::{CrankMotion, LinkMotion};
@@ -53,6 +55,20 @@ type RevolutionConfigurations = (Vec<Vec<LinkMotion>>, Vec<Vec<([f64; 2], f64)>>
 #[derive(Debug, Clone)]
 pub struct PrescribedAngle {
     integrator: Integrator,
+    /// Told of the marches of periodic starts and Floquet estimates
+    /// ([`Simulation::observe_marches`]).
+    observer: Option<MarchHook>,
+}
+
+/// A shared observer of marches ([`Simulation::observe_marches`]): told the number of
+/// marches of one period made so far by the solve under way.
+#[derive(Clone)]
+pub struct MarchHook(pub Arc<dyn Fn(usize) + Send + Sync>);
+
+impl std::fmt::Debug for MarchHook {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("MarchHook")
+    }
 }
 
 fn check_crank(crank: &CrankMotion) -> Result<(), SimulationError> {
@@ -83,6 +99,7 @@ impl Drive for PrescribedAngle {
     fn new(core: &Core) -> Result<Self, SimulationError> {
         Ok(PrescribedAngle {
             integrator: Integrator::new(&core.fem, core.options.integrator),
+            observer: None,
         })
     }
 
@@ -304,6 +321,13 @@ impl Simulation<PrescribedAngle> {
         Ok((out, loads))
     }
 
+    /// Tells `observer` (or nobody, `None`) of every march of one period that the periodic
+    /// starts and the Floquet estimates that follow make, with the number made so far by the
+    /// solve under way: for progress reports of long runs. Not part of the saved state.
+    pub fn observe_marches(&mut self, observer: Option<MarchHook>) {
+        self.drive.observer = observer;
+    }
+
     /// Starts in the periodic steady state of constant crank speed `speed` [rad/s] (nonzero),
     /// at crank angle `angle` [rad], computed with `steps` integration steps per revolution.
     /// Resets time and energies.
@@ -322,13 +346,17 @@ impl Simulation<PrescribedAngle> {
         check_revolution(speed, steps)?;
         let (motions, loads) = self.revolution_motions(angle, speed, steps)?;
         let h = 2.0 * std::f64::consts::PI / speed.abs() / steps as f64;
+        let hook = self.drive.observer.clone();
         let solution = periodic_loaded_steady_state(
             &mut self.core.fem,
             &mut self.drive.integrator,
             &motions,
             &loads,
             h,
-            PeriodicOptions::default(),
+            PeriodicOptions {
+                observer: hook.as_ref().map(|h| &*h.0 as MarchObserver<'_>),
+                ..PeriodicOptions::default()
+            },
         )?;
         self.configure(crank)?;
         self.core.state = solution.state;
@@ -403,6 +431,7 @@ impl Simulation<PrescribedAngle> {
         } else {
             floquet_loaded_multipliers
         };
+        let hook = self.drive.observer.clone();
         Ok(estimate(
             &mut fem,
             &mut integrator,
@@ -410,6 +439,7 @@ impl Simulation<PrescribedAngle> {
             &loads,
             h,
             count,
+            hook.as_ref().map(|h| &*h.0 as MarchObserver<'_>),
         )?)
     }
 

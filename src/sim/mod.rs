@@ -40,7 +40,7 @@ mod record;
 pub mod sensitivity;
 mod torque;
 
-pub use angle::{PeriodicReport, PrescribedAngle, RevolutionSample};
+pub use angle::{MarchHook, PeriodicReport, PrescribedAngle, RevolutionSample};
 pub use core::Core;
 pub use ledger::EnergyAccount;
 pub use torque::{
