@@ -762,7 +762,7 @@ fn floquet_multipliers_match_the_dense_monodromy() {
     assert!(dense[0].norm() < 0.95);
 }
 
-/// The stability decision's estimate ([`ked_fmu::fem::steady::floquet_stability_multipliers`])
+/// The stability decision's estimate ([`ked_fmu::fem::steady::FloquetRequest::decision`])
 /// takes multipliers clearly inside the unit circle at a Ritz residual of 1e-3: within that of
 /// the dense monodromy's (4 elements per link, 360 steps: |mu| 0.861, 0.816); on the unit
 /// circle (undamped) it converges as the full estimate.

@@ -320,7 +320,7 @@ fn orthogonalize(w: &mut [f64], basis: &[Vec<f64>], weighted: &[Vec<f64>], colum
 const WEAK_SPURIOUS_DECAY: f64 = 0.5;
 
 /// `full_state`: the map on (x, v, a) whatever the scheme (the Floquet multipliers of the
-/// march itself; see [`floquet_loaded_multipliers`]).
+/// march itself; see [`floquet_estimate`]).
 fn period_map<'a>(
     model: &'a mut ElasticLinkage,
     integrator: &'a mut Integrator,
@@ -801,13 +801,13 @@ fn gmres(
 /// value) below which [`floquet_multipliers`] accepts its estimates.
 pub const FLOQUET_TOLERANCE: f64 = 1e-10;
 
-/// The Ritz residual (relative, as [`FLOQUET_TOLERANCE`]) below which
-/// [`floquet_stability_multipliers`] accepts estimates that lie clearly inside the unit
-/// circle, within [`CLEARLY_STABLE`] of it.
+/// The Ritz residual (relative, as [`FLOQUET_TOLERANCE`]) below which a stability decision
+/// ([`FloquetRequest::decision`]) accepts estimates that lie clearly inside the unit circle,
+/// within [`CLEARLY_STABLE`] of it.
 pub const STABILITY_TOLERANCE: f64 = 1e-3;
 
-/// Largest multiplier modulus that [`floquet_stability_multipliers`] takes as clearly stable
-/// at [`STABILITY_TOLERANCE`]: a margin of 0.05 to the unit circle, 50 times the residual.
+/// Largest multiplier modulus that a stability decision takes as clearly stable at
+/// [`STABILITY_TOLERANCE`]: a margin of 0.05 to the unit circle, 50 times the residual.
 pub const CLEARLY_STABLE: f64 = 0.95;
 
 /// Most Arnoldi vectors [`floquet_multipliers`] builds (when the state has more dimensions)
@@ -833,78 +833,43 @@ pub fn floquet_multipliers(
     h: f64,
     count: usize,
 ) -> Result<Vec<Complex<f64>>, FemError> {
-    floquet_loaded_multipliers(model, integrator, motions, &[], h, count, None)
-}
-
-/// [`floquet_loaded_multipliers`] for a stability decision: estimates whose residuals are
-/// below [`STABILITY_TOLERANCE`] and which all lie within [`CLEARLY_STABLE`] are accepted
-/// (an error of the order of the residual cannot bring them to the unit circle); the others
-/// converge to [`FLOQUET_TOLERANCE`] as there. At the FMU's defaults (the benchmark at 600
-/// rpm, 216 dofs, |mu| 0.88) 45 Arnoldi vectors instead of 64.
-pub fn floquet_stability_multipliers(
-    model: &mut ElasticLinkage,
-    integrator: &mut Integrator,
-    motions: &[Vec<LinkMotion>],
-    point_loads: &PeriodPointLoads,
-    h: f64,
-    count: usize,
-    observer: Option<MarchObserver<'_>>,
-) -> Result<Vec<Complex<f64>>, FemError> {
-    floquet_at_level(
+    floquet_estimate(
         model,
         integrator,
         motions,
-        point_loads,
+        &[],
         h,
-        Estimate {
-            count,
-            decision: true,
-        },
-        observer,
-    )
-}
-
-/// [`floquet_multipliers`] with the point loads of every step (they change the monodromy only
-/// through the geometric stiffness).
-pub fn floquet_loaded_multipliers(
-    model: &mut ElasticLinkage,
-    integrator: &mut Integrator,
-    motions: &[Vec<LinkMotion>],
-    point_loads: &PeriodPointLoads,
-    h: f64,
-    count: usize,
-    observer: Option<MarchObserver<'_>>,
-) -> Result<Vec<Complex<f64>>, FemError> {
-    floquet_at_level(
-        model,
-        integrator,
-        motions,
-        point_loads,
-        h,
-        Estimate {
+        FloquetRequest {
             count,
             decision: false,
         },
-        observer,
+        None,
     )
 }
 
-/// What a Floquet estimate is asked for: the `count` largest multipliers; `decision`: accept
-/// clearly stable estimates early ([`floquet_stability_multipliers`]).
-#[derive(Debug, Clone, Copy)]
-struct Estimate {
-    count: usize,
-    decision: bool,
+/// What a Floquet estimate is asked for ([`floquet_estimate`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FloquetRequest {
+    /// How many of the largest-modulus multipliers.
+    pub count: usize,
+    /// For a stability decision: estimates whose residuals are below
+    /// [`STABILITY_TOLERANCE`] and which all lie within [`CLEARLY_STABLE`] are accepted (an
+    /// error of the order of the residual cannot bring them to the unit circle); the others
+    /// converge to [`FLOQUET_TOLERANCE`] as without it. At the FMU's defaults (the benchmark
+    /// at 600 rpm, 216 dofs, |mu| 0.88) 45 Arnoldi vectors instead of 64.
+    pub decision: bool,
 }
 
-/// The multipliers at the model's level (the exact level's are the stiffened level's).
-fn floquet_at_level(
+/// [`floquet_multipliers`] with the point loads of every step (they change the monodromy only
+/// through the geometric stiffness), as `request` asks, each march told to `observer`; at the
+/// model's level (the exact level's multipliers are the stiffened level's).
+pub fn floquet_estimate(
     model: &mut ElasticLinkage,
     integrator: &mut Integrator,
     motions: &[Vec<LinkMotion>],
     point_loads: &PeriodPointLoads,
     h: f64,
-    estimate: Estimate,
+    request: FloquetRequest,
     observer: Option<MarchObserver<'_>>,
 ) -> Result<Vec<Complex<f64>>, FemError> {
     if motions.is_empty() {
@@ -922,7 +887,7 @@ fn floquet_at_level(
         motions,
         point_loads,
         h,
-        estimate,
+        request,
         observer,
     );
     if exact {
@@ -937,7 +902,7 @@ fn floquet_of_level(
     motions: &[Vec<LinkMotion>],
     point_loads: &PeriodPointLoads,
     h: f64,
-    Estimate { count, decision }: Estimate,
+    FloquetRequest { count, decision }: FloquetRequest,
     observer: Option<MarchObserver<'_>>,
 ) -> Result<Vec<Complex<f64>>, FemError> {
     // With stiffness-proportional damping the step's objective co-rotation term is corrected a

@@ -23,8 +23,7 @@ use crate::fem::integrator::{ElasticState, Integrator};
 use crate::fem::mesh::DRIVEN_ROTATION;
 use crate::fem::modes::{Mode, natural_modes};
 use crate::fem::steady::{
-    MarchObserver, PeriodicOptions, floquet_loaded_multipliers, floquet_stability_multipliers,
-    periodic_loaded_steady_state,
+    FloquetRequest, MarchObserver, PeriodicOptions, floquet_estimate, periodic_loaded_steady_state,
 };
 use crate::motion::{CrankMotion, LinkMotion};
 
@@ -402,7 +401,7 @@ impl Simulation<PrescribedAngle> {
     }
 
     /// [`Simulation::floquet_multipliers`] for a stability decision: estimates clearly inside
-    /// the unit circle are taken before they converge ([`floquet_stability_multipliers`]);
+    /// the unit circle are taken before they converge ([`FloquetRequest::decision`]);
     /// what [`Simulation::warn_if_unstable`] uses.
     pub fn floquet_stability_multipliers(
         &mut self,
@@ -426,19 +425,14 @@ impl Simulation<PrescribedAngle> {
         let h = 2.0 * std::f64::consts::PI / speed.abs() / steps as f64;
         let mut integrator = self.drive.integrator.clone();
         let mut fem = self.core.fem.clone();
-        let estimate = if decision {
-            floquet_stability_multipliers
-        } else {
-            floquet_loaded_multipliers
-        };
         let hook = self.drive.observer.clone();
-        Ok(estimate(
+        Ok(floquet_estimate(
             &mut fem,
             &mut integrator,
             &motions,
             &loads,
             h,
-            count,
+            FloquetRequest { count, decision },
             hook.as_ref().map(|h| &*h.0 as MarchObserver<'_>),
         )?)
     }
