@@ -2,15 +2,17 @@
 # Independent cross-check of ked with the general-purpose flexible multibody code Exudyn: marches
 # a mechanism description (default: the benchmark four-bar) to its periodic steady state and
 # compares the probes' stresses, the crank torque and the wall time with `ked steady`. Installs
-# Exudyn and fmpy into .venv-compare (pinned in requirements-compare.txt; fmpy for
-# scripts/bench_exudyn.py and compare_exudyn.py --energy-split). Arguments go to
+# Exudyn, fmpy and scipy into .venv-compare (pinned in requirements-compare.txt; fmpy for
+# scripts/bench_exudyn.py and compare_exudyn.py --energy-split, scipy for Exudyn's eigenvalue
+# solver in scripts/compare_modes_exudyn.py). Arguments go to
 # scripts/compare_exudyn.py, e.g.
 #   scripts/compare-exudyn.sh --elements-per-link 16 --exudyn-factor 4 --ked-geometric-stiffening
 #   scripts/compare-exudyn.sh --mechanism examples/slider_crank.json --elements-per-link 8
 #   scripts/compare-exudyn.sh --elements-per-link 16 --exudyn-factor 4 --beta 1.5e-4 \
 #       --ked-level exact --ked-integrator generalized-alpha
 # With the single argument --check it runs the builder's self-test (welded bodies against beam
-# theory), the two configurations of the README's four-bar table and, for every example in
+# theory), the natural frequencies of the README's table against Exudyn's eigenvalues
+# (scripts/compare_modes_exudyn.py --check-readme), the two configurations of the README's four-bar table and, for every example in
 # examples/*.json, the configurations of the README's examples table listed in CHECK_EXAMPLES
 # below, and fails when a figure the README states for them differs from this run by more than
 # half a unit of its last printed digit (the four-bar: peak stresses and their difference,
@@ -21,7 +23,7 @@ cd "$(dirname "$0")/.."
 if [ ! -x .venv-compare/bin/python ]; then
     python3 -m venv .venv-compare
 fi
-if ! .venv-compare/bin/python -c "import exudyn, fmpy" 2>/dev/null; then
+if ! .venv-compare/bin/python -c "import exudyn, fmpy, scipy" 2>/dev/null; then
     .venv-compare/bin/python -m pip install --quiet -r requirements-compare.txt
 fi
 cargo build --release --quiet --bin ked
@@ -35,6 +37,7 @@ if [ "${1:-}" = "--check" ]; then
     status=0
     py=.venv-compare/bin/python
     $py scripts/compare_exudyn.py --self-test || status=1
+    $py scripts/compare_modes_exudyn.py --check-readme README.md || status=1
     $py scripts/compare_exudyn.py --check-readme README.md \
         --elements-per-link 8 -o "$out/linear.csv" || status=1
     $py scripts/compare_exudyn.py --check-readme README.md \
