@@ -273,10 +273,26 @@ fn a_failing_torque_driven_start_names_its_state_not_a_valid_input() {
     );
 }
 
+/// The message of fmi2ExitInitializationMode that names the initial state (`logEvents`), and
+/// the texts of the warnings, from the messages `messages`.
+fn initial_state_and_warnings(messages: Vec<common::Message>) -> (String, Vec<String>) {
+    let initial = messages
+        .iter()
+        .find(|m| m.category == "logEvents" && m.text.starts_with("initial state:"))
+        .map(|m| m.text.clone())
+        .unwrap_or_else(|| panic!("no initial state in {messages:?}"));
+    let warnings = messages
+        .into_iter()
+        .filter(|m| m.status == WARNING)
+        .map(|m| m.text)
+        .collect();
+    (initial, warnings)
+}
+
 /// A periodic start on a parametrically unstable periodic state (2900 rpm: `ked steady
 /// --floquet` gives |mu| = 1.1111 at 1080 steps per revolution, 1.1127 at the FMU's 207 steps of
 /// solver.max_step) warns with the multiplier; the stable one at 600 rpm starts with
-/// fmi2OK and no warning.
+/// fmi2OK and no warning. The start's message names the verdict and the multiplier either way.
 #[test]
 fn a_periodic_start_warns_of_a_parametric_instability() {
     let start = |rpm: f64| {
@@ -291,12 +307,23 @@ fn a_periodic_start_warns_of_a_parametric_instability() {
             OK
         );
         let status = exit_initialization(&session);
-        let warnings = session.recorder.warnings();
-        (status, warnings)
+        let (initial, warnings) = initial_state_and_warnings(session.recorder.take());
+        (status, initial, warnings)
     };
-    let (status, warnings) = start(600.0);
+    let (status, initial, warnings) = start(600.0);
     assert_eq!((status, warnings.len()), (OK, 0), "{warnings:?}");
-    let (status, warnings) = start(2900.0);
+    let modulus: f64 = initial
+        .split_once("largest Floquet multiplier |mu| = ")
+        .and_then(|(_, rest)| rest.strip_suffix(": stable"))
+        .unwrap_or_else(|| panic!("{initial}"))
+        .parse()
+        .unwrap();
+    assert!(modulus > 0.0 && modulus < 1.0, "{initial}");
+    let (status, initial, warnings) = start(2900.0);
+    assert!(
+        initial.ends_with(": parametrically unstable") && initial.contains("|mu| = 1.11"),
+        "{initial}"
+    );
     assert_eq!(status, WARNING);
     assert!(
         warnings.iter().any(|w| w
@@ -309,8 +336,9 @@ fn a_periodic_start_warns_of_a_parametric_instability() {
 }
 
 /// With `init.stability_check = false` the periodic start skips the Floquet estimate: at the
-/// unstable 2900 rpm no instability warning (the other warnings stay), and the same state as
-/// the checked start (the estimate only reads it), in both drives.
+/// unstable 2900 rpm no instability warning (the other warnings stay; the start's message says
+/// it was skipped), and the same state as the checked start (the estimate only reads it), in
+/// both drives.
 #[test]
 fn a_periodic_start_without_the_stability_check_starts_the_same_state_silently() {
     let speed = 2900.0 * std::f64::consts::PI / 30.0;
@@ -326,20 +354,28 @@ fn a_periodic_start_without_the_stability_check_starts_the_same_state_silently()
             };
             assert_eq!(session.set_reals(&[vr(drive, speed_name)], &[speed]), OK);
             let status = exit_initialization(&session);
-            let warnings = session.recorder.warnings();
+            let (initial, warnings) = initial_state_and_warnings(session.recorder.take());
             let vrs = common::real_outputs(&description(drive));
             let values: Vec<u64> = session.reals(&vrs).iter().map(|v| v.to_bits()).collect();
-            (status, warnings, values)
+            (status, warnings, values, initial)
         };
-        let (status, checked_warnings, checked) = start(true);
+        let (status, checked_warnings, checked, initial) = start(true);
         assert_eq!(status, WARNING, "{drive:?}");
+        assert!(
+            initial.ends_with(": parametrically unstable"),
+            "{drive:?}: {initial}"
+        );
         let floquet = |w: &String| w.contains("parametrically unstable");
         assert!(
             checked_warnings.iter().any(floquet),
             "{drive:?}: {checked_warnings:?}"
         );
         // The others (the deflection of this state passes 10 % of the longest link) stay.
-        let (_, warnings, unchecked) = start(false);
+        let (_, warnings, unchecked, initial) = start(false);
+        assert!(
+            initial.ends_with("; stability not estimated (skipped)"),
+            "{drive:?}: {initial}"
+        );
         let others: Vec<String> = checked_warnings
             .into_iter()
             .filter(|w| !floquet(w))

@@ -255,7 +255,7 @@ Time integration: Newmark average acceleration (where <code>solver.integrator</c
 <li><code>stress_minus_y</code> / <code>stress_plus_y</code>: N/A + M c/I / N/A &minus; M c/I in the outer fibres on the local &minus;y / +y sides; <code>shear_force</code> kGA (dv/dx &minus; psi), the local-y force of the part of the link beyond the probe on the part before it.</li>
 <li><code>joint.&lt;name&gt;.reaction.x|y</code> [N, global]: at a ground pivot the bearing force on the ground; at a joint between links the force its pin exerts on the first link of the description that ends there (the other link takes the negative).</li>
 <li>Over a communication step the crank follows angle + speed t + acceleration t<sup>2</sup>/2 from the inputs at the step's start.</li>
-<li>Inputs left at their start values: the mechanism at rest. <code>init.steady_state</code> starts in the periodic steady state of the initial crank speed, and warns if it is parametrically unstable (its Floquet multipliers, most of the start's cost; <code>init.stability_check</code> = false skips them).</li>
+<li>Inputs left at their start values: the mechanism at rest. <code>init.steady_state</code> starts in the periodic steady state of the initial crank speed, and warns if it is parametrically unstable (its Floquet multipliers, most of the start's cost; <code>init.stability_check</code> = false skips them); the start's <code>logEvents</code> message names the largest multiplier and the verdict.</li>
 </ul>
 {plot}<h2>Variables</h2>
 <table><tr><th>name</th><th>causality</th><th>unit</th><th>start</th><th>description</th></tr>

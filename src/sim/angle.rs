@@ -92,6 +92,18 @@ fn check_revolution(speed: f64, steps: usize) -> Result<(), SimulationError> {
     Ok(())
 }
 
+/// The stability verdict of a periodic start for its message: the largest Floquet multiplier's
+/// modulus `largest` (None: the estimate was skipped, `init.stability_check = false`).
+pub(super) fn stability_note(largest: Option<f64>) -> String {
+    match largest {
+        None => "stability not estimated (skipped)".to_string(),
+        Some(m) if m > 1.0 + 1e-6 => {
+            format!("largest Floquet multiplier |mu| = {m:.4}: parametrically unstable")
+        }
+        Some(m) => format!("largest Floquet multiplier |mu| = {m:.4}: stable"),
+    }
+}
+
 impl Drive for PrescribedAngle {
     const NAME: &'static str = "angle";
 
@@ -158,11 +170,13 @@ impl Drive for PrescribedAngle {
                 check_stability,
             } => {
                 let report = sim.start_periodic(crank.angle, crank.speed, steps)?;
-                if check_stability {
-                    sim.warn_if_unstable(crank.speed, steps);
-                }
+                let stability = if check_stability {
+                    sim.warn_if_unstable(crank.speed, steps)
+                } else {
+                    stability_note(None)
+                };
                 Ok(format!(
-                    "initial state: periodic steady state at {:.6} rad/s ({steps} steps per revolution, {} marches, residual {:.1e})",
+                    "initial state: periodic steady state at {:.6} rad/s ({steps} steps per revolution, {} marches, residual {:.1e}); {stability}",
                     crank.speed, report.marches, report.residual
                 ))
             }
@@ -370,24 +384,29 @@ impl Simulation<PrescribedAngle> {
     /// [rad/s] (`steps` per revolution) is parametrically unstable: its largest Floquet
     /// multiplier exceeds 1 (by more than the estimate's 1e-6), so a disturbance grows from
     /// one revolution to the next and the run will not stay on it. An estimate that cannot be
-    /// made is reported too.
-    pub fn warn_if_unstable(&mut self, speed: f64, steps: usize) {
-        let warning = match self.floquet_stability_multipliers(speed, steps, 2) {
+    /// made is reported too. Returns the verdict for the start's message.
+    pub fn warn_if_unstable(&mut self, speed: f64, steps: usize) -> String {
+        let (warning, note) = match self.floquet_stability_multipliers(speed, steps, 2) {
             Ok(multipliers) => {
                 let largest = multipliers.iter().map(|m| m.norm()).fold(0.0, f64::max);
-                (largest > 1.0 + 1e-6).then(|| {
+                let warning = (largest > 1.0 + 1e-6).then(|| {
                     format!(
                         "the periodic steady state at {speed} rad/s is parametrically unstable: its largest Floquet multiplier has |mu| = {largest:.6} > 1, so a disturbance grows by that factor every revolution (a speed near a parametric resonance; more damping or another speed)"
                     )
-                })
+                });
+                (warning, stability_note(Some(largest)))
             }
-            Err(e) => Some(format!(
-                "the stability of the periodic steady state at {speed} rad/s could not be estimated: {e} (on a fine mesh Newmark's average acceleration leaves the stiff, heavily damped modes with multipliers near the unit circle, which the estimate cannot separate: generalized-alpha with a spectral radius below 1 damps them, or the estimate can be skipped)"
-            )),
+            Err(e) => (
+                Some(format!(
+                    "the stability of the periodic steady state at {speed} rad/s could not be estimated: {e} (on a fine mesh Newmark's average acceleration leaves the stiff, heavily damped modes with multipliers near the unit circle, which the estimate cannot separate: generalized-alpha with a spectral radius below 1 damps them, or the estimate can be skipped)"
+                )),
+                "stability not estimated (see the warning)".to_string(),
+            ),
         };
         if let Some(warning) = warning {
             self.core.warnings.push(warning);
         }
+        note
     }
 
     /// The `count` largest Floquet multipliers of the period map at constant `speed`.

@@ -396,7 +396,7 @@ impl Drive for TorqueDrive {
                 steps_per_revolution: steps,
                 check_stability,
             } => {
-                sim.start_periodic_checked(
+                let stability = sim.start_periodic_checked(
                     crank.angle,
                     crank.speed,
                     torque,
@@ -404,7 +404,7 @@ impl Drive for TorqueDrive {
                     check_stability,
                 )?;
                 Ok(format!(
-                    "initial state: periodic steady state of the angle-driven model at {:.6} rad/s ({steps} steps per revolution), input torque {:.6} N m",
+                    "initial state: periodic steady state of the angle-driven model at {:.6} rad/s ({steps} steps per revolution), input torque {:.6} N m; {stability}",
                     crank.speed, torque
                 ))
             }
@@ -634,9 +634,11 @@ impl Simulation<TorqueDrive> {
         steps: usize,
     ) -> Result<(), SimulationError> {
         self.start_periodic_checked(angle, speed, torque, steps, true)
+            .map(|_| ())
     }
 
-    /// [`Simulation::start_periodic`], with the stability estimate only if `check_stability`.
+    /// [`Simulation::start_periodic`], with the stability estimate only if `check_stability`;
+    /// returns the stability verdict for the start's message.
     fn start_periodic_checked(
         &mut self,
         angle: f64,
@@ -644,7 +646,7 @@ impl Simulation<TorqueDrive> {
         torque: f64,
         steps: usize,
         check_stability: bool,
-    ) -> Result<(), SimulationError> {
+    ) -> Result<String, SimulationError> {
         let mut driven = AngleDrivenSimulation::new(
             self.core.mechanism.clone(),
             ModelOptions {
@@ -654,14 +656,16 @@ impl Simulation<TorqueDrive> {
             },
         )?;
         driven.start_periodic(angle, speed, steps)?;
-        if check_stability {
-            driven.warn_if_unstable(speed, steps);
-        }
+        let stability = if check_stability {
+            driven.warn_if_unstable(speed, steps)
+        } else {
+            super::angle::stability_note(None)
+        };
         let s = driven.state().clone();
         self.start_from(angle, speed, torque, &s.displacement, &s.velocity)?;
         let warnings = driven.core.take_warnings();
         self.core.warnings.extend(warnings);
-        Ok(())
+        Ok(stability)
     }
 
     /// One step of `h` [s] under the input torque `torque` [N m] (held over the step). A step
