@@ -732,7 +732,9 @@ def run_ked(ked_bin, mechanism, elements, rpm, beta, level, columns, steps_per_r
         if proc.returncode != 0:
             sys.exit(f"{' '.join(cmd)} failed:\n{proc.stderr}")
         data = np.genfromtxt(out, delimiter=",", names=True)
-    line = next((l for l in proc.stderr.splitlines() if "periodic steady state" in l), "")
+    # The summary line (the progress lines of a long solve are indented).
+    line = next((l for l in proc.stderr.splitlines() if l.startswith("periodic steady state:")),
+                "")
     match = re.search(r",\s*([0-9.eE+-]+)\s*s\s*$", line)
     wall = float(match.group(1)) if match else float("nan")
     stress = np.array([np.asarray(data[f"{c}_stress_Pa"]) for c in columns])
