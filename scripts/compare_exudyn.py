@@ -562,7 +562,7 @@ def build_model(mbs, desc, elements_of, crank, start_angle=0.0):
                        "E": beam["E"], "c": beam["c"]})
     if not probes:
         raise SystemExit("the description has no probe: nothing to compare")
-    return {"drive": drive, "probes": probes, "member_node": member_node}
+    return {"drive": drive, "probes": probes, "member_node": member_node, "beams": beams}
 
 
 def probe_stress(mbs, probe):

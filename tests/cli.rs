@@ -205,6 +205,43 @@ fn modes_options() {
     assert_eq!(csv(&out).0.len(), 7, "6 frequencies by default");
 }
 
+/// At level exact the speed enters the modes through the tangent stiffness about the exact
+/// quasi-static deflection: at rest the linear level's frequencies (K_T(0) = K, to
+/// round-off), at 600 rpm higher ones (the benchmark at 4 elements per link: f2 by 6 %; the
+/// figures themselves are checked against Exudyn's eigenvalues about its static deflection
+/// by `scripts/compare-exudyn.sh --check`, README "Results"), and the speed does not move the
+/// linear level's.
+#[test]
+fn exact_modes_follow_the_speed() {
+    let modes = |level: &str, rpm: &str| {
+        let (out, _) = ked_ok(&[
+            "modes",
+            "--elements-per-link",
+            "4",
+            "--crank-angles",
+            "0",
+            "--count",
+            "4",
+            "--level",
+            level,
+            "--speed-rpm",
+            rpm,
+        ]);
+        csv(&out).1[0][1..].to_vec()
+    };
+    let linear = modes("linear", "0");
+    assert_eq!(modes("linear", "600"), linear);
+    for (f, l) in modes("exact", "0").iter().zip(&linear) {
+        assert!(
+            (f - l).abs() <= 1e-9 * l,
+            "exact at rest {f} Hz, linear {l} Hz"
+        );
+    }
+    let fast = modes("exact", "600");
+    assert!(fast[0] > 1.005 * linear[0], "{fast:?} {linear:?}");
+    assert!(fast[1] > 1.05 * linear[1], "{fast:?} {linear:?}");
+}
+
 // ---------------------------------------------------------------------------------------------
 // convergence
 

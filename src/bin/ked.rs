@@ -122,8 +122,10 @@ enum Command {
         /// Crank angles [deg], comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "0,90,180,270")]
         crank_angles: Vec<f64>,
-        /// Crank speed [rpm] whose kineto-static axial forces enter the geometric stiffness
-        /// (with --geometric-stiffening; the crank is held while the modes are computed).
+        /// Crank speed [rpm] whose kineto-static loads enter the modes: at level stiffened
+        /// through the geometric stiffness of their axial forces, at level exact through the
+        /// tangent stiffness about the exact deflection under them; not at level linear (the
+        /// crank is held while the modes are computed).
         #[arg(long, default_value_t = 0.0)]
         speed_rpm: f64,
         /// Number of frequencies per angle.

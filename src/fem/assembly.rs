@@ -1586,11 +1586,20 @@ impl ElasticLinkage {
 
     /// Dense matrices (M, K) on the free dofs, for eigen-analysis and tests.
     pub fn dense_matrices(&self) -> (nalgebra::DMatrix<f64>, nalgebra::DMatrix<f64>) {
+        self.dense_matrices_with(|e, _| *self.stiffness_of(e))
+    }
+
+    /// Dense (M, K) on the free dofs with each element's stiffness (its dofs' bases) from
+    /// `stiffness(element index, element)`.
+    fn dense_matrices_with(
+        &self,
+        stiffness: impl Fn(usize, &ElementData) -> ElementMatrix,
+    ) -> (nalgebra::DMatrix<f64>, nalgebra::DMatrix<f64>) {
         let n = self.free;
         let mut m = nalgebra::DMatrix::zeros(n, n);
         let mut k = nalgebra::DMatrix::zeros(n, n);
         for (e, el) in self.elements.iter().enumerate() {
-            let ke = self.stiffness_of(e);
+            let ke = stiffness(e, el);
             let me = &self.masses[el.matrix];
             for i in 0..9 {
                 for j in 0..9 {

@@ -21,7 +21,7 @@ use super::{
 use crate::fem::assembly::{EnergyTerms, ProbeResult};
 use crate::fem::integrator::{ElasticState, Integrator};
 use crate::fem::mesh::DRIVEN_ROTATION;
-use crate::fem::modes::{Mode, natural_modes};
+use crate::fem::modes::{Mode, generalized_modes, natural_modes};
 use crate::fem::steady::{
     FloquetRequest, MarchObserver, PeriodicOptions, floquet_estimate, periodic_loaded_steady_state,
 };
@@ -491,9 +491,16 @@ impl Simulation<PrescribedAngle> {
         Ok(())
     }
 
-    /// Natural modes at the current configuration, crank held.
+    /// Natural modes at the current configuration, crank held; at level exact about the
+    /// current elastic state (the exact beams' tangent stiffness there: after a quasi-static
+    /// start, about the exact deflection under that speed's kineto-static loads).
     pub fn modes(&self) -> Result<Vec<Mode>, SimulationError> {
-        Ok(natural_modes(&self.core.fem)?)
+        let fem = &self.core.fem;
+        if fem.options().exact() {
+            let (m, k) = fem.dense_exact_matrices(&self.core.state.displacement);
+            return Ok(generalized_modes(&m, &k)?);
+        }
+        Ok(natural_modes(fem)?)
     }
 
     /// Moves to crank angle `angle` at rest (for frozen-configuration analyses).

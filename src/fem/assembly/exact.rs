@@ -187,6 +187,19 @@ impl ElasticLinkage {
         }
     }
 
+    /// Dense (M, K_T(x)) on the free dofs: the exact tangent stiffness (material and geometric)
+    /// at displacement `x` (free dofs), for the natural modes about a deformed state.
+    pub fn dense_exact_matrices(
+        &self,
+        x: &[f64],
+    ) -> (nalgebra::DMatrix<f64>, nalgebra::DMatrix<f64>) {
+        self.dense_matrices_with(|_, el| {
+            let mut k = ElementMatrix::zeros();
+            self.exact_element_tangent(el, x, &mut k);
+            k
+        })
+    }
+
     /// `y[k] = K_T(x) z[k]` over all dofs (free then constrained) for the two vectors `z[k]`
     /// (all dofs) [N, N m per m or rad], K_T the exact tangent stiffness (material and
     /// geometric) at displacement `x` (free dofs), from one evaluation of each element's
