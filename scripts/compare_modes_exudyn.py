@@ -148,6 +148,7 @@ def exudyn_frequencies(desc, elements, angle_deg, count, rpm=0.0):
             settings.displayComputationTime = False
             settings.displayStatistics = False
             settings.staticSolver.verboseMode = 0
+            settings.solutionSettings.writeSolutionToFile = False
             try:
                 mbs.SolveStatic(settings)
                 break
