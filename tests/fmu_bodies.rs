@@ -138,15 +138,7 @@ fn a_saved_state_carries_the_moved_point() {
     let reference: Vec<Vec<u64>> = (5..10).map(|k| step(&session, k)).collect();
     let (other, status) = self::session(-0.3);
     assert_eq!(status, OK);
-    let (status, restored) = other.deserialize(&bytes);
-    assert_eq!(status, OK);
-    assert_eq!(
-        other.set_state(restored),
-        OK,
-        "{:?}",
-        other.recorder.errors()
-    );
-    other.free_state(restored);
+    other.restore_serialized(&bytes);
     assert_eq!(other.reals(&[vr("rocker.G.y")]), [G_Y]);
     let replay: Vec<Vec<u64>> = (5..10).map(|k| step(&other, k)).collect();
     assert_eq!(replay, reference);

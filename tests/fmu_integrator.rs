@@ -270,15 +270,7 @@ fn generalized_alpha_in_the_fmu_is_the_engines_and_a_saved_state_carries_it() {
     session.free_state(state);
     let reference: Vec<u64> = (50..60).map(|k| step(&session, k).1.to_bits()).collect();
     let (other, _, _) = self::session(0);
-    let (status, restored) = other.deserialize(&bytes);
-    assert_eq!(status, OK);
-    assert_eq!(
-        other.set_state(restored),
-        OK,
-        "{:?}",
-        other.recorder.errors()
-    );
-    other.free_state(restored);
+    other.restore_serialized(&bytes);
     assert_eq!(
         other.integer(vr("solver.integrator", VariableType::Integer)),
         1

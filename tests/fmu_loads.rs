@@ -137,15 +137,7 @@ fn a_saved_state_carries_the_load_inputs() {
     // Another instance whose load input differs takes the saved one with the state.
     let other = self::session();
     assert_eq!(other.set_reals(&[vr("gas.force.x")], &[0.0]), OK);
-    let (status, restored) = other.deserialize(&bytes);
-    assert_eq!(status, OK);
-    assert_eq!(
-        other.set_state(restored),
-        OK,
-        "{:?}",
-        other.recorder.errors()
-    );
-    other.free_state(restored);
+    other.restore_serialized(&bytes);
     assert_eq!(other.reals(&[vr("gas.force.x")]), [GAS_X]);
     let replay: Vec<Vec<u64>> = (5..10).map(|k| step(&other, k)).collect();
     assert_eq!(replay, reference);

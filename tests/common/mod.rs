@@ -535,6 +535,15 @@ impl Session {
         (status, state)
     }
 
+    /// Deserializes `bytes` into a new FMU state, sets it and frees it, each step asserted
+    /// fmi2OK (the errors logged named on failure).
+    pub fn restore_serialized(&self, bytes: &[u8]) {
+        let (status, restored) = self.deserialize(bytes);
+        assert_eq!(status, OK, "{:?}", self.recorder.errors());
+        assert_eq!(self.set_state(restored), OK, "{:?}", self.recorder.errors());
+        self.free_state(restored);
+    }
+
     pub fn set_state(&self, state: *mut c_void) -> Status {
         // SAFETY: a live component and a state made by this library.
         unsafe { (fmi().set_fmu_state)(self.c, state) }
