@@ -385,6 +385,78 @@ fn a_periodic_start_without_the_stability_check_starts_the_same_state_silently()
     }
 }
 
+/// A periodic start tells its progress while it runs: a `logEvents` message every 10
+/// revolutions marched (the periodic solve's and the Floquet estimate's together), logged
+/// during the call, before the messages of the finished start (which the instance logs once
+/// the slave returns); none with `logEvents` switched off. Both drives (the torque drive's
+/// start is the angle-driven model's periodic state).
+#[test]
+fn a_periodic_start_reports_its_progress_while_it_runs() {
+    for drive in Drive::ALL {
+        let start = |events: bool| {
+            let session = initializing(c"progress", drive);
+            assert_eq!(
+                session.set_boolean(boolean_vr(drive, "init.steady_state"), true),
+                OK
+            );
+            let speed_name = match drive {
+                Drive::Angle => "crank.speed",
+                Drive::Torque => "crank.speed0",
+            };
+            assert_eq!(session.set_reals(&[vr(drive, speed_name)], &[OMEGA]), OK);
+            if !events {
+                let categories = [c"logEvents".as_ptr()];
+                // SAFETY: a live component and one valid category name.
+                let status =
+                    unsafe { (fmi().set_debug_logging)(session.c, 0, 1, categories.as_ptr()) };
+                assert_eq!(status, OK);
+            }
+            assert_eq!(exit_initialization(&session), OK, "{drive:?}");
+            session.recorder.take()
+        };
+        let messages = start(true);
+        let texts: Vec<&str> = messages
+            .iter()
+            .filter(|m| m.category == "logEvents")
+            .map(|m| m.text.as_str())
+            .collect();
+        let progress: Vec<(usize, &str)> = texts
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| t.starts_with("periodic start: "))
+            .map(|(i, t)| (i, *t))
+            .collect();
+        assert!(!progress.is_empty(), "{drive:?}: {texts:?}");
+        for (k, (_, text)) in progress.iter().enumerate() {
+            let (count, rest) = text
+                .strip_prefix("periodic start: ")
+                .and_then(|t| t.split_once(" revolutions marched ("))
+                .unwrap_or_else(|| panic!("{text}"));
+            assert_eq!(count.parse::<usize>().ok(), Some(10 * (k + 1)), "{text}");
+            let seconds: f64 = rest
+                .strip_suffix(" s)")
+                .and_then(|t| t.parse().ok())
+                .unwrap_or_else(|| panic!("{text}"));
+            assert!(seconds >= 0.0 && seconds.is_finite(), "{text}");
+        }
+        let built = texts
+            .iter()
+            .position(|t| t.starts_with("model built: "))
+            .unwrap_or_else(|| panic!("{drive:?}: {texts:?}"));
+        assert!(
+            progress.iter().all(|&(i, _)| i < built),
+            "{drive:?}: progress after the start's messages: {texts:?}"
+        );
+        let quiet = start(false);
+        assert!(
+            quiet
+                .iter()
+                .all(|m| !m.text.contains("revolutions marched")),
+            "{drive:?}: {quiet:?}"
+        );
+    }
+}
+
 /// Every declared `max` (and `min`) of a Real parameter or input in the model description is
 /// the bound the FMU enforces: the bound itself is accepted, 0.1 % beyond it refused with the
 /// variable named, for both FMUs.

@@ -45,6 +45,14 @@ struct CallbackLogger {
     instance_name: CString,
 }
 
+// SAFETY: the logger is called only from within an FMI call on its instance, on the thread
+// making that call (the instance's messages and the progress of a call under way, which never
+// outlives the call); the standard has the importer make no concurrent calls on one instance.
+// `environment` is an opaque pointer the FMU only passes back to the logger.
+unsafe impl Send for CallbackLogger {}
+// SAFETY: as for `Send`: shared only with the progress of the call under way, on its thread.
+unsafe impl Sync for CallbackLogger {}
+
 impl LogSink for CallbackLogger {
     fn log(&self, status: fmi2Status, category: LogCategory, message: &str) {
         let Some(logger) = self.logger else {

@@ -669,9 +669,10 @@ impl Instance {
         let function = Function::ExitInitializationMode;
         self.trace(function, format_args!(""));
         self.call(function, |instance| {
+            let progress = instance.log.progress();
             let messages = instance
                 .slave
-                .exit_initialization()
+                .exit_initialization(progress)
                 .map_err(slave_error(function))?;
             for message in &messages {
                 instance.event(message);

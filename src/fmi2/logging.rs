@@ -31,7 +31,9 @@
 
 use std::ffi::CStr;
 use std::fmt;
+use std::sync::Arc;
 
+use super::slave::Progress;
 use super::types::fmi2Status;
 
 /// Log categories, listed in `<LogCategories>` of `modelDescription.xml`.
@@ -92,8 +94,9 @@ impl LogCategory {
 
 /// Where an instance's messages go: the importer's logger callback (`ffi.rs`), or a recorder
 /// in tests. The sink knows the instance name and the component environment; it must pass
-/// `message` as data, never as a format string.
-pub trait LogSink {
+/// `message` as data, never as a format string. Shared with the [`Progress`] of a call under
+/// way, which runs on the calling thread during that call.
+pub trait LogSink: Send + Sync {
     fn log(&self, status: fmi2Status, category: LogCategory, message: &str);
 }
 
@@ -138,7 +141,7 @@ impl DebugLogging {
 
 /// The sink of an instance with its debug-logging settings.
 pub struct Log {
-    sink: Box<dyn LogSink>,
+    sink: Arc<dyn LogSink>,
     /// The current settings.
     pub debug: DebugLogging,
 }
@@ -146,7 +149,7 @@ pub struct Log {
 impl Log {
     pub fn new(sink: Box<dyn LogSink>, logging_on: bool) -> Log {
         Log {
-            sink,
+            sink: Arc::from(sink),
             debug: DebugLogging::new(logging_on),
         }
     }
@@ -176,8 +179,22 @@ impl Log {
         }
     }
 
+    /// Messages of the model during a long call (`logEvents`): each passed at once if the
+    /// category is enabled when the call begins (no setting changes during a call), else
+    /// dropped.
+    pub fn progress(&self) -> Progress {
+        if self.debug.is_enabled(LogCategory::Events) {
+            let sink = Arc::clone(&self.sink);
+            Arc::new(move |message: &str| {
+                sink.log(fmi2Status::fmi2OK, LogCategory::Events, message)
+            })
+        } else {
+            Arc::new(|_: &str| {})
+        }
+    }
+
     /// The sink, given back when the instance is freed.
-    pub fn into_sink(self) -> Box<dyn LogSink> {
+    pub fn into_sink(self) -> Arc<dyn LogSink> {
         self.sink
     }
 }

@@ -175,6 +175,10 @@ pub struct ModelDescription {
     pub output_dependencies: std::collections::BTreeMap<String, Vec<u32>>,
 }
 
+/// Where a slave tells the progress of a long call while it runs (`logEvents`, through the
+/// instance's logger): one message per call of the function.
+pub type Progress = std::sync::Arc<dyn Fn(&str) + Send + Sync>;
+
 /// A model behind an FMU instance, in safe Rust.
 ///
 /// The FMI layer has already checked the call sequence, null pointers, that each value
@@ -219,8 +223,9 @@ pub trait Slave: Send {
     ) -> Result<(), SlaveError>;
 
     /// `fmi2ExitInitializationMode`: the parameters are now fixed; build the model and its
-    /// initial state. Messages worth logging (e.g. what the initial state is) are returned.
-    fn exit_initialization(&mut self) -> Result<Vec<String>, SlaveError>;
+    /// initial state. Messages worth logging (e.g. what the initial state is) are returned;
+    /// a long build may tell `progress` how it advances meanwhile (logged at once).
+    fn exit_initialization(&mut self, progress: Progress) -> Result<Vec<String>, SlaveError>;
 
     /// `fmi2DoStep` from `current_time` [s] over `step` [s] (> 0, already checked).
     fn do_step(&mut self, current_time: f64, step: f64) -> Result<(), SlaveError>;

@@ -8,16 +8,19 @@
 use serde::{Deserialize, Serialize};
 
 use crate::codec;
-use crate::fmi2::slave::{ModelDescription, Slave, SlaveError};
+use crate::fmi2::slave::{ModelDescription, Progress, Slave, SlaveError};
 use crate::mechanism::{Mechanism, SectionShape};
 use crate::motion::CrankMotion;
 use crate::shown::Shown;
 use crate::sim::sensitivity::{self, Known};
 use crate::sim::{
-    AngleDrivenSimulation, DriveInputs, DrivenSimulation, ModelLevel, ModelOptions,
+    AngleDrivenSimulation, DriveInputs, DrivenSimulation, MarchHook, ModelLevel, ModelOptions,
     SimulationError, Start, TorqueDrivenSimulation,
 };
 use std::cell::RefCell;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
 
 use super::Drive;
 use super::variables::{
@@ -295,7 +298,7 @@ impl KedSlave {
         }
         let mut preview = self.preview.borrow_mut();
         if preview.is_none() {
-            match self.make_engine() {
+            match self.make_engine(None) {
                 Ok(built) => *preview = Some(built),
                 // Parameters that give no model (reported by fmi2ExitInitializationMode,
                 // which fails with the reason) leave the outputs at their default 0.
@@ -313,11 +316,11 @@ impl KedSlave {
     }
 
     /// Builds the engine of the current parameters and inputs (from a preview if one is
-    /// there) and starts the run with it.
-    fn build(&mut self) -> Result<Vec<String>, SlaveError> {
+    /// there) and starts the run with it, telling `progress` how a periodic start advances.
+    fn build(&mut self, progress: Progress) -> Result<Vec<String>, SlaveError> {
         let (engine, messages) = match self.preview.get_mut().take() {
             Some(built) => built,
-            None => self.make_engine()?,
+            None => self.make_engine(Some(progress))?,
         };
         self.simulation = Some(engine);
         Ok(messages)
@@ -375,7 +378,9 @@ impl KedSlave {
         Ok(engine)
     }
 
-    fn make_engine(&self) -> Result<(Engine, Vec<String>), SlaveError> {
+    /// The engine of [`KedSlave::build_engine`], started; a periodic start tells `progress`
+    /// (if any) how it advances ([`start_progress`]).
+    fn make_engine(&self, progress: Option<Progress>) -> Result<(Engine, Vec<String>), SlaveError> {
         let mut engine = self.build_engine()?;
         let crank = self.crank;
         let steady = self.settings.steady_state && crank.speed != 0.0;
@@ -392,7 +397,12 @@ impl KedSlave {
         } else {
             Start::QuasiStatic
         };
-        let start = engine.start(&self.inputs(), start).map_err(model_error)?;
+        if let (true, Some(progress)) = (steady, progress) {
+            engine.observe_marches(Some(start_progress(progress)));
+        }
+        let start = engine.start(&self.inputs(), start);
+        engine.observe_marches(None);
+        let start = start.map_err(model_error)?;
         let messages = vec![
             format!(
                 "model built: {} links, {} elastic dofs",
@@ -403,6 +413,26 @@ impl KedSlave {
         ];
         Ok((engine, messages))
     }
+}
+
+/// Revolutions marched between two progress messages of a periodic start.
+const PROGRESS_REVOLUTIONS: usize = 10;
+
+/// The march observer of a periodic start: tells `progress` every [`PROGRESS_REVOLUTIONS`]
+/// revolutions marched (the periodic solve's and the stability estimate's together) with the
+/// time since the start began, e.g. `periodic start: 20 revolutions marched (1.234 s)`.
+fn start_progress(progress: Progress) -> MarchHook {
+    let started = Instant::now();
+    let marched = AtomicUsize::new(0);
+    MarchHook(Arc::new(move |_| {
+        let n = marched.fetch_add(1, Ordering::Relaxed) + 1;
+        if n.is_multiple_of(PROGRESS_REVOLUTIONS) {
+            progress(&format!(
+                "periodic start: {n} revolutions marched ({:.3} s)",
+                started.elapsed().as_secs_f64()
+            ));
+        }
+    }))
 }
 
 impl Slave for KedSlave {
@@ -893,11 +923,11 @@ impl Slave for KedSlave {
         Ok(())
     }
 
-    fn exit_initialization(&mut self) -> Result<Vec<String>, SlaveError> {
+    fn exit_initialization(&mut self, progress: Progress) -> Result<Vec<String>, SlaveError> {
         self.answer_crank = false;
         self.answer_loads = false;
         self.answered.get_mut().take();
-        self.build()
+        self.build(progress)
     }
 
     fn do_step(&mut self, _current_time: f64, step: f64) -> Result<(), SlaveError> {

@@ -114,6 +114,10 @@ impl Drive for PrescribedAngle {
         })
     }
 
+    fn observe_marches(&mut self, observer: Option<MarchHook>) {
+        self.observer = observer;
+    }
+
     fn undamped_remedy(&self) -> Option<&'static str> {
         (!self.integrator.damps_infinite_frequency()).then_some(
             "generalized-alpha with a spectral radius at infinity below 1 damps them (as does any damping)",
@@ -332,13 +336,6 @@ impl Simulation<PrescribedAngle> {
             }
         }
         Ok((out, loads))
-    }
-
-    /// Tells `observer` (or nobody, `None`) of every march of one period that the periodic
-    /// starts and the Floquet estimates that follow make, with the number made so far by the
-    /// solve under way: for progress reports of long runs. Not part of the saved state.
-    pub fn observe_marches(&mut self, observer: Option<MarchHook>) {
-        self.drive.observer = observer;
     }
 
     /// Starts in the periodic steady state of constant crank speed `speed` [rad/s] (nonzero),

@@ -205,6 +205,10 @@ pub trait Drive: Clone + std::fmt::Debug + Send + Sized + 'static {
     /// [`sensitivity`]). Time, ledger and elastic displacement and velocity stay.
     fn settle(sim: &mut Simulation<Self>, inputs: &DriveInputs) -> Result<(), SimulationError>;
 
+    /// Tells `observer` (or nobody, `None`) of every march of one period that the periodic
+    /// starts (and the Floquet estimates) of this drive make ([`Simulation::observe_marches`]).
+    fn observe_marches(&mut self, observer: Option<MarchHook>);
+
     /// The drive's own dynamic values for a saved state (e.g. the input torque).
     fn saved_values(&self) -> Vec<f64>;
 
@@ -370,6 +374,13 @@ impl<D: Drive> Simulation<D> {
         }
     }
 
+    /// Tells `observer` (or nobody, `None`) of every march of one period that the periodic
+    /// starts and the Floquet estimates that follow make, with the number made so far by the
+    /// solve under way: for progress reports of long runs. Not part of the saved state.
+    pub fn observe_marches(&mut self, observer: Option<MarchHook>) {
+        self.drive.observe_marches(observer);
+    }
+
     /// Starts a run (resets time and energies) and checks its state
     /// ([`Core::check_state`]: a start whose deflection is already beyond the model fails,
     /// one past [`core::LARGE_DEFLECTION`] warns); returns a description of the start.
@@ -507,6 +518,8 @@ pub trait DrivenSimulation: Send {
     ) -> Result<(), SimulationError>;
     /// Changes the Rayleigh damping during the run.
     fn set_damping(&mut self, damping: Damping);
+    /// [`Simulation::observe_marches`].
+    fn observe_marches(&mut self, observer: Option<MarchHook>);
     /// The dynamic state as bytes.
     fn snapshot(&self) -> Vec<u8>;
     /// Restores a snapshot; on an error the simulation is unchanged.
@@ -555,6 +568,10 @@ impl<D: Drive> DrivenSimulation for Simulation<D> {
 
     fn set_damping(&mut self, damping: Damping) {
         Simulation::set_damping(self, damping);
+    }
+
+    fn observe_marches(&mut self, observer: Option<MarchHook>) {
+        Simulation::observe_marches(self, observer);
     }
 
     fn snapshot(&self) -> Vec<u8> {

@@ -109,8 +109,8 @@
 
 use super::core::Core;
 use super::{
-    AngleDrivenSimulation, Drive, DriveInputs, ModelOptions, Simulation, SimulationError, Start,
-    check_crank_motion, check_finite, substeps,
+    AngleDrivenSimulation, Drive, DriveInputs, MarchHook, ModelOptions, Simulation,
+    SimulationError, Start, check_crank_motion, check_finite, substeps,
 };
 use crate::fem::assembly::FemError;
 use crate::fem::integrator::{
@@ -156,6 +156,9 @@ pub const SMOOTH_CRANK_SHARE: f64 = 1e-2;
 pub struct TorqueDrive {
     /// The input torque of the current step [N m].
     torque: f64,
+    /// Told of the marches of the angle-driven model's periodic start
+    /// ([`Simulation::observe_marches`]).
+    observer: Option<MarchHook>,
     /// Newton iterations the last step needed (all its sub-steps and attempts).
     iterations: usize,
     /// Whether the crank's effective inertia with the elastic dofs free is at least
@@ -296,6 +299,10 @@ impl TorqueDrive {
 impl Drive for TorqueDrive {
     const NAME: &'static str = "torque";
 
+    fn observe_marches(&mut self, observer: Option<MarchHook>) {
+        self.observer = observer;
+    }
+
     fn undamped_remedy(&self) -> Option<&'static str> {
         Some(
             "the torque drive integrates with Newmark only: a small stiffness-proportional damping (beta) damps them",
@@ -311,6 +318,7 @@ impl Drive for TorqueDrive {
         mass_factor.factor().map_err(FemError::from)?;
         Ok(TorqueDrive {
             torque: 0.0,
+            observer: None,
             iterations: 0,
             smooth_crank: false,
             substeps: 0,
@@ -655,6 +663,7 @@ impl Simulation<TorqueDrive> {
                 ..Default::default()
             },
         )?;
+        driven.observe_marches(self.drive.observer.clone());
         driven.start_periodic(angle, speed, steps)?;
         let stability = if check_stability {
             driven.warn_if_unstable(speed, steps)
