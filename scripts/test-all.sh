@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Runs every test: the Rust unit tests once in the debug profile (so that the debug_assert!s
-# run), Rust unit and integration tests in the release profile (for speed), then builds the
-# FMUs and the rust-fmi importer check and runs the Python tests that drive them through fmpy
-# (and libcosim and rust-fmi), then the Exudyn cross-check of
-# the README's figures (scripts/compare-exudyn.sh --check, about 4 minutes here: every example
-# in two configurations). Fails on the first failure, and when fewer tests ran than were
-# collected less the declared skips (pytest: none collected, or all skipped, also fail; Rust:
-# an ignored test fails).
+# run), the developer documentation (no rustdoc warning), Rust unit and integration tests in
+# the release profile (for speed), then builds the FMUs and the rust-fmi importer check and
+# runs the Python tests that drive them through fmpy (and libcosim and rust-fmi), then the
+# Exudyn cross-check of the README's figures (scripts/compare-exudyn.sh --check, about 4
+# minutes here: every example in two configurations). Fails on the first failure, and when
+# fewer tests ran than were collected less the declared skips (pytest: none collected, or all
+# skipped, also fail; Rust: an ignored test fails).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -18,6 +18,8 @@ declared_skips=()
 
 echo "== Rust unit tests, debug profile (cargo test --lib)" >&2
 cargo test --locked --lib 2>&1 | tee out/cargo-test-debug.log
+echo "== developer documentation without warnings (cargo doc --document-private-items)" >&2
+RUSTDOCFLAGS="-D warnings" cargo doc --locked --no-deps --lib --document-private-items
 echo "== building the test FMU examples/panicking_fmu.rs (tests/fmi_panic.rs loads it)" >&2
 cargo build --release --locked --example panicking_fmu
 echo "== Rust tests (cargo test --release)" >&2

@@ -45,7 +45,7 @@ fn kind_name(kind: &Kind) -> String {
     String::from_utf8_lossy(kind).into_owned()
 }
 
-/// Length of the record header (kind and version) [bytes].
+/// Length of the record header (kind and version) \[bytes\].
 pub const HEADER_LENGTH: usize = 8;
 
 /// The record of `value` as `kind`, format `version`.

@@ -21,6 +21,9 @@
 //!
 //! Units are SI everywhere inside: m, kg, s, rad, N, Pa.
 #![deny(unsafe_code)]
+// The documentation is the developers' (`cargo doc --document-private-items`, checked without
+// warnings by `scripts/test-all.sh`): public items may link the private ones they rest on.
+#![allow(rustdoc::private_intra_doc_links)]
 
 pub mod codec;
 pub mod fem;

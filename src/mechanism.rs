@@ -75,9 +75,9 @@ pub enum MechanismError {
 #[serde(deny_unknown_fields)]
 pub struct Material {
     pub name: String,
-    /// Young's modulus E [Pa].
+    /// Young's modulus E \[Pa\].
     pub youngs_modulus: f64,
-    /// Shear modulus G [Pa].
+    /// Shear modulus G \[Pa\].
     pub shear_modulus: f64,
     /// Density rho [kg/m^3].
     pub density: f64,
@@ -114,21 +114,21 @@ pub struct Section {
 pub enum SectionShape {
     /// Solid rectangle: A = b h, I = b h^3 / 12, c = h / 2.
     Rectangle {
-        /// Out-of-plane width b [m].
+        /// Out-of-plane width b \[m\].
         width: f64,
-        /// In-plane height h [m] (the bending depth).
+        /// In-plane height h \[m\] (the bending depth).
         height: f64,
     },
     /// Solid circle: A = pi d^2 / 4, I = pi d^4 / 64, c = d / 2.
     Circle {
-        /// Diameter d [m].
+        /// Diameter d \[m\].
         diameter: f64,
     },
     /// Circular tube: A = pi (D^2 - d^2) / 4, I = pi (D^4 - d^4) / 64, c = D / 2.
     Tube {
-        /// Outer diameter D [m].
+        /// Outer diameter D \[m\].
         outer_diameter: f64,
-        /// Inner diameter d, smaller than D (0: a solid circle) [m].
+        /// Inner diameter d, smaller than D (0: a solid circle) \[m\].
         inner_diameter: f64,
     },
     /// Any section given by its properties (with `shear_correction` on the section).
@@ -137,7 +137,7 @@ pub enum SectionShape {
         area: f64,
         /// Second moment of area about the out-of-plane axis I [m^4].
         second_moment: f64,
-        /// Distance from the centroid to the outer fibre c [m].
+        /// Distance from the centroid to the outer fibre c \[m\].
         outer_fibre: f64,
     },
 }
@@ -149,7 +149,7 @@ pub struct SectionProperties {
     pub area: f64,
     /// Second moment of area I [m^4].
     pub second_moment: f64,
-    /// Outer-fibre distance c [m].
+    /// Outer-fibre distance c \[m\].
     pub outer_fibre: f64,
     /// Shear correction factor k [-].
     pub shear_correction: f64,
@@ -209,10 +209,10 @@ impl Section {
 #[serde(deny_unknown_fields)]
 pub struct Joint {
     pub name: String,
-    /// Fixed position of a ground pivot [m].
+    /// Fixed position of a ground pivot \[m\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ground: Option<[f64; 2]>,
-    /// Approximate position at the reference crank angle [m]: selects the assembly branch.
+    /// Approximate position at the reference crank angle \[m\]: selects the assembly branch.
     /// Needed for moving joints other than the crank's second joint.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub guess: Option<[f64; 2]>,
@@ -234,7 +234,7 @@ pub struct Link {
     pub name: String,
     /// First and second joint; local x runs from the first to the second.
     pub joints: [String; 2],
-    /// Length between the joints [m].
+    /// Length between the joints \[m\].
     pub length: f64,
     pub section: String,
     pub material: String,
@@ -271,7 +271,7 @@ pub struct Body {
 pub struct BodyPoint {
     /// A joint's name, or the name of an internal corner.
     pub name: String,
-    /// Position in the body frame [m].
+    /// Position in the body frame \[m\].
     pub local: [f64; 2],
 }
 
@@ -301,10 +301,10 @@ pub struct BeamGeometry<'a> {
     /// Names of its first and second end points (joints or body corners).
     pub ends: [&'a str; 2],
     /// Its ends in the body frame (a link's frame: first joint at the origin, second on the
-    /// local x axis) [m].
+    /// local x axis) \[m\].
     pub start: [f64; 2],
     pub end: [f64; 2],
-    /// Length [m].
+    /// Length \[m\].
     pub length: f64,
     pub section: &'a str,
     pub material: &'a str,
@@ -320,7 +320,7 @@ pub struct Driver {
     /// its first point that is a joint), a ground pivot. A body crank's angle is that of its
     /// frame's local x axis.
     pub link: String,
-    /// Crank angle at which the joints' `guess` positions hold [rad].
+    /// Crank angle at which the joints' `guess` positions hold \[rad\].
     #[serde(default)]
     pub reference_angle: f64,
 }
@@ -335,7 +335,7 @@ pub struct Inertia {
     pub link: String,
     /// Moment of inertia about the joint axis J [kg m^2].
     pub inertia: f64,
-    /// Mass, concentrated at the joint [kg].
+    /// Mass, concentrated at the joint \[kg\].
     #[serde(default)]
     pub mass: f64,
 }
@@ -352,12 +352,12 @@ pub struct Slider {
     pub name: String,
     /// The moving joint on the guide.
     pub joint: String,
-    /// A point of the guide line [m].
+    /// A point of the guide line \[m\].
     pub point: [f64; 2],
     /// Direction of the guide line, any length but zero; positions along the guide are
     /// measured from `point` in this direction [-].
     pub direction: [f64; 2],
-    /// Mass of the slider block, lumped at the joint [kg].
+    /// Mass of the slider block, lumped at the joint \[kg\].
     #[serde(default)]
     pub mass: f64,
 }
@@ -386,7 +386,7 @@ pub struct Load {
     /// `joint` only) [-].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub position: Option<f64>,
-    /// Constant force (F_x, F_y) in the global frame [N].
+    /// Constant force (F_x, F_y) in the global frame \[N\].
     #[serde(default)]
     pub force: [f64; 2],
     /// Constant moment about the out-of-plane axis, counter-clockwise positive [N m].
@@ -403,12 +403,12 @@ pub struct Load {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LoadTable {
-    /// Crank angles, strictly increasing, spanning less than one revolution [deg].
+    /// Crank angles, strictly increasing, spanning less than one revolution \[deg\].
     pub crank_angle_deg: Vec<f64>,
-    /// Force along global X at each angle [N].
+    /// Force along global X at each angle \[N\].
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub force_x: Vec<f64>,
-    /// Force along global Y at each angle [N].
+    /// Force along global Y at each angle \[N\].
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub force_y: Vec<f64>,
     /// Moment at each angle, counter-clockwise positive [N m].
@@ -417,9 +417,9 @@ pub struct LoadTable {
 }
 
 impl LoadTable {
-    /// The table interval `crank_angle` [rad] (any size) falls in: its phase in the table's
+    /// The table interval `crank_angle` \[rad\] (any size) falls in: its phase in the table's
     /// degrees (from the first angle on), the interval's first row k, its last row (0 for
-    /// the wrap from the last angle to the first + 360) and that row's angle [deg].
+    /// the wrap from the last angle to the first + 360) and that row's angle \[deg\].
     fn interval(&self, crank_angle: f64) -> (f64, usize, usize, f64) {
         let angles = &self.crank_angle_deg;
         let first = angles[0];
@@ -434,7 +434,7 @@ impl LoadTable {
         }
     }
 
-    /// (F_x, F_y) [N] and moment [N m] at crank angle `crank_angle` [rad] (any size).
+    /// (F_x, F_y) \[N\] and moment [N m] at crank angle `crank_angle` \[rad\] (any size).
     pub fn value(&self, crank_angle: f64) -> ([f64; 2], f64) {
         let (phase, k, next, next_angle) = self.interval(crank_angle);
         let angles = &self.crank_angle_deg;
@@ -454,7 +454,7 @@ impl LoadTable {
         ([at(&self.force_x), at(&self.force_y)], at(&self.moment))
     }
 
-    /// d/d(crank angle) of [`LoadTable::value`] at `crank_angle` [rad]: the slope of the
+    /// d/d(crank angle) of [`LoadTable::value`] at `crank_angle` \[rad\]: the slope of the
     /// interval [`LoadTable::value`] interpolates in (at a table angle the interval that
     /// starts there, the right derivative), (dF_x, dF_y) [N/rad] and d moment [N m/rad].
     pub fn slope(&self, crank_angle: f64) -> ([f64; 2], f64) {
@@ -488,7 +488,7 @@ pub struct Probe {
 pub struct Damping {
     /// Mass-proportional coefficient alpha [1/s].
     pub alpha: f64,
-    /// Stiffness-proportional coefficient beta [s].
+    /// Stiffness-proportional coefficient beta \[s\].
     pub beta: f64,
 }
 
@@ -798,7 +798,7 @@ impl Mechanism {
         }
     }
 
-    /// Distance between the ground link's pivots [m], if a ground link is named.
+    /// Distance between the ground link's pivots \[m\], if a ground link is named.
     pub fn ground_length(&self) -> Option<f64> {
         let g = self.ground_link.as_ref()?;
         let a = self.joints[self.joint_index(&g.joints[0])?].ground?;
@@ -807,7 +807,7 @@ impl Mechanism {
     }
 
     /// Moves the ground link's second pivot along the line of the pivots so that their
-    /// distance is `length` [m]; moving-joint guesses are scaled about the first pivot by the
+    /// distance is `length` \[m\]; moving-joint guesses are scaled about the first pivot by the
     /// same ratio so the assembly branch stays the same.
     pub fn set_ground_length(&mut self, length: f64) -> Result<(), MechanismError> {
         positive("ground_link.length", length)?;

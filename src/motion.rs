@@ -4,7 +4,7 @@
 /// Prescribed motion of the driven crank at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct CrankMotion {
-    /// Crank angle, measured from the global X axis, counter-clockwise positive [rad].
+    /// Crank angle, measured from the global X axis, counter-clockwise positive \[rad\].
     pub angle: f64,
     /// Crank angular speed [rad/s].
     pub speed: f64,
@@ -18,13 +18,13 @@ pub struct CrankMotion {
 /// the second joint; local y = e_z x local x.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LinkMotion {
-    /// Global position of the link's first joint [m].
+    /// Global position of the link's first joint \[m\].
     pub origin: [f64; 2],
     /// Global velocity of the link's first joint [m/s].
     pub origin_velocity: [f64; 2],
     /// Global acceleration of the link's first joint [m/s^2].
     pub origin_acceleration: [f64; 2],
-    /// Angle of the local x axis from the global X axis, counter-clockwise positive [rad].
+    /// Angle of the local x axis from the global X axis, counter-clockwise positive \[rad\].
     pub angle: f64,
     /// Angular velocity [rad/s].
     pub angular_velocity: f64,
@@ -43,13 +43,13 @@ impl LinkMotion {
         [-self.angle.sin(), self.angle.cos()]
     }
 
-    /// Global position of the point at distance `s` [m] from the origin along local x [m].
+    /// Global position of the point at distance `s` \[m\] from the origin along local x \[m\].
     pub fn point_position(&self, s: f64) -> [f64; 2] {
         let e = self.axis();
         [self.origin[0] + s * e[0], self.origin[1] + s * e[1]]
     }
 
-    /// Global velocity of the point at distance `s` [m] along local x [m/s].
+    /// Global velocity of the point at distance `s` \[m\] along local x [m/s].
     pub fn point_velocity(&self, s: f64) -> [f64; 2] {
         let n = self.normal();
         let w = self.angular_velocity;
@@ -59,7 +59,7 @@ impl LinkMotion {
         ]
     }
 
-    /// Global acceleration of the point at distance `s` [m] along local x [m/s^2]:
+    /// Global acceleration of the point at distance `s` \[m\] along local x [m/s^2]:
     /// a_O + alpha e_z x r - omega^2 r.
     pub fn point_acceleration(&self, s: f64) -> [f64; 2] {
         let e = self.axis();
@@ -72,22 +72,22 @@ impl LinkMotion {
         ]
     }
 
-    /// Global offset R(angle) r of the body point at local coordinates `r` [m] from the
-    /// origin [m].
+    /// Global offset R(angle) r of the body point at local coordinates `r` \[m\] from the
+    /// origin \[m\].
     fn rotated(&self, r: [f64; 2]) -> [f64; 2] {
         let e = self.axis();
         let n = self.normal();
         [r[0] * e[0] + r[1] * n[0], r[0] * e[1] + r[1] * n[1]]
     }
 
-    /// Global position of the body point at local coordinates `local` [m] (x along the
-    /// local x axis, y along local y) [m].
+    /// Global position of the body point at local coordinates `local` \[m\] (x along the
+    /// local x axis, y along local y) \[m\].
     pub fn local_point_position(&self, local: [f64; 2]) -> [f64; 2] {
         let r = self.rotated(local);
         [self.origin[0] + r[0], self.origin[1] + r[1]]
     }
 
-    /// Global velocity of the body point at local coordinates `local` [m]:
+    /// Global velocity of the body point at local coordinates `local` \[m\]:
     /// v_O + omega e_z x r [m/s].
     pub fn local_point_velocity(&self, local: [f64; 2]) -> [f64; 2] {
         let r = self.rotated(local);
@@ -98,7 +98,7 @@ impl LinkMotion {
         ]
     }
 
-    /// Global acceleration of the body point at local coordinates `local` [m]:
+    /// Global acceleration of the body point at local coordinates `local` \[m\]:
     /// a_O + alpha e_z x r - omega^2 r [m/s^2].
     pub fn local_point_acceleration(&self, local: [f64; 2]) -> [f64; 2] {
         let r = self.rotated(local);
@@ -110,8 +110,8 @@ impl LinkMotion {
         ]
     }
 
-    /// The motion of a frame fixed in this body: origin at local coordinates `local` [m],
-    /// x axis at `angle` [rad] from the local x axis (a beam of a welded body, for example).
+    /// The motion of a frame fixed in this body: origin at local coordinates `local` \[m\],
+    /// x axis at `angle` \[rad\] from the local x axis (a beam of a welded body, for example).
     pub fn frame_at(&self, local: [f64; 2], angle: f64) -> LinkMotion {
         LinkMotion {
             origin: self.local_point_position(local),

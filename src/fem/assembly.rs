@@ -168,9 +168,9 @@ impl FemOptions {
 /// Where the rigid-body motion of a dof comes from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum RigidSource {
-    /// Component `axis` (0: X, 1: Y) of the point at distance `s` [m] along body `body`'s x.
+    /// Component `axis` (0: X, 1: Y) of the point at distance `s` \[m\] along body `body`'s x.
     Translation { body: usize, s: f64, axis: usize },
-    /// Component along the global unit vector `direction` of the point `point` [m] of body
+    /// Component along the global unit vector `direction` of the point `point` \[m\] of body
     /// `body` (body frame).
     Point {
         body: usize,
@@ -206,7 +206,7 @@ struct BeamData {
     elements: usize,
     element_length: f64,
     first_element: usize,
-    /// Start point in the body frame [m].
+    /// Start point in the body frame \[m\].
     start: [f64; 2],
     /// (cos, sin) of the beam's direction in the body frame; `None` along the body's x.
     turn: Option<[f64; 2]>,
@@ -253,7 +253,7 @@ struct PointLoadData {
     weights: [f64; 3],
     /// The load's nodal forces in the element's dof order and the nodes' bases [N, N m].
     nodal: ElementVector,
-    /// The load: force (global) [N] and moment [N m].
+    /// The load: force (global) \[N\] and moment [N m].
     value: ([f64; 2], f64),
 }
 
@@ -261,17 +261,17 @@ struct PointLoadData {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ProbeResult {
     /// Elastic displacement of the point relative to the chord through the beam's deformed
-    /// ends, along the beam's local y [m].
+    /// ends, along the beam's local y \[m\].
     pub deflection: f64,
     /// Bending curvature dpsi/dx [1/m].
     pub curvature: f64,
     /// Bending moment EI dpsi/dx [N m].
     pub bending_moment: f64,
-    /// Outer-fibre bending stress E c dpsi/dx, > 0 for tension in the fibre on the -y side [Pa].
+    /// Outer-fibre bending stress E c dpsi/dx, > 0 for tension in the fibre on the -y side \[Pa\].
     pub stress: f64,
-    /// Axial force EA du/dx, tension positive [N].
+    /// Axial force EA du/dx, tension positive \[N\].
     pub axial_force: f64,
-    /// Transverse shear force kGA gamma, gamma = dv/dx - psi in the beam's local frame [N]:
+    /// Transverse shear force kGA gamma, gamma = dv/dx - psi in the beam's local frame \[N\]:
     /// the local-y component of the force that the part of the beam beyond the point (towards
     /// its end) exerts on the part before it; with this sign dM/dx = -V (a cantilever along
     /// +x loaded by +P along local y at its tip has V = P, M = P (L - x)). With reduced shear
@@ -280,12 +280,12 @@ pub struct ProbeResult {
     /// element's shear strain is accurate); with full integration gamma at the point itself.
     pub shear_force: f64,
     /// Normal stress in the outer fibre on the local -y side, N/A + M c/I = E (du/dx + c dpsi/dx),
-    /// tension positive [Pa]; with N = 0 it equals `stress`.
+    /// tension positive \[Pa\]; with N = 0 it equals `stress`.
     pub stress_minus_y: f64,
     /// Normal stress in the outer fibre on the local +y side, N/A - M c/I = E (du/dx - c dpsi/dx),
-    /// tension positive [Pa].
+    /// tension positive \[Pa\].
     pub stress_plus_y: f64,
-    /// The larger magnitude of the two fibre stresses, |N/A| + |M| c/I [Pa].
+    /// The larger magnitude of the two fibre stresses, |N/A| + |M| c/I \[Pa\].
     pub stress_max_abs: f64,
 }
 
@@ -298,11 +298,11 @@ pub struct EnergyTerms {
     /// Generalized force of the damping along the rigid-body mode
     /// ([`ElasticLinkage::damping_mode_force`]) [N m per unit generalized coordinate].
     pub damping_mode_force: f64,
-    /// Power of the external loads [W].
+    /// Power of the external loads \[W\].
     pub gravity_power: f64,
-    /// Dissipated power of the damping [W].
+    /// Dissipated power of the damping \[W\].
     pub dissipation: f64,
-    /// w^T K delta [W].
+    /// w^T K delta \[W\].
     pub elastic_power: f64,
 }
 
@@ -795,7 +795,7 @@ impl ElasticLinkage {
         self.damping
     }
 
-    /// Sets the Rayleigh damping coefficients (alpha [1/s], beta [s]).
+    /// Sets the Rayleigh damping coefficients (alpha [1/s], beta \[s\]).
     pub fn set_damping(&mut self, damping: impl Into<RayleighDamping>) {
         self.damping = damping.into();
     }
@@ -1381,13 +1381,13 @@ impl ElasticLinkage {
     }
 
     /// Elastic displacement of the first node of the mesh's joint `joint` in the global
-    /// frame [m] (zero at ground pivots).
+    /// frame \[m\] (zero at ground pivots).
     pub fn joint_displacement(&self, joint: usize, x: &[f64]) -> [f64; 2] {
         self.joint_dofs[joint].global_translation(&x[..self.free])
     }
 
     /// Kinetic energy of the whole motion, rigid plus elastic, 1/2 w^T M w with
-    /// w = d(R0) + d(delta) [J].
+    /// w = d(R0) + d(delta) \[J\].
     pub fn kinetic_energy(&self, v: &[f64]) -> f64 {
         let w = |d: usize| self.rigid_velocity[d] + if d < self.free { v[d] } else { 0.0 };
         let mut energy = 0.0;
@@ -1402,7 +1402,7 @@ impl ElasticLinkage {
         energy
     }
 
-    /// Power of the elastic forces on the total motion, w^T K delta [W] (equal to
+    /// Power of the elastic forces on the total motion, w^T K delta \[W\] (equal to
     /// d(delta)^T K delta without geometric stiffness, since K d(R0) = 0).
     pub fn elastic_power(&self, x: &[f64], v: &[f64]) -> f64 {
         let w = |d: usize| self.rigid_velocity[d] + if d < self.free { v[d] } else { 0.0 };
@@ -1426,7 +1426,7 @@ impl ElasticLinkage {
         power
     }
 
-    /// Strain energy 1/2 x^T K x [J] (level stiffened: 1/2 x^T (K + K_G) x, the second-order
+    /// Strain energy 1/2 x^T K x \[J\] (level stiffened: 1/2 x^T (K + K_G) x, the second-order
     /// expansion of the exact strain energy about the rigid configuration under the
     /// kineto-static section forces).
     pub fn strain_energy(&self, x: &[f64]) -> f64 {
@@ -1441,7 +1441,7 @@ impl ElasticLinkage {
         energy
     }
 
-    /// Changes the force (global frame) [N] and moment [N m] of point load `index` (the mesh's
+    /// Changes the force (global frame) \[N\] and moment [N m] of point load `index` (the mesh's
     /// order); the load P of the current configuration follows at once.
     pub fn set_point_load(&mut self, index: usize, force: [f64; 2], moment: f64) {
         let p = &mut self.point_loads[index];
@@ -1453,7 +1453,7 @@ impl ElasticLinkage {
     }
 
     /// Power of the external loads (gravity and point loads) P on the total nodal velocity,
-    /// P . w with w = d(R0) + d(delta) on all dofs [W].
+    /// P . w with w = d(R0) + d(delta) on all dofs \[W\].
     pub fn gravity_power(&self, v: &[f64]) -> f64 {
         let w = |d: usize| self.rigid_velocity[d] + if d < self.free { v[d] } else { 0.0 };
         let points = self.point_load_power(&w);
@@ -1475,7 +1475,7 @@ impl ElasticLinkage {
         power + points
     }
 
-    /// Power of the point loads on the total nodal velocity `w` (by all-dof id) [W].
+    /// Power of the point loads on the total nodal velocity `w` (by all-dof id) \[W\].
     fn point_load_power(&self, w: &dyn Fn(usize) -> f64) -> f64 {
         let mut power = 0.0;
         for p in &self.point_loads {
@@ -1626,7 +1626,7 @@ impl ElasticLinkage {
 }
 
 impl PointLoadData {
-    /// Sets the nodal forces of the force (global) [N] and moment [N m].
+    /// Sets the nodal forces of the force (global) \[N\] and moment [N m].
     fn set(&mut self, elements: &[ElementData], force: [f64; 2], moment: f64) {
         self.value = (force, moment);
         let bases = &elements[self.element].bases;

@@ -2,7 +2,7 @@
 //!
 //! # Geometry and interpolation
 //!
-//! A straight element of length `L` [m] is mapped on the natural coordinate `r` in [-1, 1]:
+//! A straight element of length `L` \[m\] is mapped on the natural coordinate `r` in [-1, 1]:
 //! node 1 at `r = -1` (local `x = 0`), node 2 at the midpoint (`r = 0`, `x = L/2`) and node 3 at
 //! `r = +1` (`x = L`), with
 //!
@@ -12,7 +12,7 @@
 //! ```
 //!
 //! The same shape functions interpolate the three nodal dofs (`u`, `v`: centre-line
-//! displacement [m]; `psi`: rotation of the section normal [rad], counter-clockwise positive).
+//! displacement \[m\]; `psi`: rotation of the section normal \[rad\], counter-clockwise positive).
 //! Element vectors and matrices use the dof order
 //!
 //! ```text
@@ -29,7 +29,7 @@
 //!
 //! # Element matrices
 //!
-//! With `EA` [N], `EI` [N m^2], `kGA` [N], `rho A` [kg/m] and `rho I` [kg m] (see
+//! With `EA` \[N\], `EI` [N m^2], `kGA` \[N\], `rho A` [kg/m] and `rho I` [kg m] (see
 //! [`BeamProperties`]) and `B_a`, `B_b`, `B_s` the rows giving `eps`, `kappa`, `gamma` from the
 //! element dofs:
 //!
@@ -39,7 +39,7 @@
 //! K_G = integral_0^L N(x) G^T G dx,   G = [0, dN_i/dx, 0]_i picks the local dv/dx  (local frame)
 //! ```
 //!
-//! where `N(x)` [N] is the axial force, tension positive, linear along the element. Every
+//! where `N(x)` \[N\] is the axial force, tension positive, linear along the element. Every
 //! integral is evaluated by Gauss quadrature on `r` with weight `det J = L/2`. The axial and
 //! bending integrands are quadratic in `r` and the 2-point rule integrates them exactly; the
 //! mass integrand is quartic (exact with 3 points); the geometric-stiffness integrand is cubic
@@ -80,7 +80,7 @@
 //!
 //! # Frames
 //!
-//! The element's rigid angle `t` [rad] is measured from the global X axis to the local `x`
+//! The element's rigid angle `t` \[rad\] is measured from the global X axis to the local `x`
 //! axis. The transformation `T_m` is block-diagonal with, per node,
 //!
 //! ```text
@@ -108,7 +108,7 @@ pub type ElementVector = SVector<f64, 9>;
 /// Number of nodes of the element [-].
 pub const NODE_COUNT: usize = 3;
 
-/// Number of dofs per node (u [m], v [m], psi [rad]) [-].
+/// Number of dofs per node (u \[m\], v \[m\], psi \[rad\]) [-].
 pub const DOFS_PER_NODE: usize = 3;
 
 /// Number of dofs of the element [-].
@@ -137,11 +137,11 @@ pub(crate) const GAUSS_3: [(f64, f64); 3] = [
 /// Section and material properties of a beam, per unit length.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BeamProperties {
-    /// Axial stiffness E A [N].
+    /// Axial stiffness E A \[N\].
     pub axial_stiffness: f64,
     /// Bending stiffness E I [N m^2].
     pub bending_stiffness: f64,
-    /// Shear stiffness k G A [N] (k: shear correction factor, 5/6 for a rectangle).
+    /// Shear stiffness k G A \[N\] (k: shear correction factor, 5/6 for a rectangle).
     pub shear_stiffness: f64,
     /// Mass per unit length rho A [kg/m].
     pub mass_per_length: f64,
@@ -184,16 +184,16 @@ pub fn shape_derivatives(r: f64) -> [f64; 3] {
     [r - 0.5, -2.0 * r, r + 0.5]
 }
 
-/// Derivatives `[dN1/dx, dN2/dx, dN3/dx]` [1/m] with respect to the local coordinate `x` [m]
-/// at natural coordinate `r` [-], for an element of length `length` [m] (dr/dx = 2/L).
+/// Derivatives `[dN1/dx, dN2/dx, dN3/dx]` [1/m] with respect to the local coordinate `x` \[m\]
+/// at natural coordinate `r` [-], for an element of length `length` \[m\] (dr/dx = 2/L).
 #[inline]
 pub fn shape_derivatives_x(r: f64, length: f64) -> [f64; 3] {
     let inverse_jacobian = 2.0 / length;
     shape_derivatives(r).map(|d| d * inverse_jacobian)
 }
 
-/// Local coordinate x [m] (0 at node 1, `length` at node 3) of the natural coordinate `r` [-]
-/// for an element of length `length` [m].
+/// Local coordinate x \[m\] (0 at node 1, `length` at node 3) of the natural coordinate `r` [-]
+/// for an element of length `length` \[m\].
 #[inline]
 pub fn local_coordinate(r: f64, length: f64) -> f64 {
     0.5 * (1.0 + r) * length
@@ -207,7 +207,7 @@ fn add_outer_product(matrix: &mut ElementMatrix, factor: f64, b: &ElementVector)
 
 /// Element stiffness K0 in the element's local frame (x along the element) [N/m, N, N m by dof
 /// pair], from the strain energy density EA (du/dx)^2 + EI (dpsi/dx)^2 + kGA (dv/dx - psi)^2
-/// (times 1/2) of `p`, for an element of length `length` [m].
+/// (times 1/2) of `p`, for an element of length `length` \[m\].
 ///
 /// The axial and bending terms are integrated exactly (2-point Gauss); the shear term with the
 /// rule chosen by `shear`.
@@ -249,7 +249,7 @@ pub fn local_stiffness(p: &BeamProperties, length: f64, shear: ShearIntegration)
     stiffness
 }
 
-/// Consistent mass matrix [kg, kg m, kg m^2 by dof pair] of an element of length `length` [m]:
+/// Consistent mass matrix [kg, kg m, kg m^2 by dof pair] of an element of length `length` \[m\]:
 /// integral of N^T diag(rho A, rho A, rho I) N dx, integrated exactly (3-point Gauss).
 ///
 /// The same in every frame: T_m M T_m^T = M for any rigid angle.
@@ -283,11 +283,11 @@ fn shear_rule(shear: ShearIntegration) -> &'static [(f64, f64)] {
     }
 }
 
-/// Geometric stiffness [N/m] in the element's local frame of an element of length `length` [m]:
+/// Geometric stiffness [N/m] in the element's local frame of an element of length `length` \[m\]:
 /// integral over the element of N(x) G^T G dx with G = [0, dN_i/dx, 0] per node (it picks the
 /// local transverse slope dv/dx).
 ///
-/// The axial force N(x) [N], tension positive, varies linearly from `axial_force[0]` at node 1
+/// The axial force N(x) \[N\], tension positive, varies linearly from `axial_force[0]` at node 1
 /// (x = 0) to `axial_force[1]` at node 3 (x = L). The cubic integrand is integrated exactly
 /// (2-point Gauss). Only the v-v entries are non-zero.
 pub fn geometric_stiffness_local(length: f64, axial_force: [f64; 2]) -> ElementMatrix {
@@ -312,12 +312,12 @@ pub fn geometric_stiffness_local(length: f64, axial_force: [f64; 2]) -> ElementM
 
 /// The cubic part of the Reissner strain energy of an element expanded about its rigid
 /// configuration, at the local dofs `d` [m, rad] (see the module docs, "Second-order
-/// expansion"): its value U3(d) [J], its gradient g(d) [N, N m] and its Hessian H(d) [N/m, N,
+/// expansion"): its value U3(d) \[J\], its gradient g(d) [N, N m] and its Hessian H(d) [N/m, N,
 /// N m by dof pair], with the axial term on the 2-point Gauss rule and the shear term on the
 /// rule `shear`, as the linear and the exact elements integrate them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CubicEnergy {
-    /// U3(d) [J].
+    /// U3(d) \[J\].
     pub energy: f64,
     /// Gradient dU3/dd [N, N, N m per node].
     pub gradient: ElementVector,
@@ -328,7 +328,7 @@ pub struct CubicEnergy {
     pub geometric: ElementMatrix,
 }
 
-/// [`CubicEnergy`] of an element of properties `p` and length `length` [m] at the local dofs
+/// [`CubicEnergy`] of an element of properties `p` and length `length` \[m\] at the local dofs
 /// `d` [m, rad].
 pub fn cubic_energy(
     p: &BeamProperties,
@@ -500,7 +500,7 @@ fn geometric_integrals(
 
 /// The quadratic form of [`consistent_geometric_stiffness`] of the local dofs `d` at the local
 /// dofs `w`, without the matrix: 1/2 w^T K_G(d) w = integral N (v' psi - psi^2 / 2) -
-/// integral Q u' psi [J] (N, Q the section forces of `d`; u', v', psi of `w`) and its gradient
+/// integral Q u' psi \[J\] (N, Q the section forces of `d`; u', v', psi of `w`) and its gradient
 /// K_G(d) w [N, N, N m per node].
 pub fn geometric_energy(
     p: &BeamProperties,
@@ -549,8 +549,8 @@ pub fn geometric_forces(
     forces
 }
 
-/// [`geometric_energy`] of the section forces `forces` (of the same `length` [m] and
-/// `shear` rule) at the local dofs `w`: the energy [J], and the gradient [N, N, N m per node]
+/// [`geometric_energy`] of the section forces `forces` (of the same `length` \[m\] and
+/// `shear` rule) at the local dofs `w`: the energy \[J\], and the gradient [N, N, N m per node]
 /// added into `gradient` if given.
 pub fn geometric_energy_of(
     forces: &GeometricForces,
@@ -591,7 +591,7 @@ pub fn geometric_energy_of(
 }
 
 /// Transformation T_m [-] from local to global dofs of an element whose local x axis makes the
-/// angle `angle` [rad] with the global X axis: block-diagonal with [[c, -s, 0], [s, c, 0],
+/// angle `angle` \[rad\] with the global X axis: block-diagonal with [[c, -s, 0], [s, c, 0],
 /// [0, 0, 1]] per node (c = cos, s = sin), so that d_global = T_m d_local.
 pub fn rotation(angle: f64) -> ElementMatrix {
     let (s, c) = angle.sin_cos();
@@ -608,7 +608,7 @@ pub fn rotation(angle: f64) -> ElementMatrix {
 }
 
 /// Rotates a symmetric element matrix (stiffness, geometric stiffness, mass) from the local
-/// frame to the global frame, T_m A T_m^T, for an element at the rigid angle `angle` [rad]
+/// frame to the global frame, T_m A T_m^T, for an element at the rigid angle `angle` \[rad\]
 /// (units of `local` are kept). See [`to_global_symmetric`], which writes into given storage.
 pub fn to_global(local: &ElementMatrix, angle: f64) -> ElementMatrix {
     let mut global = ElementMatrix::zeros();
@@ -675,7 +675,7 @@ pub fn to_global_symmetric_per_node(
 }
 
 /// Element dofs in the local frame, T_m^T d, from the dofs `global` in the global frame
-/// (m, m, rad per node) of an element at the rigid angle `angle` [rad].
+/// (m, m, rad per node) of an element at the rigid angle `angle` \[rad\].
 pub fn to_local_dofs(global: &ElementVector, angle: f64) -> ElementVector {
     to_local_dofs_rotated(global, angle.sin_cos())
 }
@@ -694,14 +694,14 @@ pub fn to_local_dofs_rotated(global: &ElementVector, (s, c): (f64, f64)) -> Elem
 }
 
 /// Element dofs in the global frame, T_m d, from the dofs `local` in the local frame
-/// (m, m, rad per node) of an element at the rigid angle `angle` [rad]; also rotates element
+/// (m, m, rad per node) of an element at the rigid angle `angle` \[rad\]; also rotates element
 /// force vectors (N, N, N m per node).
 pub fn to_global_dofs(local: &ElementVector, angle: f64) -> ElementVector {
     to_local_dofs(local, -angle)
 }
 
 /// Consistent nodal load [N, N, N m per node] of a uniform distributed load
-/// `load_per_length` = (q_x [N/m], q_y [N/m], m [N m/m]) on an element of length `length` [m]:
+/// `load_per_length` = (q_x [N/m], q_y [N/m], m [N m/m]) on an element of length `length` \[m\]:
 /// integral of N^T q dx, i.e. L/6, 2L/3, L/6 of each component at nodes 1, 2, 3. The load
 /// components are taken in the frame the result is wanted in (the integral is frame-invariant).
 pub fn consistent_load(length: f64, load_per_length: [f64; 3]) -> ElementVector {
@@ -715,7 +715,7 @@ pub fn consistent_load(length: f64, load_per_length: [f64; 3]) -> ElementVector 
     load
 }
 
-/// Section strains at the natural coordinate `r` [-] of an element of length `length` [m],
+/// Section strains at the natural coordinate `r` [-] of an element of length `length` \[m\],
 /// from the element dofs `local_dofs` in the element's LOCAL frame (m, m, rad per node).
 pub fn strains(length: f64, local_dofs: &ElementVector, r: f64) -> SectionStrains {
     let n = shape_functions(r);

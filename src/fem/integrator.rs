@@ -30,7 +30,7 @@ const MAX_CORRECTION_SOLVES: usize = 6;
 /// for the crank's first harmonic at 1080 steps).
 const CORRECTION_TOLERANCE: f64 = 1e-9;
 
-/// Steps shorter than this [s] are taken by [`Integrator::tiny_step`] instead of Newmark's
+/// Steps shorter than this \[s\] are taken by [`Integrator::tiny_step`] instead of Newmark's
 /// (or generalized-alpha's) update, whose acceleration divides the displacement's round-off
 /// by h^2: at 1e-7 s that is about 1e-16 x 4e14 = 0.04 of the displacement per s^2, and it
 /// grows a hundredfold per decade below.
@@ -80,7 +80,7 @@ fn correction_solves(rho: f64, omega_h: f64) -> usize {
     MAX_CORRECTION_SOLVES
 }
 
-/// The coefficients [c0, c1, c2, c3, c4, c5] of the Newmark relations of a step of `h` [s]
+/// The coefficients [c0, c1, c2, c3, c4, c5] of the Newmark relations of a step of `h` \[s\]
 /// with parameters beta and gamma, solved for the end values:
 /// a1 = c0 (x1 - x0) - c2 v0 - c3 a0 and v1 = c1 (x1 - x0) - c4 v0 - c5 a0.
 pub(crate) fn newmark_coefficients(beta: f64, gamma: f64, h: f64) -> [f64; 6] {
@@ -310,7 +310,7 @@ impl Integrator {
         }
     }
 
-    /// Advances `state` by `h` [s] to the model's current configuration (already set to the
+    /// Advances `state` by `h` \[s\] to the model's current configuration (already set to the
     /// end of the step) under `load` (free dofs, at the end of the step).
     pub fn step(
         &mut self,

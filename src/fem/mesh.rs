@@ -62,19 +62,19 @@ pub struct Beam {
     pub name: String,
     /// Index of the body it lies on.
     pub body: usize,
-    /// Start point (node 0) in the body frame [m].
+    /// Start point (node 0) in the body frame \[m\].
     pub start: [f64; 2],
     /// Direction from the start to the end in the body frame, unit length [-].
     pub direction: [f64; 2],
-    /// Length [m].
+    /// Length \[m\].
     pub length: f64,
     /// Number of 3-node elements [-].
     pub elements: usize,
     /// Section and material properties per unit length.
     pub properties: BeamProperties,
-    /// Distance from the centroid to the outer fibre c, for stresses [m].
+    /// Distance from the centroid to the outer fibre c, for stresses \[m\].
     pub outer_fibre: f64,
-    /// Young's modulus E, for stresses [Pa].
+    /// Young's modulus E, for stresses \[Pa\].
     pub youngs_modulus: f64,
 }
 
@@ -135,7 +135,7 @@ pub struct NodeInertia {
     pub node: NodeRef,
     /// Moment of inertia about the out-of-plane axis J [kg m^2].
     pub inertia: f64,
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
 }
 
@@ -148,7 +148,7 @@ pub struct PointLoad {
     pub beam: usize,
     /// Position along the beam as a fraction of its length, 0 at its start [-].
     pub position: f64,
-    /// Force (F_x, F_y) in the global frame [N].
+    /// Force (F_x, F_y) in the global frame \[N\].
     pub force: [f64; 2],
     /// Moment about the out-of-plane axis, counter-clockwise positive [N m].
     pub moment: f64,
@@ -169,7 +169,7 @@ pub struct Probe {
 pub struct RayleighDamping {
     /// Mass-proportional coefficient alpha [1/s].
     pub alpha: f64,
-    /// Stiffness-proportional coefficient beta [s].
+    /// Stiffness-proportional coefficient beta \[s\].
     pub beta: f64,
 }
 

@@ -9,7 +9,7 @@ use super::assembly::{ElasticLinkage, FemError};
 /// One vibration mode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mode {
-    /// Natural frequency [Hz].
+    /// Natural frequency \[Hz\].
     pub frequency: f64,
     /// Mass-normalized shape on the free dofs (phi^T M phi = 1) [m, rad per sqrt(kg)].
     pub shape: DVector<f64>,

@@ -109,9 +109,9 @@ fn section(length: f64, local: &ElementVector, r: f64) -> Section {
     }
 }
 
-/// Exact strains at natural coordinate `r` [-] of an element of length `length` [m] with the
+/// Exact strains at natural coordinate `r` [-] of an element of length `length` \[m\] with the
 /// local dofs `local` (displacements from the rigid positions in the element's rigid frame
-/// [m], rotations [rad]).
+/// \[m\], rotations \[rad\]).
 pub fn strains(length: f64, local: &ElementVector, r: f64) -> ExactStrains {
     section(length, local, r).strains
 }
@@ -123,15 +123,15 @@ pub struct ElementResponse {
     pub force: ElementVector,
     /// Damping force beta integral B^T D e' dx [N, N m] (zero without a rate).
     pub damping_force: ElementVector,
-    /// Strain energy [J].
+    /// Strain energy \[J\].
     pub strain_energy: f64,
-    /// Dissipated power of the damping [W].
+    /// Dissipated power of the damping \[W\].
     pub dissipation: f64,
 }
 
 /// Internal force, damping force, strain energy and dissipation of an element of length
-/// `length` [m] with properties `p` at the local dofs `local`; `rate`: the local dof rates
-/// [m/s, rad/s] and the stiffness-proportional damping coefficient beta [s] (None: no damping).
+/// `length` \[m\] with properties `p` at the local dofs `local`; `rate`: the local dof rates
+/// [m/s, rad/s] and the stiffness-proportional damping coefficient beta \[s\] (None: no damping).
 pub fn evaluate(
     p: &BeamProperties,
     length: f64,
@@ -191,7 +191,7 @@ pub fn evaluate(
 }
 
 /// Tangent stiffness K_T = d f / d local [N/m, N, N m] (material and geometric parts) of an
-/// element of length `length` [m] with properties `p` at the local dofs `local`.
+/// element of length `length` \[m\] with properties `p` at the local dofs `local`.
 pub fn tangent(
     p: &BeamProperties,
     length: f64,

@@ -114,7 +114,7 @@ pub enum SteadyStateError {
 }
 
 /// The point loads of every step of a period: `point_loads[k][i]` is point load i's force
-/// (global frame) [N] and moment [N m] at step k; empty: the model's point loads stay as they
+/// (global frame) \[N\] and moment [N m] at step k; empty: the model's point loads stay as they
 /// are (loads that vary with the crank angle, an indicator diagram, change from step to step).
 pub type PeriodPointLoads = [Vec<([f64; 2], f64)>];
 
@@ -134,8 +134,8 @@ fn configure_step(
     model.set_configuration(&motions[k])
 }
 
-/// Marches one period of `motions` (motions[k] at t = k h, k = 0..steps; the period closes
-/// on motions[0]) from `state`, with the load (`forced`) or without it.
+/// Marches one period of `motions` (motions\[k\] at t = k h, k = 0..steps; the period closes
+/// on motions\[0\]) from `state`, with the load (`forced`) or without it.
 pub fn march_period(
     model: &mut ElasticLinkage,
     integrator: &mut Integrator,
@@ -294,7 +294,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Orthogonalizes `w` against the W-orthonormal `basis` (with `weighted[j]` = W basis[j]) by
+/// Orthogonalizes `w` against the W-orthonormal `basis` (with `weighted[j]` = W basis\[j\]) by
 /// modified Gram-Schmidt done twice, adding the coefficients to `column`.
 fn orthogonalize(w: &mut [f64], basis: &[Vec<f64>], weighted: &[Vec<f64>], column: &mut [f64]) {
     for _ in 0..2 {
@@ -359,11 +359,11 @@ fn period_map<'a>(
     })
 }
 
-/// The periodic steady state for one period of rigid motions `motions` (motions[k] at
-/// t = k h, k = 0..steps, periodic: the step after the last closes on motions[0]).
+/// The periodic steady state for one period of rigid motions `motions` (motions\[k\] at
+/// t = k h, k = 0..steps, periodic: the step after the last closes on motions\[0\]).
 ///
-/// The returned state is consistent with the equation of motion at motions[0] (Newmark's
-/// acceleration, generalized-alpha's balance). The model is left at motions[0].
+/// The returned state is consistent with the equation of motion at motions\[0\] (Newmark's
+/// acceleration, generalized-alpha's balance). The model is left at motions\[0\].
 pub fn periodic_steady_state(
     model: &mut ElasticLinkage,
     integrator: &mut Integrator,
@@ -374,7 +374,7 @@ pub fn periodic_steady_state(
     periodic_loaded_steady_state(model, integrator, motions, &[], h, options)
 }
 
-/// [`periodic_steady_state`] with the point loads of every step (`point_loads[k]` at motions[k]
+/// [`periodic_steady_state`] with the point loads of every step (`point_loads[k]` at motions\[k\]
 /// or, empty, the model's point loads as they are).
 pub fn periodic_loaded_steady_state(
     model: &mut ElasticLinkage,

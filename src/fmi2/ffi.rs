@@ -908,7 +908,7 @@ pub unsafe fn fmi2_get_string_status(
 // The export macro.
 
 /// Exports the 34 FMI 2.0 Co-Simulation functions from the invoking library, with `factory`
-/// (a [`SlaveFactory`](crate::fmi2::slave::SlaveFactory) expression) creating the slave of
+/// (a [`SlaveFactory`] expression) creating the slave of
 /// each `fmi2Instantiate`. Invoke it once per library; see the documentation of
 /// [`crate::fmi2`] for why this is a macro.
 ///

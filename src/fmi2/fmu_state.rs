@@ -40,7 +40,7 @@ use crate::codec::{self, CodecError};
 pub const STATE_KIND: &codec::Kind = b"KEDFMU";
 /// Version of the serialized FMU-state format written and read by this FMU.
 pub const STATE_FORMAT_VERSION: u16 = 2;
-/// Length of the trailing checksum [bytes].
+/// Length of the trailing checksum \[bytes\].
 pub const CHECKSUM_LENGTH: usize = 8;
 
 /// Why serialized FMU-state bytes were rejected.

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 /// Errors a slave reports to the FMI layer. The message names the offending value; the FMI
-/// layer logs it and maps it to a status with [`SlaveError::status`].
+/// layer logs it and maps it to a status with [`InstanceError::status`](super::instance::InstanceError::status).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SlaveError {
     /// Bad input from the importer (a value, a reference, a call that is not supported):
@@ -132,13 +132,13 @@ pub struct UnitDefinition {
 /// `<DefaultExperiment>`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DefaultExperiment {
-    /// [s]
+    /// \[s\]
     pub start_time: f64,
-    /// [s]
+    /// \[s\]
     pub stop_time: f64,
     /// Relative tolerance.
     pub tolerance: f64,
-    /// Suggested communication step [s].
+    /// Suggested communication step \[s\].
     pub step_size: f64,
 }
 
@@ -214,8 +214,8 @@ pub trait Slave: Send {
         order: i32,
     ) -> Result<f64, SlaveError>;
 
-    /// `fmi2EnterInitializationMode` / `fmi2SetupExperiment` data: the start time [s] and the
-    /// stop time if defined [s].
+    /// `fmi2EnterInitializationMode` / `fmi2SetupExperiment` data: the start time \[s\] and the
+    /// stop time if defined \[s\].
     fn setup_experiment(
         &mut self,
         start_time: f64,
@@ -227,7 +227,7 @@ pub trait Slave: Send {
     /// a long build may tell `progress` how it advances meanwhile (logged at once).
     fn exit_initialization(&mut self, progress: Progress) -> Result<Vec<String>, SlaveError>;
 
-    /// `fmi2DoStep` from `current_time` [s] over `step` [s] (> 0, already checked).
+    /// `fmi2DoStep` from `current_time` \[s\] over `step` \[s\] (> 0, already checked).
     fn do_step(&mut self, current_time: f64, step: f64) -> Result<(), SlaveError>;
 
     /// `fmi2Reset`: back to the state after instantiation (start values).
@@ -242,7 +242,7 @@ pub trait Slave: Send {
     fn restore(&mut self, bytes: &[u8]) -> Result<(), SlaveError>;
 
     /// `fmi2GetDirectionalDerivative` at the current communication point: `out[i]` =
-    /// sum over j of d(unknowns[i]) / d(knowns[j]) `seed[j]`, the unknowns Real outputs and
+    /// sum over j of d(unknowns\[i\]) / d(knowns\[j\]) `seed[j]`, the unknowns Real outputs and
     /// the knowns Real inputs (checked by the FMI layer, as the equal lengths). The default:
     /// not provided.
     fn directional_derivative(

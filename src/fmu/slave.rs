@@ -39,7 +39,7 @@ struct Settings {
     steady_state: bool,
     /// solver.integrator: generalized-alpha (true) or Newmark (false), angle drive.
     generalized_alpha: bool,
-    /// solver.rho_inf: generalized-alpha's spectral radius at infinite frequency [1].
+    /// solver.rho_inf: generalized-alpha's spectral radius at infinite frequency \[1\].
     spectral_radius: f64,
     /// init.stability_check: a periodic start estimates its Floquet multipliers.
     stability_check: bool,
@@ -84,7 +84,7 @@ pub struct KedSlave {
     crank: CrankMotion,
     /// Derivatives of the crank angle input set by fmi2SetRealInputDerivatives (order 1, 2).
     angle_derivatives: [Option<f64>; 2],
-    /// Run-time parts of the loads: force X [N], force Y [N], moment [N m] (mechanism order).
+    /// Run-time parts of the loads: force X \[N\], force Y \[N\], moment [N m] (mechanism order).
     load_inputs: Vec<[f64; 3]>,
     /// Input torque (torque drive) [N m] and its time derivative [N m/s].
     torque: f64,
@@ -130,12 +130,12 @@ const SNAPSHOT_VERSION: u16 = 7;
 struct SlaveRecord {
     /// The mechanism description with the parameters' values (JSON).
     mechanism: String,
-    /// solver.max_step [s].
+    /// solver.max_step \[s\].
     max_step: f64,
     /// model.level (0 linear, 1 stiffened, 2 exact).
     level: i32,
     steady_state: bool,
-    /// Crank angle [rad], speed [rad/s], acceleration [rad/s^2] inputs (angle drive); the
+    /// Crank angle \[rad\], speed [rad/s], acceleration [rad/s^2] inputs (angle drive); the
     /// initial angle and speed (torque drive).
     crank: [f64; 3],
     /// Input torque [N m] and its rate [N m/s] (torque drive).
@@ -148,7 +148,7 @@ struct SlaveRecord {
     /// Crank (or torque) and load inputs set since the last step ([`KedSlave`]).
     answer_crank: bool,
     answer_loads: bool,
-    /// solver.integrator (0 Newmark, 1 generalized-alpha) and solver.rho_inf [1].
+    /// solver.integrator (0 Newmark, 1 generalized-alpha) and solver.rho_inf \[1\].
     integrator: i32,
     spectral_radius: f64,
     /// init.stability_check.

@@ -321,7 +321,7 @@ pub fn write_ssp(md: &ModelDescription, fmu: &[u8], output: &Path) -> Result<(),
 }
 
 /// Writes the SSP package of the `drive` FMU of `mechanism` to `output`: the FMU as
-/// [`export_fmu`] writes it (through a temporary file in the system's temporary folder, named
+/// [`export_fmu`](super::export::export_fmu) writes it (through a temporary file in the system's temporary folder, named
 /// after the process and `output`, removed again), its system structure and its parameter set.
 pub fn export_ssp(
     mechanism: &Mechanism,

@@ -9,7 +9,7 @@
 //!
 //! - **The crank flange**, named after the crank link, `terminalKind`
 //!   `Modelica.Mechanics.Rotational.Interfaces.Flange_a`, following that library's sign
-//!   convention: member `phi` = `<crank>.angle` [rad] and `tau` = `<crank>.torque` [N m], the
+//!   convention: member `phi` = `<crank>.angle` \[rad\] and `tau` = `<crank>.torque` [N m], the
 //!   cut torque acting on the mechanism at the flange, positive in the direction of `phi`
 //!   (counter-clockwise), hence `variableKind="inflow"` (Kirchhoff's law: a driver's flange
 //!   carries the opposite torque). A co-simulation partner also needs the angle's derivatives:
@@ -20,8 +20,8 @@
 //!   needs all three kinematic inputs, so a partner that supplies only some of the members
 //!   must not be connected silently.
 //! - **One terminal per load** (`loads` of the description), named after the load (`<name>.load`
-//!   if that is the crank's name), members `fx` = `<load>.force.x` [N], `fy` = `<load>.force.y`
-//!   [N] (global frame) and `t` = `<load>.moment` [N m] (counter-clockwise), the run-time force
+//!   if that is the crank's name), members `fx` = `<load>.force.x` \[N\], `fy` = `<load>.force.y`
+//!   \[N\] (global frame) and `t` = `<load>.moment` [N m] (counter-clockwise), the run-time force
 //!   and moment applied to the mechanism (`inflow`, the names of a planar frame's cut force and
 //!   torque), all inputs. `matchingRule="bus"`: a partner may supply any subset; a member left
 //!   unconnected keeps its start value 0.

@@ -45,7 +45,7 @@ pub enum Binding {
     ModelLevel,
     /// Time integrator (angle drive): 0 Newmark, 1 generalized-alpha.
     Integrator,
-    /// Generalized-alpha's spectral radius at infinite frequency [1].
+    /// Generalized-alpha's spectral radius at infinite frequency \[1\].
     SpectralRadius,
     SteadyStateInit,
     /// Whether a periodic start estimates its Floquet multipliers.
@@ -54,14 +54,14 @@ pub enum Binding {
     CrankSpeed,
     CrankAcceleration,
     CrankTorque,
-    /// Run-time part of load `.0`: component `.1` (0: force X [N], 1: force Y [N], 2: moment
+    /// Run-time part of load `.0`: component `.1` (0: force X \[N\], 1: force Y \[N\], 2: moment
     /// [N m]).
     LoadInput(usize, usize),
-    /// Position [m], speed [m/s] and acceleration [m/s2] of slider `.0` along its guide.
+    /// Position \[m\], speed [m/s] and acceleration [m/s2] of slider `.0` along its guide.
     SliderPosition(usize),
     SliderSpeed(usize),
     SliderAcceleration(usize),
-    /// Coordinate `.2` (0: x, 1: y) of point `.1` of welded body `.0` in the body's frame [m].
+    /// Coordinate `.2` (0: x, 1: y) of point `.1` of welded body `.0` in the body's frame \[m\].
     BodyPoint(usize, usize, usize),
     CrankAngle0,
     CrankSpeed0,
@@ -85,7 +85,7 @@ pub enum Binding {
     DofCount,
 }
 
-/// Default largest integration sub-step [s].
+/// Default largest integration sub-step \[s\].
 pub const DEFAULT_MAX_STEP: f64 = 1e-4;
 
 /// Default model level (`model.level`): stiffened, the level of the defaults that a user can
@@ -94,7 +94,7 @@ pub const DEFAULT_MAX_STEP: f64 = 1e-4;
 pub const DEFAULT_LEVEL: ModelLevel = ModelLevel::Stiffened;
 
 /// Default spectral radius at infinite frequency of generalized-alpha (`solver.rho_inf`), as
-/// the CLI's `--rho-inf` [1].
+/// the CLI's `--rho-inf` \[1\].
 pub const DEFAULT_SPECTRAL_RADIUS: f64 = 0.9;
 
 impl Binding {
@@ -397,7 +397,7 @@ impl Builder {
 }
 
 /// Builds the variable table of the `drive` variant for `mechanism` (for the torque drive,
-/// `mechanism` already carries its `drive` inertia, see [`super::torque_mechanism`]).
+/// `mechanism` already carries its `drive` inertia, see [`super::variant_mechanism`]).
 pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
     let mut b = Builder {
         variables: Vec::new(),

@@ -6,19 +6,19 @@ use crate::motion::CrankMotion;
 /// Coupler and rocker angles of a four-bar and their first and second time derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FourBarAngles {
-    /// Coupler angle (local x from B to C) [rad], angular velocity [rad/s], angular
+    /// Coupler angle (local x from B to C) \[rad\], angular velocity [rad/s], angular
     /// acceleration [rad/s^2].
     pub coupler: [f64; 3],
-    /// Rocker angle (local x from D to C) [rad], angular velocity [rad/s], angular
+    /// Rocker angle (local x from D to C) \[rad\], angular velocity [rad/s], angular
     /// acceleration [rad/s^2].
     pub rocker: [f64; 3],
 }
 
 /// Closed-form four-bar position, velocity and acceleration analysis.
 ///
-/// Ground pivots A = (0, 0) and D = (`ground`, 0) [m]; crank AB of length `crank` at the angle,
+/// Ground pivots A = (0, 0) and D = (`ground`, 0) \[m\]; crank AB of length `crank` at the angle,
 /// speed and acceleration of `motion`; coupler BC of length `coupler`; rocker DC of length
-/// `rocker` [m]. `open` selects the assembly with C to the left of the directed line from B to
+/// `rocker` \[m\]. `open` selects the assembly with C to the left of the directed line from B to
 /// D (for a crank angle of zero with B between A and D: C above AD); otherwise C is mirrored to
 /// the right. Angles are in (-pi, pi]. None where the linkage cannot be assembled, at a toggle
 /// position (coupler and rocker collinear), or for non-positive lengths or non-finite input.
@@ -83,17 +83,17 @@ pub fn four_bar_closed_form(
 /// first and second time derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SliderCrankMotion {
-    /// Slider x [m], velocity [m/s], acceleration [m/s^2].
+    /// Slider x \[m\], velocity [m/s], acceleration [m/s^2].
     pub slider: [f64; 3],
-    /// Rod angle (local x from the crank pin B to the slider C) [rad], angular velocity
+    /// Rod angle (local x from the crank pin B to the slider C) \[rad\], angular velocity
     /// [rad/s], angular acceleration [rad/s^2].
     pub rod: [f64; 3],
 }
 
 /// Closed-form slider-crank position, velocity and acceleration analysis.
 ///
-/// Crank pivot A = (0, 0); crank AB of length `crank` [m] at the angle, speed and acceleration
-/// of `motion`; rod BC of length `rod` [m]; the slider C on the guide y = `offset` [m] parallel
+/// Crank pivot A = (0, 0); crank AB of length `crank` \[m\] at the angle, speed and acceleration
+/// of `motion`; rod BC of length `rod` \[m\]; the slider C on the guide y = `offset` \[m\] parallel
 /// to X. With phi the rod angle, r sin(theta) + l sin(phi) = e and x = r cos(theta) +
 /// l cos(phi), so
 ///

@@ -1,4 +1,4 @@
-//! The constraint kinds on the natural coordinates q of a planar linkage: the global (x, y) [m]
+//! The constraint kinds on the natural coordinates q of a planar linkage: the global (x, y) \[m\]
 //! of every moving joint. Each kind owns its residual rows g, its Jacobian entries dg/dq, the
 //! right-hand side -g_theta of the path tangent and the curvature right-hand side
 //! -(Jdot q' + g_theta_theta) (q' = dq/dtheta for a unit crank speed):
@@ -29,7 +29,7 @@ use super::RESIDUAL_TOLERANCE;
 /// A point of a constraint.
 #[derive(Debug, Clone, Copy)]
 pub(super) enum End {
-    /// A ground pivot at a fixed position [m].
+    /// A ground pivot at a fixed position \[m\].
     Ground([f64; 2]),
     /// A moving joint whose x coordinate is unknown number `column` (y follows it).
     Moving(usize),
@@ -71,8 +71,8 @@ impl Residual {
         }
     }
 
-    /// Stores `value` as row `row` of `g` and accounts for it relative to `length` [m], with
-    /// the absolute floor `floor` [m] on the row's tolerance.
+    /// Stores `value` as row `row` of `g` and accounts for it relative to `length` \[m\], with
+    /// the absolute floor `floor` \[m\] on the row's tolerance.
     #[inline]
     pub(super) fn record(
         &mut self,
@@ -100,14 +100,14 @@ impl Residual {
 /// The crank: its second joint at `pivot + R(theta) local` (rows 0 and 1).
 #[derive(Debug, Clone)]
 pub(super) struct Driver {
-    /// Position of the crank's ground pivot P_0 [m].
+    /// Position of the crank's ground pivot P_0 \[m\].
     pub(super) pivot: [f64; 2],
     /// Column of the crank's second joint's x coordinate.
     pub(super) end: usize,
-    /// e = r_1 - r_0, the second joint in the crank frame relative to the first [m]
+    /// e = r_1 - r_0, the second joint in the crank frame relative to the first \[m\]
     /// ((L, 0) for a binary crank).
     pub(super) local: [f64; 2],
-    /// |e| [m].
+    /// |e| \[m\].
     pub(super) length: f64,
 }
 
@@ -166,7 +166,7 @@ impl Driver {
 #[derive(Debug, Clone)]
 pub(super) struct Distance {
     pub(super) ends: [End; 2],
-    /// [m]
+    /// \[m\]
     pub(super) length: f64,
 }
 
@@ -227,7 +227,7 @@ pub(super) struct RigidPoint {
     pub(super) point: End,
     /// Coordinates of P_k - P_0 along d = P_1 - P_0 and along J d [-].
     pub(super) coefficients: [f64; 2],
-    /// Size of the body (the largest distance of a joint from its first) [m]: the rows'
+    /// Size of the body (the largest distance of a joint from its first) \[m\]: the rows'
     /// tolerance scale.
     pub(super) scale: f64,
 }
@@ -267,11 +267,11 @@ impl RigidPoint {
 pub(super) struct Guide {
     /// Column of the slider joint's x coordinate.
     pub(super) point: usize,
-    /// A point O of the guide line [m].
+    /// A point O of the guide line \[m\].
     pub(super) origin: [f64; 2],
     /// Unit normal n of the guide line.
     pub(super) normal: [f64; 2],
-    /// Tolerance scale of the row [m] (the linkage's longest body).
+    /// Tolerance scale of the row \[m\] (the linkage's longest body).
     pub(super) scale: f64,
 }
 

@@ -2,7 +2,7 @@
 //! with several joints at local coordinates) joined by revolute joints and sliding on ground
 //! guides, one body (the crank) driven by a prescribed angle about a ground pivot.
 //!
-//! The unknowns are the natural coordinates q [m]: the global positions of the moving joints.
+//! The unknowns are the natural coordinates q \[m\]: the global positions of the moving joints.
 //! The equations are constraint kinds ([`constraints`]): the driver places the crank's second
 //! joint, every other body keeps the distance between its first two joints, each further
 //! joint of a rigid body is fixed in their frame, and each slider stays on its guide. For
@@ -105,20 +105,20 @@ pub const RESIDUAL_TOLERANCE: f64 = 1e-12;
 /// 1-norm condition number of the Jacobian above which an assembled configuration is singular
 /// (a dead or toggle position): its velocities are undefined.
 pub const SINGULAR_CONDITION: f64 = 1e12;
-/// Largest crank increment of one continuation sub-step [rad] (10 degrees).
+/// Largest crank increment of one continuation sub-step \[rad\] (10 degrees).
 const MAX_SUBSTEP: f64 = PI / 18.0;
-/// Smallest crank sub-step before continuation gives up [rad].
+/// Smallest crank sub-step before continuation gives up \[rad\].
 const MIN_SUBSTEP: f64 = 1e-10;
 /// Most continuation sub-steps in one call.
 const MAX_SUBSTEPS: usize = 100_000;
 /// Condition number of the last reached configuration above which a failed continuation is
 /// reported as a dead point ([`KinematicsError::Locked`]) rather than a failed assembly.
 const DEAD_POINT_CONDITION: f64 = 1e4;
-/// Largest rotation of any link in one accepted sub-step [rad].
+/// Largest rotation of any link in one accepted sub-step \[rad\].
 const MAX_ROTATION_PER_SUBSTEP: f64 = 1.0;
 /// Largest Newton correction in an accepted sub-step, as a fraction of the predictor step.
 const MAX_CORRECTION_RATIO: f64 = 0.5;
-/// Tolerance on a saved link angle against its joint positions [rad].
+/// Tolerance on a saved link angle against its joint positions \[rad\].
 const ANGLE_CONSISTENCY: f64 = 1e-9;
 /// Largest distance between the configurations before and after a trial revolution for the
 /// crank to count as turning fully, relative to the linkage's size.
@@ -128,9 +128,9 @@ const REVOLUTION_CLOSURE: f64 = 1e-8;
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointSpec {
     pub name: String,
-    /// Fixed position of a ground pivot [m]; None for a moving joint.
+    /// Fixed position of a ground pivot \[m\]; None for a moving joint.
     pub ground: Option<[f64; 2]>,
-    /// Approximate position at the reference crank angle [m] (selects the assembly branch);
+    /// Approximate position at the reference crank angle \[m\] (selects the assembly branch);
     /// ignored for ground joints and for the driven link's second joint.
     pub guess: [f64; 2],
 }
@@ -141,7 +141,7 @@ pub struct JointSpec {
 pub struct LinkSpec {
     pub name: String,
     pub joints: [usize; 2],
-    /// Distance between the two joints [m].
+    /// Distance between the two joints \[m\].
     pub length: f64,
 }
 
@@ -150,7 +150,7 @@ pub struct LinkSpec {
 pub struct BodyJoint {
     /// Index into [`Linkage::joints`].
     pub joint: usize,
-    /// Position of the joint in the body frame [m].
+    /// Position of the joint in the body frame \[m\].
     pub local: [f64; 2],
 }
 
@@ -173,7 +173,7 @@ pub struct SliderSpec {
     pub name: String,
     /// Index into [`Linkage::joints`] of a moving joint.
     pub joint: usize,
-    /// A point of the guide line [m].
+    /// A point of the guide line \[m\].
     pub point: [f64; 2],
     /// Direction of the guide line (any length but zero) [-].
     pub direction: [f64; 2],
@@ -193,10 +193,10 @@ pub struct Linkage {
     /// Prismatic joints on ground guides.
     pub sliders: Vec<SliderSpec>,
     /// Index of the driven body (the crank) in body order; its first joint must be a ground
-    /// pivot; the crank angle is the angle of its local x axis from global X [rad] (for a
+    /// pivot; the crank angle is the angle of its local x axis from global X \[rad\] (for a
     /// link, the direction from its first joint to its second).
     pub driver: usize,
-    /// Crank angle at which the `guess` positions hold [rad].
+    /// Crank angle at which the `guess` positions hold \[rad\].
     pub reference_crank_angle: f64,
 }
 
@@ -221,7 +221,7 @@ pub enum KinematicsError {
     /// `Linkage::driver` is not a link index.
     #[error("the driven link index {index} is out of range: the linkage has {links} links")]
     UnknownDriver { index: usize, links: usize },
-    /// A link length [m] is zero, negative or not finite.
+    /// A link length \[m\] is zero, negative or not finite.
     #[error("link `{link}` has length {length} m; a length must be finite and positive")]
     InvalidLength { link: String, length: f64 },
     /// A link names a joint index past the end of `joints`.
@@ -236,7 +236,7 @@ pub enum KinematicsError {
     /// The driven link's first joint is not a ground pivot.
     #[error("the driven link `{link}` does not start at a ground pivot")]
     DriverNotGrounded { link: String },
-    /// A ground position or guess [m] is not finite.
+    /// A ground position or guess \[m\] is not finite.
     #[error("joint `{joint}` has a non-finite ground position or guess")]
     InvalidPosition { joint: String },
     /// A moving joint is not an end of any link.
@@ -262,7 +262,7 @@ pub enum KinematicsError {
     /// A rigid body lists fewer than two joints.
     #[error("rigid body `{body}` has {count} joints; a body needs at least two")]
     TooFewBodyJoints { body: String, count: usize },
-    /// A joint's local position [m] on a rigid body is not finite.
+    /// A joint's local position \[m\] on a rigid body is not finite.
     #[error("rigid body `{body}` places joint `{joint}` at a non-finite local position")]
     InvalidLocalPosition { body: String, joint: String },
     /// A slider names a joint index past the end of `joints`.
@@ -271,19 +271,19 @@ pub enum KinematicsError {
     /// A slider's joint is a ground pivot: it cannot slide.
     #[error("slider `{slider}` is on ground pivot `{joint}`; a slider's joint must move")]
     SliderOnGroundPivot { slider: String, joint: String },
-    /// A slider's guide point [m] or direction is not finite, or the direction is zero.
+    /// A slider's guide point \[m\] or direction is not finite, or the direction is zero.
     #[error("slider `{slider}` has a non-finite guide point or a zero or non-finite direction")]
     InvalidGuide { slider: String },
     /// Two sliders share a name.
     #[error("more than one slider is named `{name}`")]
     DuplicateSlider { name: String },
-    /// A reference or restored crank angle [rad] is not finite.
+    /// A reference or restored crank angle \[rad\] is not finite.
     #[error("crank angle {angle} rad is not finite")]
     InvalidCrankAngle { angle: f64 },
     /// A crank angle, speed or acceleration passed to `solve` is not finite.
     #[error("crank motion {motion:?} is not finite")]
     InvalidCrankMotion { motion: CrankMotion },
-    /// No configuration closes the loops at `crank_angle` [rad] (from the guesses in
+    /// No configuration closes the loops at `crank_angle` \[rad\] (from the guesses in
     /// [`Kinematics::new`], or by continuation in [`Kinematics::solve`]); `residual` is the
     /// smallest largest loop-closure error relative to its link's length that was reached.
     #[error(
@@ -293,7 +293,7 @@ pub enum KinematicsError {
     )]
     CannotAssemble { crank_angle: f64, residual: f64 },
     /// A dead or toggle position: the Jacobian's 1-norm condition number `condition` is too
-    /// large (infinite when exactly singular). `crank_angle` [rad] is where the linkage locks:
+    /// large (infinite when exactly singular). `crank_angle` \[rad\] is where the linkage locks:
     /// the dead point that continuation reached (within 1e-10 rad) when the requested angle
     /// lies beyond it, or the requested or reference angle when the configuration there is
     /// singular.
@@ -323,7 +323,7 @@ pub enum KinematicsError {
     /// A configuration places a ground pivot elsewhere than the linkage does.
     #[error("the configuration moves ground pivot `{joint}`")]
     GroundPivotMoved { joint: String },
-    /// A configuration's positions do not close the loops at its crank angle [rad] to the
+    /// A configuration's positions do not close the loops at its crank angle \[rad\] to the
     /// tolerance; `residual` is relative to the link lengths.
     #[error(
         "the configuration does not close the loops at crank angle {} rad \
@@ -331,14 +331,14 @@ pub enum KinematicsError {
         Shown(*crank_angle)
     )]
     ConfigurationNotClosed { crank_angle: f64, residual: f64 },
-    /// A configuration's link angle [rad] is not the direction of its joints (up to whole
+    /// A configuration's link angle \[rad\] is not the direction of its joints (up to whole
     /// turns; the crank's must equal the crank angle).
     #[error("the configuration's angle {angle} rad of link `{link}` disagrees with its joints")]
     ConfigurationAngle { link: String, angle: f64 },
 }
 
 /// rho = R(angle) r_0 of a rigid body's frame (its origin is P_0 - rho) from the difference `d`
-/// of its first two joints: R(angle) = R(angle(d)) R(-offset) [m].
+/// of its first two joints: R(angle) = R(angle(d)) R(-offset) \[m\].
 fn frame_offset(frame: &topology::Frame, d: [f64; 2]) -> [f64; 2] {
     let r0 = frame.first;
     let norm = d[0].hypot(d[1]);
@@ -348,7 +348,7 @@ fn frame_offset(frame: &topology::Frame, d: [f64; 2]) -> [f64; 2] {
     [c * r0[0] - s * r0[1], s * r0[0] + c * r0[1]]
 }
 
-/// `raw` shifted by a multiple of 2 pi to lie within pi of `previous` [rad].
+/// `raw` shifted by a multiple of 2 pi to lie within pi of `previous` \[rad\].
 fn unwrap_angle(raw: f64, previous: f64) -> f64 {
     raw + TAU * ((previous - raw) / TAU).round()
 }
@@ -377,9 +377,9 @@ pub struct Kinematics {
     linkage: Linkage,
     topo: Topology,
     work: Work,
-    /// Crank angle of the current configuration [rad].
+    /// Crank angle of the current configuration \[rad\].
     theta: f64,
-    /// Moving joint coordinates [m].
+    /// Moving joint coordinates \[m\].
     q: DVector<f64>,
     /// Moving joint velocities [m/s].
     qd: DVector<f64>,
@@ -397,13 +397,13 @@ pub struct Kinematics {
     /// Whether `tangent` and `curvature` belong to the current q: the next sub-step is then
     /// predicted to second order without a factorization.
     path_valid: bool,
-    /// Continuous body angles [rad] (links, then rigid bodies).
+    /// Continuous body angles \[rad\] (links, then rigid bodies).
     angles: Vec<f64>,
-    /// Body angles of a sub-step being tried [rad].
+    /// Body angles of a sub-step being tried \[rad\].
     angles_trial: Vec<f64>,
-    /// Body angles at the start of a call, restored on failure [rad].
+    /// Body angles at the start of a call, restored on failure \[rad\].
     angles_call: Vec<f64>,
-    /// Body angles before a trial revolution [rad].
+    /// Body angles before a trial revolution \[rad\].
     angles_turn: Vec<f64>,
     /// Whether the crank turns fully on the current branch.
     rotation: Rotation,
@@ -485,7 +485,7 @@ impl Kinematics {
         &self.linkage
     }
 
-    /// Crank angle of the current configuration [rad].
+    /// Crank angle of the current configuration \[rad\].
     pub fn crank_angle(&self) -> f64 {
         self.theta
     }
@@ -572,7 +572,7 @@ impl Kinematics {
         Ok(())
     }
 
-    /// Current joint positions [m] from the last solve (index = joint index).
+    /// Current joint positions \[m\] from the last solve (index = joint index).
     pub fn joint_positions(&self) -> &[[f64; 2]] {
         &self.positions
     }
@@ -684,8 +684,8 @@ impl Kinematics {
     }
 
     /// The current configuration, to save and restore the assembly branch bit-exactly: the
-    /// crank angle [rad] and the joint positions flattened (x0, y0, x1, y1, ... [m], ground
-    /// pivots included), followed by the continuous body angles [rad], one per body.
+    /// crank angle \[rad\] and the joint positions flattened (x0, y0, x1, y1, ... \[m\], ground
+    /// pivots included), followed by the continuous body angles \[rad\], one per body.
     pub fn configuration(&self) -> (f64, Vec<f64>) {
         let mut values = Vec::with_capacity(2 * self.positions.len() + self.angles.len());
         for p in &self.positions {
@@ -698,8 +698,8 @@ impl Kinematics {
     /// Restores a configuration saved by [`Kinematics::configuration`]; continuing from it
     /// gives bit-identical results to continuing from where it was saved.
     ///
-    /// `positions` holds the flattened joint positions [m], optionally followed by the body
-    /// angles [rad]; without them, each angle is made continuous with the current one. The
+    /// `positions` holds the flattened joint positions \[m\], optionally followed by the body
+    /// angles \[rad\]; without them, each angle is made continuous with the current one. The
     /// positions must close the loops at `crank_angle` and keep the ground pivots in place.
     /// Velocities and accelerations are zero until the next [`Kinematics::solve`].
     pub fn set_configuration(
@@ -802,7 +802,7 @@ impl Kinematics {
         }
     }
 
-    /// Angle of body i's frame at q from atan2 of its first two joints' difference [rad]
+    /// Angle of body i's frame at q from atan2 of its first two joints' difference \[rad\]
     /// (in (-pi, pi] for a link).
     fn raw_angle(&self, q: &DVector<f64>, i: usize) -> f64 {
         let frame = &self.topo.frames[i];
@@ -898,7 +898,7 @@ impl Kinematics {
     }
 
     /// Moves the configuration by continuation over a crank rotation from `at`, the angle of
-    /// the current configuration, to `end` [rad], in sub-steps at angles between them; the
+    /// the current configuration, to `end` \[rad\], in sub-steps at angles between them; the
     /// last is solved at `last` instead (an angle equal to `end` up to whole revolutions, or
     /// `end` itself). `offset` is added to an angle of this march to report it as a crank
     /// angle of the caller. Leaves the driver's angle and `theta` to the caller.
@@ -979,7 +979,7 @@ impl Kinematics {
         }
     }
 
-    /// One continuation sub-step of `h` [rad] from the current configuration at crank angle
+    /// One continuation sub-step of `h` \[rad\] from the current configuration at crank angle
     /// `at` to the configuration at crank angle `next`. On rejection the configuration is
     /// unchanged and the error holds Newton's residual if Newton failed. The driver's angle is
     /// not updated.

@@ -21,12 +21,12 @@
 
 use std::f64::consts::{PI, TAU};
 
-/// 2 pi - TAU, rounded to f64 [rad].
+/// 2 pi - TAU, rounded to f64 \[rad\].
 const TAU_LOW: f64 = 2.449_293_598_294_706_4e-16;
-/// Largest magnitude reduced by the two-part split [rad].
+/// Largest magnitude reduced by the two-part split \[rad\].
 const SPLIT_LIMIT: f64 = 4_503_599_627_370_496.0; // 2^52
 
-/// `angle` [rad] minus the nearest multiple of 2 pi: a value in [-pi, pi] up to rounding
+/// `angle` \[rad\] minus the nearest multiple of 2 pi: a value in [-pi, pi] up to rounding
 /// (angles already there are returned unchanged).
 pub(super) fn reduce(angle: f64) -> f64 {
     if angle.abs() <= PI || !angle.is_finite() {

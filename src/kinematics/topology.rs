@@ -22,11 +22,11 @@ use super::{KinematicsError, Linkage};
 pub(super) struct Frame {
     /// Indices of the body's first two joints.
     pub(super) joints: [usize; 2],
-    /// Angle of e = r_1 - r_0 in the body frame [rad] (0 for a binary link).
+    /// Angle of e = r_1 - r_0 in the body frame \[rad\] (0 for a binary link).
     pub(super) offset: f64,
     /// (cos, sin) of `offset`.
     pub(super) offset_direction: [f64; 2],
-    /// r_0: the first joint in the body frame [m] ([0, 0] for a binary link).
+    /// r_0: the first joint in the body frame \[m\] ([0, 0] for a binary link).
     pub(super) first: [f64; 2],
 }
 
@@ -48,9 +48,9 @@ pub(super) struct Topology {
     pub(super) columns: Vec<Option<usize>>,
     /// Number of unknowns (and equations).
     pub(super) unknowns: usize,
-    /// Absolute residual floor for rounding in coordinates far from the origin [m].
+    /// Absolute residual floor for rounding in coordinates far from the origin \[m\].
     pub(super) floor: f64,
-    /// Largest coordinate of the description plus the longest body [m].
+    /// Largest coordinate of the description plus the longest body \[m\].
     pub(super) size: f64,
 }
 

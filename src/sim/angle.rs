@@ -39,7 +39,7 @@ pub struct PeriodicReport {
 /// One row of a revolution table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RevolutionSample {
-    /// Crank angle [rad].
+    /// Crank angle \[rad\].
     pub crank_angle: f64,
     /// Driving torque [N m].
     pub crank_torque: f64,
@@ -339,7 +339,7 @@ impl Simulation<PrescribedAngle> {
     }
 
     /// Starts in the periodic steady state of constant crank speed `speed` [rad/s] (nonzero),
-    /// at crank angle `angle` [rad], computed with `steps` integration steps per revolution.
+    /// at crank angle `angle` \[rad\], computed with `steps` integration steps per revolution.
     /// Resets time and energies.
     pub fn start_periodic(
         &mut self,
@@ -453,7 +453,7 @@ impl Simulation<PrescribedAngle> {
         )?)
     }
 
-    /// One integrator step of `h` [s] ending at crank motion `crank_end`.
+    /// One integrator step of `h` \[s\] ending at crank motion `crank_end`.
     pub fn step(&mut self, h: f64, crank_end: CrankMotion) -> Result<(), SimulationError> {
         check_step(h)?;
         check_crank(&crank_end)?;
@@ -466,8 +466,8 @@ impl Simulation<PrescribedAngle> {
         Ok(())
     }
 
-    /// Advances by `duration` [s] with the crank following angle + speed t + acceleration t^2/2
-    /// from `start`, in equal sub-steps no longer than `max_step` [s].
+    /// Advances by `duration` \[s\] with the crank following angle + speed t + acceleration t^2/2
+    /// from `start`, in equal sub-steps no longer than `max_step` \[s\].
     pub fn advance(
         &mut self,
         duration: f64,

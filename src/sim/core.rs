@@ -47,12 +47,12 @@ pub struct Core {
     ledger: Ledger,
     /// (link, position as a fraction of its length) of every probe.
     probes: Vec<(usize, f64)>,
-    /// Every slider's joint, the link and distance along its local x [m] of that joint, the
-    /// guide's point [m] and unit direction [-].
+    /// Every slider's joint, the link and distance along its local x \[m\] of that joint, the
+    /// guide's point \[m\] and unit direction [-].
     sliders: Vec<SliderPlace>,
     /// Every load's parts (mechanism order = the fem's point-load order).
     loads: Vec<LoadParts>,
-    /// Length of the longest link [m].
+    /// Length of the longest link \[m\].
     pub(super) longest_link: f64,
     /// Whether this run has warned of a large deflection.
     large_deflection_warned: bool,
@@ -67,17 +67,17 @@ pub struct Core {
 /// The parts of a load whose sum is applied: constant + table(crank angle) + run-time input.
 #[derive(Debug, Clone)]
 struct LoadParts {
-    /// Constant force [N] and moment [N m].
+    /// Constant force \[N\] and moment [N m].
     constant: ([f64; 2], f64),
     table: Option<LoadTable>,
-    /// Run-time input force [N] and moment [N m] (0 at the start).
+    /// Run-time input force \[N\] and moment [N m] (0 at the start).
     input: ([f64; 2], f64),
     /// The value last given to the fem.
     applied: ([f64; 2], f64),
 }
 
 impl LoadParts {
-    /// Its table's slope at crank angle `angle` [rad] (force [N/rad], moment [N m/rad]; zero
+    /// Its table's slope at crank angle `angle` \[rad\] (force [N/rad], moment [N m/rad]; zero
     /// without a table).
     fn slope(&self, angle: f64) -> ([f64; 2], f64) {
         self.table
@@ -85,7 +85,7 @@ impl LoadParts {
             .map_or(([0.0; 2], 0.0), |t| t.slope(angle))
     }
 
-    /// The total force [N] and moment [N m] at crank angle `angle` [rad].
+    /// The total force \[N\] and moment [N m] at crank angle `angle` \[rad\].
     fn value(&self, angle: f64) -> ([f64; 2], f64) {
         let (mut force, mut moment) = self.constant;
         if let Some(table) = &self.table {
@@ -104,7 +104,7 @@ struct SliderPlace {
     joint: usize,
     /// The body (body order) of the first beam at the joint.
     body: usize,
-    /// The joint in that body's frame [m].
+    /// The joint in that body's frame \[m\].
     local: [f64; 2],
     point: [f64; 2],
     direction: [f64; 2],
@@ -249,7 +249,7 @@ impl Core {
         self.fem.free_dofs()
     }
 
-    /// Simulated time since the start [s].
+    /// Simulated time since the start \[s\].
     pub fn time(&self) -> f64 {
         self.time
     }
@@ -269,7 +269,7 @@ impl Core {
         self.ledger.energy
     }
 
-    /// Kinetic energy at the start (of the current run) [J].
+    /// Kinetic energy at the start (of the current run) \[J\].
     pub fn initial_kinetic_energy(&self) -> f64 {
         self.ledger.initial_kinetic
     }
@@ -308,7 +308,7 @@ impl Core {
     }
 
     /// Sets the run-time input of load `index` (mechanism order): force (F_x, F_y) in the
-    /// global frame [N] and moment, counter-clockwise positive [N m], added to the load's
+    /// global frame \[N\] and moment, counter-clockwise positive [N m], added to the load's
     /// constant and table values (0 at the start). The load vector P follows at once; the
     /// geometric stiffness (if on) at the next configuration (the next step). Refuses an index
     /// out of range or a value that is not finite.
@@ -343,18 +343,18 @@ impl Core {
         Ok(())
     }
 
-    /// The run-time input of load `index`: force [N] and moment [N m].
+    /// The run-time input of load `index`: force \[N\] and moment [N m].
     pub fn load_input(&self, index: usize) -> ([f64; 2], f64) {
         self.loads[index].input
     }
 
     /// The applied value of load `index` at the current configuration (constant + table +
-    /// input): force in the global frame [N] and moment [N m].
+    /// input): force in the global frame \[N\] and moment [N m].
     pub fn load_value(&self, index: usize) -> ([f64; 2], f64) {
         self.loads[index].applied
     }
 
-    /// Gives every load's value at crank angle `angle` [rad] to the elastic model (before its
+    /// Gives every load's value at crank angle `angle` \[rad\] to the elastic model (before its
     /// configuration is set, so the geometric stiffness sees them). Does nothing without loads.
     pub fn apply_loads(&mut self, angle: f64) {
         for (i, load) in self.loads.iter_mut().enumerate() {
@@ -367,7 +367,7 @@ impl Core {
         }
     }
 
-    /// Every load's value at crank angle `angle` [rad] (force [N], moment [N m]); empty without
+    /// Every load's value at crank angle `angle` \[rad\] (force \[N\], moment [N m]); empty without
     /// loads.
     pub(super) fn loads_at(&self, angle: f64) -> Vec<([f64; 2], f64)> {
         self.loads.iter().map(|l| l.value(angle)).collect()
@@ -470,7 +470,7 @@ impl Core {
         self.loads_version += 1;
     }
 
-    /// Every load's derivative with respect to the crank angle at crank angle `angle` [rad]
+    /// Every load's derivative with respect to the crank angle at crank angle `angle` \[rad\]
     /// (its table's slope, [`crate::mechanism::LoadTable::slope`]): force [N/rad], moment
     /// [N m/rad]; zero for a load without a table.
     pub(super) fn load_slopes_at(&self, angle: f64) -> Vec<([f64; 2], f64)> {
@@ -483,7 +483,7 @@ impl Core {
     }
 
     /// Position of slider `index` (mechanism order) along its guide, rigid plus elastic,
-    /// measured from the guide's `point` in its `direction` [m].
+    /// measured from the guide's `point` in its `direction` \[m\].
     pub fn slider_position(&self, index: usize) -> f64 {
         let s = self.sliders[index];
         let rigid = self.motions[s.body].local_point_position(s.local);
@@ -514,19 +514,19 @@ impl Core {
         (rigid[0] + elastic[0]) * d[0] + (rigid[1] + elastic[1]) * d[1]
     }
 
-    /// Rigid plus elastic position of joint `joint` [m].
+    /// Rigid plus elastic position of joint `joint` \[m\].
     pub fn joint_position(&self, joint: usize) -> [f64; 2] {
         let rigid = self.kinematics.joint_positions()[joint];
         let elastic = self.fem.joint_displacement(joint, &self.state.displacement);
         [rigid[0] + elastic[0], rigid[1] + elastic[1]]
     }
 
-    /// Kinetic energy of the whole motion [J].
+    /// Kinetic energy of the whole motion \[J\].
     pub fn kinetic_energy(&self) -> f64 {
         self.fem.kinetic_energy(&self.state.velocity)
     }
 
-    /// Strain energy 1/2 delta^T K delta [J].
+    /// Strain energy 1/2 delta^T K delta \[J\].
     pub fn strain_energy(&self) -> f64 {
         self.fem.strain_energy(&self.state.displacement)
     }
@@ -538,7 +538,7 @@ impl Core {
             .energy_terms(&s.displacement, &s.velocity, &self.rates)
     }
 
-    /// Power terms [driver, external, damping, elastic] [W] for the driving torque `torque`
+    /// Power terms [driver, external, damping, elastic] \[W\] for the driving torque `torque`
     /// [N m] and the element sums `terms` of the current state.
     pub(super) fn power_terms(&self, torque: f64, terms: &EnergyTerms) -> [f64; 4] {
         [
@@ -556,7 +556,7 @@ impl Core {
         self.large_deflection_warned = false;
     }
 
-    /// Books the works of a step of `h` [s] that ended with the power terms `power` [W].
+    /// Books the works of a step of `h` \[s\] that ended with the power terms `power` \[W\].
     pub(super) fn book_power(&mut self, h: f64, power: [f64; 4]) {
         self.ledger.book(h, power);
     }
@@ -566,7 +566,7 @@ impl Core {
         std::mem::take(&mut self.warnings)
     }
 
-    /// Largest elastic translation of a joint and largest probe deflection [m].
+    /// Largest elastic translation of a joint and largest probe deflection \[m\].
     pub fn largest_deflection(&self) -> f64 {
         let x = &self.state.displacement;
         let joints = (0..self.kinematics.joint_positions().len()).map(|j| {
@@ -724,7 +724,7 @@ impl Core {
         Ok(())
     }
 
-    /// The force joint `joint` (mechanism order) transmits, in the global frame [N]: at a
+    /// The force joint `joint` (mechanism order) transmits, in the global frame \[N\]: at a
     /// ground pivot the bearing force the mechanism exerts on the ground; at a joint between
     /// links the force the joint's pin exerts on the first link (in the description's order)
     /// that ends at it, see [`crate::fem::assembly`]'s `reactions`. Computed on demand from the

@@ -10,18 +10,18 @@
 //! round-off: halving the step divides the mismatch by 4 (tests/torque.rs,
 //! `energy_ledger_mismatch_falls_as_the_step_squared`).
 
-/// Accumulated works since the start [J].
+/// Accumulated works since the start \[J\].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EnergyAccount {
-    /// Work of the driving torque, integral of tau omega dt [J].
+    /// Work of the driving torque, integral of tau omega dt \[J\].
     pub driver_work: f64,
-    /// Work of the external loads (gravity), integral of P.w dt [J].
+    /// Work of the external loads (gravity), integral of P.w dt \[J\].
     pub external_work: f64,
     /// Work dissipated by the damping, integral of the dissipation (objective beta part:
-    /// beta on the links' rates of deformation) [J].
+    /// beta on the links' rates of deformation) \[J\].
     pub damping_work: f64,
     /// Work against the elastic forces, integral of dU/dt = w^T K delta + omega dU/dtheta
-    /// [J]: the change of strain energy U = 1/2 delta^T K delta up to the time
+    /// \[J\]: the change of strain energy U = 1/2 delta^T K delta up to the time
     /// discretization.
     pub elastic_work: f64,
 }
@@ -30,14 +30,14 @@ pub struct EnergyAccount {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(super) struct Ledger {
     pub(super) energy: EnergyAccount,
-    /// [driver, external, damping, elastic] power at the last booked instant [W].
+    /// [driver, external, damping, elastic] power at the last booked instant \[W\].
     pub(super) power: [f64; 4],
-    /// Kinetic energy at the start [J].
+    /// Kinetic energy at the start \[J\].
     pub(super) initial_kinetic: f64,
 }
 
 impl Ledger {
-    /// No work yet, at power `power` [W] and kinetic energy `kinetic` [J].
+    /// No work yet, at power `power` \[W\] and kinetic energy `kinetic` \[J\].
     pub(super) fn start(power: [f64; 4], kinetic: f64) -> Self {
         Ledger {
             energy: EnergyAccount::default(),
@@ -46,8 +46,8 @@ impl Ledger {
         }
     }
 
-    /// A ledger as saved: works [J] in [`EnergyAccount`] order, the start's kinetic energy
-    /// [J] and the last power terms [W].
+    /// A ledger as saved: works \[J\] in [`EnergyAccount`] order, the start's kinetic energy
+    /// \[J\] and the last power terms \[W\].
     pub(super) fn saved(energy: [f64; 4], initial_kinetic: f64, power: [f64; 4]) -> Self {
         Ledger {
             energy: EnergyAccount {
@@ -61,7 +61,7 @@ impl Ledger {
         }
     }
 
-    /// The works in [`EnergyAccount`] order [J].
+    /// The works in [`EnergyAccount`] order \[J\].
     pub(super) fn works(&self) -> [f64; 4] {
         let e = self.energy;
         [
@@ -72,7 +72,7 @@ impl Ledger {
         ]
     }
 
-    /// Books a step of `h` [s] ending at the power terms `power` [W] (trapezoidal rule).
+    /// Books a step of `h` \[s\] ending at the power terms `power` \[W\] (trapezoidal rule).
     pub(super) fn book(&mut self, h: f64, power: [f64; 4]) {
         let e = &mut self.energy;
         e.driver_work += 0.5 * h * (self.power[0] + power[0]);

@@ -191,7 +191,7 @@ pub trait Drive: Clone + std::fmt::Debug + Send + Sized + 'static {
         start: Start,
     ) -> Result<String, SimulationError>;
 
-    /// Advances by `duration` [s] in equal sub-steps no longer than `max_step` [s].
+    /// Advances by `duration` \[s\] in equal sub-steps no longer than `max_step` \[s\].
     fn advance(
         sim: &mut Simulation<Self>,
         duration: f64,
@@ -277,7 +277,7 @@ impl<D: Drive> Simulation<D> {
         self.core.fem().free_dofs()
     }
 
-    /// Simulated time since the start [s].
+    /// Simulated time since the start \[s\].
     pub fn time(&self) -> f64 {
         self.core.time()
     }
@@ -297,7 +297,7 @@ impl<D: Drive> Simulation<D> {
         self.core.energy()
     }
 
-    /// Kinetic energy at the start (of the current run) [J].
+    /// Kinetic energy at the start (of the current run) \[J\].
     pub fn initial_kinetic_energy(&self) -> f64 {
         self.core.initial_kinetic_energy()
     }
@@ -319,22 +319,22 @@ impl<D: Drive> Simulation<D> {
         self.core.probe_by_name(name)
     }
 
-    /// Rigid plus elastic position of joint `joint` [m].
+    /// Rigid plus elastic position of joint `joint` \[m\].
     pub fn joint_position(&self, joint: usize) -> [f64; 2] {
         self.core.joint_position(joint)
     }
 
-    /// Kinetic energy of the whole motion [J].
+    /// Kinetic energy of the whole motion \[J\].
     pub fn kinetic_energy(&self) -> f64 {
         self.core.kinetic_energy()
     }
 
-    /// Strain energy 1/2 delta^T K delta [J].
+    /// Strain energy 1/2 delta^T K delta \[J\].
     pub fn strain_energy(&self) -> f64 {
         self.core.strain_energy()
     }
 
-    /// Sets the run-time input of load `index` (mechanism order): force [N], moment [N m];
+    /// Sets the run-time input of load `index` (mechanism order): force \[N\], moment [N m];
     /// see [`Core::set_load_input`].
     pub fn set_load_input(
         &mut self,
@@ -392,7 +392,7 @@ impl<D: Drive> Simulation<D> {
         Ok(description)
     }
 
-    /// Advances by `duration` [s] under `inputs`, in sub-steps no longer than `max_step` [s].
+    /// Advances by `duration` \[s\] under `inputs`, in sub-steps no longer than `max_step` \[s\].
     pub fn advance_with(
         &mut self,
         duration: f64,
@@ -414,7 +414,7 @@ impl<D: Drive> Simulation<D> {
         self.core.reset_ledger(power, kinetic);
     }
 
-    /// Checks the state a step of `h` [s] ended at ([`Core::check_state`]) and adds the step
+    /// Checks the state a step of `h` \[s\] ended at ([`Core::check_state`]) and adds the step
     /// to the ledger.
     fn book_step(&mut self, h: f64) -> Result<(), SimulationError> {
         self.core.time += h;
@@ -467,7 +467,7 @@ impl<D: Drive> Simulation<D> {
         }
     }
 
-    /// Power terms [driver, external, damping, elastic] at the current state [W].
+    /// Power terms [driver, external, damping, elastic] at the current state \[W\].
     fn power_terms(&self) -> [f64; 4] {
         let terms = self.core.energy_terms();
         let torque = self.drive.driving_torque_from(&self.core, &terms);
@@ -475,7 +475,7 @@ impl<D: Drive> Simulation<D> {
     }
 
     /// The dynamic state as bytes (bit-exact), one format for both drives: see
-    /// [`record`](self::record).
+    /// [`record`].
     pub fn snapshot(&self) -> Vec<u8> {
         record::encode(D::NAME, &self.core, &self.drive.saved_values())
     }
@@ -509,7 +509,7 @@ pub trait DrivenSimulation: Send {
     fn crank_torque(&self) -> f64;
     /// Starts a run (resets time and energies); returns a description of the start.
     fn start(&mut self, inputs: &DriveInputs, start: Start) -> Result<String, SimulationError>;
-    /// Advances by `duration` [s] under `inputs`, in sub-steps no longer than `max_step` [s].
+    /// Advances by `duration` \[s\] under `inputs`, in sub-steps no longer than `max_step` \[s\].
     fn advance(
         &mut self,
         duration: f64,
@@ -526,7 +526,7 @@ pub trait DrivenSimulation: Send {
     fn restore(&mut self, bytes: &[u8]) -> Result<(), SimulationError>;
     /// Warnings of the run not yet taken (each once).
     fn take_warnings(&mut self) -> Vec<String>;
-    /// Sets the run-time part of load `index`: force [N], moment [N m].
+    /// Sets the run-time part of load `index`: force \[N\], moment [N m].
     fn set_load_input(
         &mut self,
         index: usize,
@@ -643,7 +643,7 @@ pub const MAX_CRANK_SPEED: f64 = 1e4;
 /// Largest crank acceleration the simulation accepts [rad/s^2].
 pub const MAX_CRANK_ACCELERATION: f64 = 1e8;
 
-/// Largest magnitude of a crank angle input [rad] (1.6 million revolutions, 44 hours at 600
+/// Largest magnitude of a crank angle input \[rad\] (1.6 million revolutions, 44 hours at 600
 /// rpm): its unit in the last place there is 1.9e-9 rad. Larger angles lose digits of the
 /// configuration (at 6e12 rad the angle drive's torque was 0.25 % off) and the torque drive's
 /// Newton iteration, whose angle tolerance is relative to the angle, stops earlier: from
@@ -688,7 +688,7 @@ pub(crate) fn check_crank_motion(
 pub const MAX_PERIODIC_STEPS: usize = 4320;
 
 /// Steps per revolution of the periodic steady state at crank speed `speed` [rad/s] with the
-/// sub-step limit `max_step` [s]: the period's sub-steps, at least 8 and at most
+/// sub-step limit `max_step` \[s\]: the period's sub-steps, at least 8 and at most
 /// [`MAX_PERIODIC_STEPS`] (12 per degree). The cap bounds the work of a periodic start at any
 /// speed (at most the shooting solver's 400 marches of 4320 steps); where it applies (crank
 /// periods longer than 4320 max_step, below 14.5 rad/s at the default 1e-4 s) the crank's
@@ -725,8 +725,8 @@ fn check_step(h: f64) -> Result<(), SimulationError> {
     }
 }
 
-/// The equal sub-steps, no longer than `max_step` [s] (to 1e-9 relative: [`steps_covering`]),
-/// that cover `duration` [s]: their number and length.
+/// The equal sub-steps, no longer than `max_step` \[s\] (to 1e-9 relative: [`steps_covering`]),
+/// that cover `duration` \[s\]: their number and length.
 pub fn substeps(duration: f64, max_step: f64) -> Result<(usize, f64), SimulationError> {
     check_step(duration)?;
     if !(max_step.is_finite() && max_step > 0.0) {

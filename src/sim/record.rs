@@ -20,18 +20,18 @@ pub(super) struct Saved {
     pub drive: String,
     /// The drive's own values ([`super::Drive::saved_values`]).
     pub drive_values: Vec<f64>,
-    /// Time since the start [s].
+    /// Time since the start \[s\].
     pub time: f64,
-    /// Crank angle [rad], speed [rad/s], acceleration [rad/s^2].
+    /// Crank angle \[rad\], speed [rad/s], acceleration [rad/s^2].
     pub crank: [f64; 3],
-    /// Crank angle of the kinematic branch [rad] and the joint coordinates there [m].
+    /// Crank angle of the kinematic branch \[rad\] and the joint coordinates there \[m\].
     pub branch_angle: f64,
     pub positions: Vec<f64>,
-    /// Driver, external, damping and elastic work [J].
+    /// Driver, external, damping and elastic work \[J\].
     pub energy: [f64; 4],
-    /// Kinetic energy at the start [J].
+    /// Kinetic energy at the start \[J\].
     pub initial_kinetic: f64,
-    /// Driver, external, damping and elastic power at the saved instant [W].
+    /// Driver, external, damping and elastic power at the saved instant \[W\].
     pub power: [f64; 4],
     /// Elastic displacement [m, rad], velocity, acceleration, balance (free dofs).
     pub displacement: Vec<f64>,

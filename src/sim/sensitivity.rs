@@ -16,7 +16,7 @@
 //! (q = dR0/dtheta the rigid-body mode, a0 the rigid accelerations at unit speed and no crank
 //! acceleration); the torque drive takes the input torque and solves the augmented mass
 //! system for the crank and elastic accelerations at the current crank angle and speed
-//! ([`super::torque`]). Every output is then evaluated on that state ([`Drive::settle`]).
+//! ([`super::torque`]). Every output is then evaluated on that state ([`Drive::settle`](super::Drive::settle)).
 //! The step itself is not changed: it still starts from the state the last step ended in.
 //!
 //! # The partial derivatives
@@ -103,7 +103,7 @@ impl From<FemError> for SensitivityError {
 /// An input an output may depend on at a communication point.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Known {
-    /// Crank angle [rad] (prescribed-angle drive).
+    /// Crank angle \[rad\] (prescribed-angle drive).
     CrankAngle,
     /// Crank speed [rad/s] (prescribed-angle drive).
     CrankSpeed,
@@ -111,8 +111,8 @@ pub enum Known {
     CrankAcceleration,
     /// Input torque on the crank [N m] (torque drive).
     Torque,
-    /// Run-time part of load `index` (mechanism order): `component` 0 force X [N], 1 force Y
-    /// [N], 2 moment [N m].
+    /// Run-time part of load `index` (mechanism order): `component` 0 force X \[N\], 1 force Y
+    /// \[N\], 2 moment [N m].
     Load { index: usize, component: usize },
 }
 
@@ -130,13 +130,13 @@ impl std::fmt::Display for Known {
     }
 }
 
-/// Largest step of the crank angle's extrapolated differences [rad] (module doc), levels
+/// Largest step of the crank angle's extrapolated differences \[rad\] (module doc), levels
 /// linear and stiffened.
 pub const ANGLE_STEP: f64 = 0.02;
-/// The same at the exact level [rad], whose outputs carry more round-off (module doc).
+/// The same at the exact level \[rad\], whose outputs carry more round-off (module doc).
 pub const EXACT_ANGLE_STEP: f64 = 0.04;
 
-/// The crank angle's step at `level` [rad].
+/// The crank angle's step at `level` \[rad\].
 pub fn angle_step(level: ModelLevel) -> f64 {
     if level == ModelLevel::Exact {
         EXACT_ANGLE_STEP
@@ -338,7 +338,7 @@ fn combine(
     Ok(result)
 }
 
-/// The crank angle's points for step `h` [rad] at angle `angle`: 0, +-h/4, +-h/2, +-h as
+/// The crank angle's points for step `h` \[rad\] at angle `angle`: 0, +-h/4, +-h/2, +-h as
 /// represented, and the Lagrange derivative weights at 0 (exact to degree 6); the weight at 0
 /// is 0 exactly where the represented points are symmetric.
 fn angle_stencil(angle: f64, h: f64) -> Stencil {

@@ -121,7 +121,7 @@ use crate::fem::skyline::SkylineMatrix;
 use crate::motion::{CrankMotion, LinkMotion};
 
 /// Largest Newton correction of the crank angle at convergence, relative to the angle's
-/// magnitude where that exceeds 1 rad [rad].
+/// magnitude where that exceeds 1 rad \[rad\].
 pub const ANGLE_TOLERANCE: f64 = 1e-12;
 /// Largest Newton correction of the elastic displacement at convergence, relative to the
 /// largest elastic displacement.
@@ -135,12 +135,12 @@ pub const DISPLACEMENT_FLOOR: f64 = 1e-15;
 /// Newton iterations allowed per (sub-)step.
 pub const MAX_ITERATIONS: usize = 40;
 /// An iterate that turns the crank further than this in one (sub-)step is a failed attempt
-/// [rad].
+/// \[rad\].
 pub const MAX_ANGLE_PER_STEP: f64 = 1.0;
 /// Halvings of a step whose Newton iteration does not converge: a step is cut into at most
 /// 2^12 = 4096 sub-steps before it fails.
 pub const MAX_STEP_HALVINGS: u32 = 12;
-/// Perturbation of the crank angle for the finite-difference column of the Jacobian [rad].
+/// Perturbation of the crank angle for the finite-difference column of the Jacobian \[rad\].
 const ANGLE_PERTURBATION: f64 = 1e-8;
 /// The Jacobian is kept from one Newton iteration to the next while each correction is
 /// below this fraction of the previous one.
@@ -260,7 +260,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 impl TorqueDrive {
-    /// The step's predictor (module docs): the crank angle increment [rad] returned, the
+    /// The step's predictor (module docs): the crank angle increment \[rad\] returned, the
     /// elastic increment into `increment`, from the step's start `start`, `start_state`.
     fn predict(&mut self, h: f64, start: CrankMotion, start_state: &ElasticState) -> f64 {
         let taylor = if self.smooth_crank { 0.0 } else { 0.5 * h * h };
@@ -567,7 +567,7 @@ impl Simulation<TorqueDrive> {
         Ok(())
     }
 
-    /// Starts at crank angle `angle` [rad] and speed `speed` [rad/s] under input torque
+    /// Starts at crank angle `angle` \[rad\] and speed `speed` [rad/s] under input torque
     /// `torque` [N m], with the kineto-static deflection of the rigid motion that torque
     /// produces and no elastic velocity.
     pub fn start_quasi_static(
@@ -677,7 +677,7 @@ impl Simulation<TorqueDrive> {
         Ok(stability)
     }
 
-    /// One step of `h` [s] under the input torque `torque` [N m] (held over the step). A step
+    /// One step of `h` \[s\] under the input torque `torque` [N m] (held over the step). A step
     /// whose Newton iteration does not converge is retried as two steps of half the length,
     /// down to 2^-[`MAX_STEP_HALVINGS`] of `h`; beyond that it fails with
     /// [`SimulationError::StepFailed`] and the state of the last completed sub-step.
@@ -741,7 +741,7 @@ impl Simulation<TorqueDrive> {
         self.book_step(h)
     }
 
-    /// A step of `h` [s], or two of `h / 2` if it does not converge (`depth` halvings so far).
+    /// A step of `h` \[s\], or two of `h / 2` if it does not converge (`depth` halvings so far).
     fn step_or_halve(&mut self, h: f64, torque: f64, depth: u32) -> Result<(), SimulationError> {
         if self.newton_step(h, torque)? {
             self.drive.substeps += 1;
@@ -775,7 +775,7 @@ impl Simulation<TorqueDrive> {
         }
     }
 
-    /// Attempts one step of `h` [s]: Newton's method on (u, phi), the increments of the
+    /// Attempts one step of `h` \[s\]: Newton's method on (u, phi), the increments of the
     /// elastic displacement and of the crank angle over the step. Returns whether it
     /// converged; if not, the state is back at the step's start.
     fn newton_step(&mut self, h: f64, torque: f64) -> Result<bool, SimulationError> {
@@ -923,7 +923,7 @@ impl Simulation<TorqueDrive> {
 
     /// Ends a step of either level's Newton iteration: without convergence (`outcome` None)
     /// back to the step's start (`start`, `start_state`) and Ok(false); converged, with the
-    /// crank angle increment `phi` [rad] and the last iterate's configured angle (if the
+    /// crank angle increment `phi` \[rad\] and the last iterate's configured angle (if the
     /// configuration is still the iterate's), the step's state, crank rates and books, Ok(true).
     fn end_step(
         &mut self,
@@ -968,7 +968,7 @@ impl Simulation<TorqueDrive> {
 
     /// The rest of the Jacobian's phi column, by a forward difference in the crank angle at the
     /// same theta'' (configuration and speed move together; `rates` = [c0, c1, theta_a,
-    /// theta_v] of the step, `phi` the iterate's angle increment [rad]), eliminated against the
+    /// theta_v] of the step, `phi` the iterate's angle increment \[rad\]), eliminated against the
     /// factored elastic block: leaves the column of d_phi, A^-1 (shifted column) + q_f, in the
     /// drive's `column` and returns the Schur complement S [N m/rad] (`r` the crank row at the
     /// iterate [N m], `shift_tt` the analytic part of its phi-derivative); None if the
@@ -1076,7 +1076,7 @@ impl Simulation<TorqueDrive> {
             - dot(&drive.q, fem.load_all())
     }
 
-    /// Advances by `duration` [s] in equal sub-steps no longer than `max_step` [s], under the
+    /// Advances by `duration` \[s\] in equal sub-steps no longer than `max_step` \[s\], under the
     /// input torque `torque` [N m] changing at `torque_rate` [N m/s] over the interval (each
     /// sub-step holds the value at its end).
     pub fn advance(
@@ -1181,7 +1181,7 @@ impl Simulation<TorqueDrive> {
         Some(c0 * dot(&drive.q, &drive.mq) - dot(&drive.row, &drive.mode))
     }
 
-    /// Attempts one step of `h` [s] at the exact level: Newton's method on (u, phi) as
+    /// Attempts one step of `h` \[s\] at the exact level: Newton's method on (u, phi) as
     /// [`Simulation::newton_step`], with the exact residual and tangent and the exact step's
     /// convergence rule for the elastic correction (relative 1e-10 of the largest
     /// displacement, or of the round-off floor of the exact kernel). Returns whether it

@@ -248,7 +248,7 @@ impl ElasticLinkage {
     }
 
     /// Positions of the nodes of beam `beam` along its length, rigid plus `scale` times the
-    /// elastic displacement `x` (free dofs) [m]: 2 n + 1 points for n elements, from its
+    /// elastic displacement `x` (free dofs) \[m\]: 2 n + 1 points for n elements, from its
     /// start to its end.
     pub fn beam_shape(&self, beam: usize, x: &[f64], scale: f64) -> Vec<[f64; 2]> {
         let data = &self.beams[beam];

@@ -21,7 +21,7 @@ pub struct NodeDofs {
 
 impl NodeDofs {
     /// The elastic translation of the node in the global frame from the displacements `x`
-    /// (free dofs; constrained ones are zero) [m].
+    /// (free dofs; constrained ones are zero) \[m\].
     pub fn global_translation(&self, x: &[f64]) -> [f64; 2] {
         // Constrained ids lie beyond the free dofs of `x`.
         let get = |id: usize| x.get(id).copied().unwrap_or(0.0);
@@ -355,8 +355,8 @@ fn element_dofs_of(nodes: &[NodeDofs], element: usize) -> [usize; 9] {
     dofs
 }
 
-/// Distance of node `node` from the start of a beam of length `length` [m] with `elements`
-/// elements [m]: the ends exactly at 0 and `length`, the others at equal steps.
+/// Distance of node `node` from the start of a beam of length `length` \[m\] with `elements`
+/// elements \[m\]: the ends exactly at 0 and `length`, the others at equal steps.
 pub(super) fn node_position(length: f64, elements: usize, node: usize) -> f64 {
     if node == 0 {
         0.0

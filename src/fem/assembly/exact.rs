@@ -17,9 +17,9 @@ use crate::fem::skyline::SkylineMatrix;
 /// What one pass over the elements sums at a state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ExactTotals {
-    /// Strain energy [J].
+    /// Strain energy \[J\].
     pub strain_energy: f64,
-    /// Dissipated power of the stiffness-proportional damping [W].
+    /// Dissipated power of the stiffness-proportional damping \[W\].
     pub dissipation: f64,
 }
 
@@ -45,7 +45,7 @@ impl ElasticLinkage {
     }
 
     /// Local dofs of element `el` (displacements from the rigid positions in the beam's rigid
-    /// frame [m], rotations [rad]) and, with `v`, their objective local rates.
+    /// frame \[m\], rotations \[rad\]) and, with `v`, their objective local rates.
     fn exact_local(
         &self,
         el: &ElementData,
@@ -141,7 +141,7 @@ impl ElasticLinkage {
         totals
     }
 
-    /// The length of the longest beam [m]: the scale of the exact level's round-off.
+    /// The length of the longest beam \[m\]: the scale of the exact level's round-off.
     pub fn length_scale(&self) -> f64 {
         self.beams
             .iter()
@@ -149,7 +149,7 @@ impl ElasticLinkage {
             .fold(0.0, f64::max)
     }
 
-    /// Exact strain energy at displacement `x` (free dofs) [J].
+    /// Exact strain energy at displacement `x` (free dofs) \[J\].
     pub fn exact_strain_energy(&self, x: &[f64]) -> f64 {
         let mut energy = 0.0;
         for el in &self.elements {

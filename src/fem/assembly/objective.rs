@@ -166,7 +166,7 @@ impl ElasticLinkage {
         }
     }
 
-    /// Dissipated power of the damping [W]: alpha w^T M d(delta)/dt (w the total nodal
+    /// Dissipated power of the damping \[W\]: alpha w^T M d(delta)/dt (w the total nodal
     /// velocity) plus beta (d(delta)/dt - Omega delta)^T K (d(delta)/dt - Omega delta).
     pub fn dissipation(&self, x: &[f64], v: &[f64]) -> f64 {
         let (alpha, beta) = (self.damping.alpha, self.damping.beta);

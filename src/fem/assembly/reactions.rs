@@ -9,7 +9,7 @@
 //! and what is left is the force that the joint exerts on that body.
 //!
 //! - A joint between bodies ([`JointKind::Revolute`], [`JointKind::Weld`]): the force the joint
-//!   (the pin) exerts on the body of the joint's first node, in the global frame [N]. A mass
+//!   (the pin) exerts on the body of the joint's first node, in the global frame \[N\]. A mass
 //!   lumped at the joint ([`crate::fem::mesh::NodeInertia`]) is the pin's own: the force on the
 //!   other body of a two-body joint is the negative of this one plus `m (g - a)` of the pin's
 //!   mass m at its acceleration a (with no lumped mass, simply the negative).
@@ -122,7 +122,7 @@ impl ElasticLinkage {
     }
 
     /// The force the mesh's joint `joint` transmits at the elastic state (x, v, a) on the free
-    /// dofs, in the global frame [N]: at a joint to the ground the bearing force on the ground,
+    /// dofs, in the global frame \[N\]: at a joint to the ground the bearing force on the ground,
     /// at a joint between bodies the force on the body of its first node (module doc).
     pub fn joint_reaction(&self, joint: usize, x: &[f64], v: &[f64], a: &[f64]) -> [f64; 2] {
         let mut force = [0.0; 2];

@@ -42,7 +42,7 @@ use crate::fem::element::{self, ElementVector};
 use crate::motion::LinkMotion;
 
 /// The angle derivative, at the crank speed and acceleration held, of the acceleration along
-/// the global unit vector `d` of the body point `point` [m] (body frame): with
+/// the global unit vector `d` of the body point `point` \[m\] (body frame): with
 /// a = a_O + alpha J r - omega^2 r and r = R(phi) p turning with the body (dr/dtheta =
 /// phi' J r), da/dtheta = a_O' + (alpha' - omega^2 phi') J r - (alpha phi' + 2 omega omega') r.
 fn point_acceleration_rate(
