@@ -9,10 +9,13 @@
   when R^2 is near 1, SRC_j^2 is the share of the variance of y due to x_j) and Spearman's
   rank correlation (robust to monotonic non-linearity).
 * ``[campbell]`` in the study (a speed grid): the natural frequencies of ``ked modes`` at
-  frozen crank angles (band over the crank angle, per speed with the kineto-static axial
-  forces in the geometric stiffness) against the crank harmonics k n / 60, beside the first
-  reduction against speed with the crossings n = 60 f_i(n) / k of the mean frequencies marked
-  (``campbell.png``, ``campbell.csv``, ``crossings.csv``).
+  frozen crank angles (band over the crank angle, per speed: at level stiffened with the
+  kineto-static axial forces in the geometric stiffness, at level exact about the exact
+  deflection under the kineto-static loads) against the crank harmonics k n / 60, beside the
+  first reduction against speed with the crossings n = 60 f_i(n) / k of the mean frequencies
+  marked (``campbell.png``, ``campbell.csv``, ``crossings.csv``). The modes are those of the
+  study's model level and mesh (``campbell_model``); other parameters of the cases do not
+  enter them.
 """
 from __future__ import annotations
 
@@ -24,6 +27,28 @@ import numpy as np
 import pandas as pd
 
 MAX_PANELS = 12
+
+# `ked modes --level` of the FMU parameter model.level's values 0, 1, 2.
+LEVELS = ("linear", "stiffened", "exact")
+# The FMU's default mesh (mesh.elements_per_link's start value; tests/python/test_sweep.py
+# checks it against the FMU): `ked modes --level linear` alone would take the seed's one.
+DEFAULT_ELEMENTS_PER_LINK = 12
+
+
+def campbell_model(study):
+    """The model level and elements per link of the Campbell diagram's ``ked modes``: the
+    ``[campbell]`` table's ``level`` (``geometric_stiffening = true`` / ``false``: stiffened /
+    linear) and ``elements_per_link``, else the cases' own (the study's fixed ``model.level``
+    and ``mesh.elements_per_link``), else the FMU's defaults (stiffened, 12)."""
+    cfg = study.campbell or {}
+    level = cfg.get("level")
+    if level is None and "geometric_stiffening" in cfg:
+        level = "stiffened" if cfg["geometric_stiffening"] else "linear"
+    if level is None and "model.level" in study.fixed:
+        level = LEVELS[int(study.fixed["model.level"])]
+    elements = cfg.get("elements_per_link",
+                       study.fixed.get("mesh.elements_per_link", DEFAULT_ELEMENTS_PER_LINK))
+    return level or "stiffened", int(elements)
 
 
 def _plt():
@@ -217,16 +242,19 @@ def distribution_plots(study, ok, units, folder):
     return paths
 
 
-def modes_at(speed_rpm, count, angles_deg, mechanism=None, stiffening=True, ked=None):
-    """`ked modes` at one crank speed: array (len(angles), count) of frequencies [Hz]."""
+def modes_at(speed_rpm, count, angles_deg, mechanism=None, level="stiffened",
+             elements_per_link=DEFAULT_ELEMENTS_PER_LINK, ked=None):
+    """`ked modes` at one crank speed [rpm] and model level (the speed's kineto-static loads
+    enter at the levels stiffened and exact): array (len(angles), count) of frequencies [Hz]."""
     from .study import ked_bin
 
     args = [str(ked or ked_bin()), "modes", "--count", str(count),
-            "--crank-angles", ",".join(str(a) for a in angles_deg)]
+            "--crank-angles", ",".join(str(a) for a in angles_deg),
+            "--level", level, "--elements-per-link", str(int(elements_per_link))]
     if mechanism is not None:
         args += ["--mechanism", str(mechanism)]
-    if stiffening:
-        args += ["--geometric-stiffening", "--speed-rpm", repr(float(speed_rpm))]
+    if level != "linear":
+        args += ["--speed-rpm", repr(float(speed_rpm))]
     out = subprocess.run(args, check=True, capture_output=True, text=True).stdout
     lines = [line.split(",") for line in out.strip().splitlines()[1:]]
     return np.array([[float(v) for v in line[1:]] for line in lines])
@@ -239,10 +267,10 @@ def campbell(study, speeds_rpm):
     harmonics = int(cfg.get("harmonics", 6))
     step = float(cfg.get("crank_angle_step_deg", 10))
     angles = np.arange(0.0, 360.0, step)
-    stiffening = bool(cfg.get("geometric_stiffening", True))
+    level, elements = campbell_model(study)
     rows = []
     for n in speeds_rpm:
-        f = modes_at(n, count, angles, study.mechanism, stiffening)
+        f = modes_at(n, count, angles, study.mechanism, level, elements)
         for i in range(count):
             rows.append({"speed_rpm": n, "mode": i + 1, "f_min_Hz": f[:, i].min(),
                          "f_mean_Hz": f[:, i].mean(), "f_max_Hz": f[:, i].max()})
@@ -311,7 +339,9 @@ def campbell_plot(study, ok, units, folder):
     a2.set_ylim(0, f_top)
     a2.set_xlabel("crank speed [rpm]")
     a2.set_ylabel("frequency [Hz]")
-    a2.set_title("Campbell diagram (ked modes, frozen crank angles)")
+    level, elements = campbell_model(study)
+    a2.set_title(f"Campbell diagram (ked modes, frozen crank angles; {level}, "
+                 f"{elements} el./link)")
     a2.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     path = folder / "campbell.png"

@@ -32,7 +32,9 @@ Description (all sections but ``[outputs]`` optional)::
     modes = 3                        # natural frequencies per crank angle (`ked modes --count`)
     harmonics = 8                    # crank harmonics k = 1..8
     crank_angle_step_deg = 10
-    geometric_stiffening = true      # `ked modes --geometric-stiffening --speed-rpm n`
+    level = "exact"                  # `ked modes --level exact --speed-rpm n` (default: the
+                                     #   cases' model.level, else stiffened; linear: at rest)
+    elements_per_link = 8            # default: the cases' mesh.elements_per_link, else 12
 
     [plots]
     contours."rocker.midspan.stress.peak" = [1.0e8]   # lines on the heat maps
@@ -210,10 +212,18 @@ def parse_study(text: dict, path: Path | None = None) -> Study:
     if not outputs:
         raise StudyError("outputs: no output to reduce")
     fixed = {k: v for k, v in text.get("fixed", {}).items()}
+    campbell = text.get("campbell")
+    if campbell is not None:
+        level = campbell.get("level")
+        if level is not None and level not in ("linear", "stiffened", "exact"):
+            raise StudyError(f"campbell.level = {level!r} (linear, stiffened or exact)")
+        elements = campbell.get("elements_per_link")
+        if elements is not None and not (isinstance(elements, int) and elements >= 1):
+            raise StudyError(f"campbell.elements_per_link = {elements!r}: a whole number >= 1")
     return Study(name=meta.get("name", path.stem if path else "study"), path=path, fmu=fmu,
                  mechanism=mechanism, drive=drive, fixed=fixed, parameters=params,
                  samples=samples, seed=int(mc.get("seed", 0)), outputs=outputs,
-                 campbell=text.get("campbell"), text=text)
+                 campbell=campbell, text=text)
 
 
 def ked_bin() -> Path:

@@ -308,3 +308,100 @@ def test_in_process_cases_keep_the_sessions_fmu_log(serial, unzipdir, md):
         with pytest.raises(FMICallException):
             s.fmu.getReal([0])  # no fmi2Get* before fmi2EnterInitializationMode
         assert s.error_messages() == ["fmi2GetReal: Illegal call sequence."]
+
+
+def _campbell_study(campbell, fixed=None):
+    text = {"parameters": {"crank.speed": {"values": [300.0, 600.0], "unit": "rpm"}},
+            "outputs": {"rocker.midspan.stress": ["peak"]}, "campbell": campbell}
+    if fixed:
+        text["fixed"] = fixed
+    return parse_study(text)
+
+
+def test_the_campbell_diagrams_model_is_the_studys():
+    """`[campbell] level` and `elements_per_link`, else the cases' fixed model.level and
+    mesh.elements_per_link, else the FMU's defaults; `geometric_stiffening` as before (true:
+    stiffened, false: linear); a level that does not exist is refused with the entry named."""
+    from ked_sweep.plots import campbell_model
+    from ked_sweep.study import StudyError
+
+    assert campbell_model(_campbell_study({})) == ("stiffened", 12)
+    fixed = {"model.level": 2, "mesh.elements_per_link": 4}
+    assert campbell_model(_campbell_study({}, fixed)) == ("exact", 4)
+    assert campbell_model(_campbell_study({"level": "linear", "elements_per_link": 2},
+                                          fixed)) == ("linear", 2)
+    assert campbell_model(_campbell_study({"geometric_stiffening": False})) == ("linear", 12)
+    assert campbell_model(_campbell_study({"geometric_stiffening": True},
+                                          {"model.level": 0})) == ("stiffened", 12)
+    with pytest.raises(StudyError, match="campbell.level = 'rigid'"):
+        _campbell_study({"level": "rigid"})
+    with pytest.raises(StudyError, match="campbell.elements_per_link = 0"):
+        _campbell_study({"elements_per_link": 0})
+
+
+def test_the_campbell_default_mesh_is_the_fmus(fmu_path):
+    from ked_sweep.plots import DEFAULT_ELEMENTS_PER_LINK
+
+    start = model_variables(fmu_path)["mesh.elements_per_link"].start
+    assert int(start) == DEFAULT_ELEMENTS_PER_LINK
+
+
+def test_the_campbell_table_is_ked_modes_at_each_speed():
+    """The band over the crank angle of every mode is `ked modes` of the study's level and
+    mesh at that speed (run here on its own); at the exact level the speed raises the
+    frequencies more than at the stiffened one (the tangent about the deflection has terms
+    of the first order in it beyond K_G: README, Results), and more at 600 than at 300 rpm."""
+    from ked_sweep.plots import campbell
+    from ked_sweep.study import ked_bin
+
+    cfg = {"modes": 2, "crank_angle_step_deg": 120, "elements_per_link": 2}
+    tables = {}
+    for level in ("stiffened", "exact"):
+        table, _ = campbell(_campbell_study({**cfg, "level": level}), [300.0, 600.0])
+        tables[level] = table.set_index(["speed_rpm", "mode"])
+    for rpm in (300.0, 600.0):
+        out = subprocess.run([str(ked_bin()), "modes", "--level", "exact", "--elements-per-link",
+                              "2", "--speed-rpm", repr(rpm), "--crank-angles", "0,120,240",
+                              "--count", "2"], check=True, capture_output=True, text=True).stdout
+        f = np.array([[float(v) for v in line.split(",")[1:]]
+                      for line in out.strip().splitlines()[1:]])
+        for mode in (1, 2):
+            row = tables["exact"].loc[(rpm, mode)]
+            column = f[:, mode - 1]
+            assert (row["f_min_Hz"], row["f_mean_Hz"], row["f_max_Hz"]) == (
+                column.min(), column.mean(), column.max())
+    rest = campbell(_campbell_study({**cfg, "level": "linear"}), [300.0])[0]
+    rest = rest.set_index("mode")["f_mean_Hz"]
+    for mode in (1, 2):
+        shift = {(level, rpm): tables[level].loc[(rpm, mode), "f_mean_Hz"] - rest[mode]
+                 for level in tables for rpm in (300.0, 600.0)}
+        assert shift[("exact", 600.0)] > shift[("exact", 300.0)] > 0, shift
+        assert shift[("exact", 600.0)] > shift[("stiffened", 600.0)], shift
+
+
+def test_the_crossings_are_those_of_the_harmonics_with_the_mean_frequencies(monkeypatch):
+    """With frequencies linear in the speed, f(n) = 20 + 0.05 n Hz for mode 1 (a band of +-1 Hz
+    over the crank angle) and 90 Hz for mode 2, the crossings of k n / 60 are exactly
+    n = 20 / (k / 60 - 0.05) and n = 5400 / k inside the grid, and none outside it."""
+    from ked_sweep import plots
+
+    def modes_at(speed_rpm, count, angles_deg, *args, **kwargs):
+        f1 = 20.0 + 0.05 * speed_rpm + np.array([-1.0, 0.0, 1.0])
+        return np.column_stack([f1, np.full(3, 90.0)])
+
+    monkeypatch.setattr(plots, "modes_at", modes_at)
+    study = _campbell_study({"modes": 2, "harmonics": 6, "crank_angle_step_deg": 120})
+    speeds = np.arange(100.0, 1501.0, 100.0)
+    table, cross = plots.campbell(study, speeds)
+    first = table[table["mode"] == 1].set_index("speed_rpm")
+    assert np.allclose(first["f_mean_Hz"], 20.0 + 0.05 * speeds)
+    assert np.allclose(first["f_max_Hz"] - first["f_min_Hz"], 2.0)
+    expected = {(1, k): 20.0 / (k / 60.0 - 0.05) for k in range(4, 7)}
+    expected.update({(2, k): 5400.0 / k for k in range(4, 7)})
+    expected = {key: n for key, n in expected.items() if speeds[0] <= n <= speeds[-1]}
+    got = {(int(r["mode"]), int(r["harmonic"])): r["speed_rpm"] for _, r in cross.iterrows()}
+    assert got.keys() == expected.keys()
+    for key, n in expected.items():
+        assert got[key] == pytest.approx(n, rel=1e-12), key
+        assert cross.set_index(["mode", "harmonic"]).loc[key, "frequency_Hz"] == pytest.approx(
+            key[1] * n / 60.0, rel=1e-12)
