@@ -16,8 +16,8 @@
 use std::path::Path;
 
 use ked_fmu::fmi2::slave::{
-    Capabilities, Causality, DefaultExperiment, Initial, ModelDescription, Progress, Slave,
-    SlaveError, Start, Variability, Variable, VariableType,
+    Capabilities, Causality, DefaultExperiment, Initial, ModelDescription, Slave, SlaveError,
+    Start, Variability, Variable, VariableType,
 };
 
 /// GUID of the test FMU.
@@ -171,7 +171,7 @@ impl Slave for PanickingSlave {
         Ok(())
     }
 
-    fn exit_initialization(&mut self, _: Progress) -> Result<Vec<String>, SlaveError> {
+    fn exit_initialization(&mut self) -> Result<Vec<String>, SlaveError> {
         Ok(vec![format!("panic_at = {}", self.panic_at)])
     }
 

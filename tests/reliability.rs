@@ -388,12 +388,35 @@ fn a_periodic_start_without_the_stability_check_starts_the_same_state_silently()
 /// A periodic start tells its progress while it runs: a `logEvents` message every 10
 /// revolutions marched (the periodic solve's and the Floquet estimate's together), logged
 /// during the call, before the messages of the finished start (which the instance logs once
-/// the slave returns); none with `logEvents` switched off. Both drives (the torque drive's
-/// start is the angle-driven model's periodic state).
+/// the slave returns); during the `fmi2GetReal` that builds the start when outputs are read in
+/// initialization mode (and then not again at fmi2ExitInitializationMode, which takes that
+/// start); none with `logEvents` switched off. Both drives (the torque drive's start is the
+/// angle-driven model's periodic state).
 #[test]
 fn a_periodic_start_reports_its_progress_while_it_runs() {
+    /// The progress messages among `texts`: (index, revolutions, seconds).
+    fn progress_of(texts: &[&str]) -> Vec<(usize, usize, f64)> {
+        texts
+            .iter()
+            .enumerate()
+            .filter_map(|(i, t)| {
+                let (count, rest) = t
+                    .strip_prefix("periodic start: ")?
+                    .split_once(" revolutions marched (")?;
+                let seconds = rest.strip_suffix(" s)")?.parse().ok()?;
+                Some((i, count.parse().ok()?, seconds))
+            })
+            .collect()
+    }
+    fn events(messages: &[common::Message]) -> Vec<&str> {
+        messages
+            .iter()
+            .filter(|m| m.category == "logEvents")
+            .map(|m| m.text.as_str())
+            .collect()
+    }
     for drive in Drive::ALL {
-        let start = |events: bool| {
+        let initializing_steady = |events: bool| {
             let session = initializing(c"progress", drive);
             assert_eq!(
                 session.set_boolean(boolean_vr(drive, "init.steady_state"), true),
@@ -411,43 +434,47 @@ fn a_periodic_start_reports_its_progress_while_it_runs() {
                     unsafe { (fmi().set_debug_logging)(session.c, 0, 1, categories.as_ptr()) };
                 assert_eq!(status, OK);
             }
-            assert_eq!(exit_initialization(&session), OK, "{drive:?}");
-            session.recorder.take()
+            session.recorder.take();
+            session
         };
-        let messages = start(true);
-        let texts: Vec<&str> = messages
-            .iter()
-            .filter(|m| m.category == "logEvents")
-            .map(|m| m.text.as_str())
-            .collect();
-        let progress: Vec<(usize, &str)> = texts
-            .iter()
-            .enumerate()
-            .filter(|(_, t)| t.starts_with("periodic start: "))
-            .map(|(i, t)| (i, *t))
-            .collect();
+        let session = initializing_steady(true);
+        assert_eq!(exit_initialization(&session), OK, "{drive:?}");
+        let messages = session.recorder.take();
+        let texts = events(&messages);
+        let progress = progress_of(&texts);
         assert!(!progress.is_empty(), "{drive:?}: {texts:?}");
-        for (k, (_, text)) in progress.iter().enumerate() {
-            let (count, rest) = text
-                .strip_prefix("periodic start: ")
-                .and_then(|t| t.split_once(" revolutions marched ("))
-                .unwrap_or_else(|| panic!("{text}"));
-            assert_eq!(count.parse::<usize>().ok(), Some(10 * (k + 1)), "{text}");
-            let seconds: f64 = rest
-                .strip_suffix(" s)")
-                .and_then(|t| t.parse().ok())
-                .unwrap_or_else(|| panic!("{text}"));
-            assert!(seconds >= 0.0 && seconds.is_finite(), "{text}");
+        for (k, &(_, count, seconds)) in progress.iter().enumerate() {
+            assert_eq!(count, 10 * (k + 1), "{drive:?}: {texts:?}");
+            assert!(seconds.is_finite() && seconds >= 0.0, "{texts:?}");
         }
+        assert!(
+            progress.windows(2).all(|w| w[0].2 <= w[1].2),
+            "{drive:?}: {texts:?}"
+        );
         let built = texts
             .iter()
             .position(|t| t.starts_with("model built: "))
             .unwrap_or_else(|| panic!("{drive:?}: {texts:?}"));
         assert!(
-            progress.iter().all(|&(i, _)| i < built),
+            progress.iter().all(|&(i, _, _)| i < built),
             "{drive:?}: progress after the start's messages: {texts:?}"
         );
-        let quiet = start(false);
+        // Outputs read in initialization mode: the start is built, and told, there.
+        let session = initializing_steady(true);
+        let stress = vr(drive, "rocker.midspan.stress");
+        assert!(session.reals(&[stress])[0] != 0.0, "{drive:?}");
+        let read = session.recorder.take();
+        assert_eq!(
+            progress_of(&events(&read)).len(),
+            progress.len(),
+            "{read:?}"
+        );
+        assert_eq!(exit_initialization(&session), OK, "{drive:?}");
+        let exit = session.recorder.take();
+        assert!(progress_of(&events(&exit)).is_empty(), "{exit:?}");
+        let session = initializing_steady(false);
+        assert_eq!(exit_initialization(&session), OK, "{drive:?}");
+        let quiet = session.recorder.take();
         assert!(
             quiet
                 .iter()

@@ -30,25 +30,46 @@ MAX_PANELS = 12
 
 # `ked modes --level` of the FMU parameter model.level's values 0, 1, 2.
 LEVELS = ("linear", "stiffened", "exact")
-# The FMU's default mesh (mesh.elements_per_link's start value; tests/python/test_sweep.py
-# checks it against the FMU): `ked modes --level linear` alone would take the seed's one.
+# The defaults of an exported FMU's model.level and mesh.elements_per_link (and of `ked
+# modes`), for a study without its FMU at hand (tests/python/test_sweep.py checks them
+# against the FMU's start values).
+DEFAULT_LEVEL = 1
 DEFAULT_ELEMENTS_PER_LINK = 12
 
 
-def campbell_model(study):
+def campbell_model(study, fmu=None):
     """The model level and elements per link of the Campbell diagram's ``ked modes``: the
     ``[campbell]`` table's ``level`` (``geometric_stiffening = true`` / ``false``: stiffened /
     linear) and ``elements_per_link``, else the cases' own (the study's fixed ``model.level``
-    and ``mesh.elements_per_link``), else the FMU's defaults (stiffened, 12)."""
+    and ``mesh.elements_per_link``, else the start values of the study's FMU ``fmu``), else
+    the FMUs' defaults (stiffened, 12)."""
     cfg = study.campbell or {}
     level = cfg.get("level")
     if level is None and "geometric_stiffening" in cfg:
         level = "stiffened" if cfg["geometric_stiffening"] else "linear"
-    if level is None and "model.level" in study.fixed:
-        level = LEVELS[int(study.fixed["model.level"])]
-    elements = cfg.get("elements_per_link",
-                       study.fixed.get("mesh.elements_per_link", DEFAULT_ELEMENTS_PER_LINK))
-    return level or "stiffened", int(elements)
+    starts = {"model.level": DEFAULT_LEVEL, "mesh.elements_per_link": DEFAULT_ELEMENTS_PER_LINK}
+    if fmu is not None:
+        from .study import model_variables
+
+        variables = model_variables(fmu)
+        starts = {name: int(variables[name].start) for name in starts}
+    starts.update({name: study.fixed[name] for name in starts if name in study.fixed})
+    level = level or LEVELS[int(starts["model.level"])]
+    return level, int(cfg.get("elements_per_link", starts["mesh.elements_per_link"]))
+
+
+def campbell_mechanism(study, fmu, folder):
+    """The description ``ked modes`` takes: the one packed in the study's FMU ``fmu``
+    (``resources/mechanism.json``, written into ``folder``), else the study's ``mechanism``
+    (``None``: the built-in benchmark)."""
+    if fmu is None:
+        return study.mechanism
+    import zipfile
+
+    path = Path(folder) / "campbell_mechanism.json"
+    with zipfile.ZipFile(fmu) as archive:
+        path.write_bytes(archive.read("resources/mechanism.json"))
+    return path
 
 
 def _plt():
@@ -76,7 +97,9 @@ def _grid(panels):
     return rows, cols
 
 
-def make_plots(study, df: pd.DataFrame, units: dict, folder: Path) -> list[Path]:
+def make_plots(study, df: pd.DataFrame, units: dict, folder: Path, fmu=None) -> list[Path]:
+    """The figures of the results ``df`` into ``folder`` (``fmu``: the study's FMU, whose
+    mechanism and defaults the Campbell diagram takes)."""
     ok = df[df["status"] == "ok"]
     written = []
     if not len(ok):
@@ -89,7 +112,7 @@ def make_plots(study, df: pd.DataFrame, units: dict, folder: Path) -> list[Path]
     elif len(grid) == 2:
         written.append(heat_maps(study, ok, units, folder))
     if study.campbell is not None and any(p.name == "crank.speed" for p in grid):
-        written += campbell_plot(study, ok, units, folder)
+        written += campbell_plot(study, ok, units, folder, fmu)
     return written
 
 
@@ -260,17 +283,19 @@ def modes_at(speed_rpm, count, angles_deg, mechanism=None, level="stiffened",
     return np.array([[float(v) for v in line[1:]] for line in lines])
 
 
-def campbell(study, speeds_rpm):
-    """Frequencies (band over the crank angle) per speed and the harmonic crossings."""
+def campbell(study, speeds_rpm, fmu=None, folder=None):
+    """Frequencies (band over the crank angle) per speed and the harmonic crossings, of the
+    study's FMU ``fmu`` if given (its mechanism extracted into ``folder``)."""
     cfg = study.campbell
     count = int(cfg.get("modes", 2))
     harmonics = int(cfg.get("harmonics", 6))
     step = float(cfg.get("crank_angle_step_deg", 10))
     angles = np.arange(0.0, 360.0, step)
-    level, elements = campbell_model(study)
+    level, elements = campbell_model(study, fmu)
+    mechanism = campbell_mechanism(study, fmu, folder)
     rows = []
     for n in speeds_rpm:
-        f = modes_at(n, count, angles, study.mechanism, level, elements)
+        f = modes_at(n, count, angles, mechanism, level, elements)
         for i in range(count):
             rows.append({"speed_rpm": n, "mode": i + 1, "f_min_Hz": f[:, i].min(),
                          "f_mean_Hz": f[:, i].mean(), "f_max_Hz": f[:, i].max()})
@@ -291,12 +316,12 @@ def campbell(study, speeds_rpm):
     return table, cross.drop_duplicates(["mode", "harmonic"]).sort_values("speed_rpm")
 
 
-def campbell_plot(study, ok, units, folder):
+def campbell_plot(study, ok, units, folder, fmu=None):
     plt = _plt()
     speeds = np.unique(ok["crank.speed"].to_numpy(dtype=float)) * 30.0 / math.pi
     if len(speeds) < 2:
         return []
-    table, cross = campbell(study, speeds)
+    table, cross = campbell(study, speeds, fmu, folder)
     table.to_csv(folder / "campbell.csv", index=False)
     cross.to_csv(folder / "crossings.csv", index=False)
     col = study.campbell.get("output", _reductions(study)[0])
@@ -339,7 +364,7 @@ def campbell_plot(study, ok, units, folder):
     a2.set_ylim(0, f_top)
     a2.set_xlabel("crank speed [rpm]")
     a2.set_ylabel("frequency [Hz]")
-    level, elements = campbell_model(study)
+    level, elements = campbell_model(study, fmu)
     a2.set_title(f"Campbell diagram (ked modes, frozen crank angles; {level}, "
                  f"{elements} el./link)")
     a2.legend(fontsize=7, loc="upper left")

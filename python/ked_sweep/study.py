@@ -217,9 +217,19 @@ def parse_study(text: dict, path: Path | None = None) -> Study:
         level = campbell.get("level")
         if level is not None and level not in ("linear", "stiffened", "exact"):
             raise StudyError(f"campbell.level = {level!r} (linear, stiffened or exact)")
+        if level is not None and "geometric_stiffening" in campbell:
+            raise StudyError("campbell: give `level` or `geometric_stiffening`, not both")
         elements = campbell.get("elements_per_link")
-        if elements is not None and not (isinstance(elements, int) and elements >= 1):
+        if elements is not None and not (type(elements) is int and elements >= 1):
             raise StudyError(f"campbell.elements_per_link = {elements!r}: a whole number >= 1")
+        # The diagram has one model: a level or mesh that varies over the cases is named.
+        for name, key in (("model.level", "level"), ("mesh.elements_per_link",
+                                                      "elements_per_link")):
+            given = campbell.get(key) is not None or (
+                key == "level" and "geometric_stiffening" in campbell)
+            if any(p.name == name for p in params) and not given:
+                raise StudyError(f"campbell: {name} varies over the cases; give "
+                                 f"campbell.{key} for the diagram")
     return Study(name=meta.get("name", path.stem if path else "study"), path=path, fmu=fmu,
                  mechanism=mechanism, drive=drive, fixed=fixed, parameters=params,
                  samples=samples, seed=int(mc.get("seed", 0)), outputs=outputs,
@@ -620,7 +630,7 @@ def _run_study(study, output, workers, scheduler, limit, retry_failed, progress,
     if plots and len(df):
         from . import plots as plotting
 
-        for p in plotting.make_plots(study, df, units, output):
+        for p in plotting.make_plots(study, df, units, output, fmu):
             log(f"wrote {p}")
     log(f"wrote {output / 'results.csv'} and {output / 'results.parquet'} ({len(df)} rows)")
     return df, summary

@@ -46,11 +46,13 @@ struct CallbackLogger {
 }
 
 // SAFETY: the logger is called only from within an FMI call on its instance, on the thread
-// making that call (the instance's messages and the progress of a call under way, which never
-// outlives the call); the standard has the importer make no concurrent calls on one instance.
-// `environment` is an opaque pointer the FMU only passes back to the logger.
+// making that call: the instance's own messages, and the progress reporters of
+// `Log::progress`, which reach the logger only on the thread of the call under way and only
+// until that call returns (its guard revokes them), whatever a slave does with them; the
+// standard has the importer make no concurrent calls on one instance. `environment` is an
+// opaque pointer the FMU only passes back to the logger.
 unsafe impl Send for CallbackLogger {}
-// SAFETY: as for `Send`: shared only with the progress of the call under way, on its thread.
+// SAFETY: as for `Send`: the sink is shared only with those reporters.
 unsafe impl Sync for CallbackLogger {}
 
 impl LogSink for CallbackLogger {

@@ -18,7 +18,9 @@ use std::fmt;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use super::fmu_state::{FmuState, FmuStates, StateDecodeError};
-use super::logging::{Log, LogCategory, LogSink, c_string_argument, c_string_list, optional_real};
+use super::logging::{
+    Log, LogCategory, LogSink, ProgressGuard, c_string_argument, c_string_list, optional_real,
+};
 use super::slave::{
     Causality, ModelDescription, Slave, SlaveError, SlaveFactory, Variability, Variable,
     VariableType,
@@ -669,11 +671,10 @@ impl Instance {
         let function = Function::ExitInitializationMode;
         self.trace(function, format_args!(""));
         self.call(function, |instance| {
-            let progress = instance.log.progress();
-            let messages = instance
-                .slave
-                .exit_initialization(progress)
-                .map_err(slave_error(function))?;
+            let call = instance.observed();
+            let messages = instance.slave.exit_initialization();
+            instance.unobserved(Some(call));
+            let messages = messages.map_err(slave_error(function))?;
             for message in &messages {
                 instance.event(message);
             }
@@ -718,13 +719,32 @@ impl Instance {
     /// `fmi2GetReal`.
     pub fn get_real(&mut self, value_references: &[u32], values: &mut [f64]) -> fmi2Status {
         self.trace(Function::GetReal, format_args!("vr = {value_references:?}"));
-        ok(self.get_values(
+        // Outputs read in initialization mode may build the initial state.
+        let call = (self.state == ModelState::InitializationMode).then(|| self.observed());
+        let status = ok(self.get_values(
             Function::GetReal,
             VariableType::Real,
             value_references,
             values,
             |slave, vr| slave.get_real(vr),
-        ))
+        ));
+        self.unobserved(call);
+        status
+    }
+
+    /// Gives the slave the progress reporter of the call under way ([`Log::progress`]);
+    /// [`Instance::unobserved`] takes it back when the call returns.
+    fn observed(&mut self) -> ProgressGuard {
+        let (progress, call) = self.log.progress();
+        self.slave.observe_progress(Some(progress));
+        call
+    }
+
+    fn unobserved(&mut self, call: Option<ProgressGuard>) {
+        if let Some(call) = call {
+            self.slave.observe_progress(None);
+            drop(call);
+        }
     }
 
     /// `fmi2GetInteger`.

@@ -32,6 +32,7 @@
 use std::ffi::CStr;
 use std::fmt;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::slave::Progress;
 use super::types::fmi2Status;
@@ -181,21 +182,38 @@ impl Log {
 
     /// Messages of the model during a long call (`logEvents`): each passed at once if the
     /// category is enabled when the call begins (no setting changes during a call), else
-    /// dropped.
-    pub fn progress(&self) -> Progress {
-        if self.debug.is_enabled(LogCategory::Events) {
-            let sink = Arc::clone(&self.sink);
-            Arc::new(move |message: &str| {
-                sink.log(fmi2Status::fmi2OK, LogCategory::Events, message)
-            })
-        } else {
-            Arc::new(|_: &str| {})
+    /// dropped. The reporter reaches the sink only from the thread that made it and only
+    /// while the returned guard lives (the call under way): kept or sent elsewhere by a
+    /// slave, it does nothing.
+    pub fn progress(&self) -> (Progress, ProgressGuard) {
+        let live = Arc::new(AtomicBool::new(true));
+        let guard = ProgressGuard(Arc::clone(&live));
+        if !self.debug.is_enabled(LogCategory::Events) {
+            return (Arc::new(|_: &str| {}), guard);
         }
+        let sink = Arc::clone(&self.sink);
+        let thread = std::thread::current().id();
+        let progress: Progress = Arc::new(move |message: &str| {
+            if live.load(Ordering::Acquire) && std::thread::current().id() == thread {
+                sink.log(fmi2Status::fmi2OK, LogCategory::Events, message);
+            }
+        });
+        (progress, guard)
     }
 
     /// The sink, given back when the instance is freed.
     pub fn into_sink(self) -> Arc<dyn LogSink> {
         self.sink
+    }
+}
+
+/// The call a [`Log::progress`] reporter belongs to: dropped when the call returns, after
+/// which the reporter does nothing.
+pub struct ProgressGuard(Arc<AtomicBool>);
+
+impl Drop for ProgressGuard {
+    fn drop(&mut self) {
+        self.0.store(false, Ordering::Release);
     }
 }
 
@@ -221,6 +239,36 @@ pub fn optional_real(value: Option<f64>) -> String {
 mod tests {
     use super::*;
     use LogCategory::{All, Events, StatusError, StatusWarning};
+
+    /// A sink that keeps the messages.
+    #[derive(Default)]
+    struct Kept(std::sync::Mutex<Vec<String>>);
+
+    impl LogSink for Arc<Kept> {
+        fn log(&self, _: fmi2Status, _: LogCategory, message: &str) {
+            self.0.lock().unwrap().push(message.to_owned());
+        }
+    }
+
+    /// A progress reporter logs on its call's thread while the call lasts, and nothing once the
+    /// call's guard is gone or from another thread, nor with `logEvents` off.
+    #[test]
+    fn a_progress_reporter_logs_only_during_its_call_on_its_thread() {
+        let kept = Arc::new(Kept::default());
+        let mut log = Log::new(Box::new(Arc::clone(&kept)), true);
+        let (progress, call) = log.progress();
+        progress("during the call");
+        let elsewhere = Arc::clone(&progress);
+        std::thread::spawn(move || elsewhere("from another thread"))
+            .join()
+            .unwrap();
+        drop(call);
+        progress("after the call");
+        log.debug.set(false, &[Events]);
+        let (quiet, _call) = log.progress();
+        quiet("with logEvents off");
+        assert_eq!(*kept.0.lock().unwrap(), ["during the call"]);
+    }
 
     fn enabled(settings: &DebugLogging) -> Vec<LogCategory> {
         LogCategory::ALL

@@ -223,9 +223,16 @@ pub trait Slave: Send {
     ) -> Result<(), SlaveError>;
 
     /// `fmi2ExitInitializationMode`: the parameters are now fixed; build the model and its
-    /// initial state. Messages worth logging (e.g. what the initial state is) are returned;
-    /// a long build may tell `progress` how it advances meanwhile (logged at once).
-    fn exit_initialization(&mut self, progress: Progress) -> Result<Vec<String>, SlaveError>;
+    /// initial state. Messages worth logging (e.g. what the initial state is) are returned.
+    fn exit_initialization(&mut self) -> Result<Vec<String>, SlaveError>;
+
+    /// Where to tell the progress of the call that follows (`Some`, set by the FMI layer
+    /// before `fmi2ExitInitializationMode` and before `fmi2GetReal` in initialization mode,
+    /// which may build the initial state) until `None` after it; each message is logged at
+    /// once. The default: no progress told.
+    fn observe_progress(&mut self, progress: Option<Progress>) {
+        let _ = progress;
+    }
 
     /// `fmi2DoStep` from `current_time` \[s\] over `step` \[s\] (> 0, already checked).
     fn do_step(&mut self, current_time: f64, step: f64) -> Result<(), SlaveError>;

@@ -533,7 +533,7 @@ impl Slave for Oscillator {
         Ok(())
     }
 
-    fn exit_initialization(&mut self, _progress: Progress) -> Result<Vec<String>, SlaveError> {
+    fn exit_initialization(&mut self) -> Result<Vec<String>, SlaveError> {
         self.state.position = self.state.initial_position;
         self.state.velocity = 0.0;
         Ok(vec![format!(

@@ -102,6 +102,9 @@ pub struct KedSlave {
     /// The engine's state settled at the inputs set since the last step, built on the first
     /// output query; dropped on any set, step or restore.
     answered: RefCell<Option<Engine>>,
+    /// Where the call under way tells how a periodic start advances (set by the FMI layer
+    /// for the call; not part of the state).
+    progress: Option<Progress>,
 }
 
 fn model_error(e: SimulationError) -> SlaveError {
@@ -188,6 +191,7 @@ impl KedSlave {
             answer_crank: false,
             answer_loads: false,
             answered: RefCell::new(None),
+            progress: None,
         }
     }
 
@@ -298,7 +302,7 @@ impl KedSlave {
         }
         let mut preview = self.preview.borrow_mut();
         if preview.is_none() {
-            match self.make_engine(None) {
+            match self.make_engine() {
                 Ok(built) => *preview = Some(built),
                 // Parameters that give no model (reported by fmi2ExitInitializationMode,
                 // which fails with the reason) leave the outputs at their default 0.
@@ -316,11 +320,11 @@ impl KedSlave {
     }
 
     /// Builds the engine of the current parameters and inputs (from a preview if one is
-    /// there) and starts the run with it, telling `progress` how a periodic start advances.
-    fn build(&mut self, progress: Progress) -> Result<Vec<String>, SlaveError> {
+    /// there) and starts the run with it.
+    fn build(&mut self) -> Result<Vec<String>, SlaveError> {
         let (engine, messages) = match self.preview.get_mut().take() {
             Some(built) => built,
-            None => self.make_engine(Some(progress))?,
+            None => self.make_engine()?,
         };
         self.simulation = Some(engine);
         Ok(messages)
@@ -378,9 +382,9 @@ impl KedSlave {
         Ok(engine)
     }
 
-    /// The engine of [`KedSlave::build_engine`], started; a periodic start tells `progress`
-    /// (if any) how it advances ([`start_progress`]).
-    fn make_engine(&self, progress: Option<Progress>) -> Result<(Engine, Vec<String>), SlaveError> {
+    /// The engine of [`KedSlave::build_engine`], started; a periodic start tells the call's
+    /// progress reporter (if any) how it advances ([`start_progress`]).
+    fn make_engine(&self) -> Result<(Engine, Vec<String>), SlaveError> {
         let mut engine = self.build_engine()?;
         let crank = self.crank;
         let steady = self.settings.steady_state && crank.speed != 0.0;
@@ -397,8 +401,8 @@ impl KedSlave {
         } else {
             Start::QuasiStatic
         };
-        if let (true, Some(progress)) = (steady, progress) {
-            engine.observe_marches(Some(start_progress(progress)));
+        if let (true, Some(progress)) = (steady, &self.progress) {
+            engine.observe_marches(Some(start_progress(Arc::clone(progress))));
         }
         let start = engine.start(&self.inputs(), start);
         engine.observe_marches(None);
@@ -923,11 +927,15 @@ impl Slave for KedSlave {
         Ok(())
     }
 
-    fn exit_initialization(&mut self, progress: Progress) -> Result<Vec<String>, SlaveError> {
+    fn exit_initialization(&mut self) -> Result<Vec<String>, SlaveError> {
         self.answer_crank = false;
         self.answer_loads = false;
         self.answered.get_mut().take();
-        self.build(progress)
+        self.build()
+    }
+
+    fn observe_progress(&mut self, progress: Option<Progress>) {
+        self.progress = progress;
     }
 
     fn do_step(&mut self, _current_time: f64, step: f64) -> Result<(), SlaveError> {

@@ -337,13 +337,44 @@ def test_the_campbell_diagrams_model_is_the_studys():
         _campbell_study({"level": "rigid"})
     with pytest.raises(StudyError, match="campbell.elements_per_link = 0"):
         _campbell_study({"elements_per_link": 0})
+    with pytest.raises(StudyError, match="campbell.elements_per_link = True"):
+        _campbell_study({"elements_per_link": True})
+    with pytest.raises(StudyError, match="give `level` or `geometric_stiffening`, not both"):
+        _campbell_study({"level": "exact", "geometric_stiffening": True})
+    swept = {"parameters": {"crank.speed": {"values": [300.0, 600.0], "unit": "rpm"},
+                            "model.level": {"values": [1, 2]}},
+             "outputs": {"rocker.midspan.stress": ["peak"]}, "campbell": {}}
+    with pytest.raises(StudyError, match="model.level varies over the cases"):
+        parse_study(swept)
+    swept["campbell"] = {"level": "exact"}
+    assert campbell_model(parse_study(swept)) == ("exact", 12)
 
 
-def test_the_campbell_default_mesh_is_the_fmus(fmu_path):
-    from ked_sweep.plots import DEFAULT_ELEMENTS_PER_LINK
+def test_the_campbell_defaults_are_the_fmus(fmu_path, tmp_path):
+    """Without the FMU at hand the diagram takes the exported FMUs' defaults (checked here
+    against the FMU's start values); with it, the FMU's own start values and mechanism: an FMU
+    of the six-bar exported at 3 elements per link gives `ked modes` of the six-bar at 3."""
+    from ked_sweep.plots import (DEFAULT_ELEMENTS_PER_LINK, DEFAULT_LEVEL, campbell,
+                                 campbell_model)
+    from ked_sweep.study import ked_bin
 
-    start = model_variables(fmu_path)["mesh.elements_per_link"].start
-    assert int(start) == DEFAULT_ELEMENTS_PER_LINK
+    variables = model_variables(fmu_path)
+    assert int(variables["model.level"].start) == DEFAULT_LEVEL
+    assert int(variables["mesh.elements_per_link"].start) == DEFAULT_ELEMENTS_PER_LINK
+    six_bar = tmp_path / "six_bar.fmu"
+    subprocess.run([str(ked_bin()), "export", "--mechanism", str(REPO / "examples/six_bar.json"),
+                    "--elements-per-link", "3", "-o", str(six_bar)], check=True,
+                   capture_output=True)
+    study = _campbell_study({"modes": 1, "crank_angle_step_deg": 180})
+    assert campbell_model(study, six_bar) == ("stiffened", 3)
+    table, _ = campbell(study, [300.0, 600.0], six_bar, tmp_path)
+    out = subprocess.run([str(ked_bin()), "modes", "--mechanism", str(REPO / "examples/six_bar.json"),
+                          "--level", "stiffened", "--elements-per-link", "3", "--speed-rpm",
+                          "600.0", "--crank-angles", "0,180", "--count", "1"],
+                         check=True, capture_output=True, text=True).stdout
+    f = [float(line.split(",")[1]) for line in out.strip().splitlines()[1:]]
+    row = table.set_index("speed_rpm").loc[600.0]
+    assert (row["f_min_Hz"], row["f_max_Hz"]) == (min(f), max(f))
 
 
 def test_the_campbell_table_is_ked_modes_at_each_speed():
