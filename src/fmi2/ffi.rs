@@ -45,12 +45,13 @@ struct CallbackLogger {
     instance_name: CString,
 }
 
-// SAFETY: the logger is called only from within an FMI call on its instance, on the thread
-// making that call: the instance's own messages, and the progress reporters of
-// `Log::progress`, which reach the logger only on the thread of the call under way and only
-// until that call returns (its guard revokes them), whatever a slave does with them; the
-// standard has the importer make no concurrent calls on one instance. `environment` is an
-// opaque pointer the FMU only passes back to the logger.
+// SAFETY: the logger is called only during an FMI call on its instance, one message at a
+// time: the instance's own messages, and the progress reporters of `Log::progress`, which
+// reach the logger only until the call under way returns (its guard revokes them, waiting for
+// a message under way) and one message at a time, whatever a slave does with them; the
+// standard has the importer make no concurrent calls on one instance, and the component
+// environment and logger stay valid during a call. `environment` is an opaque pointer the FMU
+// only passes back to the logger.
 unsafe impl Send for CallbackLogger {}
 // SAFETY: as for `Send`: the sink is shared only with those reporters.
 unsafe impl Sync for CallbackLogger {}

@@ -32,7 +32,7 @@
 use std::ffi::CStr;
 use std::fmt;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
 
 use super::slave::Progress;
 use super::types::fmi2Status;
@@ -182,19 +182,21 @@ impl Log {
 
     /// Messages of the model during a long call (`logEvents`): each passed at once if the
     /// category is enabled when the call begins (no setting changes during a call), else
-    /// dropped. The reporter reaches the sink only from the thread that made it and only
-    /// while the returned guard lives (the call under way): kept or sent elsewhere by a
-    /// slave, it does nothing.
+    /// dropped. The reporter reaches the sink only while the returned guard lives (the call
+    /// under way), one message at a time: kept by a slave after the call, it does nothing.
+    /// (No thread-local state: a foreign thread's exit must not run a destructor of this
+    /// library, which the importer may have unloaded by then.)
     pub fn progress(&self) -> (Progress, ProgressGuard) {
-        let live = Arc::new(AtomicBool::new(true));
+        let live = Arc::new(Mutex::new(true));
         let guard = ProgressGuard(Arc::clone(&live));
         if !self.debug.is_enabled(LogCategory::Events) {
             return (Arc::new(|_: &str| {}), guard);
         }
         let sink = Arc::clone(&self.sink);
-        let thread = std::thread::current().id();
         let progress: Progress = Arc::new(move |message: &str| {
-            if live.load(Ordering::Acquire) && std::thread::current().id() == thread {
+            // Held while logging: the guard's drop waits for a message under way.
+            let live = live.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+            if *live {
                 sink.log(fmi2Status::fmi2OK, LogCategory::Events, message);
             }
         });
@@ -209,11 +211,14 @@ impl Log {
 
 /// The call a [`Log::progress`] reporter belongs to: dropped when the call returns, after
 /// which the reporter does nothing.
-pub struct ProgressGuard(Arc<AtomicBool>);
+pub struct ProgressGuard(Arc<Mutex<bool>>);
 
 impl Drop for ProgressGuard {
     fn drop(&mut self) {
-        self.0.store(false, Ordering::Release);
+        *self
+            .0
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner()) = false;
     }
 }
 
@@ -250,20 +255,20 @@ mod tests {
         }
     }
 
-    /// A progress reporter logs on its call's thread while the call lasts, and nothing once the
-    /// call's guard is gone or from another thread, nor with `logEvents` off.
+    /// A progress reporter logs while its call lasts, and nothing once the call's guard is
+    /// gone (from any thread), nor with `logEvents` off.
     #[test]
-    fn a_progress_reporter_logs_only_during_its_call_on_its_thread() {
+    fn a_progress_reporter_logs_only_during_its_call() {
         let kept = Arc::new(Kept::default());
         let mut log = Log::new(Box::new(Arc::clone(&kept)), true);
         let (progress, call) = log.progress();
         progress("during the call");
-        let elsewhere = Arc::clone(&progress);
-        std::thread::spawn(move || elsewhere("from another thread"))
-            .join()
-            .unwrap();
         drop(call);
         progress("after the call");
+        let elsewhere = Arc::clone(&progress);
+        std::thread::spawn(move || elsewhere("from another thread after the call"))
+            .join()
+            .unwrap();
         log.debug.set(false, &[Events]);
         let (quiet, _call) = log.progress();
         quiet("with logEvents off");
