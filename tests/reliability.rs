@@ -484,6 +484,48 @@ fn a_periodic_start_reports_its_progress_while_it_runs() {
     }
 }
 
+/// A master that sets crank.angle to the angle at the END of each step (one step ahead; the FMU
+/// takes the inputs as the values at the step's start) gets one fmi2Warning naming the mistake
+/// and the fix, at its first such step, and no more; a master that sets the values at the
+/// communication point steps with fmi2OK throughout.
+#[test]
+fn a_crank_angle_set_one_step_ahead_is_warned_once() {
+    let run = |ahead: bool| {
+        let session = initializing(c"ahead", Drive::Angle);
+        assert_eq!(
+            session.set_boolean(boolean_vr(Drive::Angle, "init.steady_state"), true),
+            OK
+        );
+        let crank = [
+            vr(Drive::Angle, "crank.angle"),
+            vr(Drive::Angle, "crank.speed"),
+        ];
+        assert_eq!(session.set_reals(&crank[1..], &[OMEGA]), OK);
+        assert_eq!(exit_initialization(&session), OK);
+        session.recorder.take();
+        let h = 1e-3;
+        let statuses: Vec<i32> = (0..5)
+            .map(|k| {
+                let t = k as f64 * h;
+                let angle = OMEGA * if ahead { t + h } else { t };
+                assert_eq!(session.set_reals(&crank, &[angle, OMEGA]), OK);
+                session.step(t, h)
+            })
+            .collect();
+        (statuses, session.recorder.warnings())
+    };
+    let (statuses, warnings) = run(true);
+    assert_eq!(statuses, [WARNING, OK, OK, OK, OK], "{warnings:?}");
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(
+        warnings[0].contains("is the crank's angle at the step's end")
+            && warnings[0].contains("set crank.angle, crank.speed and crank.acceleration to their values at t before fmi2DoStep"),
+        "{warnings:?}"
+    );
+    let (statuses, warnings) = run(false);
+    assert_eq!(statuses, [OK; 5], "{warnings:?}");
+}
+
 /// Every declared `max` (and `min`) of a Real parameter or input in the model description is
 /// the bound the FMU enforces: the bound itself is accepted, 0.1 % beyond it refused with the
 /// variable named, for both FMUs.

@@ -105,6 +105,10 @@ pub struct KedSlave {
     /// Where the call under way tells how a periodic start advances (set by the FMI layer
     /// for the call; not part of the state).
     progress: Option<Progress>,
+    /// Warnings of the FMU's own (not the engine's) not yet taken, and whether the crank
+    /// angle was found set one step ahead (warned once per run; not part of the state).
+    warnings: Vec<String>,
+    angle_ahead_warned: bool,
 }
 
 fn model_error(e: SimulationError) -> SlaveError {
@@ -192,6 +196,8 @@ impl KedSlave {
             answer_loads: false,
             answered: RefCell::new(None),
             progress: None,
+            warnings: Vec::new(),
+            angle_ahead_warned: false,
         }
     }
 
@@ -417,6 +423,33 @@ impl KedSlave {
         ];
         Ok((engine, messages))
     }
+}
+
+/// Closest relative match of a crank angle input to the crank's own angle plus one step's
+/// turn that counts as set one step ahead (a master's angle at the step's start differs from
+/// the crank's by far less: the error of its motion over the last step).
+const AHEAD_MATCH: f64 = 1e-2;
+
+/// The warning when the crank angle input `set` of the step from `time` [s] over `step` [s]
+/// is the crank's own angle `own` plus that step's turn at its own speed (the angle at the
+/// step's end, as a master that sends the values at the end of the step sets it), else `None`.
+fn angle_set_ahead(time: f64, step: f64, own: &CrankMotion, set: &CrankMotion) -> Option<String> {
+    let turn = own.speed * step + 0.5 * own.acceleration * step * step;
+    let ahead = set.angle - own.angle;
+    (turn != 0.0 && (ahead - turn).abs() <= AHEAD_MATCH * turn.abs()).then(|| {
+        format!(
+            "crank.angle = {} rad set for the step from t = {} s is the crank's angle at the \
+             step's end ({} rad, {} rad ahead of its {} rad at t: speed x step): the inputs are \
+             the values at the step's start (the communication point), so the crank now runs \
+             a step ahead of the master; set crank.angle, crank.speed and crank.acceleration \
+             to their values at t before fmi2DoStep (warned once)",
+            Shown(set.angle),
+            Shown(time),
+            Shown(own.angle + turn),
+            Shown(ahead),
+            Shown(own.angle)
+        )
+    })
 }
 
 /// Revolutions marched between two progress messages of a periodic start.
@@ -938,7 +971,7 @@ impl Slave for KedSlave {
         self.progress = progress;
     }
 
-    fn do_step(&mut self, _current_time: f64, step: f64) -> Result<(), SlaveError> {
+    fn do_step(&mut self, current_time: f64, step: f64) -> Result<(), SlaveError> {
         let max_step = self.settings.max_step;
         let inputs = self.inputs();
         let engine = self
@@ -946,6 +979,13 @@ impl Slave for KedSlave {
             .as_mut()
             .ok_or_else(|| SlaveError::error("the model is not initialized"))?;
         self.answered.get_mut().take();
+        if self.drive == Drive::Angle && self.answer_crank && !self.angle_ahead_warned {
+            let own = engine.core().crank();
+            if let Some(warning) = angle_set_ahead(current_time, step, &own, &inputs.crank) {
+                self.angle_ahead_warned = true;
+                self.warnings.push(warning);
+            }
+        }
         engine
             .advance(step, &inputs, max_step)
             .map_err(model_error)?;
@@ -981,6 +1021,8 @@ impl Slave for KedSlave {
         self.answer_crank = false;
         self.answer_loads = false;
         self.answered.get_mut().take();
+        self.warnings.clear();
+        self.angle_ahead_warned = false;
         Ok(())
     }
 
@@ -1007,10 +1049,14 @@ impl Slave for KedSlave {
     }
 
     fn take_warnings(&mut self) -> Vec<String> {
-        self.simulation
-            .as_mut()
-            .map(|sim| sim.take_warnings())
-            .unwrap_or_default()
+        let mut warnings = std::mem::take(&mut self.warnings);
+        warnings.extend(
+            self.simulation
+                .as_mut()
+                .map(|sim| sim.take_warnings())
+                .unwrap_or_default(),
+        );
+        warnings
     }
 
     fn restore(&mut self, bytes: &[u8]) -> Result<(), SlaveError> {
