@@ -430,7 +430,7 @@ impl KedSlave {
 /// the crank's by far less: the error of its motion over the last step).
 const AHEAD_MATCH: f64 = 1e-2;
 
-/// The warning when the crank angle input `set` of the step from `time` [s] over `step` [s]
+/// The warning when the crank angle input `set` of the step from `time` \[s\] over `step` \[s\]
 /// is the crank's own angle `own` plus that step's turn at its own speed (the angle at the
 /// step's end, as a master that sends the values at the end of the step sets it), else `None`.
 fn angle_set_ahead(time: f64, step: f64, own: &CrankMotion, set: &CrankMotion) -> Option<String> {
