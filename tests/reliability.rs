@@ -486,44 +486,87 @@ fn a_periodic_start_reports_its_progress_while_it_runs() {
 
 /// A master that sets crank.angle to the angle at the END of each step (one step ahead; the FMU
 /// takes the inputs as the values at the step's start) gets one fmi2Warning naming the mistake
-/// and the fix, at its first such step, and no more; a master that sets the values at the
-/// communication point steps with fmi2OK throughout.
+/// and the fix at the run's first step (after it the crank itself runs a step ahead: no later
+/// step can tell); replayed after restoring the initial state, that step is not warned again.
+/// Masters that set the values at the communication point step with fmi2OK throughout: at a
+/// constant speed, and an oscillating crank that leaves crank.acceleration at 0 (its angle
+/// then lags the true one by about alpha h^2 / 2, which near a speed reversal compares with
+/// speed x step: checked at the first step only, no false warning).
 #[test]
-fn a_crank_angle_set_one_step_ahead_is_warned_once() {
-    let run = |ahead: bool| {
+fn a_crank_angle_set_one_step_ahead_is_warned_at_the_first_step() {
+    let h = 1e-3;
+    let crank = [
+        vr(Drive::Angle, "crank.angle"),
+        vr(Drive::Angle, "crank.speed"),
+    ];
+    let started = |steady: bool| {
         let session = initializing(c"ahead", Drive::Angle);
-        assert_eq!(
-            session.set_boolean(boolean_vr(Drive::Angle, "init.steady_state"), true),
-            OK
-        );
-        let crank = [
-            vr(Drive::Angle, "crank.angle"),
-            vr(Drive::Angle, "crank.speed"),
-        ];
-        assert_eq!(session.set_reals(&crank[1..], &[OMEGA]), OK);
+        if steady {
+            assert_eq!(
+                session.set_boolean(boolean_vr(Drive::Angle, "init.steady_state"), true),
+                OK
+            );
+            assert_eq!(session.set_reals(&crank[1..], &[OMEGA]), OK);
+        }
         assert_eq!(exit_initialization(&session), OK);
         session.recorder.take();
-        let h = 1e-3;
-        let statuses: Vec<i32> = (0..5)
+        session
+    };
+    let run = |session: &Session, motion: &dyn Fn(f64) -> [f64; 2], steps: usize| -> Vec<i32> {
+        (0..steps)
             .map(|k| {
                 let t = k as f64 * h;
-                let angle = OMEGA * if ahead { t + h } else { t };
-                assert_eq!(session.set_reals(&crank, &[angle, OMEGA]), OK);
+                assert_eq!(session.set_reals(&crank, &motion(t)), OK);
                 session.step(t, h)
             })
-            .collect();
-        (statuses, session.recorder.warnings())
+            .collect()
     };
-    let (statuses, warnings) = run(true);
+    // One step ahead at a constant speed.
+    let session = started(true);
+    let initial = session.get_state();
+    let statuses = run(&session, &|t| [OMEGA * (t + h), OMEGA], 5);
+    let warnings = session.recorder.warnings();
     assert_eq!(statuses, [WARNING, OK, OK, OK, OK], "{warnings:?}");
-    assert_eq!(warnings.len(), 1, "{warnings:?}");
     assert!(
-        warnings[0].contains("is the crank's angle at the step's end")
-            && warnings[0].contains("set crank.angle, crank.speed and crank.acceleration to their values at t before fmi2DoStep"),
+        warnings.len() == 1
+            && warnings[0].contains("is about the crank's angle at the step's end")
+            && warnings[0].contains(
+                "set crank.angle, crank.speed and crank.acceleration to their values at t"
+            ),
         "{warnings:?}"
     );
-    let (statuses, warnings) = run(false);
-    assert_eq!(statuses, [OK; 5], "{warnings:?}");
+    assert_eq!(session.set_state(initial), OK);
+    session.free_state(initial);
+    assert_eq!(session.set_reals(&crank, &[OMEGA * h, OMEGA]), OK);
+    assert_eq!(
+        session.step(0.0, h),
+        OK,
+        "{:?}",
+        session.recorder.warnings()
+    );
+    // The values at the communication point.
+    let session = started(true);
+    assert_eq!(run(&session, &|t| [OMEGA * t, OMEGA], 5), [OK; 5]);
+    // An oscillating crank (1 rad, 5 Hz) without its acceleration, phased so that at step 101
+    // the master's angle is the crank's plus exactly twice its turn, ahead = turn: the
+    // signature of a master one step ahead, which only the first step is checked for.
+    let session = started(false);
+    let w = 10.0 * std::f64::consts::PI;
+    let residual = |p: f64| (p + w * h).sin() - p.sin() - 2.0 * w * h * p.cos();
+    let mut phase = std::f64::consts::FRAC_PI_2;
+    for _ in 0..50 {
+        let slope = (residual(phase + 1e-7) - residual(phase - 1e-7)) / 2e-7;
+        phase -= residual(phase) / slope;
+    }
+    assert!(residual(phase).abs() < 1e-12);
+    let shift = phase - w * 100.0 * h;
+    let motion = |t: f64| [(w * t + shift).sin(), w * (w * t + shift).cos()];
+    let statuses = run(&session, &motion, 150);
+    assert!(
+        statuses.iter().all(|&s| s == OK),
+        "{:?}",
+        session.recorder.warnings()
+    );
 }
 
 /// Every declared `max` (and `min`) of a Real parameter or input in the model description is

@@ -45,16 +45,15 @@ struct CallbackLogger {
     instance_name: CString,
 }
 
-// SAFETY: the logger is called only during an FMI call on its instance, one message at a
-// time: the instance's own messages, and the progress reporters of `Log::progress`, which
-// reach the logger only until the call under way returns (its guard revokes them, waiting for
-// a message under way) and one message at a time, whatever a slave does with them; the
-// standard has the importer make no concurrent calls on one instance, and the component
-// environment and logger stay valid during a call. `environment` is an opaque pointer the FMU
-// only passes back to the logger.
+// SAFETY: the logger moves with its instance (which the importer may call from one thread and
+// then another, never from two at once) into the instance's `Log`, whose lock every message
+// passes, so the importer's logger is never called concurrently; and it is called only during
+// an FMI call on the instance: the instance's own messages, and those of the progress
+// reporters of `Log::progress`, which the call's guard revokes when the call returns (waiting
+// for a message under way), whatever a slave does with them. The component environment and
+// the logger are valid during a call; `environment` is an opaque pointer the FMU only passes
+// back to the logger.
 unsafe impl Send for CallbackLogger {}
-// SAFETY: as for `Send`: the sink is shared only with those reporters.
-unsafe impl Sync for CallbackLogger {}
 
 impl LogSink for CallbackLogger {
     fn log(&self, status: fmi2Status, category: LogCategory, message: &str) {

@@ -1488,9 +1488,8 @@ impl Instance {
             ..
         } = self;
         drop(fmu_states);
-        let logger = log.into_sink();
         if let Err(payload) = catch_unwind(AssertUnwindSafe(move || drop(slave))) {
-            logger.log(
+            log.status(
                 fmi2Status::fmi2Fatal,
                 LogCategory::StatusError,
                 &format!(

@@ -31,8 +31,8 @@
 
 use std::ffi::CStr;
 use std::fmt;
-use std::sync::Arc;
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
 
 use super::slave::Progress;
 use super::types::fmi2Status;
@@ -95,9 +95,9 @@ impl LogCategory {
 
 /// Where an instance's messages go: the importer's logger callback (`ffi.rs`), or a recorder
 /// in tests. The sink knows the instance name and the component environment; it must pass
-/// `message` as data, never as a format string. Shared with the [`Progress`] of a call under
-/// way, which runs on the calling thread during that call.
-pub trait LogSink: Send + Sync {
+/// `message` as data, never as a format string. [`Log`] keeps it behind a lock that every
+/// message passes, the instance's own and those of the [`Progress`] of a call under way.
+pub trait LogSink: Send {
     fn log(&self, status: fmi2Status, category: LogCategory, message: &str);
 }
 
@@ -140,9 +140,17 @@ impl DebugLogging {
     }
 }
 
+/// An instance's sink behind the lock every one of its messages passes: one at a time.
+type SharedSink = Arc<Mutex<Box<dyn LogSink>>>;
+
+/// `sink`'s lock, also after a panic while it was held (a sink holds no invariant).
+fn locked(sink: &Mutex<Box<dyn LogSink>>) -> MutexGuard<'_, Box<dyn LogSink>> {
+    sink.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 /// The sink of an instance with its debug-logging settings.
 pub struct Log {
-    sink: Arc<dyn LogSink>,
+    sink: SharedSink,
     /// The current settings.
     pub debug: DebugLogging,
 }
@@ -150,7 +158,7 @@ pub struct Log {
 impl Log {
     pub fn new(sink: Box<dyn LogSink>, logging_on: bool) -> Log {
         Log {
-            sink: Arc::from(sink),
+            sink: Arc::new(Mutex::new(sink)),
             debug: DebugLogging::new(logging_on),
         }
     }
@@ -158,13 +166,13 @@ impl Log {
     /// A message of a status other than `fmi2OK` (`logStatusError`, `logStatusWarning`):
     /// always passed.
     pub fn status(&self, status: fmi2Status, category: LogCategory, message: &str) {
-        self.sink.log(status, category, message);
+        locked(&self.sink).log(status, category, message);
     }
 
     /// An FMI call with its arguments (`logAll`), if enabled: `"<function>(<arguments>)"`.
     pub fn trace(&self, function: &str, arguments: fmt::Arguments<'_>) {
         if self.debug.is_enabled(LogCategory::All) {
-            self.sink.log(
+            locked(&self.sink).log(
                 fmi2Status::fmi2OK,
                 LogCategory::All,
                 &format!("{function}({arguments})"),
@@ -175,8 +183,7 @@ impl Log {
     /// A message of the model or a state transition (`logEvents`), if enabled.
     pub fn event(&self, message: &str) {
         if self.debug.is_enabled(LogCategory::Events) {
-            self.sink
-                .log(fmi2Status::fmi2OK, LogCategory::Events, message);
+            locked(&self.sink).log(fmi2Status::fmi2OK, LogCategory::Events, message);
         }
     }
 
@@ -187,38 +194,38 @@ impl Log {
     /// (No thread-local state: a foreign thread's exit must not run a destructor of this
     /// library, which the importer may have unloaded by then.)
     pub fn progress(&self) -> (Progress, ProgressGuard) {
-        let live = Arc::new(Mutex::new(true));
-        let guard = ProgressGuard(Arc::clone(&live));
+        // Read and written under the sink's lock: the guard's drop waits for a message under
+        // way.
+        let live = Arc::new(AtomicBool::new(true));
+        let guard = ProgressGuard {
+            sink: Arc::clone(&self.sink),
+            live: Arc::clone(&live),
+        };
         if !self.debug.is_enabled(LogCategory::Events) {
             return (Arc::new(|_: &str| {}), guard);
         }
         let sink = Arc::clone(&self.sink);
         let progress: Progress = Arc::new(move |message: &str| {
-            // Held while logging: the guard's drop waits for a message under way.
-            let live = live.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-            if *live {
+            let sink = locked(&sink);
+            if live.load(Ordering::Relaxed) {
                 sink.log(fmi2Status::fmi2OK, LogCategory::Events, message);
             }
         });
         (progress, guard)
     }
-
-    /// The sink, given back when the instance is freed.
-    pub fn into_sink(self) -> Arc<dyn LogSink> {
-        self.sink
-    }
 }
 
 /// The call a [`Log::progress`] reporter belongs to: dropped when the call returns, after
 /// which the reporter does nothing.
-pub struct ProgressGuard(Arc<Mutex<bool>>);
+pub struct ProgressGuard {
+    sink: SharedSink,
+    live: Arc<AtomicBool>,
+}
 
 impl Drop for ProgressGuard {
     fn drop(&mut self) {
-        *self
-            .0
-            .lock()
-            .unwrap_or_else(|poisoned| poisoned.into_inner()) = false;
+        let _sink = locked(&self.sink);
+        self.live.store(false, Ordering::Relaxed);
     }
 }
 

@@ -105,10 +105,12 @@ pub struct KedSlave {
     /// Where the call under way tells how a periodic start advances (set by the FMI layer
     /// for the call; not part of the state).
     progress: Option<Progress>,
-    /// Warnings of the FMU's own (not the engine's) not yet taken, and whether the crank
-    /// angle was found set one step ahead (warned once per run; not part of the state).
+    /// Warnings of the FMU's own (not the engine's) not yet taken, and whether the next step
+    /// is the run's first, whose crank angle input is checked for being set one step ahead
+    /// (after it the crank itself would be a step ahead: no later step can tell; not part of
+    /// the state).
     warnings: Vec<String>,
-    angle_ahead_warned: bool,
+    first_step: bool,
 }
 
 fn model_error(e: SimulationError) -> SlaveError {
@@ -197,7 +199,7 @@ impl KedSlave {
             answered: RefCell::new(None),
             progress: None,
             warnings: Vec::new(),
-            angle_ahead_warned: false,
+            first_step: false,
         }
     }
 
@@ -430,19 +432,19 @@ impl KedSlave {
 /// the crank's by far less: the error of its motion over the last step).
 const AHEAD_MATCH: f64 = 1e-2;
 
-/// The warning when the crank angle input `set` of the step from `time` \[s\] over `step` \[s\]
-/// is the crank's own angle `own` plus that step's turn at its own speed (the angle at the
+/// The warning when the crank angle input `set` of the run's first step, from `time` \[s\]
+/// over `step` \[s\], is the crank's own angle `own` plus that step's turn (the angle at the
 /// step's end, as a master that sends the values at the end of the step sets it), else `None`.
 fn angle_set_ahead(time: f64, step: f64, own: &CrankMotion, set: &CrankMotion) -> Option<String> {
     let turn = own.speed * step + 0.5 * own.acceleration * step * step;
     let ahead = set.angle - own.angle;
     (turn != 0.0 && (ahead - turn).abs() <= AHEAD_MATCH * turn.abs()).then(|| {
         format!(
-            "crank.angle = {} rad set for the step from t = {} s is the crank's angle at the \
-             step's end ({} rad, {} rad ahead of its {} rad at t: speed x step): the inputs are \
-             the values at the step's start (the communication point), so the crank now runs \
-             a step ahead of the master; set crank.angle, crank.speed and crank.acceleration \
-             to their values at t before fmi2DoStep (warned once)",
+            "crank.angle = {} rad set for the first step, from t = {} s, is about the crank's \
+             angle at the step's end ({} rad, {} rad ahead of its {} rad at t: the step's \
+             turn): the inputs are the values at the step's start (the communication point), \
+             so the crank now runs a step ahead of the master; set crank.angle, crank.speed \
+             and crank.acceleration to their values at t before fmi2DoStep",
             Shown(set.angle),
             Shown(time),
             Shown(own.angle + turn),
@@ -964,7 +966,9 @@ impl Slave for KedSlave {
         self.answer_crank = false;
         self.answer_loads = false;
         self.answered.get_mut().take();
-        self.build()
+        let messages = self.build()?;
+        self.first_step = true;
+        Ok(messages)
     }
 
     fn observe_progress(&mut self, progress: Option<Progress>) {
@@ -979,16 +983,14 @@ impl Slave for KedSlave {
             .as_mut()
             .ok_or_else(|| SlaveError::error("the model is not initialized"))?;
         self.answered.get_mut().take();
-        if self.drive == Drive::Angle && self.answer_crank && !self.angle_ahead_warned {
-            let own = engine.core().crank();
-            if let Some(warning) = angle_set_ahead(current_time, step, &own, &inputs.crank) {
-                self.angle_ahead_warned = true;
-                self.warnings.push(warning);
-            }
-        }
+        let ahead = (self.drive == Drive::Angle && self.first_step)
+            .then(|| angle_set_ahead(current_time, step, &engine.core().crank(), &inputs.crank))
+            .flatten();
         engine
             .advance(step, &inputs, max_step)
             .map_err(model_error)?;
+        self.first_step = false;
+        self.warnings.extend(ahead);
         self.answer_crank = false;
         self.answer_loads = false;
         // The inputs now describe the end of the step until the importer sets new ones.
@@ -1022,7 +1024,7 @@ impl Slave for KedSlave {
         self.answer_loads = false;
         self.answered.get_mut().take();
         self.warnings.clear();
-        self.angle_ahead_warned = false;
+        self.first_step = false;
         Ok(())
     }
 
@@ -1176,6 +1178,9 @@ impl Slave for KedSlave {
         let initialized = self.simulation.is_some();
         self.answer_crank = record.answer_crank && initialized;
         self.answer_loads = record.answer_loads && initialized;
+        // The FMU's own warnings belong to the steps since the state was saved.
+        self.warnings.clear();
+        self.first_step = false;
         Ok(())
     }
 }
