@@ -759,6 +759,46 @@ fn the_stiffened_energy_books_close_at_second_order_in_the_step() {
     }
 }
 
+/// Why the stiffened level's books leave out the work of K_G's dependence on the speed where
+/// the speed changes, 1/2 x^T dK_G/domega x alpha (README, Model levels: known gaps): the crank
+/// torque that would close them, alpha x^T G x with G = dK_G/d(omega^2), would add x^T G x to
+/// d torque / d alpha. On the benchmark at the default mesh (K_G of inertia loads alone: no
+/// gravity, no point loads) over a periodic revolution at 600 rpm that is up to about 10^4
+/// times the crank's effective inertia with the elastic dofs free, the whole of that
+/// derivative at the linear and exact levels (the coupling's interface inertia).
+#[test]
+fn closing_the_stiffened_books_at_a_changing_speed_would_swamp_the_effective_inertia() {
+    let mut m = Mechanism::four_bar_benchmark();
+    m.set_elements_per_link(12);
+    assert!(m.gravity == [0.0, 0.0] && m.loads.is_empty());
+    let mut sim = simulation(m, ModelLevel::Stiffened);
+    let steps = 1080;
+    sim.start_periodic(0.0, OMEGA, steps)
+        .expect("periodic state");
+    let h = TAU / OMEGA / steps as f64;
+    let mut largest: f64 = 0.0;
+    for k in 0..steps {
+        if k % 10 == 0 {
+            // x^T K_G x = 2 (U - U_linear) at the same configuration, K_G = omega^2 G.
+            let x = sim.state().displacement.clone();
+            let mut linear = sim.fem().clone();
+            linear.set_level(ModelLevel::Linear);
+            linear
+                .set_configuration(sim.fem().body_motions())
+                .expect("configuration");
+            let kg = 2.0 * (sim.fem().strain_energy(&x) - linear.strain_energy(&x));
+            largest = largest.max((kg / (OMEGA * OMEGA)).abs());
+        }
+        sim.step(h, steady(OMEGA, OMEGA * h * (k + 1) as f64))
+            .expect("step");
+    }
+    let inertia = ked_fmu::sim::sensitivity::effective_inertia(&sim).expect("inertia");
+    assert!(
+        largest > 1000.0 * inertia && (2e-3..4e-3).contains(&largest),
+        "largest x^T G x {largest:e} kg m^2, effective inertia {inertia:e} kg m^2"
+    );
+}
+
 #[test]
 fn the_stiffened_torque_drive_books_close_at_second_order_in_the_step() {
     // The torque drive (benchmark with a 1 kg m2 rotor, damped, no input torque, 0.1 s from
