@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import subprocess
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -283,22 +284,23 @@ def modes_at(speed_rpm, count, angles_deg, mechanism=None, level="stiffened",
     return np.array([[float(v) for v in line[1:]] for line in lines])
 
 
-def campbell(study, speeds_rpm, fmu=None, folder=None):
+def campbell(study, speeds_rpm, fmu=None):
     """Frequencies (band over the crank angle) per speed and the harmonic crossings, of the
-    study's FMU ``fmu`` if given (its mechanism extracted into ``folder``)."""
+    study's FMU ``fmu`` if given (its mechanism extracted to a temporary file)."""
     cfg = study.campbell
     count = int(cfg.get("modes", 2))
     harmonics = int(cfg.get("harmonics", 6))
     step = float(cfg.get("crank_angle_step_deg", 10))
     angles = np.arange(0.0, 360.0, step)
     level, elements = campbell_model(study, fmu)
-    mechanism = campbell_mechanism(study, fmu, folder)
     rows = []
-    for n in speeds_rpm:
-        f = modes_at(n, count, angles, mechanism, level, elements)
-        for i in range(count):
-            rows.append({"speed_rpm": n, "mode": i + 1, "f_min_Hz": f[:, i].min(),
-                         "f_mean_Hz": f[:, i].mean(), "f_max_Hz": f[:, i].max()})
+    with tempfile.TemporaryDirectory() as scratch:
+        mechanism = campbell_mechanism(study, fmu, scratch)
+        for n in speeds_rpm:
+            f = modes_at(n, count, angles, mechanism, level, elements)
+            for i in range(count):
+                rows.append({"speed_rpm": n, "mode": i + 1, "f_min_Hz": f[:, i].min(),
+                             "f_mean_Hz": f[:, i].mean(), "f_max_Hz": f[:, i].max()})
     table = pd.DataFrame(rows)
     crossings = []
     for i in range(1, count + 1):
@@ -321,7 +323,7 @@ def campbell_plot(study, ok, units, folder, fmu=None):
     speeds = np.unique(ok["crank.speed"].to_numpy(dtype=float)) * 30.0 / math.pi
     if len(speeds) < 2:
         return []
-    table, cross = campbell(study, speeds, fmu, folder)
+    table, cross = campbell(study, speeds, fmu)
     table.to_csv(folder / "campbell.csv", index=False)
     cross.to_csv(folder / "crossings.csv", index=False)
     col = study.campbell.get("output", _reductions(study)[0])

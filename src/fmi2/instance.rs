@@ -673,7 +673,7 @@ impl Instance {
         self.call(function, |instance| {
             let call = instance.observed();
             let messages = instance.slave.exit_initialization();
-            instance.unobserved(Some(call));
+            instance.unobserved(call);
             let messages = messages.map_err(slave_error(function))?;
             for message in &messages {
                 instance.event(message);
@@ -728,7 +728,9 @@ impl Instance {
             values,
             |slave, vr| slave.get_real(vr),
         ));
-        self.unobserved(call);
+        if let Some(call) = call {
+            self.unobserved(call);
+        }
         status
     }
 
@@ -740,11 +742,9 @@ impl Instance {
         call
     }
 
-    fn unobserved(&mut self, call: Option<ProgressGuard>) {
-        if let Some(call) = call {
-            self.slave.observe_progress(None);
-            drop(call);
-        }
+    fn unobserved(&mut self, call: ProgressGuard) {
+        self.slave.observe_progress(None);
+        drop(call);
     }
 
     /// `fmi2GetInteger`.

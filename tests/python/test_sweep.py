@@ -367,7 +367,7 @@ def test_the_campbell_defaults_are_the_fmus(fmu_path, tmp_path):
                    capture_output=True)
     study = _campbell_study({"modes": 1, "crank_angle_step_deg": 180})
     assert campbell_model(study, six_bar) == ("stiffened", 3)
-    table, _ = campbell(study, [300.0, 600.0], six_bar, tmp_path)
+    table, _ = campbell(study, [300.0, 600.0], six_bar)
     out = subprocess.run([str(ked_bin()), "modes", "--mechanism", str(REPO / "examples/six_bar.json"),
                           "--level", "stiffened", "--elements-per-link", "3", "--speed-rpm",
                           "600.0", "--crank-angles", "0,180", "--count", "1"],
