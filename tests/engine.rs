@@ -1508,7 +1508,7 @@ fn a_tiny_step_leaves_the_run_where_it_was() {
             // motion's, to the scheme's error: the tiny step restarts it from the equation of
             // motion, as a start does (measured 1.8e-6 of the peak at most; Newmark 5.2e-9).
             let bound = match integrator {
-                IntegratorKind::Newmark => 3e-8,
+                IntegratorKind::Newmark | IntegratorKind::Automatic { .. } => 3e-8,
                 IntegratorKind::GeneralizedAlpha { .. } => 1e-5,
             };
             eprintln!(

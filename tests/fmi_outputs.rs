@@ -231,8 +231,8 @@ fn the_new_outputs_of_the_torque_driven_fmu_are_the_engines() {
 }
 
 /// The variables that were there before keep their value references: the new ones follow
-/// `mesh.dofs`, the last of the older table, and the stability check and the angle drive's
-/// integrator parameters follow the outputs.
+/// `mesh.dofs`, the last of the older table, and the stability check and the integrator
+/// parameters (the angle drive's first, the torque drive's later) follow the outputs.
 #[test]
 fn older_value_references_stay() {
     for drive in Drive::ALL {
@@ -250,15 +250,12 @@ fn older_value_references_stay() {
             .skip_while(|v| v.name != "joint.D.reaction.y")
             .map(|v| v.name.as_str())
             .collect();
-        let expected: &[&str] = match drive {
-            Drive::Angle => &[
-                "joint.D.reaction.y",
-                "init.stability_check",
-                "solver.integrator",
-                "solver.rho_inf",
-            ],
-            Drive::Torque => &["joint.D.reaction.y", "init.stability_check"],
-        };
+        let expected = [
+            "joint.D.reaction.y",
+            "init.stability_check",
+            "solver.integrator",
+            "solver.rho_inf",
+        ];
         assert_eq!(newest, expected);
         // The angle-driven table's older references, as the committed XML of the branch point
         // gave them.

@@ -926,12 +926,12 @@ impl<'a> Sequence<'a> {
             (var.vr, var.settable & st.bit() != 0)
         };
         // mesh.elements_per_link takes 1..=512, model.level 0 (linear), 1 (stiffened) and 2
-        // (exact) in both drives, solver.integrator (angle drive) 0 (Newmark) and 1
-        // (generalized-alpha).
+        // (exact) in both drives, solver.integrator 0 (Newmark), 1 (generalized-alpha) and 2
+        // (automatic).
         let (range, good, bad): (std::ops::RangeInclusive<i32>, &[i32], &[i32]) =
             match var.name.as_str() {
                 "model.level" => (0..=2, &[0, 0, 1, 2], &[-1, 3, i32::MAX, i32::MIN, 0, 1]),
-                "solver.integrator" => (0..=1, &[0, 0, 1], &[-1, 2, i32::MAX, i32::MIN, 0, 1]),
+                "solver.integrator" => (0..=2, &[0, 1, 2], &[-1, 3, i32::MAX, i32::MIN, 0, 2]),
                 _ => (
                     1..=512,
                     &[1, 1, 1, 2],

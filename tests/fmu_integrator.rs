@@ -1,4 +1,4 @@
-//! The angle-driven FMU's time integrator parameters (`solver.integrator`,
+//! The FMUs' time integrator parameters (`solver.integrator`,
 //! `solver.rho_inf`), through the C ABI of the built library, on the undamped slider-crank
 //! (`examples/slider_crank.json` with damping.beta = 0, 8 elements per link, level linear,
 //! 150 rad/s, 1080 steps per revolution): under Newmark's average acceleration its stiff
@@ -131,32 +131,34 @@ fn revolution_peaks(session: &Session, revolutions: usize) -> (Vec<f64>, Option<
     (peaks, None)
 }
 
+/// Both FMUs declare them; the angle FMU starts with Newmark (0), the torque FMU with the
+/// automatic integrator (2: generalized-alpha for its crank without a rotor).
 #[test]
-fn the_integrator_parameters_are_declared_for_the_angle_drive_only() {
-    let md = description();
-    let integrator = md
-        .variables
-        .iter()
-        .find(|v| v.name == "solver.integrator")
-        .expect("declared");
-    assert_eq!(integrator.variable_type, VariableType::Integer);
-    let rho = md
-        .variables
-        .iter()
-        .find(|v| v.name == "solver.rho_inf")
-        .expect("declared");
-    assert_eq!((rho.min, rho.max), (Some(0.0), Some(1.0)));
-    let torque = export::description(
-        &Mechanism::from_json(&text()).expect("valid"),
-        Drive::Torque,
-        "SliderCrankTorque",
-    );
-    assert!(
-        !torque
+fn the_integrator_parameters_are_declared_for_both_drives() {
+    let mechanism = Mechanism::from_json(&text()).expect("valid");
+    for (drive, identifier, start) in [
+        (Drive::Angle, "SliderCrank", 0),
+        (Drive::Torque, "SliderCrankTorque", 2),
+    ] {
+        let md = export::description(&mechanism, drive, identifier);
+        let integrator = md
             .variables
             .iter()
-            .any(|v| v.name.starts_with("solver.integrator") || v.name == "solver.rho_inf")
-    );
+            .find(|v| v.name == "solver.integrator")
+            .expect("declared");
+        assert_eq!(integrator.variable_type, VariableType::Integer);
+        assert_eq!(
+            integrator.start,
+            Some(ked_fmu::fmi2::slave::Start::Integer(start)),
+            "{drive:?}"
+        );
+        let rho = md
+            .variables
+            .iter()
+            .find(|v| v.name == "solver.rho_inf")
+            .expect("declared");
+        assert_eq!((rho.min, rho.max), (Some(0.0), Some(1.0)));
+    }
 }
 
 #[test]
@@ -170,13 +172,15 @@ fn bad_integrator_values_are_refused_with_the_value_named() {
         fresh.unwrap_or_else(|| panic!("{messages:?}"))
     };
     let integrator = vr("solver.integrator", VariableType::Integer);
-    for value in [-1, 2, i32::MAX] {
+    for value in [-1, 3, i32::MAX] {
         let session = fresh();
         let status = session.set_integer(integrator, value);
         common::assert_error(
             &session,
             status,
-            &format!("solver.integrator = {value} is invalid: must be 0 (Newmark) or 1"),
+            &format!(
+                "solver.integrator = {value} is invalid: must be 0 (Newmark), 1 (generalized-alpha) or 2"
+            ),
         );
     }
     let rho = real("solver.rho_inf");

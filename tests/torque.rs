@@ -2,11 +2,21 @@
 //! one-degree-of-freedom equation, energy balance, and consistency with the angle-driven
 //! periodic steady state.
 
+use ked_fmu::fem::integrator::IntegratorKind;
 use ked_fmu::kinematics::four_bar_closed_form;
 use ked_fmu::mechanism::{Damping, Mechanism};
 use ked_fmu::motion::CrankMotion;
 use ked_fmu::sim::TorqueDrivenSimulation;
 use ked_fmu::sim::{AngleDrivenSimulation, ModelLevel, ModelOptions};
+
+/// Generalized-alpha at the FMUs' default spectral radius at infinity.
+const GENERALIZED_ALPHA: IntegratorKind = IntegratorKind::GeneralizedAlpha {
+    spectral_radius: 0.9,
+};
+/// The torque FMU's default integrator.
+const AUTOMATIC: IntegratorKind = IntegratorKind::Automatic {
+    spectral_radius: 0.9,
+};
 
 const OMEGA: f64 = 600.0 * 2.0 * std::f64::consts::PI / 60.0;
 
@@ -211,24 +221,44 @@ fn angle_driven_torque_history_keeps_the_crank_at_speed() {
     assert!(stress_gap < 1e-6 * peak, "stress gap {stress_gap:e} Pa");
 }
 
+/// Under Newmark and generalized-alpha (whose state carries the share of the step's start in
+/// the next step's equations), on the benchmark and on the torque FMU's crank without a rotor
+/// (automatic: generalized-alpha).
 #[test]
 fn snapshot_restore_is_bit_exact() {
-    let mut sim =
-        TorqueDrivenSimulation::new(Mechanism::four_bar_benchmark(), ModelOptions::default())
-            .unwrap();
-    sim.start_quasi_static(0.0, OMEGA, 0.0).unwrap();
-    sim.advance(0.01, 50.0, 0.0, 1e-4).unwrap();
-    let saved = sim.snapshot();
-    sim.advance(0.01, 80.0, 0.0, 1e-4).unwrap();
-    let first = (sim.crank(), sim.probe(0).stress);
-    sim.restore(&saved).unwrap();
-    sim.advance(0.01, 80.0, 0.0, 1e-4).unwrap();
-    let second = (sim.crank(), sim.probe(0).stress);
-    assert_eq!(first.0.angle.to_bits(), second.0.angle.to_bits());
-    assert_eq!(first.0.speed.to_bits(), second.0.speed.to_bits());
-    assert_eq!(first.1.to_bits(), second.1.to_bits());
-    assert!(sim.restore(&saved[..saved.len() - 3]).is_err());
-    assert!(sim.restore(b"garbage").is_err());
+    for (integrator, bare) in [
+        (IntegratorKind::Newmark, false),
+        (GENERALIZED_ALPHA, false),
+        (AUTOMATIC, true),
+    ] {
+        let mechanism = if bare {
+            with_drive_inertia(0.0)
+        } else {
+            Mechanism::four_bar_benchmark()
+        };
+        let options = ModelOptions {
+            integrator,
+            ..Default::default()
+        };
+        let mut sim = TorqueDrivenSimulation::new(mechanism, options).unwrap();
+        sim.start_quasi_static(0.0, OMEGA, 0.0).unwrap();
+        sim.advance(0.01, 50.0, 0.0, 1e-4).unwrap();
+        let saved = sim.snapshot();
+        sim.advance(0.01, 80.0, 0.0, 1e-4).unwrap();
+        let first = (sim.crank(), sim.probe(0).stress);
+        sim.restore(&saved).unwrap();
+        sim.advance(0.01, 80.0, 0.0, 1e-4).unwrap();
+        let second = (sim.crank(), sim.probe(0).stress);
+        assert_eq!(first.0.angle.to_bits(), second.0.angle.to_bits());
+        assert_eq!(first.0.speed.to_bits(), second.0.speed.to_bits());
+        assert_eq!(
+            first.0.acceleration.to_bits(),
+            second.0.acceleration.to_bits()
+        );
+        assert_eq!(first.1.to_bits(), second.1.to_bits());
+        assert!(sim.restore(&saved[..saved.len() - 3]).is_err());
+        assert!(sim.restore(b"garbage").is_err());
+    }
 }
 
 #[test]
@@ -657,4 +687,318 @@ fn far_into_the_run(level: ModelLevel) {
             assert!(*gap < bound * round_off, "{level}, {turns:e}: {worst:?}");
         }
     }
+}
+
+/// The crank without a rotor (`drive.inertia` = 0) from rest under a torque of 50 N m, steps
+/// of 1e-4 s: Newmark's crank acceleration alternates from step to step about its mean
+/// (measured: by +-8,155 rad/s^2 about 268 rad/s^2 over steps 150 to 200, at every level:
+/// average acceleration is not L-stable and the root section's stiff, heavily damped mode keeps
+/// the step's start acceleration, which no torque change leaves consistent with the stiff
+/// root); generalized-alpha at rho_inf = 0.9 damps that spurious alternation by 0.9 per step
+/// (measured +-0.2 rad/s^2), with the same mean within 1 % and fewer Newton iterations per step
+/// (2.3 to 3.0 against 4.5 to 4.6).
+#[test]
+fn generalized_alpha_damps_the_ringing_of_a_crank_without_rotor() {
+    for level in [ModelLevel::Linear, ModelLevel::Stiffened, ModelLevel::Exact] {
+        let run = |integrator: IntegratorKind| {
+            let options = ModelOptions {
+                integrator,
+                level,
+                ..Default::default()
+            };
+            let mut sim = TorqueDrivenSimulation::new(with_drive_inertia(0.0), options).unwrap();
+            sim.start_quasi_static(0.0, 0.0, 0.0).unwrap();
+            let mut accelerations = vec![];
+            let mut iterations = 0;
+            for _ in 0..200 {
+                sim.step(1e-4, 50.0).unwrap();
+                iterations += sim.last_iterations();
+                accelerations.push(sim.crank().acceleration);
+            }
+            let late = &accelerations[150..];
+            let pairs = (late.len() - 1) as f64;
+            let mean: f64 = late.windows(2).map(|w| 0.5 * (w[0] + w[1])).sum::<f64>() / pairs;
+            let alternation: f64 = late
+                .windows(2)
+                .map(|w| 0.5 * (w[0] - w[1]).abs())
+                .sum::<f64>()
+                / pairs;
+            (mean, alternation, iterations as f64 / 200.0)
+        };
+        let newmark = run(IntegratorKind::Newmark);
+        let alpha = run(GENERALIZED_ALPHA);
+        eprintln!(
+            "{level}: Newmark (mean, alternation, iterations) {newmark:?}, generalized-alpha {alpha:?}"
+        );
+        assert!(newmark.1 > 1e3, "{newmark:?}");
+        assert!(alpha.1 < 1.0, "{alpha:?}");
+        assert!(
+            (alpha.0 - newmark.0).abs() < 1e-2 * newmark.0,
+            "{alpha:?} {newmark:?}"
+        );
+        assert!(alpha.2 < newmark.2, "{alpha:?} {newmark:?}");
+    }
+}
+
+/// The crank without a rotor under a torque that a master samples every 1 ms (50 N m + 700 N m
+/// sin(2 pi 10 Hz t), from rest, 50 communication steps) against generalized-alpha at
+/// sub-steps of 2.5e-6 s, the crank speed, acceleration and rocker stress at the communication
+/// points as fractions of their ranges: at the torque FMU's defaults (the automatic integrator:
+/// generalized-alpha 0.9; sub-steps of 1e-4 s) the speed and the stress within 1 % and 2 %
+/// (measured 0.63 % and 1.1 %), the acceleration with the ringing's remainder (1.28 times its
+/// range); at sub-steps of 2.5e-5 s all three within 0.5 %, 5 % and 1 % (measured 0.14 %,
+/// 1.6 %, 0.25 %). Newmark at 1e-4 s: the speed, the acceleration and the stress off by 26 %,
+/// 3,269 times and 46 % of their ranges (asserted: the speed by more than 10 %; 129 % over 100
+/// samples): its root rings after every jump of the torque, and the ringing pumps energy into
+/// the run through the configuration's changes.
+#[test]
+fn a_sampled_torque_on_a_crank_without_rotor_is_followed() {
+    let run = |integrator: IntegratorKind, max_step: f64| {
+        let options = ModelOptions {
+            integrator,
+            ..Default::default()
+        };
+        let mut sim = TorqueDrivenSimulation::new(with_drive_inertia(0.0), options).unwrap();
+        sim.start_quasi_static(0.0, 0.0, 0.0).unwrap();
+        let mut out = vec![];
+        for k in 0..50 {
+            let t = k as f64 * 1e-3;
+            let torque = 50.0 + 700.0 * (2.0 * std::f64::consts::PI * 10.0 * t).sin();
+            sim.advance(1e-3, torque, 0.0, max_step).unwrap();
+            let c = sim.crank();
+            out.push([c.speed, c.acceleration, sim.probe(0).stress]);
+        }
+        (out, sim.generalized_alpha())
+    };
+    let (reference, _) = run(GENERALIZED_ALPHA, 2.5e-6);
+    let errors = |out: &[[f64; 3]]| -> [f64; 3] {
+        std::array::from_fn(|i| {
+            let range = reference.iter().map(|r| r[i].abs()).fold(0.0, f64::max);
+            let error = out
+                .iter()
+                .zip(&reference)
+                .map(|(a, b)| (a[i] - b[i]).abs())
+                .fold(0.0, f64::max);
+            error / range
+        })
+    };
+    let (defaults, alpha) = run(AUTOMATIC, 1e-4);
+    assert!(
+        alpha,
+        "the automatic integrator takes generalized-alpha without a rotor"
+    );
+    let defaults = errors(&defaults);
+    let fine = errors(&run(AUTOMATIC, 2.5e-5).0);
+    let newmark = errors(&run(IntegratorKind::Newmark, 1e-4).0);
+    eprintln!(
+        "speed, acceleration, stress off by (of their ranges): defaults {defaults:?}, at 2.5e-5 s {fine:?}, Newmark {newmark:?}"
+    );
+    assert!(defaults[0] < 1e-2 && defaults[2] < 2e-2, "{defaults:?}");
+    assert!(
+        fine[0] < 5e-3 && fine[1] < 5e-2 && fine[2] < 1e-2,
+        "{fine:?}"
+    );
+    assert!(newmark[0] > 0.1, "{newmark:?}");
+}
+
+/// With a rotor (1 kg m^2) the automatic integrator keeps Newmark, and generalized-alpha's error
+/// (50 N m for 0.05 s from the quasi-static state at 600 rpm) is of the first order in the
+/// step: the differences of the crank speed between the steps 1e-4, 5e-5 and 2.5e-5 s fall by
+/// 2.35 per halving (measured; Newmark's by 3.9, second order). Generalized-alpha's weighted
+/// balance is second order where inertia balances the stiffness; the stiff, overdamped
+/// element modes (stiffness-proportional damping) are balanced by damping instead, and there
+/// the weights' shift gamma - 1/2 = alpha_f - alpha_m (0.053 at rho_inf = 0.9) is a
+/// first-order error. Its size at 1e-4 s is small: the speed within 3e-5 and the rocker
+/// stress within 2e-3 of Newmark's at 2.5e-5 s (measured 1.5e-5 and 9.1e-4).
+#[test]
+fn generalized_alpha_with_a_rotor_is_first_order_and_close() {
+    let run = |integrator: IntegratorKind, h: f64| {
+        let options = ModelOptions {
+            integrator,
+            ..Default::default()
+        };
+        let mut sim = TorqueDrivenSimulation::new(with_drive_inertia(1.0), options).unwrap();
+        sim.start_quasi_static(0.0, OMEGA, 50.0).unwrap();
+        sim.advance(0.05, 50.0, 0.0, h).unwrap();
+        (sim.crank().speed, sim.probe(0).stress)
+    };
+    let steps = [1e-4, 5e-5, 2.5e-5];
+    let alpha: Vec<_> = steps.iter().map(|&h| run(GENERALIZED_ALPHA, h)).collect();
+    let newmark: Vec<_> = steps
+        .iter()
+        .map(|&h| run(IntegratorKind::Newmark, h))
+        .collect();
+    let ratio = |r: &[(f64, f64)]| (r[0].0 - r[1].0) / (r[1].0 - r[2].0);
+    eprintln!(
+        "speed differences fall by {} (generalized-alpha), {} (Newmark)",
+        ratio(&alpha),
+        ratio(&newmark)
+    );
+    assert!((1.8..2.8).contains(&ratio(&alpha)), "{alpha:?}");
+    assert!((3.5..4.5).contains(&ratio(&newmark)), "{newmark:?}");
+    let fine = newmark[2];
+    assert!(
+        (alpha[0].0 - fine.0).abs() < 3e-5 * fine.0,
+        "{alpha:?} {fine:?}"
+    );
+    let options = ModelOptions {
+        integrator: AUTOMATIC,
+        ..Default::default()
+    };
+    let mut sim = TorqueDrivenSimulation::new(with_drive_inertia(1.0), options).unwrap();
+    sim.start_quasi_static(0.0, OMEGA, 50.0).unwrap();
+    assert!(
+        !sim.generalized_alpha(),
+        "the automatic integrator keeps Newmark with a rotor"
+    );
+    assert!(
+        (alpha[0].1 - fine.1).abs() < 2e-3 * fine.1.abs(),
+        "{alpha:?} {fine:?}"
+    );
+}
+
+/// The energy books (driver work = change of kinetic + strain energy + damping work) with a
+/// rotor of 0.025 kg m^2 (the ABI test's), 50 N m for 0.1 s from the quasi-static state at 600
+/// rpm: Newmark closes them at second order (-8.4e-4, -2.0e-4, -5.0e-5 of the driver work at
+/// h = 2e-4, 1e-4, 5e-5 s: ratios 4.16, 4.04), generalized-alpha at rho_inf = 0.9 at first
+/// order (-1.26e-2, -6.2e-3, -3.0e-3: ratios 2.05, 2.03): the damping work of the
+/// overdamped element modes, whose velocities it gets to the first order (above).
+#[test]
+fn generalized_alpha_closes_the_energy_books_at_first_order() {
+    for (integrator, order) in [(IntegratorKind::Newmark, 2), (GENERALIZED_ALPHA, 1)] {
+        let mismatch: Vec<f64> = [2e-4, 1e-4, 5e-5]
+            .iter()
+            .map(|&h| {
+                let options = ModelOptions {
+                    integrator,
+                    ..Default::default()
+                };
+                let mut sim =
+                    TorqueDrivenSimulation::new(with_drive_inertia(0.025), options).unwrap();
+                sim.start_quasi_static(0.0, OMEGA, 50.0).unwrap();
+                let e0 = sim.kinetic_energy() + sim.strain_energy();
+                sim.advance(0.1, 50.0, 0.0, h).unwrap();
+                let e = sim.energy();
+                let change = sim.kinetic_energy() + sim.strain_energy() - e0;
+                (e.driver_work - e.damping_work - change) / e.driver_work
+            })
+            .collect();
+        eprintln!("{integrator:?}: books off by {mismatch:?} of the driver work");
+        let expected = f64::from(1u32 << order);
+        for pair in mismatch.windows(2) {
+            let ratio = pair[0] / pair[1];
+            assert!(
+                (ratio - expected).abs() < 0.25,
+                "{integrator:?}: ratio {ratio}, {mismatch:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn scratch_kinetic() {
+    for (kind, h) in [
+        (IntegratorKind::Newmark, 1e-4),
+        (GENERALIZED_ALPHA, 1e-4),
+        (IntegratorKind::Newmark, 1.25e-5),
+        (GENERALIZED_ALPHA, 1.25e-5),
+        (IntegratorKind::Newmark, 3e-6),
+    ] {
+        let options = ModelOptions {
+            integrator: kind,
+            ..Default::default()
+        };
+        let mut sim = TorqueDrivenSimulation::new(with_drive_inertia(0.025), options).unwrap();
+        sim.start_quasi_static(0.0, 62.83, 50.0).unwrap();
+        let mut line = String::new();
+        for _ in 0..10 {
+            sim.advance(0.01, 50.0, 0.0, h).unwrap();
+            line += &format!("{:.2}/{:.2} ", sim.kinetic_energy(), sim.strain_energy());
+        }
+        eprintln!(
+            "{kind:?} {h}: {line} speed {} angle {}",
+            sim.crank().speed,
+            sim.crank().angle
+        );
+    }
+}
+
+#[test]
+fn scratch_beta() {
+    for beta in [1.4e-4, 1.4e-5, 1.4e-6] {
+        let run = |max_step: f64| {
+            let options = ModelOptions {
+                integrator: GENERALIZED_ALPHA,
+                ..Default::default()
+            };
+            let mut m = with_drive_inertia(0.0);
+            m.damping.beta = beta;
+            let mut sim = TorqueDrivenSimulation::new(m, options).unwrap();
+            sim.start_quasi_static(0.0, 0.0, 0.0).unwrap();
+            let mut out = vec![];
+            for k in 0..50 {
+                let t = k as f64 * 1e-3;
+                let torque = 50.0 + 700.0 * (2.0 * std::f64::consts::PI * 10.0 * t).sin();
+                // bypass the bound: step directly
+                let n = (1e-3 / max_step).round() as usize;
+                for _ in 0..n {
+                    sim.step(1e-3 / n as f64, torque).unwrap();
+                }
+                let c = sim.crank();
+                out.push([c.speed, c.acceleration, sim.probe(0).stress]);
+            }
+            out
+        };
+        let reference = run(2.5e-6);
+        for h in [1e-4, 5e-5, 2.5e-5, 1e-5] {
+            let out = run(h);
+            let e: Vec<f64> = (0..3)
+                .map(|i| {
+                    let range = reference.iter().map(|r| r[i].abs()).fold(0.0, f64::max);
+                    out.iter()
+                        .zip(&reference)
+                        .map(|(a, b)| (a[i] - b[i]).abs())
+                        .fold(0.0, f64::max)
+                        / range
+                })
+                .collect();
+            eprintln!("beta {beta} h {h}: {e:?}");
+        }
+    }
+}
+
+/// A sudden release of the whole working torque of a crank without a rotor (from the 600 rpm
+/// periodic state, which needs -725 N m at 0 rad, to 0 N m) is not resolved at sub-steps of
+/// 1e-4 s: the crank speed 50 ms later (the coasting linkage's, 97.4 rad/s) is off by 55 %
+/// under generalized-alpha (0.9; 43.7 rad/s) and 14 % under Newmark (84.0 rad/s) against
+/// sub-steps of 6.25e-6 s, by 2.6 % at 2.5e-5 s (generalized-alpha; asserted below 4 %) and
+/// 0.5 % at 1.25e-5 s (measured): the released root's transient, which the damping's time
+/// scale (beta = 1.4e-4 s) sets, needs sub-steps of a fraction of it.
+#[test]
+fn a_released_crank_without_rotor_needs_short_sub_steps() {
+    let started = |integrator: IntegratorKind| {
+        let options = ModelOptions {
+            integrator,
+            ..Default::default()
+        };
+        let mut sim = TorqueDrivenSimulation::new(with_drive_inertia(0.0), options).unwrap();
+        sim.start_periodic(0.0, OMEGA, 0.0, 1000).unwrap();
+        sim
+    };
+    let alpha = started(AUTOMATIC);
+    assert!(alpha.generalized_alpha());
+    let speed = |mut sim: TorqueDrivenSimulation, max_step: f64| {
+        sim.advance(0.05, 0.0, 0.0, max_step).unwrap();
+        sim.crank().speed
+    };
+    let reference = speed(alpha.clone(), 6.25e-6);
+    let off = |s: f64| (s - reference).abs() / reference;
+    let coarse = off(speed(alpha.clone(), 1e-4));
+    let fine = off(speed(alpha, 2.5e-5));
+    let newmark = off(speed(started(IntegratorKind::Newmark), 1e-4));
+    eprintln!(
+        "crank speed 50 ms after the release {reference:.3} rad/s; off by {coarse:.3} (1e-4 s), {fine:.4} (2.5e-5 s), Newmark {newmark:.3} (1e-4 s)"
+    );
+    assert!(coarse > 0.2 && newmark > 0.05, "{coarse} {newmark}");
+    assert!(fine < 0.04, "{fine}");
 }

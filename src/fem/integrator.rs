@@ -102,6 +102,11 @@ pub enum IntegratorKind {
     Newmark,
     /// Generalized-alpha with the given spectral radius at infinite frequency, in [0, 1].
     GeneralizedAlpha { spectral_radius: f64 },
+    /// Generalized-alpha with the given spectral radius where the drive's model needs
+    /// numerical damping, Newmark's average acceleration elsewhere: the torque drive's crank
+    /// without a rotor takes generalized-alpha (module docs of `src/sim/torque.rs`), every
+    /// other model Newmark (as [`Integrator`] does).
+    Automatic { spectral_radius: f64 },
 }
 
 /// Elastic state on the free dofs at one instant.
@@ -174,11 +179,12 @@ pub struct Integrator {
     forces: Vec<f64>,
 }
 
-impl Integrator {
-    /// Workspace for `model`.
-    pub fn new(model: &ElasticLinkage, kind: IntegratorKind) -> Self {
-        let (alpha_m, alpha_f) = match kind {
-            IntegratorKind::Newmark => (0.0, 0.0),
+impl IntegratorKind {
+    /// The scheme's weights and Newmark parameters [am, af, beta, gamma] (module doc):
+    /// [0, 0, 1/4, 1/2] for Newmark's average acceleration (and [`IntegratorKind::Automatic`]).
+    pub fn parameters(self) -> [f64; 4] {
+        let (alpha_m, alpha_f) = match self {
+            IntegratorKind::Newmark | IntegratorKind::Automatic { .. } => (0.0, 0.0),
             IntegratorKind::GeneralizedAlpha { spectral_radius } => {
                 let rho = spectral_radius.clamp(0.0, 1.0);
                 ((2.0 * rho - 1.0) / (rho + 1.0), rho / (rho + 1.0))
@@ -186,6 +192,14 @@ impl Integrator {
         };
         let gamma = 0.5 - alpha_m + alpha_f;
         let beta = 0.25 * (1.0 - alpha_m + alpha_f).powi(2);
+        [alpha_m, alpha_f, beta, gamma]
+    }
+}
+
+impl Integrator {
+    /// Workspace for `model`.
+    pub fn new(model: &ElasticLinkage, kind: IntegratorKind) -> Self {
+        let [alpha_m, alpha_f, beta, gamma] = kind.parameters();
         let n = model.free_dofs();
         Integrator {
             kind,

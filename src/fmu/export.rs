@@ -245,7 +245,7 @@ C = alpha M + beta K (Rayleigh). Three model levels (<code>model.level</code>, s
 the table below): 0 linear (the equation above), 1 stiffened (plus the geometric stiffness of
 the kineto-static section forces), 2 exact (geometrically exact beams, Newton at every step).
 Elements per link: <code>mesh.elements_per_link</code> (1 at level 0 is the paper's 18-dof model).
-Time integration: Newmark average acceleration (where <code>solver.integrator</code> is declared, the angle-driven FMU, it may be generalized-alpha with <code>solver.rho_inf</code>) in sub-steps no longer than <code>solver.max_step</code>; an undamped model under Newmark warns (its stiff modes can grow).</p>
+Time integration (<code>solver.integrator</code>): 0 Newmark average acceleration (the angle-driven FMU's default), 1 generalized-alpha with <code>solver.rho_inf</code>, 2 automatic (the torque-driven FMU's default: generalized-alpha for a crank without a rotor, whose stiff root section rings under Newmark after every change of the torque, Newmark for a crank with one), in sub-steps no longer than <code>solver.max_step</code>; an undamped model under Newmark warns (its stiff modes can grow).</p>
 <p>Links: {links}.</p>
 <h2>Conventions</h2>
 <ul>

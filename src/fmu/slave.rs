@@ -25,6 +25,7 @@ use std::time::Instant;
 use super::Drive;
 use super::variables::{
     Binding, DEFAULT_LEVEL, DEFAULT_MAX_STEP, DEFAULT_SPECTRAL_RADIUS, VariableTable,
+    default_integrator,
 };
 use crate::fem::IntegratorKind;
 
@@ -37,8 +38,8 @@ struct Settings {
     max_step: f64,
     level: ModelLevel,
     steady_state: bool,
-    /// solver.integrator: generalized-alpha (true) or Newmark (false), angle drive.
-    generalized_alpha: bool,
+    /// solver.integrator: 0 Newmark, 1 generalized-alpha, 2 automatic.
+    integrator: i32,
     /// solver.rho_inf: generalized-alpha's spectral radius at infinite frequency \[1\].
     spectral_radius: f64,
     /// init.stability_check: a periodic start estimates its Floquet multipliers.
@@ -48,23 +49,34 @@ struct Settings {
 impl Settings {
     /// The time integrator the settings name.
     fn integrator(&self) -> IntegratorKind {
-        if self.generalized_alpha {
-            IntegratorKind::GeneralizedAlpha {
-                spectral_radius: self.spectral_radius,
-            }
+        let spectral_radius = self.spectral_radius;
+        match self.integrator {
+            1 => IntegratorKind::GeneralizedAlpha { spectral_radius },
+            2 => IntegratorKind::Automatic { spectral_radius },
+            _ => IntegratorKind::Newmark,
+        }
+    }
+
+    /// Checks a value of solver.integrator.
+    fn integrator_code(value: i32) -> Result<i32, String> {
+        if (0..=2).contains(&value) {
+            Ok(value)
         } else {
-            IntegratorKind::Newmark
+            Err(format!(
+                "solver.integrator = {value} is invalid: must be 0 (Newmark), 1 (generalized-alpha) or 2 (automatic: generalized-alpha for the torque drive's crank without a rotor, else Newmark)"
+            ))
         }
     }
 }
 
-impl Default for Settings {
-    fn default() -> Self {
+impl Settings {
+    /// The start values of the FMU of `drive`.
+    fn of(drive: Drive) -> Self {
         Settings {
             max_step: DEFAULT_MAX_STEP,
             level: DEFAULT_LEVEL,
             steady_state: false,
-            generalized_alpha: false,
+            integrator: default_integrator(drive),
             spectral_radius: DEFAULT_SPECTRAL_RADIUS,
             stability_check: true,
         }
@@ -186,7 +198,7 @@ impl KedSlave {
             table,
             base: mechanism.clone(),
             mechanism,
-            settings: Settings::default(),
+            settings: Settings::of(drive),
             crank,
             angle_derivatives: [None, None],
             load_inputs: vec![[0.0; 3]; loads],
@@ -680,7 +692,7 @@ impl Slave for KedSlave {
         match self.binding(vr)? {
             Binding::ElementsPerLink => Ok(self.mechanism.links[0].elements as i32),
             Binding::ModelLevel => Ok(self.settings.level.number()),
-            Binding::Integrator => Ok(i32::from(self.settings.generalized_alpha)),
+            Binding::Integrator => Ok(self.settings.integrator),
             Binding::DofCount => self.output(|s| s.core().dof_count() as i32),
             _ => Err(SlaveError::error(format!(
                 "{} is not an Integer",
@@ -712,15 +724,8 @@ impl Slave for KedSlave {
                 Ok(())
             }
             Binding::Integrator => {
-                self.settings.generalized_alpha = match value {
-                    0 => false,
-                    1 => true,
-                    _ => {
-                        return Err(SlaveError::error(format!(
-                            "solver.integrator = {value} is invalid: must be 0 (Newmark) or 1 (generalized-alpha)"
-                        )));
-                    }
-                };
+                self.settings.integrator =
+                    Settings::integrator_code(value).map_err(SlaveError::error)?;
                 Ok(())
             }
             _ => Err(SlaveError::error(format!(
@@ -1009,7 +1014,7 @@ impl Slave for KedSlave {
 
     fn reset(&mut self) -> Result<(), SlaveError> {
         self.mechanism = self.base.clone();
-        self.settings = Settings::default();
+        self.settings = Settings::of(self.drive);
         self.crank = CrankMotion {
             angle: self.base.driver.reference_angle,
             ..Default::default()
@@ -1042,7 +1047,7 @@ impl Slave for KedSlave {
             load_inputs: self.load_inputs.clone(),
             answer_crank: self.answer_crank,
             answer_loads: self.answer_loads,
-            integrator: i32::from(self.settings.generalized_alpha),
+            integrator: self.settings.integrator,
             spectral_radius: self.settings.spectral_radius,
             stability_check: self.settings.stability_check,
             simulation: self.simulation.as_ref().map(|sim| sim.snapshot()),
@@ -1084,11 +1089,8 @@ impl Slave for KedSlave {
             level: ModelLevel::from_number(record.level.into())
                 .ok_or_else(|| bad("corrupted model.level"))?,
             steady_state: record.steady_state,
-            generalized_alpha: match record.integrator {
-                0 => false,
-                1 => true,
-                _ => return Err(bad("corrupted solver.integrator")),
-            },
+            integrator: Settings::integrator_code(record.integrator)
+                .map_err(|_| bad("corrupted solver.integrator"))?,
             spectral_radius: record.spectral_radius,
             stability_check: record.stability_check,
         };

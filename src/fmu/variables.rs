@@ -97,6 +97,18 @@ pub const DEFAULT_LEVEL: ModelLevel = ModelLevel::Stiffened;
 /// the CLI's `--rho-inf` \[1\].
 pub const DEFAULT_SPECTRAL_RADIUS: f64 = 0.9;
 
+/// The start value of `solver.integrator` of the FMU of `drive`: 0 (Newmark) for the angle
+/// drive, 2 (automatic) for the torque drive, whose crank without a rotor (the default
+/// `drive.inertia` = 0) rings at the sub-step's Nyquist frequency under Newmark after every
+/// change of the torque and takes generalized-alpha (module docs of `src/sim/torque.rs`),
+/// while a crank with a rotor keeps Newmark's second order.
+pub fn default_integrator(drive: Drive) -> i32 {
+    match drive {
+        Drive::Angle => 0,
+        Drive::Torque => 2,
+    }
+}
+
 impl Binding {
     /// The range declared in `modelDescription.xml` (`min`, `max`, inclusive): the
     /// [`Binding::magnitude_bound`] as `max` (and `-max` as `min` for signed quantities), 0 as
@@ -897,31 +909,34 @@ pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
         "With init.steady_state: estimate the periodic state's largest Floquet multipliers and warn if it is parametrically unstable (true), or skip the estimate (false: for design studies whose cases are known to be stable; at the default mesh a case of the tolerance study then costs 0.3 to 0.5 s instead of 1.6 to 2.4 s)".into(),
         Binding::StabilityCheck,
     );
-    if drive == Drive::Angle {
-        // The torque drive's Newton iteration is built on Newmark's relations alone.
-        b.add(
-            "solver.integrator".into(),
-            VariableType::Integer,
-            Causality::Parameter,
-            Variability::Fixed,
-            Some(Start::Integer(0)),
-            None,
-            None,
-            "Time integrator: 0 Newmark's average acceleration (no numerical damping), 1 generalized-alpha (damps the modes near the sub-step's Nyquist frequency by solver.rho_inf: for an undamped model, whose stiff modes Newmark leaves undamped)".into(),
-            Binding::Integrator,
-        );
-        b.add(
-            "solver.rho_inf".into(),
-            VariableType::Real,
-            Causality::Parameter,
-            Variability::Fixed,
-            Some(Start::Real(DEFAULT_SPECTRAL_RADIUS)),
-            Some("1"),
-            None,
-            "Spectral radius at infinite frequency of generalized-alpha (solver.integrator = 1), between 0 and 1: 1 is Newmark's average acceleration, lower values damp the unresolved modes more".into(),
-            Binding::SpectralRadius,
-        );
-    }
+    let automatic = match drive {
+        Drive::Angle => "as 0 here",
+        Drive::Torque => {
+            "the default here: generalized-alpha for a crank without a rotor (drive.inertia = 0 and any rotor below 1 % of the mechanism's inertia), whose root section rings at the Nyquist frequency under Newmark after every change of the torque, and Newmark for a crank with a rotor"
+        }
+    };
+    b.add(
+        "solver.integrator".into(),
+        VariableType::Integer,
+        Causality::Parameter,
+        Variability::Fixed,
+        Some(Start::Integer(default_integrator(drive))),
+        None,
+        None,
+        format!("Time integrator: 0 Newmark's average acceleration (no numerical damping, second order), 1 generalized-alpha (damps the modes near the sub-step's Nyquist frequency by solver.rho_inf, e.g. those of an undamped model, which Newmark leaves undamped; of the first order where damping dominates), 2 automatic ({automatic})"),
+        Binding::Integrator,
+    );
+    b.add(
+        "solver.rho_inf".into(),
+        VariableType::Real,
+        Causality::Parameter,
+        Variability::Fixed,
+        Some(Start::Real(DEFAULT_SPECTRAL_RADIUS)),
+        Some("1"),
+        None,
+        "Spectral radius at infinite frequency of generalized-alpha (solver.integrator = 1, or 2 where it takes generalized-alpha), between 0 and 1: 1 is Newmark's average acceleration, lower values damp the unresolved modes more".into(),
+        Binding::SpectralRadius,
+    );
     let mut table = VariableTable {
         variables: b.variables,
         bindings: b.bindings,

@@ -22,7 +22,8 @@
 //! elastic energy on the crank (K turns with the links): with it the crank equation is the
 //! Lagrange equation of the model's kinetic and strain energy, and the input work equals the
 //! change of kinetic plus strain energy plus the damping work. Both unknowns are integrated
-//! with Newmark's average acceleration.
+//! with Newmark's average acceleration or generalized-alpha ([`ModelOptions::integrator`];
+//! below).
 //!
 //! # The step: Newton's method on (u, phi)
 //!
@@ -69,6 +70,44 @@
 //! not L-stable, so after a sudden change of torque that mode rings at the step's Nyquist
 //! frequency, decaying over hundreds of steps: the crank acceleration output alternates
 //! in sign from step to step while the speed and angle stay smooth.
+//!
+//! # Generalized-alpha
+//!
+//! With [`IntegratorKind::GeneralizedAlpha`] both unknowns take the Chung-Hulbert relations of
+//! [`crate::fem::integrator`] (Newmark's with beta = (1 - am + af)^2 / 4,
+//! gamma = 1/2 - am + af), and the step's equations weigh the end and the start: with I the
+//! inertia (M_ff delta'' + theta'' (M q)_f on the elastic rows, (M q)_f . delta'' + q^T M q
+//! theta'' on the crank's) and B every other term (damping, stiffness, the pulls, the loads
+//! and the input torque, as in the residual above),
+//!
+//! ```text
+//! (1 - am) I1 + (1 - af) B1 + [am I0 + af B0] = 0,
+//! ```
+//!
+//! the bracket the start's share, computed once at the end of each step (and at a start) and
+//! kept in the state (the snapshot carries it); the Jacobian's blocks take the weights. It
+//! damps the highest frequencies by the spectral radius rho_inf per step: the crank without a
+//! rotor no longer rings (`tests/torque.rs`: the alternation of the crank acceleration after a
+//! torque step falls from +-8,155 to +-0.2 rad/s^2 at rho_inf = 0.9, in about half the Newton
+//! iterations). Its error is of the first order in the step where damping rather than inertia
+//! balances the stiffness (the overdamped element modes: the weights' shift
+//! af - am = 0.053 at rho_inf = 0.9), and small: with a 1 kg m^2 rotor the crank speed within
+//! 1.5e-5 and the rocker stress within 9e-4 of the converged ones at 1e-4 s (tested). With it
+//! the predictor keeps both Taylor terms.
+//!
+//! # The automatic integrator
+//!
+//! [`IntegratorKind::Automatic`] (the torque FMU's default) takes generalized-alpha for a crank
+//! without a rotor (its effective inertia below [`SMOOTH_CRANK_SHARE`] of the rigid one at the
+//! start) and Newmark's average acceleration for a crank with one, whose root mode the step
+//! resolves and whose books Newmark closes at second order. Under a torque that a master
+//! samples every 1 ms (a sine of 700 N m at 10 Hz about 50 N m, from rest, 50 ms), the crank
+//! without a rotor at sub-steps of 1e-4 s follows the crank speed and the rocker stress within
+//! 0.6 % and 1.1 % of their ranges under generalized-alpha (0.9), against 26 % and 46 % under
+//! Newmark, whose ringing pumps energy into the run through the configuration's changes; the crank
+//! acceleration at the communication points still carries the ringing's remainder there
+//! (1.3 times its range; rho_inf^10 = 0.35 of it is left after the ten sub-steps of a
+//! communication step), within 1.6 % at sub-steps of 2.5e-5 s (`tests/torque.rs`).
 //!
 //! Neglected, as in the angle-driven model: second-order coupling of the elastic
 //! displacements into the rigid kinematics (the configuration is the rigid one), and
@@ -167,6 +206,17 @@ pub struct TorqueDrive {
     smooth_crank: bool,
     /// Sub-steps the last step was completed in.
     substeps: usize,
+    /// The time integrator asked for ([`ModelOptions::integrator`]).
+    kind: IntegratorKind,
+    /// The time integrator's weights and Newmark parameters (module docs): `kind`'s, where
+    /// that is [`IntegratorKind::Automatic`] chosen at the start.
+    scheme: Scheme,
+    /// Generalized-alpha's share of the step's start in its equations, alpha_m I0 + alpha_f B0
+    /// (inertia and other forces of the start; module docs): elastic rows [N, N m] (zeros
+    /// under Newmark).
+    start_share: Vec<f64>,
+    /// The same of the crank row [N m].
+    start_share_crank: f64,
     matrix: SkylineMatrix,
     mass_factor: SkylineMatrix,
     /// Link motions at unit crank speed and zero crank acceleration.
@@ -211,6 +261,75 @@ struct ExactBuffers {
     mode: Vec<f64>,
     tangent_q: Vec<f64>,
     tangent_mode: Vec<f64>,
+}
+
+/// The time integrator of the torque drive (module docs): generalized-alpha's weights of the
+/// step's start in its equations and its Newmark parameters; Newmark's average acceleration
+/// is alpha_m = alpha_f = 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Scheme {
+    alpha_m: f64,
+    alpha_f: f64,
+    beta: f64,
+    gamma: f64,
+    /// Whether the highest frequencies are damped (a spectral radius at infinity below 1).
+    damps: bool,
+}
+
+impl Scheme {
+    fn new(kind: IntegratorKind) -> Self {
+        let [alpha_m, alpha_f, beta, gamma] = kind.parameters();
+        let damps = matches!(kind, IntegratorKind::GeneralizedAlpha { spectral_radius } if spectral_radius < 1.0);
+        Scheme {
+            alpha_m,
+            alpha_f,
+            beta,
+            gamma,
+            damps,
+        }
+    }
+
+    /// Whether the step's equations weigh its start (generalized-alpha).
+    fn weighs_start(&self) -> bool {
+        self.alpha_m != 0.0 || self.alpha_f != 0.0
+    }
+
+    /// The step's equations at the end's crank acceleration `theta2` [rad/s^2] (configured
+    /// without it): the end's inertia weighted 1 - alpha_m, its other forces 1 - alpha_f, plus
+    /// the start's share.
+    fn step(&self, theta2: f64) -> Equations {
+        let inertia = 1.0 - self.alpha_m;
+        Equations {
+            inertia,
+            force: 1.0 - self.alpha_f,
+            mode: inertia * theta2,
+            start: self.weighs_start(),
+        }
+    }
+
+    /// The start's share alpha_m I + alpha_f B of the state, configured with its crank
+    /// acceleration `theta2` [rad/s^2] (whose share of the loads P - M d2R0, -theta2 M q,
+    /// belongs to the inertia: the mode's coefficient takes it back from the forces).
+    fn share(&self, theta2: f64) -> Equations {
+        Equations {
+            inertia: self.alpha_m,
+            force: self.alpha_f,
+            mode: (self.alpha_m - self.alpha_f) * theta2,
+            start: false,
+        }
+    }
+}
+
+/// Weights of one evaluation of the torque drive's equations: of the inertia of the elastic
+/// accelerations, of every other force (damping, stiffness, loads, the input torque), the
+/// coefficient of the rigid-body mode's inertia M q [rad/s^2], and whether the start's share
+/// is added.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Equations {
+    inertia: f64,
+    force: f64,
+    mode: f64,
+    start: bool,
 }
 
 fn scaled(unit: &[LinkMotion], speed: f64, acceleration: f64, out: &mut [LinkMotion]) {
@@ -263,7 +382,11 @@ impl TorqueDrive {
     /// The step's predictor (module docs): the crank angle increment \[rad\] returned, the
     /// elastic increment into `increment`, from the step's start `start`, `start_state`.
     fn predict(&mut self, h: f64, start: CrankMotion, start_state: &ElasticState) -> f64 {
-        let taylor = if self.smooth_crank { 0.0 } else { 0.5 * h * h };
+        let taylor = if self.smooth_crank && !self.scheme.damps {
+            0.0
+        } else {
+            0.5 * h * h
+        };
         for ((u, v), a) in self
             .increment
             .iter_mut()
@@ -304,8 +427,8 @@ impl Drive for TorqueDrive {
     }
 
     fn undamped_remedy(&self) -> Option<&'static str> {
-        Some(
-            "the torque drive integrates with Newmark only: a small stiffness-proportional damping (beta) damps them",
+        (!self.scheme.damps).then_some(
+            "generalized-alpha with a spectral radius at infinity below 1 damps them (as does any damping)",
         )
     }
 
@@ -322,6 +445,10 @@ impl Drive for TorqueDrive {
             iterations: 0,
             smooth_crank: false,
             substeps: 0,
+            kind: core.options.integrator,
+            scheme: Scheme::new(core.options.integrator),
+            start_share: vec![0.0; n],
+            start_share_crank: 0.0,
             matrix: fem.mass().clone(),
             mass_factor,
             unit: vec![LinkMotion::default(); links],
@@ -396,8 +523,11 @@ impl Drive for TorqueDrive {
             Start::QuasiStatic => {
                 sim.start_quasi_static(crank.angle, crank.speed, torque)?;
                 Ok(format!(
-                    "initial state: crank angle {:.6} rad, speed {:.6} rad/s, input torque {:.6} N m, kineto-static deflection, no elastic velocity",
-                    crank.angle, crank.speed, torque
+                    "initial state: crank angle {:.6} rad, speed {:.6} rad/s, input torque {:.6} N m, kineto-static deflection, no elastic velocity; {}",
+                    crank.angle,
+                    crank.speed,
+                    torque,
+                    sim.integration_note()
                 ))
             }
             Start::Periodic {
@@ -412,8 +542,10 @@ impl Drive for TorqueDrive {
                     check_stability,
                 )?;
                 Ok(format!(
-                    "initial state: periodic steady state of the angle-driven model at {:.6} rad/s ({steps} steps per revolution), input torque {:.6} N m; {stability}",
-                    crank.speed, torque
+                    "initial state: periodic steady state of the angle-driven model at {:.6} rad/s ({steps} steps per revolution), input torque {:.6} N m; {}; {stability}",
+                    crank.speed,
+                    torque,
+                    sim.integration_note()
                 ))
             }
         }
@@ -446,21 +578,40 @@ impl Drive for TorqueDrive {
         })
     }
 
+    /// The input torque, and under generalized-alpha the start's share of the next step
+    /// (crank row, then the elastic rows).
     fn saved_values(&self) -> Vec<f64> {
-        vec![self.torque]
+        let mut values = vec![self.torque];
+        if self.scheme.weighs_start() {
+            values.push(self.start_share_crank);
+            values.extend_from_slice(&self.start_share);
+        }
+        values
     }
 
     fn restore_values(&mut self, values: &[f64]) -> Result<(), SimulationError> {
-        match values {
-            [torque] => {
-                self.torque = *torque;
-                Ok(())
-            }
-            _ => Err(SimulationError::InvalidState(format!(
-                "the torque drive saves 1 value (the input torque), the state has {}",
+        let expected = if self.scheme.weighs_start() {
+            2 + self.start_share.len()
+        } else {
+            1
+        };
+        if values.len() != expected {
+            return Err(SimulationError::InvalidState(format!(
+                "the torque drive saves {expected} values (the input torque{}), the state has {}",
+                if expected > 1 {
+                    " and generalized-alpha's share of the step's start"
+                } else {
+                    ""
+                },
                 values.len()
-            ))),
+            )));
         }
+        self.torque = values[0];
+        if expected > 1 {
+            self.start_share_crank = values[1];
+            self.start_share.copy_from_slice(&values[2..]);
+        }
+        Ok(())
     }
 }
 
@@ -563,8 +714,65 @@ impl Simulation<TorqueDrive> {
             speed,
             acceleration: theta2,
         })?;
+        // The automatic integrator: generalized-alpha for a crank without a rotor.
+        if let IntegratorKind::Automatic { spectral_radius } = self.drive.kind {
+            self.drive.scheme = Scheme::new(if self.drive.smooth_crank {
+                IntegratorKind::Newmark
+            } else {
+                IntegratorKind::GeneralizedAlpha { spectral_radius }
+            });
+            self.drive.start_share.iter_mut().for_each(|s| *s = 0.0);
+            self.drive.start_share_crank = 0.0;
+        }
+        self.update_start_share();
         self.reset_ledger();
         Ok(())
+    }
+
+    /// The time integration of the run, for the start's message.
+    fn integration_note(&self) -> String {
+        let scheme = match self.drive.kind {
+            IntegratorKind::Newmark => "Newmark's average acceleration".to_string(),
+            IntegratorKind::GeneralizedAlpha { spectral_radius } => {
+                format!("generalized-alpha (rho_inf {spectral_radius})")
+            }
+            IntegratorKind::Automatic { spectral_radius } => {
+                if self.generalized_alpha() {
+                    format!(
+                        "generalized-alpha (rho_inf {spectral_radius}, automatic: the crank has no rotor)"
+                    )
+                } else {
+                    "Newmark's average acceleration (automatic: the crank has a rotor)".to_string()
+                }
+            }
+        };
+        format!("time integration: {scheme}")
+    }
+
+    /// Whether the steps integrate with generalized-alpha (asked for, or chosen at the start
+    /// by [`IntegratorKind::Automatic`] for a crank without a rotor).
+    pub fn generalized_alpha(&self) -> bool {
+        self.drive.scheme.weighs_start()
+    }
+
+    /// Generalized-alpha's share of the next step's start, alpha_m I + alpha_f B, from the
+    /// current state (configured with its crank acceleration; [`Scheme::share`]); nothing
+    /// under Newmark.
+    fn update_start_share(&mut self) {
+        let scheme = self.drive.scheme;
+        if !scheme.weighs_start() {
+            return;
+        }
+        let equations = scheme.share(self.core.crank.acceleration);
+        let torque = self.drive.torque;
+        let crank = if self.core.fem.options().exact() {
+            self.exact_residual(equations, torque, false)
+        } else {
+            self.residual(equations, torque, false)
+        };
+        let drive = &mut self.drive;
+        drive.start_share.copy_from_slice(&drive.residual);
+        drive.start_share_crank = crank;
     }
 
     /// Starts at crank angle `angle` \[rad\] and speed `speed` [rad/s] under input torque
@@ -737,6 +945,7 @@ impl Simulation<TorqueDrive> {
             acceleration: theta2,
             ..crank
         })?;
+        self.update_start_share();
         self.drive.substeps = 1;
         self.book_step(h)
     }
@@ -783,9 +992,11 @@ impl Simulation<TorqueDrive> {
             return self.exact_newton_step(h, torque);
         }
         let n = self.core.fem.free_dofs();
-        // Average acceleration (beta = 1/4, gamma = 1/2).
-        let coefficients = newmark_coefficients(0.25, 0.5, h);
+        let scheme = self.drive.scheme;
+        let coefficients = newmark_coefficients(scheme.beta, scheme.gamma, h);
         let [c0, c1, c2, c3, c4, c5] = coefficients;
+        // The weights of the end's inertia and other forces (1 and 1 under Newmark).
+        let (w_i, w_f) = (1.0 - scheme.alpha_m, 1.0 - scheme.alpha_f);
         let start = self.core.crank;
         // The state at the start of the step, in a buffer kept between steps (no allocation).
         let mut start_state = std::mem::take(&mut self.drive.start_buffer);
@@ -822,12 +1033,15 @@ impl Simulation<TorqueDrive> {
             }
             configured = Some(theta);
             self.set_iterate(&start_state, &coefficients);
-            let r = self.residual(c0 * phi - theta_a, torque, false);
+            let equations = scheme.step(c0 * phi - theta_a);
+            let r = self.residual(equations, torque, false);
             if refresh {
                 let d = self.core.fem.damping();
+                let mass_coefficient = w_i * c0 + w_f * c1 * d.alpha;
+                let stiffness_coefficient = w_f * (1.0 + c1 * d.beta);
                 self.core.fem.assemble(
-                    c0 + c1 * d.alpha,
-                    1.0 + c1 * d.beta,
+                    mass_coefficient,
+                    stiffness_coefficient,
                     &mut self.drive.matrix,
                 );
                 if self.drive.matrix.factor().is_err() {
@@ -846,32 +1060,39 @@ impl Simulation<TorqueDrive> {
                     &mut drive.row,
                 );
                 for i in 0..n {
-                    drive.row[i] += (c0 + c1 * d.alpha) * drive.mq[i]
-                        + (1.0 + c1 * d.beta) * drive.kq[i]
-                        + c1 * drive.gradient[i];
+                    drive.row[i] = w_f * drive.row[i]
+                        + (mass_coefficient * drive.mq[i]
+                            + stiffness_coefficient * drive.kq[i]
+                            + w_f * c1 * drive.gradient[i]);
                 }
                 // The unknown angle is taken along the rigid-body mode: du = dy - q_f d_phi,
                 // so that the elastic dofs' rigid share of the root's rotation cancels in the
                 // column before any solve (the crank's own inertia with the elastic dofs
                 // free can be a small remainder of the mechanism's). The column's shift:
-                // c0 (M q)_f (the phi-derivative of theta'' (M q)_f) - J_xx q_f, with
-                // J_xx = (c0 + c1 alpha) M + (1 + c1 beta) K - beta G.
+                // w_i c0 (M q)_f (the phi-derivative of w_i theta'' (M q)_f) - J_xx q_f, with
+                // J_xx = (w_i c0 + w_f c1 alpha) M + w_f (1 + c1 beta) K - w_f beta G.
                 drive.mode.copy_from_slice(&drive.q[..n]);
                 for i in 0..n {
-                    drive.work[i] = (c0 + c1 * d.alpha) * drive.mode[i];
+                    drive.work[i] = mass_coefficient * drive.mode[i];
                 }
                 fem.mass_times(&drive.work, &mut drive.shift);
                 for i in 0..n {
-                    drive.work[i] = (1.0 + c1 * d.beta) * drive.mode[i];
+                    drive.work[i] = stiffness_coefficient * drive.mode[i];
                 }
-                fem.stiffness_corotation_times(&drive.work, -d.beta, &drive.mode, &mut drive.work2);
+                fem.stiffness_corotation_times(
+                    &drive.work,
+                    -w_f * d.beta,
+                    &drive.mode,
+                    &mut drive.work2,
+                );
                 for i in 0..n {
-                    drive.shift[i] = c0 * drive.mq[i] - drive.shift[i] - drive.work2[i];
+                    drive.shift[i] = w_i * c0 * drive.mq[i] - drive.shift[i] - drive.work2[i];
                 }
-                let shift_tt = c0 * dot(&drive.q, &drive.mq) - dot(&drive.row, &drive.mode);
+                let shift_tt = w_i * c0 * dot(&drive.q, &drive.mq) - dot(&drive.row, &drive.mode);
                 configured = None;
-                let rates = [c0, c1, theta_a, theta_v];
-                let Some(s) = self.angle_column(theta, phi, rates, torque, r, shift_tt, false)
+                let rates = [c1, theta_v];
+                let Some(s) =
+                    self.angle_column(theta, phi, rates, equations, torque, r, shift_tt, false)
                 else {
                     break;
                 };
@@ -961,14 +1182,15 @@ impl Simulation<TorqueDrive> {
             }
             None => self.configure(crank)?,
         }
+        self.update_start_share();
         self.book_step(h)?;
         self.drive.start_buffer = start_state;
         Ok(true)
     }
 
     /// The rest of the Jacobian's phi column, by a forward difference in the crank angle at the
-    /// same theta'' (configuration and speed move together; `rates` = [c0, c1, theta_a,
-    /// theta_v] of the step, `phi` the iterate's angle increment \[rad\]), eliminated against the
+    /// same theta'' (configuration and speed move together; `rates` = [c1, theta_v] of the
+    /// step, `equations` the iterate's, `phi` its angle increment \[rad\]), eliminated against the
     /// factored elastic block: leaves the column of d_phi, A^-1 (shifted column) + q_f, in the
     /// drive's `column` and returns the Schur complement S [N m/rad] (`r` the crank row at the
     /// iterate [N m], `shift_tt` the analytic part of its phi-derivative); None if the
@@ -978,13 +1200,14 @@ impl Simulation<TorqueDrive> {
         &mut self,
         theta: f64,
         phi: f64,
-        rates: [f64; 4],
+        rates: [f64; 2],
+        equations: Equations,
         torque: f64,
         r: f64,
         shift_tt: f64,
         exact: bool,
     ) -> Option<f64> {
-        let [c0, c1, theta_a, theta_v] = rates;
+        let [c1, theta_v] = rates;
         let n = self.core.fem.free_dofs();
         let perturbed = theta + ANGLE_PERTURBATION;
         let e = perturbed - theta;
@@ -1003,9 +1226,9 @@ impl Simulation<TorqueDrive> {
         self.core.hold_stiffening_rate(false);
         configured.ok()?;
         let r_e = if exact {
-            self.exact_residual(c0 * phi - theta_a, torque, true)
+            self.exact_residual(equations, torque, true)
         } else {
-            self.residual(c0 * phi - theta_a, torque, true)
+            self.residual(equations, torque, true)
         };
         let drive = &mut self.drive;
         for i in 0..n {
@@ -1024,56 +1247,68 @@ impl Simulation<TorqueDrive> {
         Some(schur)
     }
 
-    /// The step's equations at the configured crank motion (angle, speed, no acceleration)
-    /// for the elastic iterate in the core's state, the crank acceleration `theta2`
-    /// [rad/s^2] and the input torque `torque` [N m]: the elastic rows
-    /// M (a + alpha v) + theta'' (M q)_f + K (x + beta v) - beta G x - (P - M a0)_f [N, N m]
-    /// into the drive's `residual` (or `column` if `perturbed`) and K x into `kx` (or
-    /// `kx_perturbed`); returns the crank row
-    /// (M q)_f . (a + alpha v) + q^T M q theta'' + (K q)_f . (x + beta v) + dU/dtheta
-    /// + dD/dtheta' - tau - q^T (P - M a0) [N m].
-    fn residual(&mut self, theta2: f64, torque: f64, perturbed: bool) -> f64 {
+    /// The step's equations (`eq`: [`Scheme::step`] or [`Scheme::share`]) at the configured
+    /// crank motion for the elastic iterate in the core's state and the input torque `torque`
+    /// [N m]: the elastic rows
+    /// M (w_i a + w_f alpha v) + c (M q)_f + w_f [K (x + beta v) - beta G x - (P - M a0)_f]
+    /// (+ the start's share) [N, N m] into the drive's `residual` (or `column` if `perturbed`)
+    /// and K x into `kx` (or `kx_perturbed`); returns the crank row
+    /// (M q)_f . (w_i a + w_f alpha v) + q^T M q c + w_f [(K q)_f . (x + beta v) +
+    /// dU/dtheta + dD/dtheta' - tau - q^T (P - M a0)] (+ the start's share) [N m]; w_i, w_f the
+    /// weights of the inertia and the other forces, c the mode's coefficient. Under Newmark
+    /// (w_i = w_f = 1, c = theta'') these are the equations at the step's end.
+    fn residual(&mut self, eq: Equations, torque: f64, perturbed: bool) -> f64 {
         let n = self.core.fem.free_dofs();
         let fem = &self.core.fem;
         let drive = &mut self.drive;
         let d = fem.damping();
         let s = &self.core.state;
         let (x, v, a) = (&s.displacement, &s.velocity, &s.acceleration);
+        let (w_i, w_f) = (eq.inertia, eq.force);
         let (out, kx) = if perturbed {
             (&mut drive.column, &mut drive.kx_perturbed)
         } else {
             (&mut drive.residual, &mut drive.kx)
         };
         for i in 0..n {
-            drive.work[i] = a[i] + d.alpha * v[i];
+            drive.work[i] = w_i * a[i] + w_f * d.alpha * v[i];
         }
         let inertia = dot(&drive.mq[..n], &drive.work);
         fem.mass_times(&drive.work, out);
         fem.stiffness_times(x, kx);
         if d.beta != 0.0 {
             for i in 0..n {
-                drive.work[i] = d.beta * v[i];
+                drive.work[i] = w_f * d.beta * v[i];
             }
-            fem.stiffness_corotation_times(&drive.work, -d.beta, x, &mut drive.work2);
+            fem.stiffness_corotation_times(&drive.work, -w_f * d.beta, x, &mut drive.work2);
             for i in 0..n {
                 out[i] += drive.work2[i];
             }
         }
         let load = fem.load();
         for i in 0..n {
-            out[i] += kx[i] + theta2 * drive.mq[i] - load[i];
+            out[i] += w_f * kx[i] + eq.mode * drive.mq[i] - w_f * load[i];
         }
         let kq = &drive.kq[..n];
         let [strain, damping, corotation] = fem.mode_forces(x, v, &self.core.rates);
-        inertia
-            + dot(&drive.q, &drive.mq) * theta2
-            + dot(kq, x)
-            + d.beta * dot(kq, v)
-            + strain
-            + damping
-            - d.beta * corotation
-            - torque
-            - dot(&drive.q, fem.load_all())
+        // The terms in the order of the Newmark equations (bit for bit the same there).
+        let crank = inertia
+            + dot(&drive.q, &drive.mq) * eq.mode
+            + w_f * dot(kq, x)
+            + w_f * d.beta * dot(kq, v)
+            + w_f * strain
+            + w_f * damping
+            - w_f * d.beta * corotation
+            - w_f * torque
+            - w_f * dot(&drive.q, fem.load_all());
+        if eq.start {
+            for (o, s) in out.iter_mut().zip(&drive.start_share) {
+                *o += s;
+            }
+            crank + drive.start_share_crank
+        } else {
+            crank
+        }
     }
 
     /// Advances by `duration` \[s\] in equal sub-steps no longer than `max_step` \[s\], under the
@@ -1105,55 +1340,67 @@ impl Simulation<TorqueDrive> {
 /// block elimination along the rigid-body mode, step halving and limits as the other levels
 /// (module doc), on the geometrically exact balance of the total configuration R0 + delta.
 impl Simulation<TorqueDrive> {
-    /// The exact level's equations at the configured crank motion (angle, speed, no
-    /// acceleration) for the elastic iterate in the core's state, the crank acceleration
-    /// `theta2` [rad/s^2] and the input torque `torque` [N m]: the elastic rows
-    /// M (a + alpha v) + theta'' (M q)_f + f(x) + f_d(x, v) - (P - M a0)_f [N, N m] into the
-    /// drive's `residual` (or `column` if `perturbed`), f + f_d the exact elastic and objective
-    /// damping forces on all dofs into the exact buffers; returns the crank row, the
-    /// projection of the balance of all dofs on the rigid-body mode q,
-    /// (M q)_f . (a + alpha v) + q^T M q theta'' + q . (f + f_d) - tau - q . (P - M a0) [N m].
-    fn exact_residual(&mut self, theta2: f64, torque: f64, perturbed: bool) -> f64 {
+    /// The exact level's equations (`eq` as in [`Simulation::residual`]) at the configured
+    /// crank motion for the elastic iterate in the core's state and the input torque `torque`
+    /// [N m]: the elastic rows
+    /// M (w_i a + w_f alpha v) + c (M q)_f + w_f [f(x) + f_d(x, v) - (P - M a0)_f] (+ the
+    /// start's share) [N, N m] into the drive's `residual` (or `column` if `perturbed`), f + f_d
+    /// the exact elastic and objective damping forces on all dofs into the exact buffers;
+    /// returns the crank row, the projection of the balance of all dofs on the rigid-body mode
+    /// q, (M q)_f . (w_i a + w_f alpha v) + q^T M q c + w_f [q . (f + f_d) - tau -
+    /// q . (P - M a0)] (+ the start's share) [N m].
+    fn exact_residual(&mut self, eq: Equations, torque: f64, perturbed: bool) -> f64 {
         let n = self.core.fem.free_dofs();
         let fem = &self.core.fem;
         let drive = &mut self.drive;
         let d = fem.damping();
         let s = &self.core.state;
         let (x, v, a) = (&s.displacement, &s.velocity, &s.acceleration);
+        let (w_i, w_f) = (eq.inertia, eq.force);
         let out = if perturbed {
             &mut drive.column
         } else {
             &mut drive.residual
         };
         for i in 0..n {
-            drive.work[i] = a[i] + d.alpha * v[i];
+            drive.work[i] = w_i * a[i] + w_f * d.alpha * v[i];
         }
         let inertia = dot(&drive.mq[..n], &drive.work);
         fem.mass_times(&drive.work, out);
         fem.exact_forces(x, Some(v), &mut drive.exact.forces);
         let load = fem.load();
         for i in 0..n {
-            out[i] += drive.exact.forces[i] + theta2 * drive.mq[i] - load[i];
+            out[i] += w_f * drive.exact.forces[i] + eq.mode * drive.mq[i] - w_f * load[i];
         }
-        inertia + dot(&drive.q, &drive.mq) * theta2 + dot(&drive.q, &drive.exact.forces)
-            - torque
-            - dot(&drive.q, fem.load_all())
+        let crank =
+            inertia + dot(&drive.q, &drive.mq) * eq.mode + w_f * dot(&drive.q, &drive.exact.forces)
+                - w_f * torque
+                - w_f * dot(&drive.q, fem.load_all());
+        if eq.start {
+            for (o, s) in out.iter_mut().zip(&drive.start_share) {
+                *o += s;
+            }
+            crank + drive.start_share_crank
+        } else {
+            crank
+        }
     }
 
     /// The exact level's Jacobian blocks at the iterate in the core's state (Newmark
-    /// coefficients `c0`, `c1`): the elastic block A = (c0 + c1 alpha) M + (1 + c1 beta) K_T(x)
+    /// coefficients `c0`, `c1`, the weights `w_i` and `w_f` of the end's inertia and other
+    /// forces): the elastic block A = (w_i c0 + w_f c1 alpha) M + w_f (1 + c1 beta) K_T(x)
     /// factored into the drive's `matrix` (the damping's tangent taken as beta K_T, as in the
     /// angle drive's exact step; where K_T(x) is not positive definite, K_T(0) = K(theta)),
-    /// the crank row's gradient in u, (c0 + c1 alpha) (M q)_f + (1 + c1 beta) (K_T q)_f, into
-    /// `row`, and the column shift of the change of unknowns along the rigid-body mode,
-    /// c0 (M q)_f - A q_f, into `shift`; returns its crank entry c0 q^T M q - row . q_f, or
-    /// `None` if no tangent factors.
-    fn exact_jacobian(&mut self, c0: f64, c1: f64) -> Option<f64> {
+    /// the crank row's gradient in u, (w_i c0 + w_f c1 alpha) (M q)_f + w_f (1 + c1 beta)
+    /// (K_T q)_f, into `row`, and the column shift of the change of unknowns along the
+    /// rigid-body mode, w_i c0 (M q)_f - A q_f, into `shift`; returns its crank entry
+    /// w_i c0 q^T M q - row . q_f, or `None` if no tangent factors.
+    fn exact_jacobian(&mut self, [c0, c1]: [f64; 2], [w_i, w_f]: [f64; 2]) -> Option<f64> {
         let n = self.core.fem.free_dofs();
         let fem = &self.core.fem;
         let drive = &mut self.drive;
         let d = fem.damping();
-        let (mass, stiffness) = (c0 + c1 * d.alpha, 1.0 + c1 * d.beta);
+        let (mass, stiffness) = (w_i * c0 + w_f * c1 * d.alpha, w_f * (1.0 + c1 * d.beta));
         drive.work.copy_from_slice(&self.core.state.displacement);
         fem.assemble_exact_tangent(mass, stiffness, &drive.work, &mut drive.matrix);
         if drive.matrix.factor().is_err() {
@@ -1176,9 +1423,10 @@ impl Simulation<TorqueDrive> {
         }
         fem.mass_times(&drive.work2, &mut drive.shift);
         for i in 0..n {
-            drive.shift[i] = c0 * drive.mq[i] - drive.shift[i] - stiffness * e.tangent_mode[i];
+            drive.shift[i] =
+                w_i * c0 * drive.mq[i] - drive.shift[i] - stiffness * e.tangent_mode[i];
         }
-        Some(c0 * dot(&drive.q, &drive.mq) - dot(&drive.row, &drive.mode))
+        Some(w_i * c0 * dot(&drive.q, &drive.mq) - dot(&drive.row, &drive.mode))
     }
 
     /// Attempts one step of `h` \[s\] at the exact level: Newton's method on (u, phi) as
@@ -1190,8 +1438,10 @@ impl Simulation<TorqueDrive> {
     /// back at the step's start.
     fn exact_newton_step(&mut self, h: f64, torque: f64) -> Result<bool, SimulationError> {
         let n = self.core.fem.free_dofs();
-        let coefficients = newmark_coefficients(0.25, 0.5, h);
+        let scheme = self.drive.scheme;
+        let coefficients = newmark_coefficients(scheme.beta, scheme.gamma, h);
         let [c0, c1, c2, c3, c4, c5] = coefficients;
+        let weights = [1.0 - scheme.alpha_m, 1.0 - scheme.alpha_f];
         let start = self.core.crank;
         let mut start_state = std::mem::take(&mut self.drive.start_buffer);
         copy_state(&self.core.state, &mut start_state);
@@ -1226,15 +1476,23 @@ impl Simulation<TorqueDrive> {
             }
             configured = Some(theta);
             self.set_iterate(&start_state, &coefficients);
-            let r = self.exact_residual(c0 * phi - theta_a, torque, false);
+            let equations = scheme.step(c0 * phi - theta_a);
+            let r = self.exact_residual(equations, torque, false);
             if refresh {
-                let Some(shift_tt) = self.exact_jacobian(c0, c1) else {
+                let Some(shift_tt) = self.exact_jacobian([c0, c1], weights) else {
                     break;
                 };
                 configured = None;
-                let rates = [c0, c1, theta_a, theta_v];
-                let Some(s) = self.angle_column(theta, phi, rates, torque, r, shift_tt, true)
-                else {
+                let Some(s) = self.angle_column(
+                    theta,
+                    phi,
+                    [c1, theta_v],
+                    equations,
+                    torque,
+                    r,
+                    shift_tt,
+                    true,
+                ) else {
                     break;
                 };
                 schur = s;

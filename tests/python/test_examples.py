@@ -119,7 +119,9 @@ def test_the_torque_driven_fmu_fed_the_angle_driven_torque_keeps_the_design_spee
     per revolution): the angle-driven one at constant speed records its crank torque after
     every step, the torque-driven one gets that torque as its input for the same step (the
     torque its step's end balances) and must turn at the design speed, its crank angle and
-    probe stress on the angle-driven run's."""
+    probe stress on the angle-driven run's. Both integrate with Newmark (the torque FMU's
+    default, automatic, takes generalized-alpha for these cranks without a rotor, whose step
+    is not the inverse of the angle drive's Newmark step)."""
     name, description, fmus, _ = example
     speed = SPEEDS[name]
     steps = 360
@@ -152,7 +154,7 @@ def test_the_torque_driven_fmu_fed_the_angle_driven_torque_keeps_the_design_spee
         torque_fmu.setReal([rt["crank.speed0"], rt["solver.max_step"], rt["crank.torque"]],
                            [speed, h, start_torque])
         torque_fmu.setBoolean([rt["init.steady_state"]], [True])
-        torque_fmu.setInteger([rt["model.level"]], [level])
+        torque_fmu.setInteger([rt["model.level"], rt["solver.integrator"]], [level, 0])
         torque_fmu.enterInitializationMode()
         torque_fmu.exitInitializationMode()
         for k in range(steps):

@@ -122,6 +122,8 @@ def other_value(variable, current):
     if variable.type == "Real":
         return current * 1.001 + 1e-6
     if variable.type == "Integer":
+        if variable.name in ("model.level", "solver.integrator"):
+            return (current + 1) % 3  # both take 0, 1 and 2
         return current + 1
     return not current
 
