@@ -245,10 +245,10 @@ fn full_session() {
         stress != 0.0 && max_stress > 0.5 * kineto_static && max_stress < 3.0 * kineto_static,
         "max |stress| {max_stress} Pa, kineto-static peak at {speed} rad/s {kineto_static} Pa"
     );
-    // Energy: the work of the constant torque goes into kinetic and strain energy and damping,
-    // to the first order in the step under generalized-alpha (the torque FMU's default: its
-    // damping work of the overdamped element modes is of the first order; measured 6.2e-3 of
-    // the work here) and to the second under Newmark (`tests/torque.rs`).
+    // Energy: the work of the constant torque goes into kinetic and strain energy and damping
+    // (the automatic integrator keeps Newmark for this crank with a rotor, whose books close
+    // at second order; generalized-alpha's at first, 6.2e-3 of the work here:
+    // `tests/torque.rs`).
     let balance = kinetic - kinetic0 + strain - strain0 + damping;
     // The rigid-body reference (`tests/rigid`, from the benchmark's data): the kinetic energy of
     // the rigid linkage and the drive, (J(theta) + drive.inertia) omega^2 / 2 at the FMU's crank
@@ -265,7 +265,7 @@ fn full_session() {
         TORQUE * advance
     );
     assert!(
-        (balance - work).abs() < 1e-2 * work,
+        (balance - work).abs() < 1e-3 * work,
         "balance {balance} J, work {work} J"
     );
     assert!(

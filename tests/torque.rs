@@ -689,8 +689,8 @@ fn far_into_the_run(level: ModelLevel) {
     }
 }
 
-/// The crank without a rotor (`drive.inertia` = 0) from rest under a torque of 50 N m, steps
-/// of 1e-4 s: Newmark's crank acceleration alternates from step to step about its mean
+/// The crank without a rotor (`drive.inertia` = 0; the seed's mesh, 1 element per link) from
+/// rest under a torque of 50 N m, steps of 1e-4 s: Newmark's crank acceleration alternates from step to step about its mean
 /// (measured: by +-8,155 rad/s^2 about 268 rad/s^2 over steps 150 to 200, at every level:
 /// average acceleration is not L-stable and the root section's stiff, heavily damped mode keeps
 /// the step's start acceleration, which no torque change leaves consistent with the stiff
@@ -740,17 +740,18 @@ fn generalized_alpha_damps_the_ringing_of_a_crank_without_rotor() {
     }
 }
 
-/// The crank without a rotor under a torque that a master samples every 1 ms (50 N m + 700 N m
-/// sin(2 pi 10 Hz t), from rest, 50 communication steps) against generalized-alpha at
-/// sub-steps of 2.5e-6 s, the crank speed, acceleration and rocker stress at the communication
-/// points as fractions of their ranges: at the torque FMU's defaults (the automatic integrator:
-/// generalized-alpha 0.9; sub-steps of 1e-4 s) the speed and the stress within 1 % and 2 %
-/// (measured 0.63 % and 1.1 %), the acceleration with the ringing's remainder (1.28 times its
-/// range); at sub-steps of 2.5e-5 s all three within 0.5 %, 5 % and 1 % (measured 0.14 %,
-/// 1.6 %, 0.25 %). Newmark at 1e-4 s: the speed, the acceleration and the stress off by 26 %,
-/// 3,269 times and 46 % of their ranges (asserted: the speed by more than 10 %; 129 % over 100
-/// samples): its root rings after every jump of the torque, and the ringing pumps energy into
-/// the run through the configuration's changes.
+/// The torque FMU's crank without a rotor at its default mesh (12 elements per link) under a
+/// torque that a master samples every 1 ms (50 N m + 700 N m sin(2 pi 10 Hz t), from rest, 50
+/// communication steps) against generalized-alpha at sub-steps of 2.5e-6 s, the crank speed,
+/// acceleration and rocker stress at the communication points as fractions of their ranges:
+/// at the torque FMU's defaults (the automatic integrator: generalized-alpha 0.9; sub-steps of
+/// 1e-4 s) the speed and the stress within 1 % and 2 % (measured 0.61 % and 1.4 %), the
+/// acceleration with the ringing's remainder (63 % of its range); at sub-steps of 2.5e-5 s all
+/// three within 0.5 %, 5 % and 1 % (measured 0.14 %, 1.5 %, 0.30 %). Newmark at 1e-4 s: the
+/// speed, the acceleration and the stress off by 17.5 %, 6,808 times and 9.0 % of their ranges
+/// (asserted: the speed by more than 10 %; at 2.5e-5 s 0.16 %, 363 times, 0.34 %): its root
+/// rings after every jump of the torque, and the ringing pumps energy into the run through the
+/// configuration's changes.
 #[test]
 fn a_sampled_torque_on_a_crank_without_rotor_is_followed() {
     let run = |integrator: IntegratorKind, max_step: f64| {
@@ -758,7 +759,8 @@ fn a_sampled_torque_on_a_crank_without_rotor_is_followed() {
             integrator,
             ..Default::default()
         };
-        let mut sim = TorqueDrivenSimulation::new(with_drive_inertia(0.0), options).unwrap();
+        let mechanism = with_drive_inertia(0.0).with_default_mesh();
+        let mut sim = TorqueDrivenSimulation::new(mechanism, options).unwrap();
         sim.start_quasi_static(0.0, 0.0, 0.0).unwrap();
         let mut out = vec![];
         for k in 0..50 {
@@ -967,7 +969,7 @@ fn scratch_beta() {
     }
 }
 
-/// A sudden release of the whole working torque of a crank without a rotor (from the 600 rpm
+/// A sudden release of the whole working torque of a crank without a rotor (seed mesh; from the 600 rpm
 /// periodic state, which needs -725 N m at 0 rad, to 0 N m) is not resolved at sub-steps of
 /// 1e-4 s: the crank speed 50 ms later (the coasting linkage's, 97.4 rad/s) is off by 55 %
 /// under generalized-alpha (0.9; 43.7 rad/s) and 14 % under Newmark (84.0 rad/s) against

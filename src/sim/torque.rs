@@ -87,8 +87,8 @@
 //! the bracket the start's share, computed once at the end of each step (and at a start) and
 //! kept in the state (the snapshot carries it); the Jacobian's blocks take the weights. It
 //! damps the highest frequencies by the spectral radius rho_inf per step: the crank without a
-//! rotor no longer rings (`tests/torque.rs`: the alternation of the crank acceleration after a
-//! torque step falls from +-8,155 to +-0.2 rad/s^2 at rho_inf = 0.9, in about half the Newton
+//! rotor no longer rings (`tests/torque.rs`, seed mesh: the alternation of the crank
+//! acceleration after a torque step falls from +-8,155 to +-0.2 rad/s^2 at rho_inf = 0.9, in about half the Newton
 //! iterations). Its error is of the first order in the step where damping rather than inertia
 //! balances the stiffness (the overdamped element modes: the weights' shift
 //! af - am = 0.053 at rho_inf = 0.9), and small: with a 1 kg m^2 rotor the crank speed within
@@ -102,12 +102,12 @@
 //! start) and Newmark's average acceleration for a crank with one, whose root mode the step
 //! resolves and whose books Newmark closes at second order. Under a torque that a master
 //! samples every 1 ms (a sine of 700 N m at 10 Hz about 50 N m, from rest, 50 ms), the crank
-//! without a rotor at sub-steps of 1e-4 s follows the crank speed and the rocker stress within
-//! 0.6 % and 1.1 % of their ranges under generalized-alpha (0.9), against 26 % and 46 % under
-//! Newmark, whose ringing pumps energy into the run through the configuration's changes; the crank
-//! acceleration at the communication points still carries the ringing's remainder there
-//! (1.3 times its range; rho_inf^10 = 0.35 of it is left after the ten sub-steps of a
-//! communication step), within 1.6 % at sub-steps of 2.5e-5 s (`tests/torque.rs`).
+//! without a rotor (default mesh) at sub-steps of 1e-4 s follows the crank speed and the rocker
+//! stress within 0.6 % and 1.4 % of their ranges under generalized-alpha (0.9), against 17.5 %
+//! and 9.0 % under Newmark, whose ringing pumps energy into the run through the configuration's
+//! changes; the crank acceleration at the communication points still carries the ringing's
+//! remainder there (63 % of its range; rho_inf^10 = 0.35 of it is left after the ten sub-steps
+//! of a communication step), within 1.5 % at sub-steps of 2.5e-5 s (`tests/torque.rs`).
 //!
 //! Neglected, as in the angle-driven model: second-order coupling of the elastic
 //! displacements into the rigid kinematics (the configuration is the rigid one), and

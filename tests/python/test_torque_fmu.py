@@ -250,3 +250,35 @@ def test_runs_at_the_exact_level_with_closed_energy_books(unzipped):
         s.free()
     assert angles[2] == pytest.approx(angles[0], rel=0.01)
     assert angles[2] != angles[0]
+
+
+def test_the_default_integrator_damps_the_root_of_a_crank_without_rotor(unzipped):
+    """drive.inertia = 0 (the default), a torque of 50 N m from rest, steps of 1e-4 s: under
+    the default integrator (2, automatic: generalized-alpha for this crank) the crank
+    acceleration no longer alternates from step to step after 150 steps; under Newmark
+    (solver.integrator = 0) the crank's stiff root section keeps it alternating by far more
+    than its mean (`tests/torque.rs` measures both on the default mesh)."""
+    def alternation(integrator):
+        s, md = slave(unzipped, f"integrator {integrator}")
+        integ, torque, acc = vrs(md, "solver.integrator", "crank.torque", "crank.acceleration")
+        try:
+            if integrator is not None:
+                s.setInteger([integ], [integrator])
+            s.setupExperiment(startTime=0.0)
+            s.enterInitializationMode()
+            s.exitInitializationMode()
+            assert s.getInteger([integ])[0] == (2 if integrator is None else integrator)
+            s.setReal([torque], [50.0])
+            values, h = [], 1e-4
+            for k in range(200):
+                s.doStep(k * h, h)
+                values.append(s.getReal([acc])[0])
+            s.terminate()
+        finally:
+            s.freeInstance()
+        late = np.array(values[150:])
+        return np.mean(np.abs(np.diff(late))) / 2.0, abs(np.mean(late))
+    default_alternation, mean = alternation(None)
+    newmark_alternation, newmark_mean = alternation(0)
+    assert default_alternation < 1e-3 * mean, (default_alternation, mean)
+    assert newmark_alternation > mean, (newmark_alternation, newmark_mean)
