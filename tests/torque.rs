@@ -7,7 +7,7 @@ use ked_fmu::kinematics::four_bar_closed_form;
 use ked_fmu::mechanism::{Damping, Mechanism};
 use ked_fmu::motion::CrankMotion;
 use ked_fmu::sim::TorqueDrivenSimulation;
-use ked_fmu::sim::{AngleDrivenSimulation, ModelLevel, ModelOptions};
+use ked_fmu::sim::{AngleDrivenSimulation, DriveInputs, ModelLevel, ModelOptions, Start};
 
 /// Generalized-alpha at the FMUs' default spectral radius at infinity.
 const GENERALIZED_ALPHA: IntegratorKind = IntegratorKind::GeneralizedAlpha {
@@ -240,15 +240,31 @@ fn snapshot_restore_is_bit_exact() {
             integrator,
             ..Default::default()
         };
-        let mut sim = TorqueDrivenSimulation::new(mechanism, options).unwrap();
+        let mut sim = TorqueDrivenSimulation::new(mechanism.clone(), options).unwrap();
         sim.start_quasi_static(0.0, OMEGA, 0.0).unwrap();
+        assert_eq!(
+            sim.generalized_alpha(),
+            integrator != IntegratorKind::Newmark
+        );
         sim.advance(0.01, 50.0, 0.0, 1e-4).unwrap();
         let saved = sim.snapshot();
+        // Into a fresh simulation too (another instance), started elsewhere.
+        let mut fresh = TorqueDrivenSimulation::new(mechanism, options).unwrap();
+        fresh.start_quasi_static(1.0, 0.0, 0.0).unwrap();
+        fresh.restore(&saved).unwrap();
+        fresh.advance(0.01, 80.0, 0.0, 1e-4).unwrap();
         sim.advance(0.01, 80.0, 0.0, 1e-4).unwrap();
         let first = (sim.crank(), sim.probe(0).stress);
         sim.restore(&saved).unwrap();
         sim.advance(0.01, 80.0, 0.0, 1e-4).unwrap();
         let second = (sim.crank(), sim.probe(0).stress);
+        let third = (fresh.crank(), fresh.probe(0).stress);
+        assert_eq!(first.0.angle.to_bits(), third.0.angle.to_bits());
+        assert_eq!(
+            first.0.acceleration.to_bits(),
+            third.0.acceleration.to_bits()
+        );
+        assert_eq!(first.1.to_bits(), third.1.to_bits());
         assert_eq!(first.0.angle.to_bits(), second.0.angle.to_bits());
         assert_eq!(first.0.speed.to_bits(), second.0.speed.to_bits());
         assert_eq!(
@@ -570,16 +586,22 @@ fn with_a_rotor_a_step_takes_about_four_newton_iterations() {
 /// angle moves by h times its speed and the following steps go on as a run whose step there
 /// was longer by h (the Newton iteration's tolerance divided by h^2 in the Newmark relations
 /// moved the crank speed by 1 % after a 1e-9 s step). With and without a rotor, at every
-/// level.
+/// level, under Newmark and generalized-alpha (whose accelerations, the scheme's rather than
+/// the equation of motion's, the tiny step keeps: a restart of the scheme there moved the
+/// crank speed without a rotor by 8e-2 rad/s whatever h; now 1.8e4 h rad/s at most, 2.2 h
+/// with a rotor).
 #[test]
 fn a_tiny_step_leaves_the_torque_driven_run_where_it_was() {
-    for (inertia, level) in [0.0, 1.0].into_iter().flat_map(|i| {
-        [ModelLevel::Linear, ModelLevel::Stiffened, ModelLevel::Exact].map(|l| (i, l))
+    for (inertia, level, integrator) in [0.0, 1.0].into_iter().flat_map(|i| {
+        [ModelLevel::Linear, ModelLevel::Stiffened, ModelLevel::Exact]
+            .into_iter()
+            .flat_map(move |l| [IntegratorKind::Newmark, GENERALIZED_ALPHA].map(|g| (i, l, g)))
     }) {
         let m = with_drive_inertia(inertia);
         let run = |tiny: f64, split: bool| {
             let options = ModelOptions {
                 level,
+                integrator,
                 ..Default::default()
             };
             let mut sim = TorqueDrivenSimulation::new(m.clone(), options).expect("valid");
@@ -615,11 +637,13 @@ fn a_tiny_step_leaves_the_torque_driven_run_where_it_was() {
                 .iter()
                 .zip(&longer)
                 .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-            eprintln!("rotor {inertia}, {level}, h {tiny:e}: speed gap {gap:.1e} rad/s");
-            // Without a rotor the crank's root rings at the step's Nyquist frequency with
-            // accelerations of the order of 1e7 rad/s^2 (module docs of the torque drive): the
-            // two runs, shifted by h against each other, differ by that times h (measured
-            // 1.9e7 h rad/s at most); with a rotor by 2.5e-9 rad/s at most.
+            eprintln!(
+                "rotor {inertia}, {level}, {integrator:?}, h {tiny:e}: speed gap {gap:.1e} rad/s"
+            );
+            // Without a rotor under Newmark the crank's root rings at the step's Nyquist
+            // frequency with accelerations of the order of 1e7 rad/s^2 (module docs of the
+            // torque drive): the two runs, shifted by h against each other, differ by that
+            // times h (measured 1.9e7 h rad/s at most); with a rotor by 2.5e-9 rad/s at most.
             let bound = 1e-7 * OMEGA + if inertia == 0.0 { 5e7 * tiny } else { 0.0 };
             assert!(
                 gap <= bound,
@@ -740,23 +764,25 @@ fn generalized_alpha_damps_the_ringing_of_a_crank_without_rotor() {
     }
 }
 
-/// The torque FMU's crank without a rotor at its default mesh (12 elements per link) under a
-/// torque that a master samples every 1 ms (50 N m + 700 N m sin(2 pi 10 Hz t), from rest, 50
-/// communication steps) against generalized-alpha at sub-steps of 2.5e-6 s, the crank speed,
-/// acceleration and rocker stress at the communication points as fractions of their ranges:
-/// at the torque FMU's defaults (the automatic integrator: generalized-alpha 0.9; sub-steps of
-/// 1e-4 s) the speed and the stress within 1 % and 2 % (measured 0.61 % and 1.4 %), the
-/// acceleration with the ringing's remainder (63 % of its range); at sub-steps of 2.5e-5 s all
-/// three within 0.5 %, 5 % and 1 % (measured 0.14 %, 1.5 %, 0.30 %). Newmark at 1e-4 s: the
-/// speed, the acceleration and the stress off by 17.5 %, 6,808 times and 9.0 % of their ranges
-/// (asserted: the speed by more than 10 %; at 2.5e-5 s 0.16 %, 363 times, 0.34 %): its root
-/// rings after every jump of the torque, and the ringing pumps energy into the run through the
+/// The torque FMU's crank without a rotor at its default mesh and level (12 elements per link,
+/// stiffened) under a torque that a master samples every 1 ms (50 N m + 700 N m
+/// sin(2 pi 10 Hz t), from rest, 50 communication steps) against generalized-alpha at
+/// sub-steps of 2.5e-6 s, the largest errors of the crank speed, acceleration and rocker
+/// stress at the communication points as fractions of their largest magnitudes: at the torque
+/// FMU's defaults (the automatic integrator: generalized-alpha 0.9; sub-steps of 1e-4 s) the
+/// speed and the stress within 1 % and 2 % (measured 0.47 % and 1.3 %), the acceleration with
+/// the ringing's remainder (65 %); at sub-steps of 2.5e-5 s all three within 0.5 %, 5 % and
+/// 1 % (measured 0.11 %, 1.2 %, 0.29 %). Newmark: 6.7 %, 2,449 times and 2.1 % at 1e-4 s,
+/// 0.14 %, 263 times and 0.32 % at 2.5e-5 s (asserted: the speed by more than 3 % and the
+/// acceleration by more than 100 times at 1e-4 s, 10 times at 2.5e-5 s): its root rings
+/// after every jump of the torque, and the ringing pumps energy into the run through the
 /// configuration's changes.
 #[test]
 fn a_sampled_torque_on_a_crank_without_rotor_is_followed() {
     let run = |integrator: IntegratorKind, max_step: f64| {
         let options = ModelOptions {
             integrator,
+            level: ModelLevel::Stiffened,
             ..Default::default()
         };
         let mechanism = with_drive_inertia(0.0).with_default_mesh();
@@ -792,21 +818,23 @@ fn a_sampled_torque_on_a_crank_without_rotor_is_followed() {
     let defaults = errors(&defaults);
     let fine = errors(&run(AUTOMATIC, 2.5e-5).0);
     let newmark = errors(&run(IntegratorKind::Newmark, 1e-4).0);
+    let newmark_fine = errors(&run(IntegratorKind::Newmark, 2.5e-5).0);
     eprintln!(
-        "speed, acceleration, stress off by (of their ranges): defaults {defaults:?}, at 2.5e-5 s {fine:?}, Newmark {newmark:?}"
+        "speed, acceleration, stress off by (of their largest magnitudes): defaults {defaults:?}, at 2.5e-5 s {fine:?}; Newmark {newmark:?}, at 2.5e-5 s {newmark_fine:?}"
     );
     assert!(defaults[0] < 1e-2 && defaults[2] < 2e-2, "{defaults:?}");
     assert!(
         fine[0] < 5e-3 && fine[1] < 5e-2 && fine[2] < 1e-2,
         "{fine:?}"
     );
-    assert!(newmark[0] > 0.1, "{newmark:?}");
+    assert!(newmark[0] > 3e-2 && newmark[1] > 100.0, "{newmark:?}");
+    assert!(newmark_fine[1] > 10.0, "{newmark_fine:?}");
 }
 
 /// With a rotor (1 kg m^2) the automatic integrator keeps Newmark, and generalized-alpha's error
 /// (50 N m for 0.05 s from the quasi-static state at 600 rpm) is of the first order in the
 /// step: the differences of the crank speed between the steps 1e-4, 5e-5 and 2.5e-5 s fall by
-/// 2.35 per halving (measured; Newmark's by 3.9, second order). Generalized-alpha's weighted
+/// 2.35 per halving (measured; Newmark's by 3.8, second order). Generalized-alpha's weighted
 /// balance is second order where inertia balances the stiffness; the stiff, overdamped
 /// element modes (stiffness-proportional damping) are balanced by damping instead, and there
 /// the weights' shift gamma - 1/2 = alpha_f - alpha_m (0.053 at rho_inf = 0.9) is a
@@ -897,81 +925,9 @@ fn generalized_alpha_closes_the_energy_books_at_first_order() {
     }
 }
 
-#[test]
-fn scratch_kinetic() {
-    for (kind, h) in [
-        (IntegratorKind::Newmark, 1e-4),
-        (GENERALIZED_ALPHA, 1e-4),
-        (IntegratorKind::Newmark, 1.25e-5),
-        (GENERALIZED_ALPHA, 1.25e-5),
-        (IntegratorKind::Newmark, 3e-6),
-    ] {
-        let options = ModelOptions {
-            integrator: kind,
-            ..Default::default()
-        };
-        let mut sim = TorqueDrivenSimulation::new(with_drive_inertia(0.025), options).unwrap();
-        sim.start_quasi_static(0.0, 62.83, 50.0).unwrap();
-        let mut line = String::new();
-        for _ in 0..10 {
-            sim.advance(0.01, 50.0, 0.0, h).unwrap();
-            line += &format!("{:.2}/{:.2} ", sim.kinetic_energy(), sim.strain_energy());
-        }
-        eprintln!(
-            "{kind:?} {h}: {line} speed {} angle {}",
-            sim.crank().speed,
-            sim.crank().angle
-        );
-    }
-}
-
-#[test]
-fn scratch_beta() {
-    for beta in [1.4e-4, 1.4e-5, 1.4e-6] {
-        let run = |max_step: f64| {
-            let options = ModelOptions {
-                integrator: GENERALIZED_ALPHA,
-                ..Default::default()
-            };
-            let mut m = with_drive_inertia(0.0);
-            m.damping.beta = beta;
-            let mut sim = TorqueDrivenSimulation::new(m, options).unwrap();
-            sim.start_quasi_static(0.0, 0.0, 0.0).unwrap();
-            let mut out = vec![];
-            for k in 0..50 {
-                let t = k as f64 * 1e-3;
-                let torque = 50.0 + 700.0 * (2.0 * std::f64::consts::PI * 10.0 * t).sin();
-                // bypass the bound: step directly
-                let n = (1e-3 / max_step).round() as usize;
-                for _ in 0..n {
-                    sim.step(1e-3 / n as f64, torque).unwrap();
-                }
-                let c = sim.crank();
-                out.push([c.speed, c.acceleration, sim.probe(0).stress]);
-            }
-            out
-        };
-        let reference = run(2.5e-6);
-        for h in [1e-4, 5e-5, 2.5e-5, 1e-5] {
-            let out = run(h);
-            let e: Vec<f64> = (0..3)
-                .map(|i| {
-                    let range = reference.iter().map(|r| r[i].abs()).fold(0.0, f64::max);
-                    out.iter()
-                        .zip(&reference)
-                        .map(|(a, b)| (a[i] - b[i]).abs())
-                        .fold(0.0, f64::max)
-                        / range
-                })
-                .collect();
-            eprintln!("beta {beta} h {h}: {e:?}");
-        }
-    }
-}
-
 /// A sudden release of the whole working torque of a crank without a rotor (seed mesh; from the 600 rpm
 /// periodic state, which needs -725 N m at 0 rad, to 0 N m) is not resolved at sub-steps of
-/// 1e-4 s: the crank speed 50 ms later (the coasting linkage's, 97.4 rad/s) is off by 55 %
+/// 1e-4 s: the crank speed 50 ms later (the coasting linkage's, 97.3 rad/s) is off by 55 %
 /// under generalized-alpha (0.9; 43.7 rad/s) and 14 % under Newmark (84.0 rad/s) against
 /// sub-steps of 6.25e-6 s, by 2.6 % at 2.5e-5 s (generalized-alpha; asserted below 4 %) and
 /// 0.5 % at 1.25e-5 s (measured): the released root's transient, which the damping's time
@@ -1003,4 +959,84 @@ fn a_released_crank_without_rotor_needs_short_sub_steps() {
     );
     assert!(coarse > 0.2 && newmark > 0.05, "{coarse} {newmark}");
     assert!(fine < 0.04, "{fine}");
+}
+
+/// The automatic integrator decides at the start, from the crank's effective inertia there: a
+/// rotor near the threshold (1e-3 kg m^2 on the seed mesh) takes generalized-alpha at some
+/// start angles and Newmark at others. A state saved under either choice restores into a run
+/// that chose the other (as a fresh FMU instance's engine, started at the reference angle,
+/// may have), and goes on bit for bit as the saved run does.
+#[test]
+fn a_state_restores_into_a_run_whose_automatic_choice_differs() {
+    let started = |angle: f64| {
+        let options = ModelOptions {
+            integrator: AUTOMATIC,
+            ..Default::default()
+        };
+        let mut sim = TorqueDrivenSimulation::new(with_drive_inertia(1e-3), options).unwrap();
+        sim.start_quasi_static(angle, OMEGA, 50.0).unwrap();
+        sim
+    };
+    let angles: Vec<f64> = (0..24).map(|k| f64::from(k) * 15f64.to_radians()).collect();
+    let choices: Vec<bool> = angles
+        .iter()
+        .map(|&a| started(a).generalized_alpha())
+        .collect();
+    let alpha = choices
+        .iter()
+        .position(|&c| c)
+        .expect("an angle choosing generalized-alpha");
+    let newmark = choices
+        .iter()
+        .position(|&c| !c)
+        .expect("an angle choosing Newmark");
+    for (from, into) in [(alpha, newmark), (newmark, alpha)] {
+        let mut saved = started(angles[from]);
+        saved.advance(5e-3, 50.0, 0.0, 1e-4).unwrap();
+        let bytes = saved.snapshot();
+        let mut restored = started(angles[into]);
+        assert_ne!(restored.generalized_alpha(), saved.generalized_alpha());
+        restored.restore(&bytes).unwrap();
+        assert_eq!(restored.generalized_alpha(), saved.generalized_alpha());
+        saved.advance(5e-3, 80.0, 0.0, 1e-4).unwrap();
+        restored.advance(5e-3, 80.0, 0.0, 1e-4).unwrap();
+        let bits = |s: &TorqueDrivenSimulation| {
+            let c = s.crank();
+            [c.angle, c.speed, c.acceleration, s.probe(0).stress].map(f64::to_bits)
+        };
+        assert_eq!(bits(&saved), bits(&restored), "from {from} into {into}");
+    }
+}
+
+/// The start's message names the integration (`logEvents` in the FMU): the automatic choice
+/// and its reason.
+#[test]
+fn the_start_names_the_automatic_choice() {
+    for (inertia, expected) in [
+        (
+            0.0,
+            "time integration: generalized-alpha (rho_inf 0.9, automatic: the crank has no rotor)",
+        ),
+        (
+            1.0,
+            "time integration: Newmark's average acceleration (automatic: the crank has a rotor)",
+        ),
+    ] {
+        let options = ModelOptions {
+            integrator: AUTOMATIC,
+            ..Default::default()
+        };
+        let mut sim = TorqueDrivenSimulation::new(with_drive_inertia(inertia), options).unwrap();
+        let inputs = DriveInputs {
+            crank: CrankMotion {
+                angle: 0.0,
+                speed: OMEGA,
+                acceleration: 0.0,
+            },
+            torque: 10.0,
+            torque_rate: 0.0,
+        };
+        let message = sim.start(&inputs, Start::QuasiStatic).unwrap();
+        assert!(message.ends_with(expected), "{message}");
+    }
 }

@@ -912,7 +912,7 @@ pub fn table(mechanism: &Mechanism, drive: Drive) -> VariableTable {
     let automatic = match drive {
         Drive::Angle => "as 0 here",
         Drive::Torque => {
-            "the default here: generalized-alpha for a crank without a rotor (drive.inertia = 0 and any rotor below 1 % of the mechanism's inertia), whose root section rings at the Nyquist frequency under Newmark after every change of the torque, and Newmark for a crank with a rotor"
+            "the default here: generalized-alpha for a crank without a rotor (drive.inertia = 0, or a rotor below 1 % of the mechanism's inertia, as the start finds it), whose root section rings at the Nyquist frequency under Newmark after every change of the torque, and Newmark for a crank with a rotor"
         }
     };
     b.add(

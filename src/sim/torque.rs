@@ -85,11 +85,14 @@
 //! ```
 //!
 //! the bracket the start's share, computed once at the end of each step (and at a start) and
-//! kept in the state (the snapshot carries it); the Jacobian's blocks take the weights. It
+//! kept in the state (the snapshot carries it); the Jacobian's blocks take the weights. The
+//! share is the state's as its last step left it: a torque, load or damping changed at a
+//! communication point enters the next sub-step with the weight 1 - alpha_f (the angle
+//! drive's generalized-alpha weighs its loads alike). It
 //! damps the highest frequencies by the spectral radius rho_inf per step: the crank without a
 //! rotor no longer rings (`tests/torque.rs`, seed mesh: the alternation of the crank
-//! acceleration after a torque step falls from +-8,155 to +-0.2 rad/s^2 at rho_inf = 0.9, in about half the Newton
-//! iterations). Its error is of the first order in the step where damping rather than inertia
+//! acceleration after a torque step falls from +-8,155 to +-0.2 rad/s^2 at rho_inf = 0.9, in
+//! fewer Newton iterations). Its error is of the first order in the step where damping rather than inertia
 //! balances the stiffness (the overdamped element modes: the weights' shift
 //! af - am = 0.053 at rho_inf = 0.9), and small: with a 1 kg m^2 rotor the crank speed within
 //! 1.5e-5 and the rocker stress within 9e-4 of the converged ones at 1e-4 s (tested). With it
@@ -102,12 +105,13 @@
 //! start) and Newmark's average acceleration for a crank with one, whose root mode the step
 //! resolves and whose books Newmark closes at second order. Under a torque that a master
 //! samples every 1 ms (a sine of 700 N m at 10 Hz about 50 N m, from rest, 50 ms), the crank
-//! without a rotor (default mesh) at sub-steps of 1e-4 s follows the crank speed and the rocker
-//! stress within 0.6 % and 1.4 % of their ranges under generalized-alpha (0.9), against 17.5 %
-//! and 9.0 % under Newmark, whose ringing pumps energy into the run through the configuration's
-//! changes; the crank acceleration at the communication points still carries the ringing's
-//! remainder there (63 % of its range; rho_inf^10 = 0.35 of it is left after the ten sub-steps
-//! of a communication step), within 1.5 % at sub-steps of 2.5e-5 s (`tests/torque.rs`).
+//! without a rotor (default mesh and level) at sub-steps of 1e-4 s follows the crank speed and
+//! the rocker stress within 0.5 % and 1.3 % of their largest magnitudes under generalized-alpha
+//! (0.9), against 6.7 % and 2.1 % under Newmark, whose ringing pumps energy into the run
+//! through the configuration's changes; the crank acceleration at the communication points
+//! still carries the ringing's remainder there (65 %; rho_inf^10 = 0.35 of it is left after
+//! the ten sub-steps of a communication step), within 1.2 % at sub-steps of 2.5e-5 s (Newmark:
+//! 263 times; `tests/torque.rs`).
 //!
 //! Neglected, as in the angle-driven model: second-order coupling of the elastic
 //! displacements into the rigid kinematics (the configuration is the rigid one), and
@@ -564,6 +568,7 @@ impl Drive for TorqueDrive {
     /// displacement and velocity held: the crank and elastic accelerations from the
     /// augmented mass system.
     fn settle(sim: &mut Simulation<Self>, inputs: &DriveInputs) -> Result<(), SimulationError> {
+        // On an answered copy, never stepped nor saved: generalized-alpha's start share stays.
         check_finite([("crank.torque", inputs.torque)])?;
         sim.drive.torque = inputs.torque;
         let crank = CrankMotion {
@@ -589,15 +594,24 @@ impl Drive for TorqueDrive {
         values
     }
 
+    /// The automatic integrator's choice is the saved state's (made at its run's start, from
+    /// the crank's effective inertia at the start angle: a rotor near the threshold can choose
+    /// differently at another angle), told by the values' number.
     fn restore_values(&mut self, values: &[f64]) -> Result<(), SimulationError> {
-        let expected = if self.scheme.weighs_start() {
-            2 + self.start_share.len()
-        } else {
-            1
+        let generalized = 2 + self.start_share.len();
+        let expected = match self.kind {
+            IntegratorKind::Automatic { .. }
+                if values.len() == 1 || values.len() == generalized =>
+            {
+                values.len()
+            }
+            _ if self.scheme.weighs_start() => generalized,
+            _ => 1,
         };
         if values.len() != expected {
             return Err(SimulationError::InvalidState(format!(
-                "the torque drive saves {expected} values (the input torque{}), the state has {}",
+                "the torque drive saves {expected} value{} (the input torque{}), the state has {}",
+                if expected > 1 { "s" } else { "" },
                 if expected > 1 {
                     " and generalized-alpha's share of the step's start"
                 } else {
@@ -605,6 +619,15 @@ impl Drive for TorqueDrive {
                 },
                 values.len()
             )));
+        }
+        if let IntegratorKind::Automatic { spectral_radius } = self.kind {
+            // And the rotor verdict the choice was made on (the predictor's).
+            self.smooth_crank = expected == 1;
+            self.scheme = Scheme::new(if expected > 1 {
+                IntegratorKind::GeneralizedAlpha { spectral_radius }
+            } else {
+                IntegratorKind::Newmark
+            });
         }
         self.torque = values[0];
         if expected > 1 {
@@ -916,15 +939,22 @@ impl Simulation<TorqueDrive> {
     /// (theta0 + h omega0 + h^2/2 theta0'', omega0 + h theta0''), the elastic state by the
     /// integrator's semi-implicit Euler step at that motion
     /// ([`crate::fem::integrator::Integrator::tiny_step`]), and the crank and elastic
-    /// accelerations then solve the augmented mass system there under `torque`. The Newton
+    /// accelerations then solve the augmented mass system there under `torque` (under
+    /// generalized-alpha they are kept instead: the scheme's, not the equation's, and the
+    /// start's share follows the moved state). The Newton
     /// iteration's increments are converged to 1e-9 of the largest displacement and 1e-12
     /// rad, which the Newmark relations divide by h^2: a 1e-9 s step moved the crank speed by
     /// 1 %, a 1e-12 s step left the state far off. The crank's update is explicit, the elastic
     /// stiffness and damping implicit: without a rotor too the run goes on as one whose step
     /// was longer by h, apart from a shift of the root's ringing linear in h (measured 1.9e7 h
-    /// rad/s, `tests/torque.rs`).
+    /// rad/s under Newmark, 1.8e4 h under generalized-alpha, `tests/torque.rs`).
     fn tiny_step(&mut self, h: f64, torque: f64) -> Result<(), SimulationError> {
         let start = self.core.crank;
+        let kept = self
+            .drive
+            .scheme
+            .weighs_start()
+            .then(|| self.core.state.acceleration.clone());
         self.drive.torque = torque;
         let crank = CrankMotion {
             angle: start.angle + h * start.speed + 0.5 * h * h * start.acceleration,
@@ -940,7 +970,14 @@ impl Simulation<TorqueDrive> {
             ..crank
         };
         self.configure(crank)?;
-        let theta2 = self.consistent_accelerations()?;
+        let mut theta2 = self.consistent_accelerations()?;
+        if let Some(kept) = kept {
+            // Generalized-alpha's accelerations are its scheme's, not the equation of motion's:
+            // kept, so that the tiny step does not restart the scheme (a restart moved the
+            // crank speed of a crank without a rotor by 8e-2 rad/s, whatever h).
+            self.core.state.acceleration.copy_from_slice(&kept);
+            theta2 = start.acceleration;
+        }
         self.configure(CrankMotion {
             acceleration: theta2,
             ..crank
