@@ -378,6 +378,24 @@ fn check_start(angle: f64, speed: f64, torque: f64) -> Result<(), SimulationErro
     check_finite([("crank.torque", torque)])
 }
 
+/// The elastic rows `out` [N, N m] and the crank row `crank` [N m] of an evaluation with the
+/// start's share (`share`, `share_crank`) added where `eq` asks for it; returns the crank row.
+fn with_start_share(
+    eq: Equations,
+    out: &mut [f64],
+    crank: f64,
+    share: &[f64],
+    share_crank: f64,
+) -> f64 {
+    if !eq.start {
+        return crank;
+    }
+    for (o, s) in out.iter_mut().zip(share) {
+        *o += s;
+    }
+    crank + share_crank
+}
+
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
@@ -1338,14 +1356,7 @@ impl Simulation<TorqueDrive> {
             - w_f * d.beta * corotation
             - w_f * torque
             - w_f * dot(&drive.q, fem.load_all());
-        if eq.start {
-            for (o, s) in out.iter_mut().zip(&drive.start_share) {
-                *o += s;
-            }
-            crank + drive.start_share_crank
-        } else {
-            crank
-        }
+        with_start_share(eq, out, crank, &drive.start_share, drive.start_share_crank)
     }
 
     /// Advances by `duration` \[s\] in equal sub-steps no longer than `max_step` \[s\], under the
@@ -1413,14 +1424,7 @@ impl Simulation<TorqueDrive> {
             inertia + dot(&drive.q, &drive.mq) * eq.mode + w_f * dot(&drive.q, &drive.exact.forces)
                 - w_f * torque
                 - w_f * dot(&drive.q, fem.load_all());
-        if eq.start {
-            for (o, s) in out.iter_mut().zip(&drive.start_share) {
-                *o += s;
-            }
-            crank + drive.start_share_crank
-        } else {
-            crank
-        }
+        with_start_share(eq, out, crank, &drive.start_share, drive.start_share_crank)
     }
 
     /// The exact level's Jacobian blocks at the iterate in the core's state (Newmark
