@@ -194,6 +194,13 @@ impl IntegratorKind {
         let beta = 0.25 * (1.0 - alpha_m + alpha_f).powi(2);
         [alpha_m, alpha_f, beta, gamma]
     }
+
+    /// Whether the scheme damps the highest frequencies (generalized-alpha with a spectral
+    /// radius at infinity below 1; Newmark's average acceleration does not, nor
+    /// [`IntegratorKind::Automatic`] before a drive has chosen).
+    pub fn damps_infinite_frequency(self) -> bool {
+        matches!(self, IntegratorKind::GeneralizedAlpha { spectral_radius } if spectral_radius < 1.0)
+    }
 }
 
 impl Integrator {
@@ -230,7 +237,7 @@ impl Integrator {
     /// Whether the scheme damps the highest frequencies (generalized-alpha with a spectral
     /// radius at infinity below 1; Newmark's average acceleration does not).
     pub fn damps_infinite_frequency(&self) -> bool {
-        matches!(self.kind, IntegratorKind::GeneralizedAlpha { spectral_radius } if spectral_radius < 1.0)
+        self.kind.damps_infinite_frequency()
     }
 
     /// Modulus of the scheme's spurious root over `steps` steps: rho^steps for

@@ -283,14 +283,23 @@ struct Scheme {
 impl Scheme {
     fn new(kind: IntegratorKind) -> Self {
         let [alpha_m, alpha_f, beta, gamma] = kind.parameters();
-        let damps = matches!(kind, IntegratorKind::GeneralizedAlpha { spectral_radius } if spectral_radius < 1.0);
         Scheme {
             alpha_m,
             alpha_f,
             beta,
             gamma,
-            damps,
+            damps: kind.damps_infinite_frequency(),
         }
+    }
+
+    /// [`IntegratorKind::Automatic`]'s choice: generalized-alpha with `spectral_radius` for a
+    /// crank without a rotor (`smooth_crank` false), Newmark for one with a rotor.
+    fn automatic(spectral_radius: f64, smooth_crank: bool) -> Self {
+        Scheme::new(if smooth_crank {
+            IntegratorKind::Newmark
+        } else {
+            IntegratorKind::GeneralizedAlpha { spectral_radius }
+        })
     }
 
     /// Whether the step's equations weigh its start (generalized-alpha).
@@ -641,11 +650,7 @@ impl Drive for TorqueDrive {
         if let IntegratorKind::Automatic { spectral_radius } = self.kind {
             // And the rotor verdict the choice was made on (the predictor's).
             self.smooth_crank = expected == 1;
-            self.scheme = Scheme::new(if expected > 1 {
-                IntegratorKind::GeneralizedAlpha { spectral_radius }
-            } else {
-                IntegratorKind::Newmark
-            });
+            self.scheme = Scheme::automatic(spectral_radius, self.smooth_crank);
         }
         self.torque = values[0];
         if expected > 1 {
@@ -757,13 +762,7 @@ impl Simulation<TorqueDrive> {
         })?;
         // The automatic integrator: generalized-alpha for a crank without a rotor.
         if let IntegratorKind::Automatic { spectral_radius } = self.drive.kind {
-            self.drive.scheme = Scheme::new(if self.drive.smooth_crank {
-                IntegratorKind::Newmark
-            } else {
-                IntegratorKind::GeneralizedAlpha { spectral_radius }
-            });
-            self.drive.start_share.iter_mut().for_each(|s| *s = 0.0);
-            self.drive.start_share_crank = 0.0;
+            self.drive.scheme = Scheme::automatic(spectral_radius, self.drive.smooth_crank);
         }
         self.update_start_share();
         self.reset_ledger();
