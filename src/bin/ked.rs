@@ -4,7 +4,6 @@
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Arc;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -351,17 +350,12 @@ fn column_name(probe: &str) -> String {
 const PROGRESS_MARCHES: usize = 10;
 
 /// Progress of a long solve on standard error: a line every [`PROGRESS_MARCHES`] marches of
-/// one period, with the time since `started` (a default solve, 9 to 12 marches, prints at
-/// most one).
-fn march_progress(what: &'static str, started: Instant) -> MarchHook {
-    MarchHook(Arc::new(move |marches| {
-        if marches % PROGRESS_MARCHES == 0 {
-            eprintln!(
-                "  {what}: {marches} marches ({:.3} s)",
-                started.elapsed().as_secs_f64()
-            );
-        }
-    }))
+/// one period, with the time since the solve began (a default solve, 9 to 12 marches, prints
+/// at most one).
+fn march_progress(what: &'static str) -> MarchHook {
+    MarchHook::every(PROGRESS_MARCHES, move |marches, seconds| {
+        eprintln!("  {what}: {marches} marches ({seconds:.3} s)")
+    })
 }
 
 fn rpm_to_rad_s(rpm: f64) -> f64 {
@@ -440,10 +434,7 @@ fn run(cli: Cli) -> Result<(), String> {
             .map_err(|e| e.to_string())?;
             let speed = rpm_to_rad_s(speed_rpm);
             let steps = 1080;
-            sim.observe_marches(Some(march_progress(
-                "periodic steady state",
-                Instant::now(),
-            )));
+            sim.observe_marches(Some(march_progress("periodic steady state")));
             sim.start_periodic(0.0, speed, steps)
                 .map_err(|e| e.to_string())?;
             let wanted: Vec<i64> = crank_angles
@@ -562,7 +553,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 AngleDrivenSimulation::new(mechanism, options).map_err(|e| e.to_string())?;
             let speed = rpm_to_rad_s(speed_rpm);
             let started = Instant::now();
-            sim.observe_marches(Some(march_progress("periodic steady state", started)));
+            sim.observe_marches(Some(march_progress("periodic steady state")));
             let report = sim
                 .start_periodic(0.0, speed, steps_per_rev)
                 .map_err(|e| e.to_string())?;
@@ -575,7 +566,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 started.elapsed().as_secs_f64()
             );
             if floquet {
-                sim.observe_marches(Some(march_progress("Floquet multipliers", Instant::now())));
+                sim.observe_marches(Some(march_progress("Floquet multipliers")));
                 let multipliers = sim
                     .floquet_multipliers(speed, steps_per_rev, 6)
                     .map_err(|e| e.to_string())?;
@@ -649,7 +640,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     )
                     .map_err(|e| e.to_string())?;
                     dofs = sim.dof_count();
-                    sim.observe_marches(Some(march_progress("periodic steady state", started)));
+                    sim.observe_marches(Some(march_progress("periodic steady state")));
                     sim.start_periodic(0.0, speed, s)
                         .map_err(|e| e.to_string())?;
                     let samples = sim.revolution(speed, s, 1).map_err(|e| e.to_string())?;

@@ -19,8 +19,6 @@ use crate::sim::{
 };
 use std::cell::RefCell;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Instant;
 
 use super::Drive;
 use super::variables::{
@@ -473,17 +471,11 @@ const PROGRESS_REVOLUTIONS: usize = 10;
 /// revolutions marched (the periodic solve's and the stability estimate's together) with the
 /// time since the start began, e.g. `periodic start: 20 revolutions marched (1.234 s)`.
 fn start_progress(progress: Progress) -> MarchHook {
-    let started = Instant::now();
-    let marched = AtomicUsize::new(0);
-    MarchHook(Arc::new(move |_| {
-        let n = marched.fetch_add(1, Ordering::Relaxed) + 1;
-        if n.is_multiple_of(PROGRESS_REVOLUTIONS) {
-            progress(&format!(
-                "periodic start: {n} revolutions marched ({:.3} s)",
-                started.elapsed().as_secs_f64()
-            ));
-        }
-    }))
+    MarchHook::every(PROGRESS_REVOLUTIONS, move |n, seconds| {
+        progress(&format!(
+            "periodic start: {n} revolutions marched ({seconds:.3} s)"
+        ))
+    })
 }
 
 impl Slave for KedSlave {

@@ -64,6 +64,22 @@ pub struct PrescribedAngle {
 #[derive(Clone)]
 pub struct MarchHook(pub Arc<dyn Fn(usize) + Send + Sync>);
 
+impl MarchHook {
+    /// An observer that counts the marches it is told of, over every solve it watches, and
+    /// calls `report(count, seconds)` after every `every`-th (`seconds` since its creation
+    /// \[s\]): a progress line of a long solve.
+    pub fn every(every: usize, report: impl Fn(usize, f64) + Send + Sync + 'static) -> Self {
+        let started = std::time::Instant::now();
+        let marched = std::sync::atomic::AtomicUsize::new(0);
+        MarchHook(Arc::new(move |_| {
+            let n = marched.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            if n.is_multiple_of(every.max(1)) {
+                report(n, started.elapsed().as_secs_f64());
+            }
+        }))
+    }
+}
+
 impl std::fmt::Debug for MarchHook {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str("MarchHook")
