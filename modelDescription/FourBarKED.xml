@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{18b1863a-cbdc-c2f7-11e2-c2061b17e728}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{ad9ecd0a-87d0-e1ff-505a-79203ac7e2ac}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FourBarKED" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -222,7 +222,7 @@
     </ScalarVariable>
     <!-- 41 -->
     <ScalarVariable name="model.level" valueReference="40" description="Model level: 0 linear (the seed&apos;s KED equation), 1 stiffened (plus the geometric stiffness of the kineto-static axial forces), 2 exact (geometrically exact beams)" causality="parameter" variability="fixed" initial="exact">
-      <Integer start="1"/>
+      <Integer min="0" max="2" start="1"/>
     </ScalarVariable>
     <!-- 42 -->
     <ScalarVariable name="init.steady_state" valueReference="41" description="Start in the periodic steady state of the initial crank speed (true) or quasi-statically: the kineto-static deflection, moving along with the crank (false)" causality="parameter" variability="fixed" initial="exact">
@@ -302,7 +302,7 @@
     </ScalarVariable>
     <!-- 61 -->
     <ScalarVariable name="solver.integrator" valueReference="60" description="Time integrator: 0 Newmark&apos;s average acceleration (no numerical damping, second order), 1 generalized-alpha (damps the modes near the sub-step&apos;s Nyquist frequency by solver.rho_inf, e.g. those of an undamped model, which Newmark leaves undamped; of the first order where damping dominates), 2 automatic (as 0 here)" causality="parameter" variability="fixed" initial="exact">
-      <Integer start="0"/>
+      <Integer min="0" max="2" start="0"/>
     </ScalarVariable>
     <!-- 62 -->
     <ScalarVariable name="solver.rho_inf" valueReference="61" description="Spectral radius at infinite frequency of generalized-alpha (solver.integrator = 1, or 2 where it takes generalized-alpha), between 0 and 1: 1 is Newmark&apos;s average acceleration, lower values damp the unresolved modes more" causality="parameter" variability="fixed" initial="exact">

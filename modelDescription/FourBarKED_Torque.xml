@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{956232f7-c149-fb74-dc54-192f1c7b6cb9}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by an input torque on the crank (outputs: crank angle, speed, acceleration). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{327e53c5-eb4d-00f0-a010-ffa2f4b172ad}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by an input torque on the crank (outputs: crank angle, speed, acceleration). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FourBarKED_Torque" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -234,7 +234,7 @@
     </ScalarVariable>
     <!-- 44 -->
     <ScalarVariable name="model.level" valueReference="43" description="Model level: 0 linear (the seed&apos;s KED equation), 1 stiffened (plus the geometric stiffness of the kineto-static axial forces), 2 exact (geometrically exact beams)" causality="parameter" variability="fixed" initial="exact">
-      <Integer start="1"/>
+      <Integer min="0" max="2" start="1"/>
     </ScalarVariable>
     <!-- 45 -->
     <ScalarVariable name="init.steady_state" valueReference="44" description="Start in the periodic steady state of the angle-driven model at crank.speed0 (true) or quasi-statically: kineto-static deflection of the rigid motion, no elastic velocity (false)" causality="parameter" variability="fixed" initial="exact">
@@ -314,7 +314,7 @@
     </ScalarVariable>
     <!-- 64 -->
     <ScalarVariable name="solver.integrator" valueReference="63" description="Time integrator: 0 Newmark&apos;s average acceleration (no numerical damping, second order), 1 generalized-alpha (damps the modes near the sub-step&apos;s Nyquist frequency by solver.rho_inf, e.g. those of an undamped model, which Newmark leaves undamped; of the first order where damping dominates), 2 automatic (the default here: generalized-alpha for a crank without a rotor (drive.inertia = 0, or a rotor below 1 % of the mechanism&apos;s inertia, as the start finds it), whose root section rings at the Nyquist frequency under Newmark after every change of the torque, and Newmark for a crank with a rotor)" causality="parameter" variability="fixed" initial="exact">
-      <Integer start="2"/>
+      <Integer min="0" max="2" start="2"/>
     </ScalarVariable>
     <!-- 65 -->
     <ScalarVariable name="solver.rho_inf" valueReference="64" description="Spectral radius at infinite frequency of generalized-alpha (solver.integrator = 1, or 2 where it takes generalized-alpha), between 0 and 1: 1 is Newmark&apos;s average acceleration, lower values damp the unresolved modes more" causality="parameter" variability="fixed" initial="exact">

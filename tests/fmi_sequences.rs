@@ -26,8 +26,9 @@
 //!   outputs after every successful start, step and restore.
 //!
 //! 2,000 sequences per FMU by default, 44,000 with `KED_PROBE_SCALE=full`
-//! (`scripts/probe-long.sh`). Sequence `i` is generated from the seed `SEED ^ i`; a failing
-//! one prints its seed and its calls, and `KED_PROBE_SEED=<seed>` runs that one alone.
+//! (`scripts/probe-long.sh`). Sequence `i` is generated from the seed `SEED ^ i` alone (no
+//! draw depends on the addresses the allocator hands out), so it replays call for call; a
+//! failing one prints its seed and its calls, and `KED_PROBE_SEED=<seed>` runs that one alone.
 //!
 //! The logger takes six fixed parameters; see `tests/fmi_abi.rs` for why, and why the file is
 //! compiled out on Apple AArch64.
@@ -502,6 +503,9 @@ struct Sequence<'a> {
     now: Tracked,
     /// The live FMU states this instance handed out, by address.
     states: HashMap<usize, Tracked>,
+    /// Their addresses in the order handed out: a pick among them follows the sequence's
+    /// draws, not where the allocator put them (which differs between runs).
+    handed: Vec<usize>,
     /// Addresses of states freed (until the FMU hands the address out again).
     stale: Vec<usize>,
     /// Intact serialized states of this instance and what they hold.
@@ -1026,14 +1030,23 @@ impl<'a> Sequence<'a> {
     /// freed one, the neighbour's, a stray address or NULL. Whether it is one of ours.
     fn state_pointer(&mut self, own: bool) -> (*mut c_void, bool) {
         if own && !self.states.is_empty() {
-            let mut keys: Vec<usize> = self.states.keys().copied().collect();
-            keys.sort_unstable();
-            return (*self.rng.pick(&keys) as *mut c_void, true);
+            return (*self.rng.pick(&self.handed) as *mut c_void, true);
         }
-        let stray: *const u64 = &*self.fx.stray;
-        let mut choices = vec![self.fx.neighbour_state as usize, stray as usize, 0, 0x1000];
-        choices.extend(self.stale.iter().copied());
-        (*self.rng.pick(&choices) as *mut c_void, false)
+        let stray = &*self.fx.stray as *const u64 as usize;
+        // The draws do not depend on how many freed addresses the allocator has handed out
+        // again (that differs between runs): a freed one is drawn as one choice, a stray
+        // address standing in where none is left.
+        let which = self.rng.below(5);
+        let among = self.rng.next_u64() as usize;
+        let pointer = match which {
+            0 => self.fx.neighbour_state as usize,
+            1 => stray,
+            2 => 0,
+            3 => 0x1000,
+            _ if self.stale.is_empty() => stray,
+            _ => self.stale[among % self.stale.len()],
+        };
+        (pointer as *mut c_void, false)
     }
 
     /// A handle the FMU has just handed out: no longer stale.
@@ -1041,6 +1054,8 @@ impl<'a> Sequence<'a> {
         let address = handle as usize;
         assert!(!handle.is_null(), "a NULL state handed out with fmi2OK");
         self.stale.retain(|&a| a != address);
+        self.handed.retain(|&a| a != address);
+        self.handed.push(address);
         self.states.insert(address, tracked);
     }
 
@@ -1127,6 +1142,7 @@ impl<'a> Sequence<'a> {
             assert!(handle.is_null(), "{what}: the variable is set to NULL");
             if ours {
                 self.states.remove(&(before as usize));
+                self.handed.retain(|&a| a != before as usize);
                 self.stale.push(before as usize);
             }
         }
@@ -1744,6 +1760,7 @@ fn sequence(fx: &Fixture, seed: u64, tally: &mut Tally) {
         name,
         now: Tracked::fresh(),
         states: HashMap::new(),
+        handed: Vec::new(),
         stale: Vec::new(),
         blobs: Vec::new(),
         wild,
@@ -1757,7 +1774,7 @@ fn sequence(fx: &Fixture, seed: u64, tally: &mut Tally) {
         }
         // Sometimes free the states, sometimes leave them to fmi2FreeInstance.
         if run.rng.chance(0.5) {
-            let handles: Vec<usize> = run.states.keys().copied().collect();
+            let handles = run.handed.clone();
             for handle in handles {
                 run.session.free_state(handle as *mut c_void);
             }

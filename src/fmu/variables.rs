@@ -115,6 +115,9 @@ impl Binding {
     /// `min` for those that may be zero; quantities that must be greater than zero declare no
     /// `min` (the attribute is inclusive) and are refused at 0 with a message.
     pub fn declared_range(self) -> (Option<f64>, Option<f64>) {
+        if matches!(self, Binding::ModelLevel | Binding::Integrator) {
+            return (Some(0.0), Some(2.0));
+        }
         if self == Binding::ElementsPerLink {
             return (
                 Some(1.0),
