@@ -49,6 +49,11 @@ fn case(name: &'static str, file: Option<&str>, drive: Drive) -> Case {
                 .expect("the example")
         }
     };
+    case_of(name, text, drive)
+}
+
+/// The case of the mechanism description `text`.
+fn case_of(name: &'static str, text: String, drive: Drive) -> Case {
     let mechanism = Mechanism::from_json(&text).expect("valid");
     let md = export::description(&mechanism, drive, "Derivatives");
     let table_angles = mechanism
@@ -178,11 +183,9 @@ impl Case {
 }
 
 impl Case {
-    /// [`Session::of_description`] with `model.level` set to the case's level.
+    /// [`Session::of_description`] with `model.level` set to the case's level (also 0: the
+    /// description's start value is 1).
     fn initialized(&self, reals: &[(u32, f64)]) -> (Session, i32) {
-        if self.level == 0 {
-            return Session::of_description(c"derivatives", &self.text, &self.md, reals);
-        }
         let (_dir, uri) = common::resources_with("derivatives level", &self.text);
         let (session, messages) = Session::try_new(
             c"derivatives",
@@ -557,6 +560,55 @@ fn outputs_answer_the_inputs_set_at_the_communication_point() {
         session.reals(&outputs)
     };
     assert_eq!(bits(&run(true)), bits(&run(false)));
+}
+
+/// d crank.torque / d crank.acceleration, the effective inertia with the elastic dofs free
+/// (2.9e-7 kg m^2 at the defaults), is small against the torque (about 1e3 N m) and its
+/// round-off: after a run at 600 rpm it agrees with central differences of 1e5 and 1e6 rad/s^2
+/// (the torque is affine in the acceleration) to 1e-9 at every level (with a unit spacing
+/// inside the FMU it was 8e-4 off at the stiffened level after 103 steps).
+#[test]
+fn the_effective_inertia_holds_its_digits_after_a_run() {
+    for level in [0, 1, 2] {
+        let mut mechanism = Mechanism::four_bar_benchmark();
+        mechanism.set_elements_per_link(12);
+        let case = at_level(
+            level,
+            case_of("defaults", mechanism.to_json(), Drive::Angle),
+        );
+        let (angle, speed, acceleration, torque) = (
+            case.vr("crank.angle"),
+            case.vr("crank.speed"),
+            case.vr("crank.acceleration"),
+            case.vr("crank.torque"),
+        );
+        let (session, status) = case.initialized(&[(speed, SPEED)]);
+        assert_eq!(status, OK);
+        for k in 0..103 {
+            let t = k as f64 * H;
+            assert_eq!(session.set_reals(&[angle, speed], &[SPEED * t, SPEED]), OK);
+            assert_eq!(session.step(t, H), OK);
+        }
+        let t = 103.0 * H;
+        assert_eq!(session.set_reals(&[angle, speed], &[SPEED * t, SPEED]), OK);
+        let inertia = derivative(&session, &[torque], &[acceleration], &[1.0]).unwrap()[0];
+        for h in [1e5, 1e6] {
+            let at = |a: f64| {
+                assert_eq!(session.set_reals(&[acceleration], &[a]), OK);
+                session.reals(&[torque])[0]
+            };
+            let fd = (at(h) - at(-h)) / (2.0 * h);
+            at(0.0);
+            assert!(
+                (inertia - fd).abs() <= 1e-9 * inertia,
+                "level {level}, step {h}: {inertia} against differences {fd}"
+            );
+        }
+        assert!(
+            (2.8e-7..3.0e-7).contains(&inertia),
+            "level {level}: {inertia}"
+        );
+    }
 }
 
 /// The torque drive's crank acceleration answers the input torque at once.

@@ -194,8 +194,9 @@ impl Binding {
     /// What the output bound to `self` depends on directly in the `drive` variant; `None`
     /// for a binding that is not an output there. Quantities of the accelerations (the
     /// driving torque, the reactions, the slider's acceleration, the torque drive's crank
-    /// acceleration) answer every input; those of positions only the configuration; the
-    /// energies' integrals (works) and the dof count none.
+    /// acceleration) answer every input; the strain energy every input but the crank
+    /// acceleration and the torque; those of positions only the configuration; the energies'
+    /// integrals (works) and the dof count none.
     pub fn feedthrough(self, drive: Drive) -> Option<Feedthrough> {
         let none = Feedthrough::default();
         let configuration = Feedthrough {
@@ -227,8 +228,14 @@ impl Binding {
             | Binding::JointReactionY(_)
             | Binding::SliderAcceleration(_) => all,
             // 1/2 x^T (K + K_G) x: at level `stiffened` K_G carries the kineto-static section
-            // forces of the crank's speed and acceleration and of the loads.
-            Binding::StrainEnergy => all,
+            // forces of the crank's speed and of the loads, not those of the crank
+            // acceleration ([`crate::fem::assembly::ElasticLinkage::set_configuration_at_speed`]),
+            // so neither the crank acceleration nor the torque enters it.
+            Binding::StrainEnergy => Feedthrough {
+                acceleration: false,
+                torque: false,
+                ..all
+            },
             Binding::ProbeDeflection(_)
             | Binding::ProbeStress(_)
             | Binding::ProbeBendingMoment(_)

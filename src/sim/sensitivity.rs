@@ -35,8 +35,9 @@
 //! distinct points, whatever their spacing (Lagrange interpolation is exact): two points for
 //! the affine inputs, five (exact to degree 4) for the speed. The derivatives are therefore
 //! the exact linearization of the code's own formulas, with round-off only; the spacing is of
-//! the order of the input itself (at least 1 in SI units), not a small step, and changing it
-//! changes the result only in the last digits (tested). For the crank acceleration this is the
+//! the order of the input itself (at least 1 in SI units; a million times that for the crank
+//! acceleration, [`ACCELERATION_SPACING`]), not a small step, and changing it changes the
+//! result only in the last digits (tested). For the crank acceleration this is the
 //! mechanism's effective inertia with the elastic dofs free, the static condensation
 //! `q^T M q - (M q)_f^T M_ff^-1 (M q)_f` ([`effective_inertia`]), for the torque drive's crank
 //! acceleration with respect to the torque its inverse (both tested against the closed
@@ -154,14 +155,21 @@ struct Stencil {
     weights: Vec<f64>,
 }
 
+/// Spacing of the crank acceleration's two points, relative to max(1, |alpha|): wide,
+/// because the outputs are affine in it and a wide spacing divides their round-off. Its
+/// column is the effective inertia with the elastic dofs free, 2.9e-7 kg m^2 at the default
+/// mesh, against torques of 1e3 N m whose round-off (about 2e-10 N m) a unit spacing carried
+/// into the fourth digit.
+const ACCELERATION_SPACING: f64 = 1e6;
+
 /// The points for an input of value `value`, its degree `degree` (1 or at most 4) and the
-/// largest magnitude `bound` the simulation accepts: spacing max(1, |value|) (a quarter of it
-/// for degree 4), centred where the points stay within the bound, else on the side towards
-/// zero.
-fn stencil(value: f64, degree: usize, bound: f64) -> Stencil {
+/// largest magnitude `bound` the simulation accepts: spacing `spacing` max(1, |value|) for
+/// degree 1 (at most half the bound), a quarter of max(1, |value|) for degree 4, centred
+/// where the points stay within the bound, else on the side towards zero.
+fn stencil(value: f64, degree: usize, bound: f64, spacing: f64) -> Stencil {
     let toward_zero = if value > 0.0 { -1.0 } else { 1.0 };
     if degree <= 1 {
-        let s = value.abs().max(1.0);
+        let s = (spacing * value.abs().max(1.0)).min(0.5 * bound);
         let d = if value.abs() + s <= bound {
             1.0
         } else {
@@ -307,9 +315,12 @@ pub fn partial_derivatives(
     }
     let stencil = match known {
         Known::CrankAngle => unreachable!("the crank angle is differentiated above"),
-        Known::CrankSpeed => stencil(value, 4, MAX_CRANK_SPEED),
-        Known::CrankAcceleration => stencil(value, 1, MAX_CRANK_ACCELERATION),
-        Known::Torque | Known::Load { .. } => stencil(value, 1, f64::MAX),
+        Known::CrankSpeed => stencil(value, 4, MAX_CRANK_SPEED, 1.0),
+        Known::CrankAcceleration => stencil(value, 1, MAX_CRANK_ACCELERATION, ACCELERATION_SPACING),
+        // The torque's and the loads' columns are large against the outputs' round-off (the
+        // torque's is the inverse effective inertia); a wide spacing of a load would also
+        // build the stiffened level's K_G from a load far beyond the mechanism's.
+        Known::Torque | Known::Load { .. } => stencil(value, 1, f64::MAX, 1.0),
     };
     combine(sim, inputs, known, &stencil, outputs)
 }
@@ -479,7 +490,7 @@ mod tests {
         // Exact for a quartic at any spacing.
         let p = |t: f64| 3.0 - 2.0 * t + 0.5 * t * t - 0.1 * t.powi(3) + 0.01 * t.powi(4);
         for value in [7.0, 9.9e3] {
-            let st = stencil(value, 4, 1e4);
+            let st = stencil(value, 4, 1e4, 1.0);
             let d: f64 = st
                 .offsets
                 .iter()
@@ -493,10 +504,19 @@ mod tests {
             );
         }
         // Near the bound the points go towards zero.
-        let st = stencil(9e3, 4, 1e4);
+        let st = stencil(9e3, 4, 1e4, 1.0);
         assert!(st.offsets.iter().all(|o| *o <= 0.0));
-        let st = stencil(-1e8, 1, 1e8);
+        let st = stencil(-1e8, 1, 1e8, 1.0);
         assert!(st.offsets[1] > 0.0);
+        // A wide spacing stays within the bound: at most half of it, towards zero near it.
+        for value in [0.0, 30.0, -7e7, 9.9e7] {
+            let st = stencil(value, 1, 1e8, 1e6);
+            let point = value + st.offsets[1];
+            assert!(
+                point.abs() <= 1e8 && st.offsets[1].abs() >= 1e6,
+                "{value}: {point}"
+            );
+        }
         // The crank angle's points: exact to degree 6, at a small and a large angle (whose
         // points are rounded: the centre then weighs in).
         let p =
@@ -516,7 +536,17 @@ mod tests {
     }
 
     fn angle_run(beta: f64, level: ModelLevel) -> (AngleDrivenSimulation, DriveInputs) {
+        angle_run_on(beta, level, 1)
+    }
+
+    /// The same with `elements` elements per link.
+    fn angle_run_on(
+        beta: f64,
+        level: ModelLevel,
+        elements: usize,
+    ) -> (AngleDrivenSimulation, DriveInputs) {
         let mut mechanism = Mechanism::four_bar_benchmark();
+        mechanism.set_elements_per_link(elements);
         mechanism.damping.beta = beta;
         let options = ModelOptions {
             level,
@@ -558,8 +588,9 @@ mod tests {
     #[test]
     fn torque_over_crank_acceleration_is_the_effective_inertia() {
         let levels = [ModelLevel::Linear, ModelLevel::Stiffened, ModelLevel::Exact];
-        for (beta, level) in [0.0, 2e-4].into_iter().flat_map(|b| levels.map(|l| (b, l))) {
-            let (sim, inputs) = angle_run(beta, level);
+        let cases = [(0.0, 1), (2e-4, 1), (2e-4, 12)];
+        for ((beta, elements), level) in cases.into_iter().flat_map(|c| levels.map(|l| (c, l))) {
+            let (sim, inputs) = angle_run_on(beta, level, elements);
             let d = partial_derivatives(
                 &sim,
                 &inputs,
@@ -569,11 +600,14 @@ mod tests {
             .unwrap();
             let inertia = effective_inertia(&sim).unwrap();
             assert!(inertia > 0.0);
-            // Without a rotor the effective inertia (3.3e-6 kg m^2: the crank's root section)
-            // is a small remainder of the rigid q^T M q, and both sides carry its round-off.
+            // Without a rotor the effective inertia (3.3e-6 kg m^2 on the seed mesh, 2.9e-7 at
+            // 12 elements per link: the crank's root section) is a small remainder of the
+            // rigid q^T M q, and both sides carry its round-off: 1.3e-12 and 7e-12 of it
+            // (with a unit spacing of the crank acceleration the torque's round-off reached
+            // 8e-4 of it after a run at the FMU's defaults).
             assert!(
-                (d[0] - inertia).abs() <= 1e-7 * inertia,
-                "{level}, beta {beta}: {} against {inertia}",
+                (d[0] - inertia).abs() <= 1e-10 * inertia,
+                "{level}, beta {beta}, {elements} el.: {} against {inertia}",
                 d[0]
             );
         }

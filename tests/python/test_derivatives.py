@@ -132,11 +132,12 @@ def test_angle_fmu_derivatives_match_differences(tmp_path):
         assert deps["crank.torque"] == ["crank.angle", "crank.speed", "crank.acceleration"]
         assert deps["rocker.midspan.stress"] == ["crank.angle"]
         assert deps["energy.kinetic"] == ["crank.angle", "crank.speed"]
-        assert deps["energy.strain"] == ["crank.angle", "crank.speed", "crank.acceleration"]
+        # K_G's section forces (level stiffened) follow the speed, not the acceleration.
+        assert deps["energy.strain"] == ["crank.angle", "crank.speed"]
         assert deps["energy.driver_work"] == []
-        # The torque, the 8 reactions of the 4 joints and the strain energy (K_G's section
-        # forces at level stiffened) in both, the kinetic energy in speed.
-        assert check_pairs(inst, ["crank.speed", "crank.acceleration"]) == 2 * 10 + 1
+        # The torque and the 8 reactions of the 4 joints in both, the kinetic and the strain
+        # energy in speed.
+        assert check_pairs(inst, ["crank.speed", "crank.acceleration"]) == 2 * 9 + 2
         # The crank angle: every Real output but the works and the dof count.
         angle_dependent = [n for n, d in deps.items() if "crank.angle" in d]
         assert check_pairs(inst, ["crank.angle"]) == len(angle_dependent) > 20
@@ -194,8 +195,9 @@ def test_torque_fmu_derivatives_match_differences(tmp_path):
         deps = dependencies(inst.md)
         assert deps["crank.acceleration"] == ["crank.torque"]
         assert deps["crank.speed"] == [] and deps["rocker.midspan.stress"] == []
-        # The acceleration, the 8 reactions and the strain energy (K_G at level stiffened).
-        assert check_pairs(inst, ["crank.torque"]) == 1 + 9
+        assert deps["energy.strain"] == []
+        # The acceleration and the 8 reactions.
+        assert check_pairs(inst, ["crank.torque"]) == 1 + 8
         slope = inst.fmu.getDirectionalDerivative([inst.vr("crank.acceleration")],
                                                   [inst.vr("crank.torque")], [1.0])[0]
         assert slope > 0.0
