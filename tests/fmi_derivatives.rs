@@ -223,7 +223,8 @@ impl Case {
     }
 }
 
-/// dvUnknown of fmi2GetDirectionalDerivative, or the status and the first error.
+/// dvUnknown of fmi2GetDirectionalDerivative, or the status and the first error (the array
+/// then untouched).
 fn derivative(
     session: &Session,
     unknowns: &[u32],
@@ -246,6 +247,11 @@ fn derivative(
     if status == OK {
         Ok(out)
     } else {
+        // A refused call leaves dvUnknown as it was.
+        assert!(
+            out.iter().all(|v| v.is_nan()),
+            "a refused call wrote {out:?}"
+        );
         let errors = session.recorder.errors();
         Err((status, errors.first().cloned().unwrap_or_default()))
     }

@@ -867,7 +867,8 @@ impl Slave for KedSlave {
             };
             inputs.push((vr, binding, known));
         }
-        out.iter_mut().for_each(|o| *o = 0.0);
+        // Written to `out` only on success: a refused call leaves the caller's array alone.
+        let mut result = vec![0.0; out.len()];
         let state = self.inputs();
         // |stress| of the larger fibre is not smooth where the fibres' magnitudes cross or a
         // stress crosses zero: its derivative is the one of the fibre larger at the answered
@@ -929,18 +930,19 @@ impl Slave for KedSlave {
                         ))
                     })?;
             for (&i, d) in dependent.iter().zip(derivatives) {
-                out[i] += d * dv;
+                result[i] += d * dv;
             }
         }
         // A seed so large that J dv overflows (every partial derivative is finite).
-        if let Some(i) = out.iter().position(|v| !v.is_finite()) {
+        if let Some(i) = result.iter().position(|v| !v.is_finite()) {
             return Err(SlaveError::error(format!(
                 "the directional derivative of {} overflows ({}) for the seed given: a smaller \
                  seed gives J dv, which is linear in it",
                 self.name(unknowns[i]),
-                out[i]
+                result[i]
             )));
         }
+        out.copy_from_slice(&result);
         Ok(())
     }
 
