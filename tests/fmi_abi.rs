@@ -575,6 +575,18 @@ fn non_finite_crank_inputs() {
     let session = Session::new(c"range2");
     let status = session.set_reals(&[v.max_step], &[-1e-4]);
     assert_error(&session, status, "solver.max_step = -0.0001 is invalid");
+    // Sub-steps shorter than 1e-7 s would be tiny steps, which keep the state rather than
+    // integrate it: a limit below that is refused (a restored one of 3.6e-308 s made a step
+    // of 1e-300 s take 2.7e7 of them, 279 s).
+    let session = Session::new(c"range3");
+    let status = session.set_reals(&[v.max_step], &[5e-8]);
+    assert_error(
+        &session,
+        status,
+        "solver.max_step = 5e-8 is invalid: must be at least 1e-7 s",
+    );
+    let session = Session::new(c"range4");
+    assert_eq!(session.set_reals(&[v.max_step], &[1e-7]), OK);
 }
 
 #[test]

@@ -331,11 +331,12 @@ impl Var {
     }
 
     /// A legal value far from the default (extreme, tiny, zero, the bounds), finite. Sub-step
-    /// lengths are drawn so that no step needs more than 1e9 sub-steps' work without failing
-    /// first (a tiny solver.max_step makes the next ordinary step fail, not hang).
+    /// limits are drawn among a few lengths, the declared minimum (1e-7 s) and values below
+    /// it, which the FMU refuses (a restored limit of 3.6e-308 s once made a step of 1e-300 s
+    /// take 2.7e7 sub-steps).
     fn wild(&self, rng: &mut Rng) -> f64 {
         if self.name == "solver.max_step" {
-            return *rng.pick(&[1.0, 0.5, 0.01, 1e-3, 1e-300, 5e-324]);
+            return *rng.pick(&[1.0, 0.5, 0.01, 1e-3, 1e-7, 1e-300, 5e-324]);
         }
         let mut candidates = vec![
             0.0,

@@ -14,8 +14,8 @@ use crate::motion::CrankMotion;
 use crate::shown::Shown;
 use crate::sim::sensitivity::{self, Known};
 use crate::sim::{
-    AngleDrivenSimulation, DriveInputs, DrivenSimulation, MarchHook, ModelLevel, ModelOptions,
-    SimulationError, Start, TorqueDrivenSimulation,
+    AngleDrivenSimulation, DriveInputs, DrivenSimulation, MIN_MAX_STEP, MarchHook, ModelLevel,
+    ModelOptions, SimulationError, Start, TorqueDrivenSimulation,
 };
 use std::cell::RefCell;
 use std::sync::Arc;
@@ -650,7 +650,19 @@ impl Slave for KedSlave {
                 let axis = usize::from(binding == Binding::GravityY);
                 self.mechanism.gravity[axis] = value;
             }
-            Binding::MaxStep => self.settings.max_step = self.positive(vr, value)?,
+            Binding::MaxStep => {
+                let value = self.positive(vr, value)?;
+                if value < MIN_MAX_STEP {
+                    return Err(SlaveError::error(format!(
+                        "{} = {} is invalid: must be at least {MIN_MAX_STEP:e} s (a shorter \
+                         sub-step is a tiny step, which keeps the state rather than \
+                         integrating it)",
+                        self.name(vr),
+                        Shown(value)
+                    )));
+                }
+                self.settings.max_step = value;
+            }
             Binding::SpectralRadius => {
                 // Within the declared [0, 1] (the magnitude bound above); not NaN.
                 self.settings.spectral_radius = self.non_negative(vr, value)?
@@ -1088,7 +1100,7 @@ impl Slave for KedSlave {
             spectral_radius: record.spectral_radius,
             stability_check: record.stability_check,
         };
-        if !(settings.max_step.is_finite() && settings.max_step > 0.0) {
+        if !(settings.max_step.is_finite() && settings.max_step >= MIN_MAX_STEP) {
             return Err(bad("corrupted solver.max_step"));
         }
         if !(0.0..=1.0).contains(&settings.spectral_radius) {

@@ -118,6 +118,9 @@ impl Binding {
         if matches!(self, Binding::ModelLevel | Binding::Integrator) {
             return (Some(0.0), Some(2.0));
         }
+        if self == Binding::MaxStep {
+            return (Some(crate::sim::MIN_MAX_STEP), Some(1.0));
+        }
         if self == Binding::ElementsPerLink {
             return (
                 Some(1.0),

@@ -725,15 +725,23 @@ fn check_step(h: f64) -> Result<(), SimulationError> {
     }
 }
 
+/// The shortest sub-step limit `max_step` \[s\]: a sub-step shorter than
+/// [`crate::fem::integrator::TINY_STEP`] is a tiny step, which keeps the state consistent
+/// rather than integrating it, so a shorter limit would only multiply the sub-steps (up to
+/// 1e9 of them in one communication step) for nothing.
+pub const MIN_MAX_STEP: f64 = crate::fem::integrator::TINY_STEP;
+
 /// The equal sub-steps, no longer than `max_step` \[s\] (to 1e-9 relative: [`steps_covering`]),
-/// that cover `duration` \[s\]: their number and length.
+/// that cover `duration` \[s\]: their number and length. `max_step` must be at least
+/// [`MIN_MAX_STEP`]; a `duration` below it is one sub-step.
 pub fn substeps(duration: f64, max_step: f64) -> Result<(usize, f64), SimulationError> {
     check_step(duration)?;
-    if !(max_step.is_finite() && max_step > 0.0) {
+    if !(max_step.is_finite() && max_step >= MIN_MAX_STEP) {
         return Err(SimulationError::InvalidInput {
             name: "solver.max_step",
             value: max_step,
-            reason: "must be finite and greater than zero",
+            reason: "must be finite and at least 1e-7 s (a shorter sub-step is a tiny step, \
+                     which keeps the state rather than integrating it)",
         });
     }
     let count = steps_covering(duration / max_step).max(1.0);
@@ -768,6 +776,9 @@ mod tests {
         assert_eq!(substeps(0.1, 0.1 / 7.0).unwrap().0, 7);
         assert_eq!(substeps(1.0, 0.3).unwrap().0, 4);
         assert_eq!(substeps(1.0, 2.0).unwrap().0, 1);
+        // A limit below the tiny step is refused; a duration below the limit is one step.
+        assert!(substeps(1e-300, 3.6e-308).is_err());
+        assert_eq!(substeps(1e-300, MIN_MAX_STEP).unwrap(), (1, 1e-300));
     }
 
     fn bits(sim: &dyn DrivenSimulation) -> Vec<u64> {
