@@ -408,6 +408,53 @@ fn input_derivatives_drive_the_crank() {
     assert_eq!(derived, reference);
 }
 
+/// The crank angle's input derivatives are a speed and an acceleration, the speed's an
+/// acceleration: beyond those inputs' bounds they are refused when set (a crank angle rate of
+/// 1e300 was taken, and every output read after a restore of that state failed).
+#[test]
+fn input_derivatives_beyond_the_inputs_bounds_are_refused() {
+    let v = vrs();
+    for (vr, order, value, fragment) in [
+        (
+            v.angle,
+            1,
+            1e300,
+            "crank speed, whose magnitude must be at most 1e4 rad/s",
+        ),
+        (
+            v.angle,
+            2,
+            -2e8,
+            "crank acceleration, whose magnitude must be at most 1e8 rad/s2",
+        ),
+        (
+            v.speed,
+            1,
+            2e8,
+            "crank acceleration, whose magnitude must be at most 1e8 rad/s2",
+        ),
+    ] {
+        let session = Session::initialized(c"bounds");
+        assert_eq!(session.step(0.0, H), OK);
+        // SAFETY: arrays of length 1.
+        let status =
+            unsafe { (fmi().set_real_input_derivatives)(session.c, &vr, 1, &order, &value) };
+        assert_error(&session, status, fragment);
+        let session = Session::initialized(c"bounds ok");
+        let within = value.signum()
+            * if order == 1 && vr == v.angle {
+                1e4
+            } else {
+                1e8
+            };
+        // SAFETY: arrays of length 1.
+        let status =
+            unsafe { (fmi().set_real_input_derivatives)(session.c, &vr, 1, &order, &within) };
+        assert_eq!(status, OK, "{:?}", session.recorder.errors());
+        assert!(session.reals(&[v.torque])[0].is_finite());
+    }
+}
+
 #[test]
 fn output_derivatives_are_not_provided() {
     let v = vrs();

@@ -1302,39 +1302,64 @@ impl<'a> Sequence<'a> {
     // -----------------------------------------------------------------------------------------
     // Derivatives, steps, status.
 
-    fn get_directional_derivative(&mut self) {
-        let unknown = [self.fx.outputs[0]];
-        // A fixed parameter (settable only before initialization ends): not a known of a
-        // co-simulation directional derivative, so fmi2Error where the call is allowed (the
-        // derivatives themselves: tests/fmi_derivatives.rs).
-        let known = [self
+    fn get_directional_derivative(&mut self, valid: bool) {
+        // A valid call: any Real output against any Real input (the derivatives themselves:
+        // tests/fmi_derivatives.rs), answered once the model is initialized; else a fixed
+        // parameter as the known, which is no known of a co-simulation directional
+        // derivative: fmi2Error wherever the call is allowed.
+        let inputs: Vec<u32> = self
             .fx
-            .reals
+            .md
+            .variables
             .iter()
-            .find(|v| v.settable == I | N)
-            .unwrap()
-            .vr];
-        let seed = [1.0];
+            .filter(|v| v.causality == Causality::Input && v.variable_type == VariableType::Real)
+            .map(|v| v.value_reference)
+            .collect();
+        let (unknown, known) = if valid {
+            (*self.rng.pick(&self.fx.outputs), *self.rng.pick(&inputs))
+        } else {
+            let parameter = self.fx.reals.iter().find(|v| v.settable == I | N).unwrap();
+            (self.fx.outputs[0], parameter.vr)
+        };
+        let seed = [self.rng.uniform(-2.0, 2.0)];
+        let now = self.now;
+        let expect = match now.st {
+            // Initialization Mode: the initial unknowns depend on every parameter through the
+            // start, so the FMU provides derivatives only after it (README).
+            _ if !valid => Expect::Is(ERROR),
+            St::StepComplete | St::Terminated if now.nominal && now.known && now.intact => {
+                Expect::Is(OK)
+            }
+            // Far from the defaults a point of the crank angle's differences may not
+            // assemble (a dead point), and the error state may have been entered before the
+            // model was initialized.
+            St::StepComplete | St::Terminated | St::Error => Expect::OkOrError,
+            _ => Expect::Is(ERROR),
+        };
+        let expect = self.expect(Call::GetDirectionalDerivative, expect);
         let mut result = [f64::NAN];
-        let expect = Expect::Is(ERROR);
         // SAFETY: a live component; arrays of length 1.
         let status = unsafe {
             (fmi().get_directional_derivative)(
                 self.session.c,
-                unknown.as_ptr(),
+                &unknown,
                 1,
-                known.as_ptr(),
+                &known,
                 1,
                 seed.as_ptr(),
                 result.as_mut_ptr(),
             )
         };
-        self.check(
-            Call::GetDirectionalDerivative,
-            "fmi2GetDirectionalDerivative".into(),
-            status,
-            expect,
-        );
+        let what = format!("fmi2GetDirectionalDerivative(vr {unknown} / vr {known})");
+        if self.check(Call::GetDirectionalDerivative, what.clone(), status, expect) == OK {
+            assert!(result[0].is_finite(), "{what}: fmi2OK with {}", result[0]);
+        } else {
+            assert!(
+                result[0].is_nan(),
+                "{what}: refused but wrote {}",
+                result[0]
+            );
+        }
     }
 
     fn set_real_input_derivatives(&mut self, valid: bool) {
@@ -1370,7 +1395,14 @@ impl<'a> Sequence<'a> {
         } else {
             *self.rng.pick(&[f64::NAN, f64::INFINITY, 1e300, 0.0])
         };
-        let good = is_input && supported(name, order) && value.is_finite();
+        // The angle's derivatives are a crank speed (at most 1e4 rad/s) and acceleration, the
+        // speed's an acceleration (at most 1e8 rad/s^2); the torque's rate is free.
+        let bound = match (name.as_str(), order) {
+            ("crank.angle", 1) => 1e4,
+            ("crank.angle" | "crank.speed", _) => 1e8,
+            _ => f64::INFINITY,
+        };
+        let good = is_input && supported(name, order) && value.is_finite() && value.abs() <= bound;
         let expect = self.expect(
             Call::SetRealInputDerivatives,
             Expect::Is(if good { OK } else { ERROR }),
@@ -1624,7 +1656,7 @@ impl<'a> Sequence<'a> {
             Call::SerializedFmuStateSize => self.serialized_fmu_state_size(valid),
             Call::SerializeFmuState => self.serialize_fmu_state(valid),
             Call::DeserializeFmuState => self.deserialize_fmu_state(valid),
-            Call::GetDirectionalDerivative => self.get_directional_derivative(),
+            Call::GetDirectionalDerivative => self.get_directional_derivative(valid),
             Call::SetRealInputDerivatives => self.set_real_input_derivatives(valid),
             Call::GetRealOutputDerivatives => self.get_real_output_derivatives(),
             Call::DoStep => self.do_step(valid),
@@ -1845,10 +1877,7 @@ fn run_sequences(drive: Drive) {
         for (f, _) in WEIGHTS {
             let [ok, warning, discard, _] = tally.statuses.get(&f).copied().unwrap_or_default();
             let answered = ok + warning + discard;
-            let never_succeeds = matches!(
-                f,
-                Call::CancelStep | Call::GetDirectionalDerivative | Call::GetRealOutputDerivatives
-            );
+            let never_succeeds = matches!(f, Call::CancelStep | Call::GetRealOutputDerivatives);
             assert!(
                 never_succeeds || answered > 0,
                 "{drive:?}: {f:?} never answered other than fmi2Error"

@@ -808,12 +808,29 @@ impl Slave for KedSlave {
                 ))),
             };
         }
+        // The derivatives are a crank speed and accelerations: within their inputs' bounds.
+        let within = |binding: Binding, what: &str| -> Result<(), SlaveError> {
+            match binding.magnitude_bound() {
+                Some((bound, unit)) if value.abs() > bound => Err(SlaveError::error(format!(
+                    "derivative of order {order} of {} = {value:e} is invalid: it is the {what}, \
+                     whose magnitude must be at most {bound:e} {unit}",
+                    self.name(vr)
+                ))),
+                _ => Ok(()),
+            }
+        };
         match (self.binding(vr)?, order) {
             (Binding::CrankAngle, 1 | 2) => {
+                if order == 1 {
+                    within(Binding::CrankSpeed, "crank speed")?;
+                } else {
+                    within(Binding::CrankAcceleration, "crank acceleration")?;
+                }
                 self.angle_derivatives[order as usize - 1] = Some(value);
                 Ok(())
             }
             (Binding::CrankSpeed, 1) => {
+                within(Binding::CrankAcceleration, "crank acceleration")?;
                 self.crank.acceleration = value;
                 Ok(())
             }
