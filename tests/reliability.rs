@@ -580,11 +580,13 @@ fn declared_ranges_are_the_enforced_ones() {
         for variable in md.variables.iter().filter(|v| {
             v.variable_type == VariableType::Real && (v.min.is_some() || v.max.is_some())
         }) {
-            for bound in [variable.min, variable.max].into_iter().flatten() {
+            let sides = [(variable.min, -1.0), (variable.max, 1.0)];
+            for (bound, outward) in sides.into_iter().filter_map(|(b, o)| Some((b?, o))) {
                 if bound == 0.0 {
                     continue;
                 }
-                for (value, accepted) in [(bound, true), (bound * 1.001, false)] {
+                let beyond = bound + outward * 1e-3 * bound.abs();
+                for (value, accepted) in [(bound, true), (beyond, false)] {
                     let session = initializing(c"range", drive);
                     let status = session.set_reals(&[variable.value_reference], &[value]);
                     if accepted {

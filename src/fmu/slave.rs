@@ -654,11 +654,10 @@ impl Slave for KedSlave {
                 let value = self.positive(vr, value)?;
                 if value < MIN_MAX_STEP {
                     return Err(SlaveError::error(format!(
-                        "{} = {} is invalid: must be at least {MIN_MAX_STEP:e} s (a shorter \
-                         sub-step is a tiny step, which keeps the state rather than \
+                        "{} = {value:e} is invalid: must be at least {MIN_MAX_STEP:e} s (a \
+                         shorter sub-step is a tiny step, which keeps the state rather than \
                          integrating it)",
-                        self.name(vr),
-                        Shown(value)
+                        self.name(vr)
                     )));
                 }
                 self.settings.max_step = value;
