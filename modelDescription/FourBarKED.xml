@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{8827efbf-4bab-b756-fa15-325eef22e77b}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Nath &amp; Ghosh four-bar" guid="{167a6e06-e007-713e-d1ff-198d12803a6b}" description="Kineto-elastodynamic model (isoparametric Timoshenko beams, global elastic dofs) of Nath &amp; Ghosh four-bar, driven by a prescribed crank angle (inputs angle, speed, acceleration; output: driving torque). Four-bar linkage of Nath &amp; Ghosh (Mech. Mach. Theory 15(3), 1980) with a flywheel on the rocker&apos;s output shaft: the benchmark of the isoparametric KED method." version="0.1.0" generationTool="ked-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FourBarKED" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -341,14 +341,14 @@
       <Unknown index="49" dependencies="1" dependenciesKind="dependent"/>
       <Unknown index="50" dependencies="1" dependenciesKind="dependent"/>
       <Unknown index="51" dependencies="1" dependenciesKind="dependent"/>
-      <Unknown index="52" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
-      <Unknown index="53" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
-      <Unknown index="54" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
-      <Unknown index="55" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
-      <Unknown index="56" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
-      <Unknown index="57" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
-      <Unknown index="58" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
-      <Unknown index="59" dependencies="1 2 3" dependenciesKind="dependent dependent dependent"/>
+      <Unknown index="52" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="53" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="54" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="55" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="56" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="57" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="58" dependencies="1 2" dependenciesKind="dependent dependent"/>
+      <Unknown index="59" dependencies="1 2" dependenciesKind="dependent dependent"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="4"/>

@@ -19,7 +19,7 @@
 mod common;
 mod rigid;
 
-use std::ffi::{CStr, CString};
+use std::ffi::{CStr, CString, c_int};
 use std::ptr::{null, null_mut};
 use std::sync::OnceLock;
 
@@ -451,6 +451,54 @@ fn input_derivatives_beyond_the_inputs_bounds_are_refused() {
         let status =
             unsafe { (fmi().set_real_input_derivatives)(session.c, &vr, 1, &order, &within) };
         assert_eq!(status, OK, "{:?}", session.recorder.errors());
+        assert!(session.reals(&[v.torque])[0].is_finite());
+    }
+}
+
+/// A state whose crank inputs or their derivatives lie beyond the setters' bounds (a blob
+/// edited and re-signed) is refused by fmi2SetFMUstate: restored, every output read failed
+/// ("crank.speed = 1e300 is invalid").
+#[test]
+fn a_state_with_inputs_beyond_their_bounds_is_refused() {
+    let v = vrs();
+    let marker = 1234.56789;
+    for case in 0..5 {
+        let session = Session::initialized(c"restore bounds");
+        assert_eq!(session.step(0.0, H), OK);
+        session.set_crank(H);
+        let derivative = |vr: u32, order: c_int| {
+            // SAFETY: a live component; arrays of length 1.
+            unsafe { (fmi().set_real_input_derivatives)(session.c, &vr, 1, &order, &marker) }
+        };
+        let status = match case {
+            0 => derivative(v.angle, 1),
+            1 => derivative(v.angle, 2),
+            2 => derivative(v.speed, 1),
+            3 => session.set_reals(&[v.acceleration], &[marker]),
+            _ => session.set_reals(&[v.speed], &[marker]),
+        };
+        assert_eq!(status, OK, "{:?}", session.recorder.errors());
+        let state = session.get_state();
+        let mut bytes = session.serialize(state);
+        let pattern = marker.to_le_bytes();
+        let positions: Vec<usize> = (0..bytes.len() - 8)
+            .filter(|&i| bytes[i..i + 8] == pattern)
+            .collect();
+        assert_eq!(positions.len(), 1, "case {case}");
+        bytes[positions[0]..positions[0] + 8].copy_from_slice(&1e300f64.to_le_bytes());
+        common::resign_state(&mut bytes);
+        let (status, restored) = session.deserialize(&bytes);
+        assert_eq!(status, OK, "case {case}: {:?}", session.recorder.errors());
+        let status = session.set_state(restored);
+        assert_error(&session, status, "inputs beyond their bounds");
+        // The state as saved restores, and its outputs answer.
+        assert_eq!(unsafe { (fmi().reset)(session.c) }, OK);
+        assert_eq!(
+            session.set_state(state),
+            OK,
+            "{:?}",
+            session.recorder.errors()
+        );
         assert!(session.reals(&[v.torque])[0].is_finite());
     }
 }

@@ -656,3 +656,30 @@ fn torque_state_restores_into_an_instance_with_another_mesh() {
     assert_eq!(coarse.integer(dofs), 36);
     assert_eq!(run(&coarse, 4, 3), reference);
 }
+
+/// The torque's derivative carries it through the step: a step at whose end the torque would
+/// pass its declared bound of 1e9 N m is refused before it runs (it ran, and the torque then
+/// read 1e10 N m, a value fmi2SetReal refuses); within the bound it steps.
+#[test]
+fn a_torque_rate_beyond_the_torques_bound_is_refused() {
+    let v = vrs();
+    for (rate, ok) in [(1e13, false), (-1e13, false), (1e11, true)] {
+        let session = Session::initialized_with_inertia(c"rate", 1e6);
+        let order = 1;
+        // SAFETY: a live component; arrays of length 1.
+        let status =
+            unsafe { (fmi().set_real_input_derivatives)(session.c, &v.torque, 1, &order, &rate) };
+        assert_eq!(status, OK);
+        let status = session.step(0.0, 1e-3);
+        if ok {
+            assert_eq!(status, OK, "{rate}: {:?}", session.recorder.errors());
+            let torque = session.reals(&[v.torque])[0];
+            assert!(
+                (torque - (TORQUE + rate * 1e-3)).abs() <= 1e-6 * torque,
+                "{torque}"
+            );
+        } else {
+            assert_error(&session, status, "its magnitude must stay at most 1e9 N.m");
+        }
+    }
+}

@@ -415,11 +415,12 @@ fn directional_derivatives_match_central_differences_for_every_dependent_pair() 
             }
         }
     }
-    // Benchmark: torque + 8 reactions + kinetic energy in speed and acceleration, every
-    // output but the works and the dof count in the angle, the torque drive's acceleration
-    // and reactions in the torque; the examples' sliders and loads on top; the angle again at
-    // the stiffened and exact levels (506 pairs).
-    assert!(pairs > 500, "{pairs} pairs checked");
+    // Benchmark: torque + 8 reactions + kinetic and strain energy in speed, the torque in the
+    // acceleration (the reactions are declared independent of it and checked not to move),
+    // every output but the works and the dof count in the angle, the torque drive's
+    // acceleration and reactions in the torque; the examples' sliders and loads on top; the
+    // angle again at the stiffened and exact levels (468 pairs).
+    assert!(pairs > 460, "{pairs} pairs checked");
     eprintln!(
         "{pairs} dependent output/input pairs checked; speed, acceleration, torque and loads: \
          largest excess {:.1e} of the output's size over the step ({})",

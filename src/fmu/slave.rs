@@ -1005,6 +1005,21 @@ impl Slave for KedSlave {
     fn do_step(&mut self, current_time: f64, step: f64) -> Result<(), SlaveError> {
         let max_step = self.settings.max_step;
         let inputs = self.inputs();
+        if self.drive == Drive::Torque {
+            // The torque's rate carries it through the step: its end stays within the
+            // input's bound.
+            let end = self.torque + self.torque_rate * step;
+            if let Some((bound, unit)) = Binding::CrankTorque.magnitude_bound()
+                && (end.abs() > bound || end.is_nan())
+            {
+                return Err(SlaveError::error(format!(
+                    "crank.torque = {:e} with its derivative {:e} N.m/s would reach {end:e} \
+                     {unit} at the end of this step of {step:e} s: its magnitude must stay at \
+                     most {bound:e} {unit}",
+                    self.torque, self.torque_rate
+                )));
+            }
+        }
         let engine = self
             .simulation
             .as_mut()
@@ -1144,6 +1159,30 @@ impl Slave for KedSlave {
             || record.load_inputs.iter().flatten().any(|v| !v.is_finite())
         {
             return Err(bad("corrupted load inputs"));
+        }
+        // The bounds the setters hold the inputs to (the angle's derivatives are a crank speed
+        // and acceleration): a state beyond them would leave outputs that cannot be read.
+        let within = |binding: Binding, value: f64| {
+            binding
+                .magnitude_bound()
+                .is_none_or(|(bound, _)| value.abs() <= bound)
+        };
+        let [derivative1, derivative2] = record.angle_derivatives;
+        if !(record.crank[0].abs() <= crate::sim::MAX_CRANK_ANGLE
+            && within(Binding::CrankSpeed, record.crank[1])
+            && within(Binding::CrankAcceleration, record.crank[2])
+            && within(Binding::CrankTorque, record.torque)
+            && derivative1.is_none_or(|v| within(Binding::CrankSpeed, v))
+            && derivative2.is_none_or(|v| within(Binding::CrankAcceleration, v)))
+        {
+            return Err(bad("inputs beyond their bounds"));
+        }
+        if record
+            .load_inputs
+            .iter()
+            .any(|l| !(0..3).all(|c| within(Binding::LoadInput(0, c), l[c])))
+        {
+            return Err(bad("load inputs beyond their bounds"));
         }
         let same_parameters = mechanism == self.mechanism && settings == self.settings;
         let mut candidate = if same_parameters {

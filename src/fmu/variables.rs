@@ -195,11 +195,11 @@ pub struct Feedthrough {
 
 impl Binding {
     /// What the output bound to `self` depends on directly in the `drive` variant; `None`
-    /// for a binding that is not an output there. Quantities of the accelerations (the
-    /// driving torque, the reactions, the slider's acceleration, the torque drive's crank
-    /// acceleration) answer every input; the strain energy every input but the crank
-    /// acceleration and the torque; those of positions only the configuration; the energies'
-    /// integrals (works) and the dof count none.
+    /// for a binding that is not an output there. The driving torque and the torque drive's
+    /// crank acceleration answer every input; the reactions and the slider's acceleration
+    /// every input but the crank acceleration, the strain energy every input but the crank
+    /// acceleration and the torque (comments below); quantities of positions only the configuration; the energies' integrals
+    /// (works) and the dof count none.
     pub fn feedthrough(self, drive: Drive) -> Option<Feedthrough> {
         let none = Feedthrough::default();
         let configuration = Feedthrough {
@@ -227,9 +227,22 @@ impl Binding {
             Binding::CrankTorque if angle => all,
             Binding::CrankAcceleration if !angle => all,
             Binding::CrankAngle | Binding::CrankSpeed if !angle => none,
+            // The mass matrix couples no translation to a rotation (the beams' consistent
+            // mass is diag(rho A, rho A, rho I) N^T N, lumped masses and inertias are
+            // separate), and the crank acceleration enters M (q alpha + a) only through the
+            // driven rotation: at fixed x and v the elastic accelerations cancel its rigid
+            // translational accelerations (M_ff a_f = -(M q)_f alpha), so a sudden crank
+            // acceleration turns the crank's root section only and moves no translation's
+            // acceleration, hence no reaction and no slider acceleration. The torque drive's
+            // do depend on the torque as computed: its crank acceleration, tau / I_eff (3e5 to
+            // 3e6 rad/s^2 per N m), leaves about 1e-10 N per N m of the cancellation's
+            // round-off in them, which the derivative reports.
             Binding::JointReactionX(_)
             | Binding::JointReactionY(_)
-            | Binding::SliderAcceleration(_) => all,
+            | Binding::SliderAcceleration(_) => Feedthrough {
+                acceleration: false,
+                ..all
+            },
             // 1/2 x^T (K + K_G) x: at level `stiffened` K_G carries the kineto-static section
             // forces of the crank's speed and of the loads, not those of the crank
             // acceleration ([`crate::fem::assembly::ElasticLinkage::set_configuration_at_speed`]),

@@ -135,9 +135,10 @@ def test_angle_fmu_derivatives_match_differences(tmp_path):
         # K_G's section forces (level stiffened) follow the speed, not the acceleration.
         assert deps["energy.strain"] == ["crank.angle", "crank.speed"]
         assert deps["energy.driver_work"] == []
-        # The torque and the 8 reactions of the 4 joints in both, the kinetic and the strain
-        # energy in speed.
-        assert check_pairs(inst, ["crank.speed", "crank.acceleration"]) == 2 * 9 + 2
+        # The torque in both; the 8 reactions of the 4 joints, the kinetic and the strain
+        # energy in speed (a sudden crank acceleration moves no translation's acceleration).
+        assert deps["joint.A.reaction.x"] == ["crank.angle", "crank.speed"]
+        assert check_pairs(inst, ["crank.speed", "crank.acceleration"]) == 2 + 8 + 2
         # The crank angle: every Real output but the works and the dof count.
         angle_dependent = [n for n, d in deps.items() if "crank.angle" in d]
         assert check_pairs(inst, ["crank.angle"]) == len(angle_dependent) > 20
