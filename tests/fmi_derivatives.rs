@@ -368,7 +368,7 @@ fn directional_derivatives_match_central_differences_for_every_dependent_pair() 
                 if depends[i] {
                     pairs += 1;
                     // Each output against its own size over h: an output in metres is held
-                    // to its own round-off, not to the stresses' (measured at most 1.7e-11:
+                    // to its own round-off, not to the stresses' (measured at most 6.0e-11:
                     // a reaction of the torque drive whose terms, the gas force and the
                     // crank's inertia loads, exceed it, where the derivative is nearly 0).
                     let error = (exact[i] - fd[i]).abs();
