@@ -994,6 +994,14 @@ impl Mechanism {
             });
         };
         finite("driver.reference_angle", self.driver.reference_angle)?;
+        // The crank angle inputs' bound: the angle FMU starts at it, and its states must restore.
+        if self.driver.reference_angle.abs() > crate::sim::MAX_CRANK_ANGLE {
+            return Err(MechanismError::InvalidValue {
+                field: "driver.reference_angle".into(),
+                value: self.driver.reference_angle,
+                reason: "its magnitude must be at most 1e7 rad, the crank angle's bound",
+            });
+        }
         if self.joints[self.joint_index(pivot).expect("checked")]
             .ground
             .is_none()
@@ -1525,6 +1533,10 @@ mod tests {
         assert!(e.to_string().contains("position = 1.5"), "{e}");
         let e = with(|v| v["damping"]["beta"] = (-1e-4).into()).unwrap_err();
         assert!(e.to_string().contains("damping.beta"), "{e}");
+        // Beyond the crank angle's bound the angle FMU's own states would not restore.
+        let e = with(|v| v["driver"]["reference_angle"] = 2e7.into()).unwrap_err();
+        assert!(e.to_string().contains("driver.reference_angle = 2"), "{e}");
+        assert!(with(|v| v["driver"]["reference_angle"] = 1e7.into()).is_ok());
     }
 
     #[test]
