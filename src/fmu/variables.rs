@@ -198,8 +198,8 @@ impl Binding {
     /// for a binding that is not an output there. The driving torque and the torque drive's
     /// crank acceleration answer every input; the reactions and the slider's acceleration
     /// every input but the crank acceleration, the strain energy every input but the crank
-    /// acceleration and the torque (comments below); quantities of positions only the configuration; the energies' integrals
-    /// (works) and the dof count none.
+    /// acceleration and the torque (comments below); quantities of positions only the
+    /// configuration; the energies' integrals (works) and the dof count none.
     pub fn feedthrough(self, drive: Drive) -> Option<Feedthrough> {
         let none = Feedthrough::default();
         let configuration = Feedthrough {
