@@ -1324,8 +1324,6 @@ impl<'a> Sequence<'a> {
         let seed = [self.rng.uniform(-2.0, 2.0)];
         let now = self.now;
         let expect = match now.st {
-            // Initialization Mode: the initial unknowns depend on every parameter through the
-            // start, so the FMU provides derivatives only after it (README).
             _ if !valid => Expect::Is(ERROR),
             St::StepComplete | St::Terminated if now.nominal && now.known && now.intact => {
                 Expect::Is(OK)
@@ -1334,6 +1332,8 @@ impl<'a> Sequence<'a> {
             // assemble (a dead point), and the error state may have been entered before the
             // model was initialized.
             St::StepComplete | St::Terminated | St::Error => Expect::OkOrError,
+            // Initialization Mode: the initial unknowns depend on every parameter through the
+            // start, so the FMU provides derivatives only after it (README); before it, no model.
             _ => Expect::Is(ERROR),
         };
         let expect = self.expect(Call::GetDirectionalDerivative, expect);

@@ -535,8 +535,7 @@ impl Slave for KedSlave {
         self.preview.get_mut().take();
         let binding = self.binding(vr)?;
         self.inputs_changed(binding);
-        if let Some((bound, unit)) = binding.magnitude_bound()
-            && value.abs() > bound
+        if let Some((bound, unit)) = binding.exceeded_bound(value)
             && value.is_finite()
         {
             return Err(SlaveError::error(format!(
@@ -809,13 +808,13 @@ impl Slave for KedSlave {
         }
         // The derivatives are a crank speed and accelerations: within their inputs' bounds.
         let within = |binding: Binding, what: &str| -> Result<(), SlaveError> {
-            match binding.magnitude_bound() {
-                Some((bound, unit)) if value.abs() > bound => Err(SlaveError::error(format!(
+            match binding.exceeded_bound(value) {
+                Some((bound, unit)) => Err(SlaveError::error(format!(
                     "derivative of order {order} of {} = {value:e} is invalid: it is the {what}, \
                      whose magnitude must be at most {bound:e} {unit}",
                     self.name(vr)
                 ))),
-                _ => Ok(()),
+                None => Ok(()),
             }
         };
         match (self.binding(vr)?, order) {
@@ -1005,20 +1004,18 @@ impl Slave for KedSlave {
     fn do_step(&mut self, current_time: f64, step: f64) -> Result<(), SlaveError> {
         let max_step = self.settings.max_step;
         let inputs = self.inputs();
-        if self.drive == Drive::Torque {
-            // The torque's rate carries it through the step: its end stays within the
-            // input's bound.
-            let end = self.torque + self.torque_rate * step;
-            if let Some((bound, unit)) = Binding::CrankTorque.magnitude_bound()
-                && (end.abs() > bound || end.is_nan())
-            {
-                return Err(SlaveError::error(format!(
-                    "crank.torque = {:e} with its derivative {:e} N.m/s would reach {end:e} \
-                     {unit} at the end of this step of {step:e} s: its magnitude must stay at \
-                     most {bound:e} {unit}",
-                    self.torque, self.torque_rate
-                )));
-            }
+        // The torque's rate carries it through the step (torque drive): its end stays within
+        // the input's bound.
+        let torque_at_end = self.torque + self.torque_rate * step;
+        if self.drive == Drive::Torque
+            && let Some((bound, unit)) = Binding::CrankTorque.exceeded_bound(torque_at_end)
+        {
+            return Err(SlaveError::error(format!(
+                "crank.torque = {:e} with its derivative {:e} N.m/s would reach \
+                 {torque_at_end:e} {unit} at the end of this step of {step:e} s: its magnitude \
+                 must stay at most {bound:e} {unit}",
+                self.torque, self.torque_rate
+            )));
         }
         let engine = self
             .simulation
@@ -1042,7 +1039,7 @@ impl Slave for KedSlave {
                 self.angle_derivatives = [None, None];
             }
             Drive::Torque => {
-                self.torque += self.torque_rate * step;
+                self.torque = torque_at_end;
                 self.torque_rate = 0.0;
             }
         }
@@ -1162,11 +1159,7 @@ impl Slave for KedSlave {
         }
         // The bounds the setters hold the inputs to (the angle's derivatives are a crank speed
         // and acceleration): a state beyond them would leave outputs that cannot be read.
-        let within = |binding: Binding, value: f64| {
-            binding
-                .magnitude_bound()
-                .is_none_or(|(bound, _)| value.abs() <= bound)
-        };
+        let within = |binding: Binding, value: f64| binding.exceeded_bound(value).is_none();
         let [derivative1, derivative2] = record.angle_derivatives;
         if !(record.crank[0].abs() <= crate::sim::MAX_CRANK_ANGLE
             && within(Binding::CrankSpeed, record.crank[1])

@@ -149,6 +149,13 @@ impl Binding {
         (min, Some(bound))
     }
 
+    /// The bound and unit of [`Binding::magnitude_bound`] if `value` lies beyond it (or is
+    /// not a number); `None` within it or for a binding without one.
+    pub fn exceeded_bound(self, value: f64) -> Option<(f64, &'static str)> {
+        self.magnitude_bound()
+            .filter(|&(bound, _)| value.abs() > bound || value.is_nan())
+    }
+
     /// The largest magnitude a settable Real accepts, with its unit: physically meaningful
     /// ranges far beyond any machine (lengths to 1 km; moduli to 1e16 Pa, which leaves room for
     /// a practically rigid link of 10,000 times steel's; densities to 1e5 kg/m3, gravity to
